@@ -1,0 +1,1 @@
+"""MJCF models of armswing-mj, installed as the package data ``armswing_mj.models``."""

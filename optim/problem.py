@@ -1,0 +1,176 @@
+"""The optimal-gait problem of one mode and speed: criterion and constraints (SPEC section 4).
+
+Every constraint is written g >= 0 and scaled to order one: forces by the
+weight m g, moments by m g Lp, torques by their limit, rates by their limit,
+heights in cm. The groups (each a row block) are:
+
+============  ==================================================================
+group         law, on which samples
+============  ==================================================================
+reach         loop closure possible (two-link reach margin), boundaries + DS
+friction_ds   fz >= 0, mu fz -+ fx >= 0 at heel_1 and toe_2, DS samples
+friction_ss   the same for foot 1's wrench, SS samples
+zmp_ss        -lp <= ZMP - ankle <= ld (as -my >= 0, Lp fz + my >= 0), SS
+impulse       friction and ZMP of the impact impulse
+takeoff       vertical velocity of heel_2 and toe_2 just after impact >= 0
+clearance     swing heel_2, toe_2 height >= clearance in SS (not where they touch:
+              toe_2 at Tds, heel_2 at T); no penetration in DS: toe_1 and heel_2 >= 0
+torque        |tau_i| <= limit, all samples
+speed         |qd_j| <= limit for every non-root joint, all samples
+range         joint and torso-pitch ranges, all samples
+============  ==================================================================
+
+The criterion C = (1/d) int_0^T tau^T tau dt (N^2 m s) is integrated with
+Simpson's rule on each phase's uniform samples (the tau of the file); its
+error against a 4x finer grid is reported by :meth:`GaitProblem.quadrature_error`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import scipy.integrate
+
+from armswing_mj.biped import Biped
+from armswing_mj.dynamics import DoubleSupport, SingleSupport, inverse_dynamics, split_double_support, split_single_support
+from optim.trajectory import StepBuilder, StepMotion
+from optim.variables import GaitLayout
+
+
+def check_speed(speed: object) -> float:
+    """Walking speed as a float in m/s, finite and > 0, else ValueError."""
+    try:
+        v = float(speed)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"speed must be a number > 0 in m/s; got {speed!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"speed must be a finite number > 0 in m/s; got {speed!r}")
+    return v
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """Everything computed at one variable vector."""
+
+    x: np.ndarray
+    motion: StepMotion
+    tau: np.ndarray  # (N, nu) N m
+    grf: np.ndarray  # (N, 6) foot 1 (fx, fz, my), foot 2 (fx, fz, my)
+    zmp: np.ndarray  # (N,) world x, NaN in DS
+    ds: DoubleSupport
+    ss: SingleSupport
+    criterion: float  # N^2 m s
+    constraints: np.ndarray  # (m,) scaled, feasible where >= 0
+    groups: tuple[tuple[str, slice], ...]
+
+    def violation(self) -> float:
+        """Largest scaled violation max(0, -g)."""
+        return float(max(0.0, -self.constraints.min())) if self.constraints.size else 0.0
+
+    def violations_by_group(self) -> dict[str, float]:
+        return {name: float(max(0.0, -self.constraints[s].min())) for name, s in self.groups if s.stop > s.start}
+
+
+def simpson(values: np.ndarray, t: np.ndarray) -> float:
+    """Simpson's rule of samples (N,) on uniform t (N,), N odd."""
+    return float(scipy.integrate.simpson(values, x=t))
+
+
+class GaitProblem:
+    """Criterion and constraints of the optimal gait for a mode, speed and stiffness.
+
+    Args:
+      mode: bound or active (passive: issue 4).
+      speed: V in m/s.
+      stiffness: shoulder spring, N m/rad (fixed).
+      n_ds, n_ss: samples of double and single support (odd).
+    """
+
+    def __init__(self, mode: str, speed: float, *, stiffness: float = 0.0, n_ds: int = 11, n_ss: int = 31,
+                 biped: Biped | None = None):
+        self.speed = check_speed(speed)
+        self.biped = biped if biped is not None else Biped(mode, stiffness)
+        self.layout = GaitLayout(mode, limits=self.biped.limits)
+        self.builder = StepBuilder(self.biped, self.layout, self.speed, n_ds=n_ds, n_ss=n_ss)
+        b = self.biped
+        self.weight = b.total_mass() * b.geometry.gravity
+        self.range_joints = np.array([i for i, n in enumerate(b.joint_names) if n not in ("root_x", "root_z")], int)
+        lim = b.limits
+        self.range_lower = np.array([lim.joint_range(b.joint_names[i]).lower for i in self.range_joints])
+        self.range_upper = np.array([lim.joint_range(b.joint_names[i]).upper for i in self.range_joints])
+        self.speed_joints = np.array([i for i, n in enumerate(b.joint_names) if not n.startswith("root")], int)
+
+    @property
+    def size(self) -> int:
+        return self.layout.size
+
+    def evaluate(self, x: np.ndarray) -> Evaluation:
+        b, lim = self.biped, self.biped.limits
+        motion = self.builder.build(x)
+        n_ds = motion.n_ds
+        lhs = inverse_dynamics(b, motion.qpos, motion.qvel, motion.qacc)
+        sl_ds, sl_ss = slice(0, n_ds), slice(n_ds, None)
+        ds = split_double_support(b, motion.qpos[sl_ds], motion.qvel[sl_ds], motion.qacc[sl_ds], lhs=lhs[sl_ds])
+        ss = split_single_support(b, motion.qpos[sl_ss], motion.qvel[sl_ss], motion.qacc[sl_ss], lhs=lhs[sl_ss])
+        tau = np.concatenate([ds.tau, ss.tau])
+        n = len(motion.t)
+        grf = np.zeros((n, 6))
+        grf[sl_ds, 0:2] = ds.r1
+        grf[sl_ds, 3:5] = ds.r2
+        grf[sl_ss, 0:3] = ss.wrench
+        zmp = np.full(n, np.nan)
+        zmp[sl_ss] = -ss.wrench[:, 2] / ss.wrench[:, 1]  # heel_1 is at x = 0
+        power = np.sum(tau**2, axis=1)
+        t = motion.t
+        criterion = (simpson(power[sl_ds], t[sl_ds]) + simpson(power[sl_ss], t[sl_ss])) / motion.step_length
+
+        mu, w, lp = lim.mu, self.weight, b.geometry.sole_length
+        groups: list[tuple[str, np.ndarray]] = []
+        groups.append(("reach", motion.reach / 0.01))
+
+        def cone(fx, fz):
+            return np.concatenate([fz, mu * fz - fx, mu * fz + fx]) / w
+
+        groups.append(("friction_ds", np.concatenate([cone(ds.r1[:, 0], ds.r1[:, 1]), cone(ds.r2[:, 0], ds.r2[:, 1])])))
+        groups.append(("friction_ss", cone(ss.wrench[:, 0], ss.wrench[:, 1])))
+        groups.append(("zmp_ss", np.concatenate([-ss.wrench[:, 2], lp * ss.wrench[:, 1] + ss.wrench[:, 2]]) / (w * lp)))
+        imp = motion.impact.impulse
+        mom = w * motion.step_time  # impulse scale, N s
+        groups.append(("impulse", np.concatenate([cone(imp[:1], imp[1:2]) * w / mom,
+                                                  np.array([-imp[2], lp * imp[1] + imp[2]]) / (mom * lp)])))
+        q_imp = motion.qpos[n_ds]
+        frames_imp = b.kin.frames(q_imp[None])
+        v_plus = motion.impact.qvel_plus[None]
+        takeoff = [b.kin.site_velocity(frames_imp, v_plus, s)[0, 1] for s in ("heel_2", "toe_2")]
+        groups.append(("takeoff", np.array(takeoff)))
+
+        frames = b.kin.frames(motion.qpos)
+        z = {s: b.kin.site(frames, s)[:, 1] for s in ("heel_2", "toe_2", "toe_1")}
+        clear = lim.clearance
+        groups.append(("clearance", np.concatenate([
+            z["heel_2"][n_ds:-1] - clear, z["toe_2"][n_ds + 1:] - clear,  # swing foot in SS
+            z["toe_1"][:n_ds - 1], z["heel_2"][1:n_ds]]) / 0.01))  # no penetration in DS
+        groups.append(("torque", np.concatenate([(b.torque_max - tau).ravel(), (b.torque_max + tau).ravel()]) / b.torque_max.max()))
+        qd = motion.qvel[:, self.speed_joints]
+        vmax = lim.joint_speed_max
+        groups.append(("speed", np.concatenate([(vmax - qd).ravel(), (vmax + qd).ravel()]) / vmax))
+        q = motion.qpos[:, self.range_joints]
+        groups.append(("range", np.concatenate([(q - self.range_lower).ravel(), (self.range_upper - q).ravel()])))
+
+        slices, start = [], 0
+        for name, g in groups:
+            slices.append((name, slice(start, start + g.size)))
+            start += g.size
+        return Evaluation(x=np.array(x, float), motion=motion, tau=tau, grf=grf, zmp=zmp, ds=ds, ss=ss,
+                          criterion=float(criterion), constraints=np.concatenate([g for _, g in groups]),
+                          groups=tuple(slices))
+
+    def quadrature_error(self, x: np.ndarray, refine: int = 4) -> float:
+        """Relative difference of C on this grid and on a ``refine`` times finer one."""
+        fine = GaitProblem(self.layout.mode, self.speed, stiffness=self.biped.stiffness,
+                           n_ds=(self.builder.n_ds - 1) * refine + 1, n_ss=(self.builder.n_ss - 1) * refine + 1,
+                           biped=self.biped)
+        c, c_fine = self.evaluate(x).criterion, fine.evaluate(x).criterion
+        return abs(c - c_fine) / abs(c_fine)
