@@ -23,13 +23,19 @@ import numpy as np
 def rotate(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R_y(theta) v for theta (N,) and v (2,) or (N, 2); returns (N, 2)."""
     c, s = np.cos(theta), np.sin(theta)
-    v = np.broadcast_to(v, (theta.shape[0], 2))
-    return np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=-1)
+    out = np.empty((theta.shape[0], 2))
+    vx, vz = (v[0], v[1]) if v.ndim == 1 else (v[:, 0], v[:, 1])
+    out[:, 0] = c * vx + s * vz
+    out[:, 1] = c * vz - s * vx
+    return out
 
 
 def perp(v: np.ndarray) -> np.ndarray:
     """S v = (z, -x): d/dtheta of R_y(theta) v at theta = 0; (..., 2) -> (..., 2)."""
-    return np.stack([v[..., 1], -v[..., 0]], axis=-1)
+    out = np.empty_like(v)
+    out[..., 0] = v[..., 1]
+    out[..., 1] = -v[..., 0]
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -279,7 +285,15 @@ class BipedKinematics(PlanarKinematics):
         b = -np.einsum("nmi,ni->nm", rows[:, :, independent], values[:, independent])
         if rhs is not None:
             b = b + rhs
-        values[:, dependent] = np.linalg.solve(rows[:, :, dependent], b[..., None])[..., 0]
+        a = rows[:, :, dependent]
+        try:
+            values[:, dependent] = np.linalg.solve(a, b[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            # a singular loop (a leg stretched straight): damped least squares keeps the
+            # result finite, and the reach margin reports the violation
+            at = np.transpose(a, (0, 2, 1))
+            damped = at @ a + 1e-12 * np.eye(a.shape[2])
+            values[:, dependent] = np.linalg.solve(damped, (at @ b[..., None]))[..., 0]
         return values
 
     def place_on_site(self, qpos: np.ndarray, site: str, target_x: np.ndarray | float = 0.0) -> np.ndarray:
