@@ -11,8 +11,8 @@ __all__ = [
     "GEOMETRY",
     "BipedGeometry",
     "GaitLimits",
+    "__version__",
     "build_spec",
     "load_model",
     "model_path",
-    "__version__",
 ]

@@ -19,7 +19,6 @@ import mujoco
 import numpy as np
 
 
-
 def rotate(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R_y(theta) v for theta (N,) and v (2,) or (N, 2); returns (N, 2)."""
     c, s = np.cos(theta), np.sin(theta)
@@ -48,10 +47,22 @@ class _Joint:
 
 @dataclasses.dataclass(frozen=True)
 class Frames:
-    """Body frames of a batch: ``pos`` (N, nbody, 2) in m, ``angle`` (N, nbody) in rad."""
+    """Body frames of a batch: ``pos`` (N, nbody, 2) in m, ``angle`` (N, nbody) in rad,
+    and its ``cos``, ``sin`` (N, nbody)."""
 
     pos: np.ndarray
     angle: np.ndarray
+    cos: np.ndarray
+    sin: np.ndarray
+
+    def rotate(self, body: int, v: np.ndarray) -> np.ndarray:
+        """R_y(angle of body) v for v (2,) or (N, 2); (N, 2)."""
+        c, s = self.cos[:, body], self.sin[:, body]
+        out = np.empty((c.shape[0], 2))
+        vx, vz = (v[0], v[1]) if v.ndim == 1 else (v[:, 0], v[:, 1])
+        out[:, 0] = c * vx + s * vz
+        out[:, 1] = c * vz - s * vx
+        return out
 
 
 class PlanarKinematics:
@@ -75,8 +86,9 @@ class PlanarKinematics:
                         raise ValueError(f"joint {model.joint(j).name!r}: expected a hinge about y at the body origin")
                     joints.append(_Joint(True, np.array([np.sign(axis[1])]), model.jnt_qposadr[j], model.jnt_dofadr[j]))
                 elif jtype == mujoco.mjtJoint.mjJNT_SLIDE:
-                    if abs(axis[1]) > 1e-12:
-                        raise ValueError(f"joint {model.joint(j).name!r}: expected a slide in the x-z plane")
+                    if abs(axis[1]) > 1e-12 or any(jt.hinge for jt in joints):
+                        raise ValueError(f"joint {model.joint(j).name!r}: expected a slide in the x-z plane, "
+                                         "before any hinge of its body")
                     joints.append(_Joint(False, axis[[0, 2]].copy(), model.jnt_qposadr[j], model.jnt_dofadr[j]))
                 else:
                     raise ValueError(f"joint {model.joint(j).name!r}: planar kinematics takes hinge and slide joints only")
@@ -93,28 +105,31 @@ class PlanarKinematics:
                     self.pitch_jacobian[b, dof] = axis[0]
 
     def frames(self, qpos: np.ndarray) -> Frames:
-        """Body origins and pitches for qpos (N, nq)."""
+        """Body origins and pitches for qpos (N, nq). Body pitches are sums of hinge
+        angles; slides act in the parent's frame (they precede the body's hinges)."""
         qpos = np.atleast_2d(qpos)
         n = qpos.shape[0]
+        angle = qpos @ self.pitch_jacobian.T  # hinges and slides: qpos and qvel share addresses
+        c, s = np.cos(angle), np.sin(angle)
         pos = np.zeros((n, self.nbody, 2))
-        angle = np.zeros((n, self.nbody))
         for b in range(1, self.nbody):
             p = self.parent[b]
-            th = angle[:, p].copy()
-            x = pos[:, p] + rotate(th, self.offset[b])
+            ox, oz = self.offset[b]
+            x = pos[:, p, 0] + c[:, p] * ox + s[:, p] * oz
+            z = pos[:, p, 1] + c[:, p] * oz - s[:, p] * ox
             for jt in self.joints[b]:
-                q = qpos[:, jt.qposadr]
-                if jt.hinge:
-                    th = th + jt.axis[0] * q
-                else:
-                    x = x + q[:, None] * rotate(th, jt.axis)
-            pos[:, b] = x
-            angle[:, b] = th
-        return Frames(pos, angle)
+                if not jt.hinge:
+                    q = qpos[:, jt.qposadr]
+                    ax, az = jt.axis
+                    x = x + q * (c[:, p] * ax + s[:, p] * az)
+                    z = z + q * (c[:, p] * az - s[:, p] * ax)
+            pos[:, b, 0] = x
+            pos[:, b, 1] = z
+        return Frames(pos, angle, c, s)
 
     def point(self, frames: Frames, body: int, offset: np.ndarray) -> np.ndarray:
         """World (x, z) of a point fixed in ``body`` at ``offset`` (x, z) in its frame; (N, 2)."""
-        return frames.pos[:, body] + rotate(frames.angle[:, body], np.asarray(offset, float))
+        return frames.pos[:, body] + frames.rotate(body, np.asarray(offset, float))
 
     def jacobian(self, frames: Frames, body: int, offset: np.ndarray) -> np.ndarray:
         """Translational Jacobian of a body point, (N, 2, nv): d(x, z)/d qvel."""
@@ -124,7 +139,7 @@ class PlanarKinematics:
             if hinge:
                 jac[:, :, dof] = axis[0] * perp(p - frames.pos[:, jbody])
             else:
-                jac[:, :, dof] = rotate(frames.angle[:, self.parent[jbody]], axis)
+                jac[:, :, dof] = frames.rotate(self.parent[jbody], axis)
         return jac
 
     def velocity(self, frames: Frames, qvel: np.ndarray, body: int, offset: np.ndarray) -> np.ndarray:
@@ -147,7 +162,7 @@ class PlanarKinematics:
             else:
                 pb = self.parent[jbody]
                 omega = qvel @ self.pitch_jacobian[pb]
-                out += (omega * qvel[:, dof])[:, None] * perp(rotate(frames.angle[:, pb], axis))
+                out += (omega * qvel[:, dof])[:, None] * perp(frames.rotate(pb, axis))
         return out
 
     def pitch(self, frames: Frames, body: int) -> np.ndarray:

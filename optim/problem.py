@@ -34,7 +34,13 @@ import numpy as np
 import scipy.integrate
 
 from armswing_mj.biped import Biped
-from armswing_mj.dynamics import DoubleSupport, SingleSupport, inverse_dynamics, split_double_support, split_single_support
+from armswing_mj.dynamics import (
+    DoubleSupport,
+    SingleSupport,
+    inverse_dynamics,
+    split_double_support,
+    split_single_support,
+)
 from optim.trajectory import StepBuilder, StepMotion
 from optim.variables import GaitLayout
 

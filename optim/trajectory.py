@@ -43,7 +43,7 @@ def swap_legs(biped: Biped, qpos: np.ndarray, qvel: np.ndarray, shift: float) ->
     perm = np.arange(biped.nq)
     names = biped.joint_names
     for j, name in enumerate(names):
-        if name.endswith("_1") or name.endswith("_2"):
+        if name.endswith(("_1", "_2")):
             perm[j] = names.index(name[:-1] + ("2" if name.endswith("1") else "1"))
     q = np.array(np.atleast_2d(qpos)[:, perm])
     v = np.array(np.atleast_2d(qvel)[:, perm])
