@@ -1,5 +1,13 @@
 """armswing-mj: arm swing in optimal planar biped walking, on MuJoCo."""
 
+import os as _os
+import sys as _sys
+
+# MuJoCo picks its OpenGL backend when it is imported: on Linux without a display, use EGL
+# (off-screen, Mesa's software EGL suffices) unless the user chose one.
+if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
+    _os.environ["MUJOCO_GL"] = "egl"
+
 from armswing_mj.model import build_spec, load_model, model_path
 from armswing_mj.params import ARM_MODES, DEFAULT_LIMITS, GEOMETRY, BipedGeometry, GaitLimits
 

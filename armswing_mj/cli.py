@@ -1,10 +1,12 @@
-"""The ``armswing`` command line: optimize gaits (replay, demo and studies build on it)."""
+"""The ``armswing`` command line: optimize gaits, replay them in MuJoCo, render them, run the demo."""
 
 from __future__ import annotations
 
 import argparse
 import pathlib
 import sys
+
+import numpy as np
 
 from armswing_mj.model import check_stiffness
 
@@ -68,6 +70,84 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _steps(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"steps must be a positive integer, got {text!r}")
+    return n
+
+
+def run_replay(gait_path, *, steps: int, video=None, report=None, plot=None, still=None, ghost: bool = True) -> dict:
+    """Replay a gait file, print the validation table, write the requested outputs; returns the report."""
+    import time
+
+    from armswing_mj.gaitfile import load_gait
+    from armswing_mj.plots import plot_replay
+    from armswing_mj.replay import format_report, simulate, validate, write_report
+
+    gait = load_gait(gait_path)
+    start = time.perf_counter()
+    run = simulate(gait, steps)
+    seconds = time.perf_counter() - start
+    result = validate(gait, run, steps)
+    result["gait"]["file"] = str(gait_path)
+    result["wall_seconds"] = round(seconds, 3)
+    print(format_report(result))
+    print(f"simulated {run.time[-1]:.2f} s in {seconds:.2f} s wall")
+    if report:
+        print(f"wrote {write_report(report, result)}")
+    if plot:
+        print(f"wrote {plot_replay(plot, gait, run, first_step=min(2, max(0, steps - 2)), steps=min(2, steps))}")
+    if video or still:
+        from armswing_mj.render import write_still, write_video
+
+        ghost_q = run.qpos_ref if ghost else None
+        if video:
+            print(f"wrote {write_video(video, gait, run.time, run.qpos, ghost_q)}")
+        if still:
+            i = int(np.searchsorted(run.time, (min(2, steps - 1) + 0.5) * gait.step_time))
+            i = min(i, len(run.time) - 1)
+            print(f"wrote {write_still(still, gait, run.qpos[i], None if ghost_q is None else ghost_q[i])}")
+    return result
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    result = run_replay(args.file, steps=args.steps, video=args.video, report=args.report, plot=args.plot,
+                        still=args.still, ghost=not args.no_ghost)
+    if not result["passed"]:
+        failed = [k for k, c in result["checks"].items() if not c["pass"]]
+        raise CliError(f"replay of {args.file} failed checks: {', '.join(failed)}", 1)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The README's main job: optimise the 1 m/s active gait, replay it, write report, plot, video."""
+    from armswing_mj.gaitfile import speed_tag, write_gait
+    from optim.export import gait_from_result
+    from optim.pipeline import optimize
+
+    out = pathlib.Path(args.out)
+    print(f"demo: optimizing the active-arm gait at {args.speed} m/s (default guess, about a minute)", file=sys.stderr)
+    problem, result = optimize("active", args.speed, progress=None if args.quiet else _progress)
+    m = result.evaluation.motion
+    print(f"status {result.status.value}: C = {result.criterion:.2f} N^2 m s, d = {m.step_length:.4f} m, "
+          f"T = {m.step_time:.4f} s, Tds/T = {m.ds_time / m.step_time:.4f}, max violation {result.max_violation:.1e}, "
+          f"{result.iterations} iterations, {result.seconds:.1f} s")
+    if not result.converged:
+        raise CliError(f"demo: no converged active gait at {args.speed} m/s ({result.status.value}); nothing written", 1)
+    stem = out / f"active_{speed_tag(args.speed)}"
+    gait_path = write_gait(f"{stem}.npz", gait_from_result(problem, result))
+    print(f"wrote {gait_path}")
+    report = run_replay(gait_path, steps=args.steps, video=f"{stem}.mp4", report=f"{stem}_replay.json",
+                        plot=f"{stem}_replay.png", still=f"{stem}_still.png")
+    print(f"demo outputs in {out}/: gait, replay report, plot, still and video "
+          f"({'all replay checks pass' if report['passed'] else 'some replay checks FAIL'})")
+    return 0 if report["passed"] else 1
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error (no usage dump) and exit code 2."""
 
@@ -87,6 +167,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-iterations", type=int, default=400, help="SLSQP iteration cap (default 400)")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     p.set_defaults(func=cmd_optimize)
+
+    p = sub.add_parser("replay", help="replay a gait file in MuJoCo and validate it")
+    p.add_argument("file", help="gait file (.npz)")
+    p.add_argument("--steps", type=_steps, default=10, help="steps to walk (default 10)")
+    p.add_argument("--video", default=None, help="mp4 to render (off-screen, MUJOCO_GL=egl)")
+    p.add_argument("--report", default=None, help="validation report to write (JSON)")
+    p.add_argument("--plot", default=None, help="torque/angle plot of replay vs reference (PNG)")
+    p.add_argument("--still", default=None, help="side-view still (PNG)")
+    p.add_argument("--no-ghost", action="store_true", help="do not draw the reference as a ghost")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("demo", help="optimize the 1 m/s active gait, replay it, write report, plot and video")
+    p.add_argument("--out", default="videos", help="output folder (default videos/)")
+    p.add_argument("--speed", type=_speed, default=1.0, help="walking speed, m/s (default 1.0)")
+    p.add_argument("--steps", type=_steps, default=10, help="replay steps (default 10)")
+    p.add_argument("--quiet", action="store_true", help="no per-iteration progress")
+    p.set_defaults(func=cmd_demo)
     return parser
 
 
@@ -94,7 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "out", "") is None and args.command == "optimize":
-        args.out = f"gait_{args.mode}_{args.speed:g}.npz"
+        from armswing_mj.gaitfile import speed_tag
+
+        args.out = f"gait_{args.mode}_{speed_tag(args.speed)}.npz"
     try:
         return args.func(args)
     except CliError as exc:

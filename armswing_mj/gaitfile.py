@@ -13,17 +13,23 @@ import dataclasses
 import json
 import os
 import pathlib
-import tempfile
 import zipfile
 
 import numpy as np
 
+from armswing_mj.atomic import atomic_path
 from armswing_mj.model import check_mode, load_model
 
 SCHEMA = "armswing-gait/1"
 ARRAYS = ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
 META_KEYS = ("schema", "mode", "speed", "stiffness", "step_length", "step_time", "ds_time", "mu", "criterion",
              "solver", "joint_names", "actuator_names", "package_version")
+
+
+def speed_tag(speed: float) -> str:
+    """File-name tag of a speed: 1.0 -> "1.0", 0.85 -> "0.85"."""
+    tag = f"{float(speed):g}"
+    return tag if "." in tag or "e" in tag else f"{tag}.0"
 
 
 class GaitFileError(ValueError):
@@ -75,17 +81,8 @@ def write_gait(path: str | os.PathLike, gait: Gait) -> pathlib.Path:
     """Write ``gait`` to ``path`` atomically (temporary file in the same folder, then rename)."""
     path = pathlib.Path(path)
     _validate(gait, str(path))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            arrays = {name: getattr(gait, name) for name in ARRAYS}
-            np.savez(f, meta=np.array(json.dumps(gait.meta)), **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp:
+        np.savez(tmp, meta=np.array(json.dumps(gait.meta)), **{name: getattr(gait, name) for name in ARRAYS})
     return path
 
 

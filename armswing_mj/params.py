@@ -94,7 +94,16 @@ class GaitLimits:
       hip, knee, ankle, shoulder, pitch: joint ranges, rad. The knee is never
         hyperextended (knee >= 0); arms swing at most 60 deg (paper Fig. 4);
         the torso pitch (root_pitch) stays within +-0.5 rad of upright.
-      clearance: lowest height of the swing heel and toe in single support, m (0).
+      clearance: peak of the lowest admissible height of the swing heel and toe in
+        single support, m (0.02): the bound is clearance * 4 s (1 - s), s = (t - Tds) / Tss,
+        so it is zero at lift-off and landing and keeps the foot off the floor
+        in between (the paper asks only height > 0, which lets an optimum graze
+        the floor; in MuJoCo that is a contact).
+      zmp_margin: the ZMP stays this far inside each end of the sole in single
+        support and at the impact, m (0.02; the paper asks only inside: an optimum
+        then puts it on the edge, where the least disturbance tips the foot).
+      normal_force_min: smallest normal force of a contact in double support, as a
+        fraction of the weight (0.05; the paper asks fz >= 0).
       stiffness: range of a free shoulder stiffness, N m/rad ([0, 250]).
       step_length, ds_ratio: bounds of the optimisation variables d (m) and Tds/T.
     """
@@ -108,7 +117,9 @@ class GaitLimits:
     ankle: Bound = Bound(-0.9, 0.9, "rad")
     shoulder: Bound = Bound(-math.radians(60.0), math.radians(60.0), "rad")
     pitch: Bound = Bound(-0.5, 0.5, "rad")
-    clearance: float = 0.0
+    clearance: float = 0.02
+    zmp_margin: float = 0.02
+    normal_force_min: float = 0.05
     stiffness: Bound = Bound(0.0, 250.0, "N m/rad")
     step_length: Bound = Bound(0.15, 1.2, "m")
     ds_ratio: Bound = Bound(0.02, 0.6, "1")

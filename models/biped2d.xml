@@ -61,6 +61,7 @@
   </default>
 
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.7 0.85" rgb2="0.15 0.2 0.3" width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.84 0.86" rgb2="0.7 0.72 0.75" width="512" height="512" mark="edge" markrgb="0.5 0.5 0.5"/>
     <material name="floor" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0"/>
     <material name="torso" rgba="0.6 0.62 0.66 1"/>

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
 
 from armswing_mj.gaitfile import Gait
+from armswing_mj.params import DEFAULT_LIMITS, GaitLimits
 from optim.guess import initial_guess
 from optim.problem import GaitProblem
 from optim.solver import SolveResult, TraceRow, solve
@@ -29,10 +31,43 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     return x
 
 
+#: Limits that the continuation from the default guess relaxes (scaled by 0, then 0.5, then 1).
+CONTINUED_LIMITS = ("clearance", "zmp_margin", "normal_force_min")
+
+
+def scaled_limits(limits: GaitLimits, fraction: float) -> GaitLimits:
+    """``limits`` with the margins of CONTINUED_LIMITS scaled by ``fraction``."""
+    return dataclasses.replace(limits, **{name: fraction * getattr(limits, name) for name in CONTINUED_LIMITS})
+
+
 def optimize(mode: str, speed: float, *, stiffness: float = 0.0, x0: np.ndarray | None = None,
-             progress: Callable[[TraceRow], None] | None = None, **solver_options) -> tuple[GaitProblem, SolveResult]:
-    """Solve the optimal gait of ``mode`` at ``speed`` (m/s) from ``x0`` or the default guess."""
-    problem = GaitProblem(mode, speed, stiffness=stiffness)
+             limits: GaitLimits = DEFAULT_LIMITS, stages: tuple[float, ...] = (0.0, 0.5, 1.0),
+             progress: Callable[[TraceRow], None] | None = None,
+             **solver_options) -> tuple[GaitProblem, SolveResult]:
+    """Solve the optimal gait of ``mode`` at ``speed`` (m/s) from ``x0`` or the default guess.
+
+    From the default guess the solve is a continuation: the margins the paper
+    does not have (swing clearance, ZMP margin, least normal force; see
+    :class:`GaitLimits`) are scaled by each fraction of ``stages`` in turn, each
+    stage starting where the previous one stopped. From the raw guess (its
+    swing foot dips below the floor) SLSQP's linearised constraints are often
+    incompatible with the full margins. A given ``x0`` (a warm start) is solved
+    with the full limits at once. The result is the last stage's, with the
+    iterations, evaluations, seconds and trace of all stages.
+    """
+    problem = GaitProblem(mode, speed, stiffness=stiffness, limits=limits)
+    earlier: list[SolveResult] = []
     if x0 is None:
         x0 = initial_guess(problem.biped, problem.layout, problem.speed)
-    return problem, solve(problem, x0, progress=progress, **solver_options)
+        for fraction in stages[:-1]:
+            stage = GaitProblem(mode, speed, stiffness=stiffness, limits=scaled_limits(limits, fraction))
+            earlier.append(solve(stage, x0, progress=progress, **solver_options))
+            x0 = earlier[-1].x
+    result = solve(problem, x0, progress=progress, **solver_options)
+    if earlier:
+        result = dataclasses.replace(
+            result, iterations=result.iterations + sum(r.iterations for r in earlier),
+            evaluations=result.evaluations + sum(r.evaluations for r in earlier),
+            seconds=result.seconds + sum(r.seconds for r in earlier),
+            trace=sum((r.trace for r in earlier), ()) + result.trace)
+    return problem, result

@@ -8,13 +8,15 @@ heights in cm. The groups (each a row block) are:
 group         law, on which samples
 ============  ==================================================================
 reach         loop closure possible (two-link reach margin), boundaries + DS
-friction_ds   fz >= 0, mu fz -+ fx >= 0 at heel_1 and toe_2, DS samples
-friction_ss   the same for foot 1's wrench, SS samples
-zmp_ss        -lp <= ZMP - ankle <= ld (as -my >= 0, Lp fz + my >= 0), SS
-impulse       friction and ZMP of the impact impulse
+friction_ds   fz >= fz_min, mu fz -+ fx >= 0 at heel_1 and toe_2, DS samples
+friction_ss   fz >= 0, mu fz -+ fx >= 0 for foot 1's wrench, SS samples
+zmp_ss        -lp + e <= ZMP - ankle <= ld - e, e the ZMP margin (as -my - e fz >= 0,
+              (Lp - e) fz + my >= 0), SS
+impulse       friction and ZMP (with its margin) of the impact impulse
 takeoff       vertical velocity of heel_2 and toe_2 just after impact >= 0
-clearance     swing heel_2, toe_2 height >= clearance in SS (not where they touch:
-              toe_2 at Tds, heel_2 at T); no penetration in DS: toe_1 and heel_2 >= 0
+clearance     swing heel_2, toe_2 height >= clearance * 4 s (1 - s) in SS, s the SS
+              time fraction (not where they touch: toe_2 at Tds, heel_2 at T);
+              no penetration in DS: toe_1 and heel_2 >= 0
 torque        |tau_i| <= limit, all samples
 speed         |qd_j| <= limit for every non-root joint, all samples
 range         joint and torso-pitch ranges, all samples
@@ -41,6 +43,7 @@ from armswing_mj.dynamics import (
     split_double_support,
     split_single_support,
 )
+from armswing_mj.params import DEFAULT_LIMITS, GaitLimits
 from optim.trajectory import StepBuilder, StepMotion
 from optim.variables import GaitLayout
 
@@ -92,12 +95,13 @@ class GaitProblem:
       speed: V in m/s.
       stiffness: shoulder spring, N m/rad (fixed).
       n_ds, n_ss: samples of double and single support (odd).
+      limits: the gait limits (used when no ``biped`` is given).
     """
 
     def __init__(self, mode: str, speed: float, *, stiffness: float = 0.0, n_ds: int = 11, n_ss: int = 31,
-                 biped: Biped | None = None):
+                 limits: GaitLimits = DEFAULT_LIMITS, biped: Biped | None = None):
         self.speed = check_speed(speed)
-        self.biped = biped if biped is not None else Biped(mode, stiffness)
+        self.biped = biped if biped is not None else Biped(mode, stiffness, limits=limits)
         self.layout = GaitLayout(mode, limits=self.biped.limits)
         self.builder = StepBuilder(self.biped, self.layout, self.speed, n_ds=n_ds, n_ss=n_ss)
         b = self.biped
@@ -136,16 +140,24 @@ class GaitProblem:
         groups: list[tuple[str, np.ndarray]] = []
         groups.append(("reach", motion.reach / 0.01))
 
-        def cone(fx, fz):
-            return np.concatenate([fz, mu * fz - fx, mu * fz + fx]) / w
+        def cone(fx, fz, fz_min=0.0):
+            return np.concatenate([fz - fz_min, mu * fz - fx, mu * fz + fx]) / w
 
-        groups.append(("friction_ds", np.concatenate([cone(ds.r1[:, 0], ds.r1[:, 1]), cone(ds.r2[:, 0], ds.r2[:, 1])])))
+        fz_min = lim.normal_force_min * w
+        groups.append(("friction_ds", np.concatenate([cone(ds.r1[:, 0], ds.r1[:, 1], fz_min),
+                                                      cone(ds.r2[:, 0], ds.r2[:, 1], fz_min)])))
         groups.append(("friction_ss", cone(ss.wrench[:, 0], ss.wrench[:, 1])))
-        groups.append(("zmp_ss", np.concatenate([-ss.wrench[:, 2], lp * ss.wrench[:, 1] + ss.wrench[:, 2]]) / (w * lp)))
+        # ZMP - heel = -my / fz within [margin, Lp - margin], multiplied through by fz > 0
+        e = lim.zmp_margin
+
+        def zmp_rows(fz, my):
+            return np.concatenate([-my - e * fz, (lp - e) * fz + my])
+
+        groups.append(("zmp_ss", zmp_rows(ss.wrench[:, 1], ss.wrench[:, 2]) / (w * lp)))
         imp = motion.impact.impulse
         mom = w * motion.step_time  # impulse scale, N s
         groups.append(("impulse", np.concatenate([cone(imp[:1], imp[1:2]) * w / mom,
-                                                  np.array([-imp[2], lp * imp[1] + imp[2]]) / (mom * lp)])))
+                                                  zmp_rows(imp[1:2], imp[2:3]) / (mom * lp)])))
         q_imp = motion.qpos[n_ds]
         frames_imp = b.kin.frames(q_imp[None])
         v_plus = motion.impact.qvel_plus[None]
@@ -154,9 +166,10 @@ class GaitProblem:
 
         frames = b.kin.frames(motion.qpos)
         z = {s: b.kin.site(frames, s)[:, 1] for s in ("heel_2", "toe_2", "toe_1")}
-        clear = lim.clearance
+        s_ss = (motion.t[n_ds:] - motion.ds_time) / (motion.step_time - motion.ds_time)
+        clear = lim.clearance * 4 * s_ss * (1 - s_ss)
         groups.append(("clearance", np.concatenate([
-            z["heel_2"][n_ds:-1] - clear, z["toe_2"][n_ds + 1:] - clear,  # swing foot in SS
+            z["heel_2"][n_ds:-1] - clear[:-1], z["toe_2"][n_ds + 1:] - clear[1:],  # swing foot in SS
             z["toe_1"][:n_ds - 1], z["heel_2"][1:n_ds]]) / 0.01))  # no penetration in DS
         groups.append(("torque", np.concatenate([(b.torque_max - tau).ravel(), (b.torque_max + tau).ravel()]) / b.torque_max.max()))
         qd = motion.qvel[:, self.speed_joints]

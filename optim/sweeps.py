@@ -7,12 +7,12 @@ import dataclasses
 import io
 import os
 import pathlib
-import tempfile
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from armswing_mj.gaitfile import write_gait
+from armswing_mj.atomic import atomic_path
+from armswing_mj.gaitfile import speed_tag, write_gait
 from optim.export import gait_from_result
 from optim.guess import initial_guess
 from optim.pipeline import warm_start
@@ -33,6 +33,7 @@ class SweepRow:
     step_time: float
     ds_ratio: float
     max_violation: float
+    worst_constraint: str  # the constraint group of the largest violation ("" when feasible)
     iterations: int
     evaluations: int
     seconds: float
@@ -60,17 +61,15 @@ def write_csv(path: pathlib.Path, rows: Sequence[SweepRow]) -> None:
     writer.writerow([f.name for f in dataclasses.fields(SweepRow)])
     for r in rows:
         writer.writerow(dataclasses.astuple(r))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
         f.write(buf.getvalue())
-    os.replace(tmp, path)
 
 
 def _row(problem: GaitProblem, result: SolveResult, start: str, gait_file: str) -> SweepRow:
     m = result.evaluation.motion
     return SweepRow(problem.layout.mode, problem.speed, problem.biped.stiffness, result.status.value,
                     result.criterion, m.step_length, m.step_time, m.ds_time / m.step_time, result.max_violation,
+                    max(result.violations, key=result.violations.get) if result.max_violation > 0 else "",
                     result.iterations, result.evaluations, round(result.seconds, 3), start, gait_file)
 
 
@@ -100,7 +99,7 @@ def speed_sweep(mode: str, speeds: Sequence[float], *, stiffness: float = 0.0, o
         if result.converged:
             last = gait_from_result(problem, result)
             if out is not None:
-                gait_file = str(write_gait(out / f"{mode}_{problem.speed:g}.npz", last))
+                gait_file = str(write_gait(out / f"{mode}_{speed_tag(problem.speed)}.npz", last))
         rows.append(_row(problem, result, start, gait_file))
         if progress is not None:
             progress(rows[-1])

@@ -196,7 +196,9 @@ def test_swing_clearance_and_limits(checked):
     _, gait, c = checked
     ss = np.flatnonzero(gait.phase == 1)
     for i in ss[1:-1]:
-        assert c.site(i, "heel_2")[0][1] >= -1e-6 and c.site(i, "toe_2")[0][1] >= -1e-6
+        s = (gait.t[i] - gait.ds_time) / (gait.step_time - gait.ds_time)
+        floor = DEFAULT_LIMITS.clearance * 4 * s * (1 - s)  # the swing foot's clearance profile
+        assert c.site(i, "heel_2")[0][1] >= floor - 1e-6 and c.site(i, "toe_2")[0][1] >= floor - 1e-6
     names = gait.meta["joint_names"]
     lim = DEFAULT_LIMITS
     tmax = np.array([lim.torque_max(a) for a in gait.meta["actuator_names"]])

@@ -1,0 +1,64 @@
+"""Replay speed: simulated seconds per wall second without rendering, and rendering frames per second.
+
+Same run, same gait (gaits/active_1.0.npz, 10 steps): the whole ``simulate`` call
+(model build, reference, one ``mujoco.rollout``), the rollout alone, and as a
+reference the raw cost of ``mj_step`` on the replay model in a Python loop with
+the same controls (what a naive per-step controller would pay). Goal: at least
+200x real time; MuJoCo's own step at the replay's 0.5 ms (chosen for the contact
+accuracy, see replay.py) bounds it near 75x. Rendering: 640x480 frames per second through ``mujoco.Renderer``
+(EGL), with and without the reference ghost.
+Run: ``python benchmarks/bench_replay.py``.
+"""
+
+import os
+import pathlib
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: off-screen rendering
+
+import mujoco
+import numpy as np
+
+from armswing_mj import replay
+from armswing_mj.gaitfile import load_gait
+from armswing_mj.render import GaitRenderer
+
+GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
+
+
+def main(steps: int = 10) -> None:
+    gait = load_gait(GAIT)
+    start = time.perf_counter()
+    run = replay.simulate(gait, steps)
+    whole = time.perf_counter() - start
+    sim_time = run.time[-1]
+    model = replay.replay_model(gait)
+    start = time.perf_counter()
+    replay.simulate(gait, steps, model=model)
+    no_build = time.perf_counter() - start
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = gait.qpos[0], gait.qvel[0]
+    n = len(run.time)
+    start = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(model, data)
+    loop = time.perf_counter() - start
+    print(f"simulated {sim_time:.2f} s ({n} steps of {model.opt.timestep * 1e3:.1f} ms)")
+    print(f"  simulate(), model build included: {sim_time / whole:7.1f} x real time")
+    print(f"  simulate(), prebuilt model:       {sim_time / no_build:7.1f} x real time")
+    print(f"  bare mj_step Python loop:         {sim_time / loop:7.1f} x real time (ratio simulate/loop "
+          f"{loop / no_build:.2f})")
+    for ghost in (False, True):
+        rend = GaitRenderer(gait, width=640, height=480)
+        idx = np.linspace(0, n - 1, 60).astype(int)
+        rend.frame(run.qpos[0])
+        start = time.perf_counter()
+        for i in idx:
+            rend.frame(run.qpos[i], run.qpos_ref[i] if ghost else None)
+        fps = len(idx) / (time.perf_counter() - start)
+        rend.close()
+        print(f"  rendering 640x480 {'with' if ghost else 'without'} ghost: {fps:6.1f} frames/s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""Gait files: round trip, atomic writes, and clear errors for bad files."""
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+from armswing_mj import gaitfile
+from armswing_mj.gaitfile import GaitFileError, load_gait, write_gait
+
+GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
+
+
+def test_round_trip(tmp_path):
+    gait = load_gait(GAIT)
+    out = write_gait(tmp_path / "copy.npz", gait)
+    again = load_gait(out)
+    for name in gaitfile.ARRAYS:
+        assert np.array_equal(getattr(gait, name), getattr(again, name), equal_nan=True)
+    assert again.meta == gait.meta
+    assert [p.name for p in tmp_path.iterdir()] == ["copy.npz"]  # no temporary left behind
+
+
+def test_failed_write_leaves_no_file(tmp_path, monkeypatch):
+    gait = load_gait(GAIT)
+
+    def broken(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez", broken)
+    with pytest.raises(OSError, match="disk full"):
+        write_gait(tmp_path / "g.npz", gait)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_file():
+    with pytest.raises(GaitFileError, match="gait file not found"):
+        load_gait("/nonexistent/gait.npz")
+
+
+def test_truncated_file(tmp_path):
+    data = GAIT.read_bytes()
+    bad = tmp_path / "truncated.npz"
+    bad.write_bytes(data[: len(data) // 2])
+    with pytest.raises(GaitFileError, match="not a readable .npz gait file"):
+        load_gait(bad)
+
+
+def test_foreign_npz(tmp_path):
+    bad = tmp_path / "foreign.npz"
+    np.savez(bad, weights=np.zeros(3))
+    with pytest.raises(GaitFileError, match="not an armswing gait file: missing arrays t, phase"):
+        load_gait(bad)
+
+
+def _edited(tmp_path, **changes):
+    with np.load(GAIT) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    meta = json.loads(str(arrays["meta"]))
+    for key, value in changes.items():
+        if key in meta:
+            meta[key] = value
+        else:
+            arrays[key] = value
+    arrays["meta"] = np.array(json.dumps(meta))
+    path = tmp_path / "edited.npz"
+    np.savez(path, **arrays)
+    return path
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"schema": "other/9"}, "schema must be 'armswing-gait/1'"),
+    ({"mode": "flying"}, "arm mode must be one of"),
+    ({"joint_names": ["a"]}, "joint_names must be"),
+    ({"qpos": np.zeros((3, 11))}, r"array qpos must have shape \(42, 11\)"),
+    ({"tau": np.full((42, 8), np.nan)}, "array tau has non-finite entries"),
+    ({"speed": "fast"}, "meta.speed must be a finite number"),
+])
+def test_malformed_files(tmp_path, changes, message):
+    with pytest.raises(GaitFileError, match=message):
+        load_gait(_edited(tmp_path, **changes))

@@ -1,0 +1,98 @@
+"""The optimiser end to end: a fresh solve, warm starts, honest failure, the CLI."""
+
+import pathlib
+
+import numpy as np
+import pytest
+
+from armswing_mj.cli import main
+from armswing_mj.gaitfile import load_gait
+from optim.export import gait_from_result
+from optim.guess import initial_guess
+from optim.pipeline import optimize, warm_start
+from optim.problem import GaitProblem
+from optim.solver import Status, solve
+from optim.variables import GaitLayout
+
+GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
+
+
+def test_layout_sizes_match_table_2():
+    assert GaitLayout("active").size == 27
+    assert GaitLayout("bound").size == 19
+
+
+def test_default_guess_satisfies_the_built_in_equalities():
+    """Whatever the variables, the step closes: contacts fixed, periodic state, impact map."""
+    problem = GaitProblem("active", 1.0)
+    motion = problem.builder.build(initial_guess(problem.biped, problem.layout, 1.0))
+    kin = problem.biped.kin
+    f = kin.frames(motion.qpos)
+    assert np.abs(kin.site(f, "heel_1")).max() < 1e-12
+    assert np.abs(kin.foot_pitch(motion.qpos[motion.n_ds:], 1)).max() < 1e-12
+    assert np.allclose(kin.site(f, "heel_2")[-1], [motion.step_length, 0.0], atol=1e-12)
+
+
+def test_fresh_solve_from_the_default_guess_converges(tmp_path):
+    """Cold solve from the default guess (about 20 s) through the CLI: converged, saved, and close to the
+    committed optimum (SLSQP finds local optima: the same basin within 10%)."""
+    out = tmp_path / "active.npz"
+    assert main(["optimize", "--mode", "active", "--speed", "1.0", "--out", str(out), "--quiet"]) == 0
+    fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
+    assert fresh.meta["solver"]["status"] == "converged"
+    assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=0.10)
+
+
+@pytest.mark.parametrize("name", ["bound_1.0", "active_1.0"])
+def test_committed_gait_is_a_local_optimum(name):
+    """Restarted from a committed gait, SLSQP stops at once without a better point (KKT holds there)."""
+    gait = load_gait(GAITS / f"{name}.npz")
+    problem = GaitProblem(gait.mode, gait.meta["speed"])
+    result = solve(problem, np.array(gait.meta["variables"]))
+    assert result.status is Status.CONVERGED
+    assert result.iterations <= 10
+    assert result.criterion == pytest.approx(gait.meta["criterion"], rel=5e-3)
+
+
+def test_warm_start_from_a_neighbouring_speed():
+    gait = load_gait(GAITS / "bound_1.0.npz")
+    problem = GaitProblem("bound", 1.1)
+    result = solve(problem, warm_start(gait, problem))
+    assert result.status is Status.CONVERGED
+    c_10, c_12 = gait.meta["criterion"], load_gait(GAITS / "bound_1.2.npz").meta["criterion"]
+    assert c_10 < result.criterion < c_12  # C grows with speed
+    with pytest.raises(ValueError, match="warm start needs a active gait"):
+        warm_start(gait, GaitProblem("active", 1.0))
+
+
+def test_unconverged_result_is_never_saved_as_optimal():
+    problem, result = optimize("bound", 1.0, max_iterations=3)
+    assert result.status is not Status.CONVERGED
+    assert result.iterations <= 3 * 3  # three continuation stages of at most 3 iterations
+    with pytest.raises(ValueError, match="only a converged optimum is saved"):
+        gait_from_result(problem, result)
+
+
+def test_infeasible_speed_exits_nonzero_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "fast.npz"
+    assert main(["optimize", "--mode", "bound", "--speed", "4.0", "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("armswing: error: no converged bound gait at V = 4.0 m/s")
+    assert "no gait file written" in err[-1]
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["optimize", "--mode", "bound", "--speed", "nan"], "speed must be a finite number > 0"),
+    (["optimize", "--mode", "bound", "--speed", "-1"], "speed must be a finite number > 0"),
+    (["optimize", "--mode", "wings", "--speed", "1"], "invalid choice: 'wings'"),
+    (["optimize", "--mode", "active", "--speed", "1", "--stiffness", "-3"], "stiffness must be a finite number >= 0"),
+    (["optimize", "--mode", "active", "--speed", "1", "--warm-start", "/no/such.npz"], "gait file not found"),
+])
+def test_cli_bad_input_is_one_line_and_exit_2(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc_info:
+        code = main(argv)
+        raise SystemExit(code)
+    assert exc_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) >= 1 and message in err[-1]

@@ -1,0 +1,118 @@
+"""Forward replay in MuJoCo: good gaits pass, bad gaits fail the right checks, videos decode."""
+
+import dataclasses
+import json
+import pathlib
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from armswing_mj import replay
+from armswing_mj.cli import main
+from armswing_mj.gaitfile import load_gait, write_gait
+from armswing_mj.reference import Reference
+from armswing_mj.render import frame_times, write_video
+
+GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
+
+
+def test_reference_is_periodic_and_matches_the_samples():
+    """The multi-step reference hits the file's samples, and step k+1 starts where step k ends."""
+    gait = load_gait(GAITS / "active_1.0.npz")
+    ref = Reference(gait)
+    n = gait.n_ds
+    inner = np.r_[1:n - 1, n + 1:len(gait.t) - 1]
+    sample = ref.sample(gait.t[inner])
+    assert np.allclose(sample.qpos, gait.qpos[inner], atol=1e-12)
+    assert np.allclose(sample.tau, gait.tau[inner], atol=1e-12)
+    eps = 1e-9
+    before, after = ref.sample(np.array([3 * gait.step_time - eps])), ref.sample(np.array([3 * gait.step_time + eps]))
+    assert np.allclose(before.qpos, after.qpos, atol=1e-6)
+    assert after.step[0] == 3 and before.step[0] == 2
+
+
+@pytest.mark.parametrize("name", ["active_1.0", "bound_1.0"])
+def test_optimal_gait_walks_ten_steps_in_mujoco(name):
+    gait = load_gait(GAITS / f"{name}.npz")
+    report = replay.validate(gait, replay.simulate(gait, 10), 10)
+    failed = {k: c for k, c in report["checks"].items() if not c["pass"]}
+    assert report["passed"], failed
+    assert report["steps_completed"] == 10
+    assert report["checks"]["tracking_rms"]["value"] < 0.02
+    assert report["checks"]["slip"]["value"] < 0.005
+
+
+def test_half_torques_fall_or_lose_tracking():
+    gait = load_gait(GAITS / "active_1.0.npz")
+    weak = dataclasses.replace(gait, tau=0.5 * gait.tau)
+    report = replay.validate(weak, replay.simulate(weak, 10), 10)
+    assert not report["passed"]
+    checks = report["checks"]
+    assert not checks["no_fall"]["pass"] or not checks["tracking_rms"]["pass"] or not checks["feedback_share"]["pass"]
+
+
+def test_zmp_outside_the_sole_fails_the_zmp_check():
+    """Moving the stance moment so the ZMP is 5 cm behind the heel is caught."""
+    gait = load_gait(GAITS / "bound_1.0.npz")
+    grf = gait.grf.copy()
+    ss = gait.phase == 1
+    grf[ss, 2] = 0.05 * grf[ss, 1]  # my = -x_zmp fz with x_zmp = -0.05 m
+    zmp = np.where(ss, -0.05, np.nan)
+    edited = dataclasses.replace(gait, grf=grf, zmp=zmp)
+    report = replay.validate(edited, replay.simulate(edited, 2), 2)
+    assert not report["checks"]["zmp_reference"]["pass"]
+    assert report["checks"]["zmp_reference"]["value"] == pytest.approx(-0.05)
+    assert not report["passed"]
+
+
+def test_cli_replay_writes_a_json_report(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(["replay", str(GAITS / "bound_1.0.npz"), "--steps", "3", "--report", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["steps_completed"] == 3 and report["passed"]
+    assert "tracking_rms" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"PK\x03\x04 truncated", "not a readable .npz gait file"),
+    (None, "not an armswing gait file"),
+])
+def test_cli_replay_rejects_bad_files(tmp_path, capsys, content, message):
+    bad = tmp_path / "bad.npz"
+    if content is None:
+        np.savez(bad, x=np.zeros(2))
+    else:
+        bad.write_bytes(content)
+    assert main(["replay", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+def test_video_decodes_with_motion(tmp_path):
+    gait = load_gait(GAITS / "active_1.0.npz")
+    run = replay.simulate(gait, 2)
+    path = write_video(tmp_path / "walk.mp4", gait, run.time, run.qpos, run.qpos_ref, fps=30, width=320, height=240)
+    frames = iio.imread(path, plugin="FFMPEG")
+    assert frames.shape == (len(frame_times(run.time[-1], 30)), 240, 320, 3)
+    assert frames.std() > 20  # not blank
+    # the camera follows the biped: its legs swing and the floor slides past, so frames differ
+    diffs = [np.abs(frames[i].astype(float) - frames[i + 10].astype(float)).mean() for i in (0, 20)]
+    assert min(diffs) > 2.0
+    # the biped is in the middle of the picture: the centre column differs from the sky colour
+    assert frames[:, 60:200, 150:170].std() > 20
+
+
+def test_cli_video_and_still(tmp_path):
+    video, still = tmp_path / "v.mp4", tmp_path / "s.png"
+    assert main(["replay", str(GAITS / "bound_1.0.npz"), "--steps", "1", "--video", str(video),
+                 "--still", str(still)]) == 0
+    assert iio.imread(still).shape == (480, 640, 3)
+    assert iio.imread(video, plugin="FFMPEG").shape[1:] == (480, 640, 3)
+
+
+def test_failing_replay_exits_nonzero(tmp_path, capsys):
+    gait = load_gait(GAITS / "active_1.0.npz")
+    weak = write_gait(tmp_path / "weak.npz", dataclasses.replace(gait, tau=0.5 * gait.tau))
+    assert main(["replay", str(weak), "--steps", "4"]) == 1
+    assert "failed checks" in capsys.readouterr().err
