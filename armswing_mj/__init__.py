@@ -13,6 +13,17 @@ from armswing_mj.params import ARM_MODES, DEFAULT_LIMITS, GEOMETRY, BipedGeometr
 
 __version__ = "0.1.0"
 
+
+def _register_envs() -> None:
+    import gymnasium
+
+    env_id = "armswing_mj/ArmSwingWalker-v0"
+    if env_id not in gymnasium.registry:
+        gymnasium.register(id=env_id, entry_point="armswing_mj.env:ArmSwingWalkerEnv", max_episode_steps=1000)
+
+
+_register_envs()
+
 __all__ = [
     "ARM_MODES",
     "DEFAULT_LIMITS",

@@ -112,16 +112,6 @@ class Thresholds:
     fall_pitch: float = 0.8
 
 
-#: Simulation settings of the replay (the MJCF's are for the gym env): 0.5 ms steps and a
-#: 1 ms contact time constant keep the stance foot's sinking, hence the drift of the
-#: feedforward, at about 0.1 mm (with 1 ms / 4 ms the stance ankle drifts 0.02 rad a
-#: step); a contact damping ratio of 6 absorbs the toe impact in about 30 ms instead of
-#: bouncing the new stance foot for 100 ms (the rigid model's impact is perfectly plastic).
-REPLAY_TIMESTEP = 0.0005
-REPLAY_CONTACT_TIMECONST = 0.001
-REPLAY_CONTACT_DAMPRATIO = 6.0
-
-
 def replay_model(gait: Gait) -> mujoco.MjModel:
     """The gait's model with ff/kp/kd actuators per actuated joint and heel/toe contact sensors
     (a fresh copy: callers may edit it)."""
@@ -131,7 +121,6 @@ def replay_model(gait: Gait) -> mujoco.MjModel:
 @functools.lru_cache(maxsize=16)
 def _replay_model(mode: str, stiffness: float) -> mujoco.MjModel:
     spec = build_spec(mode, stiffness)
-    spec.option.timestep = REPLAY_TIMESTEP
     joints = [a.target for a in spec.actuators]
     for act in list(spec.actuators):
         spec.delete(act)
@@ -144,9 +133,6 @@ def _replay_model(mode: str, stiffness: float) -> mujoco.MjModel:
             act.gaintype = mujoco.mjtGain.mjGAIN_FIXED if kind == "ff" else mujoco.mjtGain.mjGAIN_AFFINE
             act.gainprm[:3] = gain
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    for g in spec.geoms:
-        if g.name in CONTACT_GEOMS or g.name == "floor":
-            g.solref = [REPLAY_CONTACT_TIMECONST, REPLAY_CONTACT_DAMPRATIO]
     for name in CONTACT_GEOMS:
         spec.add_sensor(name=f"contact_{name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
                         objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=name, reftype=mujoco.mjtObj.mjOBJ_GEOM,

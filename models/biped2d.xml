@@ -20,14 +20,15 @@
   collisions between limbs).
 
   Contact and solver settings, chosen for a stiff, non-slipping heel/toe
-  contact in forward replay:
-  - timestep 1 ms with the implicitfast integrator: stable with solref
-    timeconst 4 ms (MuJoCo asks timeconst >= 2 timestep), and cheap enough for
-    replay far faster than real time.
-  - solref "0.004 1": critically damped contact with a 4 ms time constant,
-    penetration under full body weight about 1 mm.
-  - solimp "0.95 0.99 0.001": impedance close to 1 from 1 mm on, i.e. a hard
-    contact.
+  contact, checked by the forward replay of the optimal gaits (replay.py):
+  - timestep 0.5 ms with the implicitfast integrator (the PD damping of the
+    light feet is integrated implicitly).
+  - solref "0.001 6": a 1 ms contact time constant (MuJoCo asks >= 2 timesteps)
+    keeps the stance foot's sinking at about 0.1 mm; with 4 ms the feedforward
+    torques of an optimal gait let the stance ankle drift 0.02 rad a step. The
+    damping ratio 6 absorbs the toe impact in about 30 ms instead of bouncing
+    the new stance foot for 100 ms (the gait's rigid impact is plastic).
+  - solimp "0.95 0.99 0.001": impedance close to 1 from 1 mm on, a hard contact.
   - cone elliptic, impratio 10: the friction cone is enforced nearly as hard as
     the normal force, so a stance foot does not creep.
   - friction 1.0 on the contacts: above the optimiser's mu = 0.7 (params.py),
@@ -37,7 +38,7 @@
 -->
 <mujoco model="armswing_biped2d">
   <compiler angle="radian" autolimits="true" inertiafromgeom="auto"/>
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10" gravity="0 0 -9.81"/>
+  <option timestep="0.0005" integrator="implicitfast" cone="elliptic" impratio="10" gravity="0 0 -9.81"/>
   <size memory="1M"/>
 
   <visual>
@@ -52,7 +53,7 @@
     <motor gear="1" ctrllimited="true"/>
     <default class="contact">
       <geom type="sphere" size="0.005" contype="1" conaffinity="0" condim="3" group="2"
-            friction="1.0 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.9 0.2 0.2 1"/>
+            friction="1.0 0.005 0.0001" solref="0.001 6" solimp="0.95 0.99 0.001" rgba="0.9 0.2 0.2 1"/>
     </default>
     <default class="leg_1"><geom rgba="0.25 0.45 0.85 1"/></default>
     <default class="leg_2"><geom rgba="0.85 0.55 0.25 1"/></default>
@@ -71,7 +72,7 @@
     <light name="key" pos="0 -2 4" dir="0 0.5 -1" directional="true" castshadow="false" diffuse="0.8 0.8 0.8"/>
     <light name="fill" pos="0 2 3" dir="0 -0.5 -1" directional="true" castshadow="false" diffuse="0.3 0.3 0.3"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="0" conaffinity="1" group="0"
-          friction="1.0 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+          friction="1.0 0.005 0.0001" solref="0.001 6" solimp="0.95 0.99 0.001"/>
 
     <!-- torso (trunk + head); its frame is at the hip, 0.392 + 0.392 + 0.06425 above the floor -->
     <body name="torso" pos="0 0 0.84825">
