@@ -17,9 +17,9 @@ class ReferenceController:
     the action (nu,) in N m, in the gait's actuator order (the env's action order).
     """
 
-    def __init__(self, gait: Gait, schedule: GainSchedule = GainSchedule(), torque_limit: np.ndarray | None = None):
+    def __init__(self, gait: Gait, schedule: GainSchedule | None = None, torque_limit: np.ndarray | None = None):
         self.reference = Reference(gait)
-        self.schedule = schedule
+        self.schedule = schedule if schedule is not None else GainSchedule()
         self.actuators = list(gait.meta["actuator_names"])
         names = list(gait.meta["joint_names"])
         self.dofs = np.array([names.index(a) for a in self.actuators])

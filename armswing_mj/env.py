@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 from gymnasium import spaces, utils
 from gymnasium.envs.mujoco import MujocoEnv
@@ -70,7 +72,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     rad/s), the base lifted by the same amount so that no foot starts in the floor.
     """
 
-    metadata = {"render_modes": ["rgb_array", "depth_array"]}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "depth_array"]}
 
     def __init__(self, arm_mode: str = "active", shoulder_stiffness: float = 0.0, target_speed: float = 1.0,
                  reference_gait: str | Gait | None = None, frame_skip: int = 10, speed_reward_weight: float = 1.0,

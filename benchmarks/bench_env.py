@@ -13,10 +13,10 @@ import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import gymnasium  # noqa: E402
-import numpy as np  # noqa: E402
+import gymnasium
+import numpy as np
 
-import armswing_mj  # noqa: E402, F401
+import armswing_mj  # noqa: F401
 
 
 def steps_per_second(env, n: int = 3000) -> float:

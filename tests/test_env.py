@@ -102,7 +102,7 @@ def test_scripted_controller_walks_five_steps(gait):
     control = ReferenceController(g, torque_limit=u.action_space.high.astype(float))
     x0 = u.data.qpos[0]
     while u.data.time < 5 * g.step_time:
-        *_, terminated, truncated, info = env.step(control(u.data.time, u.data.qpos, u.data.qvel))
+        *_, terminated, _truncated, info = env.step(control(u.data.time, u.data.qpos, u.data.qvel))
         assert not terminated, f"fell at t = {u.data.time:.3f} s"
     assert u.data.qpos[0] - x0 == pytest.approx(5 * g.step_length, rel=0.05)
     assert info["hip_height"] > 0.7
