@@ -28,11 +28,13 @@ def _speed(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _stiffness(text: str) -> float:
+def _stiffness(text: str) -> float | str:
+    if text == "free":
+        return text
     try:
         return check_stiffness(float(text))
     except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+        raise argparse.ArgumentTypeError(f"{exc}, or 'free'") from None
 
 
 def _progress(row) -> None:
@@ -44,20 +46,28 @@ def _progress(row) -> None:
 def cmd_optimize(args: argparse.Namespace) -> int:
     from armswing_mj.gaitfile import load_gait, write_gait
     from optim.export import gait_from_result
+    from optim.passive_arms import arm_swing
     from optim.pipeline import optimize, warm_start
     from optim.problem import GaitProblem
 
+    free = args.stiffness == "free"
+    k = 0.0 if free else args.stiffness
+    if args.mode == "bound" and (free or k):
+        raise CliError("bound arms have no shoulder spring: --stiffness needs --mode active or passive")
     x0 = None
     if args.warm_start:
-        x0 = warm_start(load_gait(args.warm_start), GaitProblem(args.mode, args.speed, stiffness=args.stiffness))
-    print(f"optimizing {args.mode} arms at V = {args.speed} m/s (k = {args.stiffness} N m/rad)"
+        x0 = warm_start(load_gait(args.warm_start), GaitProblem(args.mode, args.speed, stiffness=k, free_stiffness=free))
+    print(f"optimizing {args.mode} arms at V = {args.speed} m/s (k = {'free' if free else f'{k} N m/rad'})"
           f"{' from ' + str(args.warm_start) if args.warm_start else ' from the default guess'}", file=sys.stderr)
-    problem, result = optimize(args.mode, args.speed, stiffness=args.stiffness, x0=x0,
+    problem, result = optimize(args.mode, args.speed, stiffness=k, free_stiffness=free, x0=x0,
                                progress=None if args.quiet else _progress, max_iterations=args.max_iterations)
     m = result.evaluation.motion
     print(f"status {result.status.value}: {result.message}")
     print(f"  C = {result.criterion:.2f} N^2 m s   d = {m.step_length:.4f} m   T = {m.step_time:.4f} s   "
           f"Tds/T = {m.ds_time / m.step_time:.4f}")
+    if problem.biped.arms.size:
+        amplitude, phase = arm_swing(m.qpos[:, problem.biped.arms])
+        print(f"  arms: k = {m.stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
     print(f"  max violation {result.max_violation:.2e}   iterations {result.iterations}   "
           f"evaluations {result.evaluations}   {result.seconds:.1f} s")
     if not result.converged:
@@ -67,6 +77,46 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     out = pathlib.Path(args.out)
     write_gait(out, gait_from_result(problem, result))
     print(f"wrote {out}")
+    return 0
+
+
+def cmd_scan_stiffness(args: argparse.Namespace) -> int:
+    """Scan of the shoulder stiffness at one speed (paper Fig. 12): CSV, PNG and gait files."""
+    import time
+
+    from armswing_mj.gaitfile import speed_tag
+    from armswing_mj.params import GEOMETRY
+    from armswing_mj.plots import plot_stiffness_scan
+    from optim.passive_arms import resonance_order
+    from optim.sweeps import parse_range, stiffness_sweep
+
+    ks = parse_range(args.k)
+    if np.any(ks < 0):
+        raise CliError(f"--k values must be >= 0 N m/rad, got {args.k!r}")
+    out = pathlib.Path(args.out)
+    start = time.perf_counter()
+    print(f"scanning {len(ks)} stiffness values for {args.mode} arms at V = {args.speed} m/s into {out}/",
+          file=sys.stderr)
+
+    def report(row):
+        print(f"  k = {row.stiffness:7.2f}  {row.status:14s} C = {row.criterion:9.2f}  amplitude {row.arm_amplitude:6.2f} "
+              f"deg  {row.arm_phase:9s} T = {row.step_time:.3f} s  {row.iterations:4d} it  {row.seconds:5.1f} s "
+              f"({row.start})", flush=True)
+
+    rows = stiffness_sweep(args.mode, args.speed, ks, out_dir=out, progress=report)
+    tag = f"{args.mode}_{speed_tag(args.speed)}"
+    print(f"wrote {out / f'scan_{tag}.csv'}")
+    print(f"wrote {plot_stiffness_scan(out / f'scan_{tag}.png', rows, period=GEOMETRY.arm_period)}")
+    ok = [r for r in rows if r.status == "converged"]
+    peaks = [ok[i] for i in range(1, len(ok) - 1)
+             if ok[i].arm_amplitude > ok[i - 1].arm_amplitude and ok[i].arm_amplitude >= ok[i + 1].arm_amplitude]
+    for r in peaks:
+        period = GEOMETRY.arm_period(r.stiffness)
+        print(f"  amplitude peak at k = {r.stiffness:g} N m/rad: {r.arm_amplitude:.1f} deg, T = {r.step_time:.3f} s, "
+              f"To = {period:.3f} s, 2T/To = {2 * r.step_time / period:.2f} (j = {resonance_order(2 * r.step_time, period)}),"
+              f" arms {r.arm_phase}")
+    print(f"{len(ok)}/{len(rows)} converged in {time.perf_counter() - start:.0f} s, "
+          f"{np.mean([r.evaluations for r in rows]):.0f} evaluations per k")
     return 0
 
 
@@ -159,14 +209,22 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="armswing", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("optimize", help="optimal cyclic gait of one arm mode at one speed")
-    p.add_argument("--mode", required=True, choices=("bound", "active"), help="arm mode")
+    p.add_argument("--mode", required=True, choices=("bound", "active", "passive"), help="arm mode")
     p.add_argument("--speed", required=True, type=_speed, help="walking speed V, m/s")
-    p.add_argument("--stiffness", type=_stiffness, default=0.0, help="shoulder spring k, N m/rad (default 0)")
+    p.add_argument("--stiffness", type=_stiffness, default=0.0,
+                   help="shoulder spring k, N m/rad (default 0), or 'free' to optimise it in [0, 250]")
     p.add_argument("--out", default=None, help="gait file to write (default gait_MODE_V.npz)")
     p.add_argument("--warm-start", default=None, help="gait file of a neighbouring solution to start from")
     p.add_argument("--max-iterations", type=int, default=400, help="SLSQP iteration cap (default 400)")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     p.set_defaults(func=cmd_optimize)
+
+    p = sub.add_parser("scan-stiffness", help="optimal gaits over a range of shoulder stiffness (paper Fig. 12)")
+    p.add_argument("--speed", required=True, type=_speed, help="walking speed V, m/s")
+    p.add_argument("--k", required=True, help="stiffness values START:STOP:STEP (N m/rad, STOP included) or a list")
+    p.add_argument("--mode", choices=("passive", "active"), default="passive", help="arm mode (default passive)")
+    p.add_argument("--out", required=True, help="output folder: CSV, PNG and gait files")
+    p.set_defaults(func=cmd_scan_stiffness)
 
     p = sub.add_parser("replay", help="replay a gait file in MuJoCo and validate it")
     p.add_argument("file", help="gait file (.npz)")

@@ -60,3 +60,43 @@ def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2
     out = save_figure(fig, path)
     plt.close(fig)
     return out
+
+
+def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathlib.Path:
+    """Criterion and arm amplitude against shoulder stiffness (paper Fig. 12).
+
+    ``rows``: sweep rows (``stiffness``, ``criterion``, ``arm_amplitude``, ``status``,
+    ``step_time``); ``period(k)``: the arm's natural period, to mark the stiffnesses where
+    the stride 2T of the first converged row equals j To(k) (eq. 23).
+    """
+    plt = _pyplot()
+    ok = [r for r in rows if r.status == "converged"]
+    bad = [r for r in rows if r.status != "converged"]
+    fig, ax_c = plt.subplots(figsize=(8, 4.5))
+    ax_a = ax_c.twinx()
+    ax_c.plot([r.stiffness for r in ok], [r.criterion for r in ok], "o-", color="C0", ms=3, label="C")
+    ax_a.plot([r.stiffness for r in ok], [r.arm_amplitude for r in ok], "s-", color="C3", ms=3, label="max |arm angle|")
+    if bad:
+        ax_c.plot([r.stiffness for r in bad], [min((r.criterion for r in ok), default=0)] * len(bad), "kx",
+                  label="no converged gait")
+    if period is not None and ok:
+        stride = 2 * ok[0].step_time
+        ks = np.linspace(min(r.stiffness for r in rows), max(r.stiffness for r in rows), 2000)
+        ratio = stride / np.array([period(k) for k in ks])
+        for j in range(1, 12):
+            cross = np.flatnonzero(np.diff(np.sign(ratio - j)))
+            for c in cross:
+                ax_c.axvline(ks[c], color="0.7", lw=0.8, ls=":")
+                ax_c.text(ks[c], ax_c.get_ylim()[1], f"j={j}", fontsize=7, ha="center", va="bottom", color="0.4")
+    ax_c.set_xlabel("shoulder stiffness k [N m/rad]")
+    ax_c.set_ylabel("C [N$^2$ m s]", color="C0")
+    ax_a.set_ylabel("max |arm angle| [deg]", color="C3")
+    lines = ax_c.get_legend_handles_labels()[0] + ax_a.get_legend_handles_labels()[0]
+    ax_c.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
+    speed = rows[0].speed if rows else float("nan")
+    ax_c.set_title(f"{rows[0].mode if rows else ''} arms at V = {speed} m/s: criterion and arm amplitude vs k "
+                   "(dotted: 2T = j To(k) at the first optimum's T)", fontsize=9)
+    fig.tight_layout()
+    out = save_figure(fig, path)
+    plt.close(fig)
+    return out

@@ -12,13 +12,14 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
     """The :class:`Gait` of an evaluated variable vector, with ``solver`` as meta.solver."""
     m, b = evaluation.motion, problem.biped
     meta = {
-        "schema": SCHEMA, "mode": b.mode, "speed": problem.speed, "stiffness": b.stiffness,
+        "schema": SCHEMA, "mode": b.mode, "speed": problem.speed, "stiffness": m.stiffness,
         "step_length": m.step_length, "step_time": m.step_time, "ds_time": m.ds_time, "mu": b.limits.mu,
         "criterion": evaluation.criterion, "solver": solver,
         "joint_names": list(b.joint_names), "actuator_names": list(b.actuator_names),
         "package_version": armswing_mj.__version__,
         "variables": evaluation.x.tolist(), "variable_names": list(problem.layout.names),
         "samples": [problem.builder.n_ds, problem.builder.n_ss],
+        "free_stiffness": problem.layout.free_stiffness,
         "units": {"t": "s", "qpos": "m, rad", "qvel": "m/s, rad/s", "tau": "N m", "grf": "N, N m",
                   "zmp": "m", "impulse": "N s", "criterion": "N^2 m s"},
     }

@@ -108,7 +108,7 @@ def initial_guess(biped: Biped, layout: GaitLayout, speed: float) -> np.ndarray:
     x[layout.slice("step_length")] = d
     x[layout.slice("ds_ratio")] = DS_RATIO
     if layout.mode == "passive":
-        x[layout.slice("arm_0")] = 0.0
+        x[layout.slice("arm_0")] = 0.0  # arms hanging still: eq. 10 closes them in the solve
     if layout.free_stiffness:
         x[layout.slice("stiffness")] = 0.0
     lo, hi = layout.bounds()

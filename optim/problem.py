@@ -73,13 +73,18 @@ class Evaluation:
     criterion: float  # N^2 m s
     constraints: np.ndarray  # (m,) scaled, feasible where >= 0
     groups: tuple[tuple[str, slice], ...]
+    equalities: np.ndarray  # (p,) scaled, feasible where == 0 (passive arm periodicity)
 
     def violation(self) -> float:
-        """Largest scaled violation max(0, -g)."""
-        return float(max(0.0, -self.constraints.min())) if self.constraints.size else 0.0
+        """Largest scaled violation: max(0, -g) of the inequalities, |h| of the equalities."""
+        worst = float(max(0.0, -self.constraints.min())) if self.constraints.size else 0.0
+        return max(worst, float(np.abs(self.equalities).max())) if self.equalities.size else worst
 
     def violations_by_group(self) -> dict[str, float]:
-        return {name: float(max(0.0, -self.constraints[s].min())) for name, s in self.groups if s.stop > s.start}
+        out = {name: float(max(0.0, -self.constraints[s].min())) for name, s in self.groups if s.stop > s.start}
+        if self.equalities.size:
+            out["arm_periodicity"] = float(np.abs(self.equalities).max())
+        return out
 
 
 def simpson(values: np.ndarray, t: np.ndarray) -> float:
@@ -94,15 +99,18 @@ class GaitProblem:
       mode: bound or active (passive: issue 4).
       speed: V in m/s.
       stiffness: shoulder spring, N m/rad (fixed).
+      free_stiffness: the shoulder stiffness is a variable (active and passive arms).
       n_ds, n_ss: samples of double and single support (odd).
       limits: the gait limits (used when no ``biped`` is given).
     """
 
-    def __init__(self, mode: str, speed: float, *, stiffness: float = 0.0, n_ds: int = 11, n_ss: int = 31,
-                 limits: GaitLimits = DEFAULT_LIMITS, biped: Biped | None = None):
+    def __init__(self, mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness: bool = False,
+                 n_ds: int = 11, n_ss: int = 31, limits: GaitLimits = DEFAULT_LIMITS, biped: Biped | None = None):
         self.speed = check_speed(speed)
         self.biped = biped if biped is not None else Biped(mode, stiffness, limits=limits)
-        self.layout = GaitLayout(mode, limits=self.biped.limits)
+        self.layout = GaitLayout(mode, free_stiffness=free_stiffness, limits=self.biped.limits)
+        self.shoulder_joints = np.array([self.biped.model.joint(j).id for j in ("shoulder_1", "shoulder_2")
+                                         if j in self.biped.joint_names], dtype=int)
         self.builder = StepBuilder(self.biped, self.layout, self.speed, n_ds=n_ds, n_ss=n_ss)
         b = self.biped
         self.weight = b.total_mass() * b.geometry.gravity
@@ -112,6 +120,9 @@ class GaitProblem:
         self.range_upper = np.array([lim.joint_range(b.joint_names[i]).upper for i in self.range_joints])
         self.speed_joints = np.array([i for i, n in enumerate(b.joint_names) if not n.startswith("root")], int)
 
+    #: scale of the passive-arm periodicity residuals: angles in rad, rates in units of 10 rad/s
+    _periodicity_scale = np.array([1.0, 1.0, 0.1, 0.1])
+
     @property
     def size(self) -> int:
         return self.layout.size
@@ -120,6 +131,7 @@ class GaitProblem:
         b, lim = self.biped, self.biped.limits
         motion = self.builder.build(x)
         n_ds = motion.n_ds
+        b.model.jnt_stiffness[self.shoulder_joints] = motion.stiffness  # the springs enter the arm rows
         lhs = inverse_dynamics(b, motion.qpos, motion.qvel, motion.qacc)
         sl_ds, sl_ss = slice(0, n_ds), slice(n_ds, None)
         ds = split_double_support(b, motion.qpos[sl_ds], motion.qvel[sl_ds], motion.qacc[sl_ds], lhs=lhs[sl_ds])
@@ -184,11 +196,13 @@ class GaitProblem:
             start += g.size
         return Evaluation(x=np.array(x, float), motion=motion, tau=tau, grf=grf, zmp=zmp, ds=ds, ss=ss,
                           criterion=float(criterion), constraints=np.concatenate([g for _, g in groups]),
-                          groups=tuple(slices))
+                          groups=tuple(slices),
+                          equalities=self._periodicity_scale[:motion.arm_periodicity.size] * motion.arm_periodicity)
 
     def quadrature_error(self, x: np.ndarray, refine: int = 4) -> float:
         """Relative difference of C on this grid and on a ``refine`` times finer one."""
         fine = GaitProblem(self.layout.mode, self.speed, stiffness=self.biped.stiffness,
+                           free_stiffness=self.layout.free_stiffness,
                            n_ds=(self.builder.n_ds - 1) * refine + 1, n_ss=(self.builder.n_ss - 1) * refine + 1,
                            biped=self.biped)
         c, c_fine = self.evaluate(x).criterion, fine.evaluate(x).criterion

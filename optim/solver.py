@@ -79,6 +79,7 @@ class _Cache:
     def __init__(self, problem: GaitProblem, c_scale: float, step: float):
         self.problem, self.c_scale, self.step = problem, c_scale, step
         self.count = 0
+        self.n_ineq = 0
         self._x = self._f = self._jx = self._j = None
         self.last: Evaluation | None = None
 
@@ -87,7 +88,9 @@ class _Cache:
             self.last = self.problem.evaluate(x)
             self.count += 1
             self._x = np.array(x)
-            self._f = np.concatenate([[self.last.criterion / self.c_scale], self.last.constraints])
+            self._f = np.concatenate([[self.last.criterion / self.c_scale], self.last.constraints,
+                                      self.last.equalities])
+            self.n_ineq = self.last.constraints.size
         return self._f
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
@@ -102,7 +105,7 @@ class _Cache:
                 xi[i] += h
                 ev = self.problem.evaluate(xi)
                 self.count += 1
-                jac[:, i] = (np.concatenate([[ev.criterion / self.c_scale], ev.constraints]) - f0) / h
+                jac[:, i] = (np.concatenate([[ev.criterion / self.c_scale], ev.constraints, ev.equalities]) - f0) / h
             self._jx, self._j = x0, jac
             self.last = last
         return self._j
@@ -127,11 +130,19 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int = 400, ft
     if not np.isfinite(first.criterion) or not np.all(np.isfinite(first.constraints)):
         raise ValueError("the initial guess gives a non-finite criterion or constraint; expected a finite starting point")
     cache = _Cache(problem, max(first.criterion, 1.0), fd_step)
+    cache.vector(x0)
+    m = cache.n_ineq
+    constraints = [{"type": "ineq", "fun": lambda x: cache.vector(x)[1:1 + m],
+                    "jac": lambda x: cache.jacobian(x)[1:1 + m]}]
+    if first.equalities.size:
+        constraints.append({"type": "eq", "fun": lambda x: cache.vector(x)[1 + m:],
+                            "jac": lambda x: cache.jacobian(x)[1 + m:]})
     trace: list[TraceRow] = []
 
     def callback(xk: np.ndarray) -> None:
         f = cache.vector(xk)
-        row = TraceRow(len(trace) + 1, f[0] * cache.c_scale, float(max(0.0, -f[1:].min())), time.perf_counter() - start)
+        viol = max(0.0, -f[1:1 + m].min(), float(np.abs(f[1 + m:]).max()) if f.size > 1 + m else 0.0)
+        row = TraceRow(len(trace) + 1, f[0] * cache.c_scale, float(viol), time.perf_counter() - start)
         trace.append(row)
         if progress is not None:
             progress(row)
@@ -139,7 +150,7 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int = 400, ft
     res = scipy.optimize.minimize(
         lambda x: cache.vector(x)[0], x0, jac=lambda x: cache.jacobian(x)[0], method="SLSQP",
         bounds=scipy.optimize.Bounds(lo, hi),
-        constraints=[{"type": "ineq", "fun": lambda x: cache.vector(x)[1:], "jac": lambda x: cache.jacobian(x)[1:]}],
+        constraints=constraints,
         options={"maxiter": max_iterations, "ftol": ftol}, callback=callback)
     x = np.clip(res.x, lo, hi)
     final = problem.evaluate(x)

@@ -3,8 +3,8 @@
 Every law is evaluated with MuJoCo directly (mj_inverse, mj_jacSite,
 mj_fullM), independently of the package's own kinematics and split, in the
 spirit of re-evaluating a hybrid trajectory's constraints rather than trusting
-the solver's exit flag. Files: gaits/{bound,active}_{0.8,1.0,1.2}.npz, made by
-``armswing optimize`` (README).
+the solver's exit flag. Files: gaits/{bound,active}_{0.8,1.0,1.2}.npz and
+gaits/passive_1.0.npz, made by ``armswing optimize`` (README).
 """
 
 import pathlib
@@ -19,7 +19,7 @@ from armswing_mj.params import DEFAULT_LIMITS
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 SPEEDS = ("0.8", "1.0", "1.2")
-FILES = [f"{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS]
+FILES = [f"{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS] + ["passive_1.0.npz"]
 LP = 0.207
 TOL_X, TOL_V = 1e-6, 1e-6
 

@@ -1,0 +1,82 @@
+"""Passive arms: the pendulum of eq. 9 against MuJoCo, its integrator, and the passive optimum."""
+
+import pathlib
+
+import numpy as np
+import pytest
+
+from armswing_mj import dynamics as dyn
+from armswing_mj.biped import Biped
+from armswing_mj.gaitfile import load_gait
+from armswing_mj.params import GEOMETRY
+from optim.passive_arms import ArmPendulum, arm_swing, rk4
+from optim.variables import GaitLayout
+
+GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
+
+
+@pytest.mark.parametrize("k", [0.0, 4.8, 120.0])
+def test_pendulum_equation_is_eq_9(k):
+    """The shoulder-frame pendulum gives the same arm accelerations as MuJoCo's arm rows of eq. 1."""
+    biped = Biped("passive", k)
+    pendulum = ArmPendulum.from_model(biped.model)
+    kin = biped.kin
+    rng = np.random.default_rng(0)
+    arm_body = biped.model.body("arm_1").id
+    for _ in range(5):
+        q = 0.3 * rng.normal(size=biped.nq)
+        qvel, qacc = rng.normal(size=biped.nv), 3 * rng.normal(size=biped.nv)
+        expected = dyn.passive_arm_acceleration(biped, q, qvel, qacc)
+        f = kin.frames(q[None])
+        qacc[biped.passive_arms] = 0.0
+        shoulder = kin.jacobian(f, arm_body, np.zeros(2))[0] @ qacc + kin.jacdot_qvel(f, qvel[None], arm_body,
+                                                                                       np.zeros(2))[0]
+        pitch = biped.index("root_pitch")
+        got = pendulum.acceleration(q[biped.passive_arms], q[pitch], qacc[pitch], shoulder, k)
+        assert np.allclose(got, expected, atol=1e-9)
+
+
+def test_rk4_swings_a_held_arm_at_its_natural_period_and_keeps_its_energy():
+    pendulum = ArmPendulum.from_model(Biped("passive").model)
+    k, h, n = 4.8, 1e-3, 3000
+    zeros = np.zeros(2 * n + 1)
+    s, sd = rk4(pendulum, h, zeros, zeros, np.zeros((2 * n + 1, 2)), np.array([0.05, -0.05]), np.zeros(2), k)
+    t = np.arange(n + 1) * h
+    down = np.flatnonzero((s[:-1, 0] > 0) & (s[1:, 0] <= 0))
+    assert np.mean(np.diff(t[down])) == pytest.approx(GEOMETRY.arm_period(k), rel=2e-3)  # small angle 0.05 rad
+    energy = 0.5 * pendulum.inertia * sd[:, 0] ** 2 + pendulum.mass * pendulum.gravity * pendulum.com * (
+        1 - np.cos(s[:, 0])) + 0.5 * k * s[:, 0] ** 2
+    assert np.ptp(energy) < 1e-6 * energy[0]
+    assert np.allclose(s[:, 1], -s[:, 0])  # the arms are independent
+
+
+def test_arm_phase_relation():
+    t = np.linspace(0, 1, 50)
+    assert arm_swing(np.column_stack([np.sin(6 * t), -np.sin(6 * t)]))[1] == "opposite"
+    assert arm_swing(np.column_stack([np.sin(6 * t), np.sin(6 * t)]))[1] == "in phase"
+    assert arm_swing(np.zeros((50, 2)))[1] == "still"
+
+
+def test_passive_layout_has_the_arm_start_and_optional_stiffness():
+    assert GaitLayout("passive").size == 19 + 4
+    assert GaitLayout("passive", free_stiffness=True).size == 24
+    with pytest.raises(ValueError, match="bound arms have no shoulder spring"):
+        GaitLayout("bound", free_stiffness=True)
+
+
+def test_passive_optimum_at_1_m_per_s():
+    """k = 0: the arm rows of eq. 1 carry no torque, the arms are periodic after the swap (eq. 10),
+    the swing is small, and the criterion is close to the bound-arm one (paper Sect. 4.2)."""
+    gait = load_gait(GAITS / "passive_1.0.npz")
+    assert gait.meta["solver"]["status"] == "converged" and gait.stiffness == 0.0
+    biped = Biped("passive")
+    lhs = dyn.inverse_dynamics(biped, gait.qpos, gait.qvel, gait.qacc)
+    arms = biped.passive_arms
+    assert gait.tau.shape[1] == 6
+    assert np.abs(lhs[:, arms]).max() < 1e-6  # no shoulder torque, no ground reaction on the arm rows
+    s, sd = gait.qpos[:, arms], gait.qvel[:, arms]
+    assert np.allclose(s[-1, ::-1], s[0], atol=1e-6) and np.allclose(sd[-1, ::-1], sd[0], atol=1e-6)
+    amplitude, _ = arm_swing(s)
+    assert 1.0 < amplitude < 30.0
+    bound = load_gait(GAITS / "bound_1.0.npz").meta["criterion"]
+    assert gait.meta["criterion"] == pytest.approx(bound, rel=0.05)
