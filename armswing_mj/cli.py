@@ -198,6 +198,27 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0 if report["passed"] else 1
 
 
+def cmd_study(args: argparse.Namespace) -> int:
+    """The paper's study: chains of warm-started solves, replayed, resumable, with a report."""
+    import time
+
+    from optim.study import load_config, print_progress, run_study
+    from optim.study_report import write_report
+
+    config = load_config(args.config, quick=args.quick)
+    out = pathlib.Path(args.out)
+    start = time.perf_counter()
+    print(f"study into {out}/ with the {args.executor} executor, {args.workers} workers "
+          f"({'config ' + args.config if args.config else 'quick' if args.quick else 'default'} configuration)",
+          file=sys.stderr)
+    rows = run_study(config, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler,
+                     progress=print_progress)
+    seconds = time.perf_counter() - start
+    print(f"wrote {out / 'results.csv'} ({len(rows)} rows)")
+    print(f"wrote {write_report(out, rows, wall_seconds=seconds)}")
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error (no usage dump) and exit code 2."""
 
@@ -225,6 +246,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("passive", "active"), default="passive", help="arm mode (default passive)")
     p.add_argument("--out", required=True, help="output folder: CSV, PNG and gait files")
     p.set_defaults(func=cmd_scan_stiffness)
+
+    p = sub.add_parser("study", help="the paper's study: speed and stiffness sweeps, replayed, with a report")
+    p.add_argument("--config", default=None, help="study configuration (JSON; default: the paper's study)")
+    p.add_argument("--quick", action="store_true", help="a small study: 3 speeds, bound and active arms")
+    p.add_argument("--out", default="study", help="output folder (default study/); re-running resumes it")
+    p.add_argument("--executor", choices=("local", "dask"), default="local", help="process pool or dask.distributed")
+    p.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
+    p.add_argument("--workers", type=_steps, default=2, help="parallel workers (default 2)")
+    p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("replay", help="replay a gait file in MuJoCo and validate it")
     p.add_argument("file", help="gait file (.npz)")

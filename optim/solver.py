@@ -112,16 +112,36 @@ class _Cache:
 
 
 def solve(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int = 400, ftol: float = 1e-7,
-          feasibility_tol: float = 1e-6, fd_step: float = 1e-6,
+          feasibility_tol: float = 1e-6, fd_step: float = 1e-6, restarts: int = 1,
           progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
     """Minimise the criterion from ``x0`` (n,) under the problem's constraints.
 
     Args:
-      max_iterations: SLSQP iteration cap. ftol: SLSQP's tolerance on the
-        scaled criterion (C / C(x0)). feasibility_tol: largest scaled violation
-        accepted as feasible. fd_step: relative forward-difference step.
+      max_iterations: SLSQP iteration cap (over all restarts). ftol: SLSQP's
+        tolerance on the scaled criterion (C / C(x0)). feasibility_tol: largest
+        scaled violation accepted as feasible. fd_step: relative forward-difference step.
+      restarts: when SLSQP stops short (incompatible linearised constraints, a failed
+        line search) it is restarted from where it stopped, with a fresh quasi-Newton
+        Hessian, at most this many times.
       progress: called with each iteration's :class:`TraceRow`.
     """
+    result = _solve_once(problem, x0, max_iterations=max_iterations, ftol=ftol, feasibility_tol=feasibility_tol,
+                         fd_step=fd_step, progress=progress)
+    for _ in range(restarts):
+        left = max_iterations - result.iterations
+        if result.converged or result.status is Status.MAX_ITERATIONS or left <= 0:
+            break
+        again = _solve_once(problem, result.x, max_iterations=left, ftol=ftol, feasibility_tol=feasibility_tol,
+                            fd_step=fd_step, progress=progress)
+        result = dataclasses.replace(again, iterations=result.iterations + again.iterations,
+                                     evaluations=result.evaluations + again.evaluations,
+                                     seconds=result.seconds + again.seconds, trace=result.trace + again.trace,
+                                     message=f"{again.message} (after a restart)")
+    return result
+
+
+def _solve_once(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, ftol: float, feasibility_tol: float,
+                fd_step: float, progress: Callable[[TraceRow], None] | None) -> SolveResult:
     x0 = problem.layout.check(x0)
     lo, hi = problem.layout.bounds()
     x0 = np.clip(x0, lo, hi)

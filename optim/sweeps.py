@@ -77,7 +77,7 @@ def result_row(problem: GaitProblem, result: SolveResult, start: str, gait_file:
     m = result.evaluation.motion
     arms = problem.biped.arms
     amplitude, phase = arm_swing(m.qpos[:, arms]) if arms.size else (math.nan, "")
-    worst = max(result.violations, key=result.violations.get) if result.max_violation > 0 else ""
+    worst = "" if result.converged else max(result.violations, key=result.violations.get)
     return SweepRow(problem.layout.mode, problem.speed, m.stiffness, result.status.value, result.criterion,
                     m.step_length, m.step_time, m.ds_time / m.step_time, amplitude, phase, result.max_violation,
                     worst, result.iterations, result.evaluations, round(result.seconds, 3), start, gait_file)

@@ -16,7 +16,8 @@ from armswing_mj.gaitfile import load_gait
 
 ENV_ID = "armswing_mj/ArmSwingWalker-v0"
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
-CASES = [("active", None), ("active", "active_1.0"), ("bound", None), ("bound", "bound_1.0"), ("passive", None)]
+CASES = [("active", None), ("active", "active_1.0"), ("bound", None), ("bound", "bound_1.0"), ("passive", None),
+         ("passive", "passive_1.0")]
 
 
 def make(mode, gait=None, **kwargs):

@@ -80,3 +80,18 @@ def test_passive_optimum_at_1_m_per_s():
     assert 1.0 < amplitude < 30.0
     bound = load_gait(GAITS / "bound_1.0.npz").meta["criterion"]
     assert gait.meta["criterion"] == pytest.approx(bound, rel=0.05)
+
+
+def test_stiffness_findings_at_1_m_per_s():
+    """From the committed optima (the scan of docs/passive/ picked k = 250 as the best of 0:250:10):
+    C(passive, best k) < C(passive, 0) and C(active) <= C(passive, best k)."""
+    c = {name: load_gait(GAITS / f"{name}.npz").meta["criterion"] for name in
+         ("passive_1.0", "passive_1.0_k250", "active_1.0")}
+    assert load_gait(GAITS / "passive_1.0_k250.npz").stiffness == 250.0
+    assert c["passive_1.0_k250"] < c["passive_1.0"]
+    assert c["active_1.0"] <= c["passive_1.0_k250"]
+    scan = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "passive" / "scan_passive_1.0.csv").read_text()
+    rows = [line.split(",") for line in scan.strip().splitlines()[1:]]
+    assert len(rows) == 26 and all(r[3] == "converged" for r in rows)
+    best = min(rows, key=lambda r: float(r[4]))
+    assert float(best[2]) == 250.0 and float(best[4]) == pytest.approx(c["passive_1.0_k250"], rel=1e-9)

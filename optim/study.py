@@ -1,0 +1,285 @@
+"""The paper's study as one declarative, resumable, parallel job (SPEC section 5).
+
+A study is a list of *chains*: an arm mode (with a fixed or free shoulder
+stiffness) over a list of speeds, or over a list of stiffness values at one
+speed. A chain is solved in order with warm starts (speed chains from their
+anchor, the speed nearest 1 m/s, upwards, then downwards from the anchor again),
+each converged gait replayed by the validator. Chains run in parallel on a
+process pool (``local``) or a dask.distributed cluster (``dask``).
+
+Every finished point is written at once as its own row file
+``DIR/rows/<chain>/<index>.json`` (atomically), so a crash or Ctrl-C loses at
+most the points being solved; a re-run skips the points that have a row and
+warm-starts from their gait files. The results table ``DIR/results.csv`` is
+rebuilt from the row files (atomically) after every chain and at the end. CSV,
+because a table of a few hundred rows opens directly in a spreadsheet, pandas
+or R, needs no extra dependency, and diffs well under version control.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+import pathlib
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from armswing_mj.atomic import atomic_path
+from armswing_mj.gaitfile import Gait, load_gait, speed_tag, write_gait
+from armswing_mj.model import check_mode
+from optim.sweeps import parse_range, result_row
+
+DEFAULT_CONFIG = {
+    "speeds": "0.7:2.2:0.1",
+    "replay_steps": 10,
+    "chains": [
+        {"name": "bound", "mode": "bound"},
+        {"name": "active", "mode": "active"},
+        {"name": "passive", "mode": "passive"},
+        {"name": "passive_free_k", "mode": "passive", "stiffness": "free"},
+        {"name": "active_free_k", "mode": "active", "stiffness": "free"},
+        {"name": "passive_k_scan", "mode": "passive", "speeds": "1.0", "stiffness": "0:250:10"},
+    ],
+}
+
+QUICK_CONFIG = {
+    "speeds": "0.9,1.0,1.1",
+    "replay_steps": 3,
+    "chains": [{"name": "bound", "mode": "bound"}, {"name": "active", "mode": "active"}],
+}
+
+COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "status", "criterion", "step_length",
+           "step_time", "ds_ratio", "arm_amplitude", "arm_phase", "max_violation", "worst_constraint", "iterations",
+           "evaluations", "seconds", "start", "replay", "replay_failed", "gait_file")
+
+
+@dataclasses.dataclass(frozen=True)
+class Chain:
+    """An ordered list of (speed m/s, stiffness N m/rad) points of one mode, solved with warm starts.
+
+    ``warm_from[i]`` is the index of the point whose gait starts point i (-1: the default guess).
+    """
+
+    name: str
+    mode: str
+    free_stiffness: bool
+    points: tuple[tuple[float, float], ...]
+    warm_from: tuple[int, ...]
+
+
+def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -> dict:
+    """The study configuration: a JSON file, or the default (paper) or quick one."""
+    if path is None:
+        return QUICK_CONFIG if quick else DEFAULT_CONFIG
+    try:
+        config = json.loads(pathlib.Path(path).read_text())
+    except FileNotFoundError:
+        raise ValueError(f"study config not found: expected an existing JSON file, got {str(path)!r}") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"study config {path} is not valid JSON: {exc}") from None
+    if not isinstance(config, dict) or not isinstance(config.get("chains"), list) or not config["chains"]:
+        raise ValueError(f"study config {path} must be an object with a non-empty list 'chains'")
+    return config
+
+
+def plan(config: dict) -> list[Chain]:
+    """The chains of a configuration, points in solve order; ValueError for a bad entry."""
+    chains = []
+    names = set()
+    for entry in config["chains"]:
+        name, mode = entry.get("name"), check_mode(entry.get("mode"))
+        if not isinstance(name, str) or not name.isidentifier() or name in names:
+            raise ValueError(f"each chain needs a unique identifier name; got {name!r}")
+        names.add(name)
+        speeds = sorted(set(parse_range(str(entry.get("speeds", config.get("speeds", "1.0")))).tolist()))
+        if any(not (v > 0) for v in speeds):
+            raise ValueError(f"chain {name}: speeds must be > 0 m/s, got {speeds}")
+        stiffness = entry.get("stiffness", 0.0)
+        free = stiffness == "free"
+        ks = [0.0] if free else sorted(set(parse_range(str(stiffness)).tolist()))
+        if mode == "bound" and (free or any(ks)):
+            raise ValueError(f"chain {name}: bound arms have no shoulder spring")
+        if any(k < 0 for k in ks):
+            raise ValueError(f"chain {name}: stiffness must be >= 0 N m/rad, got {ks}")
+        if len(ks) > 1 and len(speeds) > 1:
+            raise ValueError(f"chain {name}: scan either speeds or stiffness values, not both")
+        if len(ks) > 1:  # stiffness scan: in increasing k, each from the previous
+            points = [(speeds[0], k) for k in ks]
+            warm = [-1] + list(range(len(points) - 1))
+        else:  # speed chain: anchor nearest 1 m/s, up from it, then down from it
+            anchor = int(np.argmin(np.abs(np.array(speeds) - 1.0)))
+            order = list(range(anchor, len(speeds))) + list(range(anchor - 1, -1, -1))
+            points = [(speeds[i], ks[0]) for i in order]
+            up = len(speeds) - anchor
+            warm = [-1] + list(range(up - 1)) + [0] + list(range(up, len(points) - 1))
+            warm = warm[:len(points)]
+        chains.append(Chain(name, mode, free, tuple(points), tuple(warm)))
+    return chains
+
+
+def _row_path(out: pathlib.Path, chain: Chain, index: int) -> pathlib.Path:
+    return out / "rows" / chain.name / f"{index:03d}.json"
+
+
+def run_chain(chain: Chain, out_dir: str, replay_steps: int) -> list[dict]:
+    """Solve a chain's missing points (in a worker), writing each row as it completes."""
+    from armswing_mj import replay
+    from optim.export import gait_from_result
+    from optim.pipeline import optimize, warm_start
+    from optim.problem import GaitProblem
+    from optim.solver import solve
+
+    out = pathlib.Path(out_dir)
+    gaits: dict[int, Gait] = {}
+    rows = []
+    for i, (speed, k) in enumerate(chain.points):
+        path = _row_path(out, chain, i)
+        if path.is_file():  # finished in an earlier run
+            row = json.loads(path.read_text())
+            if row["gait_file"]:
+                gaits[i] = load_gait(row["gait_file"])
+            rows.append(row)
+            continue
+        problem = GaitProblem(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness)
+        source = chain.warm_from[i]
+        while source >= 0 and source not in gaits:  # the warm start failed to converge: go further back
+            source = chain.warm_from[source]
+        start = "warm" if source >= 0 else "guess"
+        if source >= 0:
+            result = solve(problem, warm_start(gaits[source], problem))
+            if not result.converged:
+                start = "guess"
+        if start == "guess":
+            result = optimize(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness)[1]
+        gait_file, verdict, failed = "", "skipped", ""
+        if result.converged:
+            gait = gait_from_result(problem, result)
+            name = f"{chain.name}_{speed_tag(speed)}_k{result.evaluation.motion.stiffness:.4g}.npz"
+            gait_file = str(write_gait(out / "gaits" / name, gait))
+            gaits[i] = gait
+            report = replay.validate(gait, replay.simulate(gait, replay_steps), replay_steps)
+            verdict = "pass" if report["passed"] else "fail"
+            failed = " ".join(k for k, c in report["checks"].items() if not c["pass"])
+        row = dataclasses.asdict(result_row(problem, result, start, gait_file))
+        row.update(chain=chain.name, index=i, free_stiffness=chain.free_stiffness, replay=verdict,
+                   replay_failed=failed)
+        with atomic_path(path) as tmp, open(tmp, "w") as f:
+            json.dump(row, f, default=float)
+        rows.append(row)
+    return rows
+
+
+def collect(out_dir: str | os.PathLike) -> list[dict]:
+    """All finished rows of a study folder, by chain and index."""
+    rows = [json.loads(p.read_text()) for p in sorted(pathlib.Path(out_dir).glob("rows/*/*.json"))]
+    return sorted(rows, key=lambda r: (r["chain"], r["index"]))
+
+
+def write_table(out_dir: str | os.PathLike) -> pathlib.Path:
+    """Rebuild DIR/results.csv from the row files, atomically."""
+    rows = collect(out_dir)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({k: ("" if isinstance(r.get(k), float) and math.isnan(r[k]) else r.get(k)) for k in COLUMNS})
+    path = pathlib.Path(out_dir) / "results.csv"
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
+        f.write(buf.getvalue())
+    return path
+
+
+def _executor(kind: str, workers: int, scheduler: str | None):
+    if kind == "local":
+        return concurrent.futures.ProcessPoolExecutor(max_workers=workers), None
+    if kind == "dask":
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise ValueError("executor dask needs dask.distributed: pip install 'armswing-mj[dask]'") from None
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            client = Client(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                         dashboard_address=None))
+        return client, client
+    raise ValueError(f"executor must be local or dask, got {kind!r}")
+
+
+def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "local", workers: int = 2,
+              scheduler: str | None = None, progress: Callable[[str], None] | None = None) -> list[dict]:
+    """Run (or resume) a study; returns all rows. Progress lines go to ``progress``."""
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    chains = plan(config)
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(config, indent=2))
+    total = sum(len(c.points) for c in chains)
+    steps = int(config.get("replay_steps", 10))
+    done_before = len(collect(out))
+    pool, client = _executor(executor, workers, scheduler)
+    start = time.perf_counter()
+    seen: dict = {}
+    try:
+        if client is not None:
+            futures = [client.submit(run_chain, c, str(out), steps, pure=False) for c in chains]
+            pending = set(futures)
+            while pending:
+                finished = {f for f in pending if f.done()}
+                pending -= finished
+                for f in finished:
+                    f.result()
+                _progress(out, total, done_before, start, progress, seen)
+                time.sleep(1.0)
+        else:
+            futures = {pool.submit(run_chain, c, str(out), steps) for c in chains}
+            pending = set(futures)
+            while pending:
+                finished, pending = concurrent.futures.wait(pending, timeout=1.0)
+                for f in finished:
+                    f.result()
+                    write_table(out)
+                _progress(out, total, done_before, start, progress, seen)
+    except KeyboardInterrupt:
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        if client is not None:
+            cluster = client.cluster
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        elif pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+        write_table(out)
+    return collect(out)
+
+
+def _progress(out: pathlib.Path, total: int, before: int, start: float, sink, seen: dict) -> None:
+    """Print a progress bar line when the count of finished points changes."""
+    rows = collect(out)
+    done = len(rows)
+    if sink is None or done == seen.get("done"):
+        return
+    seen["done"] = done
+    failed = sum(r["status"] != "converged" for r in rows)
+    elapsed = time.perf_counter() - start
+    new = done - before
+    eta = f"{elapsed / new * (total - done):.0f} s" if new > 0 else "?"
+    width = 30
+    bar = "#" * round(width * done / max(total, 1))
+    sink(f"[{bar:<{width}}] {done}/{total} finished, {failed} failed, {elapsed:.0f} s elapsed, ETA {eta}")
+
+
+def print_progress(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)

@@ -1,0 +1,89 @@
+"""The study runner: planning, resuming after a kill, and the same rows from both executors."""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from optim.study import QUICK_CONFIG, collect, load_config, plan, run_study
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
+    chains = plan({"speeds": "0.7:1.2:0.1", "chains": [{"name": "a", "mode": "active"},
+                                                        {"name": "k", "mode": "passive", "speeds": "1.0",
+                                                         "stiffness": "0:20:10"}]})
+    a, k = chains
+    assert [v for v, _ in a.points] == [1.0, 1.1, 1.2, 0.9, 0.8, 0.7]
+    assert a.warm_from == (-1, 0, 1, 0, 3, 4)  # up from 1.0, then down from 1.0 again
+    assert k.points == ((1.0, 0.0), (1.0, 10.0), (1.0, 20.0)) and k.warm_from == (-1, 0, 1)
+
+
+@pytest.mark.parametrize("config, message", [
+    ({"chains": [{"name": "b", "mode": "bound", "stiffness": "5"}]}, "bound arms have no shoulder spring"),
+    ({"chains": [{"name": "x", "mode": "wings"}]}, "arm mode must be one of"),
+    ({"chains": [{"name": "a", "mode": "active"}, {"name": "a", "mode": "bound"}]}, "unique identifier name"),
+    ({"chains": [{"name": "a", "mode": "active", "speeds": "1:0:1"}]}, "START:STOP:STEP"),
+])
+def test_bad_configs(config, message):
+    with pytest.raises(ValueError, match=message):
+        plan(config)
+
+
+def test_missing_config_file():
+    with pytest.raises(ValueError, match="study config not found"):
+        load_config("/no/such/study.json")
+
+
+def _rows_by_key(rows):
+    return {(r["chain"], r["index"]): r for r in rows}
+
+
+@pytest.fixture(scope="module")
+def resumed_quick_study(tmp_path_factory):
+    """The quick study killed (SIGKILL) once its first point is written, then re-run to the end."""
+    out = tmp_path_factory.mktemp("quick_local")
+    cmd = [sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    while not list(out.glob("rows/*/*.json")) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = {p: p.read_text() for p in out.glob("rows/*/*.json")}
+    assert before, "the study wrote no row before it was killed"
+    rows = run_study(QUICK_CONFIG, out, executor="local", workers=2)
+    return out, before, rows
+
+
+def test_killed_study_resumes_and_has_every_row_once(resumed_quick_study):
+    out, before, rows = resumed_quick_study
+    total = sum(len(c.points) for c in plan(QUICK_CONFIG))
+    keys = [(r["chain"], r["index"]) for r in rows]
+    assert len(keys) == total == len(set(keys))
+    for path, text in before.items():  # finished rows were kept, not solved again
+        assert path.read_text() == text
+    table = (out / "results.csv").read_text().strip().splitlines()
+    assert len(table) == 1 + total
+    assert sum(r["status"] == "converged" for r in rows) >= total - 1
+    assert all(r["replay"] in ("pass", "fail") for r in rows if r["status"] == "converged")
+
+
+def test_dask_executor_gives_the_same_rows(resumed_quick_study, tmp_path):
+    pytest.importorskip("dask.distributed")
+    _, _, local = resumed_quick_study
+    dask_rows = run_study(QUICK_CONFIG, tmp_path, executor="dask", workers=2)
+    a, b = _rows_by_key(local), _rows_by_key(dask_rows)
+    assert a.keys() == b.keys()
+    for key in a:
+        for field in ("status", "speed", "stiffness", "criterion", "step_length", "iterations", "replay"):
+            assert a[key][field] == b[key][field], (key, field)
+    assert json.loads((tmp_path / "config.json").read_text()) == QUICK_CONFIG
+    assert len(collect(tmp_path)) == len(a)
