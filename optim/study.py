@@ -145,7 +145,7 @@ def run_chain(chain: Chain, out_dir: str, replay_steps: int) -> list[dict]:
         if path.is_file():  # finished in an earlier run
             row = json.loads(path.read_text())
             if row["gait_file"]:
-                gaits[i] = load_gait(row["gait_file"])
+                gaits[i] = load_gait(out / row["gait_file"])
             rows.append(row)
             continue
         problem = GaitProblem(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness)
@@ -163,7 +163,7 @@ def run_chain(chain: Chain, out_dir: str, replay_steps: int) -> list[dict]:
         if result.converged:
             gait = gait_from_result(problem, result)
             name = f"{chain.name}_{speed_tag(speed)}_k{result.evaluation.motion.stiffness:.4g}.npz"
-            gait_file = str(write_gait(out / "gaits" / name, gait))
+            gait_file = str(write_gait(out / "gaits" / name, gait).relative_to(out))  # relative: the folder may move
             gaits[i] = gait
             report = replay.validate(gait, replay.simulate(gait, replay_steps), replay_steps)
             verdict = "pass" if report["passed"] else "fail"

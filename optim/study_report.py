@@ -129,7 +129,7 @@ def findings(chains) -> list[tuple[str, str, str]]:
         diff = [abs(c["passive"][v] / c["bound"][v] - 1) for v in both]
         amp = [r["arm_amplitude"] for r in _converged(sc["passive"])]
         out.append(("Passive arms without spring: small amplitude, C close to bound arms",
-                    f"|C(passive)/C(bound) - 1| <= {max(diff):.3f} over {len(both)} speeds; amplitudes "
+                    f"C(passive) within {max(diff):.1%} of C(bound) at {len(both)} speeds; amplitudes "
                     f"{min(amp):.1f} to {max(amp):.1f} deg" if both else "no common speeds",
                     "reproduced" if both and max(diff) < 0.05 and max(amp) < 30 else "partly"))
     scans = {n: _converged(rs) for n, rs in chains.items() if len({r["stiffness"] for r in rs}) > 1
@@ -146,16 +146,19 @@ def findings(chains) -> list[tuple[str, str, str]]:
             text.append(f"k = {r['stiffness']:g} (2T/To = {2 * r['step_time'] / GEOMETRY.arm_period(r['stiffness']):.2f},"
                         f" j = {j}, {r['arm_phase']})")
         best = min(ok, key=lambda r: r["criterion"]) if ok else None
-        out.append((f"Arm amplitude peaks in k where 2T = j To, odd j opposite, even j in phase (Fig. 12, {name})",
+        first_near = bool(peaks) and 3.0 <= peaks[0]["stiffness"] <= 7.0  # the paper's first peak: k = 4.8
+        out.append(((f"Arm amplitude peaks in k where 2T = j To, the first near k = 4.8 with the lowest C; odd j "
+                    f"opposite, even j in phase (Fig. 12, {name})"),
                     "; ".join(text) + (f"; lowest C {best['criterion']:.0f} at k = {best['stiffness']:g}" if best else ""),
-                    "reproduced" if peaks and parity_ok else "partly" if peaks else "not reproduced"))
+                    "reproduced" if peaks and parity_ok and first_near else "partly" if peaks else "not reproduced"))
     springs = [n for n in sc if sc[n][0].get("free_stiffness")]
     if springs:
         speeds = sorted(set.intersection(*[set(c[n]) for n in c]))
         winners = [min(c, key=lambda n: c[n][v]) for v in speeds]
         text = ", ".join(f"{v:g}: {w}" for v, w in zip(speeds, winners))
-        out.append(("Active arms with spring lowest of all (Fig. 13, 18)", f"lowest C per speed: {text}",
-                    "reproduced" if winners and all(w.startswith("active") for w in winners) else "partly"))
+        verdict = ("reproduced" if winners and all(w == "active_free_k" for w in winners)
+                   else "partly" if winners and all(w.startswith("active") for w in winners) else "not reproduced")
+        out.append(("Active arms with spring lowest of all (Fig. 13, 18)", f"lowest C per speed: {text}", verdict))
     return out
 
 
@@ -175,13 +178,14 @@ def write_report(out_dir: str | os.PathLike, rows: list[dict], *, wall_seconds: 
     active = [r for r in chains.get("active", []) if r["status"] == "converged" and abs(r["speed"] - 1.0) < 1e-9]
     if active:
         figures.append(("Torques and angles at 1 m/s, active arms (Fig. 16/17)",
-                        figure_profiles(out / "fig_profiles_active_1.0.png", active[0]["gait_file"])))
+                        figure_profiles(out / "fig_profiles_active_1.0.png", out / active[0]["gait_file"])))
     n = len(rows)
     converged = sum(r["status"] == "converged" for r in rows)
     passed = sum(r["replay"] == "pass" for r in rows)
     lines = ["# armswing-mj study report", "",
              f"{n} runs: {converged} converged ({converged / max(n, 1):.0%}), {passed} passed the MuJoCo replay "
-             f"({passed / max(n, 1):.0%})" + (f"; wall time {wall_seconds:.0f} s" if wall_seconds else "") + ".", "",
+             f"({passed / max(n, 1):.0%} of all runs, {passed / max(converged, 1):.0%} of the converged)"
+             + (f"; wall time {wall_seconds:.0f} s" if wall_seconds else "") + ".", "",
              "## Findings of the paper, with ours", "", "| finding | ours | verdict |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {v} |" for a, b, v in findings(chains)]
     lines += ["", "## Figures", ""]

@@ -88,27 +88,27 @@ def test_single_support_split_solves_eq_1_and_forward_dynamics_agrees(locomotor_
     """B tau + J1^T r1 = D qdd + N + Q, and forward dynamics with (tau, r1) gives qdd back."""
     biped = locomotor_biped
     rng = np.random.default_rng(2)
-    fwd = _forward_model(biped)
-    d = mujoco.MjData(fwd)
     for _ in range(5):
         q, qvel, qacc = walking_state(biped, rng)
         split = dyn.split_single_support(biped, q, qvel, qacc)
         assert split.residual[0] < 1e-8
-        jac = biped.kin.foot_jacobian(biped.kin.frames(q[None]), 1)[0]
-        d.qpos[:], d.qvel[:], d.ctrl[:] = q, qvel, split.tau[0]
-        d.qfrc_applied[:] = jac.T @ split.wrench[0]
-        mujoco.mj_forward(fwd, d)
-        assert np.allclose(d.qacc, qacc, atol=1e-6)
+        assert np.allclose(_forward_qacc(biped, q, qvel, split), qacc, atol=1e-6)
 
 
-def _forward_model(biped):
-    """The biped's model for forward dynamics: no contacts, no constraints, no ctrl clamping."""
+def _forward_qacc(biped, q, qvel, split):
+    """MuJoCo's forward accelerations under the split's torques and foot-1 wrench (applied as
+    generalised forces), contacts, constraints and ctrl clamping off."""
     from armswing_mj.model import load_model
 
     m = load_model(biped.mode, biped.stiffness)
     m.opt.disableflags |= (mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
                            | mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
-    return m
+    d = mujoco.MjData(m)
+    jac = biped.kin.foot_jacobian(biped.kin.frames(q[None]), 1)[0]
+    d.qpos[:], d.qvel[:], d.ctrl[:] = q, qvel, split.tau[0]
+    d.qfrc_applied[:] = jac.T @ split.wrench[0]
+    mujoco.mj_forward(m, d)
+    return d.qacc.copy()
 
 
 def test_passive_arm_rows_vanish_under_eq_9():
@@ -119,13 +119,7 @@ def test_passive_arm_rows_vanish_under_eq_9():
     qacc[biped.passive_arms] = dyn.passive_arm_acceleration(biped, q, qvel, qacc)
     split = dyn.split_single_support(biped, q, qvel, qacc)
     assert split.residual[0] < 1e-10
-    fwd = _forward_model(biped)
-    d = mujoco.MjData(fwd)
-    jac = biped.kin.foot_jacobian(biped.kin.frames(q[None]), 1)[0]
-    d.qpos[:], d.qvel[:], d.ctrl[:] = q, qvel, split.tau[0]
-    d.qfrc_applied[:] = jac.T @ split.wrench[0]
-    mujoco.mj_forward(fwd, d)
-    assert np.allclose(d.qacc, qacc, atol=1e-6)
+    assert np.allclose(_forward_qacc(biped, q, qvel, split), qacc, atol=1e-6)
 
 
 def test_double_support_r2x_minimises_torque_over_the_admissible_interval(locomotor_biped):
@@ -229,3 +223,15 @@ def test_wrong_shapes_raise():
         dyn.impact_map(biped, np.zeros(11), np.zeros(8))
     with pytest.raises(ValueError, match="no passive arms"):
         dyn.passive_arm_acceleration(biped, np.zeros(11), np.zeros(11), np.zeros(11))
+
+
+def test_centre_of_mass_is_the_mass_weighted_link_centres(biped):
+    rng = np.random.default_rng(8)
+    q, _, _ = walking_state(biped, rng)
+    m, kin = biped.model, biped.kin
+    f = kin.frames(q[None])
+    centres = np.array([kin.point(f, b, m.body_ipos[b][[0, 2]])[0] for b in range(1, m.nbody)])
+    expected = (m.body_mass[1:, None] * centres).sum(0) / m.body_mass[1:].sum()
+    assert np.allclose(biped.com(q), expected, atol=1e-12)
+    standing = biped.com(np.zeros(biped.nq))
+    assert standing[0] == pytest.approx(0.0, abs=1e-3) and 0.8 < standing[1] < 1.1
