@@ -197,9 +197,19 @@ def write_table(out_dir: str | os.PathLike) -> pathlib.Path:
     return path
 
 
+#: Single-threaded BLAS in every worker: the optimiser is chaotic enough that the rounding of a
+#: multi-threaded reduction changes which local optimum SLSQP reaches, and the study must give the
+#: same rows on any executor (dask's nanny sets the same variables in its workers).
+WORKER_ENVIRONMENT = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
 def _executor(kind: str, workers: int, scheduler: str | None):
     if kind == "local":
-        return concurrent.futures.ProcessPoolExecutor(max_workers=workers), None
+        import multiprocessing
+
+        # spawned (not forked) workers load numpy afresh and read WORKER_ENVIRONMENT
+        context = multiprocessing.get_context("spawn")
+        return concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context), None
     if kind == "dask":
         try:
             from dask.distributed import Client, LocalCluster
@@ -226,6 +236,8 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
     total = sum(len(c.points) for c in chains)
     steps = int(config.get("replay_steps", 10))
     done_before = len(collect(out))
+    saved = {k: os.environ.get(k) for k in WORKER_ENVIRONMENT}
+    os.environ.update(WORKER_ENVIRONMENT)  # inherited by the workers spawned from here on
     pool, client = _executor(executor, workers, scheduler)
     start = time.perf_counter()
     seen: dict = {}
@@ -261,6 +273,11 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
                 cluster.close()
         elif pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
         write_table(out)
     return collect(out)
 
