@@ -21,6 +21,7 @@ import numpy as np
 
 from armswing_mj.biped import Biped
 from armswing_mj.dynamics import Impact, impact_map
+from optim.passive_arms import ArmPendulum, rk4
 from optim.variables import GaitLayout
 
 
@@ -102,8 +103,6 @@ class StepBuilder:
         self.ss_interp = np.array([biped.index(j) for j in biped.joint_names
                                    if not j.startswith("root") and biped.index(j) not in set(self.arms)], dtype=int)
         if self.arms.size:
-            from optim.passive_arms import ArmPendulum
-
             self.pendulum = ArmPendulum.from_model(biped.model)
             self.shoulder_body = biped.model.body("arm_1").id
 
@@ -164,8 +163,6 @@ class StepBuilder:
         offset = np.zeros(2)
         shoulder = np.einsum("nij,nj->ni", kin.jacobian(frames, self.shoulder_body, offset), qacc) \
             + kin.jacdot_qvel(frames, qvel, self.shoulder_body, offset)
-        from optim.passive_arms import rk4
-
         s, sd = rk4(self.pendulum, h, qpos[:, pitch], qacc[:, pitch], shoulder, s0, sd0, stiffness)
         qpos, qvel, qacc, shoulder = qpos[::2].copy(), qvel[::2].copy(), qacc[::2].copy(), shoulder[::2]
         qpos[:, self.arms], qvel[:, self.arms] = s, sd
