@@ -21,8 +21,12 @@ import numpy as np
 
 def rotate(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R_y(theta) v for theta (N,) and v (2,) or (N, 2); returns (N, 2)."""
-    c, s = np.cos(theta), np.sin(theta)
-    out = np.empty((theta.shape[0], 2))
+    return _rotate_cs(np.cos(theta), np.sin(theta), v)
+
+
+def _rotate_cs(c: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R_y v given cos and sin of the angle, (N,) each; v (2,) or (N, 2)."""
+    out = np.empty((c.shape[0], 2))
     vx, vz = (v[0], v[1]) if v.ndim == 1 else (v[:, 0], v[:, 1])
     out[:, 0] = c * vx + s * vz
     out[:, 1] = c * vz - s * vx
@@ -57,12 +61,7 @@ class Frames:
 
     def rotate(self, body: int, v: np.ndarray) -> np.ndarray:
         """R_y(angle of body) v for v (2,) or (N, 2); (N, 2)."""
-        c, s = self.cos[:, body], self.sin[:, body]
-        out = np.empty((c.shape[0], 2))
-        vx, vz = (v[0], v[1]) if v.ndim == 1 else (v[:, 0], v[:, 1])
-        out[:, 0] = c * vx + s * vz
-        out[:, 1] = c * vz - s * vx
-        return out
+        return _rotate_cs(self.cos[:, body], self.sin[:, body], v)
 
 
 class PlanarKinematics:

@@ -129,12 +129,6 @@ def sweep(mode: str, points: Sequence[tuple[float, float]], *, free_stiffness: b
     return rows
 
 
-def speed_sweep(mode: str, speeds: Sequence[float], *, stiffness: float = 0.0, **kwargs) -> list[SweepRow]:
-    """:func:`sweep` over speeds at one stiffness (table ``sweep_MODE.csv``)."""
-    kwargs.setdefault("table", f"sweep_{mode}.csv")
-    return sweep(mode, [(v, stiffness) for v in speeds], **kwargs)
-
-
 def stiffness_sweep(mode: str, speed: float, stiffnesses: Sequence[float], **kwargs) -> list[SweepRow]:
     """:func:`sweep` over shoulder stiffness at one speed (table ``scan_MODE_V.csv``)."""
     kwargs.setdefault("table", f"scan_{mode}_{speed_tag(speed)}.csv")
