@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import sys
 
@@ -37,39 +38,55 @@ def _stiffness(text: str) -> float | str:
         raise argparse.ArgumentTypeError(f"{exc}, or 'free'") from None
 
 
-def _progress(row) -> None:
-    if row.iteration == 1 or row.iteration % 10 == 0:
-        print(f"  iter {row.iteration:4d}  C {row.criterion:10.2f} N^2 m s  violation {row.violation:.2e}  "
-              f"{row.seconds:6.1f} s", file=sys.stderr, flush=True)
+class _Progress:
+    """Progress of a multi-start solve on stderr: a line when a start or stage begins, every
+    ``every`` iterations, and when it ends (label, iteration, C, violation, elapsed time)."""
+
+    def __init__(self, every: int = 25):
+        self.every, self.label = every, None
+
+    def __call__(self, row) -> None:
+        first = row.label != self.label
+        self.label = row.label
+        if first or row.iteration % self.every == 0:
+            print(f"  {row.label:34s} iter {row.iteration:4d}  C {row.criterion:10.2f} N^2 m s  "
+                  f"violation {row.violation:.1e}  {row.seconds:6.1f} s", file=sys.stderr, flush=True)
 
 
-def cmd_optimize(args: argparse.Namespace) -> int:
-    from armswing_mj.gaitfile import load_gait, write_gait
-    from optim.export import gait_from_result
+def _print_solution(problem, result) -> None:
     from optim.passive_arms import arm_swing
-    from optim.pipeline import optimize, warm_start
-    from optim.problem import GaitProblem
 
-    free = args.stiffness == "free"
-    k = 0.0 if free else args.stiffness
-    if args.mode == "bound" and (free or k):
-        raise CliError("bound arms have no shoulder spring: --stiffness needs --mode active or passive")
-    x0 = None
-    if args.warm_start:
-        x0 = warm_start(load_gait(args.warm_start), GaitProblem(args.mode, args.speed, stiffness=k, free_stiffness=free))
-    print(f"optimizing {args.mode} arms at V = {args.speed} m/s (k = {'free' if free else f'{k} N m/rad'})"
-          f"{' from ' + str(args.warm_start) if args.warm_start else ' from the default guess'}", file=sys.stderr)
-    problem, result = optimize(args.mode, args.speed, stiffness=k, free_stiffness=free, x0=x0,
-                               progress=None if args.quiet else _progress, max_iterations=args.max_iterations)
     m = result.evaluation.motion
-    print(f"status {result.status.value}: {result.message}")
+    print(f"status {result.status.value}: {result.message} (best of {len(result.starts) or 1} starts: {result.label})")
     print(f"  C = {result.criterion:.2f} N^2 m s   d = {m.step_length:.4f} m   T = {m.step_time:.4f} s   "
           f"Tds/T = {m.ds_time / m.step_time:.4f}")
     if problem.biped.arms.size:
         amplitude, phase = arm_swing(m.qpos[:, problem.biped.arms])
         print(f"  arms: k = {m.stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
+    for s in result.starts:
+        print(f"  start {s['label']:34s} {s['status']:14s} C {s['criterion']:10.2f}  violation "
+              f"{s['max_violation']:.1e}  {s['iterations']:4d} it  {s['seconds']:6.1f} s")
     print(f"  max violation {result.max_violation:.2e}   iterations {result.iterations}   "
-          f"evaluations {result.evaluations}   {result.seconds:.1f} s")
+          f"evaluations {result.evaluations}   {result.seconds:.1f} s of solves")
+
+
+def cmd_optimize(args: argparse.Namespace) -> int:
+    from armswing_mj.gaitfile import load_gait, write_gait
+    from optim.export import gait_from_result
+    from optim.pipeline import optimize
+
+    free = args.stiffness == "free"
+    k = 0.0 if free else args.stiffness
+    if args.mode == "bound" and (free or k):
+        raise CliError("bound arms have no shoulder spring: --stiffness needs --mode active or passive")
+    warm = [load_gait(path) for path in args.warm_start or ()]
+    print(f"optimizing {args.mode} arms at V = {args.speed} m/s (k = {'free' if free else f'{k} N m/rad'}): "
+          f"{args.starts} guess starts{f' + {len(warm)} warm' if warm else ''}, {args.method}, "
+          f"{args.workers} worker{'s' if args.workers > 1 else ''}", file=sys.stderr)
+    problem, result = optimize(args.mode, args.speed, stiffness=k, free_stiffness=free, warm=warm,
+                               starts=args.starts, seed=args.seed, workers=args.workers, method=args.method,
+                               progress=None if args.quiet else _Progress(), max_iterations=args.max_iterations)
+    _print_solution(problem, result)
     if not result.converged:
         worst = max(result.violations, key=result.violations.get)
         raise CliError(f"no converged {args.mode} gait at V = {args.speed} m/s: {result.status.value} "
@@ -81,14 +98,15 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 
 
 def cmd_scan_stiffness(args: argparse.Namespace) -> int:
-    """Scan of the shoulder stiffness at one speed (paper Fig. 12): CSV, PNG and gait files."""
+    """Scan of the shoulder stiffness at one speed (paper Fig. 12): a one-chain study."""
     import time
 
-    from armswing_mj.gaitfile import speed_tag
     from armswing_mj.params import GEOMETRY
     from armswing_mj.plots import plot_stiffness_scan
     from optim.passive_arms import resonance_order
-    from optim.sweeps import parse_range, stiffness_sweep
+    from optim.rows import parse_range
+    from optim.study import print_progress, run_study
+    from optim.study_report import amplitude_peaks
 
     ks = parse_range(args.k)
     if np.any(ks < 0):
@@ -97,27 +115,32 @@ def cmd_scan_stiffness(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     print(f"scanning {len(ks)} stiffness values for {args.mode} arms at V = {args.speed} m/s into {out}/",
           file=sys.stderr)
-
-    def report(row):
-        print(f"  k = {row.stiffness:7.2f}  {row.status:14s} C = {row.criterion:9.2f}  amplitude {row.arm_amplitude:6.2f} "
-              f"deg  {row.arm_phase:9s} T = {row.step_time:.3f} s  {row.iterations:4d} it  {row.seconds:5.1f} s "
-              f"({row.start})", flush=True)
-
-    rows = stiffness_sweep(args.mode, args.speed, ks, out_dir=out, progress=report)
-    tag = f"{args.mode}_{speed_tag(args.speed)}"
-    print(f"wrote {out / f'scan_{tag}.csv'}")
-    print(f"wrote {plot_stiffness_scan(out / f'scan_{tag}.png', rows, period=GEOMETRY.arm_period)}")
-    ok = [r for r in rows if r.status == "converged"]
-    peaks = [ok[i] for i in range(1, len(ok) - 1)
-             if ok[i].arm_amplitude > ok[i - 1].arm_amplitude and ok[i].arm_amplitude >= ok[i + 1].arm_amplitude]
-    for r in peaks:
-        period = GEOMETRY.arm_period(r.stiffness)
-        print(f"  amplitude peak at k = {r.stiffness:g} N m/rad: {r.arm_amplitude:.1f} deg, T = {r.step_time:.3f} s, "
-              f"To = {period:.3f} s, 2T/To = {2 * r.step_time / period:.2f} (j = {resonance_order(2 * r.step_time, period)}),"
-              f" arms {r.arm_phase}")
-    print(f"{len(ok)}/{len(rows)} converged in {time.perf_counter() - start:.0f} s, "
-          f"{np.mean([r.evaluations for r in rows]):.0f} evaluations per k")
+    config = {"replay_steps": args.replay_steps, "chains": [
+        {"name": f"{args.mode}_k_scan", "mode": args.mode, "speeds": str(args.speed), "stiffness": args.k}]}
+    rows = run_study(config, out, workers=1, progress=print_progress)
+    for r in rows:
+        print(f"  k = {r['stiffness']:7.2f}  {r['status']:14s} C = {r['criterion']:9.2f}  amplitude "
+              f"{r['arm_amplitude']:6.2f} deg  {r['arm_phase']:9s} T = {r['step_time']:.3f} s  start {r['start']}")
+    print(f"wrote {out / 'results.csv'}")
+    print(f"wrote {plot_stiffness_scan(out / 'scan.png', rows, period=GEOMETRY.arm_period)}")
+    for r in amplitude_peaks(rows):
+        period = GEOMETRY.arm_period(r["stiffness"])
+        print(f"  amplitude peak at k = {r['stiffness']:g} N m/rad: {r['arm_amplitude']:.1f} deg, T = "
+              f"{r['step_time']:.3f} s, To = {period:.3f} s, 2T/To = {2 * r['step_time'] / period:.2f} "
+              f"(j = {resonance_order(2 * r['step_time'], period)}), arms {r['arm_phase']}")
+    ok = sum(r["status"] == "converged" for r in rows)
+    print(f"{ok}/{len(rows)} converged in {time.perf_counter() - start:.0f} s")
     return 0
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return n
 
 
 def _steps(text: str) -> int:
@@ -180,12 +203,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from optim.pipeline import optimize
 
     out = pathlib.Path(args.out)
-    print(f"demo: optimizing the active-arm gait at {args.speed} m/s (default guess, about a minute)", file=sys.stderr)
-    problem, result = optimize("active", args.speed, progress=None if args.quiet else _progress)
-    m = result.evaluation.motion
-    print(f"status {result.status.value}: C = {result.criterion:.2f} N^2 m s, d = {m.step_length:.4f} m, "
-          f"T = {m.step_time:.4f} s, Tds/T = {m.ds_time / m.step_time:.4f}, max violation {result.max_violation:.1e}, "
-          f"{result.iterations} iterations, {result.seconds:.1f} s")
+    print(f"demo: optimizing the active-arm gait at {args.speed} m/s (default guess and its perturbations, about 20 s)", file=sys.stderr)
+    problem, result = optimize("active", args.speed, workers=os.cpu_count() or 1,
+                               progress=None if args.quiet else _Progress())
+    _print_solution(problem, result)
     if not result.converged:
         raise CliError(f"demo: no converged active gait at {args.speed} m/s ({result.status.value}); nothing written", 1)
     stem = out / f"active_{speed_tag(args.speed)}"
@@ -227,6 +248,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from optim.pipeline import DEFAULT_STARTS
+
     parser = _Parser(prog="armswing", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("optimize", help="optimal cyclic gait of one arm mode at one speed")
@@ -235,8 +258,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stiffness", type=_stiffness, default=0.0,
                    help="shoulder spring k, N m/rad (default 0), or 'free' to optimise it in [0, 250]")
     p.add_argument("--out", default=None, help="gait file to write (default gait_MODE_V.npz)")
-    p.add_argument("--warm-start", default=None, help="gait file of a neighbouring solution to start from")
-    p.add_argument("--max-iterations", type=int, default=400, help="SLSQP iteration cap (default 400)")
+    p.add_argument("--warm-start", action="append", default=None,
+                   help="gait file of a neighbouring solution to start from (repeatable)")
+    p.add_argument("--starts", type=_count, default=DEFAULT_STARTS,
+                   help=f"starts from the default guess and its seeded perturbations (default {DEFAULT_STARTS})")
+    p.add_argument("--seed", type=int, default=0, help="seed of the perturbed starts (default 0)")
+    p.add_argument("--workers", type=_steps, default=os.cpu_count() or 1,
+                   help="processes for the starts (default: the number of cores)")
+    p.add_argument("--method", choices=("slsqp", "ipopt"), default="slsqp", help="local solver (default slsqp)")
+    p.add_argument("--max-iterations", type=_steps, default=400, help="iteration cap of each stage (default 400)")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     p.set_defaults(func=cmd_optimize)
 
@@ -244,7 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", required=True, type=_speed, help="walking speed V, m/s")
     p.add_argument("--k", required=True, help="stiffness values START:STOP:STEP (N m/rad, STOP included) or a list")
     p.add_argument("--mode", choices=("passive", "active"), default="passive", help="arm mode (default passive)")
-    p.add_argument("--out", required=True, help="output folder: CSV, PNG and gait files")
+    p.add_argument("--out", required=True, help="output folder: results.csv, scan.png, gait files; re-running resumes")
+    p.add_argument("--replay-steps", type=_steps, default=10, help="replay steps of each gait (default 10)")
     p.set_defaults(func=cmd_scan_stiffness)
 
     p = sub.add_parser("study", help="the paper's study: speed and stiffness sweeps, replayed, with a report")
@@ -267,7 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("demo", help="optimize the 1 m/s active gait, replay it, write report, plot and video")
-    p.add_argument("--out", default="videos", help="output folder (default videos/)")
+    p.add_argument("--out", default="out", help="output folder (default out/, ignored by git)")
     p.add_argument("--speed", type=_speed, default=1.0, help="walking speed, m/s (default 1.0)")
     p.add_argument("--steps", type=_steps, default=10, help="replay steps (default 10)")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress")

@@ -154,29 +154,37 @@ def _cone_rows(c0: np.ndarray, c1: np.ndarray, mu: float) -> tuple[np.ndarray, n
 
 
 def least_violating(c0: np.ndarray, c1: np.ndarray, mu: float, r2x_opt: np.ndarray) -> np.ndarray:
-    """r2x maximising the smallest cone margin min_i(a_i + b_i r2x), (N,).
+    """Where no r2x is admissible: among the r2x of largest smallest cone margin min_i(a_i + b_i r2x),
+    the one closest to r2x_opt, (N,).
 
-    The margin is concave and piecewise linear in r2x: its maximum lies at
-    the crossing of two rows (or at r2x_opt where it is flat).
+    The margin is concave and piecewise linear in r2x: its largest value M lies at the crossing
+    of two rows (or everywhere on a flat part); the r2x reaching M form the interval where every
+    row a_i - M + b_i r2x >= 0, and r2x_opt is clamped to it. Closest-to-optimum keeps the choice
+    continuous where rows that do not depend on r2x (a negative normal force) flatten the margin.
     """
     a, b = _cone_rows(c0, c1, mu)
     i, j = np.triu_indices(a.shape[1], 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         cross = -(a[:, i] - a[:, j]) / (b[:, i] - b[:, j])
     cand = np.concatenate([r2x_opt[:, None], np.where(np.isfinite(cross), cross, r2x_opt[:, None])], axis=1)
-    margin = np.min(a[:, :, None] + b[:, :, None] * cand[:, None, :], axis=1)
-    return cand[np.arange(len(cand)), np.argmax(margin, axis=1)]
+    best = np.min(a[:, :, None] + b[:, :, None] * cand[:, None, :], axis=1).max(axis=1)
+    lower, upper = _interval(a - best[:, None], b)
+    return np.clip(r2x_opt, lower, np.maximum(lower, upper))
 
 
 def admissible_interval(c0: np.ndarray, c1: np.ndarray, mu: float) -> tuple[np.ndarray, np.ndarray]:
     """Interval of r2x where, for forces (r1x, r1z, r2x, r2z) = c0 + c1 r2x (N, 4),
-    fz >= 0 and mu fz -+ fx >= 0 hold at both contacts. Returns (lower, upper), (N,) each.
+    fz >= 0 and mu fz -+ fx >= 0 hold at both contacts. Returns (lower, upper), (N,) each."""
+    return _interval(*_cone_rows(c0, c1, mu))
 
-    Each inequality a + b r >= 0 bounds r from below (b > 0) or above (b < 0);
-    with b = 0 it holds everywhere or nowhere.
+
+def _interval(rows_a: np.ndarray, rows_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Interval of r where every row a + b r >= 0 holds, rows (N, m): (lower, upper), (N,) each.
+
+    Each inequality bounds r from below (b > 0) or above (b < 0); with b = 0 it holds everywhere
+    or nowhere (then lower = inf, upper = -inf).
     """
-    rows_a, rows_b = _cone_rows(c0, c1, mu)
-    n = c0.shape[0]
+    n = rows_a.shape[0]
     lower = np.full(n, -np.inf)
     upper = np.full(n, np.inf)
     for a, b in zip(rows_a.T, rows_b.T):

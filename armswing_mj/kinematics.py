@@ -350,6 +350,11 @@ def direction(v: np.ndarray) -> np.ndarray:
     return np.arctan2(-v[..., 1], v[..., 0])
 
 
+#: |cos| of the largest knee angle of :func:`two_link`: just short of a straight chain, where
+#: arccos has no derivative (out of reach the chain stays 1.4e-6 rad from straight)
+STRAIGHT = 1.0 - 1e-12
+
+
 def two_link(u: np.ndarray, a: float, b: float, elbow: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Planar two-link inverse kinematics: link lengths a, b; target u (N, 2) from the base.
 
@@ -359,7 +364,7 @@ def two_link(u: np.ndarray, a: float, b: float, elbow: float) -> tuple[np.ndarra
     clamped to the straight chain). Link i points along R_y(phi_i) (1, 0).
     """
     r = np.linalg.norm(u, axis=-1)
-    cos_delta = np.clip((a * a + r * r - b * b) / (2 * a * np.maximum(r, 1e-12)), -1.0, 1.0)
+    cos_delta = np.clip((a * a + r * r - b * b) / (2 * a * np.maximum(r, 1e-12)), -STRAIGHT, STRAIGHT)
     phi1 = direction(u) + elbow * np.arccos(cos_delta)
     first = a * np.stack([np.cos(phi1), -np.sin(phi1)], axis=-1)
     phi2 = direction(u - first)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import types
 
 import numpy as np
 
@@ -65,11 +66,12 @@ def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2
 def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathlib.Path:
     """Criterion and arm amplitude against shoulder stiffness (paper Fig. 12).
 
-    ``rows``: sweep rows (``stiffness``, ``criterion``, ``arm_amplitude``, ``status``,
-    ``step_time``); ``period(k)``: the arm's natural period, to mark the stiffnesses where
+    ``rows``: study rows, dicts (``stiffness``, ``criterion``, ``arm_amplitude``, ``status``,
+    ``step_time``, ``speed``, ``mode``); ``period(k)``: the arm's natural period, to mark the stiffnesses where
     the stride 2T of the first converged row equals j To(k) (eq. 23).
     """
     plt = _pyplot()
+    rows = [types.SimpleNamespace(**r) for r in rows]
     ok = [r for r in rows if r.status == "converged"]
     bad = [r for r in rows if r.status != "converged"]
     fig, ax_c = plt.subplots(figsize=(8, 4.5))

@@ -1,59 +1,122 @@
-"""Wall time of the V = 1.0 m/s active-arm solve, cold and warm, and of its gradients.
+"""Speed of the optimiser, as ratios against references measured in the same run.
 
-1. Cold: from the default initial guess (goal on 2 cores: under 30 s).
-2. Warm: from the optimum at 0.9 m/s, solved first in the same run (goal: under 10 s).
-3. Gradient: one forward-difference Jacobian of [C, g] (what the solver uses,
-   one evaluation per variable for criterion and constraints together) against
-   scipy's own 2-point differences of the criterion and the constraints taken
-   separately (two evaluations per variable), as a ratio, same point.
+1. One evaluation of the transcription (criterion and every constraint, 42 samples) against
+   the 42 ``mj_inverse`` calls a MuJoCo evaluation makes (goal: ratio <= 10), and against
+   the MuJoCo evaluation itself (:meth:`GaitProblem.evaluate`).
+2. One exact Jacobian against one evaluation (goal: ratio <= 3), both evaluations.
+3. Cold solve of the 1 m/s active gait from the default guess, one start (goal <= 5 s), and
+   the default multi-start; warm solve from the 0.9 m/s optimum (goal <= 1 s; C equal to the
+   cold one within 0.1%).
+4. The same cold solve with forward differences of the MuJoCo evaluation (the previous
+   solver) against the exact-derivative one (goal: speed-up >= 10x), with the C of each.
+5. SLSQP against IPOPT (exact Hessian), cold, one start.
 
-Run: ``python benchmarks/bench_optimize.py``.
+Run: ``python benchmarks/bench_optimize.py`` (about 2 minutes on 2 cores).
 """
 
 import time
 
+import mujoco
 import numpy as np
-import scipy.optimize
 
+from optim.derivatives import ExactDerivatives, Family, compiled
 from optim.export import gait_from_result
 from optim.guess import initial_guess
-from optim.pipeline import optimize, warm_start
+from optim.pipeline import ProblemSpec, Start, guess_starts, optimize, solve_start
 from optim.problem import GaitProblem
-from optim.solver import _Cache
+
+
+class ForwardDifferences:
+    """The previous solver's derivatives: one-sided differences of the MuJoCo evaluation."""
+
+    def __init__(self, problem: GaitProblem, step: float = 1e-6):
+        self.problem, self.step = problem, step
+        ev = problem.evaluate(initial_guess(problem.biped, problem.layout, problem.speed))
+        self.n_ineq, self.n_eq = ev.constraints.size, ev.equalities.size
+
+    def values(self, x):
+        ev = self.problem.evaluate(x)
+        return ev.criterion, ev.constraints, ev.equalities
+
+    def jacobian(self, x):
+        c0, g0, h0 = self.values(x)
+        f0 = np.concatenate([[c0], g0, h0])
+        jac = np.empty((f0.size, x.size))
+        for i in range(x.size):
+            h = self.step * max(1.0, abs(x[i]))
+            xi = x.copy()
+            xi[i] += h
+            c, g, e = self.values(xi)
+            jac[:, i] = (np.concatenate([[c], g, e]) - f0) / h
+        return jac[0], jac[1:1 + self.n_ineq], jac[1 + self.n_ineq:]
+
+
+def per_call(fn, repeat: int) -> float:
+    fn()
+    start = time.perf_counter()
+    for _ in range(repeat):
+        fn()
+    return (time.perf_counter() - start) / repeat
 
 
 def report(label, result):
-    print(f"{label:28s} {result.status.value:10s} C {result.criterion:8.2f}  iterations {result.iterations:4d}  "
-          f"evaluations {result.evaluations:6d}  max violation {result.max_violation:.1e}  {result.seconds:6.1f} s")
+    print(f"  {label:40s} {result.status.value:10s} C {result.criterion:8.2f}  iterations {result.iterations:4d}  "
+          f"evaluations {result.evaluations:5d}  {result.seconds:6.2f} s")
+    return result
 
 
 def main() -> None:
-    _, cold = optimize("active", 1.0)
-    report("active 1.0 cold (guess)", cold)
-    p09, r09 = optimize("active", 0.9)
-    report("active 0.9 cold (for warm)", r09)
     problem = GaitProblem("active", 1.0)
-    warm = optimize("active", 1.0, x0=warm_start(gait_from_result(p09, r09), problem))[1]
-    report("active 1.0 warm from 0.9", warm)
-
+    start = time.perf_counter()
+    compiled(Family.of(problem))
+    print(f"transcription of the active family built in {time.perf_counter() - start:.2f} s (once per process)")
+    exact = ExactDerivatives(problem)
     x = initial_guess(problem.biped, problem.layout, 1.0)
-    start = time.perf_counter()
-    for _ in range(5):
-        _Cache(problem, 1.0, 1e-6).jacobian(x)
-    ours = (time.perf_counter() - start) / 5
-    start = time.perf_counter()
-    for _ in range(5):
-        scipy.optimize.approx_fprime(x, lambda z: problem.evaluate(z).criterion, 1e-6)
-        scipy.optimize.approx_fprime(x, lambda z: problem.evaluate(z).constraints, 1e-6)
-    theirs = (time.perf_counter() - start) / 5
-    start = time.perf_counter()
-    for _ in range(20):
-        problem.evaluate(x)
-    one = (time.perf_counter() - start) / 20
-    print(f"one evaluation {one * 1e3:.2f} ms; shared forward-difference Jacobian {ours * 1e3:.0f} ms; "
-          f"separate scipy differences {theirs * 1e3:.0f} ms; ratio {theirs / ours:.2f}x")
+    motion = problem.builder.build(x)
+    m, d = problem.biped.model, problem.biped.data
+    n = len(motion.t)
+
+    def inverse_calls():
+        for i in range(n):
+            d.qpos[:], d.qvel[:], d.qacc[:] = motion.qpos[i], motion.qvel[i], motion.qacc[i]
+            mujoco.mj_inverse(m, d)
+
+    t_inv = per_call(inverse_calls, 200)
+    t_eval = per_call(lambda: exact.values(x), 200)
+    t_mj = per_call(lambda: problem.evaluate(x), 50)
+    t_jac = per_call(lambda: exact.jacobian(x), 30)
+    print(f"{n} mj_inverse calls {t_inv * 1e3:.3f} ms; transcription evaluation {t_eval * 1e3:.3f} ms "
+          f"(ratio {t_eval / t_inv:.2f}, goal <= 10); MuJoCo evaluation {t_mj * 1e3:.2f} ms "
+          f"(ratio {t_mj / t_inv:.1f})")
+    print(f"exact Jacobian {t_jac * 1e3:.2f} ms: {t_jac / t_eval:.1f}x the transcription evaluation, "
+          f"{t_jac / t_mj:.2f}x the MuJoCo evaluation (goal <= 3)")
+
+    spec = ProblemSpec("active", 1.0)
+    guess = guess_starts(problem, 1)[0]
+    print(f"solves, active arms, 1 m/s (one start: the first default start, {guess.label!r}):")
+    cold = report("cold, default guess, one start (SLSQP)", solve_start(spec, guess))
+    ipopt = report("cold, default guess, one start (IPOPT)", solve_start(spec, guess, method="ipopt"))
+    multi = report("cold, default multi-start (1 worker)", optimize("active", 1.0)[1])
+    p09, r09 = optimize("active", 0.9)
+    report("0.9 m/s, default multi-start", r09)
+    warm = report("warm from the 0.9 m/s optimum", optimize("active", 1.0, starts=0,
+                                                             warm=[gait_from_result(p09, r09)])[1])
+    print(f"  warm against the multi-start cold: C differs by {abs(warm.criterion / multi.criterion - 1):.2e} "
+          "(goal <= 1e-3)")
+    print(f"  cold one start {cold.seconds:.2f} s (goal <= 5 s); warm {warm.seconds:.2f} s (goal <= 1 s); "
+          f"IPOPT / SLSQP time {ipopt.seconds / cold.seconds:.2f}, C {ipopt.criterion:.2f} vs {cold.criterion:.2f}")
+    fd = report("cold, one start, forward differences", _fd_solve(spec, guess))
+    print(f"  exact derivatives against forward differences: speed-up {fd.seconds / cold.seconds:.1f}x "
+          f"(goal >= 10x); C {cold.criterion:.2f} vs {fd.criterion:.2f}")
+
+
+def _fd_solve(spec: ProblemSpec, start: Start):
+    """The same start solved with forward-difference derivatives (the previous solver's)."""
+    from optim.solver import solve
+
+    problem = spec.build()
+    return solve(problem, start.x0, derivatives=ForwardDifferences(problem), label=start.label)
 
 
 if __name__ == "__main__":
-    np.set_printoptions(precision=3)
     main()

@@ -1,9 +1,33 @@
-"""One call from (mode, speed) to a solved gait: guess or warm start, solve, report."""
+"""From (mode, speed) to the best gait the optimiser can certify: starts, continuation, nesting.
+
+A solve is a *multi-start*: each start is a local solve (:func:`optim.solver.solve`)
+and the result is the feasible one of least criterion, with every start's
+record (status, C, violation, iterations, seconds) kept in the result's
+``starts`` and hence in the gait file's ``meta.solver``. The starts are:
+
+1. the default guess (:mod:`optim.guess`), for arm modes with the arms seeded
+   on the opposite-phase and the in-phase branch (:func:`arm_seed`) and still;
+2. seeded perturbations of the default guess (the same call gives the same
+   starts), up to ``starts`` starts in all;
+3. every warm start given (neighbouring optima of a chain), solved with the full
+   limits at once;
+4. for a free shoulder stiffness, the best optimum of the fixed-stiffness
+   problem it contains (k fixed at ``stiffness``): the free problem is solved
+   from it, so its result is never above that optimum (nesting).
+
+Each start is solved with the full limits at once; a guess start that does not
+converge so is solved again by continuation: the margins the paper does not
+have (swing clearance, ZMP margin, least normal force; :class:`GaitLimits`)
+scaled by each fraction of ``stages`` in turn. A point is declared not
+converged only when every start fails.
+"""
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
-from collections.abc import Callable
+import multiprocessing
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -11,7 +35,18 @@ from armswing_mj.gaitfile import Gait
 from armswing_mj.params import DEFAULT_LIMITS, GaitLimits
 from optim.guess import initial_guess
 from optim.problem import GaitProblem
-from optim.solver import SolveResult, TraceRow, solve
+from optim.solver import Method, SolveResult, TraceRow, solve
+
+#: Starts from the default guess and its perturbations (the guess itself is the first).
+DEFAULT_STARTS = 3
+#: Standard deviations of the perturbed guesses, by variable group (rad, rad/s, relative, 1).
+PERTURBATION = {"q": 0.05, "v": 0.5, "step_length": 0.05, "ds_ratio": 0.03, "arm_angle": 0.2}
+#: Arm amplitude of the branch seeds, rad.
+ARM_SEED_AMPLITUDE = 0.5
+#: Limits that the continuation from a guess relaxes (scaled by each stage's fraction).
+CONTINUED_LIMITS = ("clearance", "zmp_margin", "normal_force_min")
+#: Fractions of CONTINUED_LIMITS of the continuation stages; the last must be 1.
+STAGES = (0.0, 0.5, 1.0)
 
 
 def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
@@ -19,6 +54,7 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
 
     The joint rates are scaled by the ratio of the speeds (a gait at speed V
     sweeps the same angles in a time proportional to 1/V); the rest is kept.
+    A fixed-stiffness gait starts a free-stiffness problem at its k.
     """
     names = list(gait.meta.get("variable_names") or [])
     wanted = list(problem.layout.names)
@@ -26,18 +62,15 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
         raise ValueError(f"warm start needs a {problem.layout.mode} gait with variables {problem.layout.size}; "
                          f"got a {gait.mode} gait with {len(names)}")
     values = dict(zip(names, gait.meta["variables"]))
-    values.setdefault("stiffness", gait.stiffness)  # a fixed-k gait starts a free-k solve at its k
+    values.setdefault("stiffness", gait.stiffness)
     x = np.array([values[n] for n in wanted], float)
     ratio = problem.speed / float(gait.meta["speed"])
     for group in ("v_ds", "v_end"):
         x[problem.layout.slice(group)] *= ratio
     if problem.layout.mode == "passive":
         x[problem.layout.slice("arm_0")][2:] *= ratio
-    return x
-
-
-#: Limits that the continuation from the default guess relaxes (scaled by 0, then 0.5, then 1).
-CONTINUED_LIMITS = ("clearance", "zmp_margin", "normal_force_min")
+    lo, hi = problem.layout.bounds()
+    return np.clip(x, lo, hi)
 
 
 def scaled_limits(limits: GaitLimits, fraction: float) -> GaitLimits:
@@ -45,39 +78,192 @@ def scaled_limits(limits: GaitLimits, fraction: float) -> GaitLimits:
     return dataclasses.replace(limits, **{name: fraction * getattr(limits, name) for name in CONTINUED_LIMITS})
 
 
+@dataclasses.dataclass(frozen=True)
+class Start:
+    """One start of a multi-start: a label, the variables, and whether a failed solve is tried
+    again by continuation of the margins."""
+
+    label: str
+    x0: np.ndarray
+    continuation: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class ProblemSpec:
+    """What builds a :class:`GaitProblem` (picklable, for worker processes)."""
+
+    mode: str
+    speed: float
+    stiffness: float = 0.0
+    free_stiffness: bool = False
+    limits: GaitLimits = DEFAULT_LIMITS
+
+    def build(self, limits: GaitLimits | None = None) -> GaitProblem:
+        return GaitProblem(self.mode, self.speed, stiffness=self.stiffness, free_stiffness=self.free_stiffness,
+                           limits=self.limits if limits is None else limits)
+
+
+def arm_seed(problem: GaitProblem, x: np.ndarray, branch: str, amplitude: float = ARM_SEED_AMPLITUDE) -> np.ndarray:
+    """``x`` with the arms swinging on a branch: ``opposite`` (s2 = -s1 = a cos(pi t / T), period 2T)
+    or ``in phase`` (s1 = s2 = a cos(2 pi t / T), period T); both repeat after the leg swap (eq. 10).
+
+    In the plane both arms get the same forcing, so a start with still or equal arms stays on the
+    in-phase branch: the opposite branch must be seeded. Active arms take the angles at Tds and T
+    and the rates at Tds and T; passive arms their state at 0.
+    """
+    lay = problem.layout
+    x = x.copy()
+    d, ratio = x[lay.slice("step_length")][0], x[lay.slice("ds_ratio")][0]
+    step_time = d / problem.speed
+    omega = np.pi / step_time if branch == "opposite" else 2 * np.pi / step_time
+    sign = np.array([-1.0, 1.0]) if branch == "opposite" else np.ones(2)
+    if branch not in ("opposite", "in phase"):
+        raise ValueError(f"arm branch must be 'opposite' or 'in phase'; got {branch!r}")
+
+    def state(t):
+        return sign * amplitude * np.cos(omega * t), -sign * amplitude * omega * np.sin(omega * t)
+
+    if lay.mode == "active":
+        for group_q, group_v, t in (("q_ds", "v_ds", ratio * step_time), ("q_end", "v_end", step_time)):
+            angle, rate = state(t)
+            names_q = [n.split(".")[1] for n in lay.names[lay.slice(group_q)]]
+            names_v = [n.split(".")[1] for n in lay.names[lay.slice(group_v)]]
+            for arm in range(2):
+                x[lay.slice(group_q).start + names_q.index(f"shoulder_{arm + 1}")] = angle[arm]
+                x[lay.slice(group_v).start + names_v.index(f"shoulder_{arm + 1}")] = rate[arm]
+    elif lay.mode == "passive":
+        angle, rate = state(0.0)
+        x[lay.slice("arm_0")] = np.concatenate([angle, rate])
+    lo, hi = lay.bounds()
+    return np.clip(x, lo, hi)
+
+
+def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, stiffness: float = 0.0) -> list[Start]:
+    """The first ``count`` starts of: for arm modes, the default guess with the arms seeded in
+    opposite phase, then in phase (:func:`arm_seed`), then still; for bound arms the guess; then
+    seeded perturbations of the guess (PERTURBATION, normal), each redrawn until every loop of the
+    step closes (a perturbed leg out of reach gives no motion)."""
+    lay = problem.layout
+    x0 = initial_guess(problem.biped, lay, problem.speed)
+    if lay.free_stiffness:
+        x0[lay.slice("stiffness")] = stiffness
+    lo, hi = lay.bounds()
+    sigma = np.zeros(lay.size)
+    for group, scale in (("q_ds", "q"), ("q_end", "q"), ("v_ds", "v"), ("v_end", "v"), ("ds_ratio", "ds_ratio")):
+        sigma[lay.slice(group)] = PERTURBATION[scale]
+    sigma[lay.slice("step_length")] = PERTURBATION["step_length"] * x0[lay.slice("step_length")]
+    if lay.mode == "passive":
+        sigma[lay.slice("arm_0")][:2] = PERTURBATION["arm_angle"]
+    starts = []
+    if lay.mode != "bound":
+        starts += [Start(f"guess, arms {b}", arm_seed(problem, x0, b), True) for b in ("opposite", "in phase")]
+    starts.append(Start("guess" + (", arms still" if lay.mode != "bound" else ""), x0, True))
+    reach = min(0.0, float(problem.builder.build(x0).reach.min()))  # no worse than the guess's own loops
+    i = 0
+    while len(starts) < count:
+        i += 1
+        for attempt in range(_DRAWS):
+            x = np.clip(x0 + sigma * np.random.default_rng([seed, i, attempt]).standard_normal(lay.size), lo, hi)
+            if problem.builder.build(x).reach.min() >= reach:
+                break
+        else:
+            raise RuntimeError(f"no perturbed guess with closed loops in {_DRAWS} draws (start {i}, seed {seed})")
+        starts.append(Start(f"guess+noise {i}", x, True))
+    return starts[:count]
+
+
+#: Draws of a perturbed guess before giving up on closing its loops.
+_DRAWS = 50
+
+
+def solve_start(spec: ProblemSpec, start: Start, *, stages: Sequence[float] = STAGES,
+                progress: Callable[[TraceRow], None] | None = None, **solver_options) -> SolveResult:
+    """One start: solved at once with the full limits; a start marked ``continuation`` that does not
+    converge so is solved again by continuation over ``stages`` (the margins scaled by each
+    fraction in turn). The result is the full problem's, with the iterations, evaluations,
+    seconds and trace of every solve."""
+    if not stages or stages[-1] != 1.0:
+        raise ValueError(f"continuation stages must end with 1.0 (the full margins); got {tuple(stages)}")
+    runs = [solve(spec.build(), start.x0, label=start.label, progress=progress, **solver_options)]
+    if start.continuation and not runs[0].converged:
+        x0 = start.x0
+        for fraction in stages:
+            limits = scaled_limits(spec.limits, fraction)
+            runs.append(solve(spec.build(limits), x0, label=f"{start.label}, margins x{fraction:g}", progress=progress,
+                              **solver_options))
+            x0 = runs[-1].x
+    final = runs[-1] if runs[-1].converged or not runs[0].converged else runs[0]
+    return dataclasses.replace(
+        final, label=start.label, iterations=sum(r.iterations for r in runs),
+        evaluations=sum(r.evaluations for r in runs), seconds=sum(r.seconds for r in runs),
+        trace=sum((r.trace for r in runs), ()))
+
+
+def best_of(results: Sequence[SolveResult]) -> SolveResult:
+    """The converged result of least criterion (the first of equals), else the least violating;
+    with the records of all of them."""
+    converged = [r for r in results if r.converged]
+    if converged:
+        best = min(converged, key=lambda r: r.criterion)
+    else:
+        best = min(results, key=lambda r: r.max_violation)
+    return dataclasses.replace(best, starts=tuple(r.record() for r in results),
+                               seconds=sum(r.seconds for r in results),
+                               iterations=sum(r.iterations for r in results),
+                               evaluations=sum(r.evaluations for r in results))
+
+
+def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, solver_options) -> list[SolveResult]:
+    if workers <= 1 or len(starts) <= 1:
+        return [solve_start(spec, s, progress=progress, **solver_options) for s in starts]
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(starts)), mp_context=context) as pool:
+        futures = [pool.submit(solve_start, spec, s, **solver_options) for s in starts]
+        results = []
+        for f in futures:
+            results.append(f.result())
+            r = results[-1]
+            if progress is not None:
+                progress(TraceRow(f"{r.label} ({r.status.value})", r.iterations, r.criterion, r.max_violation, r.seconds))
+        return results
+
+
 def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness: bool = False,
-             x0: np.ndarray | None = None,
-             limits: GaitLimits = DEFAULT_LIMITS, stages: tuple[float, ...] = (0.0, 0.5, 1.0),
+             limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
+             x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = Method.SLSQP,
              progress: Callable[[TraceRow], None] | None = None,
              **solver_options) -> tuple[GaitProblem, SolveResult]:
-    """Solve the optimal gait of ``mode`` at ``speed`` (m/s) from ``x0`` or the default guess.
+    """The best gait of ``mode`` at ``speed`` (m/s) over the starts of the module docstring.
 
-    From the default guess the solve is a continuation: the margins the paper
-    does not have (swing clearance, ZMP margin, least normal force; see
-    :class:`GaitLimits`) are scaled by each fraction of ``stages`` in turn, each
-    stage starting where the previous one stopped. From the raw guess (its
-    swing foot dips below the floor) SLSQP's linearised constraints are often
-    incompatible with the full margins. A given ``x0`` (a warm start) is solved
-    with the full limits at once. The result is the last stage's, with the
-    iterations, evaluations, seconds and trace of all stages. With
-    ``free_stiffness`` the shoulder stiffness is a variable, started at ``stiffness``.
+    Args:
+      stiffness: shoulder spring, N m/rad (the start value of a free one).
+      free_stiffness: the stiffness is a variable (nested: the fixed-k optimum is a start).
+      starts: default guess plus perturbations (0: none; then ``warm`` or ``x0`` must be given).
+      warm: neighbouring optima, each a start. x0: one more start (solved at once).
+      seed: of the perturbations. workers: processes for the starts (1: in this process,
+        with a progress line per iteration). method, solver_options: for :func:`solve`.
+
+    Returns (problem, result); result.starts holds every start's record.
     """
-    problem = GaitProblem(mode, speed, stiffness=stiffness, free_stiffness=free_stiffness, limits=limits)
-    earlier: list[SolveResult] = []
-    if x0 is None:
-        x0 = initial_guess(problem.biped, problem.layout, problem.speed)
-        if free_stiffness:
-            x0[problem.layout.slice("stiffness")] = stiffness
-        for fraction in stages[:-1]:
-            stage = GaitProblem(mode, speed, stiffness=stiffness, free_stiffness=free_stiffness,
-                                limits=scaled_limits(limits, fraction))
-            earlier.append(solve(stage, x0, progress=progress, **solver_options))
-            x0 = earlier[-1].x
-    result = solve(problem, x0, progress=progress, **solver_options)
-    if earlier:
-        result = dataclasses.replace(
-            result, iterations=result.iterations + sum(r.iterations for r in earlier),
-            evaluations=result.evaluations + sum(r.evaluations for r in earlier),
-            seconds=result.seconds + sum(r.seconds for r in earlier),
-            trace=sum((r.trace for r in earlier), ()) + result.trace)
-    return problem, result
+    if not (isinstance(starts, int) and starts >= 0):
+        raise ValueError(f"starts must be an integer >= 0; got {starts!r}")
+    spec = ProblemSpec(mode, float(speed), float(stiffness), bool(free_stiffness), limits)
+    problem = spec.build()
+    options = dict(solver_options, method=method)
+    todo = guess_starts(problem, starts, seed=seed, stiffness=stiffness) if starts else []
+    todo += [Start(f"warm {g.meta['speed']:g} m/s, k {g.stiffness:g}", warm_start(g, problem), False) for g in warm]
+    if x0 is not None:
+        todo.append(Start("given", problem.layout.check(x0), False))
+    results = []
+    if free_stiffness:
+        fixed_problem, fixed = optimize(mode, speed, stiffness=stiffness, limits=limits, starts=starts, warm=[
+            g for g in warm if not g.meta.get("free_stiffness")], seed=seed, workers=workers, method=method,
+            progress=progress, **solver_options)
+        if fixed.converged:
+            values = dict(zip(fixed_problem.layout.names, fixed.x))
+            x_nest = np.array([values.get(n, stiffness) for n in problem.layout.names])
+            todo.append(Start(f"fixed-k optimum (k = {stiffness:g})", x_nest, False))
+    if not todo:
+        raise ValueError("no start: give starts >= 1, a warm start or x0")
+    results += _run(spec, todo, workers, progress, options)
+    return problem, best_of(results)

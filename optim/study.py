@@ -22,6 +22,7 @@ import concurrent.futures
 import csv
 import dataclasses
 import io
+import itertools
 import json
 import math
 import os
@@ -35,7 +36,7 @@ import numpy as np
 from armswing_mj.atomic import atomic_path
 from armswing_mj.gaitfile import Gait, load_gait, speed_tag, write_gait
 from armswing_mj.model import check_mode
-from optim.sweeps import parse_range, result_row
+from optim.rows import parse_range, result_row
 
 DEFAULT_CONFIG = {
     "speeds": "0.7:2.2:0.1",
@@ -58,21 +59,19 @@ QUICK_CONFIG = {
 
 COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "status", "criterion", "step_length",
            "step_time", "ds_ratio", "arm_amplitude", "arm_phase", "max_violation", "worst_constraint", "iterations",
-           "evaluations", "seconds", "start", "replay", "replay_failed", "gait_file")
+           "evaluations", "seconds", "start", "starts", "starts_converged", "criterion_spread", "replay",
+           "replay_failed", "gait_file")
 
 
 @dataclasses.dataclass(frozen=True)
 class Chain:
-    """An ordered list of (speed m/s, stiffness N m/rad) points of one mode, solved with warm starts.
-
-    ``warm_from[i]`` is the index of the point whose gait starts point i (-1: the default guess).
-    """
+    """(speed m/s, stiffness N m/rad) points of one mode in solve order, each solved from its
+    converged neighbours (:func:`neighbours`)."""
 
     name: str
     mode: str
     free_stiffness: bool
     points: tuple[tuple[float, float], ...]
-    warm_from: tuple[int, ...]
 
 
 def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -> dict:
@@ -111,17 +110,13 @@ def plan(config: dict) -> list[Chain]:
             raise ValueError(f"chain {name}: stiffness must be >= 0 N m/rad, got {ks}")
         if len(ks) > 1 and len(speeds) > 1:
             raise ValueError(f"chain {name}: scan either speeds or stiffness values, not both")
-        if len(ks) > 1:  # stiffness scan: in increasing k, each from the previous
+        if len(ks) > 1:  # stiffness scan: in increasing k
             points = [(speeds[0], k) for k in ks]
-            warm = [-1] + list(range(len(points) - 1))
         else:  # speed chain: anchor nearest 1 m/s, up from it, then down from it
             anchor = int(np.argmin(np.abs(np.array(speeds) - 1.0)))
             order = list(range(anchor, len(speeds))) + list(range(anchor - 1, -1, -1))
             points = [(speeds[i], ks[0]) for i in order]
-            up = len(speeds) - anchor
-            warm = [-1] + list(range(up - 1)) + [0] + list(range(up, len(points) - 1))
-            warm = warm[:len(points)]
-        chains.append(Chain(name, mode, free, tuple(points), tuple(warm)))
+        chains.append(Chain(name, mode, free, tuple(points)))
     return chains
 
 
@@ -129,52 +124,105 @@ def _row_path(out: pathlib.Path, chain: Chain, index: int) -> pathlib.Path:
     return out / "rows" / chain.name / f"{index:03d}.json"
 
 
+def _draft_path(out: pathlib.Path, chain: Chain, index: int) -> pathlib.Path:
+    return out / "drafts" / chain.name / f"{index:03d}.json"
+
+
+def neighbours(chain: Chain) -> list[list[int]]:
+    """For each point, the points next to it along the chain's scanned value (speed or stiffness)."""
+    scanned = [k if len({p[1] for p in chain.points}) > 1 else v for v, k in chain.points]
+    order = sorted(range(len(scanned)), key=lambda i: scanned[i])
+    out: list[list[int]] = [[] for _ in scanned]
+    for a, b in itertools.pairwise(order):
+        out[a].append(b)
+        out[b].append(a)
+    return [sorted(n) for n in out]
+
+
+def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
+    """Warm starts first; the default guess and its perturbations only if none of them converges."""
+    from optim.pipeline import best_of, optimize
+
+    options = {"stiffness": k, "free_stiffness": chain.free_stiffness}
+    if warm:
+        problem, result = optimize(chain.mode, speed, starts=0, warm=warm, **options)
+        if result.converged:
+            return problem, result
+        problem, cold = optimize(chain.mode, speed, **options)
+        return problem, best_of([result, cold])
+    return optimize(chain.mode, speed, **options)
+
+
 def run_chain(chain: Chain, out_dir: str, replay_steps: int) -> list[dict]:
-    """Solve a chain's missing points (in a worker), writing each row as it completes."""
+    """Solve a chain's missing points (in a worker), writing each row as it completes.
+
+    Continuation from both sides: the first pass solves the points in the chain's order, each
+    from its converged neighbours, and keeps the result as a draft (``DIR/drafts/``); the second
+    pass, in reverse, solves each point again from every converged neighbour it was not yet
+    started from, keeps the lower criterion, replays the gait and writes the point's final row.
+    A final row is never rewritten; a resumed run continues from the drafts and final rows.
+    """
     from armswing_mj import replay
     from optim.export import gait_from_result
-    from optim.pipeline import optimize, warm_start
-    from optim.problem import GaitProblem
-    from optim.solver import solve
+    from optim.pipeline import optimize
 
     out = pathlib.Path(out_dir)
     gaits: dict[int, Gait] = {}
-    rows = []
-    for i, (speed, k) in enumerate(chain.points):
-        path = _row_path(out, chain, i)
-        if path.is_file():  # finished in an earlier run
-            row = json.loads(path.read_text())
-            if row["gait_file"]:
-                gaits[i] = load_gait(out / row["gait_file"])
-            rows.append(row)
-            continue
-        problem = GaitProblem(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness)
-        source = chain.warm_from[i]
-        while source >= 0 and source not in gaits:  # the warm start failed to converge: go further back
-            source = chain.warm_from[source]
-        start = "warm" if source >= 0 else "guess"
-        if source >= 0:
-            result = solve(problem, warm_start(gaits[source], problem))
-            if not result.converged:
-                start = "guess"
-        if start == "guess":
-            result = optimize(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness)[1]
-        gait_file, verdict, failed = "", "skipped", ""
+    rows: dict[int, dict] = {}
+    drafts: dict[int, dict] = {}
+    for i in range(len(chain.points)):
+        for store, path in ((rows, _row_path(out, chain, i)), (drafts, _draft_path(out, chain, i))):
+            if i not in rows and path.is_file():  # from an earlier run
+                store[i] = json.loads(path.read_text())
+                if store[i]["gait_file"]:
+                    gaits[i] = load_gait(out / store[i]["gait_file"])
+    near = neighbours(chain)
+
+    def row_of(i: int, problem, result, warm_from: list[int]) -> dict:
+        speed, k = chain.points[i]
+        gait_file = ""
         if result.converged:
             gait = gait_from_result(problem, result)
-            name = f"{chain.name}_{speed_tag(speed)}_k{result.evaluation.motion.stiffness:.4g}.npz"
+            name = f"{chain.name}_{speed_tag(speed)}_k{k:.4g}.npz"
             gait_file = str(write_gait(out / "gaits" / name, gait).relative_to(out))  # relative: the folder may move
             gaits[i] = gait
-            report = replay.validate(gait, replay.simulate(gait, replay_steps), replay_steps)
-            verdict = "pass" if report["passed"] else "fail"
-            failed = " ".join(k for k, c in report["checks"].items() if not c["pass"])
-        row = dataclasses.asdict(result_row(problem, result, start, gait_file))
-        row.update(chain=chain.name, index=i, free_stiffness=chain.free_stiffness, replay=verdict,
-                   replay_failed=failed)
+        row = result_row(problem, result, gait_file)
+        row.update(chain=chain.name, index=i, free_stiffness=chain.free_stiffness, warm_from=sorted(warm_from))
+        return row
+
+    def write(path: pathlib.Path, row: dict) -> None:
         with atomic_path(path) as tmp, open(tmp, "w") as f:
             json.dump(row, f, default=float)
-        rows.append(row)
-    return rows
+
+    for i, (speed, k) in enumerate(chain.points):
+        if i not in rows and i not in drafts:
+            sources = [j for j in near[i] if j in gaits]
+            problem, result = _solve_point(chain, speed, k, [gaits[j] for j in sources])
+            drafts[i] = row_of(i, problem, result, sources)
+            write(_draft_path(out, chain, i), drafts[i])
+    for i in reversed(range(len(chain.points))):
+        if i in rows:
+            continue
+        speed, k = chain.points[i]
+        row = drafts[i]
+        fresh = [j for j in near[i] if j in gaits and j not in row["warm_from"]]
+        if fresh:
+            problem, result = optimize(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness, starts=0,
+                                       warm=[gaits[j] for j in fresh])
+            tried = row["warm_from"] + fresh
+            if result.converged and (row["status"] != "converged" or result.criterion < row["criterion"]):
+                row = row_of(i, problem, result, tried)
+            else:
+                row = dict(row, warm_from=sorted(tried))
+        verdict, failed = "skipped", ""
+        if i in gaits and row["gait_file"]:
+            report = replay.validate(gaits[i], replay.simulate(gaits[i], replay_steps), replay_steps)
+            verdict = "pass" if report["passed"] else "fail"
+            failed = " ".join(name for name, c in report["checks"].items() if not c["pass"])
+        rows[i] = dict(row, replay=verdict, replay_failed=failed)
+        write(_row_path(out, chain, i), rows[i])
+        _draft_path(out, chain, i).unlink(missing_ok=True)
+    return [rows[i] for i in sorted(rows)]
 
 
 def collect(out_dir: str | os.PathLike) -> list[dict]:

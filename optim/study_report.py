@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import os
 import pathlib
-import types
 
 import numpy as np
 
@@ -99,6 +98,13 @@ def figure_profiles(path, gait_file: str) -> pathlib.Path:
     return out
 
 
+def amplitude_peaks(rows: list[dict]) -> list[dict]:
+    """The converged rows of a stiffness scan (in increasing k) whose arm amplitude is a local maximum."""
+    ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
+    return [ok[i] for i in range(1, len(ok) - 1)
+            if ok[i]["arm_amplitude"] > ok[i - 1]["arm_amplitude"] and ok[i]["arm_amplitude"] >= ok[i + 1]["arm_amplitude"]]
+
+
 def findings(chains) -> list[tuple[str, str, str]]:
     """(paper's finding, our figures, verdict) rows."""
     out = []
@@ -135,8 +141,7 @@ def findings(chains) -> list[tuple[str, str, str]]:
     scans = {n: _converged(rs) for n, rs in chains.items() if len({r["stiffness"] for r in rs}) > 1
              and len({r["speed"] for r in rs}) == 1}
     for name, ok in scans.items():
-        peaks = [ok[i] for i in range(1, len(ok) - 1)
-                 if ok[i]["arm_amplitude"] > ok[i - 1]["arm_amplitude"] and ok[i]["arm_amplitude"] >= ok[i + 1]["arm_amplitude"]]
+        peaks = amplitude_peaks(ok)
         text = []
         parity_ok = True
         for r in peaks:
@@ -172,9 +177,8 @@ def write_report(out_dir: str | os.PathLike, rows: list[dict], *, wall_seconds: 
         figures.append(("Optimal stiffness versus V (Fig. 14)", k_fig))
     for name, rs in chains.items():
         if len({r["stiffness"] for r in rs}) > 1 and len({r["speed"] for r in rs}) == 1:
-            objs = [types.SimpleNamespace(**r) for r in rs]
             figures.append((f"C and arm amplitude versus k, {name} (Fig. 12)",
-                            plot_stiffness_scan(out / f"fig_{name}.png", objs, period=GEOMETRY.arm_period)))
+                            plot_stiffness_scan(out / f"fig_{name}.png", rs, period=GEOMETRY.arm_period)))
     active = [r for r in chains.get("active", []) if r["status"] == "converged" and abs(r["speed"] - 1.0) < 1e-9]
     if active:
         figures.append(("Torques and angles at 1 m/s, active arms (Fig. 16/17)",

@@ -1,6 +1,9 @@
 """The optimiser end to end: a fresh solve, warm starts, honest failure, the CLI."""
 
+import os
 import pathlib
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -34,13 +37,13 @@ def test_default_guess_satisfies_the_built_in_equalities():
 
 
 def test_fresh_solve_from_the_default_guess_converges(tmp_path):
-    """Cold solve from the default guess (about 20 s) through the CLI: converged, saved, and close to the
-    committed optimum (SLSQP finds local optima: the same basin within 10%)."""
+    """The README's command for the committed gait, run again (default multi-start, about 15 s):
+    converged, saved, and the committed optimum again (the starts are seeded)."""
     out = tmp_path / "active.npz"
     assert main(["optimize", "--mode", "active", "--speed", "1.0", "--out", str(out), "--quiet"]) == 0
     fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
     assert fresh.meta["solver"]["status"] == "converged"
-    assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=0.10)
+    assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=1e-9)
 
 
 @pytest.mark.parametrize("name", ["bound_1.0", "active_1.0"])
@@ -66,9 +69,9 @@ def test_warm_start_from_a_neighbouring_speed():
 
 
 def test_unconverged_result_is_never_saved_as_optimal():
-    problem, result = optimize("bound", 1.0, max_iterations=3)
+    problem, result = optimize("bound", 1.0, max_iterations=3, starts=1)
     assert result.status is not Status.CONVERGED
-    assert result.iterations <= 3 * 3  # three continuation stages of at most 3 iterations
+    assert result.iterations <= 4 * 3  # the direct solve, then three continuation stages, 3 iterations each
     with pytest.raises(ValueError, match="only a converged optimum is saved"):
         gait_from_result(problem, result)
 
@@ -96,3 +99,36 @@ def test_cli_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert exc_info.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) >= 1 and message in err[-1]
+
+
+@pytest.mark.parametrize("speed", [0.9, 1.0, 1.1])
+def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
+    """Nesting: the free-k problem contains the k = 0 problem, and is started from its optimum."""
+    _, fixed = optimize("active", speed, starts=1)
+    _, free = optimize("active", speed, starts=1, free_stiffness=True)
+    assert fixed.converged and free.converged
+    assert free.criterion <= fixed.criterion * (1 + 1e-9)
+    assert any(s["label"].startswith("fixed-k optimum") for s in free.starts)
+
+
+def test_the_same_command_gives_the_same_optimum_with_1_and_2_blas_threads(tmp_path):
+    variables = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
+        out = tmp_path / f"bound_{threads}.npz"
+        subprocess.run([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "bound", "--speed", "1.0",
+                        "--starts", "2", "--workers", "1", "--quiet", "--out", str(out)], env=env, check=True,
+                       capture_output=True)
+        variables.append(np.array(load_gait(out).meta["variables"]))
+    assert np.abs(variables[0] - variables[1]).max() <= 1e-9
+
+
+def test_multistart_record_is_in_the_gait_file(tmp_path):
+    out = tmp_path / "bound.npz"
+    assert main(["optimize", "--mode", "bound", "--speed", "1.0", "--starts", "2", "--workers", "1", "--quiet",
+                 "--out", str(out)]) == 0
+    solver = load_gait(out).meta["solver"]
+    assert solver["derivatives"].startswith("exact")
+    assert [s["label"] for s in solver["starts"]] == ["guess", "guess+noise 1"]
+    assert solver["spread"]["starts"] == 2 and solver["spread"]["best"] == min(
+        s["criterion"] for s in solver["starts"] if s["status"] == "converged")

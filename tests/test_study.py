@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from optim.study import QUICK_CONFIG, collect, load_config, plan, run_study
+from optim.study import QUICK_CONFIG, collect, load_config, neighbours, plan, run_study
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -21,8 +21,8 @@ def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
                                                          "stiffness": "0:20:10"}]})
     a, k = chains
     assert [v for v, _ in a.points] == [1.0, 1.1, 1.2, 0.9, 0.8, 0.7]
-    assert a.warm_from == (-1, 0, 1, 0, 3, 4)  # up from 1.0, then down from 1.0 again
-    assert k.points == ((1.0, 0.0), (1.0, 10.0), (1.0, 20.0)) and k.warm_from == (-1, 0, 1)
+    assert neighbours(a) == [[1, 3], [0, 2], [1], [0, 4], [3, 5], [4]]  # along the speed axis
+    assert k.points == ((1.0, 0.0), (1.0, 10.0), (1.0, 20.0)) and neighbours(k) == [[1], [0, 2], [1]]
 
 
 @pytest.mark.parametrize("config, message", [

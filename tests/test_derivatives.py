@@ -1,0 +1,173 @@
+"""Exact derivatives: the CasADi transcription is the MuJoCo evaluation, and its Jacobian is the
+derivative of it (central differences of the same functions, per constraint group)."""
+
+import pathlib
+import zlib
+
+import mujoco
+import numpy as np
+import pytest
+
+from armswing_mj.biped import Biped
+from armswing_mj.dynamics import split_double_support
+from armswing_mj.gaitfile import load_gait
+from optim.derivatives import ExactDerivatives
+from optim.problem import GaitProblem
+from optim.solver import solve
+from optim.transcription import SymbolicBiped
+
+GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
+
+#: margin of the feasible test points inside every inequality (scaled units)
+INTERIOR = 1e-3
+#: (label, mode, committed gait to start from, fixed stiffness, free stiffness)
+CASES = [
+    ("bound", "bound", "bound_1.0", 0.0, False),
+    ("active", "active", "active_1.0", 0.0, False),
+    ("active free k", "active", "active_1.0", 0.0, True),
+    ("passive", "passive", "passive_1.0", 0.0, False),
+    ("passive free k", "passive", "passive_1.0", 0.0, True),
+]
+
+
+def _problem(mode, k, free):
+    return GaitProblem(mode, 1.0, stiffness=k, free_stiffness=free)
+
+
+def _anchor(problem, gait_name, rng):
+    names = load_gait(GAITS / f"{gait_name}.npz").meta
+    values = dict(zip(names["variable_names"], names["variables"]))
+    values["stiffness"] = 2.0 + 3.0 * rng.random()
+    return np.array([values[n] for n in problem.layout.names])
+
+
+def _perturb(problem, x, rng, scale):
+    lo, hi = problem.layout.bounds()
+    return np.clip(x + scale * rng.normal(size=x.size) * np.maximum(0.05, 0.1 * np.abs(x)), lo, hi)
+
+
+def _points(problem, gait_name, seed):
+    """10 feasible points and 10 infeasible ones (large perturbations of an optimum whose loops
+    close: out of reach the step is not defined, its velocities come from singular loop equations).
+
+    A feasible point is a perturbation of the optimum projected (least distance) on the set where
+    every inequality holds with a margin INTERIOR: on the feasible set's boundary the Appendix A
+    choice of r2x switches between its branches (r2x_opt meets a cone), a kink of the torques
+    where no derivative exists; inside the margin the friction clamp is inactive."""
+    rng = np.random.default_rng(seed)
+    x_star = _anchor(problem, gait_name, rng)
+    exact = ExactDerivatives(problem)
+    feasible, infeasible = [], []
+    while len(infeasible) < 10:
+        x = _perturb(problem, x_star, rng, 0.5)
+        ev = problem.evaluate(x)
+        if ev.violation() > 1e-3 and ev.motion.reach.min() >= 0:
+            infeasible.append(x)
+    attempts = 0
+    while len(feasible) < 10 and attempts < 40:
+        attempts += 1
+        target = _perturb(problem, x_star, rng, 0.1)
+
+        class Distance:
+            n_ineq, n_eq = exact.n_ineq, exact.n_eq
+
+            def values(self, x):
+                _, g, h = exact.values(x)
+                return 1.0 + float(np.sum((x - target) ** 2)), g - INTERIOR, h
+
+            def jacobian(self, x):
+                _, dg, dh = exact.jacobian(x)
+                return 2 * (x - target), dg, dh
+
+        result = solve(problem, target, derivatives=Distance(), max_iterations=200)
+        if result.converged:
+            feasible.append(result.x)
+    assert len(feasible) == 10, f"only {len(feasible)} feasible projections in {attempts} attempts"
+    return feasible, infeasible
+
+
+def _central(exact, x, h=1e-6):
+    n = x.size
+    cols = []
+    for i in range(n):
+        step = h * max(1.0, abs(x[i]))
+        up, down = x.copy(), x.copy()
+        up[i] += step
+        down[i] -= step
+        fu = np.concatenate([[exact.values(up)[0]], *exact.values(up)[1:]])
+        fd = np.concatenate([[exact.values(down)[0]], *exact.values(down)[1:]])
+        cols.append((fu - fd) / (2 * step))
+    return np.array(cols).T
+
+
+def _clamped_samples(problem, x):
+    """(DS samples where the friction clamp moves r2x off its unconstrained optimum, samples where it does not)."""
+    motion = problem.builder.build(x)
+    n = motion.n_ds
+    ds = split_double_support(problem.biped, motion.qpos[:n], motion.qvel[:n], motion.qacc[:n])
+    moved = np.abs(ds.r2[:, 0] - ds.r2x_opt) > 1e-9 * np.maximum(1.0, np.abs(ds.r2x_opt))
+    return int(moved.sum()), int((~moved).sum())
+
+
+@pytest.mark.parametrize("label, mode, gait_name, k, free", CASES, ids=[c[0] for c in CASES])
+def test_jacobian_is_central_differences_per_group(label, mode, gait_name, k, free):
+    problem = _problem(mode, k, free)
+    exact = ExactDerivatives(problem)
+    feasible, infeasible = _points(problem, gait_name, seed=zlib.crc32(label.encode()))
+    clamped = free_r2x = 0
+    for kind, points in (("feasible", feasible), ("infeasible", infeasible)):
+        for x in points:
+            ev = problem.evaluate(x)
+            assert (ev.violation() <= 1e-6) == (kind == "feasible")
+            dc, dg, dh = exact.jacobian(x)
+            analytic = np.vstack([dc[None], dg, dh])
+            numeric = _central(exact, x)
+            rows = [("criterion", slice(0, 1))] + [(g, slice(s.start + 1, s.stop + 1)) for g, s in ev.groups]
+            if dh.size:
+                rows.append(("arm_periodicity", slice(1 + dg.shape[0], analytic.shape[0])))
+            for group, s in rows:
+                if s.stop == s.start:
+                    continue
+                scale = max(1.0, np.abs(analytic[s]).max())
+                error = np.abs(analytic[s] - numeric[s]).max() / scale
+                assert error < 1e-5, f"{label}, {kind} point, group {group}: relative error {error:.2e}"
+            a, b = _clamped_samples(problem, x)
+            clamped, free_r2x = clamped + a, free_r2x + b
+    assert clamped > 0 and free_r2x > 0, "the points must include DS samples with the friction clamp active and inactive"
+
+
+@pytest.mark.parametrize("label, mode, gait_name, k, free", CASES, ids=[c[0] for c in CASES])
+def test_transcription_values_are_the_mujoco_evaluation(label, mode, gait_name, k, free):
+    """Criterion and every constraint row of the transcription equal GaitProblem.evaluate (mj_inverse)."""
+    problem = _problem(mode, k, free)
+    exact = ExactDerivatives(problem)
+    rng = np.random.default_rng(1)
+    x_star = _anchor(problem, gait_name, rng)
+    points = [x_star]
+    while len(points) < 6:  # perturbed, with closed loops (out of reach the loop equations are singular)
+        x = _perturb(problem, x_star, rng, 0.3)
+        if problem.builder.build(x).reach.min() >= 0:
+            points.append(x)
+    for x in points:
+        ev = problem.evaluate(x)
+        c, g, h = exact.values(x)
+        assert c == pytest.approx(ev.criterion, rel=1e-9)
+        assert np.abs(g - ev.constraints).max() <= 1e-8 * max(1.0, np.abs(ev.constraints).max())
+        assert np.abs(h - ev.equalities).max(initial=0.0) <= 1e-9
+
+
+@pytest.mark.parametrize("mode, k", [("bound", 0.0), ("active", 4.8), ("passive", 120.0)])
+def test_symbolic_inverse_dynamics_is_mj_inverse(mode, k):
+    """Newton-Euler projection of the transcription = qfrc_inverse at random states (1e-10 N m)."""
+    problem = GaitProblem(mode, 1.0, stiffness=k)
+    sym = SymbolicBiped(problem)
+    biped = Biped(mode, k)
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q, qd, qdd = rng.normal(size=(3, biped.nv)) * [[0.5], [2.0], [10.0]]
+        d = biped.data
+        d.qpos[:], d.qvel[:], d.qacc[:] = q, qd, qdd
+        mujoco.mj_inverse(biped.model, d)
+        got = np.array(sym.lhs_fn(q, qd, qdd, k)).ravel()
+        assert np.abs(got - d.qfrc_inverse).max() < 1e-10 * max(1.0, np.abs(d.qfrc_inverse).max())
+        assert np.allclose(np.array(sym.mass_fn(q)), biped.mass_matrix(q), atol=1e-12)
