@@ -5,8 +5,8 @@
    the MuJoCo evaluation itself (:meth:`GaitProblem.evaluate`).
 2. One exact Jacobian against one evaluation (goal: ratio <= 3), both evaluations.
 3. Cold solve of the 1 m/s active gait from the default guess, one start (goal <= 5 s), and
-   the default multi-start; warm solve from the 0.9 m/s optimum (goal <= 1 s; C equal to the
-   cold one within 0.1%).
+   the default multi-start; warm solve from the 0.9 m/s optimum, as it is and with its arms
+   re-seeded on the other branch (goal <= 1 s; C equal to the cold one within 0.1%).
 4. The same cold solve with forward differences of the MuJoCo evaluation (the previous
    solver) against the exact-derivative one (goal: speed-up >= 10x), with the C of each.
 5. SLSQP against IPOPT (exact Hessian), cold, one start.
@@ -99,11 +99,14 @@ def main() -> None:
     multi = report("cold, default multi-start (1 worker)", optimize("active", 1.0)[1])
     p09, r09 = optimize("active", 0.9)
     report("0.9 m/s, default multi-start", r09)
-    warm = report("warm from the 0.9 m/s optimum", optimize("active", 1.0, starts=0,
-                                                             warm=[gait_from_result(p09, r09)])[1])
+    warm = report("warm from the 0.9 m/s optimum (2 starts)", optimize("active", 1.0, starts=0,
+                                                                        warm=[gait_from_result(p09, r09)])[1])
+    for s in warm.starts:
+        print(f"    start {s['label']:36s} C {s['criterion']:8.2f}  {s['iterations']:4d} it  {s['seconds']:5.2f} s")
     print(f"  warm against the multi-start cold: C differs by {abs(warm.criterion / multi.criterion - 1):.2e} "
           "(goal <= 1e-3)")
-    print(f"  cold one start {cold.seconds:.2f} s (goal <= 5 s); warm {warm.seconds:.2f} s (goal <= 1 s); "
+    print(f"  cold one start {cold.seconds:.2f} s (goal <= 5 s); warm, as it is: {warm.starts[0]['seconds']:.2f} s, "
+          f"with its arm re-seed: {warm.seconds:.2f} s (goal <= 1 s); "
           f"IPOPT / SLSQP time {ipopt.seconds / cold.seconds:.2f}, C {ipopt.criterion:.2f} vs {cold.criterion:.2f}")
     fd = report("cold, one start, forward differences", _fd_solve(spec, guess))
     print(f"  exact derivatives against forward differences: speed-up {fd.seconds / cold.seconds:.1f}x "

@@ -63,30 +63,34 @@ def rk4(pendulum: ArmPendulum, h: float, pitch: np.ndarray, pitch_acc: np.ndarra
     g = pendulum.gravity
     p_l, pa_l = pitch.tolist(), pitch_acc.tolist()
     ax_l, az_l = shoulder_acc[:, 0].tolist(), shoulder_acc[:, 1].tolist()
-    out_s, out_sd = [], []
-    for arm in range(2):
-        q, v = float(s0[arm]), float(sd0[arm])
-        qs, vs = [q], [v]
-        for k in range(m):
-            i = 2 * k
 
-            def f(j, q):
-                phi = p_l[j] + q
-                return -c_grav * ((g + az_l[j]) * math.sin(phi) - ax_l[j] * math.cos(phi)) - c_spring * q - pa_l[j]
+    def f(j, q):
+        phi = p_l[j] + q
+        return -c_grav * ((g + az_l[j]) * math.sin(phi) - ax_l[j] * math.cos(phi)) - c_spring * q - pa_l[j]
 
-            a1 = f(i, q)
-            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-            a2 = f(i + 1, q2)
-            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-            a3 = f(i + 1, q3)
-            q4, v4 = q + h * v3, v + h * a3
-            a4 = f(i + 2, q4)
-            q, v = q + h / 6 * (v + 2 * v2 + 2 * v3 + v4), v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-            qs.append(q)
-            vs.append(v)
-        out_s.append(qs)
-        out_sd.append(vs)
-    return np.array(out_s).T, np.array(out_sd).T
+    runs = [rk4_steps(f, h, float(s0[arm]), float(sd0[arm]), m) for arm in range(2)]
+    return np.array([r[0] for r in runs]).T, np.array([r[1] for r in runs]).T
+
+
+def rk4_steps(acceleration, h, q, v, steps: int) -> tuple[list, list]:
+    """Classical RK4 of q'' = acceleration(j, q), the forcing sampled at index j: 2n at the start of
+    step n, 2n + 1 at its midpoint, 2n + 2 at its end. Returns the positions and rates at the step
+    points, lists of steps + 1. Works on any number type (floats here, CasADi symbols in the
+    transcription)."""
+    qs, vs = [q], [v]
+    for n in range(steps):
+        i = 2 * n
+        a1 = acceleration(i, q)
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        a2 = acceleration(i + 1, q2)
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        a3 = acceleration(i + 1, q3)
+        q4, v4 = q + h * v3, v + h * a3
+        a4 = acceleration(i + 2, q4)
+        q, v = q + h / 6 * (v + 2 * v2 + 2 * v3 + v4), v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        qs.append(q)
+        vs.append(v)
+    return qs, vs
 
 
 def arm_swing(arm_angles: np.ndarray) -> tuple[float, str]:

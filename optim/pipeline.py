@@ -9,8 +9,8 @@ record (status, C, violation, iterations, seconds) kept in the result's
    on the opposite-phase and the in-phase branch (:func:`arm_seed`) and still;
 2. seeded perturbations of the default guess (the same call gives the same
    starts), up to ``starts`` starts in all;
-3. every warm start given (neighbouring optima of a chain), solved with the full
-   limits at once;
+3. every warm start given (neighbouring optima of a chain), as it is and with its
+   arms re-seeded on the other branch (:func:`warm_starts`);
 4. for a free shoulder stiffness, the best optimum of the fixed-stiffness
    problem it contains (k fixed at ``stiffness``): the free problem is solved
    from it, so its result is never above that optimum (nesting).
@@ -34,6 +34,7 @@ import numpy as np
 from armswing_mj.gaitfile import Gait
 from armswing_mj.params import DEFAULT_LIMITS, GaitLimits
 from optim.guess import initial_guess
+from optim.passive_arms import arm_swing
 from optim.problem import GaitProblem
 from optim.solver import Method, SolveResult, TraceRow, solve
 
@@ -71,6 +72,24 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
         x[problem.layout.slice("arm_0")][2:] *= ratio
     lo, hi = problem.layout.bounds()
     return np.clip(x, lo, hi)
+
+
+def warm_starts(problem: GaitProblem, gait: Gait) -> list[Start]:
+    """A neighbouring optimum as starts: as it is and, for arm modes, with its arms re-seeded on
+    the other branch (:func:`arm_seed`; both branches if its arms are still), at its amplitude.
+    Branches of a chain can cross: the opposite-phase optimum may be the lower one at one
+    speed and the in-phase one at the next."""
+    label = f"warm {gait.meta['speed']:g} m/s, k {gait.stiffness:g}"
+    x = warm_start(gait, problem)
+    starts = [Start(label, x, False)]
+    if problem.layout.mode != "bound":
+        arms = [gait.meta["joint_names"].index(n) for n in ("shoulder_1", "shoulder_2")]
+        amplitude, phase = arm_swing(gait.qpos[:, arms])
+        amplitude = np.radians(amplitude) if amplitude > 5.0 else ARM_SEED_AMPLITUDE
+        for branch in ("opposite", "in phase"):
+            if branch != phase:
+                starts.append(Start(f"{label}, arms {branch}", arm_seed(problem, x, branch, amplitude), False))
+    return starts
 
 
 def scaled_limits(limits: GaitLimits, fraction: float) -> GaitLimits:
@@ -251,7 +270,8 @@ def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness:
     problem = spec.build()
     options = dict(solver_options, method=method)
     todo = guess_starts(problem, starts, seed=seed, stiffness=stiffness) if starts else []
-    todo += [Start(f"warm {g.meta['speed']:g} m/s, k {g.stiffness:g}", warm_start(g, problem), False) for g in warm]
+    for g in warm:
+        todo += warm_starts(problem, g)
     if x0 is not None:
         todo.append(Start("given", problem.layout.check(x0), False))
     results = []

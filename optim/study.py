@@ -222,6 +222,9 @@ def run_chain(chain: Chain, out_dir: str, replay_steps: int) -> list[dict]:
         rows[i] = dict(row, replay=verdict, replay_failed=failed)
         write(_row_path(out, chain, i), rows[i])
         _draft_path(out, chain, i).unlink(missing_ok=True)
+    for folder in (_draft_path(out, chain, 0).parent, out / "drafts"):
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
     return [rows[i] for i in sorted(rows)]
 
 

@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from armswing_mj.kinematics import STRAIGHT, direction
+from optim.passive_arms import rk4_steps
 from optim.problem import GaitProblem
 
 #: Entries of the parameter vector p: what changes between problems of one mode and layout, so that
@@ -392,29 +393,13 @@ class ProblemTranscriber:
         fills the arm entries at the step points; returns the step points."""
         inputs = [self._arm_inputs(*p) for p in points]
         steps = (len(points) - 1) // 2
-        arm_s, arm_sd = [], []
-        for arm in range(2):
-            q, v = s0[arm], sd0[arm]
-            qs, vs = [q], [v]
-            for n in range(steps):
-                i = 2 * n
 
-                def f(j, qq):
-                    pitch, pitch_acc, acc = inputs[j]
-                    return self._arm_acceleration(qq, pitch, pitch_acc, acc, k)
+        def f(j, qq):
+            pitch, pitch_acc, acc = inputs[j]
+            return self._arm_acceleration(qq, pitch, pitch_acc, acc, k)
 
-                a1 = f(i, q)
-                q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-                a2 = f(i + 1, q2)
-                q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-                a3 = f(i + 1, q3)
-                q4, v4 = q + h * v3, v + h * a3
-                a4 = f(i + 2, q4)
-                q, v = q + h / 6 * (v + 2 * v2 + 2 * v3 + v4), v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-                qs.append(q)
-                vs.append(v)
-            arm_s.append(qs)
-            arm_sd.append(vs)
+        runs = [rk4_steps(f, h, s0[arm], sd0[arm], steps) for arm in range(2)]
+        arm_s, arm_sd = [r[0] for r in runs], [r[1] for r in runs]
         out = []
         for n in range(steps + 1):
             q, qd, qdd = (list(a) for a in points[2 * n])

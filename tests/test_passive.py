@@ -1,5 +1,6 @@
 """Passive arms: the pendulum of eq. 9 against MuJoCo, its integrator, and the passive optimum."""
 
+import csv
 import pathlib
 
 import numpy as np
@@ -83,15 +84,18 @@ def test_passive_optimum_at_1_m_per_s():
 
 
 def test_stiffness_findings_at_1_m_per_s():
-    """From the committed optima (the scan of docs/passive/ picked k = 250 as the best of 0:250:10):
+    """From the committed optima (the scan of docs/passive/ picks k = 250 as the best of 0:250:10):
     C(passive, best k) < C(passive, 0) and C(active) <= C(passive, best k)."""
     c = {name: load_gait(GAITS / f"{name}.npz").meta["criterion"] for name in
          ("passive_1.0", "passive_1.0_k250", "active_1.0")}
     assert load_gait(GAITS / "passive_1.0_k250.npz").stiffness == 250.0
     assert c["passive_1.0_k250"] < c["passive_1.0"]
     assert c["active_1.0"] <= c["passive_1.0_k250"]
-    scan = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "passive" / "scan_passive_1.0.csv").read_text()
-    rows = [line.split(",") for line in scan.strip().splitlines()[1:]]
-    assert len(rows) == 26 and all(r[3] == "converged" for r in rows)
-    best = min(rows, key=lambda r: float(r[4]))
-    assert float(best[2]) == 250.0 and float(best[4]) == pytest.approx(c["passive_1.0_k250"], rel=1e-9)
+    folder = pathlib.Path(__file__).resolve().parents[1] / "docs" / "passive"
+    with open(folder / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 26 and all(r["status"] == "converged" for r in rows)
+    best = min(rows, key=lambda r: float(r["criterion"]))
+    assert float(best["stiffness"]) == 250.0
+    assert float(best["criterion"]) == pytest.approx(c["passive_1.0_k250"], rel=1e-6)
+    assert load_gait(folder / best["gait_file"]).meta["criterion"] == float(best["criterion"])
