@@ -80,10 +80,11 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     if args.mode == "bound" and (free or k):
         raise CliError("bound arms have no shoulder spring: --stiffness needs --mode active or passive")
     warm = [load_gait(path) for path in args.warm_start or ()]
-    print(f"optimizing {args.mode} arms at V = {args.speed} m/s (k = {'free' if free else f'{k} N m/rad'}): "
+    print(f"optimizing {args.mode} arms at V = {args.speed} m/s (k = {'free' if free else f'{k} N m/rad'}, "
+          f"{args.problem} problem): "
           f"{args.starts} guess starts{f' + {len(warm)} warm' if warm else ''}, {args.method}, "
           f"{args.workers} worker{'s' if args.workers > 1 else ''}", file=sys.stderr)
-    problem, result = optimize(args.mode, args.speed, stiffness=k, free_stiffness=free, warm=warm,
+    problem, result = optimize(args.mode, args.speed, stiffness=k, free_stiffness=free, warm=warm, problem=args.problem,
                                starts=args.starts, seed=args.seed, workers=args.workers, method=args.method,
                                progress=None if args.quiet else _Progress(), max_iterations=args.max_iterations)
     _print_solution(problem, result)
@@ -203,8 +204,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from optim.pipeline import optimize
 
     out = pathlib.Path(args.out)
-    print(f"demo: optimizing the active-arm gait at {args.speed} m/s (default guess and its perturbations, about 20 s)", file=sys.stderr)
-    problem, result = optimize("active", args.speed, workers=os.cpu_count() or 1,
+    print(f"demo: optimizing the active-arm gait at {args.speed} m/s, margins problem (its replay needs "
+          "them), about 20 s", file=sys.stderr)
+    problem, result = optimize("active", args.speed, workers=os.cpu_count() or 1, problem="margins",
                                progress=None if args.quiet else _Progress())
     _print_solution(problem, result)
     if not result.converged:
@@ -248,7 +250,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from armswing_mj.params import PROBLEMS
     from optim.pipeline import DEFAULT_STARTS
+    from optim.solver import MAX_ITERATIONS
 
     parser = _Parser(prog="armswing", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -266,7 +270,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_steps, default=os.cpu_count() or 1,
                    help="processes for the starts (default: the number of cores)")
     p.add_argument("--method", choices=("slsqp", "ipopt"), default="slsqp", help="local solver (default slsqp)")
-    p.add_argument("--max-iterations", type=_steps, default=400, help="iteration cap of each stage (default 400)")
+    p.add_argument("--problem", choices=tuple(PROBLEMS), default="paper",
+                   help="problem variant: the paper's constraints, or with the replay margins (default paper)")
+    p.add_argument("--max-iterations", type=_steps, default=MAX_ITERATIONS,
+                   help=f"iteration cap of each solve (default {MAX_ITERATIONS})")
     p.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     p.set_defaults(func=cmd_optimize)
 

@@ -95,15 +95,16 @@ class GaitLimits:
         hyperextended (knee >= 0); arms swing at most 60 deg (paper Fig. 4);
         the torso pitch (root_pitch) stays within +-0.5 rad of upright.
       clearance: peak of the lowest admissible height of the swing heel and toe in
-        single support, m (0.02): the bound is clearance * 4 s (1 - s), s = (t - Tds) / Tss,
-        so it is zero at lift-off and landing and keeps the foot off the floor
-        in between (the paper asks only height > 0, which lets an optimum graze
-        the floor; in MuJoCo that is a contact).
+        single support, m: the bound is clearance * 4 s (1 - s), s = (t - Tds) / Tss,
+        zero at lift-off and landing. The paper asks height > 0: its variant
+        takes 0.001 (a numerical epsilon); the ``margins`` variant 0.02, since an
+        optimum that grazes the floor makes a contact in MuJoCo.
       zmp_margin: the ZMP stays this far inside each end of the sole in single
-        support and at the impact, m (0.02; the paper asks only inside: an optimum
-        then puts it on the edge, where the least disturbance tips the foot).
+        support and at the impact, m (paper 0: inside; ``margins`` 0.02, since
+        an optimum puts it on the edge, where the least disturbance tips the foot).
       normal_force_min: smallest normal force of a contact in double support, as a
-        fraction of the weight (0.05; the paper asks fz >= 0).
+        fraction of the weight (paper 0: fz >= 0; ``margins`` 0.05).
+      The defaults are the paper's problem (``PROBLEMS["paper"]``).
       stiffness: range of a free shoulder stiffness, N m/rad ([0, 250]).
       step_length, ds_ratio: bounds of the optimisation variables d (m) and Tds/T.
     """
@@ -117,9 +118,9 @@ class GaitLimits:
     ankle: Bound = Bound(-0.9, 0.9, "rad")
     shoulder: Bound = Bound(-math.radians(60.0), math.radians(60.0), "rad")
     pitch: Bound = Bound(-0.5, 0.5, "rad")
-    clearance: float = 0.02
-    zmp_margin: float = 0.02
-    normal_force_min: float = 0.05
+    clearance: float = 0.001
+    zmp_margin: float = 0.0
+    normal_force_min: float = 0.0
     stiffness: Bound = Bound(0.0, 250.0, "N m/rad")
     step_length: Bound = Bound(0.15, 1.2, "m")
     ds_ratio: Bound = Bound(0.02, 0.6, "1")
@@ -146,3 +147,32 @@ class GaitLimits:
 
 GEOMETRY = BipedGeometry()
 DEFAULT_LIMITS = GaitLimits()
+
+#: Problem variants: the margins each one sets on top of the other limits. ``paper`` is the
+#: paper's problem (Sect. 3, eq. 12-18; swing clearance > 0 with a 1 mm epsilon); ``margins`` adds
+#: the project's robustness margins that a MuJoCo replay needs (swing clearance profile 2 cm,
+#: ZMP 2 cm inside the sole, 5% of the weight on each double-support contact).
+PROBLEMS = {
+    "paper": {"clearance": 0.001, "zmp_margin": 0.0, "normal_force_min": 0.0},
+    "margins": {"clearance": 0.02, "zmp_margin": 0.02, "normal_force_min": 0.05},
+}
+
+
+def check_problem(name: object) -> str:
+    """Return ``name`` if it is a problem variant, else raise ValueError."""
+    if name not in PROBLEMS:
+        raise ValueError(f"problem variant must be one of {', '.join(PROBLEMS)}; got {name!r}")
+    return name  # type: ignore[return-value]
+
+
+def problem_limits(name: str, limits: GaitLimits = DEFAULT_LIMITS) -> GaitLimits:
+    """``limits`` with the margins of problem variant ``name``."""
+    return dataclasses.replace(limits, **PROBLEMS[check_problem(name)])
+
+
+def problem_of(limits: GaitLimits) -> str:
+    """The name of the variant whose margins ``limits`` have, or "custom"."""
+    for name, margins in PROBLEMS.items():
+        if all(getattr(limits, k) == v for k, v in margins.items()):
+            return name
+    return "custom"

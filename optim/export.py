@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import armswing_mj
 from armswing_mj.gaitfile import SCHEMA, Gait
+from armswing_mj.params import problem_of
 from optim.problem import Evaluation, GaitProblem
 from optim.solver import SolveResult
 
@@ -14,7 +15,7 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
     meta = {
         "schema": SCHEMA, "mode": b.mode, "speed": problem.speed, "stiffness": m.stiffness,
         "step_length": m.step_length, "step_time": m.step_time, "ds_time": m.ds_time, "mu": b.limits.mu,
-        "criterion": evaluation.criterion, "solver": solver,
+        "criterion": evaluation.criterion, "solver": solver, "problem": problem_of(b.limits),
         "joint_names": list(b.joint_names), "actuator_names": list(b.actuator_names),
         "package_version": armswing_mj.__version__,
         "variables": evaluation.x.tolist(), "variable_names": list(problem.layout.names),

@@ -11,7 +11,10 @@ record (status, C, violation, iterations, seconds) kept in the result's
    starts), up to ``starts`` starts in all;
 3. every warm start given (neighbouring optima of a chain), as it is and with its
    arms re-seeded on the other branch (:func:`warm_starts`);
-4. for a free shoulder stiffness, the best optimum of the fixed-stiffness
+4. for passive arms, the bound-arm optimum at the same speed (solved with the
+   same starts) with the arms released: hanging still and re-seeded on both
+   branches (a good leg motion is most of a passive gait);
+5. for a free shoulder stiffness, the best optimum of the fixed-stiffness
    problem it contains (k fixed at ``stiffness``): the free problem is solved
    from it, so its result is never above that optimum (nesting).
 
@@ -32,7 +35,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from armswing_mj.gaitfile import Gait
-from armswing_mj.params import DEFAULT_LIMITS, GaitLimits
+from armswing_mj.params import DEFAULT_LIMITS, GaitLimits, problem_limits
+from optim.export import gait_from_result
 from optim.guess import initial_guess
 from optim.passive_arms import arm_swing
 from optim.problem import GaitProblem
@@ -51,41 +55,50 @@ STAGES = (0.0, 0.5, 1.0)
 
 
 def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
-    """Variables of a neighbouring solution, for ``problem``.
+    """Variables of a neighbouring solution, for ``problem``: every variable the gait has by name,
+    the arms' from the default guess where it has none (a bound-arm optimum starts passive arms
+    hanging still) and its k for a free stiffness.
 
-    The joint rates are scaled by the ratio of the speeds (a gait at speed V
-    sweeps the same angles in a time proportional to 1/V); the rest is kept.
-    A fixed-stiffness gait starts a free-stiffness problem at its k.
+    The joint rates are scaled by the ratio of the speeds (a gait at speed V sweeps the same
+    angles in a time proportional to 1/V).
     """
     names = list(gait.meta.get("variable_names") or [])
-    wanted = list(problem.layout.names)
-    if [n for n in names if n != "stiffness"] != [n for n in wanted if n != "stiffness"]:
-        raise ValueError(f"warm start needs a {problem.layout.mode} gait with variables {problem.layout.size}; "
-                         f"got a {gait.mode} gait with {len(names)}")
+    if not names:
+        raise ValueError("warm start needs a gait file with its optimisation variables (meta.variable_names)")
+    lay = problem.layout
     values = dict(zip(names, gait.meta["variables"]))
     values.setdefault("stiffness", gait.stiffness)
-    x = np.array([values[n] for n in wanted], float)
+    missing = [n for n in lay.names if "shoulder" not in n and n != "stiffness" and n not in values]
+    if missing:
+        raise ValueError(f"warm start needs a gait with every leg and timing variable of the {lay.mode} layout; "
+                         f"a {gait.mode} gait lacks {', '.join(missing)}")
+    guess = initial_guess(problem.biped, lay, problem.speed)
+    x = np.array([values.get(n, g) for n, g in zip(lay.names, guess)], float)
+    if lay.mode == "passive" and "arm_0.shoulder_1" not in values:
+        x[lay.slice("arm_0")] = 0.0
     ratio = problem.speed / float(gait.meta["speed"])
     for group in ("v_ds", "v_end"):
-        x[problem.layout.slice(group)] *= ratio
-    if problem.layout.mode == "passive":
-        x[problem.layout.slice("arm_0")][2:] *= ratio
-    lo, hi = problem.layout.bounds()
+        x[lay.slice(group)] *= ratio
+    if lay.mode == "passive":
+        x[lay.slice("arm_0")][2:] *= ratio
+    lo, hi = lay.bounds()
     return np.clip(x, lo, hi)
 
 
-def warm_starts(problem: GaitProblem, gait: Gait) -> list[Start]:
+def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None) -> list[Start]:
     """A neighbouring optimum as starts: as it is and, for arm modes, with its arms re-seeded on
     the other branch (:func:`arm_seed`; both branches if its arms are still), at its amplitude.
     Branches of a chain can cross: the opposite-phase optimum may be the lower one at one
     speed and the in-phase one at the next."""
-    label = f"warm {gait.meta['speed']:g} m/s, k {gait.stiffness:g}"
+    label = label or f"warm {gait.meta['speed']:g} m/s, k {gait.stiffness:g}"
     x = warm_start(gait, problem)
     starts = [Start(label, x, False)]
     if problem.layout.mode != "bound":
-        arms = [gait.meta["joint_names"].index(n) for n in ("shoulder_1", "shoulder_2")]
-        amplitude, phase = arm_swing(gait.qpos[:, arms])
-        amplitude = np.radians(amplitude) if amplitude > 5.0 else ARM_SEED_AMPLITUDE
+        joints = gait.meta["joint_names"]
+        amplitude, phase = ARM_SEED_AMPLITUDE, "still"
+        if "shoulder_1" in joints:
+            degrees, phase = arm_swing(gait.qpos[:, [joints.index("shoulder_1"), joints.index("shoulder_2")]])
+            amplitude = np.radians(degrees) if degrees > 5.0 else ARM_SEED_AMPLITUDE
         for branch in ("opposite", "in phase"):
             if branch != phase:
                 starts.append(Start(f"{label}, arms {branch}", arm_seed(problem, x, branch, amplitude), False))
@@ -248,7 +261,7 @@ def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, sol
 
 
 def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness: bool = False,
-             limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
+             problem: str | None = None, limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
              x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = Method.SLSQP,
              progress: Callable[[TraceRow], None] | None = None,
              **solver_options) -> tuple[GaitProblem, SolveResult]:
@@ -257,6 +270,8 @@ def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness:
     Args:
       stiffness: shoulder spring, N m/rad (the start value of a free one).
       free_stiffness: the stiffness is a variable (nested: the fixed-k optimum is a start).
+      problem: a problem variant of :data:`armswing_mj.params.PROBLEMS` (its margins replace
+        those of ``limits``); None: ``limits`` as given (default: the paper's problem).
       starts: default guess plus perturbations (0: none; then ``warm`` or ``x0`` must be given).
       warm: neighbouring optima, each a start. x0: one more start (solved at once).
       seed: of the perturbations. workers: processes for the starts (1: in this process,
@@ -266,6 +281,8 @@ def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness:
     """
     if not (isinstance(starts, int) and starts >= 0):
         raise ValueError(f"starts must be an integer >= 0; got {starts!r}")
+    if problem is not None:
+        limits = problem_limits(problem, limits)
     spec = ProblemSpec(mode, float(speed), float(stiffness), bool(free_stiffness), limits)
     problem = spec.build()
     options = dict(solver_options, method=method)
@@ -275,6 +292,11 @@ def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness:
     if x0 is not None:
         todo.append(Start("given", problem.layout.check(x0), False))
     results = []
+    if mode == "passive" and starts and not free_stiffness:
+        bound_problem, bound = optimize("bound", speed, limits=limits, starts=starts, seed=seed, workers=workers,
+                                        method=method, progress=progress, **solver_options)
+        if bound.converged:
+            todo += warm_starts(problem, gait_from_result(bound_problem, bound), label="bound-arm optimum")
     if free_stiffness:
         fixed_problem, fixed = optimize(mode, speed, stiffness=stiffness, limits=limits, starts=starts, warm=[
             g for g in warm if not g.meta.get("free_stiffness")], seed=seed, workers=workers, method=method,

@@ -33,6 +33,9 @@ from optim.derivatives import ExactDerivatives, Family, compiled
 from optim.problem import Evaluation, GaitProblem
 from optim.transcription import parameter_values
 
+#: Iteration cap of one solve: SLSQP crawls for several hundred iterations on some passive-arm
+#: optima of the paper's problem before it meets its tolerance.
+MAX_ITERATIONS = 1000
 #: scipy's SLSQP exit code for "iteration limit reached"
 _SLSQP_ITERATION_LIMIT = 9
 
@@ -145,7 +148,7 @@ class _Memo:
 
 
 def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method.SLSQP,
-          derivatives: Derivatives | None = None, max_iterations: int = 400, ftol: float = 1e-9,
+          derivatives: Derivatives | None = None, max_iterations: int = MAX_ITERATIONS, ftol: float = 1e-9,
           feasibility_tol: float = 1e-6, restarts: int = 1, label: str = "",
           progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
     """Minimise the criterion from ``x0`` (n,) under the problem's constraints.

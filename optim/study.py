@@ -21,6 +21,7 @@ from __future__ import annotations
 import concurrent.futures
 import csv
 import dataclasses
+import hashlib
 import io
 import itertools
 import json
@@ -36,6 +37,7 @@ import numpy as np
 from armswing_mj.atomic import atomic_path
 from armswing_mj.gaitfile import Gait, load_gait, speed_tag, write_gait
 from armswing_mj.model import check_mode
+from armswing_mj.params import check_problem
 from optim.rows import parse_range, result_row
 
 DEFAULT_CONFIG = {
@@ -57,10 +59,10 @@ QUICK_CONFIG = {
     "chains": [{"name": "bound", "mode": "bound"}, {"name": "active", "mode": "active"}],
 }
 
-COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "status", "criterion", "step_length",
+COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "problem", "status", "criterion", "step_length",
            "step_time", "ds_ratio", "arm_amplitude", "arm_phase", "max_violation", "worst_constraint", "iterations",
            "evaluations", "seconds", "start", "starts", "starts_converged", "criterion_spread", "replay",
-           "replay_failed", "gait_file")
+           "replay_failed", "gait_file", "config_hash")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,6 +74,7 @@ class Chain:
     mode: str
     free_stiffness: bool
     points: tuple[tuple[float, float], ...]
+    problem: str = "paper"
 
 
 def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -> dict:
@@ -116,7 +119,8 @@ def plan(config: dict) -> list[Chain]:
             anchor = int(np.argmin(np.abs(np.array(speeds) - 1.0)))
             order = list(range(anchor, len(speeds))) + list(range(anchor - 1, -1, -1))
             points = [(speeds[i], ks[0]) for i in order]
-        chains.append(Chain(name, mode, free, tuple(points)))
+        problem = check_problem(entry.get("problem", config.get("problem", "paper")))
+        chains.append(Chain(name, mode, free, tuple(points), problem))
     return chains
 
 
@@ -143,7 +147,7 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
     """Warm starts first; the default guess and its perturbations only if none of them converges."""
     from optim.pipeline import best_of, optimize
 
-    options = {"stiffness": k, "free_stiffness": chain.free_stiffness}
+    options = {"stiffness": k, "free_stiffness": chain.free_stiffness, "problem": chain.problem}
     if warm:
         problem, result = optimize(chain.mode, speed, starts=0, warm=warm, **options)
         if result.converged:
@@ -153,7 +157,12 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
     return optimize(chain.mode, speed, **options)
 
 
-def run_chain(chain: Chain, out_dir: str, replay_steps: int) -> list[dict]:
+def config_hash(config: dict) -> str:
+    """First 12 hex digits of the SHA-256 of the configuration as canonical JSON."""
+    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -> list[dict]:
     """Solve a chain's missing points (in a worker), writing each row as it completes.
 
     Continuation from both sides: the first pass solves the points in the chain's order, each
@@ -187,7 +196,8 @@ def run_chain(chain: Chain, out_dir: str, replay_steps: int) -> list[dict]:
             gait_file = str(write_gait(out / "gaits" / name, gait).relative_to(out))  # relative: the folder may move
             gaits[i] = gait
         row = result_row(problem, result, gait_file)
-        row.update(chain=chain.name, index=i, free_stiffness=chain.free_stiffness, warm_from=sorted(warm_from))
+        row.update(chain=chain.name, index=i, free_stiffness=chain.free_stiffness, problem=chain.problem,
+                   config_hash=digest, warm_from=sorted(warm_from))
         return row
 
     def write(path: pathlib.Path, row: dict) -> None:
@@ -207,7 +217,8 @@ def run_chain(chain: Chain, out_dir: str, replay_steps: int) -> list[dict]:
         row = drafts[i]
         fresh = [j for j in near[i] if j in gaits and j not in row["warm_from"]]
         if fresh:
-            problem, result = optimize(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness, starts=0,
+            problem, result = optimize(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness,
+                                       problem=chain.problem, starts=0,
                                        warm=[gaits[j] for j in fresh])
             tried = row["warm_from"] + fresh
             if result.converged and (row["status"] != "converged" or result.criterion < row["criterion"]):
@@ -284,6 +295,7 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(config, indent=2))
+    digest = config_hash(config)
     total = sum(len(c.points) for c in chains)
     steps = int(config.get("replay_steps", 10))
     done_before = len(collect(out))
@@ -294,7 +306,7 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
     seen: dict = {}
     try:
         if client is not None:
-            futures = [client.submit(run_chain, c, str(out), steps, pure=False) for c in chains]
+            futures = [client.submit(run_chain, c, str(out), steps, digest, pure=False) for c in chains]
             pending = set(futures)
             while pending:
                 finished = {f for f in pending if f.done()}
@@ -304,7 +316,7 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
                 _progress(out, total, done_before, start, progress, seen)
                 time.sleep(1.0)
         else:
-            futures = {pool.submit(run_chain, c, str(out), steps) for c in chains}
+            futures = {pool.submit(run_chain, c, str(out), steps, digest) for c in chains}
             pending = set(futures)
             while pending:
                 finished, pending = concurrent.futures.wait(pending, timeout=1.0)

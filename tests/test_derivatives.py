@@ -46,6 +46,22 @@ def _perturb(problem, x, rng, scale):
     return np.clip(x + scale * rng.normal(size=x.size) * np.maximum(0.05, 0.1 * np.abs(x)), lo, hi)
 
 
+class _Distance:
+    """Squared distance to a target under the problem's constraints tightened by INTERIOR."""
+
+    def __init__(self, exact, target):
+        self.exact, self.target = exact, target
+        self.n_ineq, self.n_eq = exact.n_ineq, exact.n_eq
+
+    def values(self, x):
+        _, g, h = self.exact.values(x)
+        return 1.0 + float(np.sum((x - self.target) ** 2)), g - INTERIOR, h
+
+    def jacobian(self, x):
+        _, dg, dh = self.exact.jacobian(x)
+        return 2 * (x - self.target), dg, dh
+
+
 def _points(problem, gait_name, seed):
     """10 feasible points and 10 infeasible ones (large perturbations of an optimum whose loops
     close: out of reach the step is not defined, its velocities come from singular loop equations).
@@ -68,18 +84,7 @@ def _points(problem, gait_name, seed):
         attempts += 1
         target = _perturb(problem, x_star, rng, 0.1)
 
-        class Distance:
-            n_ineq, n_eq = exact.n_ineq, exact.n_eq
-
-            def values(self, x):
-                _, g, h = exact.values(x)
-                return 1.0 + float(np.sum((x - target) ** 2)), g - INTERIOR, h
-
-            def jacobian(self, x):
-                _, dg, dh = exact.jacobian(x)
-                return 2 * (x - target), dg, dh
-
-        result = solve(problem, target, derivatives=Distance(), max_iterations=200)
+        result = solve(problem, target, derivatives=_Distance(exact, target), max_iterations=200)
         if result.converged:
             feasible.append(result.x)
     assert len(feasible) == 10, f"only {len(feasible)} feasible projections in {attempts} attempts"

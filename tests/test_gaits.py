@@ -15,13 +15,19 @@ import pytest
 
 from armswing_mj.gaitfile import load_gait
 from armswing_mj.model import load_model
-from armswing_mj.params import DEFAULT_LIMITS
+from armswing_mj.params import DEFAULT_LIMITS, problem_limits
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 SPEEDS = ("0.8", "1.0", "1.2")
-FILES = [f"{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS] + ["passive_1.0.npz"]
+FILES = ([f"{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS] + ["passive_1.0.npz"]
+         + [f"paper/{name}.npz" for name in ("bound_1.0", "active_1.0", "passive_1.0", "passive_1.0_k2")])
 LP = 0.207
 TOL_X, TOL_V = 1e-6, 1e-6
+
+
+def limits_of(gait):
+    """The limits of the problem variant the gait was solved for (its meta.problem)."""
+    return problem_limits(gait.meta["problem"])
 
 
 class Checker:
@@ -197,10 +203,10 @@ def test_swing_clearance_and_limits(checked):
     ss = np.flatnonzero(gait.phase == 1)
     for i in ss[1:-1]:
         s = (gait.t[i] - gait.ds_time) / (gait.step_time - gait.ds_time)
-        floor = DEFAULT_LIMITS.clearance * 4 * s * (1 - s)  # the swing foot's clearance profile
+        floor = limits_of(gait).clearance * 4 * s * (1 - s)  # the swing foot's clearance profile
         assert c.site(i, "heel_2")[0][1] >= floor - 1e-6 and c.site(i, "toe_2")[0][1] >= floor - 1e-6
     names = gait.meta["joint_names"]
-    lim = DEFAULT_LIMITS
+    lim = limits_of(gait)
     tmax = np.array([lim.torque_max(a) for a in gait.meta["actuator_names"]])
     assert np.all(np.abs(gait.tau) <= tmax + 1e-6)
     for j, name in enumerate(names):
@@ -218,6 +224,12 @@ def test_criterion_recomputed_from_tau_and_t(checked):
     power = np.sum(gait.tau**2, axis=1)
     total = sum(np.trapezoid(power[gait.phase == p], gait.t[gait.phase == p]) for p in (0, 1))
     assert total / gait.step_length == pytest.approx(gait.meta["criterion"], rel=5e-3)
+
+
+def test_problem_variant_is_recorded(checked):
+    """gaits/paper/ holds optima of the paper's problem, gaits/ those with the replay margins."""
+    name, gait, _ = checked
+    assert gait.meta["problem"] == ("paper" if name.startswith("paper/") else "margins")
 
 
 @pytest.mark.parametrize("speed", SPEEDS)

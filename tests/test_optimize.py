@@ -1,5 +1,6 @@
 """The optimiser end to end: a fresh solve, warm starts, honest failure, the CLI."""
 
+import dataclasses
 import os
 import pathlib
 import subprocess
@@ -10,6 +11,7 @@ import pytest
 
 from armswing_mj.cli import main
 from armswing_mj.gaitfile import load_gait
+from armswing_mj.params import problem_limits
 from optim.export import gait_from_result
 from optim.guess import initial_guess
 from optim.pipeline import optimize, warm_start
@@ -40,7 +42,8 @@ def test_fresh_solve_from_the_default_guess_converges(tmp_path):
     """The README's command for the committed gait, run again (default multi-start, about 15 s):
     converged, saved, and the committed optimum again (the starts are seeded)."""
     out = tmp_path / "active.npz"
-    assert main(["optimize", "--mode", "active", "--speed", "1.0", "--out", str(out), "--quiet"]) == 0
+    assert main(["optimize", "--mode", "active", "--speed", "1.0", "--problem", "margins", "--out", str(out),
+                 "--quiet"]) == 0
     fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
     assert fresh.meta["solver"]["status"] == "converged"
     assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=1e-9)
@@ -50,7 +53,7 @@ def test_fresh_solve_from_the_default_guess_converges(tmp_path):
 def test_committed_gait_is_a_local_optimum(name):
     """Restarted from a committed gait, SLSQP stops at once without a better point (KKT holds there)."""
     gait = load_gait(GAITS / f"{name}.npz")
-    problem = GaitProblem(gait.mode, gait.meta["speed"])
+    problem = GaitProblem(gait.mode, gait.meta["speed"], limits=problem_limits(gait.meta["problem"]))
     result = solve(problem, np.array(gait.meta["variables"]))
     assert result.status is Status.CONVERGED
     assert result.iterations <= 10
@@ -59,13 +62,16 @@ def test_committed_gait_is_a_local_optimum(name):
 
 def test_warm_start_from_a_neighbouring_speed():
     gait = load_gait(GAITS / "bound_1.0.npz")
-    problem = GaitProblem("bound", 1.1)
+    problem = GaitProblem("bound", 1.1, limits=problem_limits("margins"))  # the committed gaits' variant
     result = solve(problem, warm_start(gait, problem))
     assert result.status is Status.CONVERGED
     c_10, c_12 = gait.meta["criterion"], load_gait(GAITS / "bound_1.2.npz").meta["criterion"]
     assert c_10 < result.criterion < c_12  # C grows with speed
-    with pytest.raises(ValueError, match="warm start needs a active gait"):
-        warm_start(gait, GaitProblem("active", 1.0))
+    passive = warm_start(gait, GaitProblem("passive", 1.1))  # a bound optimum starts passive arms at rest
+    assert np.all(passive[GaitLayout("passive").slice("arm_0")] == 0.0)
+    broken = dataclasses.replace(gait, meta=dict(gait.meta, variable_names=gait.meta["variable_names"][:-1]))
+    with pytest.raises(ValueError, match="lacks ds_ratio"):
+        warm_start(broken, GaitProblem("bound", 1.0))
 
 
 def test_unconverged_result_is_never_saved_as_optimal():
