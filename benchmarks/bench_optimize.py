@@ -11,7 +11,8 @@
    solver) against the exact-derivative one (goal: speed-up >= 10x), with the C of each.
 5. SLSQP against IPOPT (exact Hessian), cold, one start.
 
-Run: ``python benchmarks/bench_optimize.py`` (about 2 minutes on 2 cores).
+Run: ``python benchmarks/bench_optimize.py`` (about 4 minutes on 2 cores). Solves on both problem variants:
+``margins`` is the problem the earlier solver was measured on.
 """
 
 import time
@@ -19,6 +20,7 @@ import time
 import mujoco
 import numpy as np
 
+from armswing_mj.params import problem_limits
 from optim.derivatives import ExactDerivatives, Family, compiled
 from optim.export import gait_from_result
 from optim.guess import initial_guess
@@ -91,24 +93,25 @@ def main() -> None:
     print(f"exact Jacobian {t_jac * 1e3:.2f} ms: {t_jac / t_eval:.1f}x the transcription evaluation, "
           f"{t_jac / t_mj:.2f}x the MuJoCo evaluation (goal <= 3)")
 
-    spec = ProblemSpec("active", 1.0)
-    guess = guess_starts(problem, 1)[0]
-    print(f"solves, active arms, 1 m/s (one start: the first default start, {guess.label!r}):")
-    cold = report("cold, default guess, one start (SLSQP)", solve_start(spec, guess))
-    ipopt = report("cold, default guess, one start (IPOPT)", solve_start(spec, guess, method="ipopt"))
-    multi = report("cold, default multi-start (1 worker)", optimize("active", 1.0)[1])
-    p09, r09 = optimize("active", 0.9)
-    report("0.9 m/s, default multi-start", r09)
-    warm = report("warm from the 0.9 m/s optimum (2 starts)", optimize("active", 1.0, starts=0,
-                                                                        warm=[gait_from_result(p09, r09)])[1])
-    for s in warm.starts:
-        print(f"    start {s['label']:36s} C {s['criterion']:8.2f}  {s['iterations']:4d} it  {s['seconds']:5.2f} s")
-    print(f"  warm against the multi-start cold: C differs by {abs(warm.criterion / multi.criterion - 1):.2e} "
-          "(goal <= 1e-3)")
-    print(f"  cold one start {cold.seconds:.2f} s (goal <= 5 s); warm, as it is: {warm.starts[0]['seconds']:.2f} s, "
-          f"with its arm re-seed: {warm.seconds:.2f} s (goal <= 1 s); "
-          f"IPOPT / SLSQP time {ipopt.seconds / cold.seconds:.2f}, C {ipopt.criterion:.2f} vs {cold.criterion:.2f}")
-    fd = report("cold, one start, forward differences", _fd_solve(spec, guess))
+    for variant in ("margins", "paper"):
+        print(f"solves, active arms, 1 m/s, {variant} problem:")
+        spec = ProblemSpec("active", 1.0, limits=problem_limits(variant))
+        guess = guess_starts(spec.build(), 1)[0]
+        cold = report(f"cold, one start ({guess.label!r}), SLSQP", solve_start(spec, guess))
+        ipopt = report("cold, the same start, IPOPT", solve_start(spec, guess, method="ipopt"))
+        multi = report("cold, default multi-start (1 worker)", optimize("active", 1.0, problem=variant)[1])
+        p09, r09 = optimize("active", 0.9, problem=variant)
+        report("0.9 m/s, default multi-start", r09)
+        warm = report("warm from the 0.9 m/s optimum", optimize("active", 1.0, problem=variant, starts=0,
+                                                                 warm=[gait_from_result(p09, r09)])[1])
+        for s in warm.starts:
+            print(f"    start {s['label']:36s} C {s['criterion']:8.2f}  {s['iterations']:4d} it  {s['seconds']:5.2f} s")
+        print(f"  warm against the multi-start cold: C differs by {abs(warm.criterion / multi.criterion - 1):.2e} "
+              "(goal <= 1e-3)")
+        print(f"  cold one start {cold.seconds:.2f} s (goal <= 5 s); warm, as it is: {warm.starts[0]['seconds']:.2f} s, "
+              f"with its arm re-seed: {warm.seconds:.2f} s (goal <= 1 s); IPOPT / SLSQP time "
+              f"{ipopt.seconds / cold.seconds:.2f}, C {ipopt.criterion:.2f} vs {cold.criterion:.2f}")
+    fd = report(f"cold, one start, forward differences ({variant})", _fd_solve(spec, guess))
     print(f"  exact derivatives against forward differences: speed-up {fd.seconds / cold.seconds:.1f}x "
           f"(goal >= 10x); C {cold.criterion:.2f} vs {fd.criterion:.2f}")
 
