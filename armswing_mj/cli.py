@@ -105,9 +105,8 @@ def cmd_scan_stiffness(args: argparse.Namespace) -> int:
     from armswing_mj.params import GEOMETRY
     from armswing_mj.plots import plot_stiffness_scan
     from optim.passive_arms import resonance_order
-    from optim.rows import parse_range
+    from optim.rows import amplitude_peaks, parse_range
     from optim.study import print_progress, run_study
-    from optim.study_report import amplitude_peaks
 
     ks = parse_range(args.k)
     if np.any(ks < 0):

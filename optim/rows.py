@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -49,3 +50,34 @@ def result_row(problem: GaitProblem, result: SolveResult, gait_file: str) -> dic
             "iterations": result.iterations, "evaluations": result.evaluations, "seconds": round(result.seconds, 3),
             "start": result.label, "starts": len(result.starts), "starts_converged": len(feasible),
             "criterion_spread": (max(feasible) - min(feasible)) if feasible else math.nan, "gait_file": gait_file}
+
+
+def amplitude_peaks(rows: list[dict]) -> list[dict]:
+    """The converged rows of a stiffness scan, in increasing k, whose arm amplitude is a local maximum."""
+    ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
+    return [ok[i] for i in range(1, len(ok) - 1)
+            if ok[i]["arm_amplitude"] > ok[i - 1]["arm_amplitude"] and ok[i]["arm_amplitude"] >= ok[i + 1]["arm_amplitude"]]
+
+
+def refinement(rows: list[dict], *, resolution: float, peaks: int, resonance_k) -> list[float]:
+    """New stiffness values of a scan (N m/rad), rounded to 1e-6: the midpoints between each of the
+    first ``peaks`` amplitude peaks and its neighbouring points while they lie more than
+    ``resolution`` apart, and the stiffnesses where a predicted resonance k_j(T) (``resonance_k``:
+    T -> the k of orders j = 1, 2, ..., eq. 23) meets the scan, interpolated between two points
+    whose k lies on either side of k_j(T(k)), unless a point is already within ``resolution``."""
+    ks = sorted({r["stiffness"] for r in rows})
+    ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
+    new: set[float] = set()
+    for peak in amplitude_peaks(rows)[:peaks]:
+        i = ks.index(peak["stiffness"])
+        for j in (i - 1, i + 1):
+            if 0 <= j < len(ks) and abs(ks[j] - ks[i]) > resolution:
+                new.add(round((ks[i] + ks[j]) / 2, 6))
+    for a, b in itertools.pairwise(ok):
+        for ka, kb in zip(resonance_k(a["step_time"]), resonance_k(b["step_time"])):
+            da, db = a["stiffness"] - ka, b["stiffness"] - kb
+            if da * db < 0:
+                k = round(a["stiffness"] + (b["stiffness"] - a["stiffness"]) * da / (da - db), 6)
+                if min(abs(k - x) for x in ks) > resolution:
+                    new.add(k)
+    return sorted(new)

@@ -38,7 +38,12 @@ from armswing_mj.atomic import atomic_path
 from armswing_mj.gaitfile import Gait, load_gait, speed_tag, write_gait
 from armswing_mj.model import check_mode
 from armswing_mj.params import check_problem
-from optim.rows import parse_range, result_row
+from optim.rows import parse_range, refinement, result_row
+
+#: A stiffness scan refines at most this many amplitude peaks (the first in k), in at most
+#: REFINE_ROUNDS rounds (each halves the spacing around a peak: 10 N m/rad to 0.2 takes 6).
+REFINE_PEAKS = 3
+REFINE_ROUNDS = 8
 
 DEFAULT_CONFIG = {
     "speeds": "0.7:2.2:0.1",
@@ -75,6 +80,7 @@ class Chain:
     free_stiffness: bool
     points: tuple[tuple[float, float], ...]
     problem: str = "paper"
+    refine: float = 0.0  # stiffness scans: resolution of the peaks' k, N m/rad (0: the grid only)
 
 
 def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -> dict:
@@ -120,7 +126,12 @@ def plan(config: dict) -> list[Chain]:
             order = list(range(anchor, len(speeds))) + list(range(anchor - 1, -1, -1))
             points = [(speeds[i], ks[0]) for i in order]
         problem = check_problem(entry.get("problem", config.get("problem", "paper")))
-        chains.append(Chain(name, mode, free, tuple(points), problem))
+        refine = entry.get("refine", 0.0)
+        if not (isinstance(refine, (int, float)) and not isinstance(refine, bool) and refine >= 0):
+            raise ValueError(f"chain {name}: refine must be a resolution >= 0 in N m/rad, got {refine!r}")
+        if refine and len(ks) < 2:
+            raise ValueError(f"chain {name}: refine applies to stiffness scans only")
+        chains.append(Chain(name, mode, free, tuple(points), problem, float(refine)))
     return chains
 
 
@@ -162,8 +173,42 @@ def config_hash(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
 
 
+def resonance_stiffness(step_time: float, k_max: float) -> list[float]:
+    """k_j = Is (pi j / T)^2 - m g l for j = 1, 2, ... up to k_max (eq. 23 with To(k) of eq. 22, Is and
+    m g l of the model's arm): the stiffnesses where the stride 2T is j natural periods."""
+    from armswing_mj.model import load_model
+    from optim.passive_arms import ArmPendulum
+
+    arm = ArmPendulum.from_model(load_model("passive"))
+    mgl = arm.mass * arm.gravity * arm.com
+    out, j = [], 1
+    while (k := arm.inertia * (math.pi * j / step_time) ** 2 - mgl) <= k_max:
+        out.append(k)
+        j += 1
+    return out
+
+
 def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -> list[dict]:
-    """Solve a chain's missing points (in a worker), writing each row as it completes.
+    """Solve a chain (in a worker), writing each row as it completes; a stiffness scan with
+    ``refine`` > 0 then adds points around its amplitude peaks and predicted resonances
+    (:func:`optim.rows.refinement`) until each of its first REFINE_PEAKS peaks is known to ``refine``
+    N m/rad. Refinement points follow the grid's indices, in the order they are found, so a
+    resumed run finds the same ones."""
+    rows = _run_points(chain, out_dir, replay_steps, digest)
+    ks = [k for _, k in chain.points]
+    for _ in range(REFINE_ROUNDS if chain.refine > 0 else 0):
+        extra = [k for k in refinement(rows, resolution=chain.refine, peaks=REFINE_PEAKS,
+                                       resonance_k=lambda t: resonance_stiffness(t, max(ks)))
+                 if min(ks) <= k <= max(ks) and k not in {p[1] for p in chain.points}]
+        if not extra:
+            break
+        chain = dataclasses.replace(chain, points=chain.points + tuple((chain.points[0][0], k) for k in extra))
+        rows = _run_points(chain, out_dir, replay_steps, digest)
+    return rows
+
+
+def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> list[dict]:
+    """Solve a chain's missing points, writing each row as it completes.
 
     Continuation from both sides: the first pass solves the points in the chain's order, each
     from its converged neighbours, and keeps the result as a draft (``DIR/drafts/``); the second
@@ -349,16 +394,18 @@ def _progress(out: pathlib.Path, total: int, before: int, start: float, sink, se
     """Print a progress bar line when the count of finished points changes."""
     rows = collect(out)
     done = len(rows)
-    if sink is None or done == seen.get("done"):
+    drafts = len(list(out.glob("drafts/*/[0-9]*.json")))
+    if sink is None or (done, drafts) == seen.get("done"):
         return
-    seen["done"] = done
+    seen["done"] = (done, drafts)
     failed = sum(r["status"] != "converged" for r in rows)
     elapsed = time.perf_counter() - start
     new = done - before
     eta = f"{elapsed / new * (total - done):.0f} s" if new > 0 else "?"
     width = 30
     bar = "#" * round(width * done / max(total, 1))
-    sink(f"[{bar:<{width}}] {done}/{total} finished, {failed} failed, {elapsed:.0f} s elapsed, ETA {eta}")
+    sink(f"[{bar:<{width}}] {done}/{total} finished ({drafts} more solved from one side), {failed} failed, "
+         f"{elapsed:.0f} s elapsed, ETA {eta}")
 
 
 def print_progress(line: str) -> None:

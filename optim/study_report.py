@@ -14,6 +14,7 @@ from armswing_mj.params import GEOMETRY
 from armswing_mj.plots import _pyplot, plot_stiffness_scan, save_figure
 from armswing_mj.reference import Reference
 from optim.passive_arms import resonance_order
+from optim.rows import amplitude_peaks
 
 PAPER_SPEED_LIMITS = {"bound": 1.65, "active": 2.1}
 
@@ -98,11 +99,47 @@ def figure_profiles(path, gait_file: str) -> pathlib.Path:
     return out
 
 
-def amplitude_peaks(rows: list[dict]) -> list[dict]:
-    """The converged rows of a stiffness scan (in increasing k) whose arm amplitude is a local maximum."""
-    ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
-    return [ok[i] for i in range(1, len(ok) - 1)
-            if ok[i]["arm_amplitude"] > ok[i - 1]["arm_amplitude"] and ok[i]["arm_amplitude"] >= ok[i + 1]["arm_amplitude"]]
+def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
+    """The Fig. 12 finding of one stiffness scan's converged rows: the first amplitude peak obeys
+    2T = j To(k) within 10%, its amplitude is at least twice that at the smallest k, odd-j peaks
+    swing in opposite phase and even-j in phase (at least one of each), and C at the first peak
+    is below C at the smallest k (the paper: lower)."""
+    title = (f"Arm amplitude peaks in k where 2T = j To(k); first peak near k = 4.8 with a lower C than k = 0; "
+             f"odd j opposite, even j in phase (Fig. 12, {name})")
+    peaks = amplitude_peaks(ok)
+    if not peaks:
+        return title, "no amplitude peak in the scan", "not reproduced"
+    ok = sorted(ok, key=lambda r: r["stiffness"])
+    text, parity_ok, orders = [], True, set()
+    for r in peaks:
+        period = GEOMETRY.arm_period(r["stiffness"])
+        j = resonance_order(2 * r["step_time"], period)
+        orders.add(j % 2)
+        parity_ok &= r["arm_phase"] == ("opposite" if j % 2 else "in phase")
+        text.append(f"k = {r['stiffness']:g}: {r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, "
+                    f"2T/To = {2 * r['step_time'] / period:.2f} (j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}")
+    first, base = peaks[0], ok[0]
+    j = resonance_order(2 * first["step_time"], GEOMETRY.arm_period(first["stiffness"]))
+    ratio_ok = abs(2 * first["step_time"] / GEOMETRY.arm_period(first["stiffness"]) / j - 1) <= 0.10
+    amplitude_ok = first["arm_amplitude"] >= 2 * base["arm_amplitude"]
+    lower = first["criterion"] < base["criterion"]
+    text.append(f"first peak against k = {base['stiffness']:g} ({base['arm_amplitude']:.1f} deg, C = "
+                f"{base['criterion']:.1f}): amplitude x{first['arm_amplitude'] / max(base['arm_amplitude'], 1e-9):.1f}, "
+                f"C {'lower' if lower else 'higher'}")
+    checks = [ratio_ok, amplitude_ok, parity_ok, orders == {0, 1}, lower]
+    verdict = "reproduced" if all(checks) else "partly" if any(checks) else "not reproduced"
+    return title, "; ".join(text), verdict
+
+
+def step_time_finding(chains) -> tuple[str, str, str] | None:
+    """Step time at 1 m/s of each speed chain against the paper's 0.43-0.5 s (Fig. 12, 16)."""
+    at_1 = {n: r for n, rs in _speed_chains(chains).items() for r in _converged(rs) if abs(r["speed"] - 1.0) < 1e-9}
+    if not at_1:
+        return None
+    inside = [n for n, r in at_1.items() if 0.43 <= r["step_time"] <= 0.5]
+    text = ", ".join(f"{n}: {r['step_time']:.3f} s" for n, r in sorted(at_1.items()))
+    return ("Step time at 1 m/s 0.43-0.5 s (Fig. 16: a stride of two steps within 1 s)", text,
+            "reproduced" if len(inside) == len(at_1) else "partly" if inside else "not reproduced")
 
 
 def findings(chains) -> list[tuple[str, str, str]]:
@@ -141,21 +178,10 @@ def findings(chains) -> list[tuple[str, str, str]]:
     scans = {n: _converged(rs) for n, rs in chains.items() if len({r["stiffness"] for r in rs}) > 1
              and len({r["speed"] for r in rs}) == 1}
     for name, ok in scans.items():
-        peaks = amplitude_peaks(ok)
-        text = []
-        parity_ok = True
-        for r in peaks:
-            j = resonance_order(2 * r["step_time"], GEOMETRY.arm_period(r["stiffness"]))
-            expected = "opposite" if j % 2 else "in phase"
-            parity_ok &= r["arm_phase"] == expected
-            text.append(f"k = {r['stiffness']:g} (2T/To = {2 * r['step_time'] / GEOMETRY.arm_period(r['stiffness']):.2f},"
-                        f" j = {j}, {r['arm_phase']})")
-        best = min(ok, key=lambda r: r["criterion"]) if ok else None
-        first_near = bool(peaks) and 3.0 <= peaks[0]["stiffness"] <= 7.0  # the paper's first peak: k = 4.8
-        out.append(((f"Arm amplitude peaks in k where 2T = j To, the first near k = 4.8 with the lowest C; odd j "
-                    f"opposite, even j in phase (Fig. 12, {name})"),
-                    "; ".join(text) + (f"; lowest C {best['criterion']:.0f} at k = {best['stiffness']:g}" if best else ""),
-                    "reproduced" if peaks and parity_ok and first_near else "partly" if peaks else "not reproduced"))
+        out.append(resonance_finding(name, ok))
+    timing = step_time_finding(chains)
+    if timing:
+        out.append(timing)
     springs = [n for n in sc if sc[n][0].get("free_stiffness")]
     if springs:
         speeds = sorted(set.intersection(*[set(c[n]) for n in c]))

@@ -10,6 +10,7 @@ import time
 
 import pytest
 
+from optim.rows import refinement
 from optim.study import QUICK_CONFIG, collect, load_config, neighbours, plan, run_study
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -87,3 +88,25 @@ def test_dask_executor_gives_the_same_rows(resumed_quick_study, tmp_path):
             assert a[key][field] == b[key][field], (key, field)
     assert json.loads((tmp_path / "config.json").read_text()) == QUICK_CONFIG
     assert len(collect(tmp_path)) == len(a)
+
+
+def test_refinement_halves_the_spacing_around_peaks_and_adds_predicted_resonances():
+    def row(k, amplitude, step_time=0.5):
+        return {"stiffness": k, "status": "converged", "arm_amplitude": amplitude, "step_time": step_time}
+
+    rows = [row(0, 5.0), row(10, 30.0), row(20, 4.0), row(30, 3.0), row(40, 2.0)]
+    # a resonance predicted at k = 25 for every step time: it meets the scan between 20 and 30
+    new = refinement(rows, resolution=0.2, peaks=3, resonance_k=lambda t: [25.0])
+    assert new == [5.0, 15.0, 25.0]
+    # once the peak's neighbours are within the resolution, nothing more is added there
+    close = [row(9.9, 1.0), row(10.0, 2.0), row(10.1, 1.0)]
+    assert refinement(close, resolution=0.2, peaks=3, resonance_k=lambda t: []) == []
+
+
+def test_refine_is_a_stiffness_scan_option():
+    chains = plan({"chains": [{"name": "k", "mode": "passive", "stiffness": "0:10:5", "refine": 0.2}]})
+    assert chains[0].refine == 0.2 and chains[0].problem == "paper"
+    with pytest.raises(ValueError, match="refine applies to stiffness scans only"):
+        plan({"chains": [{"name": "v", "mode": "active", "speeds": "1.0,1.1", "refine": 0.2}]})
+    with pytest.raises(ValueError, match="problem variant must be one of"):
+        plan({"chains": [{"name": "v", "mode": "active", "problem": "gentle"}]})
