@@ -85,9 +85,10 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     return np.clip(x, lo, hi)
 
 
-def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None) -> list[Start]:
+def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None, branch: str | None = None) -> list[Start]:
     """A neighbouring optimum as starts: as it is and, for arm modes, with its arms re-seeded on
     the other branch (:func:`arm_seed`; both branches if its arms are still), at its amplitude.
+    With ``branch``, only the starts on that branch.
     Branches of a chain can cross: the opposite-phase optimum may be the lower one at one
     speed and the in-phase one at the next."""
     label = label or f"warm {gait.meta['speed']:g} m/s, k {gait.stiffness:g}"
@@ -99,9 +100,11 @@ def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None) -> l
         if "shoulder_1" in joints:
             degrees, phase = arm_swing(gait.qpos[:, [joints.index("shoulder_1"), joints.index("shoulder_2")]])
             amplitude = np.radians(degrees) if degrees > 5.0 else ARM_SEED_AMPLITUDE
-        for branch in ("opposite", "in phase"):
-            if branch != phase:
-                starts.append(Start(f"{label}, arms {branch}", arm_seed(problem, x, branch, amplitude), False))
+        for other in ("opposite", "in phase"):
+            if other != phase and branch in (None, other):
+                starts.append(Start(f"{label}, arms {other}", arm_seed(problem, x, other, amplitude), False))
+        if branch is not None and phase != branch:
+            starts = starts[1:]  # the gait as it is lies on the other branch
     return starts
 
 
@@ -231,10 +234,13 @@ def solve_start(spec: ProblemSpec, start: Start, *, stages: Sequence[float] = ST
         trace=sum((r.trace for r in runs), ()))
 
 
-def best_of(results: Sequence[SolveResult]) -> SolveResult:
+def best_of(results: Sequence[SolveResult], branch: str | None = None, arms: np.ndarray | None = None) -> SolveResult:
     """The converged result of least criterion (the first of equals), else the least violating;
-    with the records of all of them."""
+    with the records of all of them. With ``branch``, converged results whose arms swing on it
+    come first (``arms``: the shoulder dofs)."""
     converged = [r for r in results if r.converged]
+    if branch is not None and any(_phase(r, arms) == branch for r in converged):
+        converged = [r for r in converged if _phase(r, arms) == branch]
     if converged:
         best = min(converged, key=lambda r: r.criterion)
     else:
@@ -243,6 +249,10 @@ def best_of(results: Sequence[SolveResult]) -> SolveResult:
                                seconds=sum(r.seconds for r in results),
                                iterations=sum(r.iterations for r in results),
                                evaluations=sum(r.evaluations for r in results))
+
+
+def _phase(result: SolveResult, arms: np.ndarray) -> str:
+    return arm_swing(result.evaluation.motion.qpos[:, arms])[1]
 
 
 def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, solver_options) -> list[SolveResult]:
@@ -263,6 +273,7 @@ def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, sol
 def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness: bool = False,
              problem: str | None = None, limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
              x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = Method.SLSQP,
+             branch: str | None = None,
              progress: Callable[[TraceRow], None] | None = None,
              **solver_options) -> tuple[GaitProblem, SolveResult]:
     """The best gait of ``mode`` at ``speed`` (m/s) over the starts of the module docstring.
@@ -276,6 +287,8 @@ def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness:
       warm: neighbouring optima, each a start. x0: one more start (solved at once).
       seed: of the perturbations. workers: processes for the starts (1: in this process,
         with a progress line per iteration). method, solver_options: for :func:`solve`.
+      branch: ``opposite`` or ``in phase``: follow one arm branch (paper Sect. 4.3): only starts
+        seeded on it, and the best result among those whose arms end on it.
 
     Returns (problem, result); result.starts holds every start's record.
     """
@@ -286,9 +299,14 @@ def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness:
     spec = ProblemSpec(mode, float(speed), float(stiffness), bool(free_stiffness), limits)
     problem = spec.build()
     options = dict(solver_options, method=method)
-    todo = guess_starts(problem, starts, seed=seed, stiffness=stiffness) if starts else []
+    if branch not in (None, "opposite", "in phase") or (branch and mode == "bound"):
+        raise ValueError(f"branch must be 'opposite' or 'in phase' for arm modes, or None; got {branch!r} ({mode})")
+    todo = guess_starts(problem, starts + (2 if branch else 0), seed=seed, stiffness=stiffness) if starts else []
+    if branch:  # the guess seeded on the branch (still arms: on the in-phase one, s1 = s2), then perturbations
+        keep = {f"guess, arms {branch}"} | ({"guess, arms still"} if branch == "in phase" else set())
+        todo = [s for s in todo if not s.label.startswith("guess, arms") or s.label in keep][:starts]
     for g in warm:
-        todo += warm_starts(problem, g)
+        todo += warm_starts(problem, g, branch=branch)
     if x0 is not None:
         todo.append(Start("given", problem.layout.check(x0), False))
     results = []
@@ -296,7 +314,8 @@ def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness:
         bound_problem, bound = optimize("bound", speed, limits=limits, starts=starts, seed=seed, workers=workers,
                                         method=method, progress=progress, **solver_options)
         if bound.converged:
-            todo += warm_starts(problem, gait_from_result(bound_problem, bound), label="bound-arm optimum")
+            todo += warm_starts(problem, gait_from_result(bound_problem, bound), label="bound-arm optimum",
+                                branch=branch)
     if free_stiffness:
         fixed_problem, fixed = optimize(mode, speed, stiffness=stiffness, limits=limits, starts=starts, warm=[
             g for g in warm if not g.meta.get("free_stiffness")], seed=seed, workers=workers, method=method,
@@ -308,4 +327,4 @@ def optimize(mode: str, speed: float, *, stiffness: float = 0.0, free_stiffness:
     if not todo:
         raise ValueError("no start: give starts >= 1, a warm start or x0")
     results += _run(spec, todo, workers, progress, options)
-    return problem, best_of(results)
+    return problem, best_of(results, branch=branch, arms=problem.biped.arms)

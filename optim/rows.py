@@ -52,11 +52,24 @@ def result_row(problem: GaitProblem, result: SolveResult, gait_file: str) -> dic
             "criterion_spread": (max(feasible) - min(feasible)) if feasible else math.nan, "gait_file": gait_file}
 
 
-def amplitude_peaks(rows: list[dict]) -> list[dict]:
-    """The converged rows of a stiffness scan, in increasing k, whose arm amplitude is a local maximum."""
+def amplitude_peaks(rows: list[dict], tolerance: float = 0.05) -> list[dict]:
+    """Peaks of the arm amplitude of a stiffness scan's converged rows, in increasing k.
+
+    A peak is a run of neighbouring points whose amplitudes agree to ``tolerance`` degrees (one
+    point, or a plateau where the arms meet their range) with a lower amplitude on both sides;
+    the row of least criterion in the run stands for it.
+    """
     ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
-    return [ok[i] for i in range(1, len(ok) - 1)
-            if ok[i]["arm_amplitude"] > ok[i - 1]["arm_amplitude"] and ok[i]["arm_amplitude"] >= ok[i + 1]["arm_amplitude"]]
+    amp = [r["arm_amplitude"] for r in ok]
+    peaks, i = [], 1
+    while i < len(ok) - 1:
+        j = i
+        while j + 1 < len(ok) and abs(amp[j + 1] - amp[i]) <= tolerance:
+            j += 1
+        if amp[i] > amp[i - 1] + tolerance and j + 1 < len(ok) and amp[j + 1] < amp[i] - tolerance:
+            peaks.append(min(ok[i:j + 1], key=lambda r: r["criterion"]))
+        i = j + 1
+    return peaks
 
 
 def refinement(rows: list[dict], *, resolution: float, peaks: int, resonance_k) -> list[float]:

@@ -67,7 +67,7 @@ QUICK_CONFIG = {
 COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "problem", "status", "criterion", "step_length",
            "step_time", "ds_ratio", "arm_amplitude", "arm_phase", "max_violation", "worst_constraint", "iterations",
            "evaluations", "seconds", "start", "starts", "starts_converged", "criterion_spread", "replay",
-           "replay_failed", "gait_file", "config_hash")
+           "replay_failed", "gait_file", "branch", "config_hash")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,6 +81,7 @@ class Chain:
     points: tuple[tuple[float, float], ...]
     problem: str = "paper"
     refine: float = 0.0  # stiffness scans: resolution of the peaks' k, N m/rad (0: the grid only)
+    branch: str | None = None  # arm modes: follow the "opposite" or the "in phase" arm branch only
 
 
 def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -> dict:
@@ -131,7 +132,10 @@ def plan(config: dict) -> list[Chain]:
             raise ValueError(f"chain {name}: refine must be a resolution >= 0 in N m/rad, got {refine!r}")
         if refine and len(ks) < 2:
             raise ValueError(f"chain {name}: refine applies to stiffness scans only")
-        chains.append(Chain(name, mode, free, tuple(points), problem, float(refine)))
+        branch = entry.get("branch")
+        if branch not in (None, "opposite", "in phase") or (branch and mode == "bound"):
+            raise ValueError(f"chain {name}: branch must be 'opposite' or 'in phase' for arm modes; got {branch!r}")
+        chains.append(Chain(name, mode, free, tuple(points), problem, float(refine), branch))
     return chains
 
 
@@ -155,17 +159,24 @@ def neighbours(chain: Chain) -> list[list[int]]:
 
 
 def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
-    """Warm starts first; the default guess and its perturbations only if none of them converges."""
+    """Warm starts first; the default guess and its perturbations only if none of them converges (on
+    the chain's arm branch, if it has one)."""
     from optim.pipeline import best_of, optimize
 
-    options = {"stiffness": k, "free_stiffness": chain.free_stiffness, "problem": chain.problem}
+    options = {"stiffness": k, "free_stiffness": chain.free_stiffness, "problem": chain.problem,
+               "branch": chain.branch}
     if warm:
         problem, result = optimize(chain.mode, speed, starts=0, warm=warm, **options)
-        if result.converged:
+        if result.converged and _on_branch(chain, problem, result):
             return problem, result
         problem, cold = optimize(chain.mode, speed, **options)
-        return problem, best_of([result, cold])
+        return problem, best_of([result, cold], branch=chain.branch, arms=problem.biped.arms)
     return optimize(chain.mode, speed, **options)
+
+
+def _on_branch(chain: Chain, problem, result) -> bool:
+    """The result's arms swing on the chain's branch (always true without one)."""
+    return chain.branch is None or result_row(problem, result, "")["arm_phase"] == chain.branch
 
 
 def config_hash(config: dict) -> str:
@@ -242,7 +253,7 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
             gaits[i] = gait
         row = result_row(problem, result, gait_file)
         row.update(chain=chain.name, index=i, free_stiffness=chain.free_stiffness, problem=chain.problem,
-                   config_hash=digest, warm_from=sorted(warm_from))
+                   branch=chain.branch or "", config_hash=digest, warm_from=sorted(warm_from))
         return row
 
     def write(path: pathlib.Path, row: dict) -> None:
@@ -263,10 +274,13 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
         fresh = [j for j in near[i] if j in gaits and j not in row["warm_from"]]
         if fresh:
             problem, result = optimize(chain.mode, speed, stiffness=k, free_stiffness=chain.free_stiffness,
-                                       problem=chain.problem, starts=0,
+                                       problem=chain.problem, branch=chain.branch, starts=0,
                                        warm=[gaits[j] for j in fresh])
             tried = row["warm_from"] + fresh
-            if result.converged and (row["status"] != "converged" or result.criterion < row["criterion"]):
+            better = result.converged and _on_branch(chain, problem, result) and (
+                row["status"] != "converged" or (chain.branch is not None and row["arm_phase"] != chain.branch)
+                or result.criterion < row["criterion"])
+            if better:
                 row = row_of(i, problem, result, tried)
             else:
                 row = dict(row, warm_from=sorted(tried))

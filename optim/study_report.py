@@ -131,6 +131,28 @@ def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
     return title, "; ".join(text), verdict
 
 
+def branch_finding(scans: dict[str, list[dict]]) -> tuple[str, str, str] | None:
+    """Over two or more stiffness scans of one mode, speed and problem (e.g. one per arm branch):
+    the lowest C over k and scans against the lowest C at the smallest k; the paper (Fig. 12):
+    the first resonance, j = 1 with the arms in opposite phase, gives the lowest C."""
+    rows = [r for rs in scans.values() for r in rs]
+    if len(scans) < 2 or not rows:
+        return None
+    k0 = min(r["stiffness"] for r in rows)
+    base = min((r for r in rows if r["stiffness"] == k0), key=lambda r: r["criterion"])
+    best = min(rows, key=lambda r: r["criterion"])
+    period = GEOMETRY.arm_period(best["stiffness"])
+    j = resonance_order(2 * best["step_time"], period)
+    text = (f"lowest C {best['criterion']:.1f} at k = {best['stiffness']:g} ({best['chain']}: arms {best['arm_phase']}, "
+            f"{best['arm_amplitude']:.1f} deg, T = {best['step_time']:.3f} s, 2T/To = {2 * best['step_time'] / period:.2f}, "
+            f"j = {j}) against {base['criterion']:.1f} at k = {k0:g} ({base['arm_phase']}, {base['arm_amplitude']:.1f} deg): "
+            f"{best['criterion'] / base['criterion'] - 1:+.1%}")
+    ok = [j == 1, best["arm_phase"] == "opposite", best["criterion"] < base["criterion"],
+          abs(2 * best["step_time"] / period - 1) <= 0.10]
+    title = "The lowest C over stiffness and arm branches is the first resonance: j = 1, arms in opposite phase (Fig. 12)"
+    return title, text, "reproduced" if all(ok) else "partly" if any(ok) else "not reproduced"
+
+
 def step_time_finding(chains) -> tuple[str, str, str] | None:
     """Step time at 1 m/s of each speed chain against the paper's 0.43-0.5 s (Fig. 12, 16)."""
     at_1 = {n: r for n, rs in _speed_chains(chains).items() for r in _converged(rs) if abs(r["speed"] - 1.0) < 1e-9}
@@ -179,6 +201,13 @@ def findings(chains) -> list[tuple[str, str, str]]:
              and len({r["speed"] for r in rs}) == 1}
     for name, ok in scans.items():
         out.append(resonance_finding(name, ok))
+    groups: dict[tuple, dict[str, list[dict]]] = {}
+    for name, ok in scans.items():
+        if ok:
+            groups.setdefault((ok[0]["speed"], ok[0]["mode"], ok[0].get("problem")), {})[name] = ok
+    for group in groups.values():
+        if (finding := branch_finding(group)) is not None:
+            out.append(finding)
     timing = step_time_finding(chains)
     if timing:
         out.append(timing)

@@ -14,6 +14,7 @@ from armswing_mj.gaitfile import load_gait
 from armswing_mj.params import problem_limits
 from optim.export import gait_from_result
 from optim.guess import initial_guess
+from optim.passive_arms import arm_swing
 from optim.pipeline import optimize, warm_start
 from optim.problem import GaitProblem
 from optim.solver import Status, solve
@@ -138,3 +139,12 @@ def test_multistart_record_is_in_the_gait_file(tmp_path):
     assert [s["label"] for s in solver["starts"]] == ["guess", "guess+noise 1"]
     assert solver["spread"]["starts"] == 2 and solver["spread"]["best"] == min(
         s["criterion"] for s in solver["starts"] if s["status"] == "converged")
+
+
+def test_a_branch_solve_starts_and_ends_on_its_arm_branch():
+    """1 m/s, margins: asked for the opposite-phase branch, the optimiser starts only from seeds on
+    it and returns its optimum (C 1190.5, below the in-phase local optimum 1199.6)."""
+    problem, result = optimize("active", 1.0, problem="margins", starts=2, branch="opposite")
+    assert [s["label"] for s in result.starts] == ["guess, arms opposite", "guess+noise 1"]
+    assert result.converged and arm_swing(result.evaluation.motion.qpos[:, problem.biped.arms])[1] == "opposite"
+    assert result.criterion == pytest.approx(1190.49, abs=0.01)

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from optim.rows import refinement
+from optim.rows import amplitude_peaks, refinement
 from optim.study import QUICK_CONFIG, collect, load_config, neighbours, plan, run_study
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -92,7 +92,8 @@ def test_dask_executor_gives_the_same_rows(resumed_quick_study, tmp_path):
 
 def test_refinement_halves_the_spacing_around_peaks_and_adds_predicted_resonances():
     def row(k, amplitude, step_time=0.5):
-        return {"stiffness": k, "status": "converged", "arm_amplitude": amplitude, "step_time": step_time}
+        return {"stiffness": k, "status": "converged", "arm_amplitude": amplitude, "step_time": step_time,
+                "criterion": 700.0 - amplitude}
 
     rows = [row(0, 5.0), row(10, 30.0), row(20, 4.0), row(30, 3.0), row(40, 2.0)]
     # a resonance predicted at k = 25 for every step time: it meets the scan between 20 and 30
@@ -110,3 +111,19 @@ def test_refine_is_a_stiffness_scan_option():
         plan({"chains": [{"name": "v", "mode": "active", "speeds": "1.0,1.1", "refine": 0.2}]})
     with pytest.raises(ValueError, match="problem variant must be one of"):
         plan({"chains": [{"name": "v", "mode": "active", "problem": "gentle"}]})
+
+
+def test_branch_is_an_arm_mode_option():
+    chains = plan({"chains": [{"name": "o", "mode": "passive", "stiffness": "0:4:2", "branch": "opposite"}]})
+    assert chains[0].branch == "opposite"
+    with pytest.raises(ValueError, match="branch must be 'opposite' or 'in phase' for arm modes"):
+        plan({"chains": [{"name": "b", "mode": "bound", "branch": "opposite"}]})
+    with pytest.raises(ValueError, match="branch must be"):
+        plan({"chains": [{"name": "p", "mode": "passive", "branch": "sideways"}]})
+
+
+def test_a_plateau_of_amplitude_is_one_peak_at_its_least_criterion():
+    rows = [{"stiffness": k, "status": "converged", "arm_amplitude": a, "criterion": c, "step_time": 0.4}
+            for k, a, c in ((0, 12.0, 659), (2, 60.0, 715), (4, 60.0, 668), (6, 59.99, 647), (8, 60.0, 644),
+                            (10, 43.0, 657), (12, 5.0, 661))]
+    assert [r["stiffness"] for r in amplitude_peaks(rows)] == [8]
