@@ -226,7 +226,9 @@ def write_report(out_dir: str | os.PathLike, rows: list[dict], *, wall_seconds: 
     """Figures and DIR/report.md from the study's rows."""
     out = pathlib.Path(out_dir)
     chains = _by_chain(rows)
-    figures = [("C versus V (Fig. 6/18)", figure_criterion(out / "fig_criterion.png", chains))]
+    figures = []
+    if _speed_chains(chains):
+        figures.append(("C versus V (Fig. 6/18)", figure_criterion(out / "fig_criterion.png", chains)))
     k_fig = figure_free_stiffness(out / "fig_optimal_k.png", chains)
     if k_fig:
         figures.append(("Optimal stiffness versus V (Fig. 14)", k_fig))

@@ -4,7 +4,8 @@ Every law is evaluated with MuJoCo directly (mj_inverse, mj_jacSite,
 mj_fullM), independently of the package's own kinematics and split, in the
 spirit of re-evaluating a hybrid trajectory's constraints rather than trusting
 the solver's exit flag. Files: gaits/{bound,active}_{0.8,1.0,1.2}.npz and
-gaits/passive_1.0.npz, made by ``armswing optimize`` (README).
+gaits/passive_1.0.npz (margins problem), gaits/paper/ (paper problem), made by ``armswing
+optimize`` (README), and the gaits of the paper-problem stiffness scan in docs/passive_paper/.
 """
 
 import pathlib
@@ -17,10 +18,12 @@ from armswing_mj.gaitfile import load_gait
 from armswing_mj.model import load_model
 from armswing_mj.params import DEFAULT_LIMITS, problem_limits
 
-GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+GAITS = ROOT / "gaits"
 SPEEDS = ("0.8", "1.0", "1.2")
-FILES = ([f"{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS] + ["passive_1.0.npz"]
-         + [f"paper/{name}.npz" for name in ("bound_1.0", "active_1.0", "passive_1.0", "passive_1.0_k2")])
+FILES = ([f"gaits/{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS] + ["gaits/passive_1.0.npz"]
+         + [f"gaits/paper/{name}.npz" for name in ("bound_1.0", "active_1.0", "passive_1.0", "passive_1.0_k2")]
+         + sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs" / "passive_paper" / "gaits").glob("[!.]*.npz")))
 LP = 0.207
 TOL_X, TOL_V = 1e-6, 1e-6
 
@@ -68,7 +71,7 @@ class Checker:
 
 @pytest.fixture(scope="module", params=FILES)
 def checked(request):
-    path = GAITS / request.param
+    path = ROOT / request.param
     assert path.is_file(), f"missing committed gait {path}"
     gait = load_gait(path)
     return request.param, gait, Checker(gait)
@@ -227,9 +230,10 @@ def test_criterion_recomputed_from_tau_and_t(checked):
 
 
 def test_problem_variant_is_recorded(checked):
-    """gaits/paper/ holds optima of the paper's problem, gaits/ those with the replay margins."""
+    """gaits/paper/ and docs/passive_paper/ hold optima of the paper's problem, gaits/ those with the
+    replay margins."""
     name, gait, _ = checked
-    assert gait.meta["problem"] == ("paper" if name.startswith("paper/") else "margins")
+    assert gait.meta["problem"] == ("paper" if "paper" in name else "margins")
 
 
 @pytest.mark.parametrize("speed", SPEEDS)

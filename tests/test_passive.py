@@ -10,7 +10,7 @@ from armswing_mj import dynamics as dyn
 from armswing_mj.biped import Biped
 from armswing_mj.gaitfile import load_gait
 from armswing_mj.params import GEOMETRY
-from optim.passive_arms import ArmPendulum, arm_swing, rk4
+from optim.passive_arms import ArmPendulum, arm_swing, resonance_order, rk4
 from optim.variables import GaitLayout
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
@@ -99,3 +99,33 @@ def test_stiffness_findings_at_1_m_per_s():
     assert float(best["stiffness"]) == 250.0
     assert float(best["criterion"]) == pytest.approx(c["passive_1.0_k250"], rel=1e-6)
     assert load_gait(folder / best["gait_file"]).meta["criterion"] == float(best["criterion"])
+
+
+def _table(path):
+    def value(text):
+        try:
+            return float(text)
+        except ValueError:
+            return text
+
+    with open(path) as f:
+        return [{k: value(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
+    """docs/passive_paper/ (paper problem, 1 m/s, one scan per arm branch): the finding is computed
+    from the table, and the table is its gait files."""
+    from optim.study_report import _by_chain, findings
+
+    folder = pathlib.Path(__file__).resolve().parents[1] / "docs" / "passive_paper"
+    rows = _table(folder / "results.csv")
+    for r in rows:
+        if r["status"] == "converged":
+            gait = load_gait(folder / r["gait_file"])
+            assert gait.meta["criterion"] == r["criterion"] and gait.meta["problem"] == "paper"
+    verdicts = {title: (text, verdict) for title, text, verdict in findings(_by_chain(rows))}
+    text, verdict = next(v for t, v in verdicts.items() if t.startswith("The lowest C over stiffness"))
+    assert verdict == "reproduced", text
+    best = min((r for r in rows if r["status"] == "converged"), key=lambda r: r["criterion"])
+    assert best["arm_phase"] == "opposite" and resonance_order(
+        2 * best["step_time"], GEOMETRY.arm_period(best["stiffness"])) == 1
