@@ -5,7 +5,8 @@ mj_fullM), independently of the package's own kinematics and split, in the
 spirit of re-evaluating a hybrid trajectory's constraints rather than trusting
 the solver's exit flag. Files: gaits/{bound,active}_{0.8,1.0,1.2}.npz and
 gaits/passive_1.0.npz (margins problem), gaits/paper/ (paper problem), made by ``armswing
-optimize`` (README), and the gaits of the paper-problem stiffness scan in docs/passive_paper/.
+optimize`` (README), and the gaits of the paper-problem studies in docs/passive_paper/ (stiffness
+scan) and docs/paper_speeds/ (bound and active arms over speed).
 """
 
 import pathlib
@@ -13,6 +14,7 @@ import pathlib
 import mujoco
 import numpy as np
 import pytest
+import scipy.integrate
 
 from armswing_mj.gaitfile import load_gait
 from armswing_mj.model import load_model
@@ -23,7 +25,8 @@ GAITS = ROOT / "gaits"
 SPEEDS = ("0.8", "1.0", "1.2")
 FILES = ([f"gaits/{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS] + ["gaits/passive_1.0.npz"]
          + [f"gaits/paper/{name}.npz" for name in ("bound_1.0", "active_1.0", "passive_1.0", "passive_1.0_k2")]
-         + sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs" / "passive_paper" / "gaits").glob("[!.]*.npz")))
+         + sorted(str(p.relative_to(ROOT)) for folder in ("passive_paper", "paper_speeds")
+                  for p in (ROOT / "docs" / folder / "gaits").glob("[!.]*.npz")))
 LP = 0.207
 TOL_X, TOL_V = 1e-6, 1e-6
 
@@ -222,16 +225,21 @@ def test_swing_clearance_and_limits(checked):
 
 
 def test_criterion_recomputed_from_tau_and_t(checked):
-    """C = (1/d) int tau^T tau dt by the trapezoidal rule on the file's samples, within 0.5%."""
+    """C = (1/d) int tau^T tau dt: Simpson's rule on each phase's samples (the optimiser's rule) gives
+    the file's criterion to 1e-9, and the cruder trapezoidal rule agrees to 1% (the samples resolve
+    the integral)."""
     _, gait, _ = checked
     power = np.sum(gait.tau**2, axis=1)
-    total = sum(np.trapezoid(power[gait.phase == p], gait.t[gait.phase == p]) for p in (0, 1))
-    assert total / gait.step_length == pytest.approx(gait.meta["criterion"], rel=5e-3)
+    phases = [(power[gait.phase == p], gait.t[gait.phase == p]) for p in (0, 1)]
+    simpson = sum(scipy.integrate.simpson(y, x=x) for y, x in phases)
+    trapezoid = sum(np.trapezoid(y, x) for y, x in phases)
+    assert simpson / gait.step_length == pytest.approx(gait.meta["criterion"], rel=1e-9)
+    assert trapezoid / gait.step_length == pytest.approx(gait.meta["criterion"], rel=1e-2)
 
 
 def test_problem_variant_is_recorded(checked):
-    """gaits/paper/ and docs/passive_paper/ hold optima of the paper's problem, gaits/ those with the
-    replay margins."""
+    """gaits/paper/, docs/passive_paper/ and docs/paper_speeds/ hold optima of the paper's problem,
+    gaits/ those with the replay margins."""
     name, gait, _ = checked
     assert gait.meta["problem"] == ("paper" if "paper" in name else "margins")
 
