@@ -1,11 +1,11 @@
-"""Inverse dynamics of the gait phases from ``mj_inverse`` (SPEC section 3).
+"""Inverse dynamics of the gait phases from ``mj_inverse`` (docs/spec.md section 3).
 
 Eq. 1, D qdd + N + Q = B Gamma + J1^T r1 + J2^T r2, is split into joint
 torques Gamma and ground reactions r. MuJoCo's ``mj_inverse`` with contacts
 and constraints disabled gives the left-hand side (minus the shoulder
 springs); the contact Jacobians come from :mod:`armswing_mj.kinematics`.
 
-Conventions (SPEC section 6): forces in N act at the contact sites; moments in
+Conventions (docs/spec.md section 6): forces in N act at the contact sites; moments in
 N m about +y; single support foot 1 wrench (fx, fz, my) with my about heel_1;
 double support point forces at heel_1 and toe_2.
 """

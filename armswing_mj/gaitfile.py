@@ -1,9 +1,9 @@
-"""The gait file of SPEC section 6: one step as an ``.npz``, written atomically.
+"""The gait file of docs/spec.md section 6: one step as an ``.npz``, written atomically.
 
 Arrays: t (N,) s; phase (N,) 0 = DS, 1 = SS; qpos (N, nq); qvel, qacc (N, nv);
 tau (N, nu) N m; grf (N, 6) foot 1 (fx, fz, my), foot 2 (fx, fz, my); zmp (N,)
 world x in m, NaN in DS; impulse (3,) N s; meta: JSON string. Besides the
-fields SPEC requires, meta holds ``variables`` and ``variable_names`` (the
+fields docs/spec.md section 6 requires, meta holds ``variables`` and ``variable_names`` (the
 optimiser's vector, for warm starts) and ``samples`` (n_ds, n_ss).
 """
 

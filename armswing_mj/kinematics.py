@@ -222,7 +222,7 @@ class BipedKinematics(PlanarKinematics):
         return self.pitch_jacobian[self.foot[foot]]
 
     def foot_jacobian(self, frames: Frames, foot: int) -> np.ndarray:
-        """(N, 3, nv) Jacobian of foot i: heel (x, z) and the foot's pitch (SPEC J1)."""
+        """(N, 3, nv) Jacobian of foot i: heel (x, z) and the foot's pitch (J1 of docs/spec.md section 2)."""
         jac = np.empty((frames.pos.shape[0], 3, self.nv))
         jac[:, :2] = self.site_jacobian(frames, f"heel_{foot}")
         jac[:, 2] = self.pitch_jacobian[self.foot[foot]]

@@ -71,7 +71,7 @@ def _compiled(mode: str, stiffness: float) -> mujoco.MjModel:
 
 
 def load_model(mode: str = "active", stiffness: float = 0.0) -> mujoco.MjModel:
-    """The MuJoCo model of an arm mode (SPEC section 6).
+    """The MuJoCo model of an arm mode (docs/spec.md section 6).
 
     Args:
       mode: ``bound`` (nq = nv = 9, nu = 6), ``active`` (11, 11, 8) or

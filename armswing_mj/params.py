@@ -32,7 +32,7 @@ class LinkInertia:
 
 @dataclasses.dataclass(frozen=True)
 class BipedGeometry:
-    """Table 1 of the paper (SPEC section 1). Lengths in m."""
+    """Table 1 of the paper (docs/spec.md section 1). Lengths in m."""
 
     femur_length: float = 0.392
     tibia_length: float = 0.392
@@ -83,7 +83,7 @@ class Bound:
 
 @dataclasses.dataclass(frozen=True)
 class GaitLimits:
-    """Limits of the optimal gait (SPEC section 4; the paper gives no numbers).
+    """Limits of the optimal gait (docs/spec.md section 4; the paper gives no numbers).
 
     Attributes (default; admissible values):
       mu: Coulomb friction coefficient of the optimiser, dimensionless (0.7; > 0).

@@ -1,1 +1,1 @@
-"""armswing-mj gait optimiser: variables, trajectories, problem, solver (SPEC sections 2 and 4)."""
+"""armswing-mj gait optimiser: variables, trajectories, problem, solver (docs/spec.md sections 2 and 4)."""

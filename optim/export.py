@@ -1,4 +1,4 @@
-"""From a solver result to the gait file of SPEC section 6."""
+"""From a solver result to the gait file of docs/spec.md section 6."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The optimal-gait problem of one mode and speed: criterion and constraints (SPEC section 4).
+"""The optimal-gait problem of one mode and speed: criterion and constraints (docs/spec.md section 4).
 
 Every constraint is written g >= 0 and scaled to order one: forces by the
 weight m g, moments by m g Lp, torques by their limit, rates by their limit,

@@ -1,4 +1,4 @@
-"""The paper's study as one declarative, resumable, parallel job (SPEC section 5).
+"""The paper's study as one declarative, resumable, parallel job (docs/spec.md section 5).
 
 A study is a list of *chains*: an arm mode (with a fixed or free shoulder
 stiffness) over a list of speeds, or over a list of stiffness values at one
@@ -176,7 +176,9 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
 
 def _on_branch(chain: Chain, problem, result) -> bool:
     """The result's arms swing on the chain's branch (always true without one)."""
-    return chain.branch is None or result_row(problem, result, "")["arm_phase"] == chain.branch
+    from optim.passive_arms import arm_swing
+
+    return chain.branch is None or arm_swing(result.evaluation.motion.qpos[:, problem.biped.arms])[1] == chain.branch
 
 
 def config_hash(config: dict) -> str:

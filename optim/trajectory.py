@@ -1,4 +1,4 @@
-"""From gait variables to the sampled motion of one step (SPEC section 2).
+"""From gait variables to the sampled motion of one step (docs/spec.md section 2).
 
 Double support [0, Tds]: root_pitch, hip_1, knee_1, ankle_1, hip_2 (and
 active shoulders) are cubic in time between the state at 0 and the state just
@@ -25,27 +25,35 @@ from optim.passive_arms import ArmPendulum, rk4
 from optim.variables import GaitLayout
 
 
-def hermite(t: np.ndarray, t0: float, t1: float, p0, v0, p1, v1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cubic with value and slope p0, v0 at t0 and p1, v1 at t1 (eq. 7).
-
-    t (N,), p/v (k,): returns position, velocity, acceleration, (N, k) each.
-    """
-    h = t1 - t0
-    s = ((t - t0) / h)[:, None]
-    p0, v0, p1, v1 = (np.asarray(a, float)[None] for a in (p0, v0, p1, v1))
-    pos = (2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * h * v0 + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * h * v1
+def cubic(s, h, p0, v0, p1, v1):
+    """Cubic with value and slope p0, v0 at s = 0 and p1, v1 at s = 1 of a phase of h seconds (eq. 7),
+    s the phase fraction: (position, velocity, acceleration). Plain arithmetic, so it takes numbers,
+    broadcasting arrays or CasADi symbols alike."""
+    pos = (2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * h * v0 + (-2 * s**3 + 3 * s**2) * p1 \
+        + (s**3 - s**2) * h * v1
     vel = ((6 * s**2 - 6 * s) * p0 + (-6 * s**2 + 6 * s) * p1) / h + (3 * s**2 - 4 * s + 1) * v0 + (3 * s**2 - 2 * s) * v1
     acc = ((12 * s - 6) * p0 + (-12 * s + 6) * p1) / h**2 + ((6 * s - 4) * v0 + (6 * s - 2) * v1) / h
     return pos, vel, acc
 
 
+def hermite(t: np.ndarray, t0: float, t1: float, p0, v0, p1, v1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`cubic` at times t (N,) of a phase [t0, t1]; p/v (k,): position, velocity, acceleration, (N, k) each."""
+    s = ((t - t0) / (t1 - t0))[:, None]
+    return cubic(s, t1 - t0, *(np.asarray(a, float)[None] for a in (p0, v0, p1, v1)))
+
+
+def swap_permutation(joint_names: tuple[str, ...]) -> np.ndarray:
+    """qpos (= qvel) index of each coordinate after relabelling legs and arms 1 <-> 2, (nq,)."""
+    perm = np.arange(len(joint_names))
+    for j, name in enumerate(joint_names):
+        if name.endswith(("_1", "_2")):
+            perm[j] = joint_names.index(name[:-1] + ("2" if name.endswith("1") else "1"))
+    return perm
+
+
 def swap_legs(biped: Biped, qpos: np.ndarray, qvel: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:
     """Relabel legs and arms (1 <-> 2) and move the base by ``shift`` in x; (N, nq), (N, nv)."""
-    perm = np.arange(biped.nq)
-    names = biped.joint_names
-    for j, name in enumerate(names):
-        if name.endswith(("_1", "_2")):
-            perm[j] = names.index(name[:-1] + ("2" if name.endswith("1") else "1"))
+    perm = swap_permutation(biped.joint_names)
     q = np.array(np.atleast_2d(qpos)[:, perm])
     v = np.array(np.atleast_2d(qvel)[:, perm])
     q[:, biped.kin.root_x] += shift

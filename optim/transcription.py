@@ -36,6 +36,7 @@ import numpy as np
 from armswing_mj.kinematics import STRAIGHT, direction
 from optim.passive_arms import rk4_steps
 from optim.problem import GaitProblem
+from optim.trajectory import cubic, swap_permutation
 
 #: Entries of the parameter vector p: what changes between problems of one mode and layout, so that
 #: one transcription serves a whole speed or stiffness chain and every continuation stage.
@@ -156,15 +157,6 @@ class SymbolicBiped:
             self.shoulder_acc_fn = ca.Function("shoulder_acc", [q, qd, qdd], [jac @ qdd + ca.jtimes(jac @ qd, q, qd)])
 
 
-def _hermite(s, h, p0, v0, p1, v1):
-    """Cubic with value/slope p0, v0 at s = 0 and p1, v1 at s = 1 of a phase of h seconds (eq. 7)."""
-    pos = (2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * h * v0 + (-2 * s**3 + 3 * s**2) * p1 \
-        + (s**3 - s**2) * h * v1
-    vel = ((6 * s**2 - 6 * s) * p0 + (-6 * s**2 + 6 * s) * p1) / h + (3 * s**2 - 4 * s + 1) * v0 + (3 * s**2 - 2 * s) * v1
-    acc = ((12 * s - 6) * p0 + (-12 * s + 6) * p1) / h**2 + ((6 * s - 4) * v0 + (6 * s - 2) * v1) / h
-    return pos, vel, acc
-
-
 def _wrap(angle):
     return angle - 2 * math.pi * ca.floor((angle + math.pi) / (2 * math.pi))
 
@@ -240,12 +232,7 @@ class ProblemTranscriber:
         self.layout = lay
         self.shank = kin.offset[kin.foot[2]]
         self.sole_length = float(kin.sites["toe_1"].offset[0] - kin.sites["heel_1"].offset[0])
-        perm = list(range(b.nq))
-        names = b.joint_names
-        for j, name in enumerate(names):
-            if name.endswith(("_1", "_2")):
-                perm[j] = names.index(name[:-1] + ("2" if name.endswith("1") else "1"))
-        self.perm = perm
+        self.perm = [int(i) for i in swap_permutation(b.joint_names)]
 
     # ---- configurations ---------------------------------------------------------------------------------
     def _place_on_heel_1(self, q: list) -> list:
@@ -359,7 +346,7 @@ class ProblemTranscriber:
         v0 = _vec([start[1][i] for i in idx])
         p1 = _vec([end[0][i] for i in idx])
         v1 = _vec([end[1][i] for i in idx])
-        p, v, a = _hermite(s, h, p0, v0, p1, v1)
+        p, v, a = cubic(s, h, p0, v0, p1, v1)
         q, qd, qdd = [0.0] * nq, [0.0] * nq, [0.0] * nq
         for k, i in enumerate(idx):
             q[i], qd[i], qdd[i] = p[k], v[k], a[k]
@@ -596,14 +583,3 @@ class ProblemTranscriber:
 def transcribe(problem: GaitProblem) -> Transcription:
     """The :class:`Transcription` of a problem."""
     return ProblemTranscriber(problem).transcribe()
-
-
-def check_against_mujoco(problem: GaitProblem, x: np.ndarray) -> dict[str, float]:
-    """Largest absolute differences of criterion, g and h between the transcription and the
-    MuJoCo evaluation at x (a development aid; the tests assert them)."""
-    f = transcribe(problem).function()
-    c, g, h = (np.array(v).ravel() for v in f(x, parameter_values(problem)))
-    ev = problem.evaluate(x)
-    return {"criterion": abs(float(c[0]) - ev.criterion), "g": float(np.abs(g - ev.constraints).max()),
-            "h": float(np.abs(h - ev.equalities).max()) if ev.equalities.size else 0.0}
-

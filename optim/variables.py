@@ -1,4 +1,4 @@
-"""Optimisation variables of a cyclic gait (paper Table 2, SPEC section 2).
+"""Optimisation variables of a cyclic gait (paper Table 2, docs/spec.md section 2).
 
 One step at speed V is fixed by, for active arms (27 variables):
 

@@ -1,4 +1,4 @@
-"""The MJCF model against Table 1 of the paper (SPEC section 1)."""
+"""The MJCF model against Table 1 of the paper (docs/spec.md section 1)."""
 
 import math
 
