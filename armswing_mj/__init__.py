@@ -1,5 +1,12 @@
-"""armswing-mj: arm swing in optimal planar biped walking, on MuJoCo."""
+"""armswing-mj: arm swing in optimal planar biped walking, on MuJoCo.
 
+The package is a stack of sub-packages, each importing only those below it (docs/spec.md section 7):
+``robot`` (the MJCF model, its named read-out, kinematics, inverse dynamics, the gait file),
+``optim`` (the gait optimiser), ``walk`` (reference, controller, replay and its checks, rendering,
+the gymnasium env), ``study`` (the paper's study and its report), and the ``cli``.
+"""
+
+import importlib.metadata as _metadata
 import os as _os
 import sys as _sys
 
@@ -8,30 +15,5 @@ import sys as _sys
 if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
-from armswing_mj.model import build_spec, load_model, model_path
-from armswing_mj.params import ARM_MODES, DEFAULT_LIMITS, GEOMETRY, BipedGeometry, GaitLimits
-
-__version__ = "0.1.0"
-
-
-def _register_envs() -> None:
-    import gymnasium
-
-    env_id = "armswing_mj/ArmSwingWalker-v0"
-    if env_id not in gymnasium.registry:
-        gymnasium.register(id=env_id, entry_point="armswing_mj.env:ArmSwingWalkerEnv", max_episode_steps=1000)
-
-
-_register_envs()
-
-__all__ = [
-    "ARM_MODES",
-    "DEFAULT_LIMITS",
-    "GEOMETRY",
-    "BipedGeometry",
-    "GaitLimits",
-    "__version__",
-    "build_spec",
-    "load_model",
-    "model_path",
-]
+__version__ = _metadata.version("armswing-mj")
+__all__ = ["__version__"]

@@ -9,7 +9,8 @@ import sys
 
 import numpy as np
 
-from armswing_mj.model import check_stiffness
+from armswing_mj.robot.arms import ARM_MODES, ArmConfig
+from armswing_mj.robot.params import PROBLEMS, check_speed
 
 
 class CliError(Exception):
@@ -21,21 +22,18 @@ class CliError(Exception):
 
 
 def _speed(text: str) -> float:
-    from optim.problem import check_speed
-
     try:
         return check_speed(float(text))
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _stiffness(text: str) -> float | str:
-    if text == "free":
-        return text
+def _arms(args: argparse.Namespace) -> ArmConfig:
+    """The one parse of the command line's arms (``--mode``, ``--stiffness``: N m/rad or "free")."""
     try:
-        return check_stiffness(float(text))
+        return ArmConfig.parse(args.mode, args.stiffness)
     except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"{exc}, or 'free'") from None
+        raise CliError(f"--mode {args.mode} --stiffness {args.stiffness}: {exc}") from None
 
 
 class _Progress:
@@ -54,14 +52,14 @@ class _Progress:
 
 
 def _print_solution(problem, result) -> None:
-    from optim.passive_arms import arm_swing
+    from armswing_mj.optim.passive_arms import arm_swing
 
     m = result.evaluation.motion
     print(f"status {result.status.value}: {result.message} (best of {len(result.starts) or 1} starts: {result.label})")
     print(f"  C = {result.criterion:.2f} N^2 m s   d = {m.step_length:.4f} m   T = {m.step_time:.4f} s   "
           f"Tds/T = {m.ds_time / m.step_time:.4f}")
-    if problem.biped.arms.size:
-        amplitude, phase = arm_swing(m.qpos[:, problem.biped.arms])
+    if problem.biped.arm_dofs.size:
+        amplitude, phase = arm_swing(problem.biped.arm_coordinates(m.qpos))
         print(f"  arms: k = {m.stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
     for s in result.starts:
         print(f"  start {s['label']:34s} {s['status']:14s} C {s['criterion']:10.2f}  violation "
@@ -71,20 +69,16 @@ def _print_solution(problem, result) -> None:
 
 
 def cmd_optimize(args: argparse.Namespace) -> int:
-    from armswing_mj.gaitfile import load_gait, write_gait
-    from optim.export import gait_from_result
-    from optim.pipeline import optimize
+    from armswing_mj.optim.export import gait_from_result
+    from armswing_mj.optim.pipeline import optimize
+    from armswing_mj.robot.gaitfile import gait_file_name, load_gait, write_gait
 
-    free = args.stiffness == "free"
-    k = 0.0 if free else args.stiffness
-    if args.mode == "bound" and (free or k):
-        raise CliError("bound arms have no shoulder spring: --stiffness needs --mode active or passive")
+    arms = _arms(args)
     warm = [load_gait(path) for path in args.warm_start or ()]
-    print(f"optimizing {args.mode} arms at V = {args.speed} m/s (k = {'free' if free else f'{k} N m/rad'}, "
-          f"{args.problem} problem): "
+    print(f"optimizing {arms} at V = {args.speed} m/s ({args.problem} problem): "
           f"{args.starts} guess starts{f' + {len(warm)} warm' if warm else ''}, {args.method}, "
           f"{args.workers} worker{'s' if args.workers > 1 else ''}", file=sys.stderr)
-    problem, result = optimize(args.mode, args.speed, stiffness=k, free_stiffness=free, warm=warm, problem=args.problem,
+    problem, result = optimize(arms, args.speed, warm=warm, problem=args.problem,
                                starts=args.starts, seed=args.seed, workers=args.workers, method=args.method,
                                progress=None if args.quiet else _Progress(), max_iterations=args.max_iterations)
     _print_solution(problem, result)
@@ -92,7 +86,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         worst = max(result.violations, key=result.violations.get)
         raise CliError(f"no converged {args.mode} gait at V = {args.speed} m/s: {result.status.value} "
                        f"(worst constraint group {worst}, violation {result.max_violation:.2e}); no gait file written", 1)
-    out = pathlib.Path(args.out)
+    out = pathlib.Path(args.out or gait_file_name(arms, args.speed))
     write_gait(out, gait_from_result(problem, result))
     print(f"wrote {out}")
     return 0
@@ -102,11 +96,12 @@ def cmd_scan_stiffness(args: argparse.Namespace) -> int:
     """Scan of the shoulder stiffness at one speed (paper Fig. 12): a one-chain study."""
     import time
 
-    from armswing_mj.params import GEOMETRY
-    from armswing_mj.plots import plot_stiffness_scan
-    from optim.passive_arms import resonance_order
-    from optim.rows import amplitude_peaks, parse_range
-    from optim.study import print_progress, run_study
+    from armswing_mj.robot.physics import Physics
+    from armswing_mj.study.config import parse_range
+    from armswing_mj.study.execute import run_study
+    from armswing_mj.study.progress import print_progress
+    from armswing_mj.study.report import peak_lines
+    from armswing_mj.walk.plots import plot_stiffness_scan
 
     ks = parse_range(args.k)
     if np.any(ks < 0):
@@ -122,12 +117,9 @@ def cmd_scan_stiffness(args: argparse.Namespace) -> int:
         print(f"  k = {r['stiffness']:7.2f}  {r['status']:14s} C = {r['criterion']:9.2f}  amplitude "
               f"{r['arm_amplitude']:6.2f} deg  {r['arm_phase']:9s} T = {r['step_time']:.3f} s  start {r['start']}")
     print(f"wrote {out / 'results.csv'}")
-    print(f"wrote {plot_stiffness_scan(out / 'scan.png', rows, period=GEOMETRY.arm_period)}")
-    for r in amplitude_peaks(rows):
-        period = GEOMETRY.arm_period(r["stiffness"])
-        print(f"  amplitude peak at k = {r['stiffness']:g} N m/rad: {r['arm_amplitude']:.1f} deg, T = "
-              f"{r['step_time']:.3f} s, To = {period:.3f} s, 2T/To = {2 * r['step_time'] / period:.2f} "
-              f"(j = {resonance_order(2 * r['step_time'], period)}), arms {r['arm_phase']}")
+    print(f"wrote {plot_stiffness_scan(out / 'scan.png', rows, period=Physics.of(args.mode).arm.period)}")
+    for line in peak_lines(rows):
+        print(f"  {line}")
     ok = sum(r["status"] == "converged" for r in rows)
     print(f"{ok}/{len(rows)} converged in {time.perf_counter() - start:.0f} s")
     return 0
@@ -155,35 +147,17 @@ def _steps(text: str) -> int:
 
 def run_replay(gait_path, *, steps: int, video=None, report=None, plot=None, still=None, ghost: bool = True) -> dict:
     """Replay a gait file, print the validation table, write the requested outputs; returns the report."""
-    import time
-
-    from armswing_mj.gaitfile import load_gait
-    from armswing_mj.plots import plot_replay
-    from armswing_mj.replay import format_report, simulate, validate, write_report
+    from armswing_mj.robot.gaitfile import load_gait
+    from armswing_mj.walk.replay import replay, write_outputs
+    from armswing_mj.walk.report import format_report
 
     gait = load_gait(gait_path)
-    start = time.perf_counter()
-    run = simulate(gait, steps)
-    seconds = time.perf_counter() - start
-    result = validate(gait, run, steps)
+    run, result = replay(gait, steps)
     result["gait"]["file"] = str(gait_path)
-    result["wall_seconds"] = round(seconds, 3)
     print(format_report(result))
-    print(f"simulated {run.time[-1]:.2f} s in {seconds:.2f} s wall")
-    if report:
-        print(f"wrote {write_report(report, result)}")
-    if plot:
-        print(f"wrote {plot_replay(plot, gait, run, first_step=min(2, max(0, steps - 2)), steps=min(2, steps))}")
-    if video or still:
-        from armswing_mj.render import write_still, write_video
-
-        ghost_q = run.qpos_ref if ghost else None
-        if video:
-            print(f"wrote {write_video(video, gait, run.time, run.qpos, ghost_q)}")
-        if still:
-            i = int(np.searchsorted(run.time, (min(2, steps - 1) + 0.5) * gait.step_time))
-            i = min(i, len(run.time) - 1)
-            print(f"wrote {write_still(still, gait, run.qpos[i], None if ghost_q is None else ghost_q[i])}")
+    print(f"simulated {run.time[-1]:.2f} s in {result['wall_seconds']:.2f} s wall")
+    for path in write_outputs(gait, run, result, report_path=report, plot=plot, video=video, still=still, ghost=ghost):
+        print(f"wrote {path}")
     return result
 
 
@@ -198,9 +172,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """The README's main job: optimise the 1 m/s active gait, replay it, write report, plot, video."""
-    from armswing_mj.gaitfile import speed_tag, write_gait
-    from optim.export import gait_from_result
-    from optim.pipeline import optimize
+    from armswing_mj.optim.export import gait_from_result
+    from armswing_mj.optim.pipeline import optimize
+    from armswing_mj.robot.gaitfile import gait_file_name, write_gait
 
     out = pathlib.Path(args.out)
     print(f"demo: optimizing the active-arm gait at {args.speed} m/s, margins problem (its replay needs "
@@ -210,8 +184,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     _print_solution(problem, result)
     if not result.converged:
         raise CliError(f"demo: no converged active gait at {args.speed} m/s ({result.status.value}); nothing written", 1)
-    stem = out / f"active_{speed_tag(args.speed)}"
-    gait_path = write_gait(f"{stem}.npz", gait_from_result(problem, result))
+    gait_path = write_gait(out / gait_file_name(ArmConfig("active"), args.speed), gait_from_result(problem, result))
+    stem = gait_path.with_suffix("")
     print(f"wrote {gait_path}")
     report = run_replay(gait_path, steps=args.steps, video=f"{stem}.mp4", report=f"{stem}_replay.json",
                         plot=f"{stem}_replay.png", still=f"{stem}_still.png")
@@ -224,8 +198,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     """The paper's study: chains of warm-started solves, replayed, resumable, with a report."""
     import time
 
-    from optim.study import load_config, print_progress, run_study
-    from optim.study_report import write_report
+    from armswing_mj.study.config import load_config
+    from armswing_mj.study.execute import run_study
+    from armswing_mj.study.progress import print_progress
+    from armswing_mj.study.report import write_report
 
     config = load_config(args.config, quick=args.quick)
     out = pathlib.Path(args.out)
@@ -249,18 +225,17 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from armswing_mj.params import PROBLEMS
-    from optim.pipeline import DEFAULT_STARTS
-    from optim.solver import MAX_ITERATIONS
+    from armswing_mj.optim.pipeline import DEFAULT_STARTS
+    from armswing_mj.optim.solver import MAX_ITERATIONS
 
     parser = _Parser(prog="armswing", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("optimize", help="optimal cyclic gait of one arm mode at one speed")
-    p.add_argument("--mode", required=True, choices=("bound", "active", "passive"), help="arm mode")
+    p.add_argument("--mode", required=True, choices=ARM_MODES, help="arm mode")
     p.add_argument("--speed", required=True, type=_speed, help="walking speed V, m/s")
-    p.add_argument("--stiffness", type=_stiffness, default=0.0,
+    p.add_argument("--stiffness", default="0",
                    help="shoulder spring k, N m/rad (default 0), or 'free' to optimise it in [0, 250]")
-    p.add_argument("--out", default=None, help="gait file to write (default gait_MODE_V.npz)")
+    p.add_argument("--out", default=None, help="gait file to write (default MODE_V.npz, MODE_V_kK.npz with a spring)")
     p.add_argument("--warm-start", action="append", default=None,
                    help="gait file of a neighbouring solution to start from (repeatable)")
     p.add_argument("--starts", type=_count, default=DEFAULT_STARTS,
@@ -315,10 +290,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "out", "") is None and args.command == "optimize":
-        from armswing_mj.gaitfile import speed_tag
-
-        args.out = f"gait_{args.mode}_{speed_tag(args.speed)}.npz"
     try:
         return args.func(args)
     except CliError as exc:

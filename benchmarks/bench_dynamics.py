@@ -13,9 +13,9 @@ import time
 import mujoco
 import numpy as np
 
-from armswing_mj import dynamics as dyn
-from optim.guess import initial_guess
-from optim.problem import GaitProblem
+from armswing_mj.optim.guess import initial_guess
+from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.robot import dynamics as dyn
 
 
 def per_call(fn, repeats: int) -> float:

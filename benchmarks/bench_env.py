@@ -16,7 +16,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium
 import numpy as np
 
-import armswing_mj  # noqa: F401
+import armswing_mj.walk.env  # noqa: F401  (registers the env)
 
 
 def steps_per_second(env, n: int = 3000) -> float:

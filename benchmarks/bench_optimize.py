@@ -20,12 +20,12 @@ import time
 import mujoco
 import numpy as np
 
-from armswing_mj.params import problem_limits
-from optim.derivatives import ExactDerivatives, Family, compiled
-from optim.export import gait_from_result
-from optim.guess import initial_guess
-from optim.pipeline import ProblemSpec, Start, guess_starts, optimize, solve_start
-from optim.problem import GaitProblem
+from armswing_mj.optim.derivatives import ExactDerivatives, Family, compiled
+from armswing_mj.optim.export import gait_from_result
+from armswing_mj.optim.guess import initial_guess
+from armswing_mj.optim.pipeline import ProblemSpec, Start, guess_starts, optimize, solve_start
+from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.robot.params import problem_limits
 
 
 class ForwardDifferences:
@@ -118,7 +118,7 @@ def main() -> None:
 
 def _fd_solve(spec: ProblemSpec, start: Start):
     """The same start solved with forward-difference derivatives (the previous solver's)."""
-    from optim.solver import solve
+    from armswing_mj.optim.solver import solve
 
     problem = spec.build()
     return solve(problem, start.x0, derivatives=ForwardDifferences(problem), label=start.label)

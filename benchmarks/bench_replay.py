@@ -19,9 +19,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: off-scre
 import mujoco
 import numpy as np
 
-from armswing_mj import replay
-from armswing_mj.gaitfile import load_gait
-from armswing_mj.render import GaitRenderer
+from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.walk.render import GaitRenderer
+from armswing_mj.walk.simulate import replay_model, simulate
 
 GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
 
@@ -29,12 +29,12 @@ GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
 def main(steps: int = 10) -> None:
     gait = load_gait(GAIT)
     start = time.perf_counter()
-    run = replay.simulate(gait, steps)
+    run = simulate(gait, steps)
     whole = time.perf_counter() - start
     sim_time = run.time[-1]
-    model = replay.replay_model(gait)
+    model = replay_model(gait)
     start = time.perf_counter()
-    replay.simulate(gait, steps, model=model)
+    simulate(gait, steps, model=model)
     no_build = time.perf_counter() - start
     data = mujoco.MjData(model)
     data.qpos[:], data.qvel[:] = gait.qpos[0], gait.qvel[0]

@@ -10,7 +10,8 @@ import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from optim.study import QUICK_CONFIG, run_study
+from armswing_mj.study.config import QUICK_CONFIG
+from armswing_mj.study.execute import run_study
 
 
 def main() -> None:

@@ -8,13 +8,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from armswing_mj.biped import Biped
-from armswing_mj.dynamics import split_double_support
-from armswing_mj.gaitfile import load_gait
-from optim.derivatives import ExactDerivatives
-from optim.problem import GaitProblem
-from optim.solver import solve
-from optim.transcription import SymbolicBiped
+from armswing_mj.optim.derivatives import ExactDerivatives
+from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.optim.solver import solve
+from armswing_mj.optim.transcription import SymbolicBiped
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.biped import Biped
+from armswing_mj.robot.dynamics import split_double_support
+from armswing_mj.robot.gaitfile import load_gait
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
@@ -31,7 +32,7 @@ CASES = [
 
 
 def _problem(mode, k, free):
-    return GaitProblem(mode, 1.0, stiffness=k, free_stiffness=free)
+    return GaitProblem(ArmConfig(mode, k, free), 1.0)
 
 
 def _anchor(problem, gait_name, rng):
@@ -164,9 +165,9 @@ def test_transcription_values_are_the_mujoco_evaluation(label, mode, gait_name, 
 @pytest.mark.parametrize("mode, k", [("bound", 0.0), ("active", 4.8), ("passive", 120.0)])
 def test_symbolic_inverse_dynamics_is_mj_inverse(mode, k):
     """Newton-Euler projection of the transcription = qfrc_inverse at random states (1e-10 N m)."""
-    problem = GaitProblem(mode, 1.0, stiffness=k)
+    problem = GaitProblem(ArmConfig(mode, k), 1.0)
     sym = SymbolicBiped(problem)
-    biped = Biped(mode, k)
+    biped = Biped(ArmConfig(mode, k))
     rng = np.random.default_rng(2)
     for _ in range(10):
         q, qd, qdd = rng.normal(size=(3, biped.nv)) * [[0.5], [2.0], [10.0]]

@@ -4,8 +4,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from armswing_mj import dynamics as dyn
-from armswing_mj.biped import Biped
+from armswing_mj.robot import dynamics as dyn
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.biped import Biped
 
 
 def walking_state(biped, rng, *, double=False):
@@ -29,7 +30,7 @@ def walking_state(biped, rng, *, double=False):
 
 @pytest.fixture(params=["active", "bound", "passive"])
 def biped(request):
-    return Biped(request.param, 0.0 if request.param == "bound" else 4.8)
+    return Biped(ArmConfig(request.param, 0.0 if request.param == "bound" else 4.8))
 
 
 @pytest.fixture(params=["active", "bound"])
@@ -98,9 +99,9 @@ def test_single_support_split_solves_eq_1_and_forward_dynamics_agrees(locomotor_
 def _forward_qacc(biped, q, qvel, split):
     """MuJoCo's forward accelerations under the split's torques and foot-1 wrench (applied as
     generalised forces), contacts, constraints and ctrl clamping off."""
-    from armswing_mj.model import load_model
+    from armswing_mj.robot.model import load_model
 
-    m = load_model(biped.mode, biped.stiffness)
+    m = load_model(biped.arm_config)
     m.opt.disableflags |= (mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
                            | mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
     d = mujoco.MjData(m)
@@ -113,7 +114,7 @@ def _forward_qacc(biped, q, qvel, split):
 
 def test_passive_arm_rows_vanish_under_eq_9():
     """With the shoulder accelerations of eq. 9 the arm rows of eq. 1 carry no torque."""
-    biped = Biped("passive", 4.8)
+    biped = Biped(ArmConfig("passive", 4.8))
     rng = np.random.default_rng(3)
     q, qvel, qacc = walking_state(biped, rng)
     qacc[biped.passive_arms] = dyn.passive_arm_acceleration(biped, q, qvel, qacc)
@@ -164,7 +165,7 @@ def test_double_support_without_admissible_r2x_is_flagged():
     q, qvel, qacc = walking_state(biped, rng, double=True)
     qacc[:] = 0
     qvel[:] = 0
-    qacc[biped.index("root_z")] = -30.0  # falling faster than g needs the ground to pull
+    qacc[biped.qpos_index("root_z")] = -30.0  # falling faster than g needs the ground to pull
     split = dyn.split_double_support(biped, q, qvel, qacc)
     assert not split.feasible[0]
     assert split.interval[0, 0] > split.interval[0, 1]
@@ -188,7 +189,7 @@ def _newton_euler_cop(biped, q, qvel, qacc):
     """Centre of pressure of the ground wrench from the bodies' momentum rates (no Jacobian split)."""
     m, kin = biped.model, biped.kin
     f = kin.frames(q[None])
-    g = biped.geometry.gravity
+    g = 9.81  # m/s^2, the MJCF's gravity
     force_z, moment_y = 0.0, 0.0
     for b in range(1, m.nbody):
         com = m.body_ipos[b][[0, 2]]

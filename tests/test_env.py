@@ -10,11 +10,10 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import armswing_mj  # noqa: F401  (registers the env)
-from armswing_mj.control import ReferenceController
-from armswing_mj.gaitfile import load_gait
+from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.walk.control import ReferenceController
+from armswing_mj.walk.env import ENV_ID
 
-ENV_ID = "armswing_mj/ArmSwingWalker-v0"
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 CASES = [("active", None), ("active", "active_1.0"), ("bound", None), ("bound", "bound_1.0"), ("passive", None),
          ("passive", "passive_1.0")]
@@ -55,7 +54,7 @@ def test_torque_actions_draw_only_the_normalisation_advice():
 
 
 def test_registration_by_module_prefix_without_import():
-    code = ("import gymnasium; env = gymnasium.make('armswing_mj:armswing_mj/ArmSwingWalker-v0', arm_mode='bound'); "
+    code = ("import gymnasium; env = gymnasium.make('armswing_mj.walk.env:armswing_mj/ArmSwingWalker-v0', arm_mode='bound'); "
             "print(env.action_space.shape)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "(6,)"

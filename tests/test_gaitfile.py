@@ -6,8 +6,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from armswing_mj import gaitfile
-from armswing_mj.gaitfile import GaitFileError, load_gait, write_gait
+from armswing_mj.robot import gaitfile
+from armswing_mj.robot.gaitfile import GaitFileError, load_gait, write_gait
 
 GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
 
@@ -72,7 +72,7 @@ def _edited(tmp_path, **changes):
 @pytest.mark.parametrize("changes, message", [
     ({"schema": "other/9"}, "schema must be 'armswing-gait/1'"),
     ({"mode": "flying"}, "arm mode must be one of"),
-    ({"joint_names": ["a"]}, "joint_names must be"),
+    ({"joint_names": ["a"]}, "joint_names must"),
     ({"qpos": np.zeros((3, 11))}, r"array qpos must have shape \(42, 11\)"),
     ({"tau": np.full((42, 8), np.nan)}, "array tau has non-finite entries"),
     ({"speed": "fast"}, "meta.speed must be a finite number"),

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from armswing_mj.gaitfile import load_gait
-from armswing_mj.model import load_model
-from armswing_mj.params import DEFAULT_LIMITS, problem_limits
+from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.robot.model import load_model
+from armswing_mj.robot.params import DEFAULT_LIMITS, problem_limits
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GAITS = ROOT / "gaits"
@@ -31,6 +31,11 @@ LP = 0.207
 TOL_X, TOL_V = 1e-6, 1e-6
 
 
+def torque_limits_of(gait):
+    """|Gamma| limits of the gait's actuators: the MJCF's ctrlrange."""
+    return load_model(gait.arms).actuator_ctrlrange[:, 1]
+
+
 def limits_of(gait):
     """The limits of the problem variant the gait was solved for (its meta.problem)."""
     return problem_limits(gait.meta["problem"])
@@ -41,7 +46,7 @@ class Checker:
 
     def __init__(self, gait):
         self.gait = gait
-        self.model = load_model(gait.mode, gait.stiffness)
+        self.model = load_model(gait.arms)
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
         self.data = mujoco.MjData(self.model)
 
@@ -213,7 +218,7 @@ def test_swing_clearance_and_limits(checked):
         assert c.site(i, "heel_2")[0][1] >= floor - 1e-6 and c.site(i, "toe_2")[0][1] >= floor - 1e-6
     names = gait.meta["joint_names"]
     lim = limits_of(gait)
-    tmax = np.array([lim.torque_max(a) for a in gait.meta["actuator_names"]])
+    tmax = torque_limits_of(gait)
     assert np.all(np.abs(gait.tau) <= tmax + 1e-6)
     for j, name in enumerate(names):
         if name in ("root_x", "root_z"):

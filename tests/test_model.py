@@ -6,8 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-import armswing_mj
-from armswing_mj.model import build_spec
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.model import build_spec, load_model
+from armswing_mj.robot.physics import Physics
 
 # Table 1, written out again here so the test does not read the code it checks:
 # body: (mass kg, CoM from the proximal joint (x, z) m, inertia about y at the CoM kg m^2)
@@ -24,16 +25,17 @@ TABLE_1 = {
 }
 LENGTHS = {"tibia": 0.392, "femur": 0.392, "trunk": 0.5428}
 LP, HP, LP_HEEL = 0.207, 0.06425, 0.072
+TORQUE_LIMITS = {"hip": 150.0, "knee": 150.0, "ankle": 150.0, "shoulder": 60.0}  # N m
 
 
 @pytest.mark.parametrize("mode", ["bound", "active", "passive"])
 def test_total_mass_is_table_1(mode):
-    m = armswing_mj.load_model(mode)
+    m = load_model(mode)
     assert m.body_subtreemass[0] == pytest.approx(45.052, abs=1e-9)
 
 
 def test_every_link_matches_table_1():
-    m = armswing_mj.load_model("active")
+    m = load_model("active")
     for name, (mass, com, inertia) in TABLE_1.items():
         b = m.body(name)
         assert b.mass[0] == pytest.approx(mass, abs=1e-12), name
@@ -44,7 +46,7 @@ def test_every_link_matches_table_1():
 
 
 def test_link_lengths_and_joint_placement():
-    m = armswing_mj.load_model("active")
+    m = load_model("active")
     for leg in "12":
         assert -m.body(f"tibia_{leg}").pos[2] == pytest.approx(LENGTHS["femur"])
         assert -m.body(f"foot_{leg}").pos[2] == pytest.approx(LENGTHS["tibia"])
@@ -52,7 +54,7 @@ def test_link_lengths_and_joint_placement():
 
 
 def test_heel_and_toe_sites_at_the_foot_dimensions():
-    m = armswing_mj.load_model("active")
+    m = load_model("active")
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     for leg in "12":
@@ -68,25 +70,26 @@ def test_heel_and_toe_sites_at_the_foot_dimensions():
 
 @pytest.mark.parametrize("mode, counts", [("active", (11, 11, 8)), ("passive", (11, 11, 6)), ("bound", (9, 9, 6))])
 def test_counts_per_mode(mode, counts):
-    m = armswing_mj.load_model(mode)
+    m = load_model(mode)
     assert (m.nq, m.nv, m.nu) == counts
 
 
 def test_names_actuators_and_ranges():
-    m = armswing_mj.load_model("active")
+    m = load_model("active")
     names = [m.joint(j).name for j in range(m.njnt)]
     assert names == ["root_x", "root_z", "root_pitch", "hip_1", "knee_1", "ankle_1", "hip_2", "knee_2", "ankle_2",
                      "shoulder_1", "shoulder_2"]
-    limits = armswing_mj.DEFAULT_LIMITS
     for a in range(m.nu):
         act = m.actuator(a)
         joint = m.joint(act.trnid[0]).name
+        limit = TORQUE_LIMITS[joint.rsplit("_", 1)[0]]
         assert act.name == joint and act.gear[0] == 1.0
-        assert act.ctrlrange == pytest.approx([-limits.torque_max(joint), limits.torque_max(joint)])
+        assert act.ctrlrange == pytest.approx([-limit, limit])
+    assert Physics.of("active").torque_limit == pytest.approx(m.actuator_ctrlrange[:, 1])
 
 
 def test_only_heel_and_toe_touch_the_floor():
-    m = armswing_mj.load_model("active")
+    m = load_model("active")
     floor = m.geom("floor").id
     colliders = []
     for g in range(m.ngeom):
@@ -102,7 +105,7 @@ def test_only_heel_and_toe_touch_the_floor():
 
 def _held_arm_model(stiffness):
     """Passive model with the torso welded to the world and the legs fixed: only the arms move."""
-    spec = build_spec("passive", stiffness)
+    spec = build_spec(ArmConfig("passive", stiffness))
     for name in ("root_x", "root_z", "root_pitch", "hip_1", "knee_1", "ankle_1", "hip_2", "knee_2", "ankle_2"):
         spec.delete(spec.joint(name))
     for name in ("hip_1", "knee_1", "ankle_1", "hip_2", "knee_2", "ankle_2"):
@@ -129,7 +132,7 @@ def test_passive_arm_is_a_pendulum(k, expected):
     down = np.flatnonzero((angles[:-1] > 0) & (angles[1:] <= 0))
     crossings = times[down] - angles[down] * (times[down + 1] - times[down]) / (angles[down + 1] - angles[down])
     period = float(np.mean(np.diff(crossings)))
-    formula = armswing_mj.GEOMETRY.arm_period(k)
+    formula = Physics.of(ArmConfig("passive", k)).arm.period(k)
     assert formula == pytest.approx(expected, abs=1e-3)
     assert period == pytest.approx(formula, rel=0.01)
 
@@ -143,9 +146,21 @@ def test_passive_arm_is_a_pendulum(k, expected):
 ])
 def test_bad_model_input_raises(mode, k, message):
     with pytest.raises(ValueError, match=message):
-        armswing_mj.load_model(mode, k)
+        load_model(ArmConfig(mode, k))
+
+
+def test_read_out_numbers_are_the_models():
+    """The named read-out reports Table 1's numbers from the compiled model (no copy of them)."""
+    p = Physics.of("active")
+    assert p.total_mass == pytest.approx(45.052, abs=1e-9)
+    assert p.gravity == pytest.approx(9.81)
+    assert p.sole_length == pytest.approx(LP)
+    arm_mass, (_, arm_com), arm_inertia = TABLE_1["arm_1"]
+    assert p.arm.inertia == pytest.approx(arm_inertia + arm_mass * arm_com**2)
+    assert p.arm.mass * p.arm.gravity * p.arm.com == pytest.approx(arm_mass * 9.81 * -arm_com)
+    assert [p.joint_names[i] for i in p.joint_swap][3:9] == ["hip_2", "knee_2", "ankle_2", "hip_1", "knee_1", "ankle_1"]
 
 
 def test_missing_xml_path_raises():
     with pytest.raises(ValueError, match="MJCF model file not found"):
-        build_spec("active", 0.0, xml_path="/nonexistent/biped.xml")
+        build_spec("active", xml_path="/nonexistent/biped.xml")

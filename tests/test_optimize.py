@@ -10,15 +10,16 @@ import numpy as np
 import pytest
 
 from armswing_mj.cli import main
-from armswing_mj.gaitfile import load_gait
-from armswing_mj.params import problem_limits
-from optim.export import gait_from_result
-from optim.guess import initial_guess
-from optim.passive_arms import arm_swing
-from optim.pipeline import optimize, warm_start
-from optim.problem import GaitProblem
-from optim.solver import Status, solve
-from optim.variables import GaitLayout
+from armswing_mj.optim.export import gait_from_result
+from armswing_mj.optim.guess import initial_guess
+from armswing_mj.optim.passive_arms import arm_swing
+from armswing_mj.optim.pipeline import optimize, warm_start
+from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.optim.solver import Status, solve
+from armswing_mj.optim.variables import GaitLayout
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.robot.params import problem_limits
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
@@ -112,7 +113,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(argv, message, capsys):
 def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
     """Nesting: the free-k problem contains the k = 0 problem, and is started from its optimum."""
     _, fixed = optimize("active", speed, starts=1)
-    _, free = optimize("active", speed, starts=1, free_stiffness=True)
+    _, free = optimize(ArmConfig("active", free=True), speed, starts=1)
     assert fixed.converged and free.converged
     assert free.criterion <= fixed.criterion * (1 + 1e-9)
     assert any(s["label"].startswith("fixed-k optimum") for s in free.starts)
@@ -146,5 +147,5 @@ def test_a_branch_solve_starts_and_ends_on_its_arm_branch():
     it and returns its optimum (C 1190.5, below the in-phase local optimum 1199.6)."""
     problem, result = optimize("active", 1.0, problem="margins", starts=2, branch="opposite")
     assert [s["label"] for s in result.starts] == ["guess, arms opposite", "guess+noise 1"]
-    assert result.converged and arm_swing(result.evaluation.motion.qpos[:, problem.biped.arms])[1] == "opposite"
+    assert result.converged and arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1] == "opposite"
     assert result.criterion == pytest.approx(1190.49, abs=0.01)

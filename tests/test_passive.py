@@ -6,12 +6,13 @@ import pathlib
 import numpy as np
 import pytest
 
-from armswing_mj import dynamics as dyn
-from armswing_mj.biped import Biped
-from armswing_mj.gaitfile import load_gait
-from armswing_mj.params import GEOMETRY
-from optim.passive_arms import ArmPendulum, arm_swing, resonance_order, rk4
-from optim.variables import GaitLayout
+from armswing_mj.optim.passive_arms import arm_swing, resonance_order, rk4
+from armswing_mj.optim.variables import GaitLayout
+from armswing_mj.robot import dynamics as dyn
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.biped import Biped
+from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.robot.physics import Physics
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
@@ -19,8 +20,8 @@ GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 @pytest.mark.parametrize("k", [0.0, 4.8, 120.0])
 def test_pendulum_equation_is_eq_9(k):
     """The shoulder-frame pendulum gives the same arm accelerations as MuJoCo's arm rows of eq. 1."""
-    biped = Biped("passive", k)
-    pendulum = ArmPendulum.from_model(biped.model)
+    biped = Biped(ArmConfig("passive", k))
+    pendulum = biped.arm
     kin = biped.kin
     rng = np.random.default_rng(0)
     arm_body = biped.model.body("arm_1").id
@@ -32,19 +33,19 @@ def test_pendulum_equation_is_eq_9(k):
         qacc[biped.passive_arms] = 0.0
         shoulder = kin.jacobian(f, arm_body, np.zeros(2))[0] @ qacc + kin.jacdot_qvel(f, qvel[None], arm_body,
                                                                                        np.zeros(2))[0]
-        pitch = biped.index("root_pitch")
+        pitch = biped.qpos_index("root_pitch")
         got = pendulum.acceleration(q[biped.passive_arms], q[pitch], qacc[pitch], shoulder, k)
         assert np.allclose(got, expected, atol=1e-9)
 
 
 def test_rk4_swings_a_held_arm_at_its_natural_period_and_keeps_its_energy():
-    pendulum = ArmPendulum.from_model(Biped("passive").model)
+    pendulum = Biped("passive").arm
     k, h, n = 4.8, 1e-3, 3000
     zeros = np.zeros(2 * n + 1)
     s, sd = rk4(pendulum, h, zeros, zeros, np.zeros((2 * n + 1, 2)), np.array([0.05, -0.05]), np.zeros(2), k)
     t = np.arange(n + 1) * h
     down = np.flatnonzero((s[:-1, 0] > 0) & (s[1:, 0] <= 0))
-    assert np.mean(np.diff(t[down])) == pytest.approx(GEOMETRY.arm_period(k), rel=2e-3)  # small angle 0.05 rad
+    assert np.mean(np.diff(t[down])) == pytest.approx(Physics.of("passive").arm.period(k), rel=2e-3)  # small angle 0.05 rad
     energy = 0.5 * pendulum.inertia * sd[:, 0] ** 2 + pendulum.mass * pendulum.gravity * pendulum.com * (
         1 - np.cos(s[:, 0])) + 0.5 * k * s[:, 0] ** 2
     assert np.ptp(energy) < 1e-6 * energy[0]
@@ -60,9 +61,9 @@ def test_arm_phase_relation():
 
 def test_passive_layout_has_the_arm_start_and_optional_stiffness():
     assert GaitLayout("passive").size == 19 + 4
-    assert GaitLayout("passive", free_stiffness=True).size == 24
-    with pytest.raises(ValueError, match="bound arms have no shoulder spring"):
-        GaitLayout("bound", free_stiffness=True)
+    assert GaitLayout(ArmConfig("passive", free=True)).size == 24
+    with pytest.raises(ValueError, match="bound arms have no shoulder joint to carry a spring"):
+        GaitLayout(ArmConfig("bound", free=True))
 
 
 def test_passive_optimum_at_1_m_per_s():
@@ -115,7 +116,7 @@ def _table(path):
 def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
     """docs/passive_paper/ (paper problem, 1 m/s, one scan per arm branch): the finding is computed
     from the table, and the table is its gait files."""
-    from optim.study_report import _by_chain, findings
+    from armswing_mj.study.report import _by_chain, findings
 
     folder = pathlib.Path(__file__).resolve().parents[1] / "docs" / "passive_paper"
     rows = _table(folder / "results.csv")
@@ -128,4 +129,4 @@ def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
     assert verdict == "reproduced", text
     best = min((r for r in rows if r["status"] == "converged"), key=lambda r: r["criterion"])
     assert best["arm_phase"] == "opposite" and resonance_order(
-        2 * best["step_time"], GEOMETRY.arm_period(best["stiffness"])) == 1
+        2 * best["step_time"], Physics.of("passive").arm.period(best["stiffness"])) == 1

@@ -8,11 +8,12 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from armswing_mj import replay
 from armswing_mj.cli import main
-from armswing_mj.gaitfile import load_gait, write_gait
-from armswing_mj.reference import Reference
-from armswing_mj.render import frame_times, write_video
+from armswing_mj.robot.gaitfile import load_gait, write_gait
+from armswing_mj.walk.checks import validate
+from armswing_mj.walk.reference import Reference
+from armswing_mj.walk.render import frame_times, write_video
+from armswing_mj.walk.simulate import simulate
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
@@ -35,7 +36,7 @@ def test_reference_is_periodic_and_matches_the_samples():
 @pytest.mark.parametrize("name", ["active_1.0", "bound_1.0"])
 def test_optimal_gait_walks_ten_steps_in_mujoco(name):
     gait = load_gait(GAITS / f"{name}.npz")
-    report = replay.validate(gait, replay.simulate(gait, 10), 10)
+    report = validate(gait, simulate(gait, 10), 10)
     failed = {k: c for k, c in report["checks"].items() if not c["pass"]}
     assert report["passed"], failed
     assert report["steps_completed"] == 10
@@ -46,7 +47,7 @@ def test_optimal_gait_walks_ten_steps_in_mujoco(name):
 def test_half_torques_fall_or_lose_tracking():
     gait = load_gait(GAITS / "active_1.0.npz")
     weak = dataclasses.replace(gait, tau=0.5 * gait.tau)
-    report = replay.validate(weak, replay.simulate(weak, 10), 10)
+    report = validate(weak, simulate(weak, 10), 10)
     assert not report["passed"]
     checks = report["checks"]
     assert not checks["no_fall"]["pass"] or not checks["tracking_rms"]["pass"] or not checks["feedback_share"]["pass"]
@@ -60,7 +61,7 @@ def test_zmp_outside_the_sole_fails_the_zmp_check():
     grf[ss, 2] = 0.05 * grf[ss, 1]  # my = -x_zmp fz with x_zmp = -0.05 m
     zmp = np.where(ss, -0.05, np.nan)
     edited = dataclasses.replace(gait, grf=grf, zmp=zmp)
-    report = replay.validate(edited, replay.simulate(edited, 2), 2)
+    report = validate(edited, simulate(edited, 2), 2)
     assert not report["checks"]["zmp_reference"]["pass"]
     assert report["checks"]["zmp_reference"]["value"] == pytest.approx(-0.05)
     assert not report["passed"]
@@ -91,7 +92,7 @@ def test_cli_replay_rejects_bad_files(tmp_path, capsys, content, message):
 
 def test_video_decodes_with_motion(tmp_path):
     gait = load_gait(GAITS / "active_1.0.npz")
-    run = replay.simulate(gait, 2)
+    run = simulate(gait, 2)
     path = write_video(tmp_path / "walk.mp4", gait, run.time, run.qpos, run.qpos_ref, fps=30, width=320, height=240)
     frames = iio.imread(path, plugin="FFMPEG")
     assert frames.shape == (len(frame_times(run.time[-1], 30)), 240, 320, 3)
@@ -116,3 +117,15 @@ def test_failing_replay_exits_nonzero(tmp_path, capsys):
     weak = write_gait(tmp_path / "weak.npz", dataclasses.replace(gait, tau=0.5 * gait.tau))
     assert main(["replay", str(weak), "--steps", "4"]) == 1
     assert "failed checks" in capsys.readouterr().err
+
+
+def test_every_check_states_its_unit_and_direction_and_obeys_them():
+    """Each verdict is its value against its threshold in its direction (<=, >=), never typed by hand."""
+    gait = load_gait(GAITS / "bound_1.0.npz")
+    report = validate(gait, simulate(gait, 2), 2)
+    for name, c in report["checks"].items():
+        assert c["unit"] and c["direction"] in ("<=", ">=", "=="), name
+        if c["direction"] == "<=":
+            assert c["pass"] == (c["value"] <= c["threshold"]), name
+        elif c["direction"] == ">=" and name != "zmp_reference":  # zmp_reference allows 1 um of rounding
+            assert c["pass"] == (c["value"] >= c["threshold"]), name

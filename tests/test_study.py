@@ -10,8 +10,10 @@ import time
 
 import pytest
 
-from optim.rows import amplitude_peaks, refinement
-from optim.study import QUICK_CONFIG, collect, load_config, neighbours, plan, run_study
+from armswing_mj.study.config import QUICK_CONFIG, load_config, plan
+from armswing_mj.study.execute import neighbours, run_study
+from armswing_mj.study.rows import amplitude_peaks, refinement
+from armswing_mj.study.storage import collect
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -27,7 +29,7 @@ def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
 
 
 @pytest.mark.parametrize("config, message", [
-    ({"chains": [{"name": "b", "mode": "bound", "stiffness": "5"}]}, "bound arms have no shoulder spring"),
+    ({"chains": [{"name": "b", "mode": "bound", "stiffness": "5"}]}, "bound arms have no shoulder joint to carry a spring"),
     ({"chains": [{"name": "x", "mode": "wings"}]}, "arm mode must be one of"),
     ({"chains": [{"name": "a", "mode": "active"}, {"name": "a", "mode": "bound"}]}, "unique identifier name"),
     ({"chains": [{"name": "a", "mode": "active", "speeds": "1:0:1"}]}, "START:STOP:STEP"),

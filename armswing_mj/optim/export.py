@@ -1,0 +1,36 @@
+"""From a solver result to the gait file of docs/spec.md section 6."""
+
+from __future__ import annotations
+
+import armswing_mj
+from armswing_mj.optim.problem import Evaluation, GaitProblem
+from armswing_mj.optim.solver import SolveResult
+from armswing_mj.robot.gaitfile import SCHEMA, Gait
+from armswing_mj.robot.params import problem_of
+
+
+def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: dict) -> Gait:
+    """The :class:`Gait` of an evaluated variable vector, with ``solver`` as meta.solver."""
+    m, b = evaluation.motion, problem.biped
+    meta = {
+        "schema": SCHEMA, "mode": b.mode, "speed": problem.speed, "stiffness": m.stiffness,
+        "step_length": m.step_length, "step_time": m.step_time, "ds_time": m.ds_time, "mu": b.limits.mu,
+        "criterion": evaluation.criterion, "solver": solver, "problem": problem_of(b.limits),
+        "joint_names": list(b.joint_names), "actuator_names": list(b.actuator_names),
+        "package_version": armswing_mj.__version__,
+        "variables": evaluation.x.tolist(), "variable_names": list(problem.layout.names),
+        "samples": [problem.builder.n_ds, problem.builder.n_ss],
+        "free_stiffness": problem.layout.arms.free,
+        "units": {"t": "s", "qpos": "m, rad", "qvel": "m/s, rad/s", "tau": "N m", "grf": "N, N m",
+                  "zmp": "m", "impulse": "N s", "criterion": "N^2 m s"},
+    }
+    return Gait(t=m.t, phase=m.phase, qpos=m.qpos, qvel=m.qvel, qacc=m.qacc, tau=evaluation.tau,
+                grf=evaluation.grf, zmp=evaluation.zmp, impulse=m.impact.impulse, meta=meta)
+
+
+def gait_from_result(problem: GaitProblem, result: SolveResult) -> Gait:
+    """The gait of a converged result; ValueError for any other status (never saved as optimal)."""
+    if not result.converged:
+        raise ValueError(f"only a converged optimum is saved as a gait; this result is {result.status.value} "
+                         f"(max violation {result.max_violation:.2e}, {result.message})")
+    return gait_from_evaluation(problem, result.evaluation, result.summary())

@@ -1,0 +1,328 @@
+"""From (arms, speed) to the best gait the optimiser can certify: starts, continuation, nesting.
+
+A solve is a *multi-start*: each start is a local solve (:func:`armswing_mj.optim.solver.solve`)
+and the result is the feasible one of least criterion, with every start's
+record (status, C, violation, iterations, seconds) kept in the result's
+``starts`` and hence in the gait file's ``meta.solver``. The starts are:
+
+1. the default guess (:mod:`armswing_mj.optim.guess`), for arm modes with the arms seeded
+   on the opposite-phase and the in-phase branch (:func:`arm_seed`) and still;
+2. seeded perturbations of the default guess (the same call gives the same
+   starts), up to ``starts`` starts in all;
+3. every warm start given (neighbouring optima of a chain), as it is and with its
+   arms re-seeded on the other branch (:func:`warm_starts`);
+4. for passive arms, the bound-arm optimum at the same speed (solved with the
+   same starts) with the arms released: hanging still and re-seeded on both
+   branches (a good leg motion is most of a passive gait);
+5. for a free shoulder stiffness, the best optimum of the fixed-stiffness
+   problem it contains (k fixed at ``stiffness``): the free problem is solved
+   from it, so its result is never above that optimum (nesting).
+
+Each start is solved with the full limits at once; a guess start that does not
+converge so is solved again by continuation: the margins the paper does not
+have (swing clearance, ZMP margin, least normal force; :class:`GaitLimits`)
+scaled by each fraction of ``stages`` in turn. A point is declared not
+converged only when every start fails.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import multiprocessing
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from armswing_mj.optim.export import gait_from_result
+from armswing_mj.optim.guess import initial_guess
+from armswing_mj.optim.passive_arms import arm_swing
+from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.optim.solver import Method, SolveResult, TraceRow, solve
+from armswing_mj.robot.arms import ArmConfig, as_arms
+from armswing_mj.robot.gaitfile import Gait
+from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, problem_limits
+from armswing_mj.robot.physics import Physics
+
+#: Starts from the default guess and its perturbations (the guess itself is the first).
+DEFAULT_STARTS = 3
+#: Standard deviations of the perturbed guesses, by variable group (rad, rad/s, relative, 1).
+PERTURBATION = {"q": 0.05, "v": 0.5, "step_length": 0.05, "ds_ratio": 0.03, "arm_angle": 0.2}
+#: Arm amplitude of the branch seeds, rad.
+ARM_SEED_AMPLITUDE = 0.5
+#: Limits that the continuation from a guess relaxes (scaled by each stage's fraction).
+CONTINUED_LIMITS = ("clearance", "zmp_margin", "normal_force_min")
+#: Fractions of CONTINUED_LIMITS of the continuation stages; the last must be 1.
+STAGES = (0.0, 0.5, 1.0)
+
+
+def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
+    """Variables of a neighbouring solution, for ``problem``: every variable the gait has by name,
+    the arms' from the default guess where it has none (a bound-arm optimum starts passive arms
+    hanging still) and its k for a free stiffness.
+
+    The joint rates are scaled by the ratio of the speeds (a gait at speed V sweeps the same
+    angles in a time proportional to 1/V).
+    """
+    names = list(gait.meta.get("variable_names") or [])
+    if not names:
+        raise ValueError("warm start needs a gait file with its optimisation variables (meta.variable_names)")
+    lay = problem.layout
+    values = dict(zip(names, gait.meta["variables"]))
+    values.setdefault("stiffness", gait.stiffness)
+    missing = [n for n in lay.names if "shoulder" not in n and n != "stiffness" and n not in values]
+    if missing:
+        raise ValueError(f"warm start needs a gait with every leg and timing variable of the {lay.mode} layout; "
+                         f"a {gait.mode} gait lacks {', '.join(missing)}")
+    guess = initial_guess(problem.biped, lay, problem.speed)
+    x = np.array([values.get(n, g) for n, g in zip(lay.names, guess)], float)
+    if lay.arms.swinging_freely and "arm_0.shoulder_1" not in values:
+        x[lay.slice("arm_0")] = 0.0
+    ratio = problem.speed / float(gait.meta["speed"])
+    for group in ("v_ds", "v_end"):
+        x[lay.slice(group)] *= ratio
+    if lay.arms.swinging_freely:
+        x[lay.slice("arm_0")][2:] *= ratio
+    lo, hi = lay.bounds()
+    return np.clip(x, lo, hi)
+
+
+def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None, branch: str | None = None) -> list[Start]:
+    """A neighbouring optimum as starts: as it is and, for arm modes, with its arms re-seeded on
+    the other branch (:func:`arm_seed`; both branches if its arms are still), at its amplitude.
+    With ``branch``, only the starts on that branch.
+    Branches of a chain can cross: the opposite-phase optimum may be the lower one at one
+    speed and the in-phase one at the next."""
+    label = label or f"warm {gait.meta['speed']:g} m/s, k {gait.stiffness:g}"
+    x = warm_start(gait, problem)
+    starts = [Start(label, x, False)]
+    if problem.layout.arms.has_shoulders:
+        amplitude, phase = ARM_SEED_AMPLITUDE, "still"
+        if gait.arms.has_shoulders:
+            degrees, phase = arm_swing(Physics.of(gait.arms).arm_coordinates(gait.qpos))
+            amplitude = np.radians(degrees) if degrees > 5.0 else ARM_SEED_AMPLITUDE
+        for other in ("opposite", "in phase"):
+            if other != phase and branch in (None, other):
+                starts.append(Start(f"{label}, arms {other}", arm_seed(problem, x, other, amplitude), False))
+        if branch is not None and phase != branch:
+            starts = starts[1:]  # the gait as it is lies on the other branch
+    return starts
+
+
+def scaled_limits(limits: GaitLimits, fraction: float) -> GaitLimits:
+    """``limits`` with the margins of CONTINUED_LIMITS scaled by ``fraction``."""
+    return dataclasses.replace(limits, **{name: fraction * getattr(limits, name) for name in CONTINUED_LIMITS})
+
+
+@dataclasses.dataclass(frozen=True)
+class Start:
+    """One start of a multi-start: a label, the variables, and whether a failed solve is tried
+    again by continuation of the margins."""
+
+    label: str
+    x0: np.ndarray
+    continuation: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class ProblemSpec:
+    """What builds a :class:`GaitProblem` (picklable, for worker processes)."""
+
+    arms: ArmConfig
+    speed: float
+    limits: GaitLimits = DEFAULT_LIMITS
+
+    def build(self, limits: GaitLimits | None = None) -> GaitProblem:
+        return GaitProblem(self.arms, self.speed, limits=self.limits if limits is None else limits)
+
+
+def arm_seed(problem: GaitProblem, x: np.ndarray, branch: str, amplitude: float = ARM_SEED_AMPLITUDE) -> np.ndarray:
+    """``x`` with the arms swinging on a branch: ``opposite`` (s2 = -s1 = a cos(pi t / T), period 2T)
+    or ``in phase`` (s1 = s2 = a cos(2 pi t / T), period T); both repeat after the leg swap (eq. 10).
+
+    In the plane both arms get the same forcing, so a start with still or equal arms stays on the
+    in-phase branch: the opposite branch must be seeded. Active arms take the angles at Tds and T
+    and the rates at Tds and T; passive arms their state at 0.
+    """
+    lay = problem.layout
+    x = x.copy()
+    d, ratio = x[lay.slice("step_length")][0], x[lay.slice("ds_ratio")][0]
+    step_time = d / problem.speed
+    omega = np.pi / step_time if branch == "opposite" else 2 * np.pi / step_time
+    sign = np.array([-1.0, 1.0]) if branch == "opposite" else np.ones(2)
+    if branch not in ("opposite", "in phase"):
+        raise ValueError(f"arm branch must be 'opposite' or 'in phase'; got {branch!r}")
+
+    def state(t):
+        return sign * amplitude * np.cos(omega * t), -sign * amplitude * omega * np.sin(omega * t)
+
+    if lay.arms.actuated_shoulders:
+        for group_q, group_v, t in (("q_ds", "v_ds", ratio * step_time), ("q_end", "v_end", step_time)):
+            angle, rate = state(t)
+            names_q = [n.split(".")[1] for n in lay.names[lay.slice(group_q)]]
+            names_v = [n.split(".")[1] for n in lay.names[lay.slice(group_v)]]
+            for arm in range(2):
+                x[lay.slice(group_q).start + names_q.index(f"shoulder_{arm + 1}")] = angle[arm]
+                x[lay.slice(group_v).start + names_v.index(f"shoulder_{arm + 1}")] = rate[arm]
+    elif lay.arms.swinging_freely:
+        angle, rate = state(0.0)
+        x[lay.slice("arm_0")] = np.concatenate([angle, rate])
+    lo, hi = lay.bounds()
+    return np.clip(x, lo, hi)
+
+
+def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0) -> list[Start]:
+    """The first ``count`` starts of: for arm modes, the default guess with the arms seeded in
+    opposite phase, then in phase (:func:`arm_seed`), then still; for bound arms the guess; then
+    seeded perturbations of the guess (PERTURBATION, normal), each redrawn until every loop of the
+    step closes (a perturbed leg out of reach gives no motion)."""
+    lay = problem.layout
+    x0 = initial_guess(problem.biped, lay, problem.speed)
+    if lay.arms.free:
+        x0[lay.slice("stiffness")] = lay.arms.stiffness
+    lo, hi = lay.bounds()
+    sigma = np.zeros(lay.size)
+    for group, scale in (("q_ds", "q"), ("q_end", "q"), ("v_ds", "v"), ("v_end", "v"), ("ds_ratio", "ds_ratio")):
+        sigma[lay.slice(group)] = PERTURBATION[scale]
+    sigma[lay.slice("step_length")] = PERTURBATION["step_length"] * x0[lay.slice("step_length")]
+    if lay.arms.swinging_freely:
+        sigma[lay.slice("arm_0")][:2] = PERTURBATION["arm_angle"]
+    starts = []
+    if lay.arms.has_shoulders:
+        starts += [Start(f"guess, arms {b}", arm_seed(problem, x0, b), True) for b in ("opposite", "in phase")]
+    starts.append(Start("guess" + (", arms still" if lay.arms.has_shoulders else ""), x0, True))
+    reach = min(0.0, float(problem.builder.build(x0).reach.min()))  # no worse than the guess's own loops
+    i = 0
+    while len(starts) < count:
+        i += 1
+        for attempt in range(_DRAWS):
+            x = np.clip(x0 + sigma * np.random.default_rng([seed, i, attempt]).standard_normal(lay.size), lo, hi)
+            if problem.builder.build(x).reach.min() >= reach:
+                break
+        else:
+            raise RuntimeError(f"no perturbed guess with closed loops in {_DRAWS} draws (start {i}, seed {seed})")
+        starts.append(Start(f"guess+noise {i}", x, True))
+    return starts[:count]
+
+
+#: Draws of a perturbed guess before giving up on closing its loops.
+_DRAWS = 50
+
+
+def solve_start(spec: ProblemSpec, start: Start, *, stages: Sequence[float] = STAGES,
+                progress: Callable[[TraceRow], None] | None = None, **solver_options) -> SolveResult:
+    """One start: solved at once with the full limits; a start marked ``continuation`` that does not
+    converge so is solved again by continuation over ``stages`` (the margins scaled by each
+    fraction in turn). The result is the full problem's, with the iterations, evaluations,
+    seconds and trace of every solve."""
+    if not stages or stages[-1] != 1.0:
+        raise ValueError(f"continuation stages must end with 1.0 (the full margins); got {tuple(stages)}")
+    runs = [solve(spec.build(), start.x0, label=start.label, progress=progress, **solver_options)]
+    if start.continuation and not runs[0].converged:
+        x0 = start.x0
+        for fraction in stages:
+            limits = scaled_limits(spec.limits, fraction)
+            runs.append(solve(spec.build(limits), x0, label=f"{start.label}, margins x{fraction:g}", progress=progress,
+                              **solver_options))
+            x0 = runs[-1].x
+    final = runs[-1] if runs[-1].converged or not runs[0].converged else runs[0]
+    return dataclasses.replace(
+        final, label=start.label, iterations=sum(r.iterations for r in runs),
+        evaluations=sum(r.evaluations for r in runs), seconds=sum(r.seconds for r in runs),
+        trace=sum((r.trace for r in runs), ()))
+
+
+def best_of(results: Sequence[SolveResult], branch: str | None = None, arms: np.ndarray | None = None) -> SolveResult:
+    """The converged result of least criterion (the first of equals), else the least violating;
+    with the records of all of them. With ``branch``, converged results whose arms swing on it
+    come first (``arms``: the shoulder dofs)."""
+    converged = [r for r in results if r.converged]
+    if branch is not None and any(_phase(r, arms) == branch for r in converged):
+        converged = [r for r in converged if _phase(r, arms) == branch]
+    if converged:
+        best = min(converged, key=lambda r: r.criterion)
+    else:
+        best = min(results, key=lambda r: r.max_violation)
+    return dataclasses.replace(best, starts=tuple(r.record() for r in results),
+                               seconds=sum(r.seconds for r in results),
+                               iterations=sum(r.iterations for r in results),
+                               evaluations=sum(r.evaluations for r in results))
+
+
+def _phase(result: SolveResult, arms: np.ndarray) -> str:
+    return arm_swing(result.evaluation.motion.qpos[:, arms])[1]
+
+
+def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, solver_options) -> list[SolveResult]:
+    if workers <= 1 or len(starts) <= 1:
+        return [solve_start(spec, s, progress=progress, **solver_options) for s in starts]
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(starts)), mp_context=context) as pool:
+        futures = [pool.submit(solve_start, spec, s, **solver_options) for s in starts]
+        results = []
+        for f in futures:
+            results.append(f.result())
+            r = results[-1]
+            if progress is not None:
+                progress(TraceRow(f"{r.label} ({r.status.value})", r.iterations, r.criterion, r.max_violation, r.seconds))
+        return results
+
+
+def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None, limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
+             x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = Method.SLSQP,
+             branch: str | None = None,
+             progress: Callable[[TraceRow], None] | None = None,
+             **solver_options) -> tuple[GaitProblem, SolveResult]:
+    """The best gait of ``arms`` at ``speed`` (m/s) over the starts of the module docstring.
+
+    Args:
+      arms: the :class:`ArmConfig` (a mode name: its arms without a spring); a free stiffness is
+        nested: the optimum with k fixed at ``arms.stiffness`` is a start.
+      problem: a problem variant of :data:`armswing_mj.robot.params.PROBLEMS` (its margins replace
+        those of ``limits``); None: ``limits`` as given (default: the paper's problem).
+      starts: default guess plus perturbations (0: none; then ``warm`` or ``x0`` must be given).
+      warm: neighbouring optima, each a start. x0: one more start (solved at once).
+      seed: of the perturbations. workers: processes for the starts (1: in this process,
+        with a progress line per iteration). method, solver_options: for :func:`solve`.
+      branch: ``opposite`` or ``in phase``: follow one arm branch (paper Sect. 4.3): only starts
+        seeded on it, and the best result among those whose arms end on it.
+
+    Returns (problem, result); result.starts holds every start's record.
+    """
+    if not (isinstance(starts, int) and starts >= 0):
+        raise ValueError(f"starts must be an integer >= 0; got {starts!r}")
+    if problem is not None:
+        limits = problem_limits(problem, limits)
+    arms = as_arms(arms)
+    spec = ProblemSpec(arms, float(speed), limits)
+    problem = spec.build()
+    options = dict(solver_options, method=method)
+    if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
+        raise ValueError(f"branch must be 'opposite' or 'in phase' for arm modes, or None; got {branch!r} ({arms})")
+    todo = guess_starts(problem, starts + (2 if branch else 0), seed=seed) if starts else []
+    if branch:  # the guess seeded on the branch (still arms: on the in-phase one, s1 = s2), then perturbations
+        keep = {f"guess, arms {branch}"} | ({"guess, arms still"} if branch == "in phase" else set())
+        todo = [s for s in todo if not s.label.startswith("guess, arms") or s.label in keep][:starts]
+    for g in warm:
+        todo += warm_starts(problem, g, branch=branch)
+    if x0 is not None:
+        todo.append(Start("given", problem.layout.check(x0), False))
+    results = []
+    if arms.swinging_freely and starts and not arms.free:
+        bound_problem, bound = optimize("bound", speed, limits=limits, starts=starts, seed=seed, workers=workers,
+                                        method=method, progress=progress, **solver_options)
+        if bound.converged:
+            todo += warm_starts(problem, gait_from_result(bound_problem, bound), label="bound-arm optimum",
+                                branch=branch)
+    if arms.free:
+        fixed_problem, fixed = optimize(arms.fixed(), speed, limits=limits, starts=starts, warm=[
+            g for g in warm if not g.meta.get("free_stiffness")], seed=seed, workers=workers, method=method,
+            progress=progress, **solver_options)
+        if fixed.converged:
+            values = dict(zip(fixed_problem.layout.names, fixed.x))
+            x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])
+            todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", x_nest, False))
+    if not todo:
+        raise ValueError("no start: give starts >= 1, a warm start or x0")
+    results += _run(spec, todo, workers, progress, options)
+    return problem, best_of(results, branch=branch, arms=problem.biped.arm_dofs)

@@ -1,0 +1,276 @@
+"""Local solves of the gait problem with exact derivatives, and an honest report.
+
+The derivatives come from the CasADi transcription (:mod:`armswing_mj.optim.derivatives`);
+the verdict does not: the returned point is re-evaluated by the MuJoCo
+evaluation (:meth:`GaitProblem.evaluate`), and a result is ``CONVERGED`` only
+when the method reports success and those re-evaluated constraints hold to
+``feasibility_tol``. Two methods:
+
+- ``slsqp`` (default): scipy's SLSQP with the exact Jacobians. 19-31
+  variables and about 2,400 inequality rows suit its dense QP.
+- ``ipopt``: CasADi's IPOPT (shipped in CasADi's wheel) with the exact Hessian
+  of the Lagrangian; slower here (``benchmarks/bench_optimize.py`` compares them).
+
+BLAS runs single-threaded inside a solve, so the iterates do not depend on the
+machine's thread count.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import functools
+import time
+from collections.abc import Callable
+from typing import Protocol
+
+import casadi as ca
+import numpy as np
+import scipy.optimize
+import threadpoolctl
+
+from armswing_mj.optim.derivatives import ExactDerivatives, Family, compiled
+from armswing_mj.optim.problem import Evaluation, GaitProblem
+from armswing_mj.optim.transcription import parameter_values
+
+#: Iteration cap of one solve: SLSQP crawls for several hundred iterations on some passive-arm
+#: optima of the paper's problem before it meets its tolerance.
+MAX_ITERATIONS = 1000
+#: scipy's SLSQP exit code for "iteration limit reached"
+_SLSQP_ITERATION_LIMIT = 9
+
+
+class Method(enum.Enum):
+    SLSQP = "slsqp"
+    IPOPT = "ipopt"
+
+
+class Status(enum.Enum):
+    CONVERGED = "converged"
+    INFEASIBLE = "infeasible"  # stopped with constraints violated
+    MAX_ITERATIONS = "max_iterations"
+    FAILED = "failed"  # line search or numerical failure, constraints held
+
+
+@dataclasses.dataclass(frozen=True)
+class TraceRow:
+    label: str  # the stage or start, e.g. "guess 2/3" or "warm 0.9 m/s"
+    iteration: int
+    criterion: float  # N^2 m s
+    violation: float  # scaled
+    seconds: float  # since the solve of this label began
+
+
+@dataclasses.dataclass(frozen=True)
+class SolveResult:
+    """Outcome of :func:`solve`.
+
+    status, message: verdict and the method's own words. x: (n,) final variables.
+    evaluation: the MuJoCo evaluation at x. iterations, evaluations: of the method.
+    max_violation: largest scaled violation at x (re-evaluated); violations: per group.
+    seconds: wall time. trace: one row per iteration. method: slsqp or ipopt.
+    label: the start this result came from. starts: for a multi-start result,
+    one record per start (label, status, criterion, max_violation, iterations, seconds).
+    """
+
+    status: Status
+    message: str
+    x: np.ndarray
+    evaluation: Evaluation
+    iterations: int
+    evaluations: int
+    max_violation: float
+    violations: dict[str, float]
+    seconds: float
+    trace: tuple[TraceRow, ...]
+    method: Method = Method.SLSQP
+    label: str = ""
+    starts: tuple[dict, ...] = ()
+
+    @property
+    def converged(self) -> bool:
+        return self.status is Status.CONVERGED
+
+    @property
+    def criterion(self) -> float:
+        return self.evaluation.criterion
+
+    def record(self) -> dict:
+        """This solve as one JSON-ready start record."""
+        return {"label": self.label, "status": self.status.value, "criterion": self.criterion,
+                "max_violation": self.max_violation, "iterations": self.iterations, "seconds": round(self.seconds, 3)}
+
+    def summary(self) -> dict:
+        """JSON-ready solver record (the gait file's ``meta.solver``), with the spread of the starts."""
+        out = {"status": self.status.value, "message": self.message, "iterations": self.iterations,
+               "evaluations": self.evaluations, "max_violation": self.max_violation,
+               "seconds": round(self.seconds, 3), "method": self.method.value, "start": self.label,
+               "derivatives": "exact (CasADi transcription)"}
+        if self.starts:
+            feasible = [s["criterion"] for s in self.starts if s["status"] == "converged"]
+            out["starts"] = list(self.starts)
+            out["spread"] = {"starts": len(self.starts), "converged": len(feasible),
+                             "best": min(feasible, default=None), "worst": max(feasible, default=None)}
+        return out
+
+
+class Derivatives(Protocol):
+    """What a solve needs of a problem: values and Jacobians at x (see :class:`ExactDerivatives`)."""
+
+    n_ineq: int
+    n_eq: int
+
+    def values(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]: ...
+
+    def jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+class _Memo:
+    """The last values and Jacobian of F(x) = [C / c_scale, g, h], shared by SLSQP's callbacks."""
+
+    def __init__(self, derivatives: Derivatives, c_scale: float):
+        self.derivatives, self.c_scale = derivatives, c_scale
+        self.count = 0
+        self._x = self._f = self._jx = self._j = None
+
+    def vector(self, x: np.ndarray) -> np.ndarray:
+        if self._x is None or not np.array_equal(x, self._x):
+            c, g, h = self.derivatives.values(x)
+            self.count += 1
+            self._x, self._f = np.array(x), np.concatenate([[c / self.c_scale], g, h])
+        return self._f
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        if self._jx is None or not np.array_equal(x, self._jx):
+            dc, dg, dh = self.derivatives.jacobian(x)
+            self._jx, self._j = np.array(x), np.vstack([dc[None] / self.c_scale, dg, dh])
+        return self._j
+
+
+def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method.SLSQP,
+          derivatives: Derivatives | None = None, max_iterations: int = MAX_ITERATIONS, ftol: float = 1e-9,
+          feasibility_tol: float = 1e-6, restarts: int = 1, label: str = "",
+          progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
+    """Minimise the criterion from ``x0`` (n,) under the problem's constraints.
+
+    Args:
+      method: ``slsqp`` or ``ipopt`` (see the module docstring).
+      derivatives: values and Jacobians of the problem; default the exact ones of its
+        transcription (the benchmark passes finite differences to compare).
+      max_iterations: iteration cap (over all restarts). ftol: SLSQP's tolerance on the
+        scaled criterion C / C(x0) (IPOPT: its ``tol``). feasibility_tol: largest scaled
+        violation, re-evaluated with MuJoCo, accepted as feasible.
+      restarts: when SLSQP stops short (incompatible linearised constraints, a failed line
+        search) it is restarted from where it stopped, with a fresh quasi-Newton Hessian, at
+        most this many times.
+      label: names the start in the trace and the result.
+      progress: called with each iteration's :class:`TraceRow`.
+    """
+    method = Method(method)
+    if not (isinstance(max_iterations, int) and max_iterations >= 1):
+        raise ValueError(f"max_iterations must be a positive integer; got {max_iterations!r}")
+    x0 = problem.layout.check(x0)
+    with threadpoolctl.threadpool_limits(limits=1):
+        if method is Method.IPOPT:
+            return _solve_ipopt(problem, x0, max_iterations=max_iterations, tol=ftol,
+                                feasibility_tol=feasibility_tol, label=label, progress=progress)
+        derivatives = derivatives if derivatives is not None else ExactDerivatives(problem)
+        result = _solve_slsqp(problem, derivatives, x0, max_iterations=max_iterations, ftol=ftol,
+                              feasibility_tol=feasibility_tol, label=label, progress=progress)
+        for _ in range(restarts):
+            left = max_iterations - result.iterations
+            if result.converged or result.status is Status.MAX_ITERATIONS or left <= 0:
+                break
+            again = _solve_slsqp(problem, derivatives, result.x, max_iterations=left, ftol=ftol,
+                                 feasibility_tol=feasibility_tol, label=label, progress=progress,
+                                 first_iteration=result.iterations + 1, clock=time.perf_counter() - result.seconds)
+            result = dataclasses.replace(again, iterations=result.iterations + again.iterations,
+                                         evaluations=result.evaluations + again.evaluations,
+                                         seconds=result.seconds + again.seconds, trace=result.trace + again.trace,
+                                         message=f"{again.message} (after a restart)")
+        return result
+
+
+def _verdict(problem: GaitProblem, x: np.ndarray, success: bool, hit_limit: bool, feasibility_tol: float):
+    final = problem.evaluate(x)
+    violation = final.violation()
+    if violation > feasibility_tol or not np.isfinite(final.criterion):
+        status = Status.MAX_ITERATIONS if hit_limit else Status.INFEASIBLE
+    elif success:
+        status = Status.CONVERGED
+    else:
+        status = Status.MAX_ITERATIONS if hit_limit else Status.FAILED
+    return final, violation, status
+
+
+def _solve_slsqp(problem: GaitProblem, derivatives: Derivatives, x0: np.ndarray, *, max_iterations: int, ftol: float,
+                 feasibility_tol: float, label: str, progress, first_iteration: int = 1,
+                 clock: float | None = None) -> SolveResult:
+    lo, hi = problem.layout.bounds()
+    x0 = np.clip(x0, lo, hi)
+    start = time.perf_counter()
+    clock = start if clock is None else clock
+    c0, g0, h0 = derivatives.values(x0)
+    if not (np.isfinite(c0) and np.all(np.isfinite(g0)) and np.all(np.isfinite(h0))):
+        raise ValueError("the initial guess gives a non-finite criterion or constraint; expected a finite starting point")
+    memo = _Memo(derivatives, max(c0, 1.0))
+    m = derivatives.n_ineq
+    constraints = [{"type": "ineq", "fun": lambda x: memo.vector(x)[1:1 + m],
+                    "jac": lambda x: memo.jacobian(x)[1:1 + m]}]
+    if derivatives.n_eq:
+        constraints.append({"type": "eq", "fun": lambda x: memo.vector(x)[1 + m:],
+                            "jac": lambda x: memo.jacobian(x)[1 + m:]})
+    trace: list[TraceRow] = []
+
+    def callback(xk: np.ndarray) -> None:
+        f = memo.vector(xk)
+        viol = max(0.0, -f[1:1 + m].min(), float(np.abs(f[1 + m:]).max()) if f.size > 1 + m else 0.0)
+        row = TraceRow(label, first_iteration + len(trace), f[0] * memo.c_scale, float(viol),
+                       time.perf_counter() - clock)
+        trace.append(row)
+        if progress is not None:
+            progress(row)
+
+    res = scipy.optimize.minimize(
+        lambda x: memo.vector(x)[0], x0, jac=lambda x: memo.jacobian(x)[0], method="SLSQP",
+        bounds=scipy.optimize.Bounds(lo, hi), constraints=constraints,
+        options={"maxiter": max_iterations, "ftol": ftol}, callback=callback)
+    x = np.clip(res.x, lo, hi)
+    final, violation, status = _verdict(problem, x, bool(res.success), res.status == _SLSQP_ITERATION_LIMIT,
+                                        feasibility_tol)
+    return SolveResult(status=status, message=str(res.message), x=x, evaluation=final, iterations=int(res.nit),
+                       evaluations=memo.count, max_violation=violation, violations=final.violations_by_group(),
+                       seconds=time.perf_counter() - start, trace=tuple(trace), method=Method.SLSQP, label=label)
+
+
+@functools.lru_cache(maxsize=8)
+def _ipopt(family: Family, max_iterations: int, tol: float) -> ca.Function:
+    tr = compiled(family).transcription
+    nlp = {"x": tr.x, "p": tr.p, "f": tr.criterion / 1000.0, "g": ca.vertcat(tr.inequalities, tr.equalities)}
+    return ca.nlpsol("gait_ipopt", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
+                                                  "ipopt.sb": "yes", "ipopt.max_iter": max_iterations,
+                                                  "ipopt.tol": tol})
+
+
+def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, tol: float, feasibility_tol: float,
+                 label: str, progress) -> SolveResult:
+    start = time.perf_counter()
+    family = Family.of(problem)
+    tr = compiled(family).transcription
+    solver = _ipopt(family, max_iterations, tol)
+    lo, hi = problem.layout.bounds()
+    m, q = tr.n_ineq, tr.n_eq
+    res = solver(x0=np.clip(x0, lo, hi), p=parameter_values(problem), lbx=lo, ubx=hi,
+                 lbg=np.zeros(m + q), ubg=np.concatenate([np.full(m, np.inf), np.zeros(q)]))
+    stats = solver.stats()
+    x = np.clip(np.array(res["x"]).ravel(), lo, hi)
+    final, violation, status = _verdict(problem, x, bool(stats["success"]),
+                                        stats["return_status"] == "Maximum_Iterations_Exceeded", feasibility_tol)
+    seconds = time.perf_counter() - start
+    row = TraceRow(label, int(stats["iter_count"]), final.criterion, violation, seconds)
+    if progress is not None:
+        progress(row)
+    return SolveResult(status=status, message=str(stats["return_status"]), x=x, evaluation=final,
+                       iterations=int(stats["iter_count"]), evaluations=int(stats["iter_count"]) + 1,
+                       max_violation=violation, violations=final.violations_by_group(), seconds=seconds,
+                       trace=(row,), method=Method.IPOPT, label=label)

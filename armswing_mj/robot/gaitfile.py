@@ -1,0 +1,189 @@
+"""The gait file of docs/spec.md section 6: one step as an ``.npz``, written atomically.
+
+Arrays: t (N,) s; phase (N,) 0 = DS, 1 = SS; qpos (N, nq); qvel, qacc (N, nv);
+tau (N, nu) N m; grf (N, 6) foot 1 (fx, fz, my), foot 2 (fx, fz, my); zmp (N,)
+world x in m, NaN in DS; impulse (3,) N s; meta: JSON string. Besides the
+fields docs/spec.md section 6 requires, meta holds ``variables`` and ``variable_names`` (the
+optimiser's vector, for warm starts) and ``samples`` (n_ds, n_ss).
+
+Reading a file needs no model: it is checked for its own consistency here (the names against the
+arrays' widths, the arm configuration against its rules); where a gait meets a model,
+:meth:`armswing_mj.robot.physics.Physics.check_gait` holds its names against the model's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import zipfile
+
+import numpy as np
+
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.atomic import atomic_path
+
+SCHEMA = "armswing-gait/1"
+ARRAYS = ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
+META_KEYS = ("schema", "mode", "speed", "stiffness", "step_length", "step_time", "ds_time", "mu", "criterion",
+             "solver", "joint_names", "actuator_names", "package_version")
+#: The columns of ``grf``: foot 1 (fx, fz, my), then foot 2; forces in N on the foot, world axes; my in
+#: N m about +y at the heel; in double support the point forces at heel_1 and toe_2 (my = 0).
+GRF_FIELDS = ("fx_1", "fz_1", "my_1", "fx_2", "fz_2", "my_2")
+
+
+def grf_columns(*fields: str) -> list[int]:
+    """The ``grf`` columns of named fields: ``grf_columns("fx_1", "fz_1")`` is [0, 1]."""
+    return [GRF_FIELDS.index(f) for f in fields]
+
+
+def speed_tag(speed: float) -> str:
+    """File-name tag of a speed: 1.0 -> "1.0", 0.85 -> "0.85"."""
+    tag = f"{float(speed):g}"
+    return tag if "." in tag or "e" in tag else f"{tag}.0"
+
+
+def gait_file_name(arms: ArmConfig, speed: float, *, prefix: str | None = None) -> str:
+    """The one naming scheme of gait files: ``PREFIX_V.npz``, ``PREFIX_V_kK.npz`` with a spring (PREFIX
+    the arm mode unless given, V as :func:`speed_tag`, K in N m/rad, ``free`` for a free stiffness)."""
+    spring = f"_k{arms.stiffness_text}" if arms.free or arms.stiffness else ""
+    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}.npz"
+
+
+class GaitFileError(ValueError):
+    """A file that is not a valid armswing gait file."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Gait:
+    """One optimal step, as stored in a gait file (see the module docstring for shapes)."""
+
+    t: np.ndarray
+    phase: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    tau: np.ndarray
+    grf: np.ndarray
+    zmp: np.ndarray
+    impulse: np.ndarray
+    meta: dict
+
+    @property
+    def mode(self) -> str:
+        return self.meta["mode"]
+
+    @property
+    def stiffness(self) -> float:
+        return float(self.meta["stiffness"])
+
+    @property
+    def arms(self) -> ArmConfig:
+        """The arm configuration the gait walks with: its mode and (fixed) shoulder spring."""
+        return ArmConfig(self.meta["mode"], self.meta["stiffness"])
+
+    @property
+    def speed(self) -> float:
+        """V, m/s."""
+        return float(self.meta["speed"])
+
+    @property
+    def step_length(self) -> float:
+        return float(self.meta["step_length"])
+
+    @property
+    def step_time(self) -> float:
+        return float(self.meta["step_time"])
+
+    @property
+    def ds_time(self) -> float:
+        return float(self.meta["ds_time"])
+
+    @property
+    def n_ds(self) -> int:
+        """Samples of double support (the impact is the last of them)."""
+        return int(np.count_nonzero(self.phase == 0))
+
+
+def write_gait(path: str | os.PathLike, gait: Gait) -> pathlib.Path:
+    """Write ``gait`` to ``path`` atomically (temporary file in the same folder, then rename)."""
+    path = pathlib.Path(path)
+    _validate(gait, str(path))
+    with atomic_path(path) as tmp:
+        np.savez(tmp, meta=np.array(json.dumps(gait.meta)), **{name: getattr(gait, name) for name in ARRAYS})
+    return path
+
+
+def load_gait(path: str | os.PathLike) -> Gait:
+    """Read and validate a gait file; :class:`GaitFileError` (a ValueError) says what is wrong."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise GaitFileError(f"gait file not found: expected an existing .npz file, got {str(path)!r}")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            missing = [k for k in ARRAYS + ("meta",) if k not in npz.files]
+            if missing:
+                raise GaitFileError(f"{path}: not an armswing gait file: missing arrays {', '.join(missing)} "
+                                    f"(it has {', '.join(npz.files) or 'none'})")
+            arrays = {k: np.array(npz[k]) for k in ARRAYS}
+            meta_raw = npz["meta"]
+    except (zipfile.BadZipFile, OSError, EOFError) as exc:
+        raise GaitFileError(f"{path}: not a readable .npz gait file ({exc.__class__.__name__}: {exc})") from None
+    except ValueError as exc:
+        if isinstance(exc, GaitFileError):
+            raise
+        raise GaitFileError(f"{path}: not a readable .npz gait file ({exc})") from None
+    try:
+        meta = json.loads(str(meta_raw))
+    except json.JSONDecodeError as exc:
+        raise GaitFileError(f"{path}: meta is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise GaitFileError(f"{path}: meta must be a JSON object, got {type(meta).__name__}")
+    gait = Gait(meta=meta, **arrays)
+    _validate(gait, str(path))
+    return gait
+
+
+def _validate(gait: Gait, where: str) -> None:
+    meta = gait.meta
+    missing = [k for k in META_KEYS if k not in meta]
+    if missing:
+        raise GaitFileError(f"{where}: meta lacks {', '.join(missing)}")
+    if meta["schema"] != SCHEMA:
+        raise GaitFileError(f"{where}: schema must be {SCHEMA!r}, got {meta['schema']!r}")
+    try:
+        arms = gait.arms
+    except ValueError as exc:
+        raise GaitFileError(f"{where}: {exc}") from None
+    nq, nu = _names(where, meta, "joint_names"), _names(where, meta, "actuator_names")
+    if ("shoulder_1" in meta["joint_names"]) != arms.has_shoulders:
+        raise GaitFileError(f"{where}: joint_names must {'' if arms.has_shoulders else 'not '}hold the shoulders "
+                            f"for {arms}; got {meta['joint_names']}")
+    n = gait.t.shape[0] if gait.t.ndim == 1 else -1
+    expected = {"t": (n,), "phase": (n,), "qpos": (n, nq), "qvel": (n, nq), "qacc": (n, nq),
+                "tau": (n, nu), "grf": (n, len(GRF_FIELDS)), "zmp": (n,), "impulse": (3,)}
+    for name, shape in expected.items():
+        got = getattr(gait, name).shape
+        if got != shape or n < 4:
+            raise GaitFileError(f"{where}: array {name} must have shape {shape} (N >= 4 samples), got {got}")
+    for name in ("t", "qpos", "qvel", "qacc", "tau", "grf", "impulse"):
+        if not np.all(np.isfinite(getattr(gait, name))):
+            raise GaitFileError(f"{where}: array {name} has non-finite entries")
+    if not set(np.unique(gait.phase)) <= {0, 1} or np.any(np.diff(gait.phase) < 0):
+        raise GaitFileError(f"{where}: phase must be 0 (DS) then 1 (SS); got values {np.unique(gait.phase).tolist()}")
+    if np.any(np.diff(gait.t) < 0):
+        raise GaitFileError(f"{where}: t must be non-decreasing")
+    for key in ("speed", "step_length", "step_time", "ds_time", "mu", "criterion"):
+        value = meta[key]
+        if not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise GaitFileError(f"{where}: meta.{key} must be a finite number, got {value!r}")
+
+
+def _names(where: str, meta: dict, key: str) -> int:
+    """The count of a list of distinct names in meta (joint or actuator names), else GaitFileError."""
+    names = meta[key]
+    if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)
+            and len(set(names)) == len(names)):
+        raise GaitFileError(f"{where}: {key} must be a non-empty list of distinct names, got {names!r}")
+    return len(names)

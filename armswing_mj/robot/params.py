@@ -1,0 +1,135 @@
+"""What the paper leaves open: the limits and margins of the optimal gait, and the problem variants.
+
+The robot's own numbers (Table 1, gravity, the actuators' torque limits) are the MJCF's, read
+through :class:`armswing_mj.robot.physics.Physics`. Each open parameter is declared here once, with
+its unit, default and admissible values (docs/spec.md section 4).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+
+def check_number(value: object, *, name: str, unit: str, minimum: float = 0.0, strict: bool = False,
+                 alternative: str = "") -> float:
+    """``value`` as a finite float above ``minimum`` (``> minimum`` if ``strict``, else ``>=``), in ``unit``;
+    otherwise ValueError saying what was expected (``alternative``: another admissible word) and what came."""
+    bound = f"{'>' if strict else '>='} {minimum:g}"
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number {bound} in {unit}{alternative}; got {value!r}") from None
+    if not (math.isfinite(v) and (v > minimum if strict else v >= minimum)):
+        raise ValueError(f"{name} must be a finite number {bound} in {unit}; got {value!r}")
+    return v
+
+
+def check_speed(speed: object) -> float:
+    """Walking speed V as a float in m/s, finite and > 0, else ValueError."""
+    return check_number(speed, name="speed", unit="m/s", strict=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class Bound:
+    """A closed interval [lower, upper] with its unit."""
+
+    lower: float
+    upper: float
+    unit: str
+
+    def __post_init__(self) -> None:
+        if not self.lower <= self.upper:
+            raise ValueError(f"Bound needs lower <= upper, got [{self.lower}, {self.upper}]")
+
+
+@dataclasses.dataclass(frozen=True)
+class GaitLimits:
+    """Limits of the optimal gait (docs/spec.md section 4; the paper gives no numbers).
+
+    Attributes (default; admissible values):
+      mu: Coulomb friction coefficient of the optimiser, dimensionless (0.7; > 0).
+        MuJoCo's contact friction is 1.0 (models/biped2d.xml), a margin for replay.
+        The torque limits are the MJCF's ``ctrlrange`` (150 N m legs, 60 N m shoulders).
+      joint_speed_max: |qd| of every actuated or arm joint, rad/s (10).
+      hip, knee, ankle, shoulder, pitch: joint ranges, rad. The knee is never
+        hyperextended (knee >= 0); arms swing at most 60 deg (paper Fig. 4);
+        the torso pitch (root_pitch) stays within +-0.5 rad of upright.
+      clearance: peak of the lowest admissible height of the swing heel and toe in
+        single support, m: the bound is clearance * 4 s (1 - s), s = (t - Tds) / Tss,
+        zero at lift-off and landing. The paper asks height > 0: its variant
+        takes 0.001 (a numerical epsilon); the ``margins`` variant 0.02, since an
+        optimum that grazes the floor makes a contact in MuJoCo.
+      zmp_margin: the ZMP stays this far inside each end of the sole in single
+        support and at the impact, m (paper 0: inside; ``margins`` 0.02, since
+        an optimum puts it on the edge, where the least disturbance tips the foot).
+      normal_force_min: smallest normal force of a contact in double support, as a
+        fraction of the weight (paper 0: fz >= 0; ``margins`` 0.05).
+      The defaults are the paper's problem (``PROBLEMS["paper"]``).
+      stiffness: range of a free shoulder stiffness, N m/rad ([0, 250]).
+      step_length, ds_ratio: bounds of the optimisation variables d (m) and Tds/T.
+    """
+
+    mu: float = 0.7
+    joint_speed_max: float = 10.0
+    hip: Bound = Bound(-1.6, 1.2, "rad")
+    knee: Bound = Bound(0.0, 2.4, "rad")
+    ankle: Bound = Bound(-0.9, 0.9, "rad")
+    shoulder: Bound = Bound(-math.radians(60.0), math.radians(60.0), "rad")
+    pitch: Bound = Bound(-0.5, 0.5, "rad")
+    clearance: float = 0.001
+    zmp_margin: float = 0.0
+    normal_force_min: float = 0.0
+    stiffness: Bound = Bound(0.0, 250.0, "N m/rad")
+    step_length: Bound = Bound(0.15, 1.2, "m")
+    ds_ratio: Bound = Bound(0.02, 0.6, "1")
+
+    def __post_init__(self) -> None:
+        for name in ("mu", "joint_speed_max"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"GaitLimits.{name} must be a positive finite number, got {value!r}")
+
+    def joint_range(self, joint: str) -> Bound:
+        """The range of a joint by its MJCF name (``hip_1``, ``root_pitch``, ...)."""
+        kind = joint.rsplit("_", 1)[0]
+        if kind == "root":
+            return self.pitch
+        if kind not in ("hip", "knee", "ankle", "shoulder"):
+            raise ValueError(f"no range for joint {joint!r}: expected a hip, knee, ankle, shoulder or root_pitch joint")
+        return getattr(self, kind)
+
+
+
+DEFAULT_LIMITS = GaitLimits()
+
+#: Problem variants: the margins each one sets on top of the other limits. ``paper`` is the
+#: paper's problem (Sect. 3, eq. 12-18; swing clearance > 0 with a 1 mm epsilon); ``margins`` adds
+#: the project's robustness margins that a MuJoCo replay needs (swing clearance profile 2 cm,
+#: ZMP 2 cm inside the sole, 5% of the weight on each double-support contact).
+PROBLEMS = {
+    "paper": {"clearance": 0.001, "zmp_margin": 0.0, "normal_force_min": 0.0},
+    "margins": {"clearance": 0.02, "zmp_margin": 0.02, "normal_force_min": 0.05},
+}
+
+
+def check_problem(name: object) -> str:
+    """Return ``name`` if it is a problem variant, else raise ValueError."""
+    if name not in PROBLEMS:
+        raise ValueError(f"problem variant must be one of {', '.join(PROBLEMS)}; got {name!r}")
+    return name  # type: ignore[return-value]
+
+
+def problem_limits(name: str, limits: GaitLimits = DEFAULT_LIMITS) -> GaitLimits:
+    """``limits`` with the margins of problem variant ``name``."""
+    return dataclasses.replace(limits, **PROBLEMS[check_problem(name)])
+
+
+def problem_of(limits: GaitLimits) -> str:
+    """The name of the variant whose margins ``limits`` have, or "custom"."""
+    for name, margins in PROBLEMS.items():
+        if all(getattr(limits, k) == v for k, v in margins.items()):
+            return name
+    return "custom"

@@ -1,0 +1,254 @@
+"""The paper's study as one declarative, resumable, parallel job (docs/spec.md section 5).
+
+A study is a list of *chains*: an arm mode (with a fixed or free shoulder
+stiffness) over a list of speeds, or over a list of stiffness values at one
+speed. A chain is solved in order with warm starts (speed chains from their
+anchor, the speed nearest 1 m/s, upwards, then downwards from the anchor again),
+each converged gait replayed by the validator. Chains run in parallel on a
+process pool (``local``) or a dask.distributed cluster (``dask``).
+
+Every finished point is written at once as its own row file
+``DIR/rows/<chain>/<index>.json`` (atomically), so a crash or Ctrl-C loses at
+most the points being solved; a re-run skips the points that have a row and
+warm-starts from their gait files. The results table ``DIR/results.csv`` is
+rebuilt from the row files (atomically) after every chain and at the end (:mod:`armswing_mj.study.storage`).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import itertools
+import json
+import os
+import pathlib
+import time
+from collections.abc import Callable
+
+from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
+from armswing_mj.robot.physics import Physics
+from armswing_mj.study.config import Chain, config_hash, plan
+from armswing_mj.study.progress import report_progress
+from armswing_mj.study.rows import refinement, result_row
+from armswing_mj.study.storage import collect, draft_path, row_path, write_row, write_table
+
+#: A stiffness scan refines at most this many amplitude peaks (the first in k), in at most
+#: REFINE_ROUNDS rounds (each halves the spacing around a peak: 10 N m/rad to 0.2 takes 6).
+REFINE_PEAKS = 3
+REFINE_ROUNDS = 8
+
+
+def neighbours(chain: Chain) -> list[list[int]]:
+    """For each point, the points next to it along the chain's scanned value (speed or stiffness)."""
+    scanned = [k if len({p[1] for p in chain.points}) > 1 else v for v, k in chain.points]
+    order = sorted(range(len(scanned)), key=lambda i: scanned[i])
+    out: list[list[int]] = [[] for _ in scanned]
+    for a, b in itertools.pairwise(order):
+        out[a].append(b)
+        out[b].append(a)
+    return [sorted(n) for n in out]
+
+
+def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
+    """Warm starts first; the default guess and its perturbations only if none of them converges (on
+    the chain's arm branch, if it has one)."""
+    from armswing_mj.optim.pipeline import best_of, optimize
+
+    options = {"problem": chain.problem, "branch": chain.branch}
+    arms = chain.arms_at(k)
+    if warm:
+        problem, result = optimize(arms, speed, starts=0, warm=warm, **options)
+        if result.converged and _on_branch(chain, problem, result):
+            return problem, result
+        problem, cold = optimize(arms, speed, **options)
+        return problem, best_of([result, cold], branch=chain.branch, arms=problem.biped.arm_dofs)
+    return optimize(arms, speed, **options)
+
+
+def _on_branch(chain: Chain, problem, result) -> bool:
+    """The result's arms swing on the chain's branch (always true without one)."""
+    from armswing_mj.optim.passive_arms import arm_swing
+
+    return chain.branch is None or arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1] == chain.branch
+
+
+def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -> list[dict]:
+    """Solve a chain (in a worker), writing each row as it completes; a stiffness scan with
+    ``refine`` > 0 then adds points around its amplitude peaks and predicted resonances
+    (:func:`armswing_mj.study.rows.refinement`) until each of its first REFINE_PEAKS peaks is known to ``refine``
+    N m/rad. Refinement points follow the grid's indices, in the order they are found, so a
+    resumed run finds the same ones."""
+    rows = _run_points(chain, out_dir, replay_steps, digest)
+    ks = [k for _, k in chain.points]
+    for _ in range(REFINE_ROUNDS if chain.refine > 0 else 0):
+        extra = [k for k in refinement(rows, resolution=chain.refine, peaks=REFINE_PEAKS,
+                                       resonance_k=lambda t: Physics.of("passive").arm.resonance_stiffness(t, max(ks)))
+                 if min(ks) <= k <= max(ks) and k not in {p[1] for p in chain.points}]
+        if not extra:
+            break
+        chain = dataclasses.replace(chain, points=chain.points + tuple((chain.points[0][0], k) for k in extra))
+        rows = _run_points(chain, out_dir, replay_steps, digest)
+    return rows
+
+
+def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> list[dict]:
+    """Solve a chain's missing points, writing each row as it completes.
+
+    Continuation from both sides: the first pass solves the points in the chain's order, each
+    from its converged neighbours, and keeps the result as a draft (``DIR/drafts/``); the second
+    pass, in reverse, solves each point again from every converged neighbour it was not yet
+    started from, keeps the lower criterion, replays the gait and writes the point's final row.
+    A final row is never rewritten; a resumed run continues from the drafts and final rows.
+    """
+    from armswing_mj.optim.export import gait_from_result
+    from armswing_mj.optim.pipeline import optimize
+    from armswing_mj.walk.replay import replay
+
+    out = pathlib.Path(out_dir)
+    gaits: dict[int, Gait] = {}
+    rows: dict[int, dict] = {}
+    drafts: dict[int, dict] = {}
+    for i in range(len(chain.points)):
+        for store, path in ((rows, row_path(out, chain, i)), (drafts, draft_path(out, chain, i))):
+            if i not in rows and path.is_file():  # from an earlier run
+                store[i] = json.loads(path.read_text())
+                if store[i]["gait_file"]:
+                    gaits[i] = load_gait(out / store[i]["gait_file"])
+    near = neighbours(chain)
+
+    def row_of(i: int, problem, result, warm_from: list[int]) -> dict:
+        speed, k = chain.points[i]
+        gait_file = ""
+        if result.converged:
+            gait = gait_from_result(problem, result)
+            name = gait_file_name(chain.arms_at(k), speed, prefix=chain.name)
+            gait_file = str(write_gait(out / "gaits" / name, gait).relative_to(out))  # relative: the folder may move
+            gaits[i] = gait
+        row = result_row(problem, result, gait_file)
+        row.update(chain=chain.name, index=i, free_stiffness=chain.arms.free, problem=chain.problem,
+                   branch=chain.branch or "", config_hash=digest, warm_from=sorted(warm_from))
+        return row
+
+    for i, (speed, k) in enumerate(chain.points):
+        if i not in rows and i not in drafts:
+            sources = [j for j in near[i] if j in gaits]
+            problem, result = _solve_point(chain, speed, k, [gaits[j] for j in sources])
+            drafts[i] = row_of(i, problem, result, sources)
+            write_row(draft_path(out, chain, i), drafts[i])
+    for i in reversed(range(len(chain.points))):
+        if i in rows:
+            continue
+        speed, k = chain.points[i]
+        row = drafts[i]
+        fresh = [j for j in near[i] if j in gaits and j not in row["warm_from"]]
+        if fresh:
+            problem, result = optimize(chain.arms_at(k), speed, problem=chain.problem, branch=chain.branch, starts=0,
+                                       warm=[gaits[j] for j in fresh])
+            tried = row["warm_from"] + fresh
+            better = result.converged and _on_branch(chain, problem, result) and (
+                row["status"] != "converged" or (chain.branch is not None and row["arm_phase"] != chain.branch)
+                or result.criterion < row["criterion"])
+            if better:
+                row = row_of(i, problem, result, tried)
+            else:
+                row = dict(row, warm_from=sorted(tried))
+        verdict, failed = "skipped", ""
+        if i in gaits and row["gait_file"]:
+            _, report = replay(gaits[i], replay_steps)
+            verdict = "pass" if report["passed"] else "fail"
+            failed = " ".join(name for name, c in report["checks"].items() if not c["pass"])
+        rows[i] = dict(row, replay=verdict, replay_failed=failed)
+        write_row(row_path(out, chain, i), rows[i])
+        draft_path(out, chain, i).unlink(missing_ok=True)
+    for folder in (draft_path(out, chain, 0).parent, out / "drafts"):
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+    return [rows[i] for i in sorted(rows)]
+
+
+#: Single-threaded BLAS in every worker: the optimiser is chaotic enough that the rounding of a
+#: multi-threaded reduction changes which local optimum SLSQP reaches, and the study must give the
+#: same rows on any executor (dask's nanny sets the same variables in its workers).
+WORKER_ENVIRONMENT = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _executor(kind: str, workers: int, scheduler: str | None):
+    if kind == "local":
+        import multiprocessing
+
+        # spawned (not forked) workers load numpy afresh and read WORKER_ENVIRONMENT
+        context = multiprocessing.get_context("spawn")
+        return concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context), None
+    if kind == "dask":
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise ValueError("executor dask needs dask.distributed: pip install 'armswing-mj[dask]'") from None
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            client = Client(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                         dashboard_address=None))
+        return client, client
+    raise ValueError(f"executor must be local or dask, got {kind!r}")
+
+
+def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "local", workers: int = 2,
+              scheduler: str | None = None, progress: Callable[[str], None] | None = None) -> list[dict]:
+    """Run (or resume) a study; returns all rows. Progress lines go to ``progress``."""
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    chains = plan(config)
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(config, indent=2))
+    digest = config_hash(config)
+    total = sum(len(c.points) for c in chains)
+    steps = int(config.get("replay_steps", 10))
+    done_before = len(collect(out))
+    saved = {k: os.environ.get(k) for k in WORKER_ENVIRONMENT}
+    os.environ.update(WORKER_ENVIRONMENT)  # inherited by the workers spawned from here on
+    pool, client = _executor(executor, workers, scheduler)
+    start = time.perf_counter()
+    seen: dict = {}
+    try:
+        if client is not None:
+            futures = [client.submit(run_chain, c, str(out), steps, digest, pure=False) for c in chains]
+            pending = set(futures)
+            while pending:
+                finished = {f for f in pending if f.done()}
+                pending -= finished
+                for f in finished:
+                    f.result()
+                report_progress(out, total, done_before, start, progress, seen)
+                time.sleep(1.0)
+        else:
+            futures = {pool.submit(run_chain, c, str(out), steps, digest) for c in chains}
+            pending = set(futures)
+            while pending:
+                finished, pending = concurrent.futures.wait(pending, timeout=1.0)
+                for f in finished:
+                    f.result()
+                    write_table(out)
+                report_progress(out, total, done_before, start, progress, seen)
+    except KeyboardInterrupt:
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        if client is not None:
+            cluster = client.cluster
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        elif pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+        write_table(out)
+    return collect(out)
+
+

@@ -1,0 +1,245 @@
+"""The replay's checks: per-step figures of a simulated run, and one small function per check.
+
+Each check returns a :class:`Check`: value, threshold, direction (the value must be ``<=`` or
+``>=`` the threshold), unit and verdict; :func:`validate` gathers them into the report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from armswing_mj.robot.dynamics import centre_of_pressure
+from armswing_mj.robot.gaitfile import Gait, grf_columns
+from armswing_mj.robot.kinematics import BipedKinematics
+from armswing_mj.robot.params import DEFAULT_LIMITS
+from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.walk.simulate import Run
+
+
+@dataclasses.dataclass(frozen=True)
+class Thresholds:
+    """Pass/fail limits of the replay checks (per step, over the steps completed).
+
+    tracking_rms, tracking_max: joint tracking error of actuated joints, rad.
+    feedback_share: rms ||tau_fb|| / rms ||tau_ff||.
+    grf_rms: rms difference of MuJoCo's foot forces and the gait's, as a fraction of m g,
+      outside the grace windows (the gait's impact is instantaneous, MuJoCo's lasts ms).
+    friction_ratio: largest |fx| / fz of a loaded foot (fz > ``loaded`` m g) outside the grace
+      windows, against the gait's mu.
+    slip: horizontal travel of a contact point while touching, m.
+    zmp_margin: smallest distance of the stance foot's centre of pressure to the sole's
+      ends in single support outside the grace windows (MuJoCo forces), m.
+    arm_period: passive arm state at each step start against the gait's, rad and rad/s.
+    grace: time around each phase boundary where contacts of both phases are expected, s.
+    settle: time after the toe impact that MuJoCo's soft contact takes to bring the new
+      stance foot to rest flat (the rigid model does it at once); the force, friction and
+      ZMP checks skip it, and each step reports its actual settling time, s.
+    force_window: contact forces are averaged over this window before the centre of
+      pressure and the flat-foot test (a force plate of 1 / window bandwidth): single
+      0.5 ms steps of contact chatter are solver noise, not a tipping foot, s.
+    flat_load: a foot is flat when heel and toe each carry this fraction of m g.
+    loaded: a foot is loaded (its friction ratio counts) above this fraction of m g.
+    fall_height: torso (hip) height below which the biped has fallen, m; fall_pitch: |torso pitch|, rad.
+    """
+
+    tracking_rms: float = 0.05
+    tracking_max: float = 0.15
+    feedback_share: float = 0.5
+    grf_rms: float = 0.25
+    friction_ratio: float = DEFAULT_LIMITS.mu
+    slip: float = 0.01
+    zmp_margin: float = 0.002
+    arm_period: float = 0.1
+    grace: float = 0.03
+    settle: float = 0.08
+    force_window: float = 0.005
+    flat_load: float = 0.02
+    loaded: float = 0.1
+    fall_height: float = 0.5
+    fall_pitch: float = 0.8
+
+
+@dataclasses.dataclass(frozen=True)
+class Check:
+    """One check's verdict: ``value`` must be ``direction`` (``<=`` or ``>=``) ``threshold``, in ``unit``."""
+
+    value: float | str | list
+    threshold: float | str
+    direction: str
+    unit: str
+    passed: bool
+
+    def as_dict(self) -> dict:
+        return {"pass": self.passed, "value": self.value, "threshold": self.threshold,
+                "direction": self.direction, "unit": self.unit}
+
+
+def compare(value: float, direction: str, threshold: float, unit: str) -> Check:
+    """value <= or >= threshold (a NaN value fails either way)."""
+    passed = value <= threshold if direction == "<=" else value >= threshold
+    return Check(value, threshold, direction, unit, bool(passed))
+
+
+def _labels(step: int) -> dict[str, str]:
+    """Geom name of each gait label (heel_1...) in a step: odd steps swap the legs."""
+    swap = {"1": "2", "2": "1"}
+    return {f"{p}_{i}": f"{p}_{swap[i] if step % 2 else i}" for p in ("heel", "toe") for i in "12"}
+
+
+def _interp_phase(gait: Gait, t_local: np.ndarray, column: int) -> np.ndarray:
+    """Linear interpolation of a grf column within each phase (the impact sample is duplicated)."""
+    out = np.empty_like(t_local)
+    ds = t_local < gait.ds_time
+    n = gait.n_ds
+    out[ds] = np.interp(t_local[ds], gait.t[:n], gait.grf[:n, column])
+    out[~ds] = np.interp(t_local[~ds], gait.t[n:], gait.grf[n:, column])
+    return out
+
+
+def fall_time(physics: Physics, run: Run, th: Thresholds) -> float | None:
+    """The first time the hip is below ``fall_height`` or the torso pitched beyond ``fall_pitch``, s."""
+    fallen = (physics.hip_height(run.qpos) < th.fall_height) | (np.abs(physics.torso_pitch(run.qpos)) > th.fall_pitch)
+    return float(run.time[np.argmax(fallen)]) if fallen.any() else None
+
+
+def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th: Thresholds) -> dict:
+    """The figures of step ``k`` of a run (tracking, feedback, forces, friction, slip, contacts, ZMP, settling)."""
+    sel = run.step == k
+    weight, sole = physics.weight, physics.sole_length
+    lab = _labels(k)
+    t_local = run.time[sel] - k * gait.step_time
+    phase = run.phase[sel]
+    # away from the phase boundaries: the gait's impact is instantaneous, MuJoCo's lasts ms
+    calm = ~((np.abs(t_local - gait.ds_time) < th.grace) | (t_local < th.grace)
+             | (gait.step_time - t_local < th.grace))
+    settling = (t_local >= gait.ds_time) & (t_local < gait.ds_time + th.settle)
+    width = max(1, round(th.force_window / (run.time[1] - run.time[0])))
+    fz_heel = uniform_filter1d(run.force[lab["heel_1"]][sel][:, 1], width)
+    fz_toe = uniform_filter1d(run.force[lab["toe_1"]][sel][:, 1], width)
+    flat = (fz_heel > th.flat_load * weight) & (fz_toe > th.flat_load * weight)
+    # settling time: from the impact to the start of the last unbroken flat-foot stretch of the window
+    window = np.flatnonzero((t_local >= gait.ds_time) & (t_local < gait.ds_time + 2 * th.settle))
+    broken = window[~flat[window]]
+    settle_time = float(t_local[broken[-1]] - gait.ds_time) if broken.size else 0.0
+    calm &= ~settling
+    act = physics.actuated
+    err = run.qpos[sel][:, act] - run.qpos_ref[sel][:, act]
+    ff = np.sqrt(np.mean(np.sum(run.tau_ff[sel] ** 2, axis=1)))
+    fb = np.sqrt(np.mean(np.sum(run.tau_fb[sel] ** 2, axis=1)))
+    # foot forces, MuJoCo's sums per foot against the gait's grf
+    grf_ref = np.column_stack([_interp_phase(gait, t_local, c) for c in grf_columns("fx_1", "fz_1", "fx_2", "fz_2")])
+    grf_sim = np.column_stack([run.force[lab["heel_1"]][sel] + run.force[lab["toe_1"]][sel],
+                               run.force[lab["heel_2"]][sel] + run.force[lab["toe_2"]][sel]])
+    grf_rms = float(np.sqrt(np.mean((grf_sim[calm] - grf_ref[calm]) ** 2)) / weight)
+    ratio = []
+    for j in range(2):
+        fx, fz = grf_sim[:, 2 * j], grf_sim[:, 2 * j + 1]
+        loaded = calm & (fz > th.loaded * weight)
+        ratio.append(float(np.max(np.abs(fx[loaded]) / fz[loaded])) if loaded.any() else 0.0)
+    # slip: horizontal travel of each contact point while it keeps touching
+    slip = 0.0
+    for g in CONTACTS:
+        touch = run.touching[g][sel]
+        both = touch[1:] & touch[:-1]
+        slip = max(slip, float(np.sum(np.abs(np.diff(sites[g][sel][:, 0]))[both])))
+    # contacts of the wrong phase, away from the boundaries
+    expected = {0: {lab["heel_1"], lab["toe_2"]}, 1: {lab["heel_1"], lab["toe_1"]}}
+    unexpected = sorted(g for g in CONTACTS
+                        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p]
+                               for p in (0, 1)))
+    # centre of pressure of the stance foot in single support, from MuJoCo's heel and toe forces
+    ss = calm & (phase == 1)
+    fz_h, fz_t = fz_heel[ss], fz_toe[ss]
+    cop = fz_t * sole / np.maximum(fz_h + fz_t, 1e-9)  # from the heel, along the sole
+    margin = float(np.min(np.minimum(cop, sole - cop))) if ss.any() else float("nan")
+    return {
+        "step": k, "tracking_rms": float(np.sqrt(np.mean(err**2))), "tracking_max": float(np.abs(err).max()),
+        "tracking_rms_per_joint": dict(zip(physics.actuator_names, np.sqrt(np.mean(err**2, 0)).round(5).tolist())),
+        "feedback_share": float(fb / ff), "grf_rms": grf_rms,
+        "friction_ratio": dict(zip(("foot_1", "foot_2"), ratio)),
+        "slip": slip, "unexpected_contacts": unexpected, "zmp_margin": margin, "settle_time": settle_time,
+    }
+
+
+def _worst(steps: list[dict], key: str) -> float:
+    return max((s[key] for s in steps), default=float("nan"))
+
+
+def no_fall(steps: list[dict], n_steps: int, fell_at: float | None) -> Check:
+    """Every requested step completed without a fall."""
+    return Check(f"{len(steps)} of {n_steps} steps", "all steps", "==", "steps",
+                 fell_at is None and len(steps) == n_steps)
+
+
+def friction_ratio(steps: list[dict], th: Thresholds) -> Check:
+    """The largest |fx| / fz of a loaded foot in any step."""
+    worst = max((max(s["friction_ratio"].values()) for s in steps), default=float("nan"))
+    return compare(worst, "<=", th.friction_ratio, "1")
+
+
+def unexpected_contacts(steps: list[dict]) -> Check:
+    """No contact of the wrong phase away from the phase boundaries."""
+    found = sorted({g for s in steps for g in s["unexpected_contacts"]})
+    return Check(found, "none", "==", "contacts", not found)
+
+
+def zmp_reference(gait: Gait, sole_length: float) -> Check:
+    """The gait's own ZMP stays on the sole in single support (1 um of rounding allowed)."""
+    ss = gait.phase == 1
+    zmp = centre_of_pressure(gait.grf[ss, grf_columns("fz_1")[0]], gait.grf[ss, grf_columns("my_1")[0]])
+    margin = float(np.min(np.minimum(zmp, sole_length - zmp)))
+    return Check(margin, 0.0, ">=", "m", margin >= -1e-6)
+
+
+def arm_periodicity(physics: Physics, run: Run, gait: Gait, steps: list[dict], th: Thresholds) -> Check:
+    """Passive arms: the largest deviation of the arm state (angles rad, rates rad/s) from the
+    reference's at each step start."""
+    arms = physics.arm_dofs
+    dt = run.time[1] - run.time[0]
+    starts = [round(k * gait.step_time / dt) - 1 for k in range(1, len(steps))]
+    dev = [float(max(np.abs(run.qpos[i, arms] - run.qpos_ref[i, arms]).max(),
+                     np.abs(run.qvel[i, arms] - run.qvel_ref[i, arms]).max())) for i in starts if i < len(run.time)]
+    return compare(max(dev, default=0.0), "<=", th.arm_period, "rad, rad/s")
+
+
+def validate(gait: Gait, run: Run, steps: int, thresholds: Thresholds = Thresholds()) -> dict:
+    """The validation report of a run of ``steps`` steps: per step and overall figures, each
+    check with its threshold, direction, unit and verdict."""
+    th = thresholds
+    physics = Physics.of(gait.arms)
+    kin = BipedKinematics(physics.model)
+    fell_at = fall_time(physics, run, th)
+    frames = kin.frames(run.qpos)
+    sites = {g: kin.site(frames, g) for g in CONTACTS}
+    per_step = []
+    for k in range(steps):
+        sel = run.step == k
+        if not sel.any() or (fell_at is not None and run.time[sel][-1] >= fell_at):
+            break
+        per_step.append(step_figures(gait, run, k, physics, sites, th))
+    s = per_step
+    checks = {
+        "no_fall": no_fall(s, steps, fell_at),
+        "tracking_rms": compare(_worst(s, "tracking_rms"), "<=", th.tracking_rms, "rad"),
+        "tracking_max": compare(_worst(s, "tracking_max"), "<=", th.tracking_max, "rad"),
+        "feedback_share": compare(_worst(s, "feedback_share"), "<=", th.feedback_share, "1"),
+        "grf_rms": compare(_worst(s, "grf_rms"), "<=", th.grf_rms, "m g"),
+        "friction_ratio": friction_ratio(s, th),
+        "slip": compare(_worst(s, "slip"), "<=", th.slip, "m"),
+        "unexpected_contacts": unexpected_contacts(s),
+        "zmp_replay": compare(min((x["zmp_margin"] for x in s), default=float("nan")), ">=", th.zmp_margin, "m"),
+        "impact_settle": compare(_worst(s, "settle_time"), "<=", th.settle, "s"),
+        "zmp_reference": zmp_reference(gait, physics.sole_length),
+    }
+    if gait.arms.swinging_freely:
+        checks["arm_periodicity"] = arm_periodicity(physics, run, gait, s, th)
+    verdicts = {k: c.as_dict() for k, c in checks.items()}
+    return {
+        "gait": {"mode": gait.mode, "speed": gait.speed, "stiffness": gait.stiffness,
+                 "criterion": gait.meta["criterion"]},
+        "steps_requested": steps, "steps_completed": len(s), "fall_time": fell_at,
+        "checks": verdicts, "passed": all(v["pass"] for v in verdicts.values()), "per_step": s,
+    }

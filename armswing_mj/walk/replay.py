@@ -1,0 +1,50 @@
+"""Replay a gait: simulate it (:mod:`armswing_mj.walk.simulate`), check the run
+(:mod:`armswing_mj.walk.checks`) and write what was asked for (report, plot, video, still)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from armswing_mj.robot.gaitfile import Gait
+from armswing_mj.walk.checks import validate
+from armswing_mj.walk.report import write_report
+from armswing_mj.walk.simulate import Run, simulate
+
+#: The step whose middle the still shows, and the first step the plot draws (if the run has it).
+SHOWN_STEP = 2
+
+
+def replay(gait: Gait, steps: int = 10) -> tuple[Run, dict]:
+    """(run, report) of ``steps`` steps of a gait; the report holds the wall time of the simulation."""
+    start = time.perf_counter()
+    run = simulate(gait, steps)
+    seconds = time.perf_counter() - start
+    report = validate(gait, run, steps)
+    report["wall_seconds"] = round(seconds, 3)
+    return run, report
+
+
+def write_outputs(gait: Gait, run: Run, report: dict, *, report_path=None, plot=None, video=None, still=None,
+                  ghost: bool = True) -> list:
+    """Write the requested outputs of a replay; returns their paths."""
+    written = []
+    steps = report["steps_requested"]
+    if report_path:
+        written.append(write_report(report_path, report))
+    if plot:
+        from armswing_mj.walk.plots import plot_replay
+
+        written.append(plot_replay(plot, gait, run, first_step=min(SHOWN_STEP, max(0, steps - 2)), steps=min(2, steps)))
+    if video or still:
+        from armswing_mj.walk.render import write_still, write_video
+
+        ghost_q = run.qpos_ref if ghost else None
+        if video:
+            written.append(write_video(video, gait, run.time, run.qpos, ghost_q))
+        if still:
+            i = int(np.searchsorted(run.time, (min(SHOWN_STEP, steps - 1) + 0.5) * gait.step_time))
+            i = min(i, len(run.time) - 1)
+            written.append(write_still(still, gait, run.qpos[i], None if ghost_q is None else ghost_q[i]))
+    return written

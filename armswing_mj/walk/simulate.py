@@ -1,0 +1,148 @@
+"""A gait walked forward through MuJoCo's own contact dynamics, one ``mujoco.rollout`` call.
+
+The optimiser assumes rigid contacts and an instantaneous impact; MuJoCo's
+soft contacts are the independent judge. Each actuated joint of the gait's
+arms is driven by feedforward torque plus the joint PD of
+:mod:`armswing_mj.walk.control`, whose gains follow the phase. The PD runs
+inside MuJoCo, so the whole run is one ``mujoco.rollout`` call on precomputed
+controls: every actuated joint gets three actuators, all of them with the joint
+as transmission,
+
+    ff:  force = u_ff = tau_ff(t) + kp(t) q_ref(t) + kd(t) qd_ref(t)
+    kp:  force = -q  * u_kp,   u_kp = kp(t)
+    kd:  force = -qd * u_kd,   u_kd = kd(t)
+
+(affine gains on the actuator length and velocity), their sum clamped at the
+joint's torque limit (``actuatorfrcrange``, the MJCF's ctrlrange). Passive
+shoulders get none. Contact sensors on the heel and toe spheres record forces
+and points.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.gaitfile import Gait
+from armswing_mj.robot.model import build_spec
+from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.walk.control import GainSchedule, pd_feedback
+from armswing_mj.walk.reference import Reference
+
+
+def replay_model(gait: Gait) -> mujoco.MjModel:
+    """The gait's model with ff/kp/kd actuators per actuated joint and heel/toe contact sensors
+    (a fresh copy: callers may edit it)."""
+    return copy.deepcopy(_replay_model(gait.arms))
+
+
+# found (1), force (3), pos (3), normal (3), tangent (3): the fields of mjtConDataField the sensors record
+_CONTACT_FIELDS = (("found", 1), ("force", 3), ("pos", 3), ("normal", 3), ("tangent", 3))
+_CONTACT_DATA = sum(1 << int(getattr(mujoco.mjtConDataField, f"mjCONDATA_{f.upper()}")) for f, _ in _CONTACT_FIELDS)
+
+
+@functools.lru_cache(maxsize=16)
+def _replay_model(arms: ArmConfig) -> mujoco.MjModel:
+    spec = build_spec(arms)
+    joints = [(a.target, a.ctrlrange[1]) for a in spec.actuators]
+    for act in list(spec.actuators):
+        spec.delete(act)
+    for joint, limit in joints:
+        spec.joint(joint).actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        spec.joint(joint).actfrcrange = [-limit, limit]
+        for kind, gain in (("ff", [1.0, 0.0, 0.0]), ("kp", [0.0, -1.0, 0.0]), ("kd", [0.0, 0.0, -1.0])):
+            act = spec.add_actuator(name=f"{kind}_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.gaintype = mujoco.mjtGain.mjGAIN_FIXED if kind == "ff" else mujoco.mjtGain.mjGAIN_AFFINE
+            act.gainprm[:3] = gain
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    for name in CONTACTS:
+        spec.add_sensor(name=f"contact_{name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=name, reftype=mujoco.mjtObj.mjOBJ_GEOM,
+                        refname="floor", intprm=[_CONTACT_DATA, 0, 1])
+    return spec.compile()
+
+
+def _contact_fields(reading: np.ndarray) -> dict[str, np.ndarray]:
+    """A contact sensor's reading (N, 13) split into its named fields."""
+    out, start = {}, 0
+    for name, width in _CONTACT_FIELDS:
+        out[name] = reading[:, start:start + width]
+        start += width
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """A simulated run: time (M,) s, qpos (M, nq), qvel (M, nv), actuator forces (M, nu) N m,
+    the reference at the same times, and per contact geom: touching (M,), force on the
+    foot (M, 2) world (fx, fz) N, point (M,) world x m."""
+
+    time: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    tau_ff: np.ndarray
+    tau_fb: np.ndarray
+    qpos_ref: np.ndarray
+    qvel_ref: np.ndarray
+    phase: np.ndarray
+    step: np.ndarray
+    touching: dict
+    force: dict
+    point: dict
+
+
+def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = None,
+             model: mujoco.MjModel | None = None) -> Run:
+    """Roll MuJoCo out for ``steps`` steps from the gait's initial state (one rollout call), under
+    ``schedule`` (default :class:`GainSchedule`)."""
+    schedule = schedule if schedule is not None else GainSchedule()
+    if not (isinstance(steps, int) and steps >= 1):
+        raise ValueError(f"steps must be a positive integer, got {steps!r}")
+    m = model if model is not None else replay_model(gait)
+    physics = Physics(m)
+    dt = m.opt.timestep
+    n = round(steps * gait.step_time / dt)
+    times = (np.arange(n) + 1) * dt  # state after each step
+    reference = Reference(gait)
+    dofs = reference.physics.actuated
+    joints = reference.physics.actuator_names
+    ref_now = reference.sample(np.arange(n) * dt)  # controls held over each step
+    ref_next = reference.sample(times)
+    kp, kd = schedule.gains(joints, ref_now.phase, ref_now.step)
+    # implicitfast integrates the actuators' damping implicitly, i.e. with the velocity at the end of
+    # the step: the damping reference is therefore the reference velocity at the end of the step too
+    # (with qd_ref(t) instead, a perfect track would feel a spurious -kd dt qdd_ref torque)
+    u_ff = ref_now.tau + kp * ref_now.qpos[:, dofs] + kd * ref_next.qvel[:, dofs]
+    ctrl = np.empty((n, 3 * len(joints)))
+    ctrl[:, 0::3], ctrl[:, 1::3], ctrl[:, 2::3] = u_ff, kp, kd  # the ff, kp, kd actuators of each joint
+    data = mujoco.MjData(m)
+    data.qpos[:], data.qvel[:] = gait.qpos[0], gait.qvel[0]
+    mujoco.mj_forward(m, data)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, data, state0, spec)
+    state, sensors = rollout.rollout(m, data, state0[None], ctrl[None])
+    _, qpos, qvel = physics.rollout_states(state[0])
+    sensors = sensors[0]
+    ref = ref_next
+    limit = reference.physics.torque_limit
+    tau_fb = pd_feedback(kp, kd, ref.qpos[:, dofs], qpos[:, dofs], ref.qvel[:, dofs], qvel[:, dofs])
+    tau_fb = np.clip(ref.tau + tau_fb, -limit, limit) - ref.tau
+    touching, force, point = {}, {}, {}
+    for name in CONTACTS:
+        c = _contact_fields(physics.sensor(sensors, f"contact_{name}"))
+        found = c["found"][:, 0] > 0
+        third = np.cross(c["normal"], c["tangent"])
+        f = c["force"]
+        # the sensor gives the force on geom2 (floor) in the contact frame; the foot gets its opposite
+        world = -(f[:, :1] * c["normal"] + f[:, 1:2] * c["tangent"] + f[:, 2:3] * third)
+        touching[name] = found
+        force[name] = np.where(found[:, None], world[:, [0, 2]], 0.0)
+        point[name] = np.where(found, c["pos"][:, 0], np.nan)
+    return Run(times, qpos, qvel, ref.tau, tau_fb, ref.qpos, ref.qvel, ref.phase, ref.step, touching, force, point)
