@@ -135,6 +135,16 @@ def _count(text: str) -> int:
     return n
 
 
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (np.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
 def _steps(text: str) -> int:
     try:
         n = int(text)
@@ -145,14 +155,15 @@ def _steps(text: str) -> int:
     return n
 
 
-def run_replay(gait_path, *, steps: int, video=None, report=None, plot=None, still=None, ghost: bool = True) -> dict:
+def run_replay(gait_path, *, steps: int, video=None, report=None, plot=None, still=None, ghost: bool = True,
+               gain_scale: float = 1.0) -> dict:
     """Replay a gait file, print the validation table, write the requested outputs; returns the report."""
     from armswing_mj.robot.gaitfile import load_gait
     from armswing_mj.walk.replay import replay, write_outputs
     from armswing_mj.walk.report import format_report
 
     gait = load_gait(gait_path)
-    run, result = replay(gait, steps)
+    run, result = replay(gait, steps, gain_scale=gain_scale)
     result["gait"]["file"] = str(gait_path)
     print(format_report(result))
     print(f"simulated {run.time[-1]:.2f} s in {result['wall_seconds']:.2f} s wall")
@@ -163,9 +174,10 @@ def run_replay(gait_path, *, steps: int, video=None, report=None, plot=None, sti
 
 def cmd_replay(args: argparse.Namespace) -> int:
     result = run_replay(args.file, steps=args.steps, video=args.video, report=args.report, plot=args.plot,
-                        still=args.still, ghost=not args.no_ghost)
+                        still=args.still, ghost=not args.no_ghost, gain_scale=args.gain_scale)
     if not result["passed"]:
-        failed = [k for k, c in result["checks"].items() if not c["pass"]]
+        failed = [f"consistency {k}" for k, c in result["consistency"]["checks"].items() if not c["pass"]]
+        failed += [k for k, c in result["checks"].items() if not c["pass"]]
         raise CliError(f"replay of {args.file} failed checks: {', '.join(failed)}", 1)
     return 0
 
@@ -276,6 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", default=None, help="torque/angle plot of replay vs reference (PNG)")
     p.add_argument("--still", default=None, help="side-view still (PNG)")
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference as a ghost")
+    p.add_argument("--gain-scale", type=_positive, default=1.0,
+                   help="multiply every feedback gain of the walking replay (default 1)")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("demo", help="optimize the 1 m/s active gait, replay it, write report, plot and video")

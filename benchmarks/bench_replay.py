@@ -5,7 +5,10 @@ Same run, same gait (gaits/active_1.0.npz, 10 steps): the whole ``simulate`` cal
 reference the raw cost of ``mj_step`` on the replay model in a Python loop with
 the same controls (what a naive per-step controller would pay). Goal: at least
 200x real time; MuJoCo's own step at the replay's 0.5 ms (chosen for the contact
-accuracy, see replay.py) bounds it near 75x. Rendering: 640x480 frames per second through ``mujoco.Renderer``
+accuracy, see simulate.py) bounds it near 75x. Batch: the three committed bound gaits (6 copies
+each, so every thread has work) in one ``simulate_many`` call on 1 and 2 threads, as simulated
+steps per second against bare ``mj_step`` on the same model and timestep (goals: >= 0.9 per
+thread, >= 1.7 with 2 threads). Rendering: 640x480 frames per second through ``mujoco.Renderer``
 (EGL), with and without the reference ghost.
 Run: ``python benchmarks/bench_replay.py``.
 """
@@ -21,7 +24,7 @@ import numpy as np
 
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.walk.render import GaitRenderer
-from armswing_mj.walk.simulate import replay_model, simulate
+from armswing_mj.walk.simulate import replay_model, simulate, simulate_many
 
 GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
 
@@ -48,6 +51,21 @@ def main(steps: int = 10) -> None:
     print(f"  simulate(), prebuilt model:       {sim_time / no_build:7.1f} x real time")
     print(f"  bare mj_step Python loop:         {sim_time / loop:7.1f} x real time (ratio simulate/loop "
           f"{loop / no_build:.2f})")
+    batch = [load_gait(p) for p in sorted(GAIT.parent.glob("bound_*.npz"))] * 6
+    steps_total = sum(round(steps * g.step_time / model.opt.timestep) for g in batch)
+    bound_model = replay_model(batch[0])
+    bound_data = mujoco.MjData(bound_model)
+    bound_data.qpos[:], bound_data.qvel[:] = batch[0].qpos[0], batch[0].qvel[0]
+    start = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(bound_model, bound_data)
+    bare = n / (time.perf_counter() - start)  # bare mj_step on the batch's model, steps/s
+    for threads in (1, 2):
+        start = time.perf_counter()
+        simulate_many(batch, steps, threads=threads)
+        rate = steps_total / (time.perf_counter() - start)
+        print(f"  batch of {len(batch)} bound gaits, {threads} thread{'s' if threads > 1 else ''}: "
+              f"{rate:9.0f} steps/s = {rate / bare:4.2f} x bare mj_step")
     for ghost in (False, True):
         rend = GaitRenderer(gait, width=640, height=480)
         idx = np.linspace(0, n - 1, 60).astype(int)

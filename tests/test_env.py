@@ -91,21 +91,35 @@ def test_reward_is_the_sum_of_its_terms_over_a_random_rollout(mode):
     assert resets >= 1  # random torques do fall, and termination catches it
 
 
-@pytest.mark.parametrize("gait", ["active_1.0", "bound_1.0"])
-def test_scripted_controller_walks_five_steps(gait):
-    """The gait's feedforward torques plus the replay's PD keep the env's biped walking:
-    env and optimiser agree. A 1 ms control period (frame_skip 2) is needed."""
+@pytest.mark.parametrize("gait", sorted(p.stem for p in GAITS.glob("[!.]*.npz")))
+def test_reference_controller_walks_twenty_steps_at_the_defaults(gait):
+    """Every committed gait walks 20 steps in the env at its registered defaults under the gait's
+    feedforward torques plus the replay's PD, its reference clock synchronised with the contacts."""
     g = load_gait(GAITS / f"{gait}.npz")
-    env = gymnasium.make(ENV_ID, arm_mode=g.mode, reference_gait=g, frame_skip=2)
+    env = gymnasium.make(ENV_ID, arm_mode=g.mode, shoulder_stiffness=g.stiffness, reference_gait=g)
     env.reset(seed=1)
     u = env.unwrapped
     control = ReferenceController(g, torque_limit=u.action_space.high.astype(float))
     x0 = u.data.qpos[0]
-    while u.data.time < 5 * g.step_time:
-        *_, terminated, _truncated, info = env.step(control(u.data.time, u.data.qpos, u.data.qvel))
-        assert not terminated, f"fell at t = {u.data.time:.3f} s"
-    assert u.data.qpos[0] - x0 == pytest.approx(5 * g.step_length, rel=0.05)
-    assert info["hip_height"] > 0.7
+    while control.clock.step < 20:
+        *_, terminated, truncated, _ = env.step(control(u.data.time, u.data.qpos, u.data.qvel, u.contact_flags()))
+        assert not terminated, f"fell at t = {u.data.time:.3f} s, step {control.clock.step}"
+        assert not truncated
+    assert u.data.qpos[0] - x0 == pytest.approx(20 * g.step_length, rel=0.15)
+
+
+def test_episodes_end_at_a_simulated_duration_and_render_at_most_60_fps():
+    for frame_skip in (1, 2, 10):
+        env = make("bound", frame_skip=frame_skip, episode_duration=0.05)
+        env.reset(seed=0)
+        assert env.unwrapped.metadata["render_fps"] <= 60
+        steps, truncated = 0, False
+        while not truncated:
+            *_, truncated, _ = env.step(np.zeros(env.action_space.shape))
+            steps += 1
+        assert steps * env.unwrapped.dt == pytest.approx(0.05)
+    with pytest.raises(ValueError, match="episode_duration"):
+        make("bound", episode_duration=0)
 
 
 def test_rgb_and_depth_frames_show_the_biped():

@@ -11,9 +11,10 @@ import pytest
 from armswing_mj.cli import main
 from armswing_mj.robot.gaitfile import load_gait, write_gait
 from armswing_mj.walk.checks import validate
+from armswing_mj.walk.consistency import consistency
 from armswing_mj.walk.reference import Reference
 from armswing_mj.walk.render import frame_times, write_video
-from armswing_mj.walk.simulate import simulate
+from armswing_mj.walk.simulate import replay_model, simulate, simulate_many
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
@@ -51,6 +52,36 @@ def test_half_torques_fall_or_lose_tracking():
     assert not report["passed"]
     checks = report["checks"]
     assert not checks["no_fall"]["pass"] or not checks["tracking_rms"]["pass"] or not checks["feedback_share"]["pass"]
+
+
+def test_one_and_a_half_torques_fail():
+    gait = load_gait(GAITS / "active_1.0.npz")
+    strong = dataclasses.replace(gait, tau=1.5 * gait.tau)
+    report = validate(strong, simulate(strong, 10), 10)
+    assert not report["passed"]
+    assert not consistency(strong)["passed"]
+
+
+@pytest.mark.parametrize("name", ["bound_1.0", "paper/active_1.0", "passive_1.0"])
+def test_torques_off_by_5_percent_fail_consistency(name):
+    """The consistency check tells a gait whose torques are 5% off from its own (which passes it)."""
+    gait = load_gait(GAITS / f"{name}.npz")
+    assert consistency(gait)["passed"]
+    for scale in (0.95, 1.05):
+        report = consistency(gait, scale=scale)
+        assert not report["checks"]["defect_ds"]["pass"] and not report["checks"]["defect_ss"]["pass"], scale
+
+
+def test_friction_below_the_gaits_need_fails():
+    """MuJoCo's floor friction set below the friction ratio the gait needs: the feet slip."""
+    gait = load_gait(GAITS / "active_1.0.npz")
+    ss = gait.phase == 1
+    needed = float(np.max(np.abs(gait.grf[ss, 0]) / gait.grf[ss, 1]))
+    model = replay_model(gait)
+    model.geom_friction[:, 0] = 0.5 * needed
+    report = validate(gait, simulate(gait, 10, model=model), 10)
+    assert not report["passed"]
+    assert not report["checks"]["slip"]["pass"] or not report["checks"]["no_fall"]["pass"]
 
 
 def test_zmp_outside_the_sole_fails_the_zmp_check():
@@ -129,3 +160,12 @@ def test_every_check_states_its_unit_and_direction_and_obeys_them():
             assert c["pass"] == (c["value"] <= c["threshold"]), name
         elif c["direction"] == ">=" and name != "zmp_reference":  # zmp_reference allows 1 um of rounding
             assert c["pass"] == (c["value"] >= c["threshold"]), name
+
+
+def test_batch_replay_is_the_one_by_one_replay():
+    """Many gaits of several modes in one rollout call per mode, on two threads, give each gait's own run."""
+    gaits = [load_gait(GAITS / f"{name}.npz") for name in ("bound_1.0", "active_0.8", "passive_1.0_k250", "bound_1.2")]
+    for gait, run in zip(gaits, simulate_many(gaits, 2, threads=2)):
+        alone = simulate(gait, 2)
+        assert np.array_equal(run.qpos, alone.qpos) and np.array_equal(run.tau_fb, alone.tau_fb)
+        assert all(np.array_equal(run.force[g], alone.force[g]) for g in alone.force)

@@ -156,7 +156,8 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
         if i in gaits and row["gait_file"]:
             _, report = replay(gaits[i], replay_steps)
             verdict = "pass" if report["passed"] else "fail"
-            failed = " ".join(name for name, c in report["checks"].items() if not c["pass"])
+            failed = " ".join([f"consistency_{name}" for name, c in report["consistency"]["checks"].items()
+                               if not c["pass"]] + [name for name, c in report["checks"].items() if not c["pass"]])
         rows[i] = dict(row, replay=verdict, replay_failed=failed)
         write_row(row_path(out, chain, i), rows[i])
         draft_path(out, chain, i).unlink(missing_ok=True)

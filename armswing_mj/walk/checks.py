@@ -16,6 +16,7 @@ from armswing_mj.robot.gaitfile import Gait, grf_columns
 from armswing_mj.robot.kinematics import BipedKinematics
 from armswing_mj.robot.params import DEFAULT_LIMITS
 from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.walk.control import step_labels
 from armswing_mj.walk.simulate import Run
 
 
@@ -33,6 +34,7 @@ class Thresholds:
     zmp_margin: smallest distance of the stance foot's centre of pressure to the sole's
       ends in single support outside the grace windows (MuJoCo forces), m.
     arm_period: passive arm state at each step start against the gait's, rad and rad/s.
+    arm_growth: largest growth per step of that deviation of a periodic arm motion.
     grace: time around each phase boundary where contacts of both phases are expected, s.
     settle: time after the toe impact that MuJoCo's soft contact takes to bring the new
       stance foot to rest flat (the rigid model does it at once); the force, friction and
@@ -53,6 +55,7 @@ class Thresholds:
     slip: float = 0.01
     zmp_margin: float = 0.002
     arm_period: float = 0.1
+    arm_growth: float = 1.0
     grace: float = 0.03
     settle: float = 0.08
     force_window: float = 0.005
@@ -83,12 +86,6 @@ def compare(value: float, direction: str, threshold: float, unit: str) -> Check:
     return Check(value, threshold, direction, unit, bool(passed))
 
 
-def _labels(step: int) -> dict[str, str]:
-    """Geom name of each gait label (heel_1...) in a step: odd steps swap the legs."""
-    swap = {"1": "2", "2": "1"}
-    return {f"{p}_{i}": f"{p}_{swap[i] if step % 2 else i}" for p in ("heel", "toe") for i in "12"}
-
-
 def _interp_phase(gait: Gait, t_local: np.ndarray, column: int) -> np.ndarray:
     """Linear interpolation of a grf column within each phase (the impact sample is duplicated)."""
     out = np.empty_like(t_local)
@@ -109,7 +106,7 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     """The figures of step ``k`` of a run (tracking, feedback, forces, friction, slip, contacts, ZMP, settling)."""
     sel = run.step == k
     weight, sole = physics.weight, physics.sole_length
-    lab = _labels(k)
+    lab = step_labels(k)
     t_local = run.time[sel] - k * gait.step_time
     phase = run.phase[sel]
     # away from the phase boundaries: the gait's impact is instantaneous, MuJoCo's lasts ms
@@ -194,15 +191,37 @@ def zmp_reference(gait: Gait, sole_length: float) -> Check:
     return Check(margin, 0.0, ">=", "m", margin >= -1e-6)
 
 
-def arm_periodicity(physics: Physics, run: Run, gait: Gait, steps: list[dict], th: Thresholds) -> Check:
-    """Passive arms: the largest deviation of the arm state (angles rad, rates rad/s) from the
-    reference's at each step start."""
+def arm_deviations(physics: Physics, run: Run, gait: Gait, steps: list[dict]) -> list[float]:
+    """Passive arms (eq. 10 as the paper means it): the deviation of the arm state (angles rad, rates
+    rad/s, the larger) from the gait's at the start of each step after the first."""
     arms = physics.arm_dofs
     dt = run.time[1] - run.time[0]
-    starts = [round(k * gait.step_time / dt) - 1 for k in range(1, len(steps))]
-    dev = [float(max(np.abs(run.qpos[i, arms] - run.qpos_ref[i, arms]).max(),
-                     np.abs(run.qvel[i, arms] - run.qvel_ref[i, arms]).max())) for i in starts if i < len(run.time)]
-    return compare(max(dev, default=0.0), "<=", th.arm_period, "rad, rad/s")
+    starts = [i for i in (round(k * gait.step_time / dt) - 1 for k in range(1, len(steps) + 1)) if i < len(run.time)]
+    return [float(max(np.abs(run.qpos[i, arms] - run.qpos_ref[i, arms]).max(),
+                      np.abs(run.qvel[i, arms] - run.qvel_ref[i, arms]).max())) for i in starts]
+
+
+def arm_growth(deviations: list[float]) -> float:
+    """The growth of the arm deviation per step: the geometric mean of the ratios of successive step
+    starts over the second half of the run (> 1: a drifting arm motion; <= 1: a periodic one, reached
+    or approached). NaN with fewer than three step starts."""
+    tail = np.maximum(np.asarray(deviations[len(deviations) // 2:]), 1e-12)
+    if len(deviations) < 3 or tail.size < 2:
+        return float("nan")
+    return float(np.exp(np.mean(np.diff(np.log(tail)))))
+
+
+def arm_periodicity(deviations: list[float], th: Thresholds) -> Check:
+    """The arm state at the last step start is the gait's, within ``arm_period``."""
+    return compare(deviations[-1] if deviations else 0.0, "<=", th.arm_period, "rad, rad/s")
+
+
+def arm_drift(deviations: list[float], th: Thresholds) -> Check:
+    """The arm motion is periodic (deviation per step not growing beyond ``arm_growth``) unless it stays
+    within ``arm_period`` anyway."""
+    growth = arm_growth(deviations)
+    small = not deviations or max(deviations) <= th.arm_period
+    return Check(growth, th.arm_growth, "<=", "per step", bool(small or growth <= th.arm_growth))
 
 
 def validate(gait: Gait, run: Run, steps: int, thresholds: Thresholds = Thresholds()) -> dict:
@@ -235,7 +254,11 @@ def validate(gait: Gait, run: Run, steps: int, thresholds: Thresholds = Threshol
         "zmp_reference": zmp_reference(gait, physics.sole_length),
     }
     if gait.arms.swinging_freely:
-        checks["arm_periodicity"] = arm_periodicity(physics, run, gait, s, th)
+        deviations = arm_deviations(physics, run, gait, s)
+        for k, d in enumerate(deviations[:len(s) - 1], start=1):
+            s[k]["arm_deviation"] = d
+        checks["arm_periodicity"] = arm_periodicity(deviations, th)
+        checks["arm_drift"] = arm_drift(deviations, th)
     verdicts = {k: c.as_dict() for k, c in checks.items()}
     return {
         "gait": {"mode": gait.mode, "speed": gait.speed, "stiffness": gait.stiffness,

@@ -1,8 +1,9 @@
-"""The controller of a gait in MuJoCo: the gait's feedforward torques plus a joint PD on its reference.
+"""The controller of a gait in MuJoCo: the gait's feedforward torques plus a joint PD on its reference,
+the reference's clock synchronised with the walking biped's contact events.
 
-One PD law (:func:`pd_feedback`) and one gain schedule (:class:`GainSchedule`) serve the replay
-validator (which runs the law inside MuJoCo as affine actuators) and the gym env's
-:class:`ReferenceController`.
+One PD law (:func:`pd_feedback`), one gain schedule (:class:`GainSchedule`) and one clock
+(:class:`PhaseClock`) serve the replay validator (which runs the law inside MuJoCo as affine
+actuators) and the gym env's :class:`ReferenceController`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import dataclasses
 import numpy as np
 
 from armswing_mj.robot.gaitfile import Gait
+from armswing_mj.robot.physics import CONTACTS
 from armswing_mj.walk.reference import Reference
 
 
@@ -32,6 +34,11 @@ class GainSchedule:
     free_ankle: tuple[float, float] = (50.0, 1.0)
     shoulder: tuple[float, float] = (100.0, 5.0)
 
+    def scaled(self, factor: float) -> GainSchedule:
+        """Every gain times ``factor`` (the replay's ``--gain-scale``)."""
+        return GainSchedule(**{f.name: tuple(factor * g for g in getattr(self, f.name))
+                               for f in dataclasses.fields(self)})
+
     def gains(self, actuator_names, phase: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd), (M, nu) each, for reference phases and step indices (M,)."""
         m = len(phase)
@@ -48,6 +55,57 @@ class GainSchedule:
         return kp, kd
 
 
+def step_labels(step: int) -> dict[str, str]:
+    """The contact geom of each gait label (heel_1, toe_1, heel_2, toe_2) in step ``step``: odd steps
+    swap the legs."""
+    swap = {"1": "2", "2": "1"}
+    return {f"{p}_{i}": f"{p}_{swap[i] if step % 2 else i}" for p in ("heel", "toe") for i in "12"}
+
+
+#: A held reference stops this far before the step's end, s, so that it stays in the step.
+HOLD_EPSILON = 1e-9
+
+
+class PhaseClock:
+    """The reference time of a walking biped, reset at its contact events.
+
+    Step k's reference runs from k T. In double support the front foot turns down about its heel; its
+    toe's touching the floor (the toe impact, label toe_1, after ``min_double`` of the double-support
+    time) starts single support: the clock jumps to k T + Tds. In single support the swing heel's
+    landing (label heel_2, after ``min_single`` of the single-support time) starts step k + 1: the
+    clock jumps to (k + 1) T. A step whose landing has not come by its end holds its end (the
+    reference waits for the biped). So the reference never drifts from the biped by more than one
+    phase's timing error, whatever happened in earlier steps.
+
+    Attributes: step (k), local (the time within the step, s), time (k T + local, s).
+    """
+
+    def __init__(self, gait: Gait, *, min_double: float = 0.5, min_single: float = 0.5):
+        self.step_time, self.ds_time = gait.step_time, gait.ds_time
+        self.min_double, self.min_single = min_double, min_single
+        self.step, self.local = 0, 0.0
+
+    @property
+    def time(self) -> float:
+        return self.step * self.step_time + self.local
+
+    def advance(self, dt: float, touching) -> float:
+        """Advance by ``dt`` s given which contact geoms touch the floor (a mapping name -> bool);
+        returns the new reference time."""
+        lab = step_labels(self.step)
+        self.local += dt
+        if self.local < self.ds_time:
+            if touching[lab["toe_1"]] and self.local > self.min_double * self.ds_time:
+                self.local = self.ds_time  # an early toe impact
+        else:
+            single = self.step_time - self.ds_time
+            if touching[lab["heel_2"]] and self.local > self.ds_time + self.min_single * single:
+                self.step, self.local = self.step + 1, 0.0  # the heel landing: the next step
+            elif self.local > self.step_time - HOLD_EPSILON:
+                self.local = self.step_time - HOLD_EPSILON  # waiting for the heel
+        return self.time
+
+
 def pd_feedback(kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray, q: np.ndarray, qd_ref: np.ndarray,
                 qd: np.ndarray) -> np.ndarray:
     """The feedback torque kp (q_ref - q) + kd (qd_ref - qd), N m, elementwise over (..., nu)."""
@@ -55,23 +113,38 @@ def pd_feedback(kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray, q: np.ndarray
 
 
 class ReferenceController:
-    """tau = tau_ff(t) + :func:`pd_feedback` on the actuated joints of the gait, clipped to the
+    """tau = tau_ff(t_ref) + :func:`pd_feedback` on the actuated joints of the gait, clipped to the
     torque limits; gains by joint role (:class:`GainSchedule`, as in the replay).
 
-    Call it with the time since the gait's start (s) and the state (qpos (nq,), qvel (nv,)) to get
-    the action (nu,) in N m, in the gait's actuator order (the env's action order).
+    Call it with the time since the gait's start (s), the state (qpos (nq,), qvel (nv,)) and, for the
+    phase-synchronised reference (:class:`PhaseClock`), which contact geoms touch the floor (a mapping
+    name -> bool, or the env's ``contact_flags()`` in the order heel_1, toe_1, heel_2, toe_2); without
+    them the reference is indexed by ``t``. Returns the action (nu,) in N m, in the gait's actuator
+    order (the env's action order). Start each episode with a new controller or :meth:`reset`.
     """
 
     def __init__(self, gait: Gait, schedule: GainSchedule | None = None, torque_limit: np.ndarray | None = None):
+        self.gait = gait
         self.reference = Reference(gait)
         self.schedule = schedule if schedule is not None else GainSchedule()
         physics = self.reference.physics
         self.actuators = physics.actuator_names
         self.dofs = physics.actuated
         self.limit = torque_limit
+        self.reset()
 
-    def __call__(self, t: float, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-        ref = self.reference.sample(np.array([t]))
+    def reset(self) -> None:
+        self.clock, self.last_time = PhaseClock(self.gait), 0.0
+
+    def __call__(self, t: float, qpos: np.ndarray, qvel: np.ndarray, touching=None) -> np.ndarray:
+        if touching is not None:
+            if not hasattr(touching, "keys"):
+                touching = dict(zip(CONTACTS, np.asarray(touching) > 0))
+            t_ref = self.clock.advance(t - self.last_time, touching) if t > self.last_time else self.clock.time
+            self.last_time = t
+        else:
+            t_ref = t
+        ref = self.reference.sample(np.array([t_ref]))
         kp, kd = self.schedule.gains(self.actuators, ref.phase, ref.step)
         tau = (ref.tau + pd_feedback(kp, kd, ref.qpos[:, self.dofs], qpos[self.dofs], ref.qvel[:, self.dofs],
                                      qvel[self.dofs]))[0]

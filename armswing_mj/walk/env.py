@@ -18,6 +18,8 @@ from armswing_mj.walk.reference import Reference
 #: Width of the speed reward's bell, m/s, and of the tracking reward's, rad^2.
 SPEED_REWARD_WIDTH = 0.2
 TRACKING_REWARD_WIDTH = 0.1
+#: Frames per second of the env's renders at most.
+MAX_RENDER_FPS = 60
 POSITION_BOUND = 10.0  # m or rad, observation bound of qpos entries
 RATE_BOUND = 50.0  # m/s or rad/s, observation bound of qvel entries
 
@@ -29,7 +31,14 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     contacts); this class holds only the task. With a reference gait (a gait file of
     ``armswing optimize``) episodes start on the gait's initial state and the
     observation carries the reference's stride phase; :class:`armswing_mj.walk.control.ReferenceController`
-    walks the gait in this env.
+    walks the gait in this env (given ``contact_flags()``, its reference clock follows the biped's
+    toe impacts and heel landings).
+
+    ## Control period
+    ``frame_skip`` 2 by default: a 1 ms control period. The stance ankle holds the whole body
+    as an inverted pendulum and needs a servo stiffer than m g l (800 N m/rad); held over 2.5 ms
+    (``frame_skip`` 5) or 5 ms (10) that servo rings, and the reference controller falls within
+    4 steps, while at 1 ms it walks every committed gait for 20 steps (tests/test_env.py).
 
     ## Action space
     Joint torques in N m, one per actuator of the arm mode, bounded by the actuators'
@@ -69,7 +78,12 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
 
     ## Episode end
     Terminated when the hip height leaves ``healthy_z_range`` (m) or |root_pitch| exceeds
-    ``healthy_pitch_max`` (rad); truncated at 1000 steps (registration).
+    ``healthy_pitch_max`` (rad); truncated when the simulated time reaches ``episode_duration``
+    (s, default 20: a duration, so the episode is as long at every ``frame_skip``).
+
+    ## Rendering
+    ``render_fps`` is the control rate 1 / dt capped at 60 frames per second: above 60 Hz a video
+    of every step plays slower than real time by the ratio (3.3 x at the default 200 Hz).
 
     ## Starting state
     The reference gait's initial state, or standing straight with both feet flat, plus
@@ -80,19 +94,22 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "depth_array"]}
 
     def __init__(self, arm_mode: str = "active", shoulder_stiffness: float = 0.0, target_speed: float = 1.0,
-                 reference_gait: str | Gait | None = None, frame_skip: int = 10, speed_reward_weight: float = 1.0,
+                 reference_gait: str | Gait | None = None, frame_skip: int = 2, speed_reward_weight: float = 1.0,
                  ctrl_cost_weight: float = 1e-4, healthy_reward: float = 1.0, tracking_reward_weight: float = 0.0,
                  healthy_z_range: tuple[float, float] = (0.6, 1.1), healthy_pitch_max: float = 0.8,
                  reset_noise_scale: float = 5e-3, normalize_actions: bool = False, render_mode: str | None = None,
-                 width: int = 480, height: int = 480, camera: str = "side"):
+                 width: int = 480, height: int = 480, camera: str = "side", episode_duration: float = 20.0):
         utils.EzPickle.__init__(self, arm_mode, shoulder_stiffness, target_speed, reference_gait, frame_skip,
                                 speed_reward_weight, ctrl_cost_weight, healthy_reward, tracking_reward_weight,
                                 healthy_z_range, healthy_pitch_max, reset_noise_scale, normalize_actions, render_mode,
-                                width, height, camera)
+                                width, height, camera, episode_duration)
         self.arms = ArmConfig(arm_mode, shoulder_stiffness)  # the one parse of the env's arms
         self.arm_mode, self.shoulder_stiffness = self.arms.mode, self.arms.stiffness
         if not (np.isfinite(target_speed) and target_speed >= 0):
             raise ValueError(f"target_speed must be a finite number >= 0 in m/s, got {target_speed!r}")
+        if not (isinstance(episode_duration, (int, float)) and np.isfinite(episode_duration) and episode_duration > 0):
+            raise ValueError(f"episode_duration must be a finite number > 0 in s, got {episode_duration!r}")
+        self.episode_duration = float(episode_duration)
         if not (isinstance(frame_skip, int) and frame_skip >= 1):
             raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
         self.gait = load_gait(reference_gait) if isinstance(reference_gait, str) else reference_gait
@@ -117,7 +134,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         MujocoEnv.__init__(self, str(model_path()), frame_skip,
                            observation_space=spaces.Box(low, high, dtype=np.float64),
                            render_mode=render_mode, width=width, height=height, camera_name=camera)
-        self.metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": int(np.round(1.0 / self.dt))}
+        self.metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": min(MAX_RENDER_FPS, int(np.round(1.0 / self.dt)))}
         m = self.model
         self._torso = m.body("torso").id
         self._contact_geoms = [m.geom(s).id for s in CONTACTS]
@@ -215,7 +232,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
                 "hip_height": self.hip_height, "torso_pitch": self.torso_pitch, "time": float(self.data.time)}
         if self.render_mode == "human":
             self.render()
-        return self._get_obs(), reward, terminated, False, info
+        truncated = self.data.time >= self.episode_duration - 0.5 * self.dt
+        return self._get_obs(), reward, terminated, truncated, info
 
     def reset_model(self) -> np.ndarray:
         scale = self.reset_noise_scale
@@ -238,4 +256,4 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
 #: package itself does not import gymnasium (the optimiser's workers never need it).
 ENV_ID = "armswing_mj/ArmSwingWalker-v0"
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point=ArmSwingWalkerEnv, max_episode_steps=1000)
+    gymnasium.register(id=ENV_ID, entry_point=ArmSwingWalkerEnv)

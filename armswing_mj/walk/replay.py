@@ -1,5 +1,10 @@
-"""Replay a gait: simulate it (:mod:`armswing_mj.walk.simulate`), check the run
-(:mod:`armswing_mj.walk.checks`) and write what was asked for (report, plot, video, still)."""
+"""Replay a gait and answer two questions apart, then write what was asked for (report, plot, video, still).
+
+- consistency (:mod:`armswing_mj.walk.consistency`): is the trajectory what the optimiser claims?
+  MuJoCo's forward dynamics with the phase's contacts as equality constraints, open loop, no gains.
+- walkability (:mod:`armswing_mj.walk.simulate`, :mod:`armswing_mj.walk.checks`): does it walk N steps
+  in MuJoCo's soft contacts under the feedback controller of :mod:`armswing_mj.walk.control`?
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,8 @@ import numpy as np
 
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.walk.checks import validate
+from armswing_mj.walk.consistency import consistency
+from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.report import write_report
 from armswing_mj.walk.simulate import Run, simulate
 
@@ -16,12 +23,23 @@ from armswing_mj.walk.simulate import Run, simulate
 SHOWN_STEP = 2
 
 
-def replay(gait: Gait, steps: int = 10) -> tuple[Run, dict]:
-    """(run, report) of ``steps`` steps of a gait; the report holds the wall time of the simulation."""
+def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0) -> tuple[Run, dict]:
+    """(run, report) of ``steps`` steps of a gait with every feedback gain times ``gain_scale``.
+
+    The report's ``checks`` and ``per_step`` are the walkability's, ``consistency`` the consistency's;
+    ``walkable`` and ``consistent`` their verdicts, ``passed`` both; ``wall_seconds`` the time of the
+    walking simulation."""
+    if not (isinstance(gain_scale, (int, float)) and 0 < gain_scale < float("inf")):
+        raise ValueError(f"gain scale must be a finite number > 0, got {gain_scale!r}")
     start = time.perf_counter()
-    run = simulate(gait, steps)
+    run = simulate(gait, steps, schedule=GainSchedule().scaled(gain_scale))
     seconds = time.perf_counter() - start
     report = validate(gait, run, steps)
+    report["walkable"] = report["passed"]
+    report["consistency"] = consistency(gait)
+    report["consistent"] = report["consistency"]["passed"]
+    report["passed"] = report["walkable"] and report["consistent"]
+    report["gain_scale"] = gain_scale
     report["wall_seconds"] = round(seconds, 3)
     return run, report
 

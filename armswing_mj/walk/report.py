@@ -17,16 +17,33 @@ def write_report(path: str | os.PathLike, report: dict) -> pathlib.Path:
     return path
 
 
-def format_report(report: dict) -> str:
-    """A printed table of the checks (value, direction, threshold, unit) and the per-step figures."""
-    lines = [(f"replay of {report['gait']['mode']} gait at {report['gait']['speed']} m/s: "
-             f"{report['steps_completed']}/{report['steps_requested']} steps, "
-             f"{'PASS' if report['passed'] else 'FAIL'}"),
-             f"{'check':22s} {'verdict':7s} {'value':>14s} {'':2s} {'threshold':>10s}  unit"]
-    for name, c in report["checks"].items():
+def _check_lines(checks: dict) -> list[str]:
+    lines = [f"{'check':22s} {'verdict':7s} {'value':>14s} {'':2s} {'threshold':>10s}  unit"]
+    for name, c in checks.items():
         value = c["value"] if isinstance(c["value"], str | list) else f"{c['value']:.4g}"
         lines.append(f"{name:22s} {'pass' if c['pass'] else 'FAIL':7s} {value!s:>14s} {c['direction']:2s} "
                      f"{c['threshold']!s:>10s}  {c['unit']}")
+    return lines
+
+
+def format_report(report: dict) -> str:
+    """Printed tables: consistency (its checks and per-phase figures), then walkability (its checks,
+    value, direction, threshold and unit, and the per-step figures)."""
+    verdict = {True: "PASS", False: "FAIL"}
+    lines = [f"replay of {report['gait']['mode']} gait at {report['gait']['speed']} m/s: {verdict[report['passed']]}"]
+    if "consistency" in report:
+        lines.append(f"consistency (open loop, contacts as equality constraints, no gains): "
+                     f"{verdict[report['consistent']]}")
+        lines += _check_lines(report["consistency"]["checks"])
+        lines.append(f"{'phase':16s} {'s':>6s} {'defect rad/s^2':>14s} {'force m g':>10s} {'end rad':>8s} "
+                     f"{'end rad/s':>9s}  first touch")
+        for name, f in report["consistency"]["phases"].items():
+            touch = "none" if f["first_touch"] is None else f"{f['first_touch']:.4f} s"
+            lines.append(f"{name:16s} {f['duration']:6.3f} {f['acceleration_defect']:14.3g} {f['force_rms']:10.2g} "
+                         f"{f['end_angle_error']:8.3g} {f['end_rate_error']:9.3g}  {touch}")
+    lines.append(f"walkability ({report['steps_completed']}/{report['steps_requested']} steps in MuJoCo's contacts, "
+                 f"gains x {report.get('gain_scale', 1.0):g}): {verdict[report.get('walkable', report['passed'])]}")
+    lines += _check_lines(report["checks"])
     lines.append(f"{'step':>4s} {'rms rad':>8s} {'max rad':>8s} {'fb share':>8s} {'grf rms':>8s} {'slip m':>8s} "
                  f"{'zmp m':>7s} {'settle s':>8s}")
     for s in report["per_step"]:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import os
 
 import mujoco
 import numpy as np
@@ -97,42 +98,57 @@ class Run:
     point: dict
 
 
-def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = None,
-             model: mujoco.MjModel | None = None) -> Run:
-    """Roll MuJoCo out for ``steps`` steps from the gait's initial state (one rollout call), under
-    ``schedule`` (default :class:`GainSchedule`)."""
+@dataclasses.dataclass(frozen=True)
+class _Plan:
+    """The open-loop controls of one gait's replay and what decoding its run needs."""
+
+    gait: Gait
+    model: mujoco.MjModel
+    state0: np.ndarray  # full-physics state at t = 0
+    ctrl: np.ndarray  # (n, 3 nu): the ff, kp, kd actuators of each joint
+    ref: object  # the reference at the end of each step
+    kp: np.ndarray
+    kd: np.ndarray
+
+
+def _plan(gait: Gait, steps: int, schedule: GainSchedule | None, model: mujoco.MjModel | None) -> _Plan:
     schedule = schedule if schedule is not None else GainSchedule()
     if not (isinstance(steps, int) and steps >= 1):
         raise ValueError(f"steps must be a positive integer, got {steps!r}")
     m = model if model is not None else replay_model(gait)
-    physics = Physics(m)
     dt = m.opt.timestep
     n = round(steps * gait.step_time / dt)
-    times = (np.arange(n) + 1) * dt  # state after each step
     reference = Reference(gait)
     dofs = reference.physics.actuated
     joints = reference.physics.actuator_names
     ref_now = reference.sample(np.arange(n) * dt)  # controls held over each step
-    ref_next = reference.sample(times)
+    ref_next = reference.sample((np.arange(n) + 1) * dt)
     kp, kd = schedule.gains(joints, ref_now.phase, ref_now.step)
     # implicitfast integrates the actuators' damping implicitly, i.e. with the velocity at the end of
     # the step: the damping reference is therefore the reference velocity at the end of the step too
     # (with qd_ref(t) instead, a perfect track would feel a spurious -kd dt qdd_ref torque)
     u_ff = ref_now.tau + kp * ref_now.qpos[:, dofs] + kd * ref_next.qvel[:, dofs]
     ctrl = np.empty((n, 3 * len(joints)))
-    ctrl[:, 0::3], ctrl[:, 1::3], ctrl[:, 2::3] = u_ff, kp, kd  # the ff, kp, kd actuators of each joint
+    ctrl[:, 0::3], ctrl[:, 1::3], ctrl[:, 2::3] = u_ff, kp, kd
     data = mujoco.MjData(m)
     data.qpos[:], data.qvel[:] = gait.qpos[0], gait.qvel[0]
     mujoco.mj_forward(m, data)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state0 = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, data, state0, spec)
-    state, sensors = rollout.rollout(m, data, state0[None], ctrl[None])
-    _, qpos, qvel = physics.rollout_states(state[0])
-    sensors = sensors[0]
-    ref = ref_next
-    limit = reference.physics.torque_limit
-    tau_fb = pd_feedback(kp, kd, ref.qpos[:, dofs], qpos[:, dofs], ref.qvel[:, dofs], qvel[:, dofs])
+    return _Plan(gait, m, state0, ctrl, ref_next, kp, kd)
+
+
+def _decode(plan: _Plan, state: np.ndarray, sensors: np.ndarray) -> Run:
+    """The run of a plan from its rollout states (n, nstate) and sensors (n, nsensordata)."""
+    physics, gait, ref = Physics(plan.model), plan.gait, plan.ref
+    n = len(plan.ctrl)
+    times = (np.arange(n) + 1) * plan.model.opt.timestep  # state after each step
+    _, qpos, qvel = physics.rollout_states(state)
+    ref_physics = Physics.of(gait.arms)
+    dofs = ref_physics.actuated
+    limit = ref_physics.torque_limit
+    tau_fb = pd_feedback(plan.kp, plan.kd, ref.qpos[:, dofs], qpos[:, dofs], ref.qvel[:, dofs], qvel[:, dofs])
     tau_fb = np.clip(ref.tau + tau_fb, -limit, limit) - ref.tau
     touching, force, point = {}, {}, {}
     for name in CONTACTS:
@@ -146,3 +162,37 @@ def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = Non
         force[name] = np.where(found[:, None], world[:, [0, 2]], 0.0)
         point[name] = np.where(found, c["pos"][:, 0], np.nan)
     return Run(times, qpos, qvel, ref.tau, tau_fb, ref.qpos, ref.qvel, ref.phase, ref.step, touching, force, point)
+
+
+def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = None,
+             model: mujoco.MjModel | None = None) -> Run:
+    """Roll MuJoCo out for ``steps`` steps from the gait's initial state (one rollout call), under
+    ``schedule`` (default :class:`GainSchedule`)."""
+    plan = _plan(gait, steps, schedule, model)
+    data = mujoco.MjData(plan.model)
+    state, sensors = rollout.rollout(plan.model, data, plan.state0[None], plan.ctrl[None])
+    return _decode(plan, state[0], sensors[0])
+
+
+def simulate_many(gaits: list[Gait], steps: int = 10, *, schedule: GainSchedule | None = None,
+                  threads: int | None = None) -> list[Run]:
+    """:func:`simulate` of many gaits, one ``mujoco.rollout`` call per arm mode (models of one mode
+    share their sizes; each gait keeps its own model, spring included) on ``threads`` threads (default:
+    one per core). Shorter runs are padded with their last control and cut back after the call."""
+    threads = threads or os.cpu_count() or 1
+    if not (isinstance(threads, int) and threads >= 1):
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+    plans = [_plan(g, steps, schedule, None) for g in gaits]
+    runs: list[Run | None] = [None] * len(plans)
+    for mode in {p.gait.mode for p in plans}:
+        group = [i for i, p in enumerate(plans) if p.gait.mode == mode]
+        n = max(len(plans[i].ctrl) for i in group)
+        ctrl = np.stack([np.concatenate([plans[i].ctrl, np.repeat(plans[i].ctrl[-1:], n - len(plans[i].ctrl), 0)])
+                         for i in group])
+        models = [plans[i].model for i in group]
+        data = [mujoco.MjData(models[0]) for _ in range(min(threads, len(group)))]
+        state, sensors = rollout.rollout(models, data, np.stack([plans[i].state0 for i in group]), ctrl)
+        for row, i in enumerate(group):
+            k = len(plans[i].ctrl)
+            runs[i] = _decode(plans[i], state[row, :k], sensors[row, :k])
+    return runs  # type: ignore[return-value]
