@@ -6,11 +6,34 @@ import argparse
 import os
 import pathlib
 import sys
+import tempfile
 
 import numpy as np
 
 from armswing_mj.robot.arms import ARM_MODES, ArmConfig
 from armswing_mj.robot.params import PROBLEMS, check_speed
+
+
+def _writable(path: str | os.PathLike, *, suffix: str | None = None, folder: bool = False) -> pathlib.Path:
+    """``path`` if it can be written (a file of ``suffix``, or a folder), checked before any work;
+    else CliError naming it."""
+    path = pathlib.Path(path)
+    if folder:
+        if path.exists() and not path.is_dir():
+            raise CliError(f"{path}: expected a folder, got an existing file")
+    else:
+        if path.is_dir():
+            raise CliError(f"{path}: expected a file name, got an existing folder")
+        if suffix and path.suffix != suffix:
+            raise CliError(f"{path}: expected a {suffix} file name, got suffix {path.suffix or 'none'!r}")
+    where = path if folder else path.parent
+    try:  # a real probe (permission bits say nothing to root): the folder made, a file created in it
+        where.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=where):
+            pass
+    except OSError as exc:
+        raise CliError(f"{path}: cannot write there ({exc.strerror or exc})", 1) from None
+    return path
 
 
 class CliError(Exception):
@@ -74,6 +97,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from armswing_mj.robot.gaitfile import gait_file_name, load_gait, write_gait
 
     arms = _arms(args)
+    out = _writable(args.out or gait_file_name(arms, args.speed), suffix=".npz")
     warm = [load_gait(path) for path in args.warm_start or ()]
     print(f"optimizing {arms} at V = {args.speed} m/s ({args.problem} problem): "
           f"{args.starts} guess starts{f' + {len(warm)} warm' if warm else ''}, {args.method}, "
@@ -86,7 +110,6 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         worst = max(result.violations, key=result.violations.get)
         raise CliError(f"no converged {args.mode} gait at V = {args.speed} m/s: {result.status.value} "
                        f"(worst constraint group {worst}, violation {result.max_violation:.2e}); no gait file written", 1)
-    out = pathlib.Path(args.out or gait_file_name(arms, args.speed))
     write_gait(out, gait_from_result(problem, result))
     print(f"wrote {out}")
     return 0
@@ -106,13 +129,13 @@ def cmd_scan_stiffness(args: argparse.Namespace) -> int:
     ks = parse_range(args.k)
     if np.any(ks < 0):
         raise CliError(f"--k values must be >= 0 N m/rad, got {args.k!r}")
-    out = pathlib.Path(args.out)
+    out = _writable(args.out, folder=True)
     start = time.perf_counter()
     print(f"scanning {len(ks)} stiffness values for {args.mode} arms at V = {args.speed} m/s into {out}/",
           file=sys.stderr)
     config = {"replay_steps": args.replay_steps, "chains": [
         {"name": f"{args.mode}_k_scan", "mode": args.mode, "speeds": str(args.speed), "stiffness": args.k}]}
-    rows = run_study(config, out, workers=1, progress=print_progress)
+    rows = run_study(config, out, workers=1, progress=print_progress, restart=args.restart)
     for r in rows:
         print(f"  k = {r['stiffness']:7.2f}  {r['status']:14s} C = {r['criterion']:9.2f}  amplitude "
               f"{r['arm_amplitude']:6.2f} deg  {r['arm_phase']:9s} T = {r['step_time']:.3f} s  start {r['start']}")
@@ -162,6 +185,9 @@ def run_replay(gait_path, *, steps: int, video=None, report=None, plot=None, sti
     from armswing_mj.walk.replay import replay, write_outputs
     from armswing_mj.walk.report import format_report
 
+    for path, suffix in ((video, ".mp4"), (report, ".json"), (plot, ".png"), (still, ".png")):
+        if path:
+            _writable(path, suffix=suffix)
     gait = load_gait(gait_path)
     run, result = replay(gait, steps, gain_scale=gain_scale)
     result["gait"]["file"] = str(gait_path)
@@ -188,7 +214,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from armswing_mj.optim.pipeline import optimize
     from armswing_mj.robot.gaitfile import gait_file_name, write_gait
 
-    out = pathlib.Path(args.out)
+    out = _writable(args.out, folder=True)
     print(f"demo: optimizing the active-arm gait at {args.speed} m/s, margins problem (its replay needs "
           "them), about 20 s", file=sys.stderr)
     problem, result = optimize("active", args.speed, workers=os.cpu_count() or 1, problem="margins",
@@ -216,13 +242,13 @@ def cmd_study(args: argparse.Namespace) -> int:
     from armswing_mj.study.report import write_report
 
     config = load_config(args.config, quick=args.quick)
-    out = pathlib.Path(args.out)
+    out = _writable(args.out, folder=True)
     start = time.perf_counter()
     print(f"study into {out}/ with the {args.executor} executor, {args.workers} workers "
           f"({'config ' + args.config if args.config else 'quick' if args.quick else 'default'} configuration)",
           file=sys.stderr)
     rows = run_study(config, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler,
-                     progress=print_progress)
+                     progress=print_progress, restart=args.restart)
     seconds = time.perf_counter() - start
     print(f"wrote {out / 'results.csv'} ({len(rows)} rows)")
     print(f"wrote {write_report(out, rows, wall_seconds=seconds)}")
@@ -269,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("passive", "active"), default="passive", help="arm mode (default passive)")
     p.add_argument("--out", required=True, help="output folder: results.csv, scan.png, gait files; re-running resumes")
     p.add_argument("--replay-steps", type=_steps, default=10, help="replay steps of each gait (default 10)")
+    p.add_argument("--restart", action="store_true", help="clear the folder's earlier scan and start afresh")
     p.set_defaults(func=cmd_scan_stiffness)
 
     p = sub.add_parser("study", help="the paper's study: speed and stiffness sweeps, replayed, with a report")
@@ -278,6 +305,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--executor", choices=("local", "dask"), default="local", help="process pool or dask.distributed")
     p.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
     p.add_argument("--workers", type=_steps, default=2, help="parallel workers (default 2)")
+    p.add_argument("--restart", action="store_true",
+                   help="clear the folder's earlier study (of any configuration) and start afresh")
     p.set_defaults(func=cmd_study)
 
     p = sub.add_parser("replay", help="replay a gait file in MuJoCo and validate it")
@@ -304,6 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from armswing_mj.study.execute import StudyInterrupted
+
     try:
         return args.func(args)
     except CliError as exc:
@@ -312,6 +343,16 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"armswing: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file or folder that could not be read or written: one line naming it
+        where = exc.filename or ""
+        print(f"armswing: error: {where + ': ' if where else ''}{exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except StudyInterrupted as exc:
+        print(f"armswing: {exc}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("armswing: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -43,7 +43,7 @@ def test_truncated_file(tmp_path):
     data = GAIT.read_bytes()
     bad = tmp_path / "truncated.npz"
     bad.write_bytes(data[: len(data) // 2])
-    with pytest.raises(GaitFileError, match="not a readable .npz gait file"):
+    with pytest.raises(GaitFileError, match=r"not a gait file \(.npz zip archive\)"):
         load_gait(bad)
 
 

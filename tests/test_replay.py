@@ -107,7 +107,7 @@ def test_cli_replay_writes_a_json_report(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("content, message", [
-    (b"PK\x03\x04 truncated", "not a readable .npz gait file"),
+    (b"PK\x03\x04 truncated", "not a gait file (.npz zip archive)"),
     (None, "not an armswing gait file"),
 ])
 def test_cli_replay_rejects_bad_files(tmp_path, capsys, content, message):

@@ -13,7 +13,7 @@ import pytest
 from armswing_mj.study.config import QUICK_CONFIG, load_config, plan
 from armswing_mj.study.execute import neighbours, run_study
 from armswing_mj.study.rows import amplitude_peaks, refinement
-from armswing_mj.study.storage import collect
+from armswing_mj.study.storage import ROW_FILES, collect
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -56,11 +56,11 @@ def resumed_quick_study(tmp_path_factory):
     proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 600
-    while not list(out.glob("rows/*/*.json")) and time.time() < deadline and proc.poll() is None:
+    while not list(out.glob(ROW_FILES)) and time.time() < deadline and proc.poll() is None:
         time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    before = {p: p.read_text() for p in out.glob("rows/*/*.json")}
+    before = {p: p.read_text() for p in out.glob(ROW_FILES)}
     assert before, "the study wrote no row before it was killed"
     rows = run_study(QUICK_CONFIG, out, executor="local", workers=2)
     return out, before, rows

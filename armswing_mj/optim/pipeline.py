@@ -232,13 +232,13 @@ def solve_start(spec: ProblemSpec, start: Start, *, stages: Sequence[float] = ST
         trace=sum((r.trace for r in runs), ()))
 
 
-def best_of(results: Sequence[SolveResult], branch: str | None = None, arms: np.ndarray | None = None) -> SolveResult:
+def best_of(results: Sequence[SolveResult], branch: str | None = None, arm_dofs: np.ndarray | None = None) -> SolveResult:
     """The converged result of least criterion (the first of equals), else the least violating;
     with the records of all of them. With ``branch``, converged results whose arms swing on it
-    come first (``arms``: the shoulder dofs)."""
+    come first (``arm_dofs``: the shoulder dofs)."""
     converged = [r for r in results if r.converged]
-    if branch is not None and any(_phase(r, arms) == branch for r in converged):
-        converged = [r for r in converged if _phase(r, arms) == branch]
+    if branch is not None and any(_phase(r, arm_dofs) == branch for r in converged):
+        converged = [r for r in converged if _phase(r, arm_dofs) == branch]
     if converged:
         best = min(converged, key=lambda r: r.criterion)
     else:
@@ -249,8 +249,8 @@ def best_of(results: Sequence[SolveResult], branch: str | None = None, arms: np.
                                evaluations=sum(r.evaluations for r in results))
 
 
-def _phase(result: SolveResult, arms: np.ndarray) -> str:
-    return arm_swing(result.evaluation.motion.qpos[:, arms])[1]
+def _phase(result: SolveResult, arm_dofs: np.ndarray) -> str:
+    return arm_swing(result.evaluation.motion.qpos[:, arm_dofs])[1]
 
 
 def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, solver_options) -> list[SolveResult]:
@@ -325,4 +325,4 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
     if not todo:
         raise ValueError("no start: give starts >= 1, a warm start or x0")
     results += _run(spec, todo, workers, progress, options)
-    return problem, best_of(results, branch=branch, arms=problem.biped.arm_dofs)
+    return problem, best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)

@@ -44,6 +44,11 @@ def speed_tag(speed: float) -> str:
     return tag if "." in tag or "e" in tag else f"{tag}.0"
 
 
+#: The largest speed (m/s), step length (m) and step time (s) a gait file may hold: far beyond any
+#: walking biped, they keep a corrupt file from asking for unbounded memory downstream.
+MAX_SPEED, MAX_STEP_LENGTH, MAX_STEP_TIME = 10.0, 5.0, 10.0
+
+
 def gait_file_name(arms: ArmConfig, speed: float, *, prefix: str | None = None) -> str:
     """The one naming scheme of gait files: ``PREFIX_V.npz``, ``PREFIX_V_kK.npz`` with a spring (PREFIX
     the arm mode unless given, V as :func:`speed_tag`, K in N m/rad, ``free`` for a free stiffness)."""
@@ -110,8 +115,8 @@ def write_gait(path: str | os.PathLike, gait: Gait) -> pathlib.Path:
     """Write ``gait`` to ``path`` atomically (temporary file in the same folder, then rename)."""
     path = pathlib.Path(path)
     _validate(gait, str(path))
-    with atomic_path(path) as tmp:
-        np.savez(tmp, meta=np.array(json.dumps(gait.meta)), **{name: getattr(gait, name) for name in ARRAYS})
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:  # a handle: numpy adds no ".npz" to the name
+        np.savez(f, meta=np.array(json.dumps(gait.meta)), **{name: getattr(gait, name) for name in ARRAYS})
     return path
 
 
@@ -120,6 +125,8 @@ def load_gait(path: str | os.PathLike) -> Gait:
     path = pathlib.Path(path)
     if not path.is_file():
         raise GaitFileError(f"gait file not found: expected an existing .npz file, got {str(path)!r}")
+    if not zipfile.is_zipfile(path):
+        raise GaitFileError(f"{path}: not a gait file (.npz zip archive)")
     try:
         with np.load(path, allow_pickle=False) as npz:
             missing = [k for k in ARRAYS + ("meta",) if k not in npz.files]
@@ -174,10 +181,30 @@ def _validate(gait: Gait, where: str) -> None:
         raise GaitFileError(f"{where}: phase must be 0 (DS) then 1 (SS); got values {np.unique(gait.phase).tolist()}")
     if np.any(np.diff(gait.t) < 0):
         raise GaitFileError(f"{where}: t must be non-decreasing")
-    for key in ("speed", "step_length", "step_time", "ds_time", "mu", "criterion"):
+    for key in ("speed", "stiffness", "step_length", "step_time", "ds_time", "mu", "criterion"):
         value = meta[key]
-        if not isinstance(value, (int, float)) or not np.isfinite(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
             raise GaitFileError(f"{where}: meta.{key} must be a finite number, got {value!r}")
+    for key, low, high, unit in (("speed", 0.0, MAX_SPEED, "m/s"), ("step_length", 0.0, MAX_STEP_LENGTH, "m"),
+                                 ("step_time", 0.0, MAX_STEP_TIME, "s")):
+        if not low < meta[key] <= high:
+            raise GaitFileError(f"{where}: meta.{key} must be in ({low:g}, {high:g}] {unit}, got {meta[key]!r}")
+    if not 0 < meta["ds_time"] < meta["step_time"]:
+        raise GaitFileError(f"{where}: meta.ds_time must be in (0, step_time = {meta['step_time']:g}) s, "
+                            f"got {meta['ds_time']!r}")
+    if not np.issubdtype(gait.phase.dtype, np.integer) or set(np.unique(gait.phase)) != {0, 1}:
+        raise GaitFileError(f"{where}: phase must hold both phases, integers 0 (DS) then 1 (SS); got "
+                            f"{np.unique(gait.phase).tolist()} ({gait.phase.dtype})")
+    for name in ARRAYS:
+        array = getattr(gait, name)
+        if name != "phase" and not np.issubdtype(array.dtype, np.floating):
+            raise GaitFileError(f"{where}: array {name} must hold floats, got {array.dtype}")
+    ds, ss = gait.t[gait.phase == 0], gait.t[gait.phase == 1]
+    tol = 1e-9 * max(1.0, meta["step_time"])
+    if not (abs(ds[0]) <= tol and abs(ds[-1] - meta["ds_time"]) <= tol and abs(ss[0] - meta["ds_time"]) <= tol
+            and abs(ss[-1] - meta["step_time"]) <= tol and np.all(np.diff(ds) > 0) and np.all(np.diff(ss) > 0)):
+        raise GaitFileError(f"{where}: t must rise strictly from 0 to ds_time in DS and from ds_time to step_time "
+                            f"in SS (the impact sample in both); got {gait.t[0]:g} ... {gait.t[-1]:g} s")
 
 
 def _names(where: str, meta: dict, key: str) -> int:

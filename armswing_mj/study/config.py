@@ -33,22 +33,69 @@ QUICK_CONFIG = {
     "chains": [{"name": "bound", "mode": "bound"}, {"name": "active", "mode": "active"}],
 }
 
+#: Values a range may hold at most (a study of more points is a mistake, not a plan).
+MAX_RANGE_VALUES = 1000
+#: The keys of a study configuration and of one of its chains, and what each must be.
+CONFIG_KEYS = {"speeds": "a range", "replay_steps": "an integer >= 1", "problem": "a problem variant",
+               "chains": "a non-empty list of chains"}
+CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range",
+              "stiffness": "a range of N m/rad or 'free'", "problem": "a problem variant",
+              "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'"}
+
+
 def parse_range(text: str) -> np.ndarray:
-    """``START:STOP:STEP`` (STOP included) or a comma list, as an array; ValueError otherwise."""
+    """``START:STOP:STEP`` (STOP included) or a comma list, as an array of at most MAX_RANGE_VALUES
+    values; ValueError otherwise."""
     try:
         if ":" in text:
             start, stop, step = (float(p) for p in text.split(":"))
-            if not step > 0 or stop < start:
+            if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start):
                 raise ValueError
+            if (stop - start) / step + 1 > MAX_RANGE_VALUES:
+                raise ValueError(f"a range holds at most {MAX_RANGE_VALUES} values; {text!r} holds "
+                                 f"{(stop - start) / step + 1:.3g}")
             values = np.round(np.arange(start, stop + step / 2, step), 10)
         else:
             values = np.array([float(p) for p in text.split(",")])
-        if not np.all(np.isfinite(values)):
+        if not np.all(np.isfinite(values)) or len(values) > MAX_RANGE_VALUES:
             raise ValueError
         return values
-    except ValueError:
-        raise ValueError(f"expected START:STOP:STEP with STEP > 0 and STOP >= START, or a comma list of numbers; "
-                         f"got {text!r}") from None
+    except ValueError as exc:
+        if str(exc).startswith("a range holds"):
+            raise
+        raise ValueError(f"expected START:STOP:STEP with STEP > 0 and STOP >= START, or a comma list of at most "
+                         f"{MAX_RANGE_VALUES} numbers; got {text!r}") from None
+
+
+def validate_config(config: object, where: str = "study config") -> dict:
+    """``config`` if it is a whole valid configuration (every key known and of its kind, every chain
+    planned); else ValueError naming ``where`` and the key."""
+    if not isinstance(config, dict):
+        raise ValueError(f"{where}: must be a JSON object, got {type(config).__name__}")  # noqa: TRY004
+    for key in config:
+        if key not in CONFIG_KEYS:
+            raise ValueError(f"{where}: unknown key {key!r}; keys are {', '.join(CONFIG_KEYS)}")
+    chains = config.get("chains")
+    if not isinstance(chains, list) or not chains:
+        raise ValueError(f"{where}: 'chains' must be {CONFIG_KEYS['chains']}, got {chains!r}")
+    steps = config.get("replay_steps", 10)
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise ValueError(f"{where}: 'replay_steps' must be {CONFIG_KEYS['replay_steps']}, got {steps!r}")
+    for i, entry in enumerate(chains):
+        if not isinstance(entry, dict):
+            raise ValueError(f"{where}: chains[{i}] must be an object, got {entry!r}")  # noqa: TRY004
+        for key in entry:
+            if key not in CHAIN_KEYS:
+                raise ValueError(f"{where}: chains[{i}]: unknown key {key!r}; keys are {', '.join(CHAIN_KEYS)}")
+        for key in ("speeds", "stiffness"):
+            value = entry.get(key, config.get(key, "1.0") if key == "speeds" else 0.0)
+            if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+                raise ValueError(f"{where}: chains[{i}].{key} must be {CHAIN_KEYS[key]}, got {value!r}")  # noqa: TRY004
+    try:
+        plan(config)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    return config
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,13 +125,11 @@ def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -
         return QUICK_CONFIG if quick else DEFAULT_CONFIG
     try:
         config = json.loads(pathlib.Path(path).read_text())
-    except FileNotFoundError:
+    except (FileNotFoundError, IsADirectoryError):
         raise ValueError(f"study config not found: expected an existing JSON file, got {str(path)!r}") from None
     except json.JSONDecodeError as exc:
         raise ValueError(f"study config {path} is not valid JSON: {exc}") from None
-    if not isinstance(config, dict) or not isinstance(config.get("chains"), list) or not config["chains"]:
-        raise ValueError(f"study config {path} must be an object with a non-empty list 'chains'")
-    return config
+    return validate_config(config, f"study config {path}")
 
 
 def plan(config: dict) -> list[Chain]:
@@ -96,12 +141,18 @@ def plan(config: dict) -> list[Chain]:
         if not isinstance(name, str) or not name.isidentifier() or name in names:
             raise ValueError(f"each chain needs a unique identifier name; got {name!r}")
         names.add(name)
-        speeds = sorted(set(parse_range(str(entry.get("speeds", config.get("speeds", "1.0")))).tolist()))
+        try:
+            speeds = sorted(set(parse_range(str(entry.get("speeds", config.get("speeds", "1.0")))).tolist()))
+        except ValueError as exc:
+            raise ValueError(f"chain {name}: speeds: {exc}") from None
         if any(not (v > 0) for v in speeds):
             raise ValueError(f"chain {name}: speeds must be > 0 m/s, got {speeds}")
         stiffness = entry.get("stiffness", 0.0)
         free = stiffness == FREE
-        ks = [0.0] if free else sorted(set(parse_range(str(stiffness)).tolist()))
+        try:
+            ks = [0.0] if free else sorted(set(parse_range(str(stiffness)).tolist()))
+        except ValueError as exc:
+            raise ValueError(f"chain {name}: stiffness: {exc}") from None
         try:  # the one parse of a chain's arms: every k of the chain must make valid arms
             arms = ArmConfig.parse(entry.get("mode"), stiffness if free else 0.0)
             for k in ks:
@@ -116,7 +167,10 @@ def plan(config: dict) -> list[Chain]:
             anchor = int(np.argmin(np.abs(np.array(speeds) - 1.0)))
             order = list(range(anchor, len(speeds))) + list(range(anchor - 1, -1, -1))
             points = [(speeds[i], ks[0]) for i in order]
-        problem = check_problem(entry.get("problem", config.get("problem", "paper")))
+        try:
+            problem = check_problem(entry.get("problem", config.get("problem", "paper")))
+        except ValueError as exc:
+            raise ValueError(f"chain {name}: {exc}") from None
         refine = entry.get("refine", 0.0)
         if not (isinstance(refine, (int, float)) and not isinstance(refine, bool) and refine >= 0):
             raise ValueError(f"chain {name}: refine must be a resolution >= 0 in N m/rad, got {refine!r}")
@@ -134,3 +188,21 @@ def config_hash(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
 
 
+
+
+def point_of(chain: Chain, index: int) -> dict:
+    """What a row of a chain's point must hold to belong to it: chain, mode, speed, stiffness (the
+    start of a free one), free_stiffness, problem and branch."""
+    speed, k = chain.points[index]
+    return {"chain": chain.name, "mode": chain.mode, "speed": speed, "stiffness": k,
+            "free_stiffness": chain.arms.free, "problem": chain.problem, "branch": chain.branch or ""}
+
+
+def point_mismatch(chain: Chain, index: int, row: dict) -> str:
+    """"" if a stored row (or draft) is of the planned point, else what differs, as a few words."""
+    planned = point_of(chain, index)
+    keys = [k for k in planned if not (k == "stiffness" and chain.arms.free)]  # a free k is the result
+    diff = [f"{k} {row.get(k)!r} (planned {planned[k]!r})" for k in keys
+            if (row.get(k) != planned[k] if not isinstance(planned[k], float)
+                else not (isinstance(row.get(k), (int, float)) and abs(row[k] - planned[k]) <= 1e-9))]
+    return ", ".join(diff)

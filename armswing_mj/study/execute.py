@@ -18,16 +18,20 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import fcntl
 import itertools
 import json
 import os
 import pathlib
+import shutil
+import signal
 import time
 from collections.abc import Callable
 
+from armswing_mj.robot.atomic import atomic_path, remove_partials
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.physics import Physics
-from armswing_mj.study.config import Chain, config_hash, plan
+from armswing_mj.study.config import Chain, config_hash, plan, point_mismatch, validate_config
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.rows import refinement, result_row
 from armswing_mj.study.storage import collect, draft_path, row_path, write_row, write_table
@@ -61,7 +65,7 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
         if result.converged and _on_branch(chain, problem, result):
             return problem, result
         problem, cold = optimize(arms, speed, **options)
-        return problem, best_of([result, cold], branch=chain.branch, arms=problem.biped.arm_dofs)
+        return problem, best_of([result, cold], branch=chain.branch, arm_dofs=problem.biped.arm_dofs)
     return optimize(arms, speed, **options)
 
 
@@ -179,7 +183,8 @@ def _executor(kind: str, workers: int, scheduler: str | None):
 
         # spawned (not forked) workers load numpy afresh and read WORKER_ENVIRONMENT
         context = multiprocessing.get_context("spawn")
-        return concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context), None
+        return concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                                      initializer=_ignore_interrupts), None
     if kind == "dask":
         try:
             from dask.distributed import Client, LocalCluster
@@ -194,24 +199,100 @@ def _executor(kind: str, workers: int, scheduler: str | None):
     raise ValueError(f"executor must be local or dask, got {kind!r}")
 
 
+class StudyInterrupted(Exception):
+    """Ctrl-C during a study: the workers are stopped, the finished rows kept."""
+
+    def __init__(self, kept: int, total: int):
+        super().__init__(f"interrupted: {kept} of {total} rows kept; re-run the same command to resume")
+        self.kept, self.total = kept, total
+
+
+def _lock(out: pathlib.Path):
+    """An exclusive lock on the study folder (``DIR/.lock``), held while the returned file is open."""
+    handle = open(out / ".lock", "w")  # noqa: SIM115 (held open: the lock lives as long as the run)
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.close()
+        raise ValueError(f"study folder {out} is in use by another run (its lock {out / '.lock'} is held); "
+                         "wait for that run to end or choose another --out") from None
+    return handle
+
+
+def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool) -> None:
+    """Under the lock: clear the folder on ``restart``; store the configuration once, or hold the stored
+    one against it; sweep a killed run's temporaries; refuse rows of other points."""
+    if restart:
+        for name in ("rows", "drafts", "gaits"):
+            shutil.rmtree(out / name, ignore_errors=True)
+        for name in ("results.csv", "config.json"):
+            (out / name).unlink(missing_ok=True)
+    stored = out / "config.json"
+    if stored.is_file():
+        try:
+            before = json.loads(stored.read_text())
+        except json.JSONDecodeError:
+            before = None
+        if before is None or config_hash(before) != config_hash(config):
+            differs = ([k for k in sorted(set(before) | set(config)) if before.get(k) != config.get(k)]
+                       if isinstance(before, dict) else ["config.json"])
+            raise ValueError(f"study folder {out} holds a study of another configuration (differs in "
+                             f"{', '.join(differs)}); re-run with --restart to replace it, or choose another --out")
+    else:
+        with atomic_path(stored) as tmp, open(tmp, "w") as f:
+            json.dump(config, f, indent=2)
+    remove_partials(out)
+    for chain in chains:
+        for i in range(len(chain.points)):
+            for path in (row_path(out, chain, i), draft_path(out, chain, i)):
+                if path.is_file():
+                    differs = point_mismatch(chain, i, json.loads(path.read_text()))
+                    if differs:
+                        raise ValueError(f"{path}: a row of another point ({differs}); re-run with --restart "
+                                         "to replace the study, or choose another --out")
+
+
+def _ignore_interrupts() -> None:
+    """In a worker: Ctrl-C is the main process's to handle (it stops the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "local", workers: int = 2,
-              scheduler: str | None = None, progress: Callable[[str], None] | None = None) -> list[dict]:
-    """Run (or resume) a study; returns all rows. Progress lines go to ``progress``."""
+              scheduler: str | None = None, progress: Callable[[str], None] | None = None,
+              restart: bool = False) -> list[dict]:
+    """Run (or resume) a study; returns its rows. Progress lines go to ``progress``.
+
+    The configuration is validated whole before anything is written; the folder is locked for the
+    run; a folder of another configuration is refused unless ``restart`` (which clears it). Ctrl-C
+    stops the workers at once and raises :class:`StudyInterrupted` (the finished rows are kept)."""
     if not (isinstance(workers, int) and workers >= 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    validate_config(config)
     chains = plan(config)
+    names = [c.name for c in chains]
     out = pathlib.Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"study folder {out} is a file: expected a folder (or a new path)")
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(config, indent=2))
+    lock = _lock(out)
+    try:
+        _prepare(config, out, chains, restart)
+        return _run(config, out, chains, names, executor, workers, scheduler, progress)
+    finally:
+        lock.close()
+
+
+def _run(config, out, chains, names, executor, workers, scheduler, progress) -> list[dict]:
     digest = config_hash(config)
     total = sum(len(c.points) for c in chains)
     steps = int(config.get("replay_steps", 10))
-    done_before = len(collect(out))
+    done_before = len(collect(out, names))
     saved = {k: os.environ.get(k) for k in WORKER_ENVIRONMENT}
     os.environ.update(WORKER_ENVIRONMENT)  # inherited by the workers spawned from here on
     pool, client = _executor(executor, workers, scheduler)
     start = time.perf_counter()
     seen: dict = {}
+    interrupted = False
     try:
         if client is not None:
             futures = [client.submit(run_chain, c, str(out), steps, digest, pure=False) for c in chains]
@@ -221,7 +302,7 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
                 pending -= finished
                 for f in finished:
                     f.result()
-                report_progress(out, total, done_before, start, progress, seen)
+                report_progress(out, total, done_before, start, progress, seen, names)
                 time.sleep(1.0)
         else:
             futures = {pool.submit(run_chain, c, str(out), steps, digest) for c in chains}
@@ -230,12 +311,14 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
                 finished, pending = concurrent.futures.wait(pending, timeout=1.0)
                 for f in finished:
                     f.result()
-                    write_table(out)
-                report_progress(out, total, done_before, start, progress, seen)
+                    write_table(out, names)
+                report_progress(out, total, done_before, start, progress, seen, names)
     except KeyboardInterrupt:
+        interrupted = True
         if pool is not None:
+            for process in list(getattr(pool, "_processes", {}).values()):  # stopped at once, not drained
+                process.terminate()
             pool.shutdown(wait=False, cancel_futures=True)
-        raise
     finally:
         if client is not None:
             cluster = client.cluster
@@ -243,13 +326,15 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
             if cluster is not None:
                 cluster.close()
         elif pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+            pool.shutdown(wait=not interrupted, cancel_futures=True)
         for key, value in saved.items():
             if value is None:
                 os.environ.pop(key, None)
             else:
                 os.environ[key] = value
-        write_table(out)
-    return collect(out)
+        write_table(out, names)
+    if interrupted:
+        raise StudyInterrupted(len(collect(out, names)), total)
+    return collect(out, names)
 
 

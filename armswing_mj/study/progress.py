@@ -9,11 +9,12 @@ import time
 from armswing_mj.study.storage import collect
 
 
-def report_progress(out: pathlib.Path, total: int, before: int, start: float, sink, seen: dict) -> None:
+def report_progress(out: pathlib.Path, total: int, before: int, start: float, sink, seen: dict,
+                    chains: list[str] | None = None) -> None:
     """Print a progress bar line when the count of finished points changes."""
-    rows = collect(out)
+    rows = collect(out, chains)
     done = len(rows)
-    drafts = len(list(out.glob("drafts/*/[0-9]*.json")))
+    drafts = len([p for p in out.glob("drafts/*/[0-9][0-9][0-9].json") if chains is None or p.parent.name in chains])
     if sink is None or (done, drafts) == seen.get("done"):
         return
     seen["done"] = (done, drafts)

@@ -25,6 +25,10 @@ COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "pr
            "replay_failed", "gait_file", "branch", "config_hash")
 
 
+#: The row files of a study folder (``row_path``): a temporary of the atomic writer never matches.
+ROW_FILES = "rows/*/[0-9][0-9][0-9].json"
+
+
 def row_path(out: pathlib.Path, chain: Chain, index: int) -> pathlib.Path:
     return out / "rows" / chain.name / f"{index:03d}.json"
 
@@ -39,15 +43,16 @@ def write_row(path: pathlib.Path, row: dict) -> None:
         json.dump(row, f, default=float)
 
 
-def collect(out_dir: str | os.PathLike) -> list[dict]:
-    """All finished rows of a study folder, by chain and index."""
-    rows = [json.loads(p.read_text()) for p in sorted(pathlib.Path(out_dir).glob("rows/*/*.json"))]
+def collect(out_dir: str | os.PathLike, chains: list[str] | None = None) -> list[dict]:
+    """The finished rows of a study folder (of ``chains`` only, if given), by chain and index."""
+    paths = sorted(pathlib.Path(out_dir).glob(ROW_FILES))
+    rows = [json.loads(p.read_text()) for p in paths if chains is None or p.parent.name in chains]
     return sorted(rows, key=lambda r: (r["chain"], r["index"]))
 
 
-def write_table(out_dir: str | os.PathLike) -> pathlib.Path:
-    """Rebuild DIR/results.csv from the row files, atomically."""
-    rows = collect(out_dir)
+def write_table(out_dir: str | os.PathLike, chains: list[str] | None = None) -> pathlib.Path:
+    """Rebuild DIR/results.csv from the row files (of ``chains``, if given), atomically."""
+    rows = collect(out_dir, chains)
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore")
     writer.writeheader()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from typing import ClassVar
 
 import gymnasium
@@ -66,6 +67,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
 
     n = 25 (active), 21 (bound) or 25 (passive), plus 2 with a reference gait.
 
+    A non-finite action raises ValueError (MuJoCo would zero it silently).
+
     ## Rewards
     ``reward = speed + ctrl + healthy + tracking``, each term in ``info`` as ``reward_*``:
 
@@ -112,7 +115,11 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         self.episode_duration = float(episode_duration)
         if not (isinstance(frame_skip, int) and frame_skip >= 1):
             raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
-        self.gait = load_gait(reference_gait) if isinstance(reference_gait, str) else reference_gait
+        if isinstance(reference_gait, (str, os.PathLike)):
+            reference_gait = load_gait(reference_gait)
+        elif reference_gait is not None and not isinstance(reference_gait, Gait):
+            raise ValueError(f"reference_gait must be a gait file path, a Gait or None; got {type(reference_gait).__name__}")
+        self.gait = reference_gait
         if self.gait is not None and self.gait.arms != self.arms:
             raise ValueError(f"reference gait is for {self.gait.arms}; the env has {self.arms}")
         self.reference = Reference(self.gait) if self.gait is not None else None
@@ -150,8 +157,11 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         return self.action_space
 
     def torque(self, action) -> np.ndarray:
-        """Joint torques (nu,) in N m of an action."""
+        """Joint torques (nu,) in N m of an action; ValueError for a non-finite one (MuJoCo would
+        silently zero it and log a warning)."""
         action = np.asarray(action, dtype=np.float64)
+        if action.shape != (self.model.nu,) or not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be {self.model.nu} finite numbers, got {action.tolist()}")
         return action * self._torque_bound if self.normalize_actions else action
 
     def _initialize_simulation(self):

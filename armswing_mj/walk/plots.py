@@ -26,7 +26,7 @@ def save_figure(fig, path: str | os.PathLike) -> pathlib.Path:
     """Save a matplotlib figure as PNG atomically."""
     path = pathlib.Path(path)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120)
+        fig.savefig(tmp, dpi=120, format=path.suffix.lstrip(".") or "png")
     return path
 
 

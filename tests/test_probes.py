@@ -1,0 +1,218 @@
+"""Bad input, tried as a new user would: each probe is one line of error, its exit code, before any work,
+and nothing written. The table is the documentation of the errors."""
+
+import dataclasses
+import fcntl
+import json
+import multiprocessing
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import gymnasium
+import numpy as np
+import pytest
+
+from armswing_mj.cli import main
+from armswing_mj.robot.atomic import atomic_path, remove_partials
+from armswing_mj.robot.gaitfile import load_gait, write_gait
+from armswing_mj.study.config import QUICK_CONFIG
+from armswing_mj.study.execute import run_study
+from armswing_mj.study.storage import ROW_FILES, collect, write_row
+from armswing_mj.walk.env import ENV_ID
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+GAIT = ROOT / "gaits" / "bound_1.0.npz"
+
+
+def _gait_file(tmp_path, **changes) -> str:
+    """The committed bound gait with meta keys or arrays changed, as a new file."""
+    gait = load_gait(GAIT)
+    meta = dict(gait.meta, **{k: v for k, v in changes.items() if k in gait.meta})
+    arrays = {k: v for k, v in changes.items() if k not in gait.meta}
+    path = tmp_path / "edited.npz"
+    with np.load(GAIT) as npz:
+        data = {k: npz[k] for k in npz.files}
+    data.update(arrays, meta=np.array(json.dumps(meta)))
+    np.savez(path, **data)
+    return str(path)
+
+
+def _config(tmp_path, config) -> str:
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps(config))
+    return str(path)
+
+
+# (name, argv builder, message in the one error line, exit code)
+PROBES = [
+    ("gait out without .npz", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", str(d / "g.txt")],
+     "expected a .npz file name, got suffix '.txt'", 2),
+    ("gait out an existing folder", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", str(d)],
+     "expected a file name, got an existing folder", 2),
+    ("gait out where nothing can be written",
+     lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", "/proc/none/g.npz"], "cannot write there", 1),
+    ("bound arms with a spring", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--stiffness", "5"],
+     "bound arms have no shoulder joint to carry a spring", 2),
+    ("a stiffness that is no number", lambda d: ["optimize", "--mode", "passive", "--speed", "1", "--stiffness", "x"],
+     "shoulder stiffness must be a number >= 0 in N m/rad, or 'free'", 2),
+    ("a k range of 1e12 values", lambda d: ["scan-stiffness", "--speed", "1", "--k", "0:1e12:1", "--out", str(d / "s")],
+     "a range holds at most 1000 values", 2),
+    ("a k range of ten million values",
+     lambda d: ["scan-stiffness", "--speed", "1", "--k", "0:1e6:0.1", "--out", str(d / "s")],
+     "a range holds at most 1000 values", 2),
+    ("a config key misspelt", lambda d: ["study", "--config", _config(d, {**QUICK_CONFIG, "replay_stepz": 3}),
+                                         "--out", str(d / "s")], "unknown key 'replay_stepz'", 2),
+    ("a chain key misspelt", lambda d: ["study", "--config", _config(d, {"chains": [
+        {"name": "p", "mode": "passive", "stifness": "0:10:5"}]}), "--out", str(d / "s")], "unknown key 'stifness'", 2),
+    ("replay steps not an integer", lambda d: ["study", "--config", _config(d, {**QUICK_CONFIG, "replay_steps": "10"}),
+                                               "--out", str(d / "s")], "'replay_steps' must be an integer >= 1", 2),
+    ("a study folder that is a file", lambda d: ["study", "--quick", "--out", str(GAIT)], "expected a folder", 2),
+    ("gait joint_names a number", lambda d: ["replay", _gait_file(d, joint_names=5)],
+     "joint_names must be a non-empty list of distinct names", 2),
+    ("gait without single support", lambda d: ["replay", _gait_file(d, phase=np.zeros(42, dtype=int))],
+     "phase must hold both phases", 2),
+    ("gait step_time 1e6", lambda d: ["replay", _gait_file(d, step_time=1e6)], "meta.step_time must be in (0, 10]", 2),
+    ("gait step_time 0", lambda d: ["replay", _gait_file(d, step_time=0.0)], "meta.step_time must be in (0, 10]", 2),
+    ("gait ds_time beyond T", lambda d: ["replay", _gait_file(d, ds_time=5.0)], "meta.ds_time must be in (0, step_time", 2),
+    ("gait t constant", lambda d: ["replay", _gait_file(d, t=np.zeros(42))], "t must rise strictly", 2),
+    ("gait speed true", lambda d: ["replay", _gait_file(d, speed=True)], "meta.speed must be a finite number", 2),
+    ("a text file named .npz", lambda d: ["replay", str(_text(d))], "not a gait file (.npz zip archive)", 2),
+    ("a report of another kind", lambda d: ["replay", str(GAIT), "--report", str(d / "r.txt")],
+     "expected a .json file name", 2),
+]
+
+
+def _text(d: pathlib.Path) -> pathlib.Path:
+    path = d / "notes.npz"
+    path.write_text("not a gait\n")
+    return path
+
+
+@pytest.mark.parametrize("name, argv, message, code", PROBES, ids=[p[0] for p in PROBES])
+def test_bad_input_is_one_line_before_any_work(tmp_path, capsys, name, argv, message, code):
+    args = argv(tmp_path)
+    before = set(tmp_path.rglob("*"))
+    start = time.perf_counter()
+    try:
+        got = main(args)
+    except SystemExit as exc:  # argparse
+        got = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert got == code, err
+    assert err and message in err[-1], err
+    assert time.perf_counter() - start < 5, "the error came after work"
+    assert {p for p in tmp_path.rglob("*") if not p.is_dir()} <= {p for p in before if not p.is_dir()}
+
+
+def test_env_refuses_non_finite_actions_and_takes_a_path():
+    env = gymnasium.make(ENV_ID, arm_mode="bound", reference_gait=GAIT)  # a pathlib.Path
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be 6 finite numbers"):
+        env.step(np.full(6, np.nan))
+    assert not (pathlib.Path.cwd() / "MUJOCO_LOG.TXT").exists() or "MUJOCO_LOG.TXT" in (ROOT / ".gitignore").read_text()
+
+
+def _study_dir(tmp_path) -> pathlib.Path:
+    out = tmp_path / "study"
+    out.mkdir()
+    (out / "config.json").write_text(json.dumps(QUICK_CONFIG))
+    return out
+
+
+def test_resume_with_another_config_is_refused_unless_restart(tmp_path):
+    out = _study_dir(tmp_path)
+    other = {**QUICK_CONFIG, "speeds": "1.0,1.1,1.2"}
+    with pytest.raises(ValueError, match=r"holds a study of another configuration \(differs in speeds\).*--restart"):
+        run_study(other, out)
+    assert json.loads((out / "config.json").read_text()) == QUICK_CONFIG  # not overwritten
+
+
+def test_a_row_of_another_point_is_refused(tmp_path):
+    out = _study_dir(tmp_path)
+    write_row(out / "rows" / "bound" / "000.json", {"chain": "bound", "index": 0, "mode": "bound", "speed": 0.9,
+                                                    "stiffness": 0.0, "free_stiffness": False, "problem": "paper",
+                                                    "branch": ""})
+    with pytest.raises(ValueError, match=r"000.json: a row of another point \(speed 0.9 \(planned 1.0\)\)"):
+        run_study(QUICK_CONFIG, out)
+
+
+def test_a_second_run_on_one_folder_is_refused(tmp_path):
+    out = _study_dir(tmp_path)
+    with open(out / ".lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(ValueError, match="is in use by another run"):
+            run_study(QUICK_CONFIG, out)
+
+
+def test_rows_of_chains_not_planned_are_not_counted(tmp_path):
+    out = tmp_path / "s"
+    write_row(out / "rows" / "bound" / "000.json", {"chain": "bound", "index": 0})
+    write_row(out / "rows" / "old" / "000.json", {"chain": "old", "index": 0})
+    assert [r["chain"] for r in collect(out, ["bound"])] == ["bound"]
+
+
+def _killed_inside_write(target: str, kind: str) -> None:
+    """In a child: write ``target`` and die by SIGKILL between the temporary's creation and its rename."""
+    os.replace = lambda *a: os.kill(os.getpid(), signal.SIGKILL)  # the rename never comes
+    if kind == "row":
+        write_row(pathlib.Path(target), {"chain": "c", "index": 99})
+    else:
+        write_gait(target, load_gait(GAIT))
+
+
+@pytest.mark.parametrize("kind", ["row", "gait"])
+def test_kill_inside_a_write_leaves_nothing_a_reader_sees(tmp_path, kind):
+    """Twenty times: rows 000-002 written, a kill inside the next write, a resume that sweeps the
+    temporary and writes it again: every row exactly once, the finished ones byte-identical."""
+    context = multiprocessing.get_context("fork")
+    folder = tmp_path / "rows" / "c"
+    for i in range(3):
+        write_row(folder / f"{i:03d}.json", {"chain": "c", "index": i})
+    finished = {p: p.read_bytes() for p in folder.iterdir()}
+    target = folder / "003.json" if kind == "row" else tmp_path / "gaits" / "c_1.0.npz"
+    for _ in range(20):
+        child = context.Process(target=_killed_inside_write, args=(str(target), kind))
+        child.start()
+        child.join()
+        assert child.exitcode == -signal.SIGKILL
+        assert not target.exists()
+        assert [r["index"] for r in collect(tmp_path)] == [0, 1, 2]  # the partial is invisible
+        assert remove_partials(tmp_path) == 1
+        if kind == "row":
+            write_row(target, {"chain": "c", "index": 3})
+        else:
+            write_gait(target, load_gait(GAIT))
+        assert {p.name for p in target.parent.iterdir()} >= {target.name}
+        assert not [p for p in tmp_path.rglob(".*") if p.is_file()]
+        target.unlink()
+    assert {p: p.read_bytes() for p in folder.iterdir()} == finished
+
+
+def test_gait_files_bear_exactly_the_name_given(tmp_path):
+    path = write_gait(tmp_path / "g.npz", dataclasses.replace(load_gait(GAIT)))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.npz"] and load_gait(path).meta["speed"] == 1.0
+    with atomic_path(tmp_path / "x.json") as tmp:
+        assert ".partial" in tmp and not list(tmp_path.glob(ROW_FILES))
+
+
+def test_ctrl_c_stops_the_workers_keeps_the_rows_and_exits_130(tmp_path):
+    """SIGINT to the main process alone, once a row is written: one line, exit 130, within seconds."""
+    out = tmp_path / "study"
+    proc = subprocess.Popen([sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 400
+    while not list(out.glob(ROW_FILES)) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.5)
+    assert list(out.glob(ROW_FILES)), "the study wrote no row"
+    proc.send_signal(signal.SIGINT)
+    sent = time.time()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert time.time() - sent < 20
+    line = err.strip().splitlines()[-1]
+    kept = len(list(out.glob(ROW_FILES)))
+    assert line == f"armswing: interrupted: {kept} of 6 rows kept; re-run the same command to resume"
