@@ -1,9 +1,13 @@
 """The controller of a gait in MuJoCo: the gait's feedforward torques plus a joint PD on its reference,
 the reference's clock synchronised with the walking biped's contact events.
 
-One PD law (:func:`pd_feedback`), one gain schedule (:class:`GainSchedule`) and one clock
-(:class:`PhaseClock`) serve the replay validator (which runs the law inside MuJoCo as affine
-actuators) and the gym env's :class:`ReferenceController`.
+One PD law (:func:`pd_feedback`) and one gain schedule (:class:`GainSchedule`) serve the replay
+validator (which runs the law inside MuJoCo as affine actuators, on the time-indexed reference) and
+the gym env's :class:`ReferenceController`, whose reference follows a :class:`PhaseClock`. In the
+env the clock is what makes the reference walk 20 steps (time-indexed: 5 to 9 at a 1 ms control
+period); in the replay, where the PD is integrated implicitly, resetting the clock at MuJoCo's
+early heel touches kicked the reference (gaits/active_1.0.npz: tracking error 0.007 -> 0.11 rad
+rms over 10 steps), so the replay keeps time.
 """
 
 from __future__ import annotations
