@@ -200,9 +200,13 @@ def test_gait_files_bear_exactly_the_name_given(tmp_path):
 
 
 def test_ctrl_c_stops_the_workers_keeps_the_rows_and_exits_130(tmp_path):
-    """SIGINT to the main process alone, once a row is written: one line, exit 130, within seconds."""
+    """SIGINT to the main process alone, once a row is written: one line, exit 130, within seconds.
+    (The child takes SIGINT as from a terminal: a background job of a non-interactive shell, as CI
+    may be, inherits SIGINT ignored, and Python then keeps ignoring it.)"""
     out = tmp_path / "study"
-    proc = subprocess.Popen([sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(out)],
+    code = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+            "from armswing_mj.cli import main; sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.Popen([sys.executable, "-c", code, "study", "--quick", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 400
     while not list(out.glob(ROW_FILES)) and time.time() < deadline and proc.poll() is None:
