@@ -96,15 +96,15 @@ def _text(d: pathlib.Path) -> pathlib.Path:
 def test_bad_input_is_one_line_before_any_work(tmp_path, capsys, name, argv, message, code):
     args = argv(tmp_path)
     before = set(tmp_path.rglob("*"))
-    start = time.perf_counter()
     try:
         got = main(args)
     except SystemExit as exc:  # argparse
         got = exc.code
-    err = capsys.readouterr().err.strip().splitlines()
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
     assert got == code, err
-    assert err and message in err[-1], err
-    assert time.perf_counter() - start < 5, "the error came after work"
+    assert len(err) == 1 and message in err[0], err  # one line, and no banner: no work had started
+    assert not captured.out
     assert {p for p in tmp_path.rglob("*") if not p.is_dir()} <= {p for p in before if not p.is_dir()}
 
 
