@@ -79,6 +79,7 @@ class Physics:
     def __init__(self, model: mujoco.MjModel):
         m = self.model = model
         self.joint_names = tuple(m.joint(j).name for j in range(m.njnt))
+        self._qpos_adr = {name: int(m.jnt_qposadr[j]) for j, name in enumerate(self.joint_names)}
         self.actuator_names = tuple(m.actuator(a).name for a in range(m.nu))
         self.actuated = np.array([m.jnt_dofadr[m.actuator_trnid[a, 0]] for a in range(m.nu)], dtype=int)
         self.arm_dofs = np.array([self.dof(n) for n in ARM_JOINTS if n in self.joint_names], dtype=int)
@@ -100,7 +101,7 @@ class Physics:
     def qpos_index(self, joint: str) -> int:
         """qpos address of a joint."""
         try:
-            return int(self.model.joint(joint).qposadr[0])
+            return self._qpos_adr[joint]  # a dict: read-outs run in the env's step loop
         except KeyError:
             raise ValueError(f"no joint {joint!r} in the model; joints are {', '.join(self.joint_names)}") from None
 
@@ -182,10 +183,6 @@ class Physics:
     def torso_pitch(self, qpos: np.ndarray) -> np.ndarray:
         """root_pitch, rad (positive: leaning forward), for qpos (..., nq)."""
         return self.joint(qpos, "root_pitch")
-
-    def actuated_coordinates(self, qpos: np.ndarray) -> np.ndarray:
-        """The coordinates of the actuated joints, (..., nu)."""
-        return np.asarray(qpos)[..., self.actuated]
 
     def rollout_states(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(time (N,), qpos (N, nq), qvel (N, nv)) of ``mujoco.rollout`` states (N, size) of the

@@ -49,10 +49,7 @@ def figure_criterion(path, chains) -> pathlib.Path:
     ax.set_ylabel("C [N$^2$ m s]")
     ax.set_title("Sthenic criterion of the optimal gaits (converged points)", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = save_figure(fig, path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
 
 
 def figure_free_stiffness(path, chains) -> pathlib.Path | None:
@@ -67,10 +64,7 @@ def figure_free_stiffness(path, chains) -> pathlib.Path | None:
     ax.set_xlabel("V [m/s]")
     ax.set_ylabel("optimal k [N m/rad]")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = save_figure(fig, path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
 
 
 def figure_profiles(path, gait_file: str) -> pathlib.Path:
@@ -95,10 +89,7 @@ def figure_profiles(path, gait_file: str) -> pathlib.Path:
     ax_q.set_xlabel("t [s] (two steps; double support shaded)")
     ax_t.legend(fontsize=8, ncol=4)
     ax_t.set_title(f"{gait.mode} arms at {gait.meta['speed']} m/s: optimal torques and angles", fontsize=9)
-    fig.tight_layout()
-    out = save_figure(fig, path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
 
 
 def _arm_period(stiffness: float) -> float:

@@ -23,10 +23,14 @@ def _pyplot():
 
 
 def save_figure(fig, path: str | os.PathLike) -> pathlib.Path:
-    """Save a matplotlib figure as PNG atomically."""
+    """Lay a matplotlib figure out, save it atomically (PNG unless the suffix says otherwise), close it."""
     path = pathlib.Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format=path.suffix.lstrip(".") or "png")
+    fig.tight_layout()
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120, format=path.suffix.lstrip(".") or "png")
+    finally:
+        _pyplot().close(fig)
     return path
 
 
@@ -57,10 +61,7 @@ def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2
     ax_q.legend(loc="upper right", fontsize=8, ncol=2)
     ax_q.set_title(f"{gait.mode} arms, V = {gait.meta['speed']} m/s: replay (solid) vs optimal gait (dashed); "
                    "DS shaded", fontsize=9)
-    fig.tight_layout()
-    out = save_figure(fig, path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
 
 
 def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathlib.Path:
@@ -98,7 +99,4 @@ def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathli
     speed = rows[0].speed if rows else float("nan")
     ax_c.set_title(f"{rows[0].mode if rows else ''} arms at V = {speed} m/s: criterion and arm amplitude vs k "
                    "(dotted: 2T = j To(k) at the first optimum's T)", fontsize=9)
-    fig.tight_layout()
-    out = save_figure(fig, path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
