@@ -1,39 +1,31 @@
-"""The ``armswing`` command line: optimize gaits, replay them in MuJoCo, render them, run the demo."""
+"""The ``armswing`` command line: optimise gaits, replay and judge them in MuJoCo, scan and study them.
+
+Every command writes into a folder (``--out``, default under ``out/``, which git ignores), its files
+named by one scheme: ``MODE_V[_kK].npz`` for a gait, then ``STEM_replay.json``, ``STEM_replay.png``,
+``STEM_still.png`` and ``STEM.mp4`` for its replay (STEM the gait file's name without ``.npz``).
+Results go to stdout; progress and errors to stderr through :mod:`logging` (``-q``: errors only;
+``-v``: every solver iteration).
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import pathlib
 import sys
 import tempfile
+import time
 
 import numpy as np
 
 from armswing_mj.robot.arms import ARM_MODES, ArmConfig
-from armswing_mj.robot.params import PROBLEMS, check_speed
+from armswing_mj.robot.params import MAX_WALKING_SPEED, PROBLEMS, check_speed
 
+log = logging.getLogger("armswing")
 
-def _writable(path: str | os.PathLike, *, suffix: str | None = None, folder: bool = False) -> pathlib.Path:
-    """``path`` if it can be written (a file of ``suffix``, or a folder), checked before any work;
-    else CliError naming it."""
-    path = pathlib.Path(path)
-    if folder:
-        if path.exists() and not path.is_dir():
-            raise CliError(f"{path}: expected a folder, got an existing file")
-    else:
-        if path.is_dir():
-            raise CliError(f"{path}: expected a file name, got an existing folder")
-        if suffix and path.suffix != suffix:
-            raise CliError(f"{path}: expected a {suffix} file name, got suffix {path.suffix or 'none'!r}")
-    where = path if folder else path.parent
-    try:  # a real probe (permission bits say nothing to root): the folder made, a file created in it
-        where.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=where):
-            pass
-    except OSError as exc:
-        raise CliError(f"{path}: cannot write there ({exc.strerror or exc})", 1) from None
-    return path
+#: Solver iterations between two progress lines when stderr is not a terminal (no bar).
+LINE_EVERY = 25
 
 
 class CliError(Exception):
@@ -44,6 +36,20 @@ class CliError(Exception):
         self.code = code
 
 
+def _writable(path: str | os.PathLike) -> pathlib.Path:
+    """The output folder ``path``, made and probed (a file created in it) before any work; else CliError."""
+    path = pathlib.Path(path)
+    if path.exists() and not path.is_dir():
+        raise CliError(f"--out {path}: expected a folder, got an existing file")
+    try:  # a real probe (permission bits say nothing to root)
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise CliError(f"--out {path}: cannot write there ({exc.strerror or exc})", 1) from None
+    return path
+
+
 def _speed(text: str) -> float:
     try:
         return check_speed(float(text))
@@ -51,111 +57,22 @@ def _speed(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _arms(args: argparse.Namespace) -> ArmConfig:
-    """The one parse of the command line's arms (``--mode``, ``--stiffness``: N m/rad or "free")."""
-    try:
-        return ArmConfig.parse(args.mode, args.stiffness)
-    except ValueError as exc:
-        raise CliError(f"--mode {args.mode} --stiffness {args.stiffness}: {exc}") from None
+def _integer(minimum: int):
+    """An argparse type: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            n = minimum - 1
+        if n < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
+        return n
+
+    return parse
 
 
-class _Progress:
-    """Progress of a multi-start solve on stderr: a line when a start or stage begins, every
-    ``every`` iterations, and when it ends (label, iteration, C, violation, elapsed time)."""
-
-    def __init__(self, every: int = 25):
-        self.every, self.label = every, None
-
-    def __call__(self, row) -> None:
-        first = row.label != self.label
-        self.label = row.label
-        if first or row.iteration % self.every == 0:
-            print(f"  {row.label:34s} iter {row.iteration:4d}  C {row.criterion:10.2f} N^2 m s  "
-                  f"violation {row.violation:.1e}  {row.seconds:6.1f} s", file=sys.stderr, flush=True)
-
-
-def _print_solution(problem, result) -> None:
-    from armswing_mj.optim.passive_arms import arm_swing
-
-    m = result.evaluation.motion
-    print(f"status {result.status.value}: {result.message} (best of {len(result.starts) or 1} starts: {result.label})")
-    print(f"  C = {result.criterion:.2f} N^2 m s   d = {m.step_length:.4f} m   T = {m.step_time:.4f} s   "
-          f"Tds/T = {m.ds_time / m.step_time:.4f}")
-    if problem.biped.arm_dofs.size:
-        amplitude, phase = arm_swing(problem.biped.arm_coordinates(m.qpos))
-        print(f"  arms: k = {m.stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
-    for s in result.starts:
-        print(f"  start {s['label']:34s} {s['status']:14s} C {s['criterion']:10.2f}  violation "
-              f"{s['max_violation']:.1e}  {s['iterations']:4d} it  {s['seconds']:6.1f} s")
-    print(f"  max violation {result.max_violation:.2e}   iterations {result.iterations}   "
-          f"evaluations {result.evaluations}   {result.seconds:.1f} s of solves")
-
-
-def cmd_optimize(args: argparse.Namespace) -> int:
-    from armswing_mj.optim.export import gait_from_result
-    from armswing_mj.optim.pipeline import optimize
-    from armswing_mj.robot.gaitfile import gait_file_name, load_gait, write_gait
-
-    arms = _arms(args)
-    out = _writable(args.out or gait_file_name(arms, args.speed), suffix=".npz")
-    warm = [load_gait(path) for path in args.warm_start or ()]
-    print(f"optimizing {arms} at V = {args.speed} m/s ({args.problem} problem): "
-          f"{args.starts} guess starts{f' + {len(warm)} warm' if warm else ''}, {args.method}, "
-          f"{args.workers} worker{'s' if args.workers > 1 else ''}", file=sys.stderr)
-    problem, result = optimize(arms, args.speed, warm=warm, problem=args.problem,
-                               starts=args.starts, seed=args.seed, workers=args.workers, method=args.method,
-                               progress=None if args.quiet else _Progress(), max_iterations=args.max_iterations)
-    _print_solution(problem, result)
-    if not result.converged:
-        worst = max(result.violations, key=result.violations.get)
-        raise CliError(f"no converged {args.mode} gait at V = {args.speed} m/s: {result.status.value} "
-                       f"(worst constraint group {worst}, violation {result.max_violation:.2e}); no gait file written", 1)
-    write_gait(out, gait_from_result(problem, result))
-    print(f"wrote {out}")
-    return 0
-
-
-def cmd_scan_stiffness(args: argparse.Namespace) -> int:
-    """Scan of the shoulder stiffness at one speed (paper Fig. 12): a one-chain study."""
-    import time
-
-    from armswing_mj.robot.physics import Physics
-    from armswing_mj.study.config import parse_range
-    from armswing_mj.study.execute import run_study
-    from armswing_mj.study.progress import print_progress
-    from armswing_mj.study.report import peak_lines
-    from armswing_mj.walk.plots import plot_stiffness_scan
-
-    ks = parse_range(args.k)
-    if np.any(ks < 0):
-        raise CliError(f"--k values must be >= 0 N m/rad, got {args.k!r}")
-    out = _writable(args.out, folder=True)
-    start = time.perf_counter()
-    print(f"scanning {len(ks)} stiffness values for {args.mode} arms at V = {args.speed} m/s into {out}/",
-          file=sys.stderr)
-    config = {"replay_steps": args.replay_steps, "chains": [
-        {"name": f"{args.mode}_k_scan", "mode": args.mode, "speeds": str(args.speed), "stiffness": args.k}]}
-    rows = run_study(config, out, workers=1, progress=print_progress, restart=args.restart)
-    for r in rows:
-        print(f"  k = {r['stiffness']:7.2f}  {r['status']:14s} C = {r['criterion']:9.2f}  amplitude "
-              f"{r['arm_amplitude']:6.2f} deg  {r['arm_phase']:9s} T = {r['step_time']:.3f} s  start {r['start']}")
-    print(f"wrote {out / 'results.csv'}")
-    print(f"wrote {plot_stiffness_scan(out / 'scan.png', rows, period=Physics.of(args.mode).arm.period)}")
-    for line in peak_lines(rows):
-        print(f"  {line}")
-    ok = sum(r["status"] == "converged" for r in rows)
-    print(f"{ok}/{len(rows)} converged in {time.perf_counter() - start:.0f} s")
-    return 0
-
-
-def _count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = -1
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return n
+_count, _positive_int = _integer(0), _integer(1)
 
 
 def _positive(text: str) -> float:
@@ -168,90 +85,266 @@ def _positive(text: str) -> float:
     return value
 
 
-def _steps(text: str) -> int:
+def _arms(args: argparse.Namespace) -> ArmConfig:
+    """The one parse of the command line's arms (``--mode``, ``--stiffness``: N m/rad or "free")."""
     try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"steps must be a positive integer, got {text!r}")
-    return n
+        return ArmConfig.parse(args.mode, args.stiffness)
+    except ValueError as exc:
+        raise CliError(f"--mode {args.mode} --stiffness {args.stiffness}: {exc}") from None
 
 
-def run_replay(gait_path, *, steps: int, video=None, report=None, plot=None, still=None, ghost: bool = True,
-               gain_scale: float = 1.0) -> dict:
-    """Replay a gait file, print the validation table, write the requested outputs; returns the report."""
-    from armswing_mj.robot.gaitfile import load_gait
-    from armswing_mj.walk.replay import replay, write_outputs
-    from armswing_mj.walk.report import format_report
-
-    for path, suffix in ((video, ".mp4"), (report, ".json"), (plot, ".png"), (still, ".png")):
-        if path:
-            _writable(path, suffix=suffix)
-    gait = load_gait(gait_path)
-    run, result = replay(gait, steps, gain_scale=gain_scale)
-    result["gait"]["file"] = str(gait_path)
-    print(format_report(result))
-    print(f"simulated {run.time[-1]:.2f} s in {result['wall_seconds']:.2f} s wall")
-    for path in write_outputs(gait, run, result, report_path=report, plot=plot, video=video, still=still, ghost=ghost):
-        print(f"wrote {path}")
-    return result
+def _bars() -> bool:
+    """Progress as live bars: stderr is a terminal and INFO is shown (else progress is logged as lines)."""
+    return sys.stderr.isatty() and log.isEnabledFor(logging.INFO) and not log.isEnabledFor(logging.DEBUG)
 
 
-def cmd_replay(args: argparse.Namespace) -> int:
-    result = run_replay(args.file, steps=args.steps, video=args.video, report=args.report, plot=args.plot,
-                        still=args.still, ghost=not args.no_ghost, gain_scale=args.gain_scale)
-    if not result["passed"]:
-        failed = [f"consistency {k}" for k, c in result["consistency"]["checks"].items() if not c["pass"]]
-        failed += [k for k, c in result["checks"].items() if not c["pass"]]
-        raise CliError(f"replay of {args.file} failed checks: {', '.join(failed)}", 1)
+class SolveProgress:
+    """Progress of a multi-start solve: one bar (or, off a terminal, a line every :data:`LINE_EVERY`
+    iterations) per start and stage, labelled with it, counting its iterations with C and the violation."""
+
+    def __init__(self):
+        self.label, self.bar = None, None
+
+    def __call__(self, row) -> None:
+        fresh = row.label != self.label
+        self.label = row.label
+        text = f"C {row.criterion:9.2f} N^2 m s, violation {row.violation:.1e}"
+        if _bars():
+            from tqdm import tqdm
+
+            if fresh:
+                self.close()
+                self.bar = tqdm(desc=row.label, unit=" it", file=sys.stderr, leave=False)
+            self.bar.update(row.iteration - self.bar.n)
+            self.bar.set_postfix_str(text, refresh=False)
+        elif fresh or row.iteration % LINE_EVERY == 0 or log.isEnabledFor(logging.DEBUG):
+            log.info("  %-34s iteration %4d  %s  %6.1f s", row.label, row.iteration, text, row.seconds)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+class StudyBar:
+    """Progress of a study or scan in points of the plan: a point is finished once solved from both its
+    neighbours, so a point solved from one side counts half. The ETA is tqdm's, from the rate of this
+    run's progress (a live bar on a terminal, else a line at each change)."""
+
+    def __init__(self, label: str):
+        self.label, self.bar = label, None
+
+    def __call__(self, p) -> None:
+        from tqdm import tqdm
+
+        done = p.done + p.one_sided / 2
+        postfix = f"{p.done} finished, {p.one_sided} solved from one side, {p.failed} failed"
+        if _bars():
+            if self.bar is None:
+                self.bar = tqdm(desc=self.label, total=p.total, initial=p.resumed, unit=" point", file=sys.stderr,
+                                bar_format="{l_bar}{bar}| {n:.1f}/{total} [{elapsed}<{remaining}{postfix}]")
+            self.bar.update(done - self.bar.n)
+            self.bar.set_postfix_str(postfix)
+        else:
+            log.info(tqdm.format_meter(done - p.resumed, p.total - p.resumed, p.elapsed, prefix=self.label,
+                                       unit=" point", postfix=postfix, ncols=110,
+                                       bar_format="{l_bar}{bar}| {n:.1f}/{total} [{elapsed}<{remaining}{postfix}]"))
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _print_solution(result, physics) -> None:
+    """The record of a solve that did not converge: its best start and every start's."""
+    from armswing_mj.optim.passive_arms import arm_swing
+
+    m = result.evaluation.motion
+    print(f"status {result.status.value}: {result.message} (best of {len(result.starts) or 1} starts: {result.label})")
+    print(f"  C = {result.criterion:.2f} N^2 m s   d = {m.step_length:.4f} m   T = {m.step_time:.4f} s   "
+          f"Tds/T = {m.ds_time / m.step_time:.4f}")
+    if physics.arm_dofs.size:
+        amplitude, phase = arm_swing(physics.arm_coordinates(m.qpos))
+        print(f"  arms: k = {m.stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
+    for s in result.starts:
+        print(f"  start {s['label']:34s} {s['status']:14s} C {s['criterion']:10.2f}  violation "
+              f"{s['max_violation']:.1e}  {s['iterations']:4d} it  {s['seconds']:6.1f} s")
+    print(f"  max violation {result.max_violation:.2e}   iterations {result.iterations}   "
+          f"evaluations {result.evaluations}   {result.seconds:.1f} s of solves")
+
+
+def _solve(arms: ArmConfig, speed: float, **options):
+    """The gait of ``armswing_mj.optimize`` with the solution printed; CliError (exit 1) if none converged."""
+    from armswing_mj.api import NotConverged, optimize
+    from armswing_mj.robot.physics import Physics
+
+    progress = SolveProgress()
+    try:
+        gait = optimize(mode=arms.mode, stiffness=arms.stiffness_text, speed=speed, progress=progress, **options)
+    except NotConverged as exc:
+        progress.close()
+        _print_solution(exc.result, Physics.of(arms))
+        raise CliError(f"{exc}; no gait file written", 1) from None
+    progress.close()
+    return gait
+
+
+def _print_gait(gait) -> None:
+    """The solver's record on a converged gait: C, step, and every start's status."""
+    s = gait.meta["solver"]
+    m = gait.meta
+    print(f"status {s['status']}: {s['message']} (best of {len(s.get('starts', ())) or 1} starts)")
+    print(f"  C = {m['criterion']:.2f} N^2 m s   d = {m['step_length']:.4f} m   T = {m['step_time']:.4f} s   "
+          f"Tds/T = {m['ds_time'] / m['step_time']:.4f}")
+    for start in s.get("starts", ()):
+        print(f"  start {start['label']:34s} {start['status']:14s} C {start['criterion']:10.2f}  violation "
+              f"{start['max_violation']:.1e}  {start['iterations']:4d} it  {start['seconds']:6.1f} s")
+    print(f"  max violation {s['max_violation']:.2e}   iterations {s['iterations']}   {s['seconds']:.1f} s of solves")
+
+
+def cmd_optimize(args: argparse.Namespace) -> int:
+    from armswing_mj.robot.gaitfile import gait_file_name, load_gait, write_gait
+
+    arms = _arms(args)
+    warm = [load_gait(path) for path in args.warm_start or ()]
+    out = _writable(args.out)
+    log.info("optimizing %s at V = %s m/s (%s problem): %d guess starts%s, %s, %d worker%s", arms, args.speed,
+             args.problem, args.starts, f" + {len(warm)} warm" if warm else "", args.method, args.workers,
+             "s" if args.workers > 1 else "")
+    gait = _solve(arms, args.speed, warm=warm, problem=args.problem, starts=args.starts, seed=args.seed,
+                  workers=args.workers, method=args.method, max_iterations=args.max_iterations)
+    _print_gait(gait)
+    print(f"wrote {write_gait(out / gait_file_name(arms, args.speed), gait)}")
     return 0
 
 
-def cmd_demo(args: argparse.Namespace) -> int:
-    """The README's main job: optimise the 1 m/s active gait, replay it, write report, plot, video."""
-    from armswing_mj.optim.export import gait_from_result
-    from armswing_mj.optim.pipeline import optimize
-    from armswing_mj.robot.gaitfile import gait_file_name, write_gait
+def _study(config: dict, out: pathlib.Path, label: str, **options) -> tuple[list[dict], float]:
+    from armswing_mj.study.execute import run_study
 
-    out = _writable(args.out, folder=True)
-    print(f"demo: optimizing the active-arm gait at {args.speed} m/s, margins problem (its replay needs "
-          "them), about 20 s", file=sys.stderr)
-    problem, result = optimize("active", args.speed, workers=os.cpu_count() or 1, problem="margins",
-                               progress=None if args.quiet else _Progress())
-    _print_solution(problem, result)
-    if not result.converged:
-        raise CliError(f"demo: no converged active gait at {args.speed} m/s ({result.status.value}); nothing written", 1)
-    gait_path = write_gait(out / gait_file_name(ArmConfig("active"), args.speed), gait_from_result(problem, result))
-    stem = gait_path.with_suffix("")
-    print(f"wrote {gait_path}")
-    report = run_replay(gait_path, steps=args.steps, video=f"{stem}.mp4", report=f"{stem}_replay.json",
-                        plot=f"{stem}_replay.png", still=f"{stem}_still.png")
-    print(f"demo outputs in {out}/: gait, replay report, plot, still and video "
-          f"({'all replay checks pass' if report['passed'] else 'some replay checks FAIL'})")
-    return 0 if report["passed"] else 1
+    bar = StudyBar(label)
+    start = time.perf_counter()
+    try:
+        rows = run_study(config, out, progress=bar, **options)
+    finally:
+        bar.close()
+    return rows, time.perf_counter() - start
+
+
+def cmd_scan_stiffness(args: argparse.Namespace) -> int:
+    """Scan of the shoulder stiffness at one speed (paper Fig. 12): a one-chain study."""
+    from armswing_mj.robot.physics import Physics
+    from armswing_mj.study.config import parse_range
+    from armswing_mj.study.report import peak_lines
+    from armswing_mj.walk.plots import plot_stiffness_scan
+
+    ks = parse_range(args.stiffness)
+    if np.any(ks < 0):
+        raise CliError(f"--stiffness values must be >= 0 N m/rad, got {args.stiffness!r}")
+    out = _writable(args.out)
+    log.info("scanning %d stiffness values for %s arms at V = %s m/s into %s/", len(ks), args.mode, args.speed, out)
+    config = {"replay_steps": args.replay_steps, "chains": [
+        {"name": f"{args.mode}_k_scan", "mode": args.mode, "speeds": str(args.speed), "stiffness": args.stiffness}]}
+    rows, seconds = _study(config, out, "k scan", workers=1, restart=args.restart)
+    for r in rows:
+        print(f"  k = {r['stiffness']:7.2f}  {r['status']:14s} C = {r['criterion']:9.2f}  amplitude "
+              f"{r['arm_amplitude']:6.2f} deg  {r['arm_phase']:9s} T = {r['step_time']:.3f} s  start {r['start']}")
+    print(f"wrote {out / 'results.csv'}")
+    print(f"wrote {plot_stiffness_scan(out / 'scan.png', rows, period=Physics.of(args.mode).arm.period)}")
+    for line in peak_lines(rows):
+        print(f"  {line}")
+    ok = sum(r["status"] == "converged" for r in rows)
+    print(f"{ok}/{len(rows)} converged in {seconds:.0f} s")
+    return 0
 
 
 def cmd_study(args: argparse.Namespace) -> int:
     """The paper's study: chains of warm-started solves, replayed, resumable, with a report."""
-    import time
-
     from armswing_mj.study.config import load_config
-    from armswing_mj.study.execute import run_study
-    from armswing_mj.study.progress import print_progress
     from armswing_mj.study.report import write_report
 
     config = load_config(args.config, quick=args.quick)
-    out = _writable(args.out, folder=True)
-    start = time.perf_counter()
-    print(f"study into {out}/ with the {args.executor} executor, {args.workers} workers "
-          f"({'config ' + args.config if args.config else 'quick' if args.quick else 'default'} configuration)",
-          file=sys.stderr)
-    rows = run_study(config, out, executor=args.executor, workers=args.workers, scheduler=args.scheduler,
-                     progress=print_progress, restart=args.restart)
-    seconds = time.perf_counter() - start
+    out = _writable(args.out)
+    log.info("study into %s/ with the %s executor, %d workers (%s configuration)", out, args.executor, args.workers,
+             "config " + args.config if args.config else "quick" if args.quick else "default")
+    rows, seconds = _study(config, out, "study", executor=args.executor, workers=args.workers,
+                           scheduler=args.scheduler, restart=args.restart)
     print(f"wrote {out / 'results.csv'} ({len(rows)} rows)")
     print(f"wrote {write_report(out, rows, wall_seconds=seconds)}")
+    return 0
+
+
+def _video_options(args: argparse.Namespace) -> dict:
+    return {"fps": args.fps, "slow_motion": args.slow_motion}
+
+
+def run_replay(gait, gait_path: pathlib.Path, out: pathlib.Path, *, steps: int, video: bool = False,
+               ghost: bool = True, gain_scale: float = 1.0, video_options: dict | None = None):
+    """Replay a gait (read from ``gait_path``), print its report, write ``STEM_replay.json``, ``STEM_replay.png``,
+    ``STEM_still.png`` (and ``STEM.mp4`` if ``video``) into ``out``; returns the
+    :class:`~armswing_mj.walk.report.Report`."""
+    from armswing_mj.api import replay
+    from armswing_mj.walk.replay import write_outputs
+
+    log.info("replaying %s for %d steps (consistency, then walkability)%s", gait_path, steps,
+             ", then rendering the video" if video else "")
+    report = replay(gait, steps=steps, gain_scale=gain_scale)
+    report.data["gait"]["file"] = str(gait_path)
+    print(report)
+    print(f"simulated {report.run.time[-1]:.2f} s in {report.data['wall_seconds']:.2f} s wall")
+    stem = out / gait_path.stem
+    for path in write_outputs(gait, report.run, report.data, report_path=f"{stem}_replay.json",
+                              plot=f"{stem}_replay.png", still=f"{stem}_still.png",
+                              video=f"{stem}.mp4" if video else None, ghost=ghost, video_options=video_options):
+        print(f"wrote {path}")
+    return report
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from armswing_mj.robot.gaitfile import load_gait
+
+    path = pathlib.Path(args.file)
+    gait = load_gait(path)
+    out = _writable(args.out)
+    report = run_replay(gait, path, out, steps=args.steps, video=args.video, ghost=not args.no_ghost,
+                        gain_scale=args.gain_scale, video_options=_video_options(args))
+    if not report.passed:
+        raise CliError(f"replay of {args.file} failed checks: {', '.join(report.failed)}", 1)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The README's main job: optimise one gait (margins problem), replay it, write report, plot, still, video."""
+    from armswing_mj.robot.gaitfile import gait_file_name, write_gait
+
+    arms = ArmConfig(args.mode)
+    out = _writable(args.out)
+    log.info("demo: optimizing the %s gait at %s m/s, margins problem (its replay needs them), about 20 s",
+             arms, args.speed)
+    gait = _solve(arms, args.speed, workers=os.cpu_count() or 1, problem="margins")
+    _print_gait(gait)
+    gait_path = write_gait(out / gait_file_name(arms, args.speed), gait)
+    print(f"wrote {gait_path}")
+    report = run_replay(gait, gait_path, out, steps=args.steps, video=True, video_options=_video_options(args))
+    print(f"demo outputs in {out}/: gait, replay report, plot, still and video "
+          f"({'all replay checks pass' if report.passed else 'some replay checks FAIL: ' + ', '.join(report.failed)})")
+    return 0 if report.passed else 1
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    """Figures to set beside the paper's: stick strips, torques over a stride, ground reactions."""
+    from armswing_mj.robot.gaitfile import load_gait
+    from armswing_mj.walk.plots import plot_ground_reactions, plot_step_strip, plot_torque_comparison
+
+    if len(args.files) > 4:
+        raise CliError(f"figures: expected at most 4 gait files (one line style each), got {len(args.files)}")
+    gaits = [load_gait(path) for path in args.files]
+    out = _writable(args.out)
+    stems = [pathlib.Path(path).stem for path in args.files]
+    name = "_".join(stems)
+    print(f"wrote {plot_step_strip(out / f'step_strip_{name}.png', gaits, frames=args.frames)}")
+    print(f"wrote {plot_torque_comparison(out / f'torques_{name}.png', gaits)}")
+    for stem, gait in zip(stems, gaits):
+        print(f"wrote {plot_ground_reactions(out / f'ground_reactions_{stem}.png', gait)}")
     return 0
 
 
@@ -262,96 +355,191 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def _verbosity(dest: str) -> argparse.ArgumentParser:
+    """-q/-v, before the command (``dest`` "top_level") or after it ("level": a subparser's own default
+    would otherwise overwrite the one given before the command)."""
+    common = argparse.ArgumentParser(add_help=False)
+    group = common.add_mutually_exclusive_group()
+    group.add_argument("-q", "--quiet", action="store_const", const=logging.ERROR, dest=dest,
+                       help="errors only: no progress")
+    group.add_argument("-v", "--verbose", action="store_const", const=logging.DEBUG, dest=dest,
+                       help="every solver iteration, as lines")
+    return common
+
+
+def _in_range(low: float, high: float, kind=float):
+    """An argparse type: a number of ``kind`` in [low, high]."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected a number in [{low:g}, {high:g}], got {text!r}")
+        return value
+
+    return parse
+
+
+def _video_flags(p: argparse.ArgumentParser) -> None:
+    import inspect
+
+    from armswing_mj.walk.render import FPS_RANGE, SLOW_MOTION_RANGE, write_video
+
+    fps = inspect.signature(write_video).parameters["fps"].default  # the renderer's default, not a copy
+    p.add_argument("--fps", type=_in_range(*FPS_RANGE, kind=int), default=fps,
+                   help=f"video frame rate in [{FPS_RANGE[0]:g}, {FPS_RANGE[1]:g}] (default {fps})")
+    p.add_argument("--slow-motion", type=_in_range(*SLOW_MOTION_RANGE), default=1.0,
+                   help="play the video this many times slower than real time (default 1: real time; 2: half speed)")
+
+
+EXAMPLES = {
+    "optimize": "armswing optimize --mode active --speed 1.0\n"
+                "  armswing optimize --mode passive --speed 1.0 --stiffness free --problem margins --out out/free",
+    "scan-stiffness": "armswing scan-stiffness --speed 1.0 --stiffness 0:24:2 --out out/scan",
+    "study": "armswing study --quick\n  armswing study --config my_study.json --out out/my_study --workers 2",
+    "replay": "armswing replay gaits/active_1.0.npz --steps 10\n"
+              "  armswing replay gaits/passive_1.0.npz --video --slow-motion 2 --out out/passive",
+    "demo": "armswing demo\n  armswing demo --mode passive --speed 0.8",
+    "figures": "armswing figures gaits/bound_1.0.npz gaits/active_1.0.npz --out out/figures",
+}
+
+
+def _command(sub, name: str, summary: str, description: str, common) -> argparse.ArgumentParser:
+    return sub.add_parser(name, help=summary, description=f"{summary[0].upper()}{summary[1:]}.\n\n{description}",
+                          parents=[common], epilog=f"example:\n  {EXAMPLES[name]}", formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from armswing_mj import __version__
     from armswing_mj.optim.pipeline import DEFAULT_STARTS
     from armswing_mj.optim.solver import MAX_ITERATIONS
 
-    parser = _Parser(prog="armswing", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    p = sub.add_parser("optimize", help="optimal cyclic gait of one arm mode at one speed")
+    common = _verbosity("level")
+    parser = _Parser(prog="armswing", parents=[_verbosity("top_level")], formatter_class=argparse.RawDescriptionHelpFormatter,
+                     description="Arm swing in optimal planar biped walking (Kaddar, Aoustin, Chevallereau 2015), "
+                                 "on MuJoCo:\noptimise gaits, replay and judge them, scan the shoulder stiffness, "
+                                 "run the paper's study.",
+                     epilog="Outputs go into --out folders (default under out/), named MODE_V[_kK].npz, "
+                            "STEM_replay.json,\nSTEM_replay.png, STEM_still.png, STEM.mp4. "
+                            "'armswing COMMAND --help' explains each command.\n\nexample:\n  armswing demo")
+    parser.add_argument("--version", action="version", version=f"armswing {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+
+    p = _command(sub, "optimize", "optimal cyclic gait of one arm mode at one speed",
+                 "A seeded multi-start of the paper's optimisation (criterion eq. 14, constraints of Sect. 3), every\n"
+                 "result re-evaluated with MuJoCo; the gait file is written only if it converged.", common)
     p.add_argument("--mode", required=True, choices=ARM_MODES, help="arm mode")
-    p.add_argument("--speed", required=True, type=_speed, help="walking speed V, m/s")
+    p.add_argument("--speed", required=True, type=_speed, help=f"walking speed V, m/s (0 < V <= {MAX_WALKING_SPEED})")
     p.add_argument("--stiffness", default="0",
                    help="shoulder spring k, N m/rad (default 0), or 'free' to optimise it in [0, 250]")
-    p.add_argument("--out", default=None, help="gait file to write (default MODE_V.npz, MODE_V_kK.npz with a spring)")
+    p.add_argument("--problem", choices=tuple(PROBLEMS), default="paper",
+                   help="problem variant: the paper's constraints, or with the replay margins (default paper)")
+    p.add_argument("--out", default="out", help="output folder (default out/): MODE_V[_kK].npz")
     p.add_argument("--warm-start", action="append", default=None,
                    help="gait file of a neighbouring solution to start from (repeatable)")
     p.add_argument("--starts", type=_count, default=DEFAULT_STARTS,
                    help=f"starts from the default guess and its seeded perturbations (default {DEFAULT_STARTS})")
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbed starts (default 0)")
-    p.add_argument("--workers", type=_steps, default=os.cpu_count() or 1,
+    p.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
                    help="processes for the starts (default: the number of cores)")
     p.add_argument("--method", choices=("slsqp", "ipopt"), default="slsqp", help="local solver (default slsqp)")
-    p.add_argument("--problem", choices=tuple(PROBLEMS), default="paper",
-                   help="problem variant: the paper's constraints, or with the replay margins (default paper)")
-    p.add_argument("--max-iterations", type=_steps, default=MAX_ITERATIONS,
+    p.add_argument("--max-iterations", type=_positive_int, default=MAX_ITERATIONS,
                    help=f"iteration cap of each solve (default {MAX_ITERATIONS})")
-    p.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     p.set_defaults(func=cmd_optimize)
 
-    p = sub.add_parser("scan-stiffness", help="optimal gaits over a range of shoulder stiffness (paper Fig. 12)")
+    p = _command(sub, "scan-stiffness", "optimal gaits over a range of shoulder stiffness (paper Fig. 12)",
+                 "A one-chain study over k at one speed: results.csv, scan.png, the gait files and the amplitude\n"
+                 "peaks with 2T/To(k) and j; re-running resumes.", common)
     p.add_argument("--speed", required=True, type=_speed, help="walking speed V, m/s")
-    p.add_argument("--k", required=True, help="stiffness values START:STOP:STEP (N m/rad, STOP included) or a list")
+    p.add_argument("--stiffness", required=True,
+                   help="shoulder stiffness values START:STOP:STEP (N m/rad, STOP included) or a list a,b,c")
     p.add_argument("--mode", choices=("passive", "active"), default="passive", help="arm mode (default passive)")
-    p.add_argument("--out", required=True, help="output folder: results.csv, scan.png, gait files; re-running resumes")
-    p.add_argument("--replay-steps", type=_steps, default=10, help="replay steps of each gait (default 10)")
+    p.add_argument("--out", default="out/scan", help="output folder (default out/scan/)")
+    p.add_argument("--replay-steps", type=_positive_int, default=10, help="replay steps of each gait (default 10)")
     p.add_argument("--restart", action="store_true", help="clear the folder's earlier scan and start afresh")
     p.set_defaults(func=cmd_scan_stiffness)
 
-    p = sub.add_parser("study", help="the paper's study: speed and stiffness sweeps, replayed, with a report")
+    p = _command(sub, "study", "the paper's study: speed and stiffness sweeps, replayed, with a report",
+                 "Chains of warm-started solves (README, 'Commands'), every gait replayed; resumable; results.csv,\n"
+                 "report.md and figures in the folder.", common)
     p.add_argument("--config", default=None, help="study configuration (JSON; default: the paper's study)")
     p.add_argument("--quick", action="store_true", help="a small study: 3 speeds, bound and active arms")
-    p.add_argument("--out", default="study", help="output folder (default study/); re-running resumes it")
+    p.add_argument("--out", default="out/study", help="output folder (default out/study/); re-running resumes it")
     p.add_argument("--executor", choices=("local", "dask"), default="local", help="process pool or dask.distributed")
     p.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
-    p.add_argument("--workers", type=_steps, default=2, help="parallel workers (default 2)")
+    p.add_argument("--workers", type=_positive_int, default=2, help="parallel workers (default 2)")
     p.add_argument("--restart", action="store_true",
                    help="clear the folder's earlier study (of any configuration) and start afresh")
     p.set_defaults(func=cmd_study)
 
-    p = sub.add_parser("replay", help="replay a gait file in MuJoCo and validate it")
+    p = _command(sub, "replay", "replay a gait file in MuJoCo and validate it",
+                 "Two questions answered apart: consistency (open loop, the phase's contacts as equality\n"
+                 "constraints, no gains) and walkability (N steps in MuJoCo's soft contacts under feedforward plus\n"
+                 "joint PD). Writes STEM_replay.json, STEM_replay.png, STEM_still.png (and STEM.mp4 with --video);\n"
+                 "exit 1 if a check fails.", common)
     p.add_argument("file", help="gait file (.npz)")
-    p.add_argument("--steps", type=_steps, default=10, help="steps to walk (default 10)")
-    p.add_argument("--video", default=None, help="mp4 to render (off-screen, MUJOCO_GL=egl)")
-    p.add_argument("--report", default=None, help="validation report to write (JSON)")
-    p.add_argument("--plot", default=None, help="torque/angle plot of replay vs reference (PNG)")
-    p.add_argument("--still", default=None, help="side-view still (PNG)")
-    p.add_argument("--no-ghost", action="store_true", help="do not draw the reference as a ghost")
+    p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
     p.add_argument("--gain-scale", type=_positive, default=1.0,
                    help="multiply every feedback gain of the walking replay (default 1)")
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--video", action="store_true", help="also render STEM.mp4 (off-screen, MUJOCO_GL=egl)")
+    _video_flags(p)
+    p.add_argument("--no-ghost", action="store_true", help="do not draw the reference as a ghost")
     p.set_defaults(func=cmd_replay)
 
-    p = sub.add_parser("demo", help="optimize the 1 m/s active gait, replay it, write report, plot and video")
-    p.add_argument("--out", default="out", help="output folder (default out/, ignored by git)")
+    p = _command(sub, "demo", "optimise one gait, replay it, write report, plot, still and video",
+                 "The README's main job (margins problem: its replay needs them).", common)
+    p.add_argument("--mode", choices=ARM_MODES, default="active", help="arm mode (default active)")
     p.add_argument("--speed", type=_speed, default=1.0, help="walking speed, m/s (default 1.0)")
-    p.add_argument("--steps", type=_steps, default=10, help="replay steps (default 10)")
-    p.add_argument("--quiet", action="store_true", help="no per-iteration progress")
+    p.add_argument("--steps", type=_positive_int, default=10, help="replay steps (default 10)")
+    p.add_argument("--out", default="out", help="output folder (default out/, ignored by git)")
+    _video_flags(p)
     p.set_defaults(func=cmd_demo)
+
+    p = _command(sub, "figures", "figures of gait files to set beside the paper's",
+                 "A stick-figure strip of one step per gait (Figs. 4, 5, 15), their torques over a stride (Figs. 7,\n"
+                 "16), and each gait's ground reactions and ZMP over a step: step_strip_STEMS.png, torques_STEMS.png,\n"
+                 "ground_reactions_STEM.png.", common)
+    p.add_argument("files", nargs="+", help="gait files (.npz), at most 4")
+    p.add_argument("--frames", type=_in_range(3, 40, kind=int), default=8, help="stick figures per step (default 8)")
+    p.add_argument("--out", default="out/figures", help="output folder (default out/figures/)")
+    p.set_defaults(func=cmd_figures)
     return parser
+
+
+def _logging(level: int) -> None:
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    log.handlers[:] = [handler]
+    log.setLevel(level)
+    log.propagate = False
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    _logging(args.level or args.top_level or logging.INFO)
     from armswing_mj.study.execute import StudyInterrupted
 
     try:
         return args.func(args)
     except CliError as exc:
-        print(f"armswing: error: {exc}", file=sys.stderr)
+        log.error("armswing: error: %s", exc)
         return exc.code
     except ValueError as exc:
-        print(f"armswing: error: {exc}", file=sys.stderr)
+        log.error("armswing: error: %s", exc)
         return 2
     except OSError as exc:  # a file or folder that could not be read or written: one line naming it
         where = exc.filename or ""
-        print(f"armswing: error: {where + ': ' if where else ''}{exc.strerror or exc}", file=sys.stderr)
+        log.error("armswing: error: %s%s", f"{where}: " if where else "", exc.strerror or exc)
         return 1
     except StudyInterrupted as exc:
-        print(f"armswing: {exc}", file=sys.stderr)
+        log.error("armswing: %s", exc)
         return 130
     except KeyboardInterrupt:
-        print("armswing: interrupted", file=sys.stderr)
+        log.error("armswing: interrupted")
         return 130
 
 

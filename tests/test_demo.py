@@ -3,12 +3,14 @@
 import json
 
 import imageio.v3 as iio
+import pytest
 
 from armswing_mj.cli import main
 
 
+@pytest.mark.slow
 def test_demo_writes_gait_report_plot_still_and_video(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--steps", "3", "--quiet"]) == 0
+    assert main(["demo", "--out", str(tmp_path), "--steps", "3", "--quiet", "--fps", "15"]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["active_1.0.mp4", "active_1.0.npz", "active_1.0_replay.json", "active_1.0_replay.png",
                      "active_1.0_still.png"]

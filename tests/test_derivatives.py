@@ -115,6 +115,7 @@ def _clamped_samples(problem, x):
     return int(moved.sum()), int((~moved).sum())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label, mode, gait_name, k, free", CASES, ids=[c[0] for c in CASES])
 def test_jacobian_is_central_differences_per_group(label, mode, gait_name, k, free):
     problem = _problem(mode, k, free)

@@ -9,53 +9,95 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from gymnasium.utils.passive_env_checker import env_render_passive_checker
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from armswing_mj.robot.gaitfile import load_gait
-from armswing_mj.walk.control import ReferenceController
+from armswing_mj.robot.model import model_path
+from armswing_mj.robot.physics import CONTACTS
+from armswing_mj.walk.control import ReferenceController, step_labels
 from armswing_mj.walk.env import ENV_ID
+from armswing_mj.walk.reference import Reference
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
-CASES = [("active", None), ("active", "active_1.0"), ("bound", None), ("bound", "bound_1.0"), ("passive", None),
-         ("passive", "passive_1.0")]
+COMMITTED = sorted(p.stem for p in GAITS.glob("[!.]*.npz"))
+MODES = ("active", "bound", "passive")
+#: Registered defaults: each mode without a reference, each mode's 1 m/s gait (and the spring) with one.
+DEFAULTS = [{"arm_mode": m} for m in MODES] + [{"reference_gait": str(GAITS / f"{g}.npz")} for g in
+                                               ("active_1.0", "bound_1.0", "passive_1.0", "passive_1.0_k250")]
 
 
-def make(mode, gait=None, **kwargs):
-    ref = str(GAITS / f"{gait}.npz") if gait else None
-    return gymnasium.make(ENV_ID, arm_mode=mode, reference_gait=ref, **kwargs)
+def gait_path(name):
+    return str(GAITS / f"{name}.npz")
 
 
-@pytest.mark.parametrize("mode, obs, act", [("active", 25, 8), ("bound", 21, 6), ("passive", 25, 6)])
-def test_spaces_follow_the_model(mode, obs, act):
+def make(mode=None, gait=None, **kwargs):
+    if mode is not None:
+        kwargs["arm_mode"] = mode
+    if gait is not None:
+        kwargs["reference_gait"] = gait_path(gait)
+    return gymnasium.make(ENV_ID, **kwargs)
+
+
+@pytest.mark.parametrize("mode, obs, act, joints", [("active", 25, 8, 8), ("bound", 21, 6, 6), ("passive", 25, 6, 8)])
+def test_spaces_follow_the_model(mode, obs, act, joints):
     env = make(mode)
     assert env.observation_space.shape == (obs,) and env.observation_space.dtype == np.float64
-    assert env.action_space.shape == (act,)
-    model = env.unwrapped.model
-    assert np.array_equal(env.action_space.high, model.actuator_ctrlrange[:, 1].astype(np.float32))
-    assert make(mode, normalize_actions=True).action_space.high.max() == 1.0
-    assert make("active", "active_1.0").observation_space.shape == (27,)  # + stride phase
+    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (act,), np.float32)  # normalised by default
+    bound = env.unwrapped.model.actuator_ctrlrange[:, 1]
+    assert np.array_equal(env.unwrapped.torque_bound, bound)
+    torque_mode = make(mode, normalize_actions=False)
+    assert np.array_equal(torque_mode.action_space.high, bound.astype(np.float32))
+    assert np.array_equal(torque_mode.action_space.low, -bound.astype(np.float32))
+    assert make(mode, exclude_current_positions_from_observation=False).observation_space.shape == (obs + 1,)
+    gait = f"{mode}_1.0"
+    assert make(gait=gait).observation_space.shape == (obs + 2,)  # + stride phase
+    full = make(gait=gait, reference_in_observation=True, exclude_current_positions_from_observation=False)
+    assert full.observation_space.shape == (obs + 1 + 2 + 2 * joints,)
+    structure = full.unwrapped.observation_structure
+    n = (obs - 3) // 2  # nq = nv: obs = (nq - 1) + nv + 4 contact flags
+    assert structure == {"skipped_qpos": 0, "qpos": n, "qvel": n, "contact": 4, "phase": 2, "q_ref": joints,
+                         "qd_ref": joints}
+    assert sum(v for k, v in structure.items() if k != "skipped_qpos") == full.observation_space.shape[0]
 
 
-@pytest.mark.parametrize("mode, gait", CASES)
-def test_check_env_without_warnings(mode, gait):
-    env = make(mode, gait, normalize_actions=True, render_mode="rgb_array")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(env.unwrapped)
-    assert [str(w.message) for w in caught] == []
+@pytest.mark.parametrize("kwargs", DEFAULTS, ids=[pathlib.Path(str(next(iter(k.values())))).stem for k in DEFAULTS])
+def test_gymnasium_and_sb3_checkers_pass_without_warnings_at_the_registered_defaults(kwargs):
+    env = gymnasium.make(ENV_ID, **kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        # the render check makes the env in every declared mode, "human" too, which needs a display:
+        # the off-screen modes are checked in test_off_screen_render_modes_pass_the_render_checker
+        check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env)
+
+
+@pytest.mark.parametrize("gait", ["active_1.0", "passive_1.0"])
+def test_checkers_pass_in_residual_mode_with_the_reference_observed(gait):
+    env = make(gait=gait, residual=True, reference_in_observation=True,
+               exclude_current_positions_from_observation=False, tracking_reward_weight=0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env)
 
 
 def test_torque_actions_draw_only_the_normalisation_advice():
-    env = make("active", render_mode="rgb_array")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(env.unwrapped)
-    messages = [str(w.message) for w in caught]
-    assert len(messages) == 1 and "symmetric and normalized" in messages[0]
+    env = make("active", normalize_actions=False)
+    for checker, unwrap in ((check_env, True), (sb3_check_env, False)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            if unwrap:
+                checker(env.unwrapped, skip_render_check=True)
+            else:
+                checker(env)
+        messages = [str(w.message) for w in caught]
+        assert len(messages) == 1 and "symmetric and normalized" in messages[0], messages
 
 
 def test_registration_by_module_prefix_without_import():
-    code = ("import gymnasium; env = gymnasium.make('armswing_mj.walk.env:armswing_mj/ArmSwingWalker-v0', arm_mode='bound'); "
-            "print(env.action_space.shape)")
+    code = ("import gymnasium; env = gymnasium.make('armswing_mj.walk.env:armswing_mj/ArmSwingWalker-v0', "
+            "arm_mode='bound'); print(env.action_space.shape)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "(6,)"
 
@@ -63,9 +105,9 @@ def test_registration_by_module_prefix_without_import():
 def test_seeded_runs_are_identical():
     runs = []
     for _ in range(2):
-        env = make("active", "active_1.0")
-        obs, _ = env.reset(seed=123)
-        actions = np.random.default_rng(7).uniform(-20, 20, size=(50, 8))
+        env = make(gait="active_1.0", tracking_reward_weight=0.5)
+        obs, _ = env.reset(seed=123, options={"phase": 0.3})
+        actions = np.random.default_rng(7).uniform(-0.2, 0.2, size=(50, 8))
         trace = [obs]
         for a in actions:
             obs, reward, *_ = env.step(a)
@@ -76,43 +118,223 @@ def test_seeded_runs_are_identical():
 
 @pytest.mark.parametrize("mode", ["active", "passive"])
 def test_reward_is_the_sum_of_its_terms_over_a_random_rollout(mode):
-    env = make(mode, None if mode == "passive" else "active_1.0", tracking_reward_weight=0.5)
+    env = make(mode) if mode == "passive" else make(gait="active_1.0", tracking_reward_weight=0.5)
     env.reset(seed=0)
     env.action_space.seed(0)
     resets = 0
+    u = env.unwrapped
     for _ in range(1000):
+        x_before = u.x_position
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert obs.dtype == np.float64 and obs.shape == env.observation_space.shape
         assert np.all(np.isfinite(obs)) and obs in env.observation_space
-        assert reward == info["reward_speed"] + info["reward_ctrl"] + info["reward_healthy"] + info["reward_tracking"]
+        assert reward == info["reward_speed"] + info["reward_ctrl"] + info["reward_survive"] + info["reward_tracking"]
+        assert info["x_velocity"] * u.dt == pytest.approx(info["x_position"] - x_before, abs=1e-12)
+        assert info["reward_ctrl"] == pytest.approx(-1e-4 * np.sum(u.data.actuator_force**2), rel=1e-12)
+        assert info["reward_survive"] == (1.0 if u.is_healthy else 0.0)
         if terminated or truncated:
             env.reset()
             resets += 1
     assert resets >= 1  # random torques do fall, and termination catches it
 
 
-@pytest.mark.parametrize("gait", sorted(p.stem for p in GAITS.glob("[!.]*.npz")))
+def test_unhealthy_without_termination_earns_no_survival_reward():
+    env = make("bound", terminate_when_unhealthy=False)
+    env.reset(seed=0)
+    env.action_space.seed(1)
+    unhealthy = 0
+    for _ in range(1500):
+        *_, terminated, _, info = env.step(env.action_space.sample())
+        assert not terminated
+        if not env.unwrapped.is_healthy:
+            unhealthy += 1
+            assert info["reward_survive"] == 0.0
+    assert unhealthy > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gait", COMMITTED)
 def test_reference_controller_walks_twenty_steps_at_the_defaults(gait):
-    """Every committed gait walks 20 steps in the env at its registered defaults under the gait's
-    feedforward torques plus the replay's PD, its reference clock synchronised with the contacts."""
+    """Every committed gait walks 20 steps in the env at its registered defaults (normalised actions,
+    the arms read from the gait) under the gait's feedforward torques plus the replay's PD, its reference
+    clock synchronised with the contacts; its torques in N m enter through ``action_from_torque``."""
     g = load_gait(GAITS / f"{gait}.npz")
-    env = gymnasium.make(ENV_ID, arm_mode=g.mode, shoulder_stiffness=g.stiffness, reference_gait=g)
+    env = gymnasium.make(ENV_ID, reference_gait=g)
     env.reset(seed=1)
     u = env.unwrapped
-    control = ReferenceController(g, torque_limit=u.action_space.high.astype(float))
+    control = ReferenceController(g, torque_limit=u.torque_bound)
     x0 = u.data.qpos[0]
     while control.clock.step < 20:
-        *_, terminated, truncated, _ = env.step(control(u.data.time, u.data.qpos, u.data.qvel, u.contact_flags()))
+        tau = control(u.data.time, u.data.qpos, u.data.qvel, u.contact_flags())
+        *_, terminated, truncated, _ = env.step(u.action_from_torque(tau))
         assert not terminated, f"fell at t = {u.data.time:.3f} s, step {control.clock.step}"
         assert not truncated
     assert u.data.qpos[0] - x0 == pytest.approx(20 * g.step_length, rel=0.15)
 
 
+@pytest.mark.parametrize("gait", ["active_1.0", "bound_1.2", "passive_1.0_k250"])
+def test_residual_zero_action_applies_the_reference_controllers_torque(gait):
+    """ctrl = clip(controller torque + action torque) at every step; the controller run outside the env,
+    on the same states and contacts, gives the torque of the zero action exactly, and the biped walks."""
+    g = load_gait(GAITS / f"{gait}.npz")
+    env = gymnasium.make(ENV_ID, reference_gait=g, residual=True)
+    env.reset(seed=2)
+    u = env.unwrapped
+    x0, bound = u.x_position, u.torque_bound
+    control = ReferenceController(g, torque_limit=bound)
+    rng = np.random.default_rng(0)
+    while control.clock.step < 3:
+        tau = control(u.data.time, u.data.qpos, u.data.qvel, u.contact_flags())
+        assert np.array_equal(u.reference_torque(), tau)
+        assert u.reference_time == control.clock.time
+        residual = control.clock.step == 2 and rng.random() < 0.5  # a third step with some residual actions
+        action = rng.uniform(-0.02, 0.02, size=u.model.nu) if residual else np.zeros(u.model.nu)
+        *_, terminated, _, _ = env.step(action)
+        assert np.allclose(u.data.ctrl, np.clip(tau + action * bound, -bound, bound), rtol=0, atol=1e-12)
+        assert not terminated
+    assert u.x_position - x0 == pytest.approx(3 * g.step_length, rel=0.15)
+
+
+@pytest.mark.parametrize("gait", ["active_1.0", "bound_0.8", "passive_1.0"])
+@pytest.mark.parametrize("phase", [0.0, 0.1, 0.37, 0.5, 0.81, 0.999])
+def test_phase_reset_starts_on_the_references_state(gait, phase):
+    g = load_gait(GAITS / f"{gait}.npz")
+    env = make(gait=gait, reset_noise_scale=0.0)
+    obs, info = env.reset(seed=0, options={"phase": phase})
+    u = env.unwrapped
+    t = phase * 2 * g.step_time
+    ref = Reference(g).sample(np.array([t]))
+    assert np.array_equal(u.data.qpos, ref.qpos[0]) and np.array_equal(u.data.qvel, ref.qvel[0])
+    assert info["reference_time"] == pytest.approx(t, abs=1e-12)
+    assert obs[-2:] == pytest.approx([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], abs=1e-12)
+    # on the floor as the reference says: in DS the front heel and the rear toe, in SS the stance foot
+    step = int(ref.step[0])
+    labels = step_labels(step)
+    on = ("heel_1", "toe_2") if t - step * g.step_time < g.ds_time else ("heel_1", "toe_1")
+    z = {name: u.data.site(name).xpos[2] for name in CONTACTS}
+    assert all(abs(z[labels[k]]) < 1e-6 for k in on), z
+    assert min(z.values()) > -1e-6
+    assert (step == 1) == (phase >= 0.5)
+
+
+@pytest.mark.parametrize("gait", ["active_1.0", "bound_1.2", "passive_1.0_k250"])
+def test_the_second_step_of_the_stride_is_the_first_with_the_legs_swapped(gait):
+    g = load_gait(GAITS / f"{gait}.npz")
+    env = make(gait=gait, reset_noise_scale=0.0)
+    u = env.unwrapped
+    swap_q, root_x = u.physics.joint_swap, u.physics.qpos_index("root_x")
+    for phase in (0.0, 0.2, 0.4, 0.499):
+        env.reset(options={"phase": phase})
+        qpos, qvel = u.data.qpos.copy(), u.data.qvel.copy()
+        env.reset(options={"phase": phase + 0.5})
+        shifted = qpos[swap_q]
+        shifted[root_x] += g.step_length
+        assert u.data.qpos == pytest.approx(shifted, abs=1e-9)
+        assert u.data.qvel == pytest.approx(qvel[swap_q], abs=1e-9)
+
+
+def test_phase_reset_walks_with_the_residual_controller():
+    env = make(gait="active_1.0", residual=True)
+    u = env.unwrapped
+    for phase in (0.3, 0.8):
+        env.reset(seed=4, options={"phase": phase})
+        start = u.clock.step
+        while u.clock.step < start + 2:
+            *_, terminated, _, _ = env.step(np.zeros(8))
+            assert not terminated
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"phase": 1.0}, r"phase' must be a number in \[0, 1\).*got 1.0"),
+    ({"phase": -0.1}, r"must be a number in \[0, 1\).*got -0.1"),
+    ({"phase": float("nan")}, r"must be a number in \[0, 1\).*got nan"),
+    ({"phase": "half"}, r"must be a number in \[0, 1\).*got 'half'"),
+    ({"phase": True}, r"must be a number in \[0, 1\).*got True"),
+    ({"phse": 0.5}, r"keys among \['phase'\], got \['phse'\]"),
+])
+def test_bad_phase_options(options, message):
+    env = make(gait="bound_1.0")
+    with pytest.raises(ValueError, match=message):
+        env.reset(options=options)
+    with pytest.raises(ValueError, match=r"needs a reference gait.*got phase 0.5"):
+        make("bound").reset(options={"phase": 0.5})
+
+
+@pytest.mark.parametrize("gait", COMMITTED)
+def test_mode_stiffness_and_speed_come_from_the_gait(gait):
+    g = load_gait(GAITS / f"{gait}.npz")
+    u = make(gait=gait).unwrapped
+    assert u.arms == g.arms and u.arm_mode == g.mode and u.shoulder_stiffness == g.stiffness
+    assert u.target_speed == g.speed
+    assert u.model.nu == len(g.meta["actuator_names"])
+    if g.arms.has_shoulders:
+        assert u.model.jnt_stiffness[u.model.joint("shoulder_1").id] == g.stiffness
+    same = make(gait=gait, arm_mode=g.mode, shoulder_stiffness=g.stiffness).unwrapped
+    assert same.arms == g.arms
+    assert make(gait=gait, target_speed=0.5).unwrapped.target_speed == 0.5  # an explicit target stays
+
+
+@pytest.mark.parametrize("gait, kwargs, message", [
+    ("active_1.0", {"arm_mode": "bound"}, r"arm_mode contradicts the reference gait: expected 'active'.*got 'bound'"),
+    ("bound_1.0", {"arm_mode": "passive"}, r"expected 'bound'.*got 'passive'"),
+    ("passive_1.0_k250", {"shoulder_stiffness": 100.0},
+     r"shoulder_stiffness contradicts the reference gait: expected 250 N m/rad.*got 100.0"),
+    ("passive_1.0", {"shoulder_stiffness": 250}, r"expected 0 N m/rad.*got 250"),
+])
+def test_keywords_contradicting_the_gait_are_refused(gait, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        make(gait=gait, **kwargs)
+
+
+def test_without_a_reference_the_arm_keywords_work():
+    u = make("passive", shoulder_stiffness=250.0).unwrapped
+    assert u.arms.mode == "passive" and u.model.jnt_stiffness[u.model.joint("shoulder_2").id] == 250.0
+    assert make().unwrapped.arm_mode == "active" and make().unwrapped.target_speed == 1.0
+    for name in ("residual", "reference_in_observation"):
+        with pytest.raises(ValueError, match=rf"{name}=True needs a reference gait.*got reference_gait=None"):
+            make("active", **{name: True})
+
+
+def test_reference_in_observation_is_the_reference_at_the_reference_time():
+    g = load_gait(GAITS / "passive_1.0.npz")
+    env = make(gait="passive_1.0", reference_in_observation=True)
+    u = env.unwrapped
+    ref = Reference(g)
+    joints = u.physics.joints
+    assert list(np.array(u.physics.joint_names)[joints]) == ["hip_1", "knee_1", "ankle_1", "hip_2", "knee_2",
+                                                           "ankle_2", "shoulder_1", "shoulder_2"]
+    obs, info = env.reset(seed=0, options={"phase": 0.6})
+    assert obs.shape == (25 + 2 + 16,)
+    for k in range(400):
+        expected = ref.sample(np.array([info["reference_time"]]))
+        assert obs[-16:-8] == pytest.approx(expected.qpos[0, joints], abs=1e-12)
+        assert obs[-8:] == pytest.approx(expected.qvel[0, joints], abs=1e-12)
+        phase = np.pi * info["reference_time"] / g.step_time
+        assert obs[-18:-16] == pytest.approx([np.sin(phase), np.cos(phase)], abs=1e-12)
+        if k < 399:
+            obs, _, _, _, info = env.step(u.action_from_torque(u.reference_torque()))
+    assert info["reference_time"] == pytest.approx(0.6 * 2 * g.step_time + 399 * u.dt, abs=0.05)
+
+
+def test_com_velocity_integrates_to_the_com_displacement():
+    env = make(gait="active_1.0", residual=True)
+    env.reset(seed=0)
+    u = env.unwrapped
+    torso = u.model.body("torso").id
+    start, velocities = u.data.subtree_com[torso][0], []
+    for _ in range(1000):
+        *_, info = env.step(np.zeros(8))
+        velocities.append(info["com_velocity"])
+    mean = (u.data.subtree_com[torso][0] - start) / (1000 * u.dt)
+    assert np.mean(velocities) == pytest.approx(mean, abs=2e-3)
+    assert 0.8 < mean < 1.2  # the 1 m/s gait
+
+
 def test_episodes_end_at_a_simulated_duration_and_render_at_most_60_fps():
-    for frame_skip in (1, 2, 10):
+    for frame_skip in (1, 2, 10, 100):  # 2 kHz, 1 kHz, 200 Hz: 60 fps; 20 Hz: 20 fps
         env = make("bound", frame_skip=frame_skip, episode_duration=0.05)
         env.reset(seed=0)
-        assert env.unwrapped.metadata["render_fps"] <= 60
+        assert env.unwrapped.metadata["render_fps"] == min(60, round(1 / env.unwrapped.dt))
         steps, truncated = 0, False
         while not truncated:
             *_, truncated, _ = env.step(np.zeros(env.action_space.shape))
@@ -134,6 +356,41 @@ def test_rgb_and_depth_frames_show_the_biped():
     depth.reset(seed=0)
     d = depth.render()
     assert d.shape == (240, 320) and np.ptp(d) > 0
+    both = make("active", render_mode="rgbd_tuple", width=320, height=240)
+    both.reset(seed=0)
+    pair = both.render()
+    assert np.array_equal(pair[0], image) and np.array_equal(pair[1], d)
+
+
+@pytest.mark.parametrize("mode", ["rgb_array", "depth_array"])
+def test_off_screen_render_modes_pass_the_render_checker(mode):
+    env = make(gait="active_1.0", render_mode=mode, width=64, height=48)
+    env.unwrapped.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env_render_passive_checker(env.unwrapped)  # what check_env's render check runs in each mode
+
+
+def test_human_render_mode_is_native():
+    """The human mode is declared: gymnasium.make keeps it (no HumanRendering wrapper over rgb_array). Its
+    window needs a display, so the env is not reset here."""
+    env = make("bound", render_mode="human")
+    assert env.unwrapped.render_mode == "human" and "human" in env.unwrapped.metadata["render_modes"]
+    wrapper = env
+    while wrapper is not env.unwrapped:
+        assert not isinstance(wrapper, gymnasium.wrappers.HumanRendering)
+        wrapper = wrapper.env
+
+
+def test_the_xml_file_holds_the_physics(tmp_path):
+    xml = tmp_path / "weak.xml"
+    xml.write_text(model_path().read_text().replace('ctrlrange="-150 150"', 'ctrlrange="-100 100"'))
+    env = make("bound", xml_file=str(xml))
+    assert np.array_equal(env.unwrapped.torque_bound, np.full(6, 100.0))
+    env.reset(seed=0)
+    env.step(np.ones(6))
+    assert np.array_equal(env.unwrapped.data.ctrl, np.full(6, 100.0))
+    assert make("bound", xml_file=str(model_path())).observation_space == make("bound").observation_space
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
@@ -150,8 +407,30 @@ def test_vector_envs(mode):
     ({"arm_mode": "wings"}, "arm mode must be one of"),
     ({"arm_mode": "active", "target_speed": -1.0}, "target_speed must be a finite number >= 0"),
     ({"arm_mode": "active", "frame_skip": 0}, "frame_skip must be a positive integer"),
-    ({"arm_mode": "bound", "reference_gait": str(GAITS / "active_1.0.npz")}, "reference gait is for active arms"),
+    ({"arm_mode": "bound", "reference_gait": str(GAITS / "active_1.0.npz")}, "arm_mode contradicts the reference"),
+    ({"reference_gait": 3}, "reference_gait must be a gait file path, a Gait or None; got int"),
+    ({"healthy_angle_range": (0.8, -0.8)}, r"healthy_angle_range must be \(low, high\).*got \(0.8, -0.8\)"),
+    ({"healthy_z_range": 0.6}, r"healthy_z_range must be \(low, high\).*got 0.6"),
+    ({"normalize_actions": "yes"}, "normalize_actions must be True or False, got 'yes'"),
+    ({"ctrl_cost_weight": float("inf")}, "ctrl_cost_weight must be a finite number >= 0"),
+    ({"render_mode": "ascii"}, "render_mode must be None or one of human, rgb_array"),
+    ({"xml_file": "no/such.xml"}, "xml_file must be an existing MJCF file, got 'no/such.xml'"),
 ])
+@pytest.mark.filterwarnings("ignore:.*not in the possible render_modes")  # gymnasium.make's, before our error
 def test_bad_options(kwargs, message):
     with pytest.raises(ValueError, match=message):
         gymnasium.make(ENV_ID, **kwargs)
+
+
+def test_bad_actions_and_torques():
+    u = make("bound").unwrapped
+    u.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must be 6 finite numbers \(shape \(6,\)\), got \[nan"):
+        u.step(np.full(6, np.nan))
+    with pytest.raises(ValueError, match=r"torque must be 6 finite numbers \(shape \(6,\)\), got \[1.0, 2.0\]"):
+        u.action_from_torque([1.0, 2.0])
+    with pytest.raises(ValueError, match="reference_torque.. needs a reference gait"):
+        u.reference_torque()
+    tau = np.array([150.0, -75.0, 0.0, 1.5, 300.0, -150.0])
+    assert u.action_from_torque(tau) == pytest.approx(tau / 150.0, rel=1e-15)
+    assert make("bound", normalize_actions=False).unwrapped.action_from_torque(tau) == pytest.approx(tau, rel=0)

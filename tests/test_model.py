@@ -164,3 +164,18 @@ def test_read_out_numbers_are_the_models():
 def test_missing_xml_path_raises():
     with pytest.raises(ValueError, match="MJCF model file not found"):
         build_spec("active", xml_path="/nonexistent/biped.xml")
+
+
+def test_walking_speed_limit_is_froude_one_for_the_standing_hip():
+    """MAX_WALKING_SPEED is sqrt(g l), l the standing hip height of the compiled model (Froude number 1)."""
+    from armswing_mj.robot.params import MAX_WALKING_SPEED, check_speed
+
+    m = load_model("bound")
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    sole = min(d.site(n).xpos[2] for n in ("heel_1", "toe_1"))
+    hip = d.site("hip").xpos[2] - sole
+    assert hip == pytest.approx(0.392 + 0.392 + 0.06425, abs=1e-9)
+    assert MAX_WALKING_SPEED == pytest.approx(math.sqrt(9.81 * hip), abs=0.01)
+    with pytest.raises(ValueError, match="at most 2.88 m/s"):
+        check_speed(5)

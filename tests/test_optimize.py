@@ -40,12 +40,13 @@ def test_default_guess_satisfies_the_built_in_equalities():
     assert np.allclose(kin.site(f, "heel_2")[-1], [motion.step_length, 0.0], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_fresh_solve_from_the_default_guess_converges(tmp_path):
     """The README's command for the committed gait, run again (default multi-start, about 15 s):
     converged, saved, and the committed optimum again (the starts are seeded)."""
-    out = tmp_path / "active.npz"
-    assert main(["optimize", "--mode", "active", "--speed", "1.0", "--problem", "margins", "--out", str(out),
+    assert main(["optimize", "--mode", "active", "--speed", "1.0", "--problem", "margins", "--out", str(tmp_path),
                  "--quiet"]) == 0
+    out = tmp_path / "active_1.0.npz"
     fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
     assert fresh.meta["solver"]["status"] == "converged"
     assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=1e-9)
@@ -84,13 +85,23 @@ def test_unconverged_result_is_never_saved_as_optimal():
         gait_from_result(problem, result)
 
 
-def test_infeasible_speed_exits_nonzero_and_writes_nothing(tmp_path, capsys):
-    out = tmp_path / "fast.npz"
-    assert main(["optimize", "--mode", "bound", "--speed", "4.0", "--out", str(out), "--quiet"]) == 1
+def test_unconverged_solve_exits_nonzero_and_writes_nothing(tmp_path, capsys):
+    """A solve stopped at 2 iterations is reported with its status and no gait file."""
+    assert main(["optimize", "--mode", "bound", "--speed", "1.0", "--starts", "1", "--max-iterations", "2",
+                 "--workers", "1", "--out", str(tmp_path), "--quiet"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1].startswith("armswing: error: no converged bound gait at V = 4.0 m/s")
+    assert err[-1].startswith("armswing: error: no converged bound arms gait at V = 1.0 m/s")
     assert "no gait file written" in err[-1]
-    assert not out.exists() and list(tmp_path.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_speed_beyond_walking_is_refused_before_any_solve(tmp_path, capsys):
+    """--speed 4 (Froude number above 1) is one line, exit 2, no solve: nothing like C = 1e66 printed."""
+    with pytest.raises(SystemExit) as exc:
+        main(["optimize", "--mode", "bound", "--speed", "4.0", "--out", str(tmp_path)])
+    captured = capsys.readouterr()
+    assert exc.value.code == 2 and not captured.out
+    assert captured.err.count("\n") == 1 and "speed must be at most 2.88 m/s" in captured.err
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -109,6 +120,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert len(err) >= 1 and message in err[-1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", [0.9, 1.0, 1.1])
 def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
     """Nesting: the free-k problem contains the k = 0 problem, and is started from its optimum."""
@@ -119,22 +131,24 @@ def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
     assert any(s["label"].startswith("fixed-k optimum") for s in free.starts)
 
 
+@pytest.mark.slow
 def test_the_same_command_gives_the_same_optimum_with_1_and_2_blas_threads(tmp_path):
     variables = []
     for threads in ("1", "2"):
         env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
-        out = tmp_path / f"bound_{threads}.npz"
+        out = tmp_path / threads
         subprocess.run([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "bound", "--speed", "1.0",
                         "--starts", "2", "--workers", "1", "--quiet", "--out", str(out)], env=env, check=True,
                        capture_output=True)
-        variables.append(np.array(load_gait(out).meta["variables"]))
+        variables.append(np.array(load_gait(out / "bound_1.0.npz").meta["variables"]))
     assert np.abs(variables[0] - variables[1]).max() <= 1e-9
 
 
+@pytest.mark.slow
 def test_multistart_record_is_in_the_gait_file(tmp_path):
-    out = tmp_path / "bound.npz"
+    out = tmp_path / "bound_1.0.npz"
     assert main(["optimize", "--mode", "bound", "--speed", "1.0", "--starts", "2", "--workers", "1", "--quiet",
-                 "--out", str(out)]) == 0
+                 "--out", str(tmp_path)]) == 0
     solver = load_gait(out).meta["solver"]
     assert solver["derivatives"].startswith("exact")
     assert [s["label"] for s in solver["starts"]] == ["guess", "guess+noise 1"]
@@ -142,6 +156,7 @@ def test_multistart_record_is_in_the_gait_file(tmp_path):
         s["criterion"] for s in solver["starts"] if s["status"] == "converged")
 
 
+@pytest.mark.slow
 def test_a_branch_solve_starts_and_ends_on_its_arm_branch():
     """1 m/s, margins: asked for the opposite-phase branch, the optimiser starts only from seeds on
     it and returns its optimum (C 1190.5, below the in-phase local optimum 1199.6)."""

@@ -41,6 +41,11 @@ def _gait_file(tmp_path, **changes) -> str:
     return str(path)
 
 
+def _replay(tmp_path, **changes) -> list[str]:
+    """The replay command of the committed bound gait edited by ``changes``."""
+    return ["replay", "--out", str(tmp_path / "o"), _gait_file(tmp_path, **changes)]
+
+
 def _config(tmp_path, config) -> str:
     path = tmp_path / "study.json"
     path.write_text(json.dumps(config))
@@ -49,20 +54,20 @@ def _config(tmp_path, config) -> str:
 
 # (name, argv builder, message in the one error line, exit code)
 PROBES = [
-    ("gait out without .npz", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", str(d / "g.txt")],
-     "expected a .npz file name, got suffix '.txt'", 2),
-    ("gait out an existing folder", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", str(d)],
-     "expected a file name, got an existing folder", 2),
-    ("gait out where nothing can be written",
-     lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", "/proc/none/g.npz"], "cannot write there", 1),
+    ("out an existing file", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", str(GAIT)],
+     "expected a folder, got an existing file", 2),
+    ("out where nothing can be written",
+     lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", "/proc/none"], "cannot write there", 1),
+    ("a speed beyond walking", lambda d: ["optimize", "--mode", "bound", "--speed", "4"],
+     "speed must be at most 2.88 m/s", 2),
     ("bound arms with a spring", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--stiffness", "5"],
      "bound arms have no shoulder joint to carry a spring", 2),
     ("a stiffness that is no number", lambda d: ["optimize", "--mode", "passive", "--speed", "1", "--stiffness", "x"],
      "shoulder stiffness must be a number >= 0 in N m/rad, or 'free'", 2),
-    ("a k range of 1e12 values", lambda d: ["scan-stiffness", "--speed", "1", "--k", "0:1e12:1", "--out", str(d / "s")],
+    ("a k range of 1e12 values", lambda d: ["scan-stiffness", "--speed", "1", "--stiffness", "0:1e12:1", "--out", str(d / "s")],
      "a range holds at most 1000 values", 2),
     ("a k range of ten million values",
-     lambda d: ["scan-stiffness", "--speed", "1", "--k", "0:1e6:0.1", "--out", str(d / "s")],
+     lambda d: ["scan-stiffness", "--speed", "1", "--stiffness", "0:1e6:0.1", "--out", str(d / "s")],
      "a range holds at most 1000 values", 2),
     ("a config key misspelt", lambda d: ["study", "--config", _config(d, {**QUICK_CONFIG, "replay_stepz": 3}),
                                          "--out", str(d / "s")], "unknown key 'replay_stepz'", 2),
@@ -71,18 +76,18 @@ PROBES = [
     ("replay steps not an integer", lambda d: ["study", "--config", _config(d, {**QUICK_CONFIG, "replay_steps": "10"}),
                                                "--out", str(d / "s")], "'replay_steps' must be an integer >= 1", 2),
     ("a study folder that is a file", lambda d: ["study", "--quick", "--out", str(GAIT)], "expected a folder", 2),
-    ("gait joint_names a number", lambda d: ["replay", _gait_file(d, joint_names=5)],
+    ("gait joint_names a number", lambda d: _replay(d, joint_names=5),
      "joint_names must be a non-empty list of distinct names", 2),
-    ("gait without single support", lambda d: ["replay", _gait_file(d, phase=np.zeros(42, dtype=int))],
+    ("gait without single support", lambda d: _replay(d, phase=np.zeros(42, dtype=int)),
      "phase must hold both phases", 2),
-    ("gait step_time 1e6", lambda d: ["replay", _gait_file(d, step_time=1e6)], "meta.step_time must be in (0, 10]", 2),
-    ("gait step_time 0", lambda d: ["replay", _gait_file(d, step_time=0.0)], "meta.step_time must be in (0, 10]", 2),
-    ("gait ds_time beyond T", lambda d: ["replay", _gait_file(d, ds_time=5.0)], "meta.ds_time must be in (0, step_time", 2),
-    ("gait t constant", lambda d: ["replay", _gait_file(d, t=np.zeros(42))], "t must rise strictly", 2),
-    ("gait speed true", lambda d: ["replay", _gait_file(d, speed=True)], "meta.speed must be a finite number", 2),
-    ("a text file named .npz", lambda d: ["replay", str(_text(d))], "not a gait file (.npz zip archive)", 2),
-    ("a report of another kind", lambda d: ["replay", str(GAIT), "--report", str(d / "r.txt")],
-     "expected a .json file name", 2),
+    ("gait step_time 1e6", lambda d: _replay(d, step_time=1e6), "meta.step_time must be in (0, 10]", 2),
+    ("gait step_time 0", lambda d: _replay(d, step_time=0.0), "meta.step_time must be in (0, 10]", 2),
+    ("gait ds_time beyond T", lambda d: _replay(d, ds_time=5.0), "meta.ds_time must be in (0, step_time", 2),
+    ("gait t constant", lambda d: _replay(d, t=np.zeros(42)), "t must rise strictly", 2),
+    ("gait speed true", lambda d: _replay(d, speed=True), "meta.speed must be a finite number", 2),
+    ("a text file named .npz", lambda d: ["replay", "--out", str(d / "o"), str(_text(d))], "not a gait file (.npz zip archive)", 2),
+    ("a video frame rate of 0", lambda d: ["replay", str(GAIT), "--video", "--fps", "0", "--out", str(d / "o")],
+     "expected a number in [1, 120], got '0'", 2),
 ]
 
 
@@ -164,6 +169,7 @@ def _killed_inside_write(target: str, kind: str) -> None:
         write_gait(target, load_gait(GAIT))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["row", "gait"])
 def test_kill_inside_a_write_leaves_nothing_a_reader_sees(tmp_path, kind):
     """Twenty times: rows 000-002 written, a kill inside the next write, a resume that sweeps the
@@ -199,6 +205,7 @@ def test_gait_files_bear_exactly_the_name_given(tmp_path):
         assert ".partial" in tmp and not list(tmp_path.glob(ROW_FILES))
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_the_workers_keeps_the_rows_and_exits_130(tmp_path):
     """SIGINT to the main process alone, once a row is written: one line, exit 130, within seconds.
     (The child takes SIGINT as from a terminal: a background job of a non-interactive shell, as CI

@@ -99,9 +99,10 @@ def test_zmp_outside_the_sole_fails_the_zmp_check():
 
 
 def test_cli_replay_writes_a_json_report(tmp_path, capsys):
-    out = tmp_path / "r.json"
-    assert main(["replay", str(GAITS / "bound_1.0.npz"), "--steps", "3", "--report", str(out)]) == 0
-    report = json.loads(out.read_text())
+    assert main(["replay", str(GAITS / "bound_1.0.npz"), "--steps", "3", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bound_1.0_replay.json", "bound_1.0_replay.png",
+                                                          "bound_1.0_still.png"]
+    report = json.loads((tmp_path / "bound_1.0_replay.json").read_text())
     assert report["steps_completed"] == 3 and report["passed"]
     assert "tracking_rms" in capsys.readouterr().out
 
@@ -116,11 +117,12 @@ def test_cli_replay_rejects_bad_files(tmp_path, capsys, content, message):
         np.savez(bad, x=np.zeros(2))
     else:
         bad.write_bytes(content)
-    assert main(["replay", str(bad)]) == 2
+    assert main(["replay", str(bad), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
 
 
+@pytest.mark.slow
 def test_video_decodes_with_motion(tmp_path):
     gait = load_gait(GAITS / "active_1.0.npz")
     run = simulate(gait, 2)
@@ -135,10 +137,10 @@ def test_video_decodes_with_motion(tmp_path):
     assert frames[:, 60:200, 150:170].std() > 20
 
 
+@pytest.mark.slow
 def test_cli_video_and_still(tmp_path):
-    video, still = tmp_path / "v.mp4", tmp_path / "s.png"
-    assert main(["replay", str(GAITS / "bound_1.0.npz"), "--steps", "1", "--video", str(video),
-                 "--still", str(still)]) == 0
+    video, still = tmp_path / "bound_1.0.mp4", tmp_path / "bound_1.0_still.png"
+    assert main(["replay", str(GAITS / "bound_1.0.npz"), "--steps", "1", "--video", "--out", str(tmp_path)]) == 0
     assert iio.imread(still).shape == (480, 640, 3)
     assert iio.imread(video, plugin="FFMPEG").shape[1:] == (480, 640, 3)
 
@@ -146,7 +148,7 @@ def test_cli_video_and_still(tmp_path):
 def test_failing_replay_exits_nonzero(tmp_path, capsys):
     gait = load_gait(GAITS / "active_1.0.npz")
     weak = write_gait(tmp_path / "weak.npz", dataclasses.replace(gait, tau=0.5 * gait.tau))
-    assert main(["replay", str(weak), "--steps", "4"]) == 1
+    assert main(["replay", str(weak), "--steps", "4", "--out", str(tmp_path)]) == 1
     assert "failed checks" in capsys.readouterr().err
 
 

@@ -66,6 +66,7 @@ def resumed_quick_study(tmp_path_factory):
     return out, before, rows
 
 
+@pytest.mark.slow
 def test_killed_study_resumes_and_has_every_row_once(resumed_quick_study):
     out, before, rows = resumed_quick_study
     total = sum(len(c.points) for c in plan(QUICK_CONFIG))
@@ -79,6 +80,7 @@ def test_killed_study_resumes_and_has_every_row_once(resumed_quick_study):
     assert all(r["replay"] in ("pass", "fail") for r in rows if r["status"] == "converged")
 
 
+@pytest.mark.slow
 def test_dask_executor_gives_the_same_rows(resumed_quick_study, tmp_path):
     pytest.importorskip("dask.distributed")
     _, _, local = resumed_quick_study

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import armswing_mj
+import importlib.metadata
+
 from armswing_mj.optim.problem import Evaluation, GaitProblem
 from armswing_mj.optim.solver import SolveResult
 from armswing_mj.robot.gaitfile import SCHEMA, Gait
@@ -17,7 +18,7 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         "step_length": m.step_length, "step_time": m.step_time, "ds_time": m.ds_time, "mu": b.limits.mu,
         "criterion": evaluation.criterion, "solver": solver, "problem": problem_of(b.limits),
         "joint_names": list(b.joint_names), "actuator_names": list(b.actuator_names),
-        "package_version": armswing_mj.__version__,
+        "package_version": importlib.metadata.version("armswing-mj"),
         "variables": evaluation.x.tolist(), "variable_names": list(problem.layout.names),
         "samples": [problem.builder.n_ds, problem.builder.n_ss],
         "free_stiffness": problem.layout.arms.free,

@@ -217,12 +217,19 @@ def solve_start(spec: ProblemSpec, start: Start, *, stages: Sequence[float] = ST
     seconds and trace of every solve."""
     if not stages or stages[-1] != 1.0:
         raise ValueError(f"continuation stages must end with 1.0 (the full margins); got {tuple(stages)}")
-    runs = [solve(spec.build(), start.x0, label=start.label, progress=progress, **solver_options)]
+    done = 0  # iterations of the earlier stages: the progress counter runs on over the stages
+
+    def counted(row: TraceRow) -> None:
+        progress(dataclasses.replace(row, iteration=row.iteration + done))
+
+    staged = None if progress is None else counted
+    runs = [solve(spec.build(), start.x0, label=start.label, progress=staged, **solver_options)]
     if start.continuation and not runs[0].converged:
         x0 = start.x0
         for fraction in stages:
+            done += runs[-1].iterations
             limits = scaled_limits(spec.limits, fraction)
-            runs.append(solve(spec.build(limits), x0, label=f"{start.label}, margins x{fraction:g}", progress=progress,
+            runs.append(solve(spec.build(limits), x0, label=f"{start.label}, margins x{fraction:g}", progress=staged,
                               **solver_options))
             x0 = runs[-1].x
     final = runs[-1] if runs[-1].converged or not runs[0].converged else runs[0]

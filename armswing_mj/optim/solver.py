@@ -182,7 +182,7 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
             if result.converged or result.status is Status.MAX_ITERATIONS or left <= 0:
                 break
             again = _solve_slsqp(problem, derivatives, result.x, max_iterations=left, ftol=ftol,
-                                 feasibility_tol=feasibility_tol, label=label, progress=progress,
+                                 feasibility_tol=feasibility_tol, label=f"{label}, restart", progress=progress,
                                  first_iteration=result.iterations + 1, clock=time.perf_counter() - result.seconds)
             result = dataclasses.replace(again, iterations=result.iterations + again.iterations,
                                          evaluations=result.evaluations + again.evaluations,

@@ -27,9 +27,20 @@ def check_number(value: object, *, name: str, unit: str, minimum: float = 0.0, s
     return v
 
 
+#: The highest walking speed asked of the optimiser, m/s: a Froude number V^2 / (g l) of 1 with l the
+#: standing hip height (0.848 m; tests/test_model.py holds it against the MJCF). Above it gravity cannot
+#: keep the body on a stance leg that vaults over the foot (the inverted pendulum's bound): no walking gait,
+#: so a solve there only burns minutes before failing.
+MAX_WALKING_SPEED = 2.88
+
+
 def check_speed(speed: object) -> float:
-    """Walking speed V as a float in m/s, finite and > 0, else ValueError."""
-    return check_number(speed, name="speed", unit="m/s", strict=True)
+    """Walking speed V as a float in m/s, finite, > 0 and at most :data:`MAX_WALKING_SPEED`, else ValueError."""
+    v = check_number(speed, name="speed", unit="m/s", strict=True)
+    if v > MAX_WALKING_SPEED:
+        raise ValueError(f"speed must be at most {MAX_WALKING_SPEED} m/s (Froude number 1: no walking gait above); "
+                         f"got {speed!r}")
+    return v
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,17 +1,31 @@
-"""Progress of a running study: a line when the count of finished points changes."""
+"""Progress of a running study: a :class:`StudyProgress` record each time the count of finished points changes."""
 
 from __future__ import annotations
 
+import dataclasses
 import pathlib
-import sys
 import time
 
 from armswing_mj.study.storage import collect
 
 
+@dataclasses.dataclass(frozen=True)
+class StudyProgress:
+    """Where a study stands: ``done`` of ``total`` planned points finished (``resumed`` of them from an
+    earlier run), ``failed`` of those not converged, ``one_sided`` more solved from one neighbour only
+    (a draft waiting for the other side), ``elapsed`` seconds since this run began."""
+
+    done: int
+    total: int
+    resumed: int
+    failed: int
+    one_sided: int
+    elapsed: float
+
+
 def report_progress(out: pathlib.Path, total: int, before: int, start: float, sink, seen: dict,
                     chains: list[str] | None = None) -> None:
-    """Print a progress bar line when the count of finished points changes."""
+    """Call ``sink`` with a :class:`StudyProgress` when the count of finished or one-sided points changes."""
     rows = collect(out, chains)
     done = len(rows)
     drafts = len([p for p in out.glob("drafts/*/[0-9][0-9][0-9].json") if chains is None or p.parent.name in chains])
@@ -19,14 +33,4 @@ def report_progress(out: pathlib.Path, total: int, before: int, start: float, si
         return
     seen["done"] = (done, drafts)
     failed = sum(r["status"] != "converged" for r in rows)
-    elapsed = time.perf_counter() - start
-    new = done - before
-    eta = f"{elapsed / new * (total - done):.0f} s" if new > 0 else "?"
-    width = 30
-    bar = "#" * round(width * done / max(total, 1))
-    sink(f"[{bar:<{width}}] {done}/{total} finished ({drafts} more solved from one side), {failed} failed, "
-         f"{elapsed:.0f} s elapsed, ETA {eta}")
-
-
-def print_progress(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+    sink(StudyProgress(done, total, before, failed, drafts, time.perf_counter() - start))

@@ -13,7 +13,7 @@ from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.physics import Physics
 from armswing_mj.study.rows import amplitude_peaks
-from armswing_mj.walk.plots import _pyplot, plot_stiffness_scan, save_figure
+from armswing_mj.walk.plots import _pyplot, joint_colour, plot_stiffness_scan, save_figure
 from armswing_mj.walk.reference import Reference
 
 PAPER_SPEED_LIMITS = {"bound": 1.65, "active": 2.1}
@@ -38,17 +38,36 @@ def _speed_chains(chains):
     return {n: rs for n, rs in chains.items() if len({r["speed"] for r in rs}) > 1}
 
 
+def _mark_failed_replays(ax, ok, y: str, colour) -> bool:
+    """Hollow markers over the converged points whose MuJoCo replay failed; whether there were any."""
+    failed = [r for r in ok if r.get("replay") == "fail"]
+    if failed:
+        ax.plot([r["speed"] for r in failed], [r[y] for r in failed], "o", ms=6, mfc="white", mec=colour, zorder=3)
+    return bool(failed)
+
+
+def _failed_legend(ax, any_failed: bool) -> None:
+    from matplotlib.lines import Line2D
+
+    handles, _ = ax.get_legend_handles_labels()
+    if any_failed:
+        handles.append(Line2D([], [], ls="", marker="o", ms=6, mfc="white", mec="0.3", label="replay failed"))
+    ax.legend(handles=handles, fontsize=8)
+
+
 def figure_criterion(path, chains) -> pathlib.Path:
-    """C versus V per chain (paper Fig. 6 and 18)."""
+    """C versus V per chain (paper Fig. 6 and 18); converged points whose replay failed drawn hollow."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
+    failed = False
     for name, rows in _speed_chains(chains).items():
         ok = _converged(rows)
-        ax.plot([r["speed"] for r in ok], [r["criterion"] for r in ok], "o-", ms=3, label=name)
+        (line,) = ax.plot([r["speed"] for r in ok], [r["criterion"] for r in ok], "o-", ms=3, label=name)
+        failed |= _mark_failed_replays(ax, ok, "criterion", line.get_color())
     ax.set_xlabel("V [m/s]")
     ax.set_ylabel("C [N$^2$ m s]")
     ax.set_title("Sthenic criterion of the optimal gaits (converged points)", fontsize=9)
-    ax.legend(fontsize=8)
+    _failed_legend(ax, failed)
     return save_figure(fig, path)
 
 
@@ -59,11 +78,15 @@ def figure_free_stiffness(path, chains) -> pathlib.Path | None:
         return None
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
+    failed = False
     for name, ok in free.items():
-        ax.plot([r["speed"] for r in ok], [r["stiffness"] for r in ok], "o-", ms=3, label=name)
+        (line,) = ax.plot([r["speed"] for r in ok], [r["stiffness"] for r in ok], "o-", ms=3, label=name)
+        failed |= _mark_failed_replays(ax, ok, "stiffness", line.get_color())
     ax.set_xlabel("V [m/s]")
     ax.set_ylabel("optimal k [N m/rad]")
-    ax.legend(fontsize=8)
+    ax.set_title("Optimal shoulder stiffness k of the free-stiffness gaits versus speed (converged points)",
+                 fontsize=9)
+    _failed_legend(ax, failed)
     return save_figure(fig, path)
 
 
@@ -78,9 +101,9 @@ def figure_profiles(path, gait_file: str) -> pathlib.Path:
     fig, (ax_t, ax_q) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for j in ("ankle_1", "knee_1", "hip_1", "shoulder_1"):
         if j in physics.actuator_names:
-            ax_t.plot(t, s.tau[:, physics.actuator_index(j)], label=j)
+            ax_t.plot(t, s.tau[:, physics.actuator_index(j)], color=joint_colour(j), label=j)
         if j in physics.joint_names:
-            ax_q.plot(t, np.degrees(s.qpos[:, physics.qpos_index(j)]), label=j)
+            ax_q.plot(t, np.degrees(s.qpos[:, physics.qpos_index(j)]), color=joint_colour(j), label=j)
     for k in range(2):
         for ax in (ax_t, ax_q):
             ax.axvspan(k * gait.step_time, k * gait.step_time + gait.ds_time, color="0.85", lw=0)

@@ -2,18 +2,23 @@
 
 from __future__ import annotations
 
+import numbers
 import os
+import pathlib
 from typing import ClassVar
 
 import gymnasium
+import mujoco
 import numpy as np
 from gymnasium import spaces, utils
 from gymnasium.envs.mujoco import MujocoEnv
 
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait, load_gait
-from armswing_mj.robot.model import load_model, model_path
+from armswing_mj.robot.model import build_spec, load_model, model_path
+from armswing_mj.robot.params import check_number
 from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.walk.control import PhaseClock, ReferenceController
 from armswing_mj.walk.reference import Reference
 
 #: Width of the speed reward's bell, m/s, and of the tracking reward's, rad^2.
@@ -21,19 +26,36 @@ SPEED_REWARD_WIDTH = 0.2
 TRACKING_REWARD_WIDTH = 0.1
 #: Frames per second of the env's renders at most.
 MAX_RENDER_FPS = 60
-POSITION_BOUND = 10.0  # m or rad, observation bound of qpos entries
+POSITION_BOUND = 10.0  # m or rad, observation bound of qpos entries (root_x: see _x_bound)
 RATE_BOUND = 50.0  # m/s or rad/s, observation bound of qvel entries
+RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
+#: The keys ``reset(options=...)`` accepts.
+RESET_OPTIONS = ("phase",)
 
 
 class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     """The 9-link planar biped of Kaddar et al. (2015) walking on a floor, torque controlled.
 
     The physics is the MJCF's (``models/biped2d.xml``: 0.5 ms steps, stiff heel and toe
-    contacts); this class holds only the task. With a reference gait (a gait file of
-    ``armswing optimize``) episodes start on the gait's initial state and the
-    observation carries the reference's stride phase; :class:`armswing_mj.walk.control.ReferenceController`
-    walks the gait in this env (given ``contact_flags()``, its reference clock follows the biped's
-    toe impacts and heel landings).
+    contacts); this class holds only the task. Options and ``info`` keys are named as in
+    gymnasium's MuJoCo walkers (Walker2d-v5) where they mean the same; where the meaning differs
+    the name says ours (``speed_reward_weight``, ``reward_speed``: see Rewards).
+
+    With a reference gait (``reference_gait``: a gait file of ``armswing optimize`` or a
+    :class:`~armswing_mj.robot.gaitfile.Gait`) the env reads the arm mode, the shoulder stiffness
+    and the target speed from the gait, starts episodes on the gait's state (at the stride phase
+    ``reset(options={"phase": p})`` asks), keeps a reference clock (below) and owns a
+    :class:`~armswing_mj.walk.control.ReferenceController` (:meth:`reference_torque`; the
+    ``residual`` action mode adds the action to it).
+
+    ## Reference time
+    The reference of a gait covers step k in [k T, (k + 1) T), legs relabelled in odd steps
+    (:class:`~armswing_mj.walk.reference.Reference`); the stride is two steps, 2 T. The env's
+    reference time is a :class:`~armswing_mj.walk.control.PhaseClock` advanced after every
+    ``step()`` with the contacts (``contact_flags()``): it jumps to single support at the toe
+    impact, to the next step at the heel landing, and waits at a step's end for a late landing,
+    exactly as the clock of a ReferenceController driven by ``contact_flags()``. It starts at
+    ``p 2 T`` on ``reset(options={"phase": p})`` (0 by default); ``info["reference_time"]``.
 
     ## Control period
     ``frame_skip`` 2 by default: a 1 ms control period. The stance ankle holds the whole body
@@ -42,10 +64,12 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     4 steps, while at 1 ms it walks every committed gait for 20 steps (tests/test_env.py).
 
     ## Action space
-    Joint torques in N m, one per actuator of the arm mode, bounded by the actuators'
-    ``ctrlrange`` (150 N m legs, 60 N m shoulders). With ``normalize_actions=True`` the
-    action is the torque divided by that bound, in [-1, 1] (what RL libraries expect;
-    gymnasium's checker recommends it and warns otherwise):
+    ``Box(-1, 1, (nu,), float32)`` by default: the action is the joint torque divided by the
+    actuator's ``ctrlrange`` bound (150 N m legs, 60 N m shoulders). With
+    ``normalize_actions=False`` it is the torque in N m, ``Box(-bound, bound)``. The torque is
+    clipped to ``ctrlrange`` (MuJoCo would clamp it too); a non-finite action raises ValueError
+    (MuJoCo would zero it silently). :meth:`action_from_torque` turns torques in N m (a
+    ReferenceController's output) into the action of either mode.
 
     | mode    | actions (in order)                                                   |
     |---------|----------------------------------------------------------------------|
@@ -53,102 +77,230 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     | passive | same as bound (the shoulders swing freely, optional spring)          |
     | active  | same, then shoulder_1, shoulder_2                                    |
 
+    With ``residual=True`` (needs a reference gait) the action's torque is added to the reference
+    controller's, :meth:`reference_torque`, and the sum clipped to ``ctrlrange``: the zero action
+    walks the gait.
+
     ## Observation space
     ``Box(low, high, (n,), float64)``, each entry clipped to its bounds: 10 m or rad for
     positions and angles, 50 m/s or rad/s for rates (a walking biped stays far inside;
-    finite bounds keep the space checkable), [0, 1] for flags and phases:
+    finite bounds keep the space checkable), [0, 1] for flags and [-1, 1] for phases. In order
+    (``observation_structure`` holds the sizes by name):
 
-    | entries            | what                                              | unit       |
-    |--------------------|---------------------------------------------------|------------|
-    | nq - 1             | qpos without root_x: root_z, root_pitch, joints   | m, rad     |
-    | nv                 | qvel: root_x, root_z, root_pitch rates, joints    | m/s, rad/s |
-    | 4                  | contact flags of heel_1, toe_1, heel_2, toe_2     | 0 or 1     |
-    | 2 (with reference) | sin, cos of 2 pi t / (2 T), the stride phase       | 1          |
+    | entries                           | what                                             | unit       |
+    |-----------------------------------|--------------------------------------------------|------------|
+    | 1 (root_x observed, see below)    | root_x                                           | m          |
+    | nq - 1                            | qpos without root_x: root_z, root_pitch, joints  | m, rad     |
+    | nv                                | qvel: root_x, root_z, root_pitch rates, joints   | m/s, rad/s |
+    | 4                                 | contact flags of heel_1, toe_1, heel_2, toe_2    | 0 or 1     |
+    | 2 (with a reference)              | sin, cos of 2 pi t_ref / (2 T), the stride phase | 1          |
+    | nj (``reference_in_observation``) | q_ref: the reference's joint angles at t_ref     | rad        |
+    | nj (``reference_in_observation``) | qd_ref: the reference's joint rates at t_ref     | rad/s      |
 
-    n = 25 (active), 21 (bound) or 25 (passive), plus 2 with a reference gait.
+    root_x is observed with ``exclude_current_positions_from_observation=False`` (excluded by
+    default: the task is the same wherever the biped is), bounded by 10 m + 50 m/s x
+    ``episode_duration`` (the distance at the rate bound).
 
-    A non-finite action raises ValueError (MuJoCo would zero it silently).
+    joints: hip_1, knee_1, ankle_1, hip_2, knee_2, ankle_2, then shoulder_1, shoulder_2 for active
+    and passive arms (nj = 8; 6 bound); q_ref, qd_ref in the env's labels (the reference's legs
+    swapped in odd steps). n = 25 (active), 21 (bound) or 25 (passive) by default, plus 2 with a
+    reference gait, plus 2 nj with ``reference_in_observation``, plus 1 with root_x.
 
     ## Rewards
-    ``reward = speed + ctrl + healthy + tracking``, each term in ``info`` as ``reward_*``:
+    ``reward = speed + ctrl + survive + tracking``, each term in ``info`` as ``reward_*``:
 
-    - speed: ``speed_reward_weight * exp(-((v - V) / 0.2)^2)``, v the forward velocity of
-      the centre of mass (m/s), V ``target_speed``.
-    - ctrl: ``-ctrl_cost_weight * tau^T tau``, the sthenic cost of the paper (N^2 m^2) per step.
-    - healthy: ``healthy_reward`` while not fallen.
-    - tracking (with a reference and ``tracking_reward_weight`` > 0):
-      ``tracking_reward_weight * exp(-|q - q_ref|^2 / 0.1)`` over the joints (rad).
+    - ``reward_speed``: ``speed_reward_weight * exp(-((v - V) / 0.2)^2)``, v the forward velocity
+      of the centre of mass (m/s), V ``target_speed``: a bell around the target speed, not
+      Walker2d's ``forward_reward_weight * x_velocity``, which grows with any speed (hence the
+      name; faster than V earns less here).
+    - ``reward_ctrl``: ``-ctrl_cost_weight * tau^T tau``, tau the applied torques in N m (the
+      sthenic cost of the paper, N^2 m^2, per step), whatever the action mode.
+    - ``reward_survive``: ``healthy_reward`` while healthy (see Episode end), else 0.
+    - ``reward_tracking`` (with a reference and ``tracking_reward_weight`` > 0, else 0):
+      ``tracking_reward_weight * exp(-|q - q_ref(t_ref)|^2 / 0.1)`` over the joints (rad).
 
-    ## Episode end
-    Terminated when the hip height leaves ``healthy_z_range`` (m) or |root_pitch| exceeds
-    ``healthy_pitch_max`` (rad); truncated when the simulated time reaches ``episode_duration``
-    (s, default 20: a duration, so the episode is as long at every ``frame_skip``).
-
-    ## Rendering
-    ``render_fps`` is the control rate 1 / dt capped at 60 frames per second: above 60 Hz a video
-    of every step plays slower than real time by the ratio (3.3 x at the default 200 Hz).
+    ``info`` also holds ``x_position`` (root_x, m), ``z_distance_from_origin`` (root_z minus the
+    model's, m), ``x_velocity`` (root_x's displacement over the step / dt, m/s),
+    ``com_velocity`` (v, m/s), ``hip_height`` (m), ``torso_pitch`` (rad), ``time`` (simulated
+    time since reset, s) and, with a reference, ``reference_time`` (t_ref, s). v and the contact
+    flags are MuJoCo's at the start of the step's last physics substep (0.5 ms before its end).
 
     ## Starting state
-    The reference gait's initial state, or standing straight with both feet flat, plus
-    uniform noise of ``reset_noise_scale`` on every qpos and qvel entry (m, rad, m/s,
-    rad/s), the base lifted by the same amount so that no foot starts in the floor.
+    The reference gait's state at the reference time ``p 2 T`` of ``reset(options={"phase": p})``,
+    p in [0, 1), 0 by default (the gait's initial state; p >= 0.5: the second step, legs
+    swapped, root_x shifted by a step length): qpos and qvel as the reference gives them, so the
+    feet the reference has on the floor stand on it (in double support the front heel and the rear
+    toe, in single support the stance foot: their contact sites within 1 um of z = 0; a turning
+    foot's sphere dips r (1 - cos) <= 0.8 mm into the floor, about as deep as the contacts sink
+    while walking, 0.9 mm at most with gaits/active_1.0.npz). Without a reference gait: standing
+    straight with both feet flat. Then uniform noise of ``reset_noise_scale`` on every qpos and
+    qvel entry (m, rad, m/s, rad/s), the base lifted by the same amount so that no foot starts
+    deeper in the floor.
+
+    ## Episode end
+    Unhealthy when the state is not finite, the hip height leaves ``healthy_z_range`` (m) or
+    root_pitch leaves ``healthy_angle_range`` (rad, open intervals); terminated then if
+    ``terminate_when_unhealthy``. Truncated when the simulated time since reset reaches
+    ``episode_duration`` (s, default 20: a duration, so the episode is as long at every
+    ``frame_skip``; no TimeLimit wrapper is registered).
+
+    ## Rendering
+    ``render_mode`` ``"human"`` (a window: needs a display), ``"rgb_array"``, ``"depth_array"``,
+    ``"rgbd_tuple"`` (off-screen, EGL without a display), through gymnasium's MujocoEnv, from the
+    camera ``camera_name`` (``"side"`` follows the centre of mass). ``render_fps`` is the control
+    rate 1 / dt capped at 60 frames per second: above 60 Hz a video of every step plays slower
+    than real time by the ratio (16.7 x at the default 1 kHz).
+
+    ## Arguments
+    | argument                                       | default     | meaning                                    |
+    |------------------------------------------------|-------------|--------------------------------------------|
+    | ``xml_file``                                   | None        | MJCF path; None: ``models/biped2d.xml``    |
+    | ``frame_skip``                                 | 2           | physics steps (0.5 ms) per ``step()``      |
+    | ``reference_gait``                             | None        | gait file path or Gait                     |
+    | ``arm_mode``                                   | None        | the gait's, else ``"active"``              |
+    | ``shoulder_stiffness``                         | None        | N m/rad; the gait's, else 0                |
+    | ``target_speed``                               | None        | m/s; the gait's speed, else 1.0            |
+    | ``speed_reward_weight``                        | 1.0         | weight of the speed bell                   |
+    | ``ctrl_cost_weight``                           | 1e-4        | 1/(N^2 m^2), weight of tau^T tau           |
+    | ``healthy_reward``                             | 1.0         | reward per healthy step                    |
+    | ``tracking_reward_weight``                     | 0.0         | weight of the tracking bell                |
+    | ``terminate_when_unhealthy``                   | True        | terminate when unhealthy                   |
+    | ``healthy_z_range``                            | (0.6, 1.1)  | m, hip height                              |
+    | ``healthy_angle_range``                        | (-0.8, 0.8) | rad, torso pitch                           |
+    | ``reset_noise_scale``                          | 5e-3        | m, rad, m/s, rad/s, uniform start noise    |
+    | ``exclude_current_positions_from_observation`` | True        | leave root_x out of the observation        |
+    | ``normalize_actions``                          | True        | actions in [-1, 1]; False: N m             |
+    | ``residual``                                   | False       | action added to the reference controller's |
+    | ``reference_in_observation``                   | False       | observe q_ref, qd_ref                      |
+    | ``episode_duration``                           | 20.0        | s of simulated time, then truncated        |
+    | ``render_mode``                                | None        | human, rgb_array, depth_array, rgbd_tuple  |
+    | ``width``, ``height``                          | 480, 480    | pixels of off-screen frames                |
+    | ``camera_name``                                | ``"side"``  | the model's camera to render from          |
+
+    Bad values raise ValueError saying what was expected and what came.
     """
 
-    metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "depth_array"]}
+    metadata: ClassVar[dict] = {"render_modes": RENDER_MODES}
 
-    def __init__(self, arm_mode: str = "active", shoulder_stiffness: float = 0.0, target_speed: float = 1.0,
-                 reference_gait: str | Gait | None = None, frame_skip: int = 2, speed_reward_weight: float = 1.0,
-                 ctrl_cost_weight: float = 1e-4, healthy_reward: float = 1.0, tracking_reward_weight: float = 0.0,
-                 healthy_z_range: tuple[float, float] = (0.6, 1.1), healthy_pitch_max: float = 0.8,
-                 reset_noise_scale: float = 5e-3, normalize_actions: bool = False, render_mode: str | None = None,
-                 width: int = 480, height: int = 480, camera: str = "side", episode_duration: float = 20.0):
-        utils.EzPickle.__init__(self, arm_mode, shoulder_stiffness, target_speed, reference_gait, frame_skip,
-                                speed_reward_weight, ctrl_cost_weight, healthy_reward, tracking_reward_weight,
-                                healthy_z_range, healthy_pitch_max, reset_noise_scale, normalize_actions, render_mode,
-                                width, height, camera, episode_duration)
-        self.arms = ArmConfig(arm_mode, shoulder_stiffness)  # the one parse of the env's arms
-        self.arm_mode, self.shoulder_stiffness = self.arms.mode, self.arms.stiffness
-        if not (np.isfinite(target_speed) and target_speed >= 0):
-            raise ValueError(f"target_speed must be a finite number >= 0 in m/s, got {target_speed!r}")
-        if not (isinstance(episode_duration, (int, float)) and np.isfinite(episode_duration) and episode_duration > 0):
-            raise ValueError(f"episode_duration must be a finite number > 0 in s, got {episode_duration!r}")
-        self.episode_duration = float(episode_duration)
-        if not (isinstance(frame_skip, int) and frame_skip >= 1):
-            raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+    def __init__(self, xml_file: str | os.PathLike | None = None, frame_skip: int = 2,
+                 reference_gait: str | os.PathLike | Gait | None = None, arm_mode: str | None = None,
+                 shoulder_stiffness: float | None = None, target_speed: float | None = None,
+                 speed_reward_weight: float = 1.0, ctrl_cost_weight: float = 1e-4, healthy_reward: float = 1.0,
+                 tracking_reward_weight: float = 0.0, terminate_when_unhealthy: bool = True,
+                 healthy_z_range: tuple[float, float] = (0.6, 1.1),
+                 healthy_angle_range: tuple[float, float] = (-0.8, 0.8), reset_noise_scale: float = 5e-3,
+                 exclude_current_positions_from_observation: bool = True, normalize_actions: bool = True,
+                 residual: bool = False, reference_in_observation: bool = False, episode_duration: float = 20.0,
+                 render_mode: str | None = None, width: int = 480, height: int = 480, camera_name: str = "side"):
+        utils.EzPickle.__init__(
+            self, xml_file=xml_file, frame_skip=frame_skip, reference_gait=reference_gait, arm_mode=arm_mode,
+            shoulder_stiffness=shoulder_stiffness, target_speed=target_speed, speed_reward_weight=speed_reward_weight,
+            ctrl_cost_weight=ctrl_cost_weight, healthy_reward=healthy_reward,
+            tracking_reward_weight=tracking_reward_weight, terminate_when_unhealthy=terminate_when_unhealthy,
+            healthy_z_range=healthy_z_range, healthy_angle_range=healthy_angle_range,
+            reset_noise_scale=reset_noise_scale,
+            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
+            normalize_actions=normalize_actions, residual=residual, reference_in_observation=reference_in_observation,
+            episode_duration=episode_duration, render_mode=render_mode, width=width, height=height,
+            camera_name=camera_name)
         if isinstance(reference_gait, (str, os.PathLike)):
             reference_gait = load_gait(reference_gait)
         elif reference_gait is not None and not isinstance(reference_gait, Gait):
-            raise ValueError(f"reference_gait must be a gait file path, a Gait or None; got {type(reference_gait).__name__}")
+            raise ValueError(f"reference_gait must be a gait file path, a Gait or None; got "
+                             f"{type(reference_gait).__name__}")
         self.gait = reference_gait
-        if self.gait is not None and self.gait.arms != self.arms:
-            raise ValueError(f"reference gait is for {self.gait.arms}; the env has {self.arms}")
-        self.reference = Reference(self.gait) if self.gait is not None else None
-        self.target_speed = float(target_speed)
-        self.speed_reward_weight = speed_reward_weight
-        self.ctrl_cost_weight = ctrl_cost_weight
-        self.healthy_reward_value = healthy_reward
-        self.tracking_reward_weight = tracking_reward_weight
-        self.healthy_z_range = healthy_z_range
-        self.healthy_pitch_max = healthy_pitch_max
-        self.reset_noise_scale = reset_noise_scale
-        self.normalize_actions = bool(normalize_actions)
-        self.physics = Physics.of(self.arms)
-        size = self.physics.model
-        n_phase = 2 if self.reference is not None else 0
-        high = np.concatenate([np.full(size.nq - 1, POSITION_BOUND), np.full(size.nv, RATE_BOUND),
-                               np.ones(len(CONTACTS) + n_phase)])
-        low = np.concatenate([-high[:size.nq - 1 + size.nv], np.zeros(len(CONTACTS)), -np.ones(n_phase)])
-        MujocoEnv.__init__(self, str(model_path()), frame_skip,
-                           observation_space=spaces.Box(low, high, dtype=np.float64),
-                           render_mode=render_mode, width=width, height=height, camera_name=camera)
-        self.metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": min(MAX_RENDER_FPS, int(np.round(1.0 / self.dt)))}
+        self.arms = _arms(arm_mode, shoulder_stiffness, self.gait)  # the one parse of the env's arms
+        self.arm_mode, self.shoulder_stiffness = self.arms.mode, self.arms.stiffness
+        if target_speed is None:
+            target_speed = self.gait.speed if self.gait is not None else 1.0
+        self.target_speed = check_number(target_speed, name="target_speed", unit="m/s")
+        self.episode_duration = check_number(episode_duration, name="episode_duration", unit="s", strict=True)
+        if isinstance(frame_skip, bool) or not isinstance(frame_skip, numbers.Integral) or frame_skip < 1:
+            raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+        self.speed_reward_weight = check_number(speed_reward_weight, name="speed_reward_weight", unit="1")
+        self.ctrl_cost_weight = check_number(ctrl_cost_weight, name="ctrl_cost_weight", unit="1/(N^2 m^2)")
+        self._healthy_reward = check_number(healthy_reward, name="healthy_reward", unit="1")
+        self.tracking_reward_weight = check_number(tracking_reward_weight, name="tracking_reward_weight", unit="1")
+        self.healthy_z_range = _interval(healthy_z_range, "healthy_z_range", "m (hip height)")
+        self.healthy_angle_range = _interval(healthy_angle_range, "healthy_angle_range", "rad (torso pitch)")
+        self.reset_noise_scale = check_number(reset_noise_scale, name="reset_noise_scale", unit="m, rad, m/s, rad/s")
+        self.terminate_when_unhealthy = _flag(terminate_when_unhealthy, "terminate_when_unhealthy")
+        self.exclude_current_positions_from_observation = _flag(exclude_current_positions_from_observation,
+                                                                "exclude_current_positions_from_observation")
+        self.normalize_actions = _flag(normalize_actions, "normalize_actions")
+        self.residual = _flag(residual, "residual")
+        self.reference_in_observation = _flag(reference_in_observation, "reference_in_observation")
+        for name, wanted in (("residual", self.residual), ("reference_in_observation", self.reference_in_observation)):
+            if wanted and self.gait is None:
+                raise ValueError(f"{name}=True needs a reference gait: expected reference_gait=PATH or a Gait, "
+                                 f"got reference_gait=None")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {render_mode!r}")
+        for name, value in (("width", width), ("height", height)):
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+                raise ValueError(f"{name} must be a positive integer (pixels), got {value!r}")
+        if not isinstance(camera_name, str):
+            raise ValueError(f"camera_name must be the name of a camera of the model, got {camera_name!r}")  # noqa: TRY004
+        self.xml_file = (model_path() if xml_file is None else pathlib.Path(xml_file).expanduser()).resolve()
+        if not self.xml_file.is_file():
+            raise ValueError(f"xml_file must be an existing MJCF file, got {str(xml_file)!r}")
+
+        MujocoEnv.__init__(self, str(self.xml_file), int(frame_skip), observation_space=None,
+                           render_mode=render_mode, width=int(width), height=int(height), camera_name=camera_name)
+        self.metadata = {"render_modes": RENDER_MODES, "render_fps": min(MAX_RENDER_FPS, int(np.round(1.0 / self.dt)))}
         m = self.model
+        self.physics = Physics(m)
+        self.reference = None
+        self.controller = None
+        if self.gait is not None:
+            self.physics.check_gait(self.gait)
+            self.reference = Reference(self.gait)
+            self.controller = ReferenceController(self.gait, torque_limit=self._torque_bound.copy())
+        self.clock = PhaseClock(self.gait) if self.gait is not None else None
+        self._clock_last, self._start_phase = 0.0, 0.0
+        self._root_x, self._root_z = self.physics.qpos_index("root_x"), self.physics.qpos_index("root_z")
+        self._root_pitch, self._hip_offset = self.physics.qpos_index("root_pitch"), self.physics.hip_offset
+        observed = [i for i in range(m.nq) if i != self._root_x or not self.exclude_current_positions_from_observation]
+        self._observed_qpos = np.array(observed, dtype=int)
+        self._joints = self.physics.joints
         self._torso = m.body("torso").id
         self._contact_geoms = [m.geom(s).id for s in CONTACTS]
         self._floor = m.geom("floor").id
+        self.observation_space, self.observation_structure = self._observation_space()
+        self._obs_low, self._obs_high = self.observation_space.low, self.observation_space.high
+
+    def _initialize_simulation(self):
+        if self.xml_file == model_path().resolve():
+            model = load_model(self.arms)
+        else:
+            model = build_spec(self.arms, xml_path=self.xml_file).compile()
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        return model, mujoco.MjData(model)
+
+    def _observation_space(self) -> tuple[spaces.Box, dict[str, int]]:
+        m, nj = self.model, len(self._joints)
+        x_bound = POSITION_BOUND + RATE_BOUND * self.episode_duration  # root_x at the rate bound all episode
+        skipped = int(self.exclude_current_positions_from_observation)
+        position_high = np.full(m.nq, POSITION_BOUND)
+        position_high[self._root_x] = x_bound
+        parts = {"qpos": np.delete(position_high, self._root_x) if skipped else position_high,
+                 "qvel": np.full(m.nv, RATE_BOUND), "contact": np.ones(len(CONTACTS)),
+                 "phase": np.ones(2 if self.reference is not None else 0),
+                 "q_ref": np.full(nj if self.reference_in_observation else 0, POSITION_BOUND),
+                 "qd_ref": np.full(nj if self.reference_in_observation else 0, RATE_BOUND)}
+        high = np.concatenate(list(parts.values()))
+        low = -high
+        start = len(parts["qpos"]) + len(parts["qvel"])
+        low[start:start + len(CONTACTS)] = 0.0
+        structure = {"skipped_qpos": skipped, **{name: len(v) for name, v in parts.items()}}
+        return spaces.Box(low, high, dtype=np.float64), structure
 
     def _set_action_space(self):
         low, high = self.model.actuator_ctrlrange.T
+        if not np.array_equal(low, -high) or not np.all(high > 0):
+            raise ValueError(f"actuator ctrlrange must be symmetric about 0 (torque bounds), got "
+                             f"{self.model.actuator_ctrlrange.tolist()}")
         self._torque_bound = high.copy()
         if self.normalize_actions:
             self.action_space = spaces.Box(-1.0, 1.0, (self.model.nu,), np.float32)
@@ -156,109 +308,250 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             self.action_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         return self.action_space
 
+    # actions
+    @property
+    def torque_bound(self) -> np.ndarray:
+        """(nu,) |torque| bound of each actuator, N m: the MJCF's ``ctrlrange``."""
+        return self._torque_bound.copy()
+
+    def _vector(self, value, what: str) -> np.ndarray:
+        nu = self.model.nu
+        try:
+            vector = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            vector = None
+        if vector is None or vector.shape != (nu,) or not np.isfinite(vector).all():
+            got = vector.tolist() if vector is not None else value
+            raise ValueError(f"{what} must be {nu} finite numbers (shape ({nu},)), got {got!r}")
+        return vector
+
     def torque(self, action) -> np.ndarray:
-        """Joint torques (nu,) in N m of an action; ValueError for a non-finite one (MuJoCo would
-        silently zero it and log a warning)."""
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (self.model.nu,) or not np.all(np.isfinite(action)):
-            raise ValueError(f"action must be {self.model.nu} finite numbers, got {action.tolist()}")
+        """The torques (nu,) in N m an action commands (in residual mode: on top of the reference
+        controller's), before the clip to ``ctrlrange``; ValueError for a non-finite action (MuJoCo
+        would silently zero it and log a warning)."""
+        action = self._vector(action, "action")
         return action * self._torque_bound if self.normalize_actions else action
 
-    def _initialize_simulation(self):
-        import mujoco
+    def action_from_torque(self, tau) -> np.ndarray:
+        """The action (nu,) that commands the torques ``tau`` (nu,) in N m: tau / bound with
+        normalised actions, tau itself with ``normalize_actions=False`` (in residual mode the
+        torque added to the reference controller's). Torques beyond ``ctrlrange`` give actions
+        beyond the action space; ``step()`` clips their torque."""
+        tau = self._vector(tau, "torque")
+        return tau / self._torque_bound if self.normalize_actions else tau
 
-        model = load_model(self.arms)
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
-        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
-        return model, mujoco.MjData(model)
+    def reference_torque(self) -> np.ndarray:
+        """The reference controller's torques (nu,) in N m at the present state and reference time:
+        the gait's feedforward plus the PD on its reference, clipped to ``ctrlrange``."""
+        if self.controller is None:
+            raise ValueError("reference_torque() needs a reference gait: expected an env made with "
+                             "reference_gait=PATH or a Gait, got reference_gait=None")
+        return self.controller(self.clock.time, self.data.qpos, self.data.qvel)
 
     # named read-outs
     @property
     def hip_height(self) -> float:
         """Height of the hip (torso frame) above the floor, m."""
-        return float(self.physics.hip_height(self.data.qpos))
+        return float(self.data.qpos[self._root_z] + self._hip_offset)
 
     @property
     def torso_pitch(self) -> float:
         """root_pitch, rad (positive: leaning forward)."""
-        return float(self.physics.torso_pitch(self.data.qpos))
+        return float(self.data.qpos[self._root_pitch])
 
     @property
     def x_position(self) -> float:
         """root_x, m."""
-        return float(self.physics.joint(self.data.qpos, "root_x"))
+        return float(self.data.qpos[self._root_x])
 
-    def _positions(self) -> np.ndarray:
-        """qpos without root_x (the observation is invariant to the walked distance)."""
-        return np.delete(self.data.qpos, self.physics.qpos_index("root_x"))
+    @property
+    def z_distance_from_origin(self) -> float:
+        """root_z minus the model's (standing straight), m."""
+        return float(self.data.qpos[self._root_z] - self.init_qpos[self._root_z])
 
     @property
     def com_velocity(self) -> float:
-        """Forward velocity of the centre of mass, m/s."""
+        """Forward velocity of the centre of mass, m/s (``mj_subtreeVel``: MuJoCo fills
+        ``subtree_linvel`` only on request)."""
+        mujoco.mj_subtreeVel(self.model, self.data)
         return float(self.data.subtree_linvel[self._torso][0])
+
+    @property
+    def reference_time(self) -> float | None:
+        """t_ref, s: the time of the reference clock (None without a reference gait)."""
+        return self.clock.time if self.clock is not None else None
 
     def contact_flags(self) -> np.ndarray:
         """(4,) 1.0 where heel_1, toe_1, heel_2, toe_2 touch the floor."""
         flags = np.zeros(len(CONTACTS))
-        d = self.data
-        for i in range(d.ncon):
-            pair = (d.contact.geom1[i], d.contact.geom2[i])
-            if self._floor in pair:
-                other = pair[1] if pair[0] == self._floor else pair[0]
-                if other in self._contact_geoms:
-                    flags[self._contact_geoms.index(other)] = 1.0
+        contact, floor, geoms = self.data.contact, self._floor, self._contact_geoms
+        for a, b in zip(contact.geom1.tolist(), contact.geom2.tolist()):
+            if floor in (a, b):
+                other = b if a == floor else a
+                if other in geoms:
+                    flags[geoms.index(other)] = 1.0
         return flags
 
     @property
     def is_healthy(self) -> bool:
-        low, high = self.healthy_z_range
-        return bool(low < self.hip_height < high and abs(self.torso_pitch) < self.healthy_pitch_max)
+        """A finite state, the hip height inside ``healthy_z_range`` and the torso pitch inside
+        ``healthy_angle_range``."""
+        d = self.data
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            return False
+        (z_low, z_high), (a_low, a_high) = self.healthy_z_range, self.healthy_angle_range
+        return bool(z_low < self.hip_height < z_high and a_low < self.torso_pitch < a_high)
 
-    def _get_obs(self) -> np.ndarray:
-        parts = [self._positions(), self.data.qvel.flat, self.contact_flags()]
+    @property
+    def healthy_reward(self) -> float:
+        """``healthy_reward`` (the option) while healthy, else 0."""
+        return self._healthy_reward if self.is_healthy else 0.0
+
+    def _reference_sample(self):
+        return self.reference.sample(np.array([self.clock.time]))
+
+    def _get_obs(self, flags: np.ndarray | None = None, ref=None) -> np.ndarray:
+        d = self.data
+        parts = [d.qpos[self._observed_qpos], d.qvel, self.contact_flags() if flags is None else flags]
         if self.reference is not None:
-            phase = 2 * np.pi * self.data.time / (2 * self.gait.step_time)
+            phase = np.pi * self.clock.time / self.gait.step_time  # 2 pi t_ref / (2 T)
             parts.append(np.array([np.sin(phase), np.cos(phase)]))
+        if self.reference_in_observation:
+            ref = self._reference_sample() if ref is None else ref
+            parts += [ref.qpos[0, self._joints], ref.qvel[0, self._joints]]
         obs = np.concatenate(parts).astype(np.float64)
-        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+        return np.clip(obs, self._obs_low, self._obs_high)
 
     def step(self, action):
-        self.do_simulation(self.torque(action), self.frame_skip)
+        tau = self.torque(action)
+        if self.residual:
+            tau = tau + self.reference_torque()
+        x_before = self.x_position
+        self.do_simulation(np.clip(tau, -self._torque_bound, self._torque_bound), self.frame_skip)
+        x_after = self.x_position
+        flags = self.contact_flags()
+        ref = None
+        if self.reference is not None:
+            t = float(self.data.time)
+            if t > self._clock_last:  # as ReferenceController.__call__ with contact flags
+                self.clock.advance(t - self._clock_last, dict(zip(CONTACTS, flags > 0)))
+                self._clock_last = t
+            if self.reference_in_observation or self.tracking_reward_weight > 0:
+                ref = self._reference_sample()
         velocity = self.com_velocity
+        healthy = self.is_healthy
         terms = {
-            "reward_speed": self.speed_reward_weight * float(np.exp(-(((velocity - self.target_speed) / SPEED_REWARD_WIDTH) ** 2))),
+            "reward_speed": self.speed_reward_weight
+            * float(np.exp(-(((velocity - self.target_speed) / SPEED_REWARD_WIDTH) ** 2))),
             "reward_ctrl": -self.ctrl_cost_weight * float(np.sum(self.data.actuator_force**2)),
-            "reward_healthy": self.healthy_reward_value if self.is_healthy else 0.0,
+            "reward_survive": self._healthy_reward if healthy else 0.0,
             "reward_tracking": 0.0,
         }
-        if self.reference is not None and self.tracking_reward_weight > 0:
-            ref = self.reference.sample(np.array([self.data.time]))
-            joints = self.physics.joints
-            err = self.data.qpos[joints] - ref.qpos[0, joints]
-            terms["reward_tracking"] = self.tracking_reward_weight * float(np.exp(-np.sum(err**2) / TRACKING_REWARD_WIDTH))
-        reward = terms["reward_speed"] + terms["reward_ctrl"] + terms["reward_healthy"] + terms["reward_tracking"]
-        terminated = not self.is_healthy
-        info = {**terms, "x_position": self.x_position, "com_velocity": velocity,
-                "hip_height": self.hip_height, "torso_pitch": self.torso_pitch, "time": float(self.data.time)}
+        if ref is not None and self.tracking_reward_weight > 0:
+            err = self.data.qpos[self._joints] - ref.qpos[0, self._joints]
+            terms["reward_tracking"] = self.tracking_reward_weight * float(np.exp(-np.sum(err**2)
+                                                                                  / TRACKING_REWARD_WIDTH))
+        reward = terms["reward_speed"] + terms["reward_ctrl"] + terms["reward_survive"] + terms["reward_tracking"]
+        terminated = (not healthy) and self.terminate_when_unhealthy
+        info = {"x_position": x_after, "z_distance_from_origin": self.z_distance_from_origin,
+                "x_velocity": (x_after - x_before) / self.dt, **terms, "com_velocity": velocity,
+                **self._state_info()}
         if self.render_mode == "human":
             self.render()
-        truncated = self.data.time >= self.episode_duration - 0.5 * self.dt
-        return self._get_obs(), reward, terminated, truncated, info
+        truncated = bool(self.data.time >= self.episode_duration - 0.5 * self.dt)
+        return self._get_obs(flags, ref), reward, terminated, truncated, info
+
+    def _state_info(self) -> dict[str, float]:
+        info = {"hip_height": self.hip_height, "torso_pitch": self.torso_pitch, "time": float(self.data.time)}
+        if self.clock is not None:
+            info["reference_time"] = self.clock.time
+        return info
+
+    # reset
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Reset, seeded as gymnasium's envs; ``options={"phase": p}`` (with a reference gait) starts
+        on the reference's state at p in [0, 1) of its stride (two steps, 2 T)."""
+        self._start_phase = self._phase_option(options)
+        return super().reset(seed=seed, options=options)
+
+    def _phase_option(self, options) -> float:
+        if options is None:
+            return 0.0
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict with keys among {list(RESET_OPTIONS)}, "  # noqa: TRY004
+                             f"got {type(options).__name__}")
+        unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"reset options must have keys among {list(RESET_OPTIONS)}, got {unknown}")
+        if "phase" not in options:
+            return 0.0
+        p = options["phase"]
+        if self.reference is None:
+            raise ValueError(f"reset option 'phase' needs a reference gait: expected an env made with "
+                             f"reference_gait=PATH or a Gait, got phase {p!r} in an env without one")
+        if isinstance(p, bool) or not isinstance(p, numbers.Real) or not (np.isfinite(p) and 0.0 <= p < 1.0):
+            raise ValueError(f"reset option 'phase' must be a number in [0, 1) (the fraction of the reference's "
+                             f"stride of two steps), got {p!r}")
+        return float(p)
 
     def reset_model(self) -> np.ndarray:
         scale = self.reset_noise_scale
-        if self.gait is not None:
-            qpos, qvel = self.gait.qpos[0].copy(), self.gait.qvel[0].copy()
+        if self.reference is not None:
+            t0 = 2.0 * self.gait.step_time * self._start_phase
+            start = self.reference.sample(np.array([t0]))
+            qpos, qvel = start.qpos[0].copy(), start.qvel[0].copy()
+            self.clock = PhaseClock(self.gait)
+            self.clock.step = int(start.step[0])
+            self.clock.local = max(0.0, t0 - self.clock.step * self.gait.step_time)
+            self.controller.reset()
         else:
             qpos, qvel = self.init_qpos.copy(), self.init_qvel.copy()
         qpos = qpos + self.np_random.uniform(-scale, scale, size=self.model.nq)
-        qpos[self.physics.qpos_index("root_z")] += scale  # the noise never pushes a foot into the floor
+        qpos[self._root_z] += scale  # the noise never pushes a foot deeper into the floor
         qvel = qvel + self.np_random.uniform(-scale, scale, size=self.model.nv)
         self.set_state(qpos, qvel)
+        self._clock_last = float(self.data.time)
         return self._get_obs()
 
     def _get_reset_info(self):
-        return {"x_position": self.x_position, "hip_height": self.hip_height}
+        return {"x_position": self.x_position, "z_distance_from_origin": self.z_distance_from_origin,
+                **self._state_info()}
+
+
+def _arms(arm_mode, shoulder_stiffness, gait: Gait | None) -> ArmConfig:
+    """The env's arms: the gait's with a reference (``arm_mode``, ``shoulder_stiffness`` None or the
+    gait's), else the keywords' (default active, k = 0)."""
+    if gait is None:
+        return ArmConfig("active" if arm_mode is None else arm_mode,
+                         0.0 if shoulder_stiffness is None else shoulder_stiffness)
+    arms = gait.arms
+    if arm_mode is not None and arm_mode != arms.mode:
+        raise ValueError(f"arm_mode contradicts the reference gait: expected {arms.mode!r} (the gait's) or None, "
+                         f"got {arm_mode!r}")
+    if shoulder_stiffness is not None:
+        k = check_number(shoulder_stiffness, name="shoulder_stiffness", unit="N m/rad")
+        if abs(k - arms.stiffness) > 1e-9 * max(1.0, abs(arms.stiffness)):
+            raise ValueError(f"shoulder_stiffness contradicts the reference gait: expected {arms.stiffness:g} N m/rad "
+                             f"(the gait's) or None, got {shoulder_stiffness!r}")
+    return arms
+
+
+def _interval(value, name: str, unit: str) -> tuple[float, float]:
+    """(low, high), two finite numbers low < high, else ValueError."""
+    try:
+        low, high = (float(v) for v in value)
+        ok = all(not isinstance(v, bool) for v in value) and np.isfinite(low) and np.isfinite(high) and low < high
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be (low, high), finite numbers low < high in {unit}; got {value!r}")
+    return low, high
+
+
+def _flag(value, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")  # noqa: TRY004
+    return bool(value)
 
 
 #: The env's id. Importing this module registers it (gymnasium >= 1.0 loads no plugin entry points), so

@@ -1,16 +1,39 @@
-"""Figures: a replay against its reference (paper Fig. 16/17), speed sweeps."""
+"""Figures a reader compares with the paper's: a replay against its reference (Fig. 16/17), stick-figure
+strips of a step (Figs. 4, 5, 15), torques over a stride (Figs. 7, 16), ground reactions and ZMP of a step
+(docs/spec.md sections 3 and 4), the criterion against the shoulder stiffness (Fig. 12).
+
+Every figure colours a joint the same way (:data:`JOINT_COLOURS`) and a side of the body the same way
+(:data:`STICK_COLOURS`: side 1 dark blue, side 2 light orange, the hues of the MJCF's legs).
+"""
 
 from __future__ import annotations
 
 import os
 import pathlib
 import types
+from collections.abc import Sequence
 
+import mujoco
 import numpy as np
 
 from armswing_mj.robot.atomic import atomic_path
-from armswing_mj.robot.gaitfile import Gait
+from armswing_mj.robot.gaitfile import Gait, grf_columns, load_gait
 from armswing_mj.robot.physics import Physics
+
+#: One colour per joint (both legs, both arms) in every figure of the project.
+JOINT_COLOURS = {"hip": "#1f77b4", "knee": "#ff7f0e", "ankle": "#2ca02c", "shoulder": "#d62728"}
+#: Line styles of the gaits compared in one figure, in the order given.
+GAIT_STYLES = ("-", "--", ":", "-.")
+#: Stick-figure colours: the torso grey, leg and arm 1 dark, leg and arm 2 light.
+STICK_COLOURS = {"torso": "0.25", "leg_1": "#17397a", "arm_1": "#3d6fc4", "leg_2": "#ee9a4d", "arm_2": "#f3b877"}
+#: Line widths (points): arm 2, behind, wider than arm 1, so arms swinging in phase still show both.
+STICK_WIDTHS = {"arm_1": 1.7, "arm_2": 3.2, "torso": 2.2, "leg_1": 2.4, "leg_2": 2.4}
+#: The polylines of a stick figure, drawn in this order (side 2 behind, side 1 in front), by point name.
+STICK_LINES = {"leg_2": ("hip", "knee_2", "ankle_2", "heel_2", "toe_2", "ankle_2"), "arm_2": ("shoulder", "hand_2"),
+               "torso": ("hip", "shoulder", "head"),
+               "leg_1": ("hip", "knee_1", "ankle_1", "heel_1", "toe_1", "ankle_1"), "arm_1": ("shoulder", "hand_1")}
+#: Robust torque axes: the y-range spans these percentiles of the plotted torques, widened by the margin.
+TORQUE_PERCENTILES, TORQUE_MARGIN = (1.0, 99.0), 0.15
 
 
 def _pyplot():
@@ -22,45 +45,103 @@ def _pyplot():
     return plt
 
 
-def save_figure(fig, path: str | os.PathLike) -> pathlib.Path:
-    """Lay a matplotlib figure out, save it atomically (PNG unless the suffix says otherwise), close it."""
+def save_figure(fig, path: str | os.PathLike, *, dpi: int = 120, tight: bool = True) -> pathlib.Path:
+    """Lay a matplotlib figure out (``tight``, unless it was laid out already), save it atomically (PNG
+    unless the suffix says otherwise), close it."""
     path = pathlib.Path(path)
-    fig.tight_layout()
+    if tight and fig.get_layout_engine() is None:
+        fig.tight_layout()
     try:
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=120, format=path.suffix.lstrip(".") or "png")
+            fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
     finally:
         _pyplot().close(fig)
     return path
 
 
+def joint_colour(name: str) -> str:
+    """The colour of a joint or actuator (``hip_1``, ``knee_2``, ``shoulder_1``...) in every figure."""
+    base = name[:-2] if name.endswith(("_1", "_2")) else name
+    try:
+        return JOINT_COLOURS[base]
+    except KeyError:
+        raise ValueError(f"no colour for joint {name!r}; expected one of {', '.join(JOINT_COLOURS)} "
+                         "with _1 or _2") from None
+
+
+def gait_label(gait: Gait) -> str:
+    """"active arms, V = 1 m/s, k = 0 N m/rad": how figures name a gait."""
+    return f"{gait.mode} arms, V = {gait.speed:g} m/s, k = {gait.stiffness:g} N m/rad"
+
+
+def _as_gait(gait) -> Gait:
+    return gait if isinstance(gait, Gait) else load_gait(gait)
+
+
+def robust_limits(*arrays, percentiles=TORQUE_PERCENTILES, margin: float = TORQUE_MARGIN) -> tuple[float, float, bool]:
+    """(low, high, clipped): a y-range over the given percentiles of the arrays' finite values, widened by
+    ``margin`` of its span on both sides; ``clipped`` says whether some value lies outside it (a spike)."""
+    values = np.concatenate([np.ravel(a) for a in arrays])
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return -1.0, 1.0, False
+    lo, hi = np.percentile(values, percentiles)
+    pad = margin * max(hi - lo, 1e-6)
+    lo, hi = float(lo - pad), float(hi + pad)
+    return lo, hi, bool(values.min() < lo or values.max() > hi)
+
+
 def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2, steps: int = 2) -> pathlib.Path:
     """Joint angles and torques of leg 1 (and shoulder 1) over ``steps`` steps from ``first_step``:
-    MuJoCo's replay (solid) against the optimal gait (dashed), double support shaded."""
+    MuJoCo's replay (solid) against the optimal gait (dashed), double support shaded (paper Figs. 16, 17).
+    The torque axis spans the optimal gait's torques and the 1st-99th percentile of the replay's (plus a
+    margin): the contact spikes of the replay's impacts, which would squash the profiles, are clipped and
+    the axis says so."""
     plt = _pyplot()
+    from matplotlib.lines import Line2D
+
     physics = Physics.of(gait.arms)
     joints = [j for j in ("hip_1", "knee_1", "ankle_1", "shoulder_1") if j in physics.joint_names]
     t0, t1 = first_step * gait.step_time, (first_step + steps) * gait.step_time
     sel = (run.time >= t0) & (run.time < t1)
     t = run.time[sel]
     fig, (ax_q, ax_tau) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
-    for j, color in zip(joints, ("C0", "C1", "C2", "C3")):
+    replayed, reference = [], []
+    for j in joints:
+        colour = joint_colour(j)
         col = physics.qpos_index(j)
-        ax_q.plot(t, np.degrees(run.qpos[sel, col]), color=color, label=f"{j} replay")
-        ax_q.plot(t, np.degrees(run.qpos_ref[sel, col]), color=color, ls="--", lw=1)
+        ax_q.plot(t, np.degrees(run.qpos[sel, col]), color=colour)
+        ax_q.plot(t, np.degrees(run.qpos_ref[sel, col]), color=colour, ls="--", lw=1)
         if j in physics.actuator_names:
             a = physics.actuator_index(j)
-            ax_tau.plot(t, run.tau_ff[sel, a] + run.tau_fb[sel, a], color=color, label=f"{j} replay")
-            ax_tau.plot(t, run.tau_ff[sel, a], color=color, ls="--", lw=1)
+            total, ref = run.tau_ff[sel, a] + run.tau_fb[sel, a], run.tau_ff[sel, a]
+            ax_tau.plot(t, total, color=colour)
+            ax_tau.plot(t, ref, color=colour, ls="--", lw=1)
+            replayed.append(total)
+            reference.append(ref)
+    lo, hi, clipped = robust_limits(*replayed, margin=0.0) if replayed else (-1.0, 1.0, False)
+    if reference:
+        lo, hi = min(lo, min(r.min() for r in reference)), max(hi, max(r.max() for r in reference))
+        pad = TORQUE_MARGIN * (hi - lo)
+        lo, hi = lo - pad, hi + pad
+        clipped = any(r.min() < lo or r.max() > hi for r in replayed)
+    ax_tau.set_ylim(lo, hi)
     for k in range(first_step, first_step + steps):
         for ax in (ax_q, ax_tau):
-            ax.axvspan(k * gait.step_time, k * gait.step_time + gait.ds_time, color="0.85", lw=0)
+            ax.axvspan(k * gait.step_time, k * gait.step_time + gait.ds_time, color="0.88", lw=0)
     ax_q.set_ylabel("joint angle [deg]")
-    ax_tau.set_ylabel("torque [N m]")
-    ax_tau.set_xlabel("t [s]")
-    ax_q.legend(loc="upper right", fontsize=8, ncol=2)
-    ax_q.set_title(f"{gait.mode} arms, V = {gait.meta['speed']} m/s: replay (solid) vs optimal gait (dashed); "
-                   "DS shaded", fontsize=9)
+    ax_tau.set_ylabel("torque [N m]" + ("\n(impact spikes clipped)" if clipped else ""))
+    ax_tau.set_xlabel(f"t [s] (steps {first_step + 1} to {first_step + steps} of the replay; double support shaded)")
+    handles = [Line2D([], [], color=joint_colour(j), lw=2, label=j) for j in joints]
+    handles += [Line2D([], [], color="k", lw=1.5, label="MuJoCo replay"),
+                Line2D([], [], color="k", lw=1, ls="--", label="optimal gait (reference)")]
+    fig.legend(handles=handles, loc="upper center", fontsize=8, ncol=len(handles), frameon=False,
+               bbox_to_anchor=(0.5, 0.96))
+    fig.suptitle(f"{gait_label(gait)}: MuJoCo replay (solid) vs optimal gait (dashed)", fontsize=10)
+    ax_tau.set_title("replay torque = feedforward + feedback"
+                     + (f"; axis: the reference's range and the replay's {TORQUE_PERCENTILES[0]:g}-"
+                        f"{TORQUE_PERCENTILES[1]:g}th percentile (spikes clipped)" if clipped else ""), fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.945))
     return save_figure(fig, path)
 
 
@@ -68,20 +149,32 @@ def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathli
     """Criterion and arm amplitude against shoulder stiffness (paper Fig. 12).
 
     ``rows``: study rows, dicts (``stiffness``, ``criterion``, ``arm_amplitude``, ``status``,
-    ``step_time``, ``speed``, ``mode``); ``period(k)``: the arm's natural period, to mark the stiffnesses where
-    the stride 2T of the first converged row equals j To(k) (eq. 23).
+    ``step_time``, ``speed``, ``mode``, optionally ``replay``: "pass", "fail" or "skipped"); ``period(k)``: the
+    arm's natural period, to mark the stiffnesses where the stride 2T of the first converged row equals
+    j To(k) (eq. 23). Converged points whose MuJoCo replay failed are drawn hollow.
     """
     plt = _pyplot()
-    rows = [types.SimpleNamespace(**r) for r in rows]
+    from matplotlib.lines import Line2D
+
+    rows = sorted((types.SimpleNamespace(**r) for r in rows), key=lambda r: r.stiffness)
     ok = [r for r in rows if r.status == "converged"]
     bad = [r for r in rows if r.status != "converged"]
+    failed = [r for r in ok if getattr(r, "replay", None) == "fail"]
     fig, ax_c = plt.subplots(figsize=(8, 4.5))
     ax_a = ax_c.twinx()
     ax_c.plot([r.stiffness for r in ok], [r.criterion for r in ok], "o-", color="C0", ms=3, label="C")
     ax_a.plot([r.stiffness for r in ok], [r.arm_amplitude for r in ok], "s-", color="C3", ms=3, label="max |arm angle|")
+    handles = [Line2D([], [], color="C0", marker="o", ms=3, label="C"),
+               Line2D([], [], color="C3", marker="s", ms=3, label="max |arm angle|")]
+    if failed:
+        ax_c.plot([r.stiffness for r in failed], [r.criterion for r in failed], "o", ms=6, mfc="white", mec="C0",
+                  zorder=3)
+        ax_a.plot([r.stiffness for r in failed], [r.arm_amplitude for r in failed], "s", ms=6, mfc="white", mec="C3",
+                  zorder=3)
+        handles.append(Line2D([], [], ls="", marker="o", ms=6, mfc="white", mec="0.3", label="replay failed"))
     if bad:
-        ax_c.plot([r.stiffness for r in bad], [min((r.criterion for r in ok), default=0)] * len(bad), "kx",
-                  label="no converged gait")
+        ax_c.plot([r.stiffness for r in bad], [min((r.criterion for r in ok), default=0)] * len(bad), "kx")
+        handles.append(Line2D([], [], ls="", marker="x", color="k", label="no converged gait"))
     if period is not None and ok:
         stride = 2 * ok[0].step_time
         ks = np.linspace(min(r.stiffness for r in rows), max(r.stiffness for r in rows), 2000)
@@ -89,14 +182,345 @@ def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathli
         for j in range(1, 12):
             cross = np.flatnonzero(np.diff(np.sign(ratio - j)))
             for c in cross:
-                ax_c.axvline(ks[c], color="0.7", lw=0.8, ls=":")
-                ax_c.text(ks[c], ax_c.get_ylim()[1], f"j={j}", fontsize=7, ha="center", va="bottom", color="0.4")
+                ax_c.axvline(ks[c], color="0.6", lw=0.8, ls=":")
+                ax_c.text(ks[c], 1.005, f"j={j}", transform=ax_c.get_xaxis_transform(), fontsize=7,
+                          ha="center", va="bottom", color="0.35")
     ax_c.set_xlabel("shoulder stiffness k [N m/rad]")
     ax_c.set_ylabel("C [N$^2$ m s]", color="C0")
     ax_a.set_ylabel("max |arm angle| [deg]", color="C3")
-    lines = ax_c.get_legend_handles_labels()[0] + ax_a.get_legend_handles_labels()[0]
-    ax_c.legend(lines, [ln.get_label() for ln in lines], loc="upper right", fontsize=8)
+    ax_c.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
     speed = rows[0].speed if rows else float("nan")
     ax_c.set_title(f"{rows[0].mode if rows else ''} arms at V = {speed} m/s: criterion and arm amplitude vs k "
-                   "(dotted: 2T = j To(k) at the first optimum's T)", fontsize=9)
+                   "(dotted: 2T = j To(k) at the first optimum's T)", fontsize=9, pad=14)
     return save_figure(fig, path)
+
+
+# stick figures (paper Figs. 4, 5, 15)
+
+def stick_points_qpos(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray) -> dict[str, np.ndarray]:
+    """The named (x, z) points of a stick figure of configuration ``qpos`` (nq,), by ``mj_kinematics``:
+    hip and shoulder (sites), head (its geom's centre), knee_i, ankle_i (body origins of tibia_i, foot_i),
+    heel_i, toe_i (sites), hand_i (the far end of arm_i's capsule, which starts at the shoulder)."""
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    xz = [0, 2]
+    out = {"hip": data.site("hip").xpos[xz].copy(), "shoulder": data.site("shoulder").xpos[xz].copy(),
+           "head": data.geom("head").xpos[xz].copy()}
+    for i in (1, 2):
+        out[f"knee_{i}"] = data.body(f"tibia_{i}").xpos[xz].copy()
+        out[f"ankle_{i}"] = data.body(f"foot_{i}").xpos[xz].copy()
+        out[f"heel_{i}"] = data.site(f"heel_{i}").xpos[xz].copy()
+        out[f"toe_{i}"] = data.site(f"toe_{i}").xpos[xz].copy()
+        out[f"hand_{i}"] = 2 * data.geom(f"arm_{i}").xpos[xz] - data.body(f"arm_{i}").xpos[xz]
+    return out
+
+
+def stick_points(gait: Gait, sample: int) -> dict[str, np.ndarray]:
+    """The stick figure's named (x, z) points (m, world) of a gait's sample ``sample`` (see
+    :func:`stick_points_qpos`)."""
+    if not (isinstance(sample, (int, np.integer)) and -len(gait.t) <= sample < len(gait.t)):
+        raise ValueError(f"sample must be an index into the gait's {len(gait.t)} samples, got {sample!r}")
+    model = Physics.of(gait.arms).model
+    return stick_points_qpos(model, mujoco.MjData(model), gait.qpos[sample])
+
+
+def stick_polylines(points: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The polylines of :data:`STICK_LINES` as (n, 2) arrays of (x, z), from :func:`stick_points`."""
+    return {name: np.array([points[p] for p in names]) for name, names in STICK_LINES.items()}
+
+
+def strip_samples(gait: Gait, frames: int | Sequence[int]) -> list[int]:
+    """The samples a strip draws: ``frames`` indices as given, or for a count n >= 3: the start of double
+    support, the impact (the last DS sample) and n - 2 samples of single support evenly spaced in time up
+    to the end of the step."""
+    n = len(gait.t)
+    if isinstance(frames, (int, np.integer)):
+        if not 3 <= frames <= n:
+            raise ValueError(f"frames must be a count in [3, {n}] (the gait's samples) or a list of sample "
+                             f"indices, got {frames!r}")
+        ss = np.flatnonzero(gait.phase == 1)[1:]  # the first SS sample is the impact again
+        times = np.linspace(gait.t[ss[0]], gait.t[-1], frames - 2)
+        picks = [int(ss[np.argmin(np.abs(gait.t[ss] - t))]) for t in times]
+        return [0, gait.n_ds - 1] + sorted(set(picks), key=picks.index)
+    picks = [int(i) for i in frames]
+    if not picks or any(not -n <= i < n for i in picks):
+        raise ValueError(f"frames must be sample indices in [0, {n}), got {list(frames)!r}")
+    return [i % n for i in picks]
+
+
+def _strip_rows(gaits, frames, spread):
+    """Per gait (gait, samples, stick points of each sample), and the common extent (x0, x1, z1) in m."""
+    if not (isinstance(spread, (int, float)) and not isinstance(spread, bool) and 0 <= spread <= 2):
+        raise ValueError(f"spread must be a number of metres in [0, 2], got {spread!r}")
+    drawn = []
+    for g in gaits:
+        model = Physics.of(g.arms).model
+        data = mujoco.MjData(model)
+        samples = strip_samples(g, frames)
+        drawn.append((g, samples, [stick_points_qpos(model, data, g.qpos[s]) for s in samples]))
+    x_all = np.array([p[0] + k * spread for _, _, pts in drawn for k, f in enumerate(pts) for p in f.values()])
+    z1 = max(p[1] for _, _, pts in drawn for f in pts for p in f.values()) + 0.22
+    return drawn, (float(x_all.min() - 0.12), float(x_all.max() + 0.12), float(z1))
+
+
+def _draw_strip_row(ax, row: int, gait: Gait, samples, points, spread: float, extent, *, times: bool = True) -> None:
+    """One row of stick figures into ``ax`` (gids ``ROW/SAMPLE/LINE``), the floor, the DS frames marked."""
+    from matplotlib.patches import Circle
+
+    x0, x1, z1 = extent
+    head_r = float(Physics.of(gait.arms).model.geom("head").size[0])
+    ax.axhline(0.0, color="0.35", lw=1.2, zorder=0)
+    ax.fill_between([x0, x1], [-0.06, -0.06], [0, 0], color="0.9", lw=0, zorder=0)
+    for k, (s, p) in enumerate(zip(samples, points)):
+        dx = np.array([k * spread, 0.0])
+        ds = gait.phase[s] == 0
+        for name, line in stick_polylines(p).items():
+            xy = line + dx
+            ax.plot(xy[:, 0], xy[:, 1], color=STICK_COLOURS[name], lw=STICK_WIDTHS.get(name, 2.2),
+                    solid_capstyle="round", gid=f"{row}/{s}/{name}", zorder=2 if name.endswith("_2") else 3)
+        head = p["head"] + dx
+        ax.add_patch(Circle(tuple(head), head_r, fc="white", ec=STICK_COLOURS["torso"], lw=1.6, zorder=3.5))
+        label = "impact" if s == gait.n_ds - 1 else "DS" if ds else ""
+        if times or label:
+            ax.text(head[0], head[1] + head_r + 0.03, (f"{gait.t[s]:.2f} s" if times else "")
+                    + ("\n" if times and label else "") + label, ha="center", va="bottom", fontsize=7,
+                    color="#b2182b" if ds else "0.3")
+        if ds:  # the two contacts of double support: heel 1 and toe 2
+            contacts = np.array([p["heel_1"], p["toe_2"]]) + dx
+            ax.plot(contacts[:, 0], contacts[:, 1], ls="", marker="^", ms=6, color="#b2182b", zorder=4)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(-0.06, z1)
+    ax.set_aspect("equal")
+    ax.set_yticks([0, 0.5, 1.0, 1.5])
+    ax.tick_params(labelsize=7)
+
+
+def _strip_legend_handles():
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=STICK_COLOURS[n], lw=STICK_WIDTHS[n], label=n.replace("_", " ")) for n in
+               ("leg_1", "arm_1", "leg_2", "arm_2")]
+    handles.append(Line2D([], [], ls="", marker="^", color="#b2182b", label="DS contacts (heel 1, toe 2)"))
+    return handles
+
+
+def step_strip_figure(gaits, *, frames: int | Sequence[int] = 8, spread: float = 0.35):
+    """The figure of :func:`plot_step_strip`; every drawn polyline has the gid ``ROW/SAMPLE/LINE``
+    (LINE a key of :data:`STICK_LINES`), its data the stick points shifted by ``FRAME * spread`` in x."""
+    plt = _pyplot()
+    gaits = [_as_gait(g) for g in gaits]
+    if not gaits:
+        raise ValueError("plot_step_strip needs at least one gait, got none")
+    drawn, extent = _strip_rows(gaits, frames, spread)
+    x0, x1, z1 = extent
+    width = min(13.0, max(7.0, 3.2 * (x1 - x0)))
+    row_height = width * (z1 + 0.06) / (x1 - x0) + 0.4
+    height = row_height * len(gaits) + 0.6
+    fig, axes = plt.subplots(len(gaits), 1, figsize=(width, height), squeeze=False)
+    for row, (ax, (g, samples, pts)) in enumerate(zip(axes[:, 0], drawn)):
+        _draw_strip_row(ax, row, g, samples, pts, spread, extent)
+        ax.set_ylabel("z [m]", fontsize=8)
+        ax.set_title(f"{gait_label(g)}: one step, d = {g.step_length:.3f} m, T = {g.step_time:.3f} s, "
+                     f"DS {g.ds_time:.3f} s", fontsize=9, loc="left")
+    axes[-1, 0].set_xlabel("x [m] (world" + (f"; frame n drawn n x {spread:g} m further on" if spread else "") + ")",
+                           fontsize=8)
+    fig.legend(handles=_strip_legend_handles(), loc="lower center", ncol=5, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.35 / height, 1, 1))
+    return fig
+
+
+def plot_step_strip(path: str | os.PathLike, gaits, *, frames: int | Sequence[int] = 8,
+                    spread: float = 0.35) -> pathlib.Path:
+    """Stick figures of one step per gait (a row per gait, labelled mode, speed and k), as the paper's
+    Figs. 4, 5 and 15: the model's kinematics (``mj_kinematics`` of each drawn sample, :func:`stick_points`),
+    leg and arm 1 dark, 2 light, the floor, the double-support frames and their contacts marked.
+
+    ``gaits``: :class:`Gait` objects or gait files; ``frames``: a count (see :func:`strip_samples`) or sample
+    indices; ``spread``: metres added in x per frame (0: world x, the figures overlap as in the paper)."""
+    return save_figure(step_strip_figure(gaits, frames=frames, spread=spread), path)
+
+
+# torques over a stride (paper Figs. 7, 16)
+
+def stride(gait: Gait) -> tuple[np.ndarray, np.ndarray]:
+    """(t (2N,), tau (2N, nu)) of a stride: the gait's step, then the same step with the legs (and arms)
+    relabelled by :attr:`Physics.actuator_swap`, as the multi-step reference walks it."""
+    physics = Physics.of(gait.arms)
+    physics.check_gait(gait)
+    return (np.concatenate([gait.t, gait.t + gait.step_time]),
+            np.concatenate([gait.tau, gait.tau[:, physics.actuator_swap]]))
+
+
+def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
+    """The optimal torques of each gait over a stride (two steps, legs swapped in the second), one panel
+    per joint: hip, knee, ankle (and shoulder, if a gait actuates it) of side 1 (left) and 2 (right), the
+    paper's Figs. 7 and 16; joints in :data:`JOINT_COLOURS`, gaits in :data:`GAIT_STYLES`, double support
+    shaded. ``gaits``: :class:`Gait` objects or gait files (e.g. bound and active at 1 m/s)."""
+    plt = _pyplot()
+    from matplotlib.lines import Line2D
+
+    gaits = [_as_gait(g) for g in gaits]
+    if not gaits:
+        raise ValueError("plot_torque_comparison needs at least one gait, got none")
+    if len(gaits) > len(GAIT_STYLES):
+        raise ValueError(f"at most {len(GAIT_STYLES)} gaits in one comparison, got {len(gaits)}")
+    kinds = ["hip", "knee", "ankle"]
+    if any("shoulder_1" in Physics.of(g.arms).actuator_names for g in gaits):
+        kinds.append("shoulder")
+    fig, axes = plt.subplots(len(kinds), 2, figsize=(11, 2.3 * len(kinds) + 0.8), sharex=True, sharey="row",
+                             squeeze=False)
+    t_end = max(2 * g.step_time for g in gaits)
+    for n, g in enumerate(gaits):
+        physics = Physics.of(g.arms)
+        t, tau = stride(g)
+        for r, kind in enumerate(kinds):
+            for c, side in enumerate((1, 2)):
+                ax = axes[r, c]
+                name = f"{kind}_{side}"
+                if name in physics.actuator_names:
+                    ax.plot(t, tau[:, physics.actuator_index(name)], color=joint_colour(name), ls=GAIT_STYLES[n],
+                            lw=1.6)
+                for k in range(2):
+                    ax.axvspan(k * g.step_time, k * g.step_time + g.ds_time, color="0.5", alpha=0.12, lw=0)
+    for r, kind in enumerate(kinds):
+        for c, side in enumerate((1, 2)):
+            ax = axes[r, c]
+            ax.axhline(0, color="0.6", lw=0.6)
+            ax.set_title(f"{kind} {side}", fontsize=9, color=joint_colour(kind), loc="left", y=0.99)
+            ax.set_xlim(0, t_end)
+            ax.tick_params(labelsize=8)
+            if c == 0:
+                ax.set_ylabel("Γ [N m]")
+    g0 = gaits[0]
+    for c in range(2):
+        ax = axes[0, c]
+        for k, (stance, swing) in enumerate(((1, 2), (2, 1))):
+            ax.text(k * g0.step_time + g0.ds_time / 2, 0.97, "DS", transform=ax.get_xaxis_transform(), fontsize=7,
+                    ha="center", va="top", color="0.3")
+            ax.text((k + 0.55) * g0.step_time, 0.97, f"SS of foot {stance}", transform=ax.get_xaxis_transform(),
+                    fontsize=7, ha="center", va="top", color="0.3")
+        axes[-1, c].set_xlabel("t [s] (a stride: step 1, then step 2 with the legs swapped)")
+    handles = [Line2D([], [], color="0.2", ls=GAIT_STYLES[n], lw=1.6, label=gait_label(g))
+               for n, g in enumerate(gaits)]
+    handles.append(Line2D([], [], color="0.5", alpha=0.3, lw=8, label="double support"))
+    fig.legend(handles=handles, loc="lower center", ncol=min(3, len(handles)), fontsize=8, frameon=False)
+    fig.suptitle("Optimal joint torques over a stride (cf. the paper's Figs. 7 and 16)", fontsize=10)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    return save_figure(fig, path)
+
+
+# ground reactions and ZMP (docs/spec.md sections 3, 4 and 6)
+
+def contact_forces(gait: Gait) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per contact, (t, fx, fz) over its phase, N on the foot (the gait file's ``grf``, docs/spec.md
+    section 6): heel 1 and toe 2 in double support, foot 1 (flat) in single support."""
+    ds, ss = gait.phase == 0, gait.phase == 1
+    fx1, fz1, fx2, fz2 = (gait.grf[:, c] for c in grf_columns("fx_1", "fz_1", "fx_2", "fz_2"))
+    return {"heel 1 (DS)": (gait.t[ds], fx1[ds], fz1[ds]), "toe 2 (DS)": (gait.t[ds], fx2[ds], fz2[ds]),
+            "foot 1 (SS)": (gait.t[ss], fx1[ss], fz1[ss])}
+
+
+def centre_of_pressure(gait: Gait) -> np.ndarray:
+    """World x of the centre of pressure over the step (N,): the file's ZMP in single support; in double
+    support the point where the resultant of the two point forces (heel 1, toe 2) meets the floor."""
+    model = Physics.of(gait.arms).model
+    data = mujoco.MjData(model)
+    cop = np.array(gait.zmp, float)
+    fz1, fz2 = (gait.grf[:, c] for c in grf_columns("fz_1", "fz_2"))
+    for i in np.flatnonzero(gait.phase == 0):
+        p = stick_points_qpos(model, data, gait.qpos[i])
+        total = fz1[i] + fz2[i]
+        cop[i] = (fz1[i] * p["heel_1"][0] + fz2[i] * p["toe_2"][0]) / total if total > 0 else np.nan
+    return cop
+
+
+def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
+    """Ground reactions of one step: normal and tangential force per contact (heel 1 and toe 2 in double
+    support, foot 1 in single support), |fx|/fz against the friction coefficient, and the ZMP (centre of
+    pressure) against the support's extent (toe 2 to heel 1 in DS, heel 1 to toe 1 in SS); the impact at
+    the end of double support marked with its impulse (docs/spec.md sections 2 to 4 and 6)."""
+    plt = _pyplot()
+    gait = _as_gait(gait)
+    physics = Physics.of(gait.arms)
+    model, data = physics.model, mujoco.MjData(physics.model)
+    pts = [stick_points_qpos(model, data, q) for q in gait.qpos]
+    fig, (ax_f, ax_mu, ax_z) = plt.subplots(3, 1, figsize=(8, 8.2), sharex=True,
+                                            gridspec_kw={"height_ratios": [2.2, 1, 1.6]})
+    colours = {"heel 1 (DS)": "#3d6fc4", "toe 2 (DS)": "#e08a3c", "foot 1 (SS)": "#17397a"}
+    for name, (t, fx, fz) in contact_forces(gait).items():
+        ax_f.plot(t, fz, color=colours[name], lw=1.8, marker=".", ms=4, label=f"{name}: normal fz")
+        ax_f.plot(t, fx, color=colours[name], lw=1.3, ls="--", label=f"{name}: tangential fx")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ax_mu.plot(t, np.where(fz > 0, np.abs(fx) / fz, np.nan), color=colours[name], lw=1.5, label=name)
+    ax_f.axhline(physics.weight, color="0.5", lw=0.8, ls=":")
+    ax_f.text(gait.step_time, physics.weight, " m g", va="center", ha="left", fontsize=7, color="0.4")
+    ax_f.axhline(0, color="0.6", lw=0.6)
+    ax_f.set_ylabel("force on the foot [N]")
+    ax_f.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, 1.0), framealpha=0.9)
+    ax_f.set_ylim(top=ax_f.get_ylim()[1] * 1.25)
+    mu = float(gait.meta["mu"])
+    ax_mu.axhline(mu, color="#b2182b", lw=1, ls="--")
+    ax_mu.text(gait.step_time, mu, f" μ = {mu:g}", va="center", ha="left", fontsize=7, color="#b2182b")
+    ax_mu.set_ylim(0, max(1.0, 1.15 * mu))
+    ax_mu.set_ylabel("|fx| / fz")
+    ax_mu.legend(fontsize=7, ncol=3, loc="upper right")
+    ds = gait.phase == 0
+    heel1, toe1, toe2 = (np.array([p[n][0] for p in pts]) for n in ("heel_1", "toe_1", "toe_2"))
+    low, high = np.where(ds, toe2, heel1), np.where(ds, heel1, toe1)
+    ax_z.fill_between(gait.t, low, high, color="0.85", lw=0, step=None, label="support (DS: toe 2 to heel 1; "
+                      "SS: heel 1 to toe 1)")
+    ax_z.plot(gait.t, heel1, color="#17397a", lw=0.8, ls=":", label="heel 1 x, toe 1 x (SS)")
+    ax_z.plot(gait.t[~ds], toe1[~ds], color="#17397a", lw=0.8, ls=":")
+    ax_z.plot(gait.t[ds], toe2[ds], color="#e08a3c", lw=0.8, ls=":", label="toe 2 x (DS)")
+    cop = centre_of_pressure(gait)
+    ax_z.plot(gait.t[ds], cop[ds], color="#7b3294", lw=1.6, ls="--", marker=".", ms=4, label="CoP of the 2 contacts (DS)")
+    ax_z.plot(gait.t[~ds], cop[~ds], color="#7b3294", lw=1.8, marker=".", ms=4, label="ZMP (SS)")
+    ax_z.set_ylabel("x [m] (world)")
+    ax_z.set_xlabel("t [s] (one step)")
+    ax_z.set_ylim(min(low.min(), np.nanmin(cop)) - 0.05, max(high.max(), np.nanmax(cop)) + 0.3)
+    ax_z.legend(fontsize=7, ncol=2, loc="upper right", framealpha=0.9)
+    ix, iz = gait.impulse[:2]
+    for ax in (ax_f, ax_mu, ax_z):
+        ax.axvspan(0, gait.ds_time, color="0.5", alpha=0.1, lw=0)
+        ax.axvline(gait.ds_time, color="#b2182b", lw=1.2)
+    ax_f.annotate(f"impact (toe 1 lands)\nI = ({ix:.2f}, {iz:.2f}) N s", xy=(gait.ds_time, 0.5),
+                  xycoords=ax_f.get_xaxis_transform(), xytext=(8, 0), textcoords="offset points", fontsize=7,
+                  color="#b2182b", va="center")
+    ax_f.set_title(f"{gait_label(gait)}: ground reactions of a step (DS shaded, impact: red line)", fontsize=9)
+    ax_z.set_xlim(0, gait.step_time)
+    return save_figure(fig, path)
+
+
+# the README's picture
+
+def plot_readme(path: str | os.PathLike, gait, image: np.ndarray, *, frames: int | Sequence[int] = 7,
+                spread: float = 0.3, caption: str = "MuJoCo replay (green halo: the optimal gait)") -> pathlib.Path:
+    """A compact picture for the README: ``image`` (a rendered frame, (h, w, 3) uint8, e.g. of
+    :func:`armswing_mj.walk.render.write_readme_figure`) beside the stick strip of one step of ``gait``
+    (:func:`plot_step_strip`, the paper's Figs. 4 and 15)."""
+    plt = _pyplot()
+    gait = _as_gait(gait)
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] not in (3, 4) or min(image.shape[:2]) < 16:
+        raise ValueError(f"image must be an (h, w, 3) picture of at least 16 px, got shape {image.shape}")
+    drawn, extent = _strip_rows([gait], frames, spread)
+    x0, x1, z1 = extent
+    strip_aspect = (x1 - x0) / (z1 + 0.06)
+    image_aspect = image.shape[1] / image.shape[0]
+    height, margins = 3.4, 0.95  # inches: the figure, and its title, captions and legend
+    fig = plt.figure(figsize=((height - margins) * (image_aspect + strip_aspect) + 0.35, height))
+    grid = fig.add_gridspec(1, 2, width_ratios=[image_aspect, strip_aspect], wspace=0.03)
+    ax_i, ax_s = fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
+    ax_i.imshow(image)
+    ax_i.set_axis_off()
+    ax_i.set_title(caption, fontsize=8)
+    g, samples, pts = drawn[0]
+    _draw_strip_row(ax_s, 0, g, samples, pts, spread, extent, times=False)
+    ax_s.set_axis_off()
+    ax_s.set_title("one optimal step (stick figures from the model's kinematics; DS frames marked)", fontsize=8)
+    fig.legend(handles=_strip_legend_handles(), loc="lower right", ncol=5, fontsize=7, frameon=False,
+               bbox_to_anchor=(0.99, 0.0))
+    fig.suptitle(f"Planar 9-link biped of Kaddar, Aoustin and Chevallereau (2015) in MuJoCo: {gait_label(gait)}",
+                 fontsize=10)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.1, top=0.84)
+    return save_figure(fig, path, dpi=150, tight=False)

@@ -45,8 +45,9 @@ def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0) -> tuple[Run
 
 
 def write_outputs(gait: Gait, run: Run, report: dict, *, report_path=None, plot=None, video=None, still=None,
-                  ghost: bool = True) -> list:
-    """Write the requested outputs of a replay; returns their paths."""
+                  ghost: bool = True, video_options: dict | None = None) -> list:
+    """Write the requested outputs of a replay (``video_options``: for
+    :func:`armswing_mj.walk.render.write_video`); returns their paths."""
     written = []
     steps = report["steps_requested"]
     if report_path:
@@ -60,7 +61,7 @@ def write_outputs(gait: Gait, run: Run, report: dict, *, report_path=None, plot=
 
         ghost_q = run.qpos_ref if ghost else None
         if video:
-            written.append(write_video(video, gait, run.time, run.qpos, ghost_q))
+            written.append(write_video(video, gait, run.time, run.qpos, ghost_q, **(video_options or {})))
         if still:
             i = int(np.searchsorted(run.time, (min(SHOWN_STEP, steps - 1) + 0.5) * gait.step_time))
             i = min(i, len(run.time) - 1)

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import pathlib
+from typing import Any
 
 from armswing_mj.robot.atomic import atomic_path
 
@@ -50,3 +52,44 @@ def format_report(report: dict) -> str:
         lines.append(f"{s['step']:4d} {s['tracking_rms']:8.4f} {s['tracking_max']:8.4f} {s['feedback_share']:8.3f} "
                      f"{s['grf_rms']:8.3f} {s['slip']:8.5f} {s['zmp_margin']:7.4f} {s['settle_time']:8.3f}")
     return "\n".join(lines)
+
+
+@dataclasses.dataclass(frozen=True)
+class Report:
+    """A replay's verdicts and figures (the dict of :func:`armswing_mj.walk.replay.replay`), and its run.
+
+    ``passed`` is ``consistent and walkable``; ``failed`` names every failed check (consistency checks
+    prefixed ``consistency``); ``str(report)`` is the printed table; ``data`` the JSON-able dict.
+    """
+
+    data: dict
+    run: Any = dataclasses.field(repr=False, default=None)
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.data["passed"])
+
+    @property
+    def consistent(self) -> bool:
+        return bool(self.data["consistent"])
+
+    @property
+    def walkable(self) -> bool:
+        return bool(self.data["walkable"])
+
+    @property
+    def checks(self) -> dict:
+        """Walkability checks by name: value, threshold, direction (<= or >=), unit, pass."""
+        return self.data["checks"]
+
+    @property
+    def failed(self) -> list[str]:
+        names = [f"consistency {k}" for k, c in self.data["consistency"]["checks"].items() if not c["pass"]]
+        return names + [k for k, c in self.data["checks"].items() if not c["pass"]]
+
+    def write(self, path: str | os.PathLike) -> pathlib.Path:
+        """The report as JSON (atomically)."""
+        return write_report(path, self.data)
+
+    def __str__(self) -> str:
+        return format_report(self.data)

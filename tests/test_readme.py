@@ -1,0 +1,95 @@
+"""The README's promises, run: its Python example, and the face of the ``armswing`` command."""
+
+import pathlib
+import re
+import subprocess
+import sys
+
+import pytest
+
+import armswing_mj
+from armswing_mj.cli import EXAMPLES, build_parser, main
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def _python_example() -> str:
+    section = README.split("## Python API", 1)[1]
+    return re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+
+
+@pytest.mark.slow
+def test_the_readme_python_example_runs(tmp_path, monkeypatch, capsys):
+    """The README's example, executed as written, in a fresh folder holding the committed gaits."""
+    (tmp_path / "gaits").symlink_to(ROOT / "gaits")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(_python_example(), "README.md", "exec"), namespace)  # noqa: S102 (the README is the code under test)
+    assert namespace["gait"].meta["solver"]["status"] == "converged"
+    assert namespace["report"].passed
+    assert (tmp_path / "out" / "bound_1.0.npz").is_file() and (tmp_path / "out" / "active_1.0.mp4").is_file()
+    assert namespace["env"].observation_space.contains(namespace["obs"])
+
+
+def test_the_package_face_is_light_and_complete():
+    """``import armswing_mj`` loads neither CasADi nor gymnasium; the API's names are there on first use."""
+    code = ("import sys, armswing_mj; print('casadi' in sys.modules, 'gymnasium' in sys.modules); "
+            "armswing_mj.optimize; print('casadi' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "False", "True"]
+    assert set(armswing_mj.__all__) >= {"load_gait", "optimize", "replay", "render_video", "make_env"}
+    with pytest.raises(AttributeError, match="no attribute 'optimise'"):
+        armswing_mj.optimise  # noqa: B018
+
+
+def test_version_and_every_command_help_has_a_description_and_an_example(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"armswing {armswing_mj.__version__}"
+    commands = build_parser()._subparsers._group_actions[0].choices
+    assert set(commands) == set(EXAMPLES)
+    for name in commands:
+        with pytest.raises(SystemExit):
+            main([name, "--help"])
+        text = capsys.readouterr().out
+        description = text.split("\n\n")[1]
+        assert len(description.split()) >= 5, (name, description)
+        assert f"example:\n  armswing {name}" in text, name
+        assert "``" not in text  # no raw reST
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "``" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("flag", ["-q", "-v"])
+def test_quiet_and_verbose_on_every_command(flag, capsys):
+    """-q and -v are taken before and after every command (a help run parses them)."""
+    for name in EXAMPLES:
+        for argv in ([flag, name, "--help"], [name, flag, "--help"]):
+            with pytest.raises(SystemExit) as exc:
+                main(argv)
+            assert exc.value.code == 0, argv
+    capsys.readouterr()
+
+
+def test_every_readme_command_parses():
+    """Each ``armswing ...`` line of the README's shell blocks parses (no flag renamed under it)."""
+    parser = build_parser()
+    lines = [line.strip() for block in re.findall(r"```bash\n(.*?)```", README, re.DOTALL) for line in block.splitlines()]
+    commands = [part.strip() for line in lines for part in line.split("&&") if part.strip().startswith("armswing ")]
+    assert commands, "the README shows no armswing command"
+    for command in commands:
+        parser.parse_args(command.split()[1:])
+
+
+def test_install_and_demo_outputs_are_ignored_by_git():
+    """What ``pip install -e .`` and ``armswing demo`` write is ignored, and nothing of it is tracked."""
+    if not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    written = ["armswing_mj.egg-info/PKG-INFO", "out/active_1.0.npz", "out/active_1.0.mp4", "MUJOCO_LOG.TXT",
+               "armswing_mj/__pycache__/cli.cpython-311.pyc", ".venv/bin/python", "build/lib/x.py"]
+    ignored = subprocess.run(["git", "check-ignore", *written], check=False, cwd=ROOT, capture_output=True, text=True).stdout
+    assert sorted(ignored.split()) == sorted(written)
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    assert not [f for f in tracked if f.startswith(("out/", "build/")) or ".egg-info" in f or "MUJOCO_LOG" in f]
