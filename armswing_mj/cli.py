@@ -242,7 +242,7 @@ def cmd_scan_stiffness(args: argparse.Namespace) -> int:
         raise CliError(f"--stiffness values must be >= 0 N m/rad, got {args.stiffness!r}")
     out = _writable(args.out)
     log.info("scanning %d stiffness values for %s arms at V = %s m/s into %s/", len(ks), args.mode, args.speed, out)
-    config = {"replay_steps": args.replay_steps, "chains": [
+    config = {"replay_steps": args.replay_steps, "problem": args.problem, "chains": [
         {"name": f"{args.mode}_k_scan", "mode": args.mode, "speeds": str(args.speed), "stiffness": args.stiffness}]}
     rows, seconds = _study(config, out, "k scan", workers=1, restart=args.restart)
     for r in rows:
@@ -348,6 +348,50 @@ def cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The push phases by their command-line names.
+PUSH_PHASES = {"double": "double support", "early": "early single support", "mid": "mid single support",
+               "late": "late single support"}
+
+
+def cmd_push(args: argparse.Namespace) -> int:
+    """Push robustness of gait files (beyond the paper): table, figure and report."""
+    from armswing_mj.robot.gaitfile import load_gait
+    from armswing_mj.study.push import plot_push, run_push_study, write_push_report, write_push_table
+
+    for path in args.files:
+        load_gait(path)  # every file checked before any walk
+    out = _writable(args.out)
+    phases = [PUSH_PHASES[p] for p in dict.fromkeys(args.phase or PUSH_PHASES)]
+    directions = list(dict.fromkeys(args.direction or ("forward", "backward")))
+    log.info("pushing %d gait file%s at %d phases x %d directions, arm feedback %s, %d worker%s, into %s/",
+             len(args.files), "s" if len(args.files) > 1 else "", len(phases), len(directions), args.arm_feedback,
+             args.workers, "s" if args.workers > 1 else "", out)
+    bar = StudyBar("push")
+    start = time.perf_counter()
+
+    def progress(done: int, total: int) -> None:
+        from armswing_mj.study.progress import StudyProgress
+
+        bar(StudyProgress(done, total, 0, 0, 0, time.perf_counter() - start))
+
+    try:
+        rows = run_push_study(args.files, phases=phases, directions=directions, arm_feedback=args.arm_feedback,
+                              workers=args.workers, progress=progress)
+    finally:
+        bar.close()
+    seconds = time.perf_counter() - start
+    for r in rows:
+        print(f"  {r['gait_file']:36s} {r['arm_feedback']:3s} {r['phase']:22s} {r['direction']:8s} largest "
+              f"{r['max_impulse']:5g} N s  recovery {r['recovery'] if r['recovery'] is not None else '-'}  {r['status']}")
+    print(f"wrote {write_push_table(out / 'push.csv', rows)}")
+    print(f"wrote {plot_push(out / 'push.png', rows)}")
+    command = " ".join(["armswing push", *args.files, *(f"--phase {p}" for p in args.phase or ()),
+                        *(f"--direction {d}" for d in args.direction or ()), f"--arm-feedback {args.arm_feedback}",
+                        f"--workers {args.workers}", f"--out {args.out}"])
+    print(f"wrote {write_push_report(out, rows, wall_seconds=seconds, command=command)}")
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error (no usage dump) and exit code 2."""
 
@@ -397,12 +441,15 @@ def _video_flags(p: argparse.ArgumentParser) -> None:
 EXAMPLES = {
     "optimize": "armswing optimize --mode active --speed 1.0\n"
                 "  armswing optimize --mode passive --speed 1.0 --stiffness free --problem margins --out out/free",
-    "scan-stiffness": "armswing scan-stiffness --speed 1.0 --stiffness 0:24:2 --out out/scan",
+    "scan-stiffness": "armswing scan-stiffness --speed 1.0 --stiffness 0:24:2 --out out/scan\n"
+                      "  armswing scan-stiffness --speed 0.8 --stiffness 0:250:50 --problem margins --out out/scan_0.8",
     "study": "armswing study --quick\n  armswing study --config my_study.json --out out/my_study --workers 2",
     "replay": "armswing replay gaits/active_1.0.npz --steps 10\n"
               "  armswing replay gaits/passive_1.0.npz --video --slow-motion 2 --out out/passive",
     "demo": "armswing demo\n  armswing demo --mode passive --speed 0.8",
     "figures": "armswing figures gaits/bound_1.0.npz gaits/active_1.0.npz --out out/figures",
+    "push": "armswing push gaits/active_1.0.npz --phase mid --direction backward\n"
+            "  armswing push gaits/bound_1.0.npz gaits/active_1.0.npz --arm-feedback both --workers 2 --out out/push",
 }
 
 
@@ -456,6 +503,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stiffness", required=True,
                    help="shoulder stiffness values START:STOP:STEP (N m/rad, STOP included) or a list a,b,c")
     p.add_argument("--mode", choices=("passive", "active"), default="passive", help="arm mode (default passive)")
+    p.add_argument("--problem", choices=tuple(PROBLEMS), default="paper",
+                   help="problem variant: the paper's constraints, or with the replay margins (default paper)")
     p.add_argument("--out", default="out/scan", help="output folder (default out/scan/)")
     p.add_argument("--replay-steps", type=_positive_int, default=10, help="replay steps of each gait (default 10)")
     p.add_argument("--restart", action="store_true", help="clear the folder's earlier scan and start afresh")
@@ -506,6 +555,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=_in_range(3, 40, kind=int), default=8, help="stick figures per step (default 8)")
     p.add_argument("--out", default="out/figures", help="output folder (default out/figures/)")
     p.set_defaults(func=cmd_figures)
+
+    p = _command(sub, "push", "push robustness of gait files (beyond the paper)",
+                 "Horizontal 50 ms impulses on the torso at the centre of mass height while each gait walks under\n"
+                 "the phase-synchronised controller; the largest impulse after which it walks 10 more steps, by\n"
+                 "bisection to 1 N s, and the steps to recover: push.csv, push.png and report.md.", common)
+    p.add_argument("files", nargs="+", help="gait files (.npz)")
+    p.add_argument("--phase", action="append", choices=tuple(PUSH_PHASES),
+                   help="when in the step (repeatable; default all): mid double support, 20/50/80%% into single")
+    p.add_argument("--direction", action="append", choices=("forward", "backward"),
+                   help="push direction (repeatable; default both)")
+    p.add_argument("--arm-feedback", choices=("on", "off", "both"), default="on",
+                   help="the shoulders' PD for active arms: on, off (feedforward only) or both (default on)")
+    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
+    p.add_argument("--out", default="out/push", help="output folder (default out/push/)")
+    p.set_defaults(func=cmd_push)
     return parser
 
 

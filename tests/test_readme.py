@@ -93,3 +93,19 @@ def test_install_and_demo_outputs_are_ignored_by_git():
     assert sorted(ignored.split()) == sorted(written)
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     assert not [f for f in tracked if f.startswith(("out/", "build/")) or ".egg-info" in f or "MUJOCO_LOG" in f]
+
+
+def test_every_committed_table_names_committed_gait_files():
+    """Each committed results table's gait files are relative paths that resolve from the table's folder."""
+    import csv
+
+    tracked = subprocess.run(["git", "ls-files", "*results.csv"], cwd=ROOT, capture_output=True, text=True,
+                             check=False).stdout.split() if (ROOT / ".git").exists() else []
+    tables = tracked or [str(p.relative_to(ROOT)) for p in ROOT.glob("docs/**/results.csv")]
+    assert tables
+    for table in tables:
+        with open(ROOT / table, newline="") as f:
+            files = [r["gait_file"] for r in csv.DictReader(f) if r.get("gait_file")]
+        for name in files:
+            assert not pathlib.Path(name).is_absolute(), (table, name)
+            assert (ROOT / table).parent.joinpath(name).is_file(), (table, name)

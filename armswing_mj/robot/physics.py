@@ -85,6 +85,8 @@ class Physics:
         self.arm_dofs = np.array([self.dof(n) for n in ARM_JOINTS if n in self.joint_names], dtype=int)
         self.joint_swap = swap_permutation(self.joint_names)
         self.actuator_swap = swap_permutation(self.actuator_names)
+        self._contact_geoms = [m.geom(name).id for name in CONTACTS]
+        self._floor = m.geom("floor").id
 
     @classmethod
     def of(cls, arms: ArmConfig | str) -> Physics:
@@ -96,6 +98,18 @@ class Physics:
         for key, names in (("joint_names", self.joint_names), ("actuator_names", self.actuator_names)):
             if tuple(gait.meta[key]) != names:
                 raise ValueError(f"gait {key} must be {list(names)} for {gait.arms}; got {gait.meta[key]}")
+
+    def touching(self, data: mujoco.MjData) -> np.ndarray:
+        """(4,) 1.0 where the contact geoms of :data:`CONTACTS` (heel_1, toe_1, heel_2, toe_2) touch the
+        floor in ``data``'s current contacts, else 0.0."""
+        flags = np.zeros(len(CONTACTS))
+        floor, geoms = self._floor, self._contact_geoms
+        for a, b in zip(data.contact.geom1.tolist(), data.contact.geom2.tolist()):
+            if floor in (a, b):
+                other = b if a == floor else a
+                if other in geoms:
+                    flags[geoms.index(other)] = 1.0
+        return flags
 
     # indices by name
     def qpos_index(self, joint: str) -> int:

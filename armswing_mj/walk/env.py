@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import numbers
 import os
 import pathlib
@@ -19,6 +20,7 @@ from armswing_mj.robot.model import build_spec, load_model, model_path
 from armswing_mj.robot.params import check_number
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
+from armswing_mj.walk.push import PUSH_DURATION
 from armswing_mj.walk.reference import Reference
 
 #: Width of the speed reward's bell, m/s, and of the tracking reward's, rad^2.
@@ -176,6 +178,17 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     | ``render_mode``                                | None        | human, rgb_array, depth_array, rgbd_tuple  |
     | ``width``, ``height``                          | 480, 480    | pixels of off-screen frames                |
     | ``camera_name``                                | ``"side"``  | the model's camera to render from          |
+    | ``push_impulse``                               | None        | (low, high) N s: random pushes (see below) |
+    | ``push_interval``                              | 1.0         | s, one push in each interval               |
+
+    ## Pushes
+    With ``push_impulse=(low, high)``, one push in each ``push_interval`` s of the episode, at a
+    uniformly random time of the interval (its last 50 ms left out), of a uniformly random impulse
+    in [low, high] N s, forward or backward with equal chance: the horizontal force impulse / 50 ms
+    on the torso at the height of the whole body's centre of mass for 50 ms, as
+    :mod:`armswing_mj.walk.push` pushes in the push study. The schedule is drawn at reset from the
+    env's seeded ``np_random`` (the same seed, the same pushes: ``env.unwrapped.push_schedule``);
+    ``info["push_force"]`` is the force of the step, N.
 
     Bad values raise ValueError saying what was expected and what came.
     """
@@ -191,7 +204,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
                  healthy_angle_range: tuple[float, float] = (-0.8, 0.8), reset_noise_scale: float = 5e-3,
                  exclude_current_positions_from_observation: bool = True, normalize_actions: bool = True,
                  residual: bool = False, reference_in_observation: bool = False, episode_duration: float = 20.0,
-                 render_mode: str | None = None, width: int = 480, height: int = 480, camera_name: str = "side"):
+                 render_mode: str | None = None, width: int = 480, height: int = 480, camera_name: str = "side",
+                 push_impulse: tuple[float, float] | None = None, push_interval: float = 1.0):
         utils.EzPickle.__init__(
             self, xml_file=xml_file, frame_skip=frame_skip, reference_gait=reference_gait, arm_mode=arm_mode,
             shoulder_stiffness=shoulder_stiffness, target_speed=target_speed, speed_reward_weight=speed_reward_weight,
@@ -202,7 +216,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             exclude_current_positions_from_observation=exclude_current_positions_from_observation,
             normalize_actions=normalize_actions, residual=residual, reference_in_observation=reference_in_observation,
             episode_duration=episode_duration, render_mode=render_mode, width=width, height=height,
-            camera_name=camera_name)
+            camera_name=camera_name, push_impulse=push_impulse, push_interval=push_interval)
         if isinstance(reference_gait, (str, os.PathLike)):
             reference_gait = load_gait(reference_gait)
         elif reference_gait is not None and not isinstance(reference_gait, Gait):
@@ -215,6 +229,10 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             target_speed = self.gait.speed if self.gait is not None else 1.0
         self.target_speed = check_number(target_speed, name="target_speed", unit="m/s")
         self.episode_duration = check_number(episode_duration, name="episode_duration", unit="s", strict=True)
+        self.push_impulse = None if push_impulse is None else _interval(push_impulse, "push_impulse", "N s", minimum=0.0)
+        self.push_interval = check_number(push_interval, name="push_interval", unit="s", minimum=PUSH_DURATION,
+                                          strict=True)
+        self.push_schedule = np.zeros((0, 3))
         if isinstance(frame_skip, bool) or not isinstance(frame_skip, numbers.Integral) or frame_skip < 1:
             raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
         self.speed_reward_weight = check_number(speed_reward_weight, name="speed_reward_weight", unit="1")
@@ -264,8 +282,6 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         self._observed_qpos = np.array(observed, dtype=int)
         self._joints = self.physics.joints
         self._torso = m.body("torso").id
-        self._contact_geoms = [m.geom(s).id for s in CONTACTS]
-        self._floor = m.geom("floor").id
         self.observation_space, self.observation_structure = self._observation_space()
         self._obs_low, self._obs_high = self.observation_space.low, self.observation_space.high
 
@@ -383,14 +399,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
 
     def contact_flags(self) -> np.ndarray:
         """(4,) 1.0 where heel_1, toe_1, heel_2, toe_2 touch the floor."""
-        flags = np.zeros(len(CONTACTS))
-        contact, floor, geoms = self.data.contact, self._floor, self._contact_geoms
-        for a, b in zip(contact.geom1.tolist(), contact.geom2.tolist()):
-            if floor in (a, b):
-                other = b if a == floor else a
-                if other in geoms:
-                    flags[geoms.index(other)] = 1.0
-        return flags
+        return self.physics.touching(self.data)
 
     @property
     def is_healthy(self) -> bool:
@@ -427,6 +436,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         if self.residual:
             tau = tau + self.reference_torque()
         x_before = self.x_position
+        push_force = self._push_force(float(self.data.time))
         self.do_simulation(np.clip(tau, -self._torque_bound, self._torque_bound), self.frame_skip)
         x_after = self.x_position
         flags = self.contact_flags()
@@ -454,7 +464,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         reward = terms["reward_speed"] + terms["reward_ctrl"] + terms["reward_survive"] + terms["reward_tracking"]
         terminated = (not healthy) and self.terminate_when_unhealthy
         info = {"x_position": x_after, "z_distance_from_origin": self.z_distance_from_origin,
-                "x_velocity": (x_after - x_before) / self.dt, **terms, "com_velocity": velocity,
+                "x_velocity": (x_after - x_before) / self.dt, **terms, "com_velocity": velocity, "push_force": push_force,
                 **self._state_info()}
         if self.render_mode == "human":
             self.render()
@@ -511,7 +521,31 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         qvel = qvel + self.np_random.uniform(-scale, scale, size=self.model.nv)
         self.set_state(qpos, qvel)
         self._clock_last = float(self.data.time)
+        self.push_schedule = self._draw_pushes()
         return self._get_obs()
+
+    def _draw_pushes(self) -> np.ndarray:
+        """The episode's pushes, (n, 3): start time s, impulse N s, direction +-1 (none without push_impulse)."""
+        if self.push_impulse is None:
+            return np.zeros((0, 3))
+        n = math.ceil(self.episode_duration / self.push_interval)
+        start = (np.arange(n) + self.np_random.uniform(0.0, 1.0, n) * (1 - PUSH_DURATION / self.push_interval)) \
+            * self.push_interval
+        impulse = self.np_random.uniform(*self.push_impulse, n)
+        direction = self.np_random.choice([-1.0, 1.0], n)
+        return np.column_stack([start, impulse, direction])
+
+    def _push_force(self, t: float) -> float:
+        """Set the torso's xfrc_applied for the push acting at time ``t`` (zero if none); its force, N."""
+        self.data.xfrc_applied[self._torso] = 0.0
+        on = (self.push_schedule[:, 0] <= t) & (t < self.push_schedule[:, 0] + PUSH_DURATION)
+        if not on.any():
+            return 0.0
+        _, impulse, direction = self.push_schedule[np.flatnonzero(on)[0]]
+        force = direction * impulse / PUSH_DURATION
+        lever = self.data.subtree_com[0, 2] - self.data.xipos[self._torso, 2]  # at the whole body's CoM height
+        self.data.xfrc_applied[self._torso, [0, 4]] = force, lever * force
+        return float(force)
 
     def _get_reset_info(self):
         return {"x_position": self.x_position, "z_distance_from_origin": self.z_distance_from_origin,
@@ -536,15 +570,17 @@ def _arms(arm_mode, shoulder_stiffness, gait: Gait | None) -> ArmConfig:
     return arms
 
 
-def _interval(value, name: str, unit: str) -> tuple[float, float]:
-    """(low, high), two finite numbers low < high, else ValueError."""
+def _interval(value, name: str, unit: str, *, minimum: float | None = None) -> tuple[float, float]:
+    """(low, high), two finite numbers low < high, else ValueError; with ``minimum``: minimum <= low <= high."""
     try:
         low, high = (float(v) for v in value)
-        ok = all(not isinstance(v, bool) for v in value) and np.isfinite(low) and np.isfinite(high) and low < high
+        ok = all(not isinstance(v, bool) for v in value) and np.isfinite(low) and np.isfinite(high)
+        ok = ok and (low < high if minimum is None else minimum <= low <= high)
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise ValueError(f"{name} must be (low, high), finite numbers low < high in {unit}; got {value!r}")
+        order = "low < high" if minimum is None else f"{minimum:g} <= low <= high"
+        raise ValueError(f"{name} must be (low, high), finite numbers {order} in {unit}; got {value!r}")
     return low, high
 
 
