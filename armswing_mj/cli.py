@@ -327,7 +327,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     report = run_replay(gait, gait_path, out, steps=args.steps, video=True, video_options=_video_options(args))
     print(f"demo outputs in {out}/: gait, replay report, plot, still and video "
           f"({'all replay checks pass' if report.passed else 'some replay checks FAIL: ' + ', '.join(report.failed)})")
-    return 0 if report.passed else 1
+    return 0  # the demo's job is its outputs; the verdict is printed (``armswing replay`` exits 1 on a FAIL)
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
@@ -539,7 +539,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_replay)
 
     p = _command(sub, "demo", "optimise one gait, replay it, write report, plot, still and video",
-                 "The README's main job (margins problem: its replay needs them).", common)
+                 "The README's main job (margins problem: its replay needs them). It exits 0 once its outputs are\n"
+                 "written and prints the replay's verdict; 'armswing replay' exits 1 when a check fails.", common)
     p.add_argument("--mode", choices=ARM_MODES, default="active", help="arm mode (default active)")
     p.add_argument("--speed", type=_speed, default=1.0, help="walking speed, m/s (default 1.0)")
     p.add_argument("--steps", type=_positive_int, default=10, help="replay steps (default 10)")

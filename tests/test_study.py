@@ -131,3 +131,40 @@ def test_a_plateau_of_amplitude_is_one_peak_at_its_least_criterion():
             for k, a, c in ((0, 12.0, 659), (2, 60.0, 715), (4, 60.0, 668), (6, 59.99, 647), (8, 60.0, 644),
                             (10, 43.0, 657), (12, 5.0, 661))]
     assert [r["stiffness"] for r in amplitude_peaks(rows)] == [8]
+
+
+def test_a_chain_sets_the_open_limits_and_the_sensitivity_table_reads_them():
+    """A chain's ``limits`` reach its plan (and the optimiser's Biped); the report's sensitivity table gives
+    each setting's C at 1 m/s and highest converged speed, and its verdict against 1.65 / 2.1 m/s."""
+    from armswing_mj.robot.biped import Biped
+    from armswing_mj.study.report import sensitivity
+
+    config = {"problem": "paper", "speeds": "1.0:1.2:0.1", "chains": [
+        {"name": "bound_base", "mode": "bound"}, {"name": "active_base", "mode": "active"},
+        {"name": "bound_strong", "mode": "bound", "limits": {"leg_torque_max": 300, "joint_speed_max": "none"}},
+        {"name": "active_strong", "mode": "active", "limits": {"leg_torque_max": 300, "joint_speed_max": "none"}}]}
+    chains = {c.name: c for c in plan(config)}
+    strong = chains["bound_strong"].limits
+    assert strong.leg_torque_max == 300 and strong.joint_speed_max == 1000.0 and chains["bound_base"].limits.mu == 0.7
+    assert list(Biped("active", limits=strong).torque_max) == [300.0] * 6 + [60.0] * 2
+
+    def row(name, speed, ok, c=100.0):
+        return {"chain": name, "speed": speed, "stiffness": 0.0, "status": "converged" if ok else "infeasible",
+                "criterion": c, "worst_constraint": "" if ok else "torque"}
+
+    rows = {"bound_base": [row("bound_base", 1.0, True, 700.0), row("bound_base", 1.1, True), row("bound_base", 1.2, False)],
+            "active_base": [row("active_base", v, True) for v in (1.0, 1.1, 1.2)],
+            "bound_strong": [row("bound_strong", v, True) for v in (1.0, 1.1, 1.2)],
+            "active_strong": [row("active_strong", 1.0, True, 650.0), row("active_strong", 1.1, False),
+                              row("active_strong", 1.2, False)]}
+    text = "\n".join(sensitivity(rows, list(chains.values())))
+    assert "| default | 700.0 | 100.0 | 1.1 (torque) | 1.2 (the grid ends at 1.2) | neither |" in text
+    assert "| joint_speed_max 1000.0, leg_torque_max 300 | 100.0 | 650.0 | 1.2 (the grid ends at 1.2) | 1 (torque) |" in text
+
+
+@pytest.mark.parametrize("limits, message", [({"mux": 1}, "unknown limit 'mux'"),
+                                              ({"ankle": 1.2}, "limit ankle must be \\[lower, upper\\]"),
+                                              ({"mu": -1}, "GaitLimits.mu must be a positive finite number")])
+def test_bad_chain_limits_are_refused(limits, message):
+    with pytest.raises(ValueError, match=message):
+        plan({"chains": [{"name": "b", "mode": "bound", "limits": limits}]})

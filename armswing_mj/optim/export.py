@@ -7,7 +7,7 @@ import importlib.metadata
 from armswing_mj.optim.problem import Evaluation, GaitProblem
 from armswing_mj.optim.solver import SolveResult
 from armswing_mj.robot.gaitfile import SCHEMA, Gait
-from armswing_mj.robot.params import problem_of
+from armswing_mj.robot.params import OPEN_LIMITS, problem_of
 
 
 def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: dict) -> Gait:
@@ -22,11 +22,22 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         "variables": evaluation.x.tolist(), "variable_names": list(problem.layout.names),
         "samples": [problem.builder.n_ds, problem.builder.n_ss],
         "free_stiffness": problem.layout.arms.free,
+        "limits": _open_limits(b.limits),
         "units": {"t": "s", "qpos": "m, rad", "qvel": "m/s, rad/s", "tau": "N m", "grf": "N, N m",
                   "zmp": "m", "impulse": "N s", "criterion": "N^2 m s"},
     }
     return Gait(t=m.t, phase=m.phase, qpos=m.qpos, qvel=m.qvel, qacc=m.qacc, tau=evaluation.tau,
                 grf=evaluation.grf, zmp=evaluation.zmp, impulse=m.impact.impulse, meta=meta)
+
+
+def _open_limits(limits) -> dict:
+    """The open limits of :data:`armswing_mj.robot.params.OPEN_LIMITS` as JSON values (ranges [lower, upper];
+    leg_torque_max None: the MJCF's)."""
+    out = {}
+    for key in OPEN_LIMITS:
+        value = getattr(limits, key)
+        out[key] = [value.lower, value.upper] if hasattr(value, "lower") else value
+    return out
 
 
 def gait_from_result(problem: GaitProblem, result: SolveResult) -> Gait:

@@ -23,7 +23,8 @@ class Biped(Physics):
       data: scratch data for that model. kin: :class:`BipedKinematics`. limits: :class:`GaitLimits`.
       nq, nv, nu; unactuated: the dofs without actuator (the base, and the shoulders of passive
         arms); base: the 3 root dofs; passive_arms: the shoulder dofs without motor.
-      B: (nv, nu) actuation matrix, gear 1. torque_max: (nu,) N m, the MJCF's ctrlrange.
+      B: (nv, nu) actuation matrix, gear 1. torque_max: (nu,) N m, the MJCF's ctrlrange (the legs'
+        ``limits.leg_torque_max`` if set).
     """
 
     def __init__(self, arms: ArmConfig | str = "active", *, limits: GaitLimits = DEFAULT_LIMITS):
@@ -41,7 +42,10 @@ class Biped(Physics):
         self._shoulder_joints = np.array([m.dof_jntid[i] for i in self.arm_dofs], dtype=int)
         self.B = np.zeros((m.nv, m.nu))
         self.B[self.actuated, np.arange(m.nu)] = m.actuator_gear[:, 0]
-        self.torque_max = self.torque_limit
+        self.torque_max = self.torque_limit.copy()
+        if limits.leg_torque_max is not None:  # a sensitivity's stronger (or weaker) leg motors
+            legs = [i for i, name in enumerate(self.actuator_names) if not name.startswith("shoulder")]
+            self.torque_max[legs] = limits.leg_torque_max
 
     @property
     def mode(self) -> str:

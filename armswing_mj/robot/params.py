@@ -64,7 +64,9 @@ class GaitLimits:
       mu: Coulomb friction coefficient of the optimiser, dimensionless (0.7; > 0).
         MuJoCo's contact friction is 1.0 (models/biped2d.xml), a margin for replay.
         The torque limits are the MJCF's ``ctrlrange`` (150 N m legs, 60 N m shoulders).
-      joint_speed_max: |qd| of every actuated or arm joint, rad/s (10).
+      joint_speed_max: |qd| of every actuated or arm joint, rad/s (10; :data:`NO_RATE_LIMIT` stands for none).
+      leg_torque_max: |Gamma| of the hip, knee and ankle motors, N m (None: the MJCF's ``ctrlrange``, 150);
+        set only to ask what a stronger motor would change (a sensitivity study).
       hip, knee, ankle, shoulder, pitch: joint ranges, rad. The knee is never
         hyperextended (knee >= 0); arms swing at most 60 deg (paper Fig. 4);
         the torso pitch (root_pitch) stays within +-0.5 rad of upright.
@@ -85,6 +87,7 @@ class GaitLimits:
 
     mu: float = 0.7
     joint_speed_max: float = 10.0
+    leg_torque_max: float | None = None
     hip: Bound = Bound(-1.6, 1.2, "rad")
     knee: Bound = Bound(0.0, 2.4, "rad")
     ankle: Bound = Bound(-0.9, 0.9, "rad")
@@ -98,10 +101,29 @@ class GaitLimits:
     ds_ratio: Bound = Bound(0.02, 0.6, "1")
 
     def __post_init__(self) -> None:
-        for name in ("mu", "joint_speed_max"):
+        for name in ("mu", "joint_speed_max", "leg_torque_max"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
+            if value is None and name == "leg_torque_max":
+                continue
+            if isinstance(value, bool) or not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"GaitLimits.{name} must be a positive finite number, got {value!r}")
+
+    def replaced(self, overrides: dict) -> GaitLimits:
+        """These limits with ``overrides`` (a study chain's ``limits``: the keys of :data:`OPEN_LIMITS`,
+        numbers, ranges as [lower, upper], ``"none"`` for no joint rate limit); ValueError for another key."""
+        changes = {}
+        for key, value in overrides.items():
+            if key not in OPEN_LIMITS:
+                raise ValueError(f"unknown limit {key!r}; the open limits are {', '.join(OPEN_LIMITS)}")
+            if key == "joint_speed_max" and value == "none":
+                value = NO_RATE_LIMIT
+            if isinstance(getattr(self, key), Bound):
+                if not (isinstance(value, list | tuple) and len(value) == 2
+                        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
+                    raise ValueError(f"limit {key} must be [lower, upper] in rad, got {value!r}")
+                value = Bound(float(value[0]), float(value[1]), getattr(self, key).unit)
+            changes[key] = value
+        return dataclasses.replace(self, **changes)
 
     def joint_range(self, joint: str) -> Bound:
         """The range of a joint by its MJCF name (``hip_1``, ``root_pitch``, ...)."""
@@ -115,6 +137,12 @@ class GaitLimits:
 
 
 DEFAULT_LIMITS = GaitLimits()
+#: A joint rate limit that no walking gait reaches, rad/s: what "no rate limit" means to the optimiser
+#: (its constraints are scaled by the limit, so it stays finite).
+NO_RATE_LIMIT = 1000.0
+#: The limits a study chain may change (``"limits"`` in its configuration), with what each holds.
+OPEN_LIMITS = {"mu": "friction coefficient", "joint_speed_max": "rad/s or 'none'", "leg_torque_max": "N m",
+               "ankle": "[lower, upper] rad", "knee": "[lower, upper] rad", "hip": "[lower, upper] rad"}
 
 #: Problem variants: the margins each one sets on top of the other limits. ``paper`` is the
 #: paper's problem (Sect. 3, eq. 12-18; swing clearance > 0 with a 1 mm epsilon); ``margins`` adds

@@ -12,7 +12,7 @@ import pathlib
 import numpy as np
 
 from armswing_mj.robot.arms import FREE, ArmConfig
-from armswing_mj.robot.params import check_problem
+from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, check_problem
 
 DEFAULT_CONFIG = {
     "speeds": "0.7:2.2:0.1",
@@ -40,7 +40,8 @@ CONFIG_KEYS = {"speeds": "a range", "replay_steps": "an integer >= 1", "problem"
                "chains": "a non-empty list of chains"}
 CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range",
               "stiffness": "a range of N m/rad or 'free'", "problem": "a problem variant",
-              "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'"}
+              "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'",
+              "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip)"}
 
 
 def parse_range(text: str) -> np.ndarray:
@@ -109,6 +110,7 @@ class Chain:
     problem: str = "paper"
     refine: float = 0.0  # stiffness scans: resolution of the peaks' k, N m/rad (0: the grid only)
     branch: str | None = None  # arm modes: follow the "opposite" or the "in phase" arm branch only
+    limits: GaitLimits = DEFAULT_LIMITS  # the open limits (a sensitivity's changes), the problem's margins apart
 
     @property
     def mode(self) -> str:
@@ -179,7 +181,14 @@ def plan(config: dict) -> list[Chain]:
         branch = entry.get("branch")
         if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
             raise ValueError(f"chain {name}: branch must be 'opposite' or 'in phase' for arm modes; got {branch!r}")
-        chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch))
+        overrides = entry.get("limits", {})
+        if not isinstance(overrides, dict):
+            raise ValueError(f"chain {name}: limits must be {CHAIN_KEYS['limits']}, got {overrides!r}")  # noqa: TRY004
+        try:
+            limits = DEFAULT_LIMITS.replaced(overrides)
+        except ValueError as exc:
+            raise ValueError(f"chain {name}: {exc}") from None
+        chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits))
     return chains
 
 

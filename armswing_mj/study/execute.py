@@ -58,7 +58,7 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
     the chain's arm branch, if it has one)."""
     from armswing_mj.optim.pipeline import best_of, optimize
 
-    options = {"problem": chain.problem, "branch": chain.branch}
+    options = {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits}
     arms = chain.arms_at(k)
     if warm:
         problem, result = optimize(arms, speed, starts=0, warm=warm, **options)
@@ -147,7 +147,7 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
         fresh = [j for j in near[i] if j in gaits and j not in row["warm_from"]]
         if fresh:
             problem, result = optimize(chain.arms_at(k), speed, problem=chain.problem, branch=chain.branch, starts=0,
-                                       warm=[gaits[j] for j in fresh])
+                                       warm=[gaits[j] for j in fresh], limits=chain.limits)
             tried = row["warm_from"] + fresh
             better = result.converged and _on_branch(chain, problem, result) and (
                 row["status"] != "converged" or (chain.branch is not None and row["arm_phase"] != chain.branch)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import pathlib
@@ -11,7 +12,9 @@ import numpy as np
 from armswing_mj.optim.passive_arms import resonance_order
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.robot.params import DEFAULT_LIMITS
 from armswing_mj.robot.physics import Physics
+from armswing_mj.study.config import plan
 from armswing_mj.study.rows import amplitude_peaks
 from armswing_mj.walk.plots import _pyplot, joint_colour, plot_stiffness_scan, save_figure
 from armswing_mj.walk.reference import Reference
@@ -254,6 +257,58 @@ def findings(chains) -> list[tuple[str, str, str]]:
     return out
 
 
+#: A setting reproduces the paper's speed limits when both are within this of the paper's, m/s.
+SPEED_LIMIT_TOLERANCE = 0.1
+
+
+def _speed_limit(rows: list[dict]) -> tuple[float, str]:
+    """The highest converged speed of a speed chain (m/s), and the worst constraint group of the first
+    failure above it ("" if none failed above; "n/a" if none converged)."""
+    ok = [r["speed"] for r in _converged(rows)]
+    if not ok:
+        return math.nan, "n/a"
+    above = [r for r in rows if r["status"] != "converged" and r["speed"] > max(ok)]
+    return max(ok), (above[0]["worst_constraint"] or above[0]["status"]) if above else ""
+
+
+def sensitivity(chains: dict[str, list[dict]], plan) -> list[str]:
+    """Markdown lines of a sensitivity study: per setting of the open limits (the chains' ``limits``,
+    :class:`~armswing_mj.study.config.Chain`), for bound and active arms, C at 1 m/s and the highest
+    converged speed with the constraint that stops it, and whether the setting brings both speed
+    limits within SPEED_LIMIT_TOLERANCE of the paper's (1.65 / 2.1 m/s). Empty unless the plan's
+    speed chains hold more than one setting of the limits."""
+    settings: dict = {}
+    for c in plan:
+        if c.name in chains and len(c.points) > 1 and not c.arms.free:
+            settings.setdefault(c.limits, {})[c.mode] = chains[c.name]
+    if len(settings) < 2:
+        return []
+    default = DEFAULT_LIMITS
+    lines = ["## Sensitivity to the limits the paper leaves open", "",
+             ("Each setting changes the open limits of the default (mu 0.7, joint rate 10 rad/s, leg torque "
+             "150 N m, ankle +-0.9 rad) as shown; every chain solved on the same speed grid."), "",
+             ("| setting | C bound at 1 m/s | C active at 1 m/s | bound: highest V (stopped by) | "
+             "active: highest V (stopped by) | paper's limits 1.65 / 2.1 |"), "|---|---|---|---|---|---|"]
+    for limits, modes in settings.items():
+        changed = [f"{k} {getattr(limits, k)}" for k in ("mu", "joint_speed_max", "leg_torque_max")
+                   if getattr(limits, k) != getattr(default, k)]
+        changed += [f"{k} [{getattr(limits, k).lower:g}, {getattr(limits, k).upper:g}]"
+                    for k in ("ankle", "knee", "hip") if getattr(limits, k) != getattr(default, k)]
+        cells, reached = [], []
+        for mode in ("bound", "active"):
+            at_1 = [r["criterion"] for r in _converged(modes.get(mode, [])) if abs(r["speed"] - 1.0) < 1e-9]
+            cells.append(f"{at_1[0]:.1f}" if at_1 else "-")
+        for mode in ("bound", "active"):
+            top, why = _speed_limit(modes.get(mode, []))
+            grid_top = max((r["speed"] for r in modes.get(mode, [])), default=math.nan)
+            cells.append(f"{top:g} ({why or f'the grid ends at {grid_top:g}'})")
+            reached.append(abs(top - PAPER_SPEED_LIMITS[mode]) <= SPEED_LIMIT_TOLERANCE)
+        verdict = "both within 0.1 m/s" if all(reached) else (
+            "bound within 0.1 m/s" if reached[0] else "active within 0.1 m/s" if reached[1] else "neither")
+        lines.append(f"| {', '.join(changed) or 'default'} | " + " | ".join(cells) + f" | {verdict} |")
+    return lines + [""]
+
+
 def write_report(out_dir: str | os.PathLike, rows: list[dict], *, wall_seconds: float | None = None) -> pathlib.Path:
     """Figures and DIR/report.md from the study's rows."""
     out = pathlib.Path(out_dir)
@@ -281,6 +336,8 @@ def write_report(out_dir: str | os.PathLike, rows: list[dict], *, wall_seconds: 
              + (f"; wall time {wall_seconds:.0f} s" if wall_seconds else "") + ".", "",
              "## Findings of the paper, with ours", "", "| finding | ours | verdict |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {v} |" for a, b, v in findings(chains)]
+    if (out / "config.json").is_file():
+        lines += [""] + sensitivity(chains, plan(json.loads((out / "config.json").read_text())))
     lines += ["", "## Figures", ""]
     lines += [f"### {title}\n\n![{title}]({pathlib.Path(p).name})\n" for title, p in figures]
     lines += ["## Every run", "", ("| chain | V m/s | k N m/rad | status | C N^2 m s | d m | T s | arm deg | phase | "
