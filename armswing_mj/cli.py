@@ -131,23 +131,24 @@ class StudyBar:
     neighbours, so a point solved from one side counts half. The ETA is tqdm's, from the rate of this
     run's progress (a live bar on a terminal, else a line at each change)."""
 
-    def __init__(self, label: str):
-        self.label, self.bar = label, None
+    def __init__(self, label: str, unit: str = " point"):
+        self.label, self.unit, self.bar = label, unit, None
 
     def __call__(self, p) -> None:
         from tqdm import tqdm
 
         done = p.done + p.one_sided / 2
-        postfix = f"{p.done} finished, {p.one_sided} solved from one side, {p.failed} failed"
+        postfix = (f"{p.done} finished, {p.one_sided} solved from one side, {p.failed} failed" if self.unit == " point"
+                   else f"{p.done} done")
         if _bars():
             if self.bar is None:
-                self.bar = tqdm(desc=self.label, total=p.total, initial=p.resumed, unit=" point", file=sys.stderr,
+                self.bar = tqdm(desc=self.label, total=p.total, initial=p.resumed, unit=self.unit, file=sys.stderr,
                                 bar_format="{l_bar}{bar}| {n:.1f}/{total} [{elapsed}<{remaining}{postfix}]")
             self.bar.update(done - self.bar.n)
             self.bar.set_postfix_str(postfix)
         else:
             log.info(tqdm.format_meter(done - p.resumed, p.total - p.resumed, p.elapsed, prefix=self.label,
-                                       unit=" point", postfix=postfix, ncols=110,
+                                       unit=self.unit, postfix=postfix, ncols=110,
                                        bar_format="{l_bar}{bar}| {n:.1f}/{total} [{elapsed}<{remaining}{postfix}]"))
 
     def close(self) -> None:
@@ -366,7 +367,7 @@ def cmd_push(args: argparse.Namespace) -> int:
     log.info("pushing %d gait file%s at %d phases x %d directions, arm feedback %s, %d worker%s, into %s/",
              len(args.files), "s" if len(args.files) > 1 else "", len(phases), len(directions), args.arm_feedback,
              args.workers, "s" if args.workers > 1 else "", out)
-    bar = StudyBar("push")
+    bar = StudyBar("push", unit=" gait")
     start = time.perf_counter()
 
     def progress(done: int, total: int) -> None:
