@@ -159,7 +159,8 @@ def test_a_chain_sets_the_open_limits_and_the_sensitivity_table_reads_them():
                               row("active_strong", 1.2, False)]}
     text = "\n".join(sensitivity(rows, list(chains.values())))
     assert "| default | 700.0 | 100.0 | 1.1 (torque) | 1.2 (the grid ends at 1.2) | neither |" in text
-    assert "| joint_speed_max 1000.0, leg_torque_max 300 | 100.0 | 650.0 | 1.2 (the grid ends at 1.2) | 1 (torque) |" in text
+    assert "| joint_speed_max none, leg_torque_max 300 | 100.0 | 650.0 | 1.2 (the grid ends at 1.2) | 1 (torque) |" in text
+    assert "highest speed 1 below the default's 1.2 m/s" in text  # a relaxed problem that lost a speed
 
 
 @pytest.mark.parametrize("limits, message", [({"mux": 1}, "unknown limit 'mux'"),

@@ -12,7 +12,7 @@ import numpy as np
 from armswing_mj.optim.passive_arms import resonance_order
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
-from armswing_mj.robot.params import DEFAULT_LIMITS
+from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT
 from armswing_mj.robot.physics import Physics
 from armswing_mj.study.config import plan
 from armswing_mj.study.rows import amplitude_peaks
@@ -257,6 +257,9 @@ def findings(chains) -> list[tuple[str, str, str]]:
     return out
 
 
+#: A relative difference of C beyond which a relaxed problem's higher optimum (or a tighter one's lower
+#: optimum) is called a local optimum (the multi-start's agreement on one optimum is about 1e-6).
+LOCAL_OPTIMUM_GAP = 1e-3
 #: A setting reproduces the paper's speed limits when both are within this of the paper's, m/s.
 SPEED_LIMIT_TOLERANCE = 0.1
 
@@ -284,29 +287,66 @@ def sensitivity(chains: dict[str, list[dict]], plan) -> list[str]:
     if len(settings) < 2:
         return []
     default = DEFAULT_LIMITS
+    base = settings.get(default, {})
+    base_c = {mode: [r["criterion"] for r in _converged(base.get(mode, [])) if abs(r["speed"] - 1.0) < 1e-9]
+              for mode in ("bound", "active")}
+    notes = []
     lines = ["## Sensitivity to the limits the paper leaves open", "",
              ("Each setting changes the open limits of the default (mu 0.7, joint rate 10 rad/s, leg torque "
              "150 N m, ankle +-0.9 rad) as shown; every chain solved on the same speed grid."), "",
              ("| setting | C bound at 1 m/s | C active at 1 m/s | bound: highest V (stopped by) | "
              "active: highest V (stopped by) | paper's limits 1.65 / 2.1 |"), "|---|---|---|---|---|---|"]
     for limits, modes in settings.items():
-        changed = [f"{k} {getattr(limits, k)}" for k in ("mu", "joint_speed_max", "leg_torque_max")
-                   if getattr(limits, k) != getattr(default, k)]
+        changed = [f"{k} {'none' if k == 'joint_speed_max' and getattr(limits, k) >= NO_RATE_LIMIT else getattr(limits, k)}"
+                   for k in ("mu", "joint_speed_max", "leg_torque_max") if getattr(limits, k) != getattr(default, k)]
         changed += [f"{k} [{getattr(limits, k).lower:g}, {getattr(limits, k).upper:g}]"
                     for k in ("ankle", "knee", "hip") if getattr(limits, k) != getattr(default, k)]
         cells, reached = [], []
+        relaxed, tightened = _compare_limits(limits, default)
         for mode in ("bound", "active"):
             at_1 = [r["criterion"] for r in _converged(modes.get(mode, [])) if abs(r["speed"] - 1.0) < 1e-9]
             cells.append(f"{at_1[0]:.1f}" if at_1 else "-")
+            if at_1 and base_c[mode] and changed:
+                if relaxed and at_1[0] > base_c[mode][0] * (1 + LOCAL_OPTIMUM_GAP):
+                    notes.append(f"{', '.join(changed)}, {mode} arms: C {at_1[0]:.1f} above the default's "
+                                 f"{base_c[mode][0]:.1f} although the relaxed problem contains the default's: a local optimum")
+                if tightened and at_1[0] < base_c[mode][0] * (1 - LOCAL_OPTIMUM_GAP):
+                    notes.append(f"{', '.join(changed)}, {mode} arms: C {at_1[0]:.1f} below the default's "
+                                 f"{base_c[mode][0]:.1f} although the tighter problem is contained in the default's: "
+                                 "the default's is a local optimum")
         for mode in ("bound", "active"):
             top, why = _speed_limit(modes.get(mode, []))
+            base_top = _speed_limit(base.get(mode, []))[0]
+            if changed and relaxed and top < base_top:
+                notes.append(f"{', '.join(changed)}, {mode} arms: highest speed {top:g} below the default's "
+                             f"{base_top:g} m/s although the default's optima are feasible here: a start not found")
             grid_top = max((r["speed"] for r in modes.get(mode, [])), default=math.nan)
             cells.append(f"{top:g} ({why or f'the grid ends at {grid_top:g}'})")
             reached.append(abs(top - PAPER_SPEED_LIMITS[mode]) <= SPEED_LIMIT_TOLERANCE)
         verdict = "both within 0.1 m/s" if all(reached) else (
             "bound within 0.1 m/s" if reached[0] else "active within 0.1 m/s" if reached[1] else "neither")
         lines.append(f"| {', '.join(changed) or 'default'} | " + " | ".join(cells) + f" | {verdict} |")
+    if notes:
+        lines += ["", "Local optima (a relaxed limit can only lower the global optimum, a tighter one only raise it):", ""]
+        lines += [f"- {n}." for n in notes]
     return lines + [""]
+
+
+def _compare_limits(limits, default) -> tuple[bool, bool]:
+    """(every change relaxes the default, every change tightens it): larger mu, rate and torque limits
+    and wider ranges relax (leg_torque_max None is the MJCF's 150 N m)."""
+    torque = {None: 150.0}
+    signs = []
+    for k in ("mu", "joint_speed_max"):
+        signs.append(np.sign(getattr(limits, k) - getattr(default, k)))
+    signs.append(np.sign(torque.get(limits.leg_torque_max, limits.leg_torque_max or 150.0)
+                         - torque.get(default.leg_torque_max, default.leg_torque_max or 150.0)))
+    for k in ("ankle", "knee", "hip"):
+        a, b = getattr(limits, k), getattr(default, k)
+        wider, narrower = a.lower <= b.lower and a.upper >= b.upper, a.lower >= b.lower and a.upper <= b.upper
+        signs.append(0 if wider and narrower else 1 if wider else -1 if narrower else np.nan)
+    signs = [x for x in signs if x != 0]
+    return bool(signs) and all(x > 0 for x in signs), bool(signs) and all(x < 0 for x in signs)
 
 
 def write_report(out_dir: str | os.PathLike, rows: list[dict], *, wall_seconds: float | None = None) -> pathlib.Path:
