@@ -34,13 +34,20 @@ TOL_X, TOL_V = 1e-6, 1e-6
 
 
 def torque_limits_of(gait):
-    """|Gamma| limits of the gait's actuators: the MJCF's ctrlrange."""
-    return load_model(gait.arms).actuator_ctrlrange[:, 1]
+    """|Gamma| limits of the gait's actuators: the MJCF's ctrlrange, the legs' the recorded leg_torque_max
+    of a sensitivity's gait."""
+    tmax = load_model(gait.arms).actuator_ctrlrange[:, 1].copy()
+    leg = gait.meta.get("limits", {}).get("leg_torque_max")
+    if leg is not None:
+        tmax[[i for i, n in enumerate(gait.meta["actuator_names"]) if not n.startswith("shoulder")]] = leg
+    return tmax
 
 
 def limits_of(gait):
-    """The limits of the problem variant the gait was solved for (its meta.problem)."""
-    return problem_limits(gait.meta["problem"])
+    """The limits the gait was solved for: its problem variant's margins (meta.problem) on the open limits its
+    meta records (a sensitivity study's; the defaults where it records none)."""
+    recorded = {k: v for k, v in gait.meta.get("limits", {}).items() if v is not None}
+    return problem_limits(gait.meta["problem"], DEFAULT_LIMITS.replaced(recorded))
 
 
 class Checker:
@@ -197,7 +204,7 @@ def test_qacc_and_qvel_are_the_derivatives_of_the_samples(checked):
 def test_friction_cones_zmp_and_impulse(checked):
     _, gait, _ = checked
     mu, tol = gait.meta["mu"], 1e-6 * 45.052 * 9.81
-    assert mu == DEFAULT_LIMITS.mu
+    assert mu == limits_of(gait).mu
     ds, ss = gait.phase == 0, gait.phase == 1
     for fx, fz in ((gait.grf[ds, 0], gait.grf[ds, 1]), (gait.grf[ds, 3], gait.grf[ds, 4]),
                    (gait.grf[ss, 0], gait.grf[ss, 1])):
@@ -259,10 +266,10 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 
 
 def test_problem_variant_is_recorded(checked):
-    """gaits/paper/, docs/passive_paper/ and docs/paper_speeds/ hold optima of the paper's problem,
-    gaits/ those with the replay margins."""
+    """gaits/paper/, docs/passive_paper/, docs/paper_speeds/ and docs/sensitivity/ hold optima of the paper's
+    problem, gaits/ and docs/push/'s scans those with the replay margins."""
     name, gait, _ = checked
-    assert gait.meta["problem"] == ("paper" if "paper" in name else "margins")
+    assert gait.meta["problem"] == ("paper" if "paper" in name or name.startswith("docs/sensitivity/") else "margins")
 
 
 @pytest.mark.parametrize("speed", SPEEDS)
