@@ -156,22 +156,24 @@ class StudyBar:
             self.bar.close()
 
 
-def _print_solution(result, physics) -> None:
-    """The record of a solve that did not converge: its best start and every start's."""
+def _print_solution(solver: dict, *, criterion: float, step_length: float, step_time: float, ds_time: float,
+                    stiffness: float, qpos, physics) -> None:
+    """A solve's record (``meta.solver``, :meth:`SolveResult.summary`): its status, C and step, the arms'
+    swing, every start's status, and the totals."""
     from armswing_mj.optim.passive_arms import arm_swing
 
-    m = result.evaluation.motion
-    print(f"status {result.status.value}: {result.message} (best of {len(result.starts) or 1} starts: {result.label})")
-    print(f"  C = {result.criterion:.2f} N^2 m s   d = {m.step_length:.4f} m   T = {m.step_time:.4f} s   "
-          f"Tds/T = {m.ds_time / m.step_time:.4f}")
+    starts = solver.get("starts", ())
+    print(f"status {solver['status']}: {solver['message']} (best of {len(starts) or 1} starts: {solver['start']})")
+    print(f"  C = {criterion:.2f} N^2 m s   d = {step_length:.4f} m   T = {step_time:.4f} s   "
+          f"Tds/T = {ds_time / step_time:.4f}")
     if physics.arm_dofs.size:
-        amplitude, phase = arm_swing(physics.arm_coordinates(m.qpos))
-        print(f"  arms: k = {m.stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
-    for s in result.starts:
-        print(f"  start {s['label']:34s} {s['status']:14s} C {s['criterion']:10.2f}  violation "
-              f"{s['max_violation']:.1e}  {s['iterations']:4d} it  {s['seconds']:6.1f} s")
-    print(f"  max violation {result.max_violation:.2e}   iterations {result.iterations}   "
-          f"evaluations {result.evaluations}   {result.seconds:.1f} s of solves")
+        amplitude, phase = arm_swing(physics.arm_coordinates(qpos))
+        print(f"  arms: k = {stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
+    for start in starts:
+        print(f"  start {start['label']:34s} {start['status']:14s} C {start['criterion']:10.2f}  violation "
+              f"{start['max_violation']:.1e}  {start['iterations']:4d} it  {start['seconds']:6.1f} s")
+    print(f"  max violation {solver['max_violation']:.2e}   iterations {solver['iterations']}   "
+          f"evaluations {solver['evaluations']}   {solver['seconds']:.1f} s of solves")
 
 
 def _solve(arms: ArmConfig, speed: float, **options):
@@ -184,23 +186,22 @@ def _solve(arms: ArmConfig, speed: float, **options):
         gait = optimize(mode=arms.mode, stiffness=arms.stiffness_text, speed=speed, progress=progress, **options)
     except NotConverged as exc:
         progress.close()
-        _print_solution(exc.result, Physics.of(arms))
+        m = exc.result.evaluation.motion
+        _print_solution(exc.result.summary(), criterion=exc.result.criterion, step_length=m.step_length,
+                        step_time=m.step_time, ds_time=m.ds_time, stiffness=m.stiffness, qpos=m.qpos,
+                        physics=Physics.of(arms))
         raise CliError(f"{exc}; no gait file written", 1) from None
     progress.close()
     return gait
 
 
 def _print_gait(gait) -> None:
-    """The solver's record on a converged gait: C, step, and every start's status."""
-    s = gait.meta["solver"]
+    """The solver's record on a converged gait (:func:`_print_solution`)."""
+    from armswing_mj.robot.physics import Physics
+
     m = gait.meta
-    print(f"status {s['status']}: {s['message']} (best of {len(s.get('starts', ())) or 1} starts)")
-    print(f"  C = {m['criterion']:.2f} N^2 m s   d = {m['step_length']:.4f} m   T = {m['step_time']:.4f} s   "
-          f"Tds/T = {m['ds_time'] / m['step_time']:.4f}")
-    for start in s.get("starts", ()):
-        print(f"  start {start['label']:34s} {start['status']:14s} C {start['criterion']:10.2f}  violation "
-              f"{start['max_violation']:.1e}  {start['iterations']:4d} it  {start['seconds']:6.1f} s")
-    print(f"  max violation {s['max_violation']:.2e}   iterations {s['iterations']}   {s['seconds']:.1f} s of solves")
+    _print_solution(m["solver"], criterion=m["criterion"], step_length=m["step_length"], step_time=m["step_time"],
+                    ds_time=m["ds_time"], stiffness=gait.stiffness, qpos=gait.qpos, physics=Physics.of(gait.arms))
 
 
 def cmd_optimize(args: argparse.Namespace) -> int:

@@ -96,10 +96,16 @@ def _interp_phase(gait: Gait, t_local: np.ndarray, column: int) -> np.ndarray:
     return out
 
 
+def fallen(physics: Physics, qpos: np.ndarray, th: Thresholds) -> np.ndarray:
+    """Whether each configuration qpos (..., nq) has fallen: the hip below ``fall_height`` or the torso
+    pitched beyond ``fall_pitch``."""
+    return (physics.hip_height(qpos) < th.fall_height) | (np.abs(physics.torso_pitch(qpos)) > th.fall_pitch)
+
+
 def fall_time(physics: Physics, run: Run, th: Thresholds) -> float | None:
-    """The first time the hip is below ``fall_height`` or the torso pitched beyond ``fall_pitch``, s."""
-    fallen = (physics.hip_height(run.qpos) < th.fall_height) | (np.abs(physics.torso_pitch(run.qpos)) > th.fall_pitch)
-    return float(run.time[np.argmax(fallen)]) if fallen.any() else None
+    """The first time of a fallen configuration (:func:`fallen`), s."""
+    down = fallen(physics, run.qpos, th)
+    return float(run.time[np.argmax(down)]) if down.any() else None
 
 
 def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th: Thresholds) -> dict:

@@ -20,7 +20,7 @@ from armswing_mj.robot.model import build_spec, load_model, model_path
 from armswing_mj.robot.params import check_number
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
-from armswing_mj.walk.push import PUSH_DURATION
+from armswing_mj.walk.push import PUSH_DURATION, torso_wrench
 from armswing_mj.walk.reference import Reference
 
 #: Width of the speed reward's bell, m/s, and of the tracking reward's, rad^2.
@@ -543,8 +543,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             return 0.0
         _, impulse, direction = self.push_schedule[np.flatnonzero(on)[0]]
         force = direction * impulse / PUSH_DURATION
-        lever = self.data.subtree_com[0, 2] - self.data.xipos[self._torso, 2]  # at the whole body's CoM height
-        self.data.xfrc_applied[self._torso, [0, 4]] = force, lever * force
+        self.data.xfrc_applied[self._torso] = torso_wrench(self.data, self._torso, force)
         return float(force)
 
     def _get_reset_info(self):

@@ -32,7 +32,7 @@ import numpy as np
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.model import load_model
 from armswing_mj.robot.physics import CONTACTS, Physics
-from armswing_mj.walk.checks import Thresholds
+from armswing_mj.walk.checks import Thresholds, fallen
 from armswing_mj.walk.control import GainSchedule, PhaseClock, pd_feedback
 from armswing_mj.walk.reference import Reference
 
@@ -148,9 +148,7 @@ def walk_pushed(gait: Gait, pushes: Sequence[Push], *, schedule: GainSchedule | 
             d.ctrl[:] = tau[j]
             mujoco.mj_step(model, d, frame_skip)
             clock.advance(CONTROL_PERIOD, dict(zip(CONTACTS, physics.touching(d) > 0)))
-            fallen = (not np.all(np.isfinite(d.qpos)) or physics.hip_height(d.qpos) < th.fall_height
-                      or abs(physics.torso_pitch(d.qpos)) > th.fall_pitch)
-            if fallen or d.time > deadline:
+            if not np.all(np.isfinite(d.qpos)) or fallen(physics, d.qpos, th) or d.time > deadline:
                 end[i] = float(d.time)
             elif clock.step < steps:
                 still.append(i)
@@ -159,16 +157,21 @@ def walk_pushed(gait: Gait, pushes: Sequence[Push], *, schedule: GainSchedule | 
     return [Outcome(end[i] is None, end[i], min(clocks[i].step, steps), rms[i]) for i in range(n)]
 
 
+def torso_wrench(data: mujoco.MjData, torso: int, force: float) -> np.ndarray:
+    """The torso's ``xfrc_applied`` (6,) of a horizontal force ``force`` (N, +x forward) at the height of
+    the whole body's centre of mass: at the torso's own centre of mass (where MuJoCo applies it) the
+    force and the moment (z_com - z_torso) force about y, the heights of ``data``'s positions."""
+    return np.array([force, 0.0, 0.0, 0.0, (data.subtree_com[0, 2] - data.xipos[torso, 2]) * force, 0.0])
+
+
 def _wrench(model: mujoco.MjModel, reference: Reference, push: Push, start: float, torso: int) -> np.ndarray:
-    """The push as the torso's ``xfrc_applied`` (6,): F = +-impulse / :data:`PUSH_DURATION` along x at
-    the height of the whole body's centre of mass, i.e. at the torso's own centre of mass (where MuJoCo
-    applies it) F and the moment (z_com - z_torso) F about y; heights from the reference at the start."""
+    """The push as the torso's ``xfrc_applied`` (6,): :func:`torso_wrench` of F = +-impulse /
+    :data:`PUSH_DURATION`, the heights from the reference at the push's start."""
     data = mujoco.MjData(model)
     data.qpos[:] = reference.sample(np.array([start])).qpos[0]
     mujoco.mj_kinematics(model, data)
     mujoco.mj_comPos(model, data)
-    force = DIRECTIONS[push.direction] * push.impulse / PUSH_DURATION
-    return np.array([force, 0.0, 0.0, 0.0, (data.subtree_com[0, 2] - data.xipos[torso, 2]) * force, 0.0])
+    return torso_wrench(data, torso, DIRECTIONS[push.direction] * push.impulse / PUSH_DURATION)
 
 
 @dataclasses.dataclass(frozen=True)
