@@ -71,13 +71,15 @@ def _gait(gait: Gait | str | os.PathLike) -> Gait:
     return gait if isinstance(gait, Gait) else load_gait(gait)
 
 
-def replay(gait: Gait | str | os.PathLike, *, steps: int = 10, gain_scale: float = 1.0) -> Report:
-    """Consistency and walkability of a gait (or gait file) over ``steps`` steps, every feedback gain
-    times ``gain_scale``: the :class:`Report` of ``armswing replay``, with the run for plots and videos."""
+def replay(gait: Gait | str | os.PathLike, *, steps: int = 10, gain_scale: float = 1.0,
+           controller: str = "wholebody") -> Report:
+    """Consistency and walkability of a gait (or gait file) over ``steps`` steps under ``controller``
+    ("wholebody", the default, or "joint-pd", the first validator's), every feedback gain times
+    ``gain_scale``: the :class:`Report` of ``armswing replay``, with the run for plots and videos."""
     from armswing_mj.walk.replay import replay as _replay
 
     gait = _gait(gait)
-    run, data = _replay(gait, steps, gain_scale=gain_scale)
+    run, data = _replay(gait, steps, gain_scale=gain_scale, controller=controller)
     return Report(data, run)
 
 

@@ -280,7 +280,8 @@ def _video_options(args: argparse.Namespace) -> dict:
 
 
 def run_replay(gait, gait_path: pathlib.Path, out: pathlib.Path, *, steps: int, video: bool = False,
-               ghost: bool = True, gain_scale: float = 1.0, video_options: dict | None = None):
+               ghost: bool = True, gain_scale: float = 1.0, controller: str = "wholebody",
+               video_options: dict | None = None):
     """Replay a gait (read from ``gait_path``), print its report, write ``STEM_replay.json``, ``STEM_replay.png``,
     ``STEM_still.png`` (and ``STEM.mp4`` if ``video``) into ``out``; returns the
     :class:`~armswing_mj.walk.report.Report`."""
@@ -289,7 +290,7 @@ def run_replay(gait, gait_path: pathlib.Path, out: pathlib.Path, *, steps: int, 
 
     log.info("replaying %s for %d steps (consistency, then walkability)%s", gait_path, steps,
              ", then rendering the video" if video else "")
-    report = replay(gait, steps=steps, gain_scale=gain_scale)
+    report = replay(gait, steps=steps, gain_scale=gain_scale, controller=controller)
     report.data["gait"]["file"] = str(gait_path)
     print(report)
     print(f"simulated {report.run.time[-1]:.2f} s in {report.data['wall_seconds']:.2f} s wall")
@@ -308,7 +309,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     gait = load_gait(path)
     out = _writable(args.out)
     report = run_replay(gait, path, out, steps=args.steps, video=args.video, ghost=not args.no_ghost,
-                        gain_scale=args.gain_scale, video_options=_video_options(args))
+                        gain_scale=args.gain_scale, controller=args.controller, video_options=_video_options(args))
     if not report.passed:
         raise CliError(f"replay of {args.file} failed checks: {', '.join(report.failed)}", 1)
     return 0
@@ -394,6 +395,43 @@ def cmd_push(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_validate(args: argparse.Namespace) -> int:
+    """Replay gait files at several gain scales: table and report."""
+    from armswing_mj.robot.gaitfile import load_gait
+    from armswing_mj.study.validation import run_validation, write_validation_report, write_validation_table
+
+    for path in args.files:
+        load_gait(path)  # every file checked before any walk
+    scales = list(dict.fromkeys(args.gain_scale or (0.8, 1.0, 1.25)))
+    out = _writable(args.out)
+    log.info("validating %d gait file%s at gain scales %s, %d worker%s, into %s/", len(args.files),
+             "s" if len(args.files) > 1 else "", ", ".join(f"{s:g}" for s in scales), args.workers,
+             "s" if args.workers > 1 else "", out)
+    bar = StudyBar("validate", unit=" gait")
+    start = time.perf_counter()
+
+    def progress(done: int, total: int) -> None:
+        from armswing_mj.study.progress import StudyProgress
+
+        bar(StudyProgress(done, total, 0, 0, 0, time.perf_counter() - start))
+
+    try:
+        rows = run_validation(args.files, steps=args.steps, scales=scales, workers=args.workers, progress=progress)
+    finally:
+        bar.close()
+    seconds = time.perf_counter() - start
+    print(f"wrote {write_validation_table(out / 'validation.csv', rows)}")
+    command = " ".join(["armswing validate", *args.files, f"--steps {args.steps}",
+                        *(f"--gain-scale {s:g}" for s in scales), f"--workers {args.workers}", f"--out {args.out}"])
+    report = write_validation_report(out, rows, wall_seconds=seconds, command=command)
+    from armswing_mj.study.validation import findings
+
+    for line in findings(rows):
+        print(line)
+    print(f"wrote {report}")
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error (no usage dump) and exit code 2."""
 
@@ -452,6 +490,8 @@ EXAMPLES = {
     "figures": "armswing figures gaits/bound_1.0.npz gaits/active_1.0.npz --out out/figures",
     "push": "armswing push gaits/active_1.0.npz --phase mid --direction backward\n"
             "  armswing push gaits/bound_1.0.npz gaits/active_1.0.npz --arm-feedback both --workers 2 --out out/push",
+    "validate": "armswing validate gaits/*.npz gaits/paper/*.npz --workers 2\n"
+                "  armswing validate docs/paper_speeds/gaits/*.npz --gain-scale 1 --out out/validation",
 }
 
 
@@ -527,13 +567,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "replay", "replay a gait file in MuJoCo and validate it",
                  "Two questions answered apart: consistency (open loop, the phase's contacts as equality\n"
-                 "constraints, no gains) and walkability (N steps in MuJoCo's soft contacts under feedforward plus\n"
-                 "joint PD). Writes STEM_replay.json, STEM_replay.png, STEM_still.png (and STEM.mp4 with --video);\n"
+                 "constraints, no gains) and walkability (N steps in MuJoCo's soft contacts under a whole-body QP\n"
+                 "controller on a phase clock, or --controller joint-pd, the first validator's time-indexed joint\n"
+                 "PD). Writes STEM_replay.json, STEM_replay.png, STEM_still.png (and STEM.mp4 with --video);\n"
                  "exit 1 if a check fails.", common)
     p.add_argument("file", help="gait file (.npz)")
     p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
     p.add_argument("--gain-scale", type=_positive, default=1.0,
                    help="multiply every feedback gain of the walking replay (default 1)")
+    p.add_argument("--controller", choices=("wholebody", "joint-pd"), default="wholebody",
+                   help="walkability controller (default wholebody)")
     p.add_argument("--out", default="out", help="output folder (default out/)")
     p.add_argument("--video", action="store_true", help="also render STEM.mp4 (off-screen, MUJOCO_GL=egl)")
     _video_flags(p)
@@ -573,6 +616,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
     p.add_argument("--out", default="out/push", help="output folder (default out/push/)")
     p.set_defaults(func=cmd_push)
+
+    p = _command(sub, "validate", "replay many gait files at several gain scales (the validator's own test)",
+                 "Consistency once and walkability (whole-body controller) once per gain scale for each gait file;\n"
+                 "validation.csv and report.md with the walkable share, the failures by check and the share whose\n"
+                 "verdict is the same at every gain scale.", common)
+    p.add_argument("files", nargs="+", help="gait files (.npz)")
+    p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
+    p.add_argument("--gain-scale", type=_positive, action="append",
+                   help="feedback gain scale (repeatable; default 0.8, 1 and 1.25)")
+    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
+    p.add_argument("--out", default="out/validation", help="output folder (default out/validation/)")
+    p.set_defaults(func=cmd_validate)
     return parser
 
 

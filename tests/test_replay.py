@@ -10,11 +10,16 @@ import pytest
 
 from armswing_mj.cli import main
 from armswing_mj.robot.gaitfile import load_gait, write_gait
+from armswing_mj.robot.kinematics import BipedKinematics
 from armswing_mj.walk.checks import validate
 from armswing_mj.walk.consistency import consistency
+from armswing_mj.walk.control import PhaseClock
 from armswing_mj.walk.reference import Reference
 from armswing_mj.walk.render import frame_times, write_video
+from armswing_mj.walk.replay import replay
 from armswing_mj.walk.simulate import replay_model, simulate, simulate_many
+from armswing_mj.walk.walker import walk, walker_model
+from armswing_mj.walk.wholebody import SWING_LIFT, WholeBodyController
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
@@ -35,7 +40,8 @@ def test_reference_is_periodic_and_matches_the_samples():
 
 
 @pytest.mark.parametrize("name", ["active_1.0", "bound_1.0"])
-def test_optimal_gait_walks_ten_steps_in_mujoco(name):
+def test_optimal_gait_walks_ten_steps_under_the_joint_pd(name):
+    """The first validator's time-indexed joint PD walks the margins gaits it was tuned on."""
     gait = load_gait(GAITS / f"{name}.npz")
     report = validate(gait, simulate(gait, 10), 10)
     failed = {k: c for k, c in report["checks"].items() if not c["pass"]}
@@ -45,21 +51,47 @@ def test_optimal_gait_walks_ten_steps_in_mujoco(name):
     assert report["checks"]["slip"]["value"] < 0.005
 
 
-def test_half_torques_fall_or_lose_tracking():
+@pytest.mark.parametrize("name", ["bound_1.0", "paper/bound_1.0", "paper/active_1.0", "paper/passive_1.0_k2"])
+def test_optimal_gaits_of_both_problems_walk_under_the_wholebody_controller(name):
+    """Walkability (phase clock, whole-body QP): margins and paper-problem optima walk ten steps and pass
+    every check, the feet flat and not slipping, the tracking within 0.05 rad rms."""
+    gait = load_gait(GAITS / f"{name}.npz")
+    run, report = replay(gait, 10)
+    failed = {k: c for k, c in report["checks"].items() if not c["pass"]}
+    assert report["walkable"], failed
+    assert report["steps_completed"] == 10 and report["controller"]["name"] == "wholebody"
+    assert report["checks"]["tracking_rms"]["value"] < 0.05
+    assert report["checks"]["slip"]["value"] < 0.01
+    # the phase clock kept the gait's pace: 10 steps in 10 T, within one step time
+    assert abs(run.time[-1] - 10 * gait.step_time) < gait.step_time
+
+
+@pytest.mark.parametrize("name", ["paper/bound_1.0", "passive_1.0"])
+def test_wholebody_verdict_does_not_hinge_on_the_gains(name):
+    """The same verdict, every check alike, for every feedback gain x 0.8 and x 1.25 as for x 1."""
+    gait = load_gait(GAITS / f"{name}.npz")
+    verdicts = {s: replay(gait, 10, gain_scale=s)[1] for s in (0.8, 1.0, 1.25)}
+    assert all(v["walkable"] for v in verdicts.values()), {s: v["checks"] for s, v in verdicts.items()}
+
+
+def test_half_torques_fail():
+    """Torques x 0.5: the gait's torques do not explain its motion. Consistency fails, and the whole-body
+    controller has to supply as much torque again (feedback share above its threshold)."""
     gait = load_gait(GAITS / "active_1.0.npz")
     weak = dataclasses.replace(gait, tau=0.5 * gait.tau)
-    report = validate(weak, simulate(weak, 10), 10)
-    assert not report["passed"]
-    checks = report["checks"]
-    assert not checks["no_fall"]["pass"] or not checks["tracking_rms"]["pass"] or not checks["feedback_share"]["pass"]
+    _, report = replay(weak, 4)
+    assert not report["passed"] and not report["consistent"]
+    assert not report["checks"]["feedback_share"]["pass"]
+    pd = validate(weak, simulate(weak, 10), 10)
+    assert not pd["passed"]
 
 
 def test_one_and_a_half_torques_fail():
     gait = load_gait(GAITS / "active_1.0.npz")
     strong = dataclasses.replace(gait, tau=1.5 * gait.tau)
-    report = validate(strong, simulate(strong, 10), 10)
-    assert not report["passed"]
-    assert not consistency(strong)["passed"]
+    _, report = replay(strong, 4)
+    assert not report["passed"] and not report["consistent"]
+    assert not validate(strong, simulate(strong, 10), 10)["passed"]
 
 
 @pytest.mark.parametrize("name", ["bound_1.0", "paper/active_1.0", "passive_1.0"])
@@ -72,14 +104,16 @@ def test_torques_off_by_5_percent_fail_consistency(name):
         assert not report["checks"]["defect_ds"]["pass"] and not report["checks"]["defect_ss"]["pass"], scale
 
 
-def test_friction_below_the_gaits_need_fails():
-    """MuJoCo's floor friction set below the friction ratio the gait needs: the feet slip."""
+@pytest.mark.parametrize("controller", ["wholebody", "joint-pd"])
+def test_friction_below_the_gaits_need_fails(controller):
+    """MuJoCo's floor friction set below the friction ratio the gait needs: the walk fails."""
     gait = load_gait(GAITS / "active_1.0.npz")
     ss = gait.phase == 1
     needed = float(np.max(np.abs(gait.grf[ss, 0]) / gait.grf[ss, 1]))
-    model = replay_model(gait)
+    model = walker_model(gait) if controller == "wholebody" else replay_model(gait)
     model.geom_friction[:, 0] = 0.5 * needed
-    report = validate(gait, simulate(gait, 10, model=model), 10)
+    run = walk(gait, 10, model=model) if controller == "wholebody" else simulate(gait, 10, model=model)
+    report = validate(gait, run, 10)
     assert not report["passed"]
     assert not report["checks"]["slip"]["pass"] or not report["checks"]["no_fall"]["pass"]
 
@@ -92,7 +126,7 @@ def test_zmp_outside_the_sole_fails_the_zmp_check():
     grf[ss, 2] = 0.05 * grf[ss, 1]  # my = -x_zmp fz with x_zmp = -0.05 m
     zmp = np.where(ss, -0.05, np.nan)
     edited = dataclasses.replace(gait, grf=grf, zmp=zmp)
-    report = validate(edited, simulate(edited, 2), 2)
+    _, report = replay(edited, 2)
     assert not report["checks"]["zmp_reference"]["pass"]
     assert report["checks"]["zmp_reference"]["value"] == pytest.approx(-0.05)
     assert not report["passed"]
@@ -171,3 +205,56 @@ def test_batch_replay_is_the_one_by_one_replay():
         alone = simulate(gait, 2)
         assert np.array_equal(run.qpos, alone.qpos) and np.array_equal(run.tau_fb, alone.tau_fb)
         assert all(np.array_equal(run.force[g], alone.force[g]) for g in alone.force)
+
+
+def _clock_walk(gait, touches, **options):
+    """(step, local) of a PhaseClock after each 1 ms tick; ``touches(step, local)``: the touching geoms."""
+    clock = PhaseClock(gait, **options)
+    out = []
+    for _ in range(round(3 * gait.step_time / 0.001)):
+        flags = {g: False for g in ("heel_1", "toe_1", "heel_2", "toe_2")}
+        for g in touches(clock.step, clock.local):
+            flags[g] = True
+        clock.advance(0.001, flags)
+        out.append((clock.step, clock.local))
+    return out
+
+
+def test_phase_clock_keeps_the_pace_or_waits_for_the_heel():
+    """Without touches the clock holds each step's end (wait=True) or runs on at the gait's pace
+    (wait=False); a late toe impact holds double support for at most toe_wait."""
+    gait = load_gait(GAITS / "paper" / "bound_1.0.npz")
+    held = _clock_walk(gait, lambda k, t: ())
+    assert max(k for k, _ in held) == 0 and held[-1][1] == pytest.approx(gait.step_time, abs=1e-6)
+    paced = _clock_walk(gait, lambda k, t: (), wait=False)
+    assert paced[-1][0] == 2  # 3 T of ticks: two steps done, within the third
+    waited = _clock_walk(gait, lambda k, t: (), wait=False, toe_wait=0.02)
+    ticks_in_ds = sum(1 for k, t in waited if k == 0 and t < gait.ds_time)
+    assert ticks_in_ds == pytest.approx(round(gait.ds_time / 0.001) + 20, abs=1)
+    # a touch of the step's toe_1 label ends double support at once, after min_double of it
+    early = _clock_walk(gait, lambda k, t: ("toe_1",) if k == 0 else (), wait=False)
+    assert early[round(0.5 * gait.ds_time / 0.001) + 1][1] >= gait.ds_time
+
+
+def test_swing_lift_raises_the_swing_foot_straight_up_by_its_bound():
+    """The one correction of the reference: the swing foot translates up by at most SWING_LIFT, not
+    turning and not moving forward, and the stance leg is untouched."""
+    gait = load_gait(GAITS / "paper" / "bound_1.0.npz")
+    ctl = WholeBodyController(gait, walker_model(gait))
+    kin = BipedKinematics(ctl.model)
+    lifts = []
+    for step in (0, 1):
+        for s in np.linspace(0.0, 1.0, 21):
+            clock = PhaseClock(gait)
+            clock.step, clock.local = step, gait.ds_time + s * (gait.step_time - gait.ds_time) - 1e-9
+            q, ref = ctl.targets(clock)
+            q0 = ref.qpos[0]
+            swing = "2" if step == 0 else "1"
+            d = [kin.site(kin.frames(x[None]), f"{p}_{swing}")[0] for x in (q0, q) for p in ("heel", "toe")]
+            rise = d[2] - d[0]
+            assert np.allclose(d[3] - d[1], rise, atol=1e-8)  # heel and toe alike: a translation
+            assert abs(rise[0]) < 1e-8 and -1e-9 <= rise[1] <= SWING_LIFT + 1e-8
+            stance = [ctl.physics.qpos_index(f"{j}_{'1' if step == 0 else '2'}") for j in ("hip", "knee", "ankle")]
+            assert np.array_equal(q[stance], q0[stance])
+            lifts.append(rise[1])
+    assert max(lifts) == pytest.approx(SWING_LIFT, rel=1e-6)

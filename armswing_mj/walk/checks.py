@@ -24,8 +24,10 @@ from armswing_mj.walk.simulate import Run
 class Thresholds:
     """Pass/fail limits of the replay checks (per step, over the steps completed).
 
-    tracking_rms, tracking_max: joint tracking error of actuated joints, rad.
-    feedback_share: rms ||tau_fb|| / rms ||tau_ff||.
+    tracking_rms, tracking_max: joint tracking error of actuated joints, rad, outside the grace
+      windows (MuJoCo's soft impact takes milliseconds to turn the velocities the rigid gait turns at
+      once, and a heel that lands early starts the next step's reference there).
+    feedback_share: rms ||tau_fb|| / rms ||tau_ff||, outside the grace windows too.
     grf_rms: rms difference of MuJoCo's foot forces and the gait's, as a fraction of m g,
       outside the grace windows (the gait's impact is instantaneous, MuJoCo's lasts ms).
     friction_ratio: largest |fx| / fz of a loaded foot (fz > ``loaded`` m g) outside the grace
@@ -33,7 +35,9 @@ class Thresholds:
     slip: horizontal travel of a contact point while touching, m.
     zmp_margin: smallest distance of the stance foot's centre of pressure to the sole's
       ends in single support outside the grace windows (MuJoCo forces), m.
-    arm_period: passive arm state at each step start against the gait's, rad and rad/s.
+    arm_period: passive arm state at each step start against the gait's, as a fraction of the
+      gait's arm motion (angles against the arm's half range, rates against its peak rate; at least
+      0.05 rad and 0.5 rad/s): a 60 deg swing is not judged by the tolerance of a 5 deg one.
     arm_growth: largest growth per step of that deviation of a periodic arm motion.
     grace: time around each phase boundary where contacts of both phases are expected, s.
     settle: time after the toe impact that MuJoCo's soft contact takes to bring the new
@@ -54,7 +58,7 @@ class Thresholds:
     friction_ratio: float = DEFAULT_LIMITS.mu
     slip: float = 0.01
     zmp_margin: float = 0.002
-    arm_period: float = 0.1
+    arm_period: float = 0.2
     arm_growth: float = 1.0
     grace: float = 0.03
     settle: float = 0.08
@@ -113,11 +117,12 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     sel = run.step == k
     weight, sole = physics.weight, physics.sole_length
     lab = step_labels(k)
-    t_local = run.time[sel] - k * gait.step_time
+    t_local = run.local[sel]
     phase = run.phase[sel]
     # away from the phase boundaries: the gait's impact is instantaneous, MuJoCo's lasts ms
     calm = ~((np.abs(t_local - gait.ds_time) < th.grace) | (t_local < th.grace)
              | (gait.step_time - t_local < th.grace))
+    tracked = calm.copy()
     settling = (t_local >= gait.ds_time) & (t_local < gait.ds_time + th.settle)
     width = max(1, round(th.force_window / (run.time[1] - run.time[0])))
     fz_heel = uniform_filter1d(run.force[lab["heel_1"]][sel][:, 1], width)
@@ -129,9 +134,9 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     settle_time = float(t_local[broken[-1]] - gait.ds_time) if broken.size else 0.0
     calm &= ~settling
     act = physics.actuated
-    err = run.qpos[sel][:, act] - run.qpos_ref[sel][:, act]
-    ff = np.sqrt(np.mean(np.sum(run.tau_ff[sel] ** 2, axis=1)))
-    fb = np.sqrt(np.mean(np.sum(run.tau_fb[sel] ** 2, axis=1)))
+    err = (run.qpos[sel][:, act] - run.qpos_ref[sel][:, act])[tracked]
+    ff = np.sqrt(np.mean(np.sum(run.tau_ff[sel][tracked] ** 2, axis=1)))
+    fb = np.sqrt(np.mean(np.sum(run.tau_fb[sel][tracked] ** 2, axis=1)))
     # foot forces, MuJoCo's sums per foot against the gait's grf
     grf_ref = np.column_stack([_interp_phase(gait, t_local, c) for c in grf_columns("fx_1", "fz_1", "fx_2", "fz_2")])
     grf_sim = np.column_stack([run.force[lab["heel_1"]][sel] + run.force[lab["toe_1"]][sel],
@@ -198,13 +203,16 @@ def zmp_reference(gait: Gait, sole_length: float) -> Check:
 
 
 def arm_deviations(physics: Physics, run: Run, gait: Gait, steps: list[dict]) -> list[float]:
-    """Passive arms (eq. 10 as the paper means it): the deviation of the arm state (angles rad, rates
-    rad/s, the larger) from the gait's at the start of each step after the first."""
+    """Passive arms (eq. 10 as the paper means it): the deviation of the arm state from the gait's at
+    the start of each step after the first (the first instant of the step on the run's reference
+    clock), as a fraction of the gait's arm motion: the larger of the angles' deviation over the arm's
+    half range (at least 0.05 rad) and the rates' over its peak rate (at least 0.5 rad/s)."""
     arms = physics.arm_dofs
-    dt = run.time[1] - run.time[0]
-    starts = [i for i in (round(k * gait.step_time / dt) - 1 for k in range(1, len(steps) + 1)) if i < len(run.time)]
-    return [float(max(np.abs(run.qpos[i, arms] - run.qpos_ref[i, arms]).max(),
-                      np.abs(run.qvel[i, arms] - run.qvel_ref[i, arms]).max())) for i in starts]
+    angle = max(0.05, float(np.max(np.ptp(gait.qpos[:, arms], axis=0))) / 2)
+    rate = max(0.5, float(np.max(np.abs(gait.qvel[:, arms]))))
+    starts = [int(np.argmax(run.step == k)) for k in range(1, len(steps) + 1) if (run.step == k).any()]
+    return [float(max(np.abs(run.qpos[i, arms] - run.qpos_ref[i, arms]).max() / angle,
+                      np.abs(run.qvel[i, arms] - run.qvel_ref[i, arms]).max() / rate)) for i in starts]
 
 
 def arm_growth(deviations: list[float]) -> float:
@@ -219,7 +227,7 @@ def arm_growth(deviations: list[float]) -> float:
 
 def arm_periodicity(deviations: list[float], th: Thresholds) -> Check:
     """The arm state at the last step start is the gait's, within ``arm_period``."""
-    return compare(deviations[-1] if deviations else 0.0, "<=", th.arm_period, "rad, rad/s")
+    return compare(deviations[-1] if deviations else 0.0, "<=", th.arm_period, "of the arm's motion")
 
 
 def arm_drift(deviations: list[float], th: Thresholds) -> Check:

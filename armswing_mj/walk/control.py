@@ -1,13 +1,11 @@
-"""The controller of a gait in MuJoCo: the gait's feedforward torques plus a joint PD on its reference,
-the reference's clock synchronised with the walking biped's contact events.
+"""The joint-PD controller of a gait in MuJoCo (the gait's feedforward torques plus a joint PD on its
+reference) and the phase clock that synchronises a reference with the walking biped's contact events.
 
-One PD law (:func:`pd_feedback`) and one gain schedule (:class:`GainSchedule`) serve the replay
-validator (which runs the law inside MuJoCo as affine actuators, on the time-indexed reference) and
-the gym env's :class:`ReferenceController`, whose reference follows a :class:`PhaseClock`. In the
-env the clock is what makes the reference walk 20 steps (time-indexed: 5 to 9 at a 1 ms control
-period); in the replay, where the PD is integrated implicitly, resetting the clock at MuJoCo's
-early heel touches kicked the reference (gaits/active_1.0.npz: tracking error 0.007 -> 0.11 rad
-rms over 10 steps), so the replay keeps time.
+One PD law (:func:`pd_feedback`) and one gain schedule (:class:`GainSchedule`) serve the first
+validator (``armswing replay --controller joint-pd``, which runs the law inside MuJoCo as affine
+actuators on the time-indexed reference), the push study and the gym env's
+:class:`ReferenceController`, whose reference follows a :class:`PhaseClock`. The replay's default
+walkability controller, :mod:`armswing_mj.walk.wholebody`, runs on the same clock.
 """
 
 from __future__ import annotations
@@ -78,15 +76,18 @@ class PhaseClock:
     time) starts single support: the clock jumps to k T + Tds. In single support the swing heel's
     landing (label heel_2, after ``min_single`` of the single-support time) starts step k + 1: the
     clock jumps to (k + 1) T. A step whose landing has not come by its end holds its end (the
-    reference waits for the biped). So the reference never drifts from the biped by more than one
+    reference waits for the biped), or with ``wait=False`` goes on into the next step (the reference
+    keeps its pace; a late heel lands into the next double support). So the reference never drifts from the biped by more than one
     phase's timing error, whatever happened in earlier steps.
 
     Attributes: step (k), local (the time within the step, s), time (k T + local, s).
     """
 
-    def __init__(self, gait: Gait, *, min_double: float = 0.5, min_single: float = 0.5):
+    def __init__(self, gait: Gait, *, min_double: float = 0.5, min_single: float = 0.5, wait: bool = True,
+                 toe_wait: float = 0.0):
         self.step_time, self.ds_time = gait.step_time, gait.ds_time
-        self.min_double, self.min_single = min_double, min_single
+        self.min_double, self.min_single, self.wait, self.toe_wait = min_double, min_single, wait, toe_wait
+        self.waited = 0.0
         self.step, self.local = 0, 0.0
 
     @property
@@ -101,12 +102,18 @@ class PhaseClock:
         if self.local < self.ds_time:
             if touching[lab["toe_1"]] and self.local > self.min_double * self.ds_time:
                 self.local = self.ds_time  # an early toe impact
+        elif self.local - dt < self.ds_time and not touching[lab["toe_1"]] and self.waited < self.toe_wait:
+            self.waited += dt  # a late toe impact: double support waits for it, up to toe_wait s
+            self.local = self.ds_time - HOLD_EPSILON
         else:
             single = self.step_time - self.ds_time
             if touching[lab["heel_2"]] and self.local > self.ds_time + self.min_single * single:
-                self.step, self.local = self.step + 1, 0.0  # the heel landing: the next step
+                self.step, self.local, self.waited = self.step + 1, 0.0, 0.0  # the heel landing: the next step
             elif self.local > self.step_time - HOLD_EPSILON:
-                self.local = self.step_time - HOLD_EPSILON  # waiting for the heel
+                if self.wait:
+                    self.local = self.step_time - HOLD_EPSILON  # waiting for the heel
+                else:
+                    self.step, self.local, self.waited = self.step + 1, max(0.0, self.local - self.step_time), 0.0
         return self.time
 
 

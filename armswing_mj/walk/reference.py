@@ -19,10 +19,11 @@ from armswing_mj.robot.physics import Physics
 
 @dataclasses.dataclass(frozen=True)
 class ReferenceSample:
-    """Reference at times t (M,): qpos (M, nq), qvel (M, nv), tau (M, nu), phase (M,), step (M,)."""
+    """Reference at times t (M,): qpos (M, nq), qvel (M, nv), qacc (M, nv), tau (M, nu), phase (M,), step (M,)."""
 
     qpos: np.ndarray
     qvel: np.ndarray
+    qacc: np.ndarray
     tau: np.ndarray
     phase: np.ndarray
     step: np.ndarray
@@ -46,6 +47,7 @@ class Reference:
         local = np.clip(t - step * g.step_time, 0.0, g.step_time)
         qpos = np.empty((t.size, g.qpos.shape[1]))
         qvel = np.empty((t.size, g.qvel.shape[1]))
+        qacc = np.empty_like(qvel)
         tau = np.empty((t.size, g.tau.shape[1]))
         phase = (local >= g.ds_time).astype(int)
         for ph, idx in ((0, np.arange(self.n_ds)), (1, np.arange(self.n_ds, len(g.t)))):
@@ -59,11 +61,12 @@ class Reference:
             i0, i1 = idx[k], idx[k + 1]
             h = h[:, None]
             qpos[sel] = cubic(s, h, g.qpos[i0], g.qvel[i0], g.qpos[i1], g.qvel[i1])[0]
-            qvel[sel] = cubic(s, h, g.qvel[i0], g.qacc[i0], g.qvel[i1], g.qacc[i1])[0]
+            qvel[sel], qacc[sel] = cubic(s, h, g.qvel[i0], g.qacc[i0], g.qvel[i1], g.qacc[i1])[:2]
             tau[sel] = (1 - s) * g.tau[i0] + s * g.tau[i1]
         odd = step % 2 == 1
         qpos[odd] = qpos[odd][:, self.joint_swap]
         qvel[odd] = qvel[odd][:, self.joint_swap]
+        qacc[odd] = qacc[odd][:, self.joint_swap]
         tau[odd] = tau[odd][:, self.actuator_swap]
         qpos[:, self.root_x] += step * g.step_length
-        return ReferenceSample(qpos, qvel, tau, phase, step)
+        return ReferenceSample(qpos, qvel, qacc, tau, phase, step)

@@ -2,8 +2,11 @@
 
 - consistency (:mod:`armswing_mj.walk.consistency`): is the trajectory what the optimiser claims?
   MuJoCo's forward dynamics with the phase's contacts as equality constraints, open loop, no gains.
-- walkability (:mod:`armswing_mj.walk.simulate`, :mod:`armswing_mj.walk.checks`): does it walk N steps
-  in MuJoCo's soft contacts under the feedback controller of :mod:`armswing_mj.walk.control`?
+- walkability (:mod:`armswing_mj.walk.walker`, :mod:`armswing_mj.walk.checks`): does it walk N steps
+  in MuJoCo's soft contacts? By default under the whole-body QP controller on the phase clock
+  (:mod:`armswing_mj.walk.wholebody`); ``controller="joint-pd"`` is the first validator's
+  time-indexed joint PD (:mod:`armswing_mj.walk.simulate`, one ``mujoco.rollout`` call), kept to
+  compare verdicts with.
 """
 
 from __future__ import annotations
@@ -18,21 +21,42 @@ from armswing_mj.walk.consistency import consistency
 from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.report import write_report
 from armswing_mj.walk.simulate import Run, simulate
+from armswing_mj.walk.walker import MIN_SINGLE, TOE_WAIT, walk
+from armswing_mj.walk.wholebody import LIFT_FADE, LIFT_RISE, SWING_LIFT, WholeBodyGains
+
+#: The walkability controllers: name -> what the report says of it.
+CONTROLLERS = {
+    "wholebody": (f"task-space inverse dynamics QP (friction cones, unilateral heel and toe forces, torque "
+                  f"limits) on the phase clock (toe impact and heel landing reset it; the heel counts after "
+                  f"{MIN_SINGLE:g} of single support, double support waits up to {TOE_WAIT * 1000:g} ms for the "
+                  f"toe); correction of bounded authority: the swing foot's reference raised by up to "
+                  f"{SWING_LIFT * 1000:g} mm (ramped over the first {LIFT_RISE:g} and last {LIFT_FADE:g} of "
+                  f"single support)"),
+    "joint-pd": "time-indexed reference, feedforward torques plus a joint PD scheduled by phase and stance role "
+                "(the first validator)",
+}
+
 
 #: The step whose middle the still shows, and the first step the plot draws (if the run has it).
 SHOWN_STEP = 2
 
 
-def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0) -> tuple[Run, dict]:
-    """(run, report) of ``steps`` steps of a gait with every feedback gain times ``gain_scale``.
+def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0, controller: str = "wholebody") -> tuple[Run, dict]:
+    """(run, report) of ``steps`` steps of a gait under ``controller`` (:data:`CONTROLLERS`), every
+    feedback gain times ``gain_scale``.
 
     The report's ``checks`` and ``per_step`` are the walkability's, ``consistency`` the consistency's;
-    ``walkable`` and ``consistent`` their verdicts, ``passed`` both; ``wall_seconds`` the time of the
-    walking simulation."""
-    if not (isinstance(gain_scale, (int, float)) and 0 < gain_scale < float("inf")):
+    ``walkable`` and ``consistent`` their verdicts, ``passed`` both; ``controller`` names the controller
+    and says what it does; ``wall_seconds`` the time of the walking simulation."""
+    if isinstance(gain_scale, bool) or not (isinstance(gain_scale, int | float) and 0 < gain_scale < float("inf")):
         raise ValueError(f"gain scale must be a finite number > 0, got {gain_scale!r}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}; got {controller!r}")
     start = time.perf_counter()
-    run = simulate(gait, steps, schedule=GainSchedule().scaled(gain_scale))
+    if controller == "wholebody":
+        run = walk(gait, steps, gains=WholeBodyGains().scaled(gain_scale))
+    else:
+        run = simulate(gait, steps, schedule=GainSchedule().scaled(gain_scale))
     seconds = time.perf_counter() - start
     report = validate(gait, run, steps)
     report["walkable"] = report["passed"]
@@ -40,6 +64,7 @@ def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0) -> tuple[Run
     report["consistent"] = report["consistency"]["passed"]
     report["passed"] = report["walkable"] and report["consistent"]
     report["gain_scale"] = gain_scale
+    report["controller"] = {"name": controller, "description": CONTROLLERS[controller]}
     report["wall_seconds"] = round(seconds, 3)
     return run, report
 

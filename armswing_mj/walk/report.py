@@ -43,8 +43,12 @@ def format_report(report: dict) -> str:
             touch = "none" if f["first_touch"] is None else f"{f['first_touch']:.4f} s"
             lines.append(f"{name:16s} {f['duration']:6.3f} {f['acceleration_defect']:14.3g} {f['force_rms']:10.2g} "
                          f"{f['end_angle_error']:8.3g} {f['end_rate_error']:9.3g}  {touch}")
+    controller = report.get("controller", {}).get("name", "joint-pd")
     lines.append(f"walkability ({report['steps_completed']}/{report['steps_requested']} steps in MuJoCo's contacts, "
-                 f"gains x {report.get('gain_scale', 1.0):g}): {verdict[report.get('walkable', report['passed'])]}")
+                 f"{controller} controller, gains x {report.get('gain_scale', 1.0):g}): "
+                 f"{verdict[report.get('walkable', report['passed'])]}")
+    if "controller" in report:
+        lines.append(f"  controller: {report['controller']['description']}")
     lines += _check_lines(report["checks"])
     lines.append(f"{'step':>4s} {'rms rad':>8s} {'max rad':>8s} {'fb share':>8s} {'grf rms':>8s} {'slip m':>8s} "
                  f"{'zmp m':>7s} {'settle s':>8s}")

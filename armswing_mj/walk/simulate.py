@@ -62,11 +62,17 @@ def _replay_model(arms: ArmConfig) -> mujoco.MjModel:
             act.gaintype = mujoco.mjtGain.mjGAIN_FIXED if kind == "ff" else mujoco.mjtGain.mjGAIN_AFFINE
             act.gainprm[:3] = gain
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    add_contact_sensors(spec)
+    return spec.compile()
+
+
+def add_contact_sensors(spec: mujoco.MjSpec) -> None:
+    """A contact sensor per heel and toe sphere against the floor (found, force, point, frame), read
+    back by :func:`contact_readings`."""
     for name in CONTACTS:
         spec.add_sensor(name=f"contact_{name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
                         objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=name, reftype=mujoco.mjtObj.mjOBJ_GEOM,
                         refname="floor", intprm=[_CONTACT_DATA, 0, 1])
-    return spec.compile()
 
 
 def _contact_fields(reading: np.ndarray) -> dict[str, np.ndarray]:
@@ -80,9 +86,11 @@ def _contact_fields(reading: np.ndarray) -> dict[str, np.ndarray]:
 
 @dataclasses.dataclass(frozen=True)
 class Run:
-    """A simulated run: time (M,) s, qpos (M, nq), qvel (M, nv), actuator forces (M, nu) N m,
-    the reference at the same times, and per contact geom: touching (M,), force on the
-    foot (M, 2) world (fx, fz) N, point (M,) world x m."""
+    """A simulated run: time (M,) s, qpos (M, nq), qvel (M, nv), actuator forces (M, nu) N m (the
+    gait's, tau_ff, and the rest of what the controller applied, tau_fb), the reference at the same
+    instants (qpos_ref, qvel_ref; its phase, step and time within the step, local, s: a
+    phase-synchronised reference runs on its own clock, not on ``time``), and per contact geom:
+    touching (M,), force on the foot (M, 2) world (fx, fz) N, point (M,) world x m."""
 
     time: np.ndarray
     qpos: np.ndarray
@@ -93,6 +101,7 @@ class Run:
     qvel_ref: np.ndarray
     phase: np.ndarray
     step: np.ndarray
+    local: np.ndarray
     touching: dict
     force: dict
     point: dict
@@ -150,6 +159,15 @@ def _decode(plan: _Plan, state: np.ndarray, sensors: np.ndarray) -> Run:
     limit = ref_physics.torque_limit
     tau_fb = pd_feedback(plan.kp, plan.kd, ref.qpos[:, dofs], qpos[:, dofs], ref.qvel[:, dofs], qvel[:, dofs])
     tau_fb = np.clip(ref.tau + tau_fb, -limit, limit) - ref.tau
+    touching, force, point = contact_readings(physics, sensors)
+    local = times - ref.step * gait.step_time
+    return Run(times, qpos, qvel, ref.tau, tau_fb, ref.qpos, ref.qvel, ref.phase, ref.step, local, touching, force,
+               point)
+
+
+def contact_readings(physics: Physics, sensors: np.ndarray) -> tuple[dict, dict, dict]:
+    """Per contact geom, from the sensors of :func:`add_contact_sensors` (sensordata rows (n, nsensordata)):
+    touching (n,), the floor's force on the foot (n, 2) world (fx, fz) N, and the contact point's x (n,) m."""
     touching, force, point = {}, {}, {}
     for name in CONTACTS:
         c = _contact_fields(physics.sensor(sensors, f"contact_{name}"))
@@ -161,7 +179,7 @@ def _decode(plan: _Plan, state: np.ndarray, sensors: np.ndarray) -> Run:
         touching[name] = found
         force[name] = np.where(found[:, None], world[:, [0, 2]], 0.0)
         point[name] = np.where(found, c["pos"][:, 0], np.nan)
-    return Run(times, qpos, qvel, ref.tau, tau_fb, ref.qpos, ref.qvel, ref.phase, ref.step, touching, force, point)
+    return touching, force, point
 
 
 def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = None,
