@@ -395,6 +395,18 @@ def cmd_push(args: argparse.Namespace) -> int:
     return 0
 
 
+def _file_patterns(files: list[str]) -> list[str]:
+    """The files as the shell would have them typed: ``DIR/*.npz`` for a folder whose every .npz is among
+    them, the file itself otherwise (in first-seen order)."""
+    given = [pathlib.Path(f) for f in files]
+    out: list[str] = []
+    for folder in dict.fromkeys(p.parent for p in given):
+        mine = [p for p in given if p.parent == folder]
+        every = sorted(q for q in folder.glob("*.npz") if not q.name.startswith("."))
+        out += [f"{folder}/*.npz"] if sorted(mine) == every else [str(p) for p in mine]
+    return out
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     """Replay gait files at several gain scales: table and report."""
     from armswing_mj.robot.gaitfile import load_gait
@@ -404,8 +416,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         load_gait(path)  # every file checked before any walk
     scales = list(dict.fromkeys(args.gain_scale or (0.8, 1.0, 1.25)))
     out = _writable(args.out)
-    log.info("validating %d gait file%s at gain scales %s, %d worker%s, into %s/", len(args.files),
-             "s" if len(args.files) > 1 else "", ", ".join(f"{s:g}" for s in scales), args.workers,
+    log.info("validating %d gait file%s at gain scales %s, %s controller, %d worker%s, into %s/", len(args.files),
+             "s" if len(args.files) > 1 else "", ", ".join(f"{s:g}" for s in scales), args.controller, args.workers,
              "s" if args.workers > 1 else "", out)
     bar = StudyBar("validate", unit=" gait")
     start = time.perf_counter()
@@ -416,14 +428,16 @@ def cmd_validate(args: argparse.Namespace) -> int:
         bar(StudyProgress(done, total, 0, 0, 0, time.perf_counter() - start))
 
     try:
-        rows = run_validation(args.files, steps=args.steps, scales=scales, workers=args.workers, progress=progress)
+        rows = run_validation(args.files, steps=args.steps, scales=scales, controller=args.controller,
+                              workers=args.workers, progress=progress)
     finally:
         bar.close()
     seconds = time.perf_counter() - start
     print(f"wrote {write_validation_table(out / 'validation.csv', rows)}")
-    command = " ".join(["armswing validate", *args.files, f"--steps {args.steps}",
-                        *(f"--gain-scale {s:g}" for s in scales), f"--workers {args.workers}", f"--out {args.out}"])
-    report = write_validation_report(out, rows, wall_seconds=seconds, command=command)
+    command = " ".join(["armswing validate", *_file_patterns(args.files), f"--steps {args.steps}",
+                        *(f"--gain-scale {s:g}" for s in scales), f"--controller {args.controller}",
+                        f"--workers {args.workers}", f"--out {args.out}"])
+    report = write_validation_report(out, rows, wall_seconds=seconds, controller=args.controller, command=command)
     from armswing_mj.study.validation import findings
 
     for line in findings(rows):
@@ -625,6 +639,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
     p.add_argument("--gain-scale", type=_positive, action="append",
                    help="feedback gain scale (repeatable; default 0.8, 1 and 1.25)")
+    p.add_argument("--controller", choices=("wholebody", "joint-pd"), default="wholebody",
+                   help="walkability controller (default wholebody)")
     p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
     p.add_argument("--out", default="out/validation", help="output folder (default out/validation/)")
     p.set_defaults(func=cmd_validate)

@@ -8,8 +8,11 @@ the same controls (what a naive per-step controller would pay). Goal: at least
 accuracy, see simulate.py) bounds it near 75x. Batch: the three committed bound gaits (6 copies
 each, so every thread has work) in one ``simulate_many`` call on 1 and 2 threads, as simulated
 steps per second against bare ``mj_step`` on the same model and timestep (goals: >= 0.9 per
-thread, >= 1.7 with 2 threads). Rendering: 640x480 frames per second through ``mujoco.Renderer``
-(EGL), with and without the reference ghost.
+thread, >= 1.7 with 2 threads). The whole-body walker (the default walkability controller, a QP
+per 1 ms control period in Python, so not inside ``mujoco.rollout``): its simulated steps per second
+against bare ``mj_step`` on its own model, one walk, and many walks on a process pool of 2 (the
+``armswing validate`` and study batches). Rendering: 640x480 frames per second through
+``mujoco.Renderer`` (EGL), with and without the reference ghost.
 Run: ``python benchmarks/bench_replay.py``.
 """
 
@@ -25,6 +28,7 @@ import numpy as np
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.walk.render import GaitRenderer
 from armswing_mj.walk.simulate import replay_model, simulate, simulate_many
+from armswing_mj.walk.walker import walk, walker_model
 
 GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
 
@@ -66,6 +70,28 @@ def main(steps: int = 10) -> None:
         rate = steps_total / (time.perf_counter() - start)
         print(f"  batch of {len(batch)} bound gaits, {threads} thread{'s' if threads > 1 else ''}: "
               f"{rate:9.0f} steps/s = {rate / bare:4.2f} x bare mj_step")
+    walker = walker_model(gait)
+    wdata = mujoco.MjData(walker)
+    wdata.qpos[:], wdata.qvel[:] = gait.qpos[0], gait.qvel[0]
+    start = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(walker, wdata)
+    bare_walker = n / (time.perf_counter() - start)
+    start = time.perf_counter()
+    walked = walk(gait, steps, model=walker)
+    rate = len(walked.time) / (time.perf_counter() - start)
+    print(f"  whole-body walker, one walk:      {rate:9.0f} steps/s = {rate / bare_walker:5.3f} x bare mj_step "
+          f"({walked.time[-1] / (len(walked.time) / rate):.2f} x real time)")
+    import concurrent.futures
+    import multiprocessing
+
+    paths = [str(p) for p in sorted(GAIT.parent.glob("*_1.0.npz"))] * 2
+    start = time.perf_counter()
+    with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        total = sum(pool.map(_walk_steps, paths, [steps] * len(paths)))
+    rate = total / (time.perf_counter() - start)
+    print(f"  whole-body walker, {len(paths)} walks on 2 processes: {rate:9.0f} steps/s = "
+          f"{rate / bare_walker:5.3f} x bare mj_step (one process)")
     for ghost in (False, True):
         rend = GaitRenderer(gait, width=640, height=480)
         idx = np.linspace(0, n - 1, 60).astype(int)
@@ -76,6 +102,11 @@ def main(steps: int = 10) -> None:
         fps = len(idx) / (time.perf_counter() - start)
         rend.close()
         print(f"  rendering 640x480 {'with' if ghost else 'without'} ghost: {fps:6.1f} frames/s")
+
+
+def _walk_steps(path: str, steps: int) -> int:
+    """The MuJoCo steps of one whole-body walk (a pool task)."""
+    return len(walk(load_gait(path), steps).time)
 
 
 if __name__ == "__main__":

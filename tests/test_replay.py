@@ -66,6 +66,7 @@ def test_optimal_gaits_of_both_problems_walk_under_the_wholebody_controller(name
     assert abs(run.time[-1] - 10 * gait.step_time) < gait.step_time
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper/bound_1.0", "passive_1.0"])
 def test_wholebody_verdict_does_not_hinge_on_the_gains(name):
     """The same verdict, every check alike, for every feedback gain x 0.8 and x 1.25 as for x 1."""

@@ -4,7 +4,8 @@ at every gain scale for at least 95%), each finding computed from the table.
 
 One task per gait file (consistency once, walkability once per gain scale), spread over a process
 pool: the whole-body controller solves a QP per control period in Python, so its walks cannot run
-inside ``mujoco.rollout``; its batches run one process per core instead.
+inside ``mujoco.rollout``; its batches run one process per core instead. The table is of one
+controller (the report names it): ``controller="joint-pd"`` measures the first validator the same way.
 """
 
 from __future__ import annotations
@@ -20,7 +21,9 @@ from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.walk.checks import validate
 from armswing_mj.walk.consistency import consistency
+from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.replay import CONTROLLERS
+from armswing_mj.walk.simulate import simulate
 from armswing_mj.walk.walker import walk
 from armswing_mj.walk.wholebody import WholeBodyGains
 
@@ -30,12 +33,18 @@ COLUMNS = ("gait_file", "problem", "mode", "speed", "stiffness", "gain_scale", "
 WALKABLE_BAR, AGREEMENT_BAR = 0.90, 0.95
 
 
-def _task(path: str, steps: int, scales: Sequence[float]) -> list[dict]:
+def _walk(gait, steps: int, scale: float, controller: str):
+    if controller == "wholebody":
+        return walk(gait, steps, gains=WholeBodyGains().scaled(scale))
+    return simulate(gait, steps, schedule=GainSchedule().scaled(scale))
+
+
+def _task(path: str, steps: int, scales: Sequence[float], controller: str) -> list[dict]:
     gait = load_gait(path)
     consistent = consistency(gait)["passed"]
     rows = []
     for scale in scales:
-        report = validate(gait, walk(gait, steps, gains=WholeBodyGains().scaled(scale)), steps)
+        report = validate(gait, _walk(gait, steps, scale, controller), steps)
         checks = report["checks"]
         rows.append({"gait_file": path, "problem": gait.meta.get("problem", ""), "mode": gait.mode,
                      "speed": gait.speed, "stiffness": gait.stiffness, "gain_scale": scale,
@@ -48,9 +57,12 @@ def _task(path: str, steps: int, scales: Sequence[float]) -> list[dict]:
 
 
 def run_validation(paths: Sequence[str | os.PathLike], *, steps: int = 10, scales: Sequence[float] = (0.8, 1.0, 1.25),
-                   workers: int = 1, progress: Callable[[int, int], None] | None = None) -> list[dict]:
-    """Rows of :data:`COLUMNS`, one per gait file and gain scale, in the order of ``paths``;
-    ``progress(done, total)`` after each gait."""
+                   controller: str = "wholebody", workers: int = 1,
+                   progress: Callable[[int, int], None] | None = None) -> list[dict]:
+    """Rows of :data:`COLUMNS`, one per gait file and gain scale, in the order of ``paths``, walked under
+    ``controller`` (:data:`armswing_mj.walk.replay.CONTROLLERS`); ``progress(done, total)`` after each gait."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}; got {controller!r}")
     if not (isinstance(workers, int) and workers >= 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     if not scales or any(not (isinstance(s, int | float) and s > 0) for s in scales):
@@ -61,12 +73,12 @@ def run_validation(paths: Sequence[str | os.PathLike], *, steps: int = 10, scale
     results: dict[str, list[dict]] = {}
     if workers == 1:
         for i, p in enumerate(paths):
-            results[p] = _task(p, steps, scales)
+            results[p] = _task(p, steps, scales, controller)
             if progress is not None:
                 progress(i + 1, len(paths))
     else:
         with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(_task, p, steps, scales): p for p in paths}
+            futures = {pool.submit(_task, p, steps, scales, controller): p for p in paths}
             for i, f in enumerate(concurrent.futures.as_completed(futures)):
                 results[futures[f]] = f.result()
                 if progress is not None:
@@ -105,6 +117,12 @@ def _by_gait(rows: list[dict]) -> dict[str, dict[float, dict]]:
     return out
 
 
+def _folder(path: str) -> str:
+    """The collection a gait file belongs to: its folder, without a trailing ``gaits`` (docs/push/scan_0.8)."""
+    parent = pathlib.PurePosixPath(path).parent
+    return str(parent.parent if parent.name == "gaits" and str(parent) != "gaits" else parent)
+
+
 def findings(rows: list[dict]) -> list[str]:
     """The validation's findings, computed from its rows: walkable share at gain scale 1 (overall and by
     problem), the failures by check, and the share whose verdict agrees across every gain scale."""
@@ -122,6 +140,9 @@ def findings(rows: list[dict]) -> list[str]:
     for problem in sorted({r["problem"] for r in ones}):
         sub = [r for r in ones if r["problem"] == problem]
         out.append(f"  {problem or 'unrecorded'} problem: {sum(r['walkable'] for r in sub)} of {len(sub)}.")
+    for folder in dict.fromkeys(_folder(r["gait_file"]) for r in ones):
+        sub = [r for r in ones if _folder(r["gait_file"]) == folder]
+        out.append(f"  {folder}/: {sum(r['walkable'] for r in sub)} of {len(sub)}.")
     failed: dict[str, int] = {}
     for r in ones:
         for c in r["failed_checks"].split():
@@ -145,14 +166,14 @@ def findings(rows: list[dict]) -> list[str]:
 
 
 def write_validation_report(out: str | os.PathLike, rows: list[dict], *, wall_seconds: float,
-                            command: str = "armswing validate") -> pathlib.Path:
+                            controller: str = "wholebody", command: str = "armswing validate") -> pathlib.Path:
     """``report.md``: how it was run, the controller, the findings, and every gait's verdicts."""
     out = pathlib.Path(out)
     gaits = _by_gait(rows)
     scales = sorted({r["gain_scale"] for r in rows})
     lines = ["# The validator on the committed gaits", "",
              f"Produced by `{command}` ({len(gaits)} gaits x {len(scales)} gain scales, {wall_seconds:.0f} s wall).",
-             "", f"Walkability controller: {CONTROLLERS['wholebody']}.", "", "## Findings", ""]
+             "", f"Walkability controller: {controller}, {CONTROLLERS[controller]}.", "", "## Findings", ""]
     lines += [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in findings(rows)]
     lines += ["", "## Every gait", "",
               "| gait | problem | consistent | " + " | ".join(f"walkable x{s:g}" for s in scales)

@@ -22,12 +22,12 @@ from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.report import write_report
 from armswing_mj.walk.simulate import Run, simulate
 from armswing_mj.walk.walker import MIN_SINGLE, TOE_WAIT, walk
-from armswing_mj.walk.wholebody import LIFT_FADE, LIFT_RISE, SWING_LIFT, WholeBodyGains
+from armswing_mj.walk.wholebody import COP_MARGIN, LIFT_FADE, LIFT_RISE, SWING_LIFT, WholeBodyGains
 
 #: The walkability controllers: name -> what the report says of it.
 CONTROLLERS = {
-    "wholebody": (f"task-space inverse dynamics QP (friction cones, unilateral heel and toe forces, torque "
-                  f"limits) on the phase clock (toe impact and heel landing reset it; the heel counts after "
+    "wholebody": (f"task-space inverse dynamics QP (friction cones, unilateral heel and toe forces, the stance "
+                  f"foot's centre of pressure {COP_MARGIN * 1000:g} mm inside the sole, torque limits) on the phase clock (toe impact and heel landing reset it; the heel counts after "
                   f"{MIN_SINGLE:g} of single support, double support waits up to {TOE_WAIT * 1000:g} ms for the "
                   f"toe); correction of bounded authority: the swing foot's reference raised by up to "
                   f"{SWING_LIFT * 1000:g} mm (ramped over the first {LIFT_RISE:g} and last {LIFT_FADE:g} of "
