@@ -60,6 +60,7 @@ def test_optimal_gaits_of_both_problems_walk_under_the_wholebody_controller(name
     failed = {k: c for k, c in report["checks"].items() if not c["pass"]}
     assert report["walkable"], failed
     assert report["steps_completed"] == 10 and report["controller"]["name"] == "wholebody"
+    assert report["controller"]["qp_solves"] > 0 and report["controller"]["qp_failures"] == 0
     assert report["checks"]["tracking_rms"]["value"] < 0.05
     assert report["checks"]["slip"]["value"] < 0.01
     # the phase clock kept the gait's pace: 10 steps in 10 T, within one step time

@@ -64,7 +64,7 @@ def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0, controller: 
     report["consistent"] = report["consistency"]["passed"]
     report["passed"] = report["walkable"] and report["consistent"]
     report["gain_scale"] = gain_scale
-    report["controller"] = {"name": controller, "description": CONTROLLERS[controller]}
+    report["controller"] = {"name": controller, "description": CONTROLLERS[controller], **run.controller}
     report["wall_seconds"] = round(seconds, 3)
     return run, report
 

@@ -48,7 +48,11 @@ def format_report(report: dict) -> str:
                  f"{controller} controller, gains x {report.get('gain_scale', 1.0):g}): "
                  f"{verdict[report.get('walkable', report['passed'])]}")
     if "controller" in report:
-        lines.append(f"  controller: {report['controller']['description']}")
+        c = report["controller"]
+        lines.append(f"  controller: {c['description']}")
+        if "qp_solves" in c:
+            lines.append(f"  {c['qp_solves']} QPs (one per control period), {c['qp_failures']} unsolved "
+                         f"(those periods kept the last correction)")
     lines += _check_lines(report["checks"])
     lines.append(f"{'step':>4s} {'rms rad':>8s} {'max rad':>8s} {'fb share':>8s} {'grf rms':>8s} {'slip m':>8s} "
                  f"{'zmp m':>7s} {'settle s':>8s}")

@@ -90,7 +90,8 @@ class Run:
     gait's, tau_ff, and the rest of what the controller applied, tau_fb), the reference at the same
     instants (qpos_ref, qvel_ref; its phase, step and time within the step, local, s: a
     phase-synchronised reference runs on its own clock, not on ``time``), and per contact geom:
-    touching (M,), force on the foot (M, 2) world (fx, fz) N, point (M,) world x m."""
+    touching (M,), force on the foot (M, 2) world (fx, fz) N, point (M,) world x m; controller: what the
+    controller reports of itself (the whole-body walker: its QPs solved and failed)."""
 
     time: np.ndarray
     qpos: np.ndarray
@@ -105,6 +106,7 @@ class Run:
     touching: dict
     force: dict
     point: dict
+    controller: dict = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True)

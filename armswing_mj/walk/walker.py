@@ -93,5 +93,6 @@ def walk(gait: Gait, steps: int = 10, *, gains: WholeBodyGains | None = None,
             break
     touching, force, point = contact_readings(physics, sensors[:n])
     time = (np.arange(n) + 1) * m.opt.timestep
+    stats = {"qp_solves": controller.periods, "qp_failures": controller.failures}
     return Run(time, qpos[:n], qvel[:n], tau_ff[:n], tau_fb[:n], qpos_ref[:n], qvel_ref[:n], phase[:n], step[:n],
-               local[:n], touching, force, point)
+               local[:n], touching, force, point, stats)
