@@ -356,6 +356,19 @@ PUSH_PHASES = {"double": "double support", "early": "early single support", "mid
                "late": "late single support"}
 
 
+def _per_gait(label: str, run):
+    """``run(progress)`` under a bar that counts gait files (``progress(done, total)``); (its result, wall s)."""
+    from armswing_mj.study.progress import StudyProgress
+
+    bar = StudyBar(label, unit=" gait")
+    start = time.perf_counter()
+    try:
+        result = run(lambda done, total: bar(StudyProgress(done, total, 0, 0, 0, time.perf_counter() - start)))
+    finally:
+        bar.close()
+    return result, time.perf_counter() - start
+
+
 def cmd_push(args: argparse.Namespace) -> int:
     """Push robustness of gait files (beyond the paper): table, figure and report."""
     from armswing_mj.robot.gaitfile import load_gait
@@ -369,20 +382,9 @@ def cmd_push(args: argparse.Namespace) -> int:
     log.info("pushing %d gait file%s at %d phases x %d directions, arm feedback %s, %d worker%s, into %s/",
              len(args.files), "s" if len(args.files) > 1 else "", len(phases), len(directions), args.arm_feedback,
              args.workers, "s" if args.workers > 1 else "", out)
-    bar = StudyBar("push", unit=" gait")
-    start = time.perf_counter()
-
-    def progress(done: int, total: int) -> None:
-        from armswing_mj.study.progress import StudyProgress
-
-        bar(StudyProgress(done, total, 0, 0, 0, time.perf_counter() - start))
-
-    try:
-        rows = run_push_study(args.files, phases=phases, directions=directions, arm_feedback=args.arm_feedback,
-                              workers=args.workers, progress=progress)
-    finally:
-        bar.close()
-    seconds = time.perf_counter() - start
+    rows, seconds = _per_gait("push", lambda progress: run_push_study(
+        args.files, phases=phases, directions=directions, arm_feedback=args.arm_feedback, workers=args.workers,
+        progress=progress))
     for r in rows:
         print(f"  {r['gait_file']:36s} {r['arm_feedback']:3s} {r['phase']:22s} {r['direction']:8s} largest "
               f"{r['max_impulse']:5g} N s  recovery {r['recovery'] if r['recovery'] is not None else '-'}  {r['status']}")
@@ -410,7 +412,7 @@ def _file_patterns(files: list[str]) -> list[str]:
 def cmd_validate(args: argparse.Namespace) -> int:
     """Replay gait files at several gain scales: table and report."""
     from armswing_mj.robot.gaitfile import load_gait
-    from armswing_mj.study.validation import run_validation, write_validation_report, write_validation_table
+    from armswing_mj.study.validation import findings, run_validation, write_validation_report, write_validation_table
 
     for path in args.files:
         load_gait(path)  # every file checked before any walk
@@ -419,27 +421,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
     log.info("validating %d gait file%s at gain scales %s, %s controller, %d worker%s, into %s/", len(args.files),
              "s" if len(args.files) > 1 else "", ", ".join(f"{s:g}" for s in scales), args.controller, args.workers,
              "s" if args.workers > 1 else "", out)
-    bar = StudyBar("validate", unit=" gait")
-    start = time.perf_counter()
-
-    def progress(done: int, total: int) -> None:
-        from armswing_mj.study.progress import StudyProgress
-
-        bar(StudyProgress(done, total, 0, 0, 0, time.perf_counter() - start))
-
-    try:
-        rows = run_validation(args.files, steps=args.steps, scales=scales, controller=args.controller,
-                              workers=args.workers, progress=progress)
-    finally:
-        bar.close()
-    seconds = time.perf_counter() - start
+    rows, seconds = _per_gait("validate", lambda progress: run_validation(
+        args.files, steps=args.steps, scales=scales, controller=args.controller, workers=args.workers,
+        progress=progress))
     print(f"wrote {write_validation_table(out / 'validation.csv', rows)}")
     command = " ".join(["armswing validate", *_file_patterns(args.files), f"--steps {args.steps}",
                         *(f"--gain-scale {s:g}" for s in scales), f"--controller {args.controller}",
                         f"--workers {args.workers}", f"--out {args.out}"])
     report = write_validation_report(out, rows, wall_seconds=seconds, controller=args.controller, command=command)
-    from armswing_mj.study.validation import findings
-
     for line in findings(rows):
         print(line)
     print(f"wrote {report}")

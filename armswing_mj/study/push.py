@@ -9,9 +9,7 @@ adds to the robustness. The gaits are spread over a process pool, one gait per t
 
 from __future__ import annotations
 
-import concurrent.futures
 import csv
-import multiprocessing
 import os
 import pathlib
 from collections.abc import Callable, Sequence
@@ -20,6 +18,7 @@ import numpy as np
 
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.study.pool import map_tasks
 from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.push import DIRECTIONS, MAX_IMPULSE, PHASES, PUSH_DURATION, RESOLUTION, STEPS_AFTER, robustness
 
@@ -61,29 +60,14 @@ def run_push_study(paths: Sequence[str | os.PathLike], *, phases: Sequence[str] 
     if arm_feedback not in ("on", "off", "both"):
         raise ValueError(f"arm_feedback must be on, off or both; got {arm_feedback!r}")
     if not (isinstance(workers, int) and workers >= 1):
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")  # before any file is read
     cases = [(ph, d) for ph in phases for d in directions]
     gaits = {str(p): load_gait(p) for p in paths}  # every file checked before any walk
     tasks = [(p, fb) for p, g in gaits.items()
              for fb in (("on", "off") if arm_feedback == "both" and g.arms.actuated_shoulders else
                         (arm_feedback if g.arms.actuated_shoulders else "on",))]
-    rows: list[dict] = []
-    if workers == 1:
-        for i, (p, fb) in enumerate(tasks):
-            rows += _task(p, cases, fb)
-            if progress is not None:
-                progress(i + 1, len(tasks))
-    else:
-        context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-            futures = [pool.submit(_task, p, cases, fb) for p, fb in tasks]
-            for i, f in enumerate(concurrent.futures.as_completed(futures)):
-                f.result()
-                if progress is not None:
-                    progress(i + 1, len(tasks))
-            for f in futures:
-                rows += f.result()
-    return rows
+    return [r for rows in map_tasks(_task, [(p, cases, fb) for p, fb in tasks], workers=workers, progress=progress)
+            for r in rows]
 
 
 def write_push_table(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:

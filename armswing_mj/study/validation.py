@@ -10,22 +10,17 @@ controller (the report names it): ``controller="joint-pd"`` measures the first v
 
 from __future__ import annotations
 
-import concurrent.futures
 import csv
-import multiprocessing
 import os
 import pathlib
 from collections.abc import Callable, Sequence
 
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.study.pool import map_tasks
 from armswing_mj.walk.checks import validate
 from armswing_mj.walk.consistency import consistency
-from armswing_mj.walk.control import GainSchedule
-from armswing_mj.walk.replay import CONTROLLERS
-from armswing_mj.walk.simulate import simulate
-from armswing_mj.walk.walker import walk
-from armswing_mj.walk.wholebody import WholeBodyGains
+from armswing_mj.walk.replay import CONTROLLERS, walkability_run
 
 COLUMNS = ("gait_file", "problem", "mode", "speed", "stiffness", "gain_scale", "consistent", "walkable", "steps",
            "steps_completed", "failed_checks", "tracking_rms", "feedback_share")
@@ -33,18 +28,12 @@ COLUMNS = ("gait_file", "problem", "mode", "speed", "stiffness", "gain_scale", "
 WALKABLE_BAR, AGREEMENT_BAR = 0.90, 0.95
 
 
-def _walk(gait, steps: int, scale: float, controller: str):
-    if controller == "wholebody":
-        return walk(gait, steps, gains=WholeBodyGains().scaled(scale))
-    return simulate(gait, steps, schedule=GainSchedule().scaled(scale))
-
-
 def _task(path: str, steps: int, scales: Sequence[float], controller: str) -> list[dict]:
     gait = load_gait(path)
     consistent = consistency(gait)["passed"]
     rows = []
     for scale in scales:
-        report = validate(gait, _walk(gait, steps, scale, controller), steps)
+        report = validate(gait, walkability_run(gait, steps, gain_scale=scale, controller=controller), steps)
         checks = report["checks"]
         rows.append({"gait_file": path, "problem": gait.meta.get("problem", ""), "mode": gait.mode,
                      "speed": gait.speed, "stiffness": gait.stiffness, "gain_scale": scale,
@@ -64,26 +53,14 @@ def run_validation(paths: Sequence[str | os.PathLike], *, steps: int = 10, scale
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}; got {controller!r}")
     if not (isinstance(workers, int) and workers >= 1):
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")  # before any file is read
     if not scales or any(not (isinstance(s, int | float) and s > 0) for s in scales):
         raise ValueError(f"gain scales must be numbers > 0, got {list(scales)!r}")
     paths = [str(p) for p in paths]
     for p in paths:
         load_gait(p)  # every file checked before any walk
-    results: dict[str, list[dict]] = {}
-    if workers == 1:
-        for i, p in enumerate(paths):
-            results[p] = _task(p, steps, scales, controller)
-            if progress is not None:
-                progress(i + 1, len(paths))
-    else:
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(_task, p, steps, scales, controller): p for p in paths}
-            for i, f in enumerate(concurrent.futures.as_completed(futures)):
-                results[futures[f]] = f.result()
-                if progress is not None:
-                    progress(i + 1, len(paths))
-    return [r for p in paths for r in results[p]]
+    results = map_tasks(_task, [(p, steps, scales, controller) for p in paths], workers=workers, progress=progress)
+    return [r for rows in results for r in rows]
 
 
 def write_validation_table(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:

@@ -41,6 +41,18 @@ CONTROLLERS = {
 SHOWN_STEP = 2
 
 
+def walkability_run(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0, controller: str = "wholebody") -> Run:
+    """The walkability run of ``steps`` steps under ``controller`` (:data:`CONTROLLERS`), every feedback
+    gain times ``gain_scale``."""
+    if isinstance(gain_scale, bool) or not (isinstance(gain_scale, int | float) and 0 < gain_scale < float("inf")):
+        raise ValueError(f"gain scale must be a finite number > 0, got {gain_scale!r}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}; got {controller!r}")
+    if controller == "wholebody":
+        return walk(gait, steps, gains=WholeBodyGains().scaled(gain_scale))
+    return simulate(gait, steps, schedule=GainSchedule().scaled(gain_scale))
+
+
 def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0, controller: str = "wholebody") -> tuple[Run, dict]:
     """(run, report) of ``steps`` steps of a gait under ``controller`` (:data:`CONTROLLERS`), every
     feedback gain times ``gain_scale``.
@@ -48,15 +60,8 @@ def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0, controller: 
     The report's ``checks`` and ``per_step`` are the walkability's, ``consistency`` the consistency's;
     ``walkable`` and ``consistent`` their verdicts, ``passed`` both; ``controller`` names the controller
     and says what it does; ``wall_seconds`` the time of the walking simulation."""
-    if isinstance(gain_scale, bool) or not (isinstance(gain_scale, int | float) and 0 < gain_scale < float("inf")):
-        raise ValueError(f"gain scale must be a finite number > 0, got {gain_scale!r}")
-    if controller not in CONTROLLERS:
-        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}; got {controller!r}")
     start = time.perf_counter()
-    if controller == "wholebody":
-        run = walk(gait, steps, gains=WholeBodyGains().scaled(gain_scale))
-    else:
-        run = simulate(gait, steps, schedule=GainSchedule().scaled(gain_scale))
+    run = walkability_run(gait, steps, gain_scale=gain_scale, controller=controller)
     seconds = time.perf_counter() - start
     report = validate(gait, run, steps)
     report["walkable"] = report["passed"]

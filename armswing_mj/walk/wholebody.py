@@ -146,7 +146,20 @@ class WholeBodyController:
             self._qp = casadi.conic("wholebody", "qpoases", {"h": casadi.Sparsity.dense(self.nx, self.nx),
                                                              "a": casadi.Sparsity.dense(rows, self.nx)},
                                     {"printLevel": "none", "error_on_fail": False})
-        self._first = True
+        # rows on the forces alone, the same every period: friction cones of each point, and the stance
+        # foot's centre of pressure at least COP_MARGIN inside its sole (each end carries r of its load)
+        cones = np.zeros((3 * len(POINTS), self.nx))
+        for i in range(len(POINTS)):
+            fx, fz = nv + 2 * i, nv + 2 * i + 1
+            cones[3 * i, [fx, fz]] = 1.0, -self.mu
+            cones[3 * i + 1, [fx, fz]] = -1.0, -self.mu
+            cones[3 * i + 2, fz] = 1.0
+        cop = np.zeros((2, self.nx))
+        r = COP_MARGIN / physics.sole_length
+        heel, toe = nv + 1, nv + 3  # fz of heel_1 and toe_1
+        cop[0, [heel, toe]] = 1.0 - r, -r
+        cop[1, [heel, toe]] = -r, 1.0 - r
+        self._force_rows = np.vstack([cones, cop])
         self._scratch = mujoco.MjData(model)
         self._jac = np.zeros((3, nv))
         self._jac_dot = np.zeros((3, nv))
@@ -217,7 +230,7 @@ class WholeBodyController:
         labels = step_labels(clock.step)
         single = clock.local >= self.gait.ds_time
         support = SUPPORT[int(single)]
-        nv, nx, nf = m.nv, self.nx, 2 * len(POINTS)
+        nv, nf = m.nv, 2 * len(POINTS)
         inf = np.inf
         jc, rhs = np.zeros((nf, nv)), np.zeros(nf)
         c_lower, c_upper = np.full(nf, -inf), np.full(nf, inf)
@@ -245,26 +258,10 @@ class WholeBodyController:
         gradient = -np.r_[self.weights * qdd_des, gains.force_weight * self.gait_forces(clock.local)] \
             + gains.torque_weight * torque.T @ (torque0 - tau_gait)
         floating = np.hstack([self._mass[self.unactuated], -jc[:, self.unactuated].T])
-        cones = np.zeros((3 * len(POINTS), nx))
-        for i in range(len(POINTS)):
-            fx, fz = nv + 2 * i, nv + 2 * i + 1
-            cones[3 * i, [fx, fz]] = 1.0, -self.mu
-            cones[3 * i + 1, [fx, fz]] = -1.0, -self.mu
-            cones[3 * i + 2, fz] = 1.0
-        # the stance foot's centre of pressure at least COP_MARGIN inside its sole: each end carries r of its load
-        cop = np.zeros((2, nx))
-        r = COP_MARGIN / self.physics.sole_length
-        heel, toe = nv + 1, nv + 3  # fz of heel_1 and toe_1
-        cop[0, [heel, toe]] = 1.0 - r, -r
-        cop[1, [heel, toe]] = -r, 1.0 - r
-        a = np.vstack([floating, contact, cones, cop, torque])
+        a = np.vstack([floating, contact, self._force_rows, torque])
         lower = np.r_[-bias[self.unactuated], c_lower, f_lower, [0.0 if single else -inf] * 2, -self.limit - torque0]
         upper = np.r_[-bias[self.unactuated], c_upper, f_upper, [inf, inf], self.limit - torque0]
-        if self._first:
-            with _quiet_stdout():
-                solution = self._qp(h=hessian, g=gradient, a=a, lba=lower, uba=upper)
-            self._first = False
-        else:
+        with _quiet_stdout() if self.periods == 0 else contextlib.nullcontext():
             solution = self._qp(h=hessian, g=gradient, a=a, lba=lower, uba=upper)
         self.periods += 1
         if self._qp.stats()["success"]:

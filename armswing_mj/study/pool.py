@@ -1,0 +1,29 @@
+"""One task per gait file over a process pool (the push study, the validation of many gaits)."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+from collections.abc import Callable, Sequence
+
+
+def map_tasks(task: Callable, arguments: Sequence[tuple], *, workers: int = 1,
+              progress: Callable[[int, int], None] | None = None) -> list:
+    """``[task(*a) for a in arguments]``, in their order, on ``workers`` spawned processes (in this one if
+    1); ``progress(done, total)`` after each task, in the order they finish."""
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if workers == 1:
+        results = []
+        for i, a in enumerate(arguments):
+            results.append(task(*a))
+            if progress is not None:
+                progress(i + 1, len(arguments))
+        return results
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(task, *a) for a in arguments]
+        for i, f in enumerate(concurrent.futures.as_completed(futures)):
+            f.result()
+            if progress is not None:
+                progress(i + 1, len(arguments))
+        return [f.result() for f in futures]
