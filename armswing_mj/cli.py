@@ -236,7 +236,7 @@ def cmd_scan_stiffness(args: argparse.Namespace) -> int:
     """Scan of the shoulder stiffness at one speed (paper Fig. 12): a one-chain study."""
     from armswing_mj.robot.physics import Physics
     from armswing_mj.study.config import parse_range
-    from armswing_mj.study.report import peak_lines
+    from armswing_mj.study.findings import peak_lines
     from armswing_mj.walk.plots import plot_stiffness_scan
 
     ks = parse_range(args.stiffness)
@@ -268,10 +268,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     out = _writable(args.out)
     log.info("study into %s/ with the %s executor, %d workers (%s configuration)", out, args.executor, args.workers,
              "config " + args.config if args.config else "quick" if args.quick else "default")
-    rows, seconds = _study(config, out, "study", executor=args.executor, workers=args.workers,
-                           scheduler=args.scheduler, restart=args.restart)
+    rows, _ = _study(config, out, "study", executor=args.executor, workers=args.workers,
+                     scheduler=args.scheduler, restart=args.restart)
     print(f"wrote {out / 'results.csv'} ({len(rows)} rows)")
-    print(f"wrote {write_report(out, rows, wall_seconds=seconds)}")
+    print(f"wrote {write_report(out, rows)}")
     return 0
 
 
@@ -648,7 +648,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _logging(args.level or args.top_level or logging.INFO)
-    from armswing_mj.study.execute import StudyInterrupted
+    from armswing_mj.study.execute import StudyFailed, StudyInterrupted
 
     try:
         return args.func(args)
@@ -665,6 +665,9 @@ def main(argv: list[str] | None = None) -> int:
     except StudyInterrupted as exc:
         log.error("armswing: %s", exc)
         return 130
+    except StudyFailed as exc:
+        log.error("armswing: error: %s", exc)
+        return 1
     except KeyboardInterrupt:
         log.error("armswing: interrupted")
         return 130

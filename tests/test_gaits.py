@@ -5,8 +5,10 @@ mj_fullM), independently of the package's own kinematics and split, in the
 spirit of re-evaluating a hybrid trajectory's constraints rather than trusting
 the solver's exit flag. Files: gaits/{bound,active}_{0.8,1.0,1.2}.npz and
 gaits/passive_1.0.npz (margins problem), gaits/paper/ (paper problem), made by ``armswing
-optimize`` (README), and the gaits of the paper-problem studies in docs/passive_paper/ (stiffness
-scan) and docs/paper_speeds/ (bound and active arms over speed).
+optimize`` (README), the gaits of the paper-problem studies in docs/passive_paper/ (stiffness
+scan) and docs/paper_speeds/ (bound and active arms over speed), and every gait of the default
+study, docs/study/ (both problem variants), and of the first-resonance scans per setting of the open
+limits, docs/sensitivity_resonance/.
 """
 
 import pathlib
@@ -27,7 +29,7 @@ SPEEDS = ("0.8", "1.0", "1.2")
 FILES = ([f"gaits/{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS] + ["gaits/passive_1.0.npz"]
          + [f"gaits/paper/{name}.npz" for name in ("bound_1.0", "active_1.0", "passive_1.0", "passive_1.0_k2")]
          + sorted(str(p.relative_to(ROOT))
-                  for folder in ("passive_paper", "paper_speeds", "push/scan_0.8", "push/scan_1.2")
+                  for folder in ("passive_paper", "paper_speeds", "study", "sensitivity_resonance", "push/scan_0.8", "push/scan_1.2")
                   for p in (ROOT / "docs" / folder / "gaits").glob("[!.]*.npz")))
 LP = 0.207
 TOL_X, TOL_V = 1e-6, 1e-6
@@ -266,10 +268,14 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 
 
 def test_problem_variant_is_recorded(checked):
-    """gaits/paper/, docs/passive_paper/, docs/paper_speeds/ and docs/sensitivity/ hold optima of the paper's
-    problem, gaits/ and docs/push/'s scans those with the replay margins."""
+    """gaits/paper/, docs/passive_paper/, docs/paper_speeds/, docs/sensitivity/, docs/sensitivity_resonance/
+    and docs/study/'s chains
+    without a _margins suffix hold optima of the paper's problem; gaits/, docs/push/'s scans and
+    docs/study/'s _margins chains those with the replay margins."""
     name, gait, _ = checked
-    assert gait.meta["problem"] == ("paper" if "paper" in name or name.startswith("docs/sensitivity/") else "margins")
+    paper = ("paper" in name or name.startswith(("docs/sensitivity/", "docs/sensitivity_resonance/"))
+             or (name.startswith("docs/study/") and "_margins_" not in name))
+    assert gait.meta["problem"] == ("paper" if paper else "margins")
 
 
 @pytest.mark.parametrize("speed", SPEEDS)

@@ -125,10 +125,13 @@ def test_cli_bad_input_is_one_line_and_exit_2(argv, message, capsys):
 def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
     """Nesting: the free-k problem contains the k = 0 problem, and is started from its optimum."""
     _, fixed = optimize("active", speed, starts=1)
-    _, free = optimize(ArmConfig("active", free=True), speed, starts=1)
+    free_problem, free = optimize(ArmConfig("active", free=True), speed, starts=1)
     assert fixed.converged and free.converged
     assert free.criterion <= fixed.criterion * (1 + 1e-9)
     assert any(s["label"].startswith("fixed-k optimum") for s in free.starts)
+    if speed == 1.0:  # a chain's next point: warm from the free optimum alone (its nesting was done)
+        _, warm = optimize(ArmConfig("active", free=True), 1.1, starts=0, warm=[gait_from_result(free_problem, free)])
+        assert warm.converged and not any(s["label"].startswith("fixed-k optimum") for s in warm.starts)
 
 
 @pytest.mark.slow

@@ -13,6 +13,7 @@ from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.biped import Biped
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.physics import Physics
+from armswing_mj.study.storage import read_table
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
@@ -99,32 +100,21 @@ def test_stiffness_findings_at_1_m_per_s():
     best = min(rows, key=lambda r: float(r["criterion"]))
     assert float(best["stiffness"]) == 250.0
     assert float(best["criterion"]) == pytest.approx(c["passive_1.0_k250"], rel=1e-6)
-    assert load_gait(folder / best["gait_file"]).meta["criterion"] == float(best["criterion"])
-
-
-def _table(path):
-    def value(text):
-        try:
-            return float(text)
-        except ValueError:
-            return text
-
-    with open(path) as f:
-        return [{k: value(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    assert load_gait(folder.parents[1] / best["gait_file"]).meta["criterion"] == float(best["criterion"])
 
 
 def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
     """docs/passive_paper/ (paper problem, 1 m/s, one scan per arm branch): the finding is computed
     from the table, and the table is its gait files."""
-    from armswing_mj.study.report import _by_chain, findings
+    from armswing_mj.study.findings import by_chain, findings
 
     folder = pathlib.Path(__file__).resolve().parents[1] / "docs" / "passive_paper"
-    rows = _table(folder / "results.csv")
+    rows = read_table(folder / "results.csv")
     for r in rows:
         if r["status"] == "converged":
-            gait = load_gait(folder / r["gait_file"])
+            gait = load_gait(folder.parents[1] / r["gait_file"])
             assert gait.meta["criterion"] == r["criterion"] and gait.meta["problem"] == "paper"
-    verdicts = {title: (text, verdict) for title, text, verdict in findings(_by_chain(rows))}
+    verdicts = {title: (text, verdict) for title, text, verdict in findings(by_chain(rows))}
     text, verdict = next(v for t, v in verdicts.items() if t.startswith("The lowest C over stiffness"))
     assert verdict == "reproduced", text
     best = min((r for r in rows if r["status"] == "converged"), key=lambda r: r["criterion"])

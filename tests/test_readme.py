@@ -96,7 +96,8 @@ def test_install_and_demo_outputs_are_ignored_by_git():
 
 
 def test_every_committed_table_names_committed_gait_files():
-    """Each committed results table's gait files are relative paths that resolve from the table's folder."""
+    """Each committed results table's gait files are relative paths that resolve from the repository root
+    (docs/spec.md section 6)."""
     import csv
 
     tracked = subprocess.run(["git", "ls-files", "*results.csv"], cwd=ROOT, capture_output=True, text=True,
@@ -108,4 +109,4 @@ def test_every_committed_table_names_committed_gait_files():
             files = [r["gait_file"] for r in csv.DictReader(f) if r.get("gait_file")]
         for name in files:
             assert not pathlib.Path(name).is_absolute(), (table, name)
-            assert (ROOT / table).parent.joinpath(name).is_file(), (table, name)
+            assert (ROOT / name).is_file(), (table, name)

@@ -120,6 +120,18 @@ def test_friction_below_the_gaits_need_fails(controller):
     assert not report["checks"]["slip"]["pass"] or not report["checks"]["no_fall"]["pass"]
 
 
+def test_friction_is_judged_against_the_gaits_own_mu():
+    """The friction check's limit is the cone the gait was optimised in (meta.mu), not one number for
+    every gait: the same walk passes under a mu just above its largest ratio and fails just below."""
+    gait = load_gait(GAITS / "active_1.0.npz")
+    run = simulate(gait, 2)
+    worst = validate(gait, run, 2)["checks"]["friction_ratio"]["value"]
+    for mu, passed in ((worst * 1.01, True), (worst * 0.99, False)):
+        edited = dataclasses.replace(gait, meta=dict(gait.meta, mu=mu))
+        check = validate(edited, run, 2)["checks"]["friction_ratio"]
+        assert check["threshold"] == pytest.approx(mu) and check["pass"] is passed, (mu, check)
+
+
 def test_zmp_outside_the_sole_fails_the_zmp_check():
     """Moving the stance moment so the ZMP is 5 cm behind the heel is caught."""
     gait = load_gait(GAITS / "bound_1.0.npz")

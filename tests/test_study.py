@@ -1,8 +1,10 @@
 """The study runner: planning, resuming after a kill, and the same rows from both executors."""
 
+import csv
 import json
 import os
 import pathlib
+import re
 import signal
 import subprocess
 import sys
@@ -13,7 +15,7 @@ import pytest
 from armswing_mj.study.config import QUICK_CONFIG, load_config, plan
 from armswing_mj.study.execute import neighbours, run_study
 from armswing_mj.study.rows import amplitude_peaks, refinement
-from armswing_mj.study.storage import ROW_FILES, collect
+from armswing_mj.study.storage import ROW_FILES, collect, read_table, read_timing, table_gait_path
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -78,6 +80,14 @@ def test_killed_study_resumes_and_has_every_row_once(resumed_quick_study):
     assert len(table) == 1 + total
     assert sum(r["status"] == "converged" for r in rows) >= total - 1
     assert all(r["replay"] in ("pass", "fail") for r in rows if r["status"] == "converged")
+    with open(out / "results.csv", newline="") as f:  # a folder outside the working directory: absolute paths
+        named = [r["gait_file"] for r in csv.DictReader(f) if r["gait_file"]]
+    assert named and all(pathlib.Path(g).is_absolute() and pathlib.Path(g).is_file() for g in named)
+    runs = read_timing(out)  # the killed run recorded nothing; the resumed one its wall time and workers
+    assert len(runs) == 1 and runs[0]["workers"] == 2 and runs[0]["rows"] == total - len(before)
+    kept = {(p.parent.name, int(p.stem)) for p in before}
+    fresh = [r for r in rows if (r["chain"], r["index"]) not in kept]
+    assert fresh and all(0 < r["work_seconds"] <= runs[0]["wall_seconds"] for r in fresh)
 
 
 @pytest.mark.slow
@@ -92,6 +102,16 @@ def test_dask_executor_gives_the_same_rows(resumed_quick_study, tmp_path):
             assert a[key][field] == b[key][field], (key, field)
     assert json.loads((tmp_path / "config.json").read_text()) == QUICK_CONFIG
     assert len(collect(tmp_path)) == len(a)
+
+
+def test_the_table_names_gait_files_from_the_working_directory(tmp_path, monkeypatch):
+    """results.csv's gait_file resolves from where the study ran (the repository root for docs/), the
+    row files' stays relative to the folder; outside the working directory it is absolute."""
+    monkeypatch.chdir(tmp_path)
+    assert table_gait_path("docs/study", "gaits/active_1.0.npz") == "docs/study/gaits/active_1.0.npz"
+    assert table_gait_path(tmp_path / "s", "gaits/a.npz") == "s/gaits/a.npz"
+    assert table_gait_path("/elsewhere/s", "gaits/a.npz") == "/elsewhere/s/gaits/a.npz"
+    assert table_gait_path("docs/study", "") == ""
 
 
 def test_refinement_halves_the_spacing_around_peaks_and_adds_predicted_resonances():
@@ -137,7 +157,7 @@ def test_a_chain_sets_the_open_limits_and_the_sensitivity_table_reads_them():
     """A chain's ``limits`` reach its plan (and the optimiser's Biped); the report's sensitivity table gives
     each setting's C at 1 m/s and highest converged speed, and its verdict against 1.65 / 2.1 m/s."""
     from armswing_mj.robot.biped import Biped
-    from armswing_mj.study.report import sensitivity
+    from armswing_mj.study.findings import sensitivity
 
     config = {"problem": "paper", "speeds": "1.0:1.2:0.1", "chains": [
         {"name": "bound_base", "mode": "bound"}, {"name": "active_base", "mode": "active"},
@@ -169,3 +189,166 @@ def test_a_chain_sets_the_open_limits_and_the_sensitivity_table_reads_them():
 def test_bad_chain_limits_are_refused(limits, message):
     with pytest.raises(ValueError, match=message):
         plan({"chains": [{"name": "b", "mode": "bound", "limits": limits}]})
+
+
+def _scan_row(chain, k, c, amplitude, phase, step_time=0.4, problem="paper"):
+    return {"chain": chain, "mode": "passive", "speed": 1.0, "stiffness": float(k), "status": "converged",
+            "criterion": float(c), "arm_amplitude": amplitude, "arm_phase": phase, "step_time": step_time,
+            "problem": problem}
+
+
+def test_fig_12_takes_the_lower_branch_at_each_k():
+    """The curve of Fig. 12 from two branch scans: at each k the lower C; a point refined on one branch only
+    is kept where that branch lies below the other's C interpolated between its neighbours."""
+    from armswing_mj.study.findings import best_over_branches
+
+    in_phase = [_scan_row("ip", k, c, 10.0, "in phase") for k, c in ((0, 659), (6, 658), (12, 661))]
+    opposite = [_scan_row("op", k, c, 60.0, "opposite") for k, c in ((0, 792), (1, 740), (5, 650), (6, 647), (12, 662))]
+    curve = best_over_branches({"ip": in_phase, "op": opposite})
+    assert [(r["stiffness"], r["chain"]) for r in curve] == [(0, "ip"), (5, "op"), (6, "op"), (12, "ip")]
+    # k = 1 (740) lies above the in-phase C interpolated there (658.8): dropped; k = 5 (650 < 658.2): kept
+    for k in {r["stiffness"] for r in in_phase + opposite}:
+        at_k = [r["criterion"] for r in in_phase + opposite if r["stiffness"] == k]
+        assert all(r["criterion"] == min(at_k) for r in curve if r["stiffness"] == k)
+
+
+def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
+    """Speed chains of the same arms on both variants are paired and compared at their common speeds: C, d, T
+    and Tds/T of each and the ratio of C; a chain of other arms or limits has no pair."""
+    from armswing_mj.study.findings import by_problem, variant_lines, variant_pairs
+
+    config = {"speeds": "1.0,1.2", "chains": [
+        {"name": "bound", "mode": "bound"}, {"name": "active", "mode": "active"},
+        {"name": "bound_margins", "mode": "bound", "problem": "margins"},
+        {"name": "active_mu", "mode": "active", "problem": "margins", "limits": {"mu": 1.0}}]}
+
+    def row(chain, speed, c, problem):
+        return {"chain": chain, "mode": chain.split("_")[0], "speed": speed, "stiffness": 0.0, "status": "converged",
+                "criterion": c, "step_length": 0.4 * c / 600, "step_time": 0.4 * c / 600, "ds_ratio": 0.1,
+                "problem": problem}
+
+    chains = {"bound": [row("bound", 1.0, 600.0, "paper"), row("bound", 1.2, 900.0, "paper")],
+              "active": [row("active", 1.0, 580.0, "paper")],
+              "bound_margins": [row("bound_margins", 1.0, 1200.0, "margins"), row("bound_margins", 1.2, 2700.0, "margins")],
+              "active_mu": [row("active_mu", 1.0, 1000.0, "margins")]}
+    assert list(by_problem(chains)) == ["paper", "margins"]
+    assert variant_pairs(chains, plan(config)) == [("bound", "bound_margins")]
+    text = "\n".join(variant_lines(chains, plan(config)))
+    assert "| bound / bound_margins | 1 | 600.0 | 1200.0 | 2.00 | 0.400 | 0.800 | 0.400 | 0.800 | 0.100 | 0.100 |" in text
+    assert "- bound_margins: C x2.00 to x3.00 of bound's at 2 speeds; T 0.400 to 0.600 s becomes 0.800 to 1.800 s" in text
+    assert "active_mu" not in text
+
+
+def test_a_failing_chain_is_named_and_the_others_finish(tmp_path):
+    """A chain that raises in its worker (here: its draft names a gait file that is gone) does not stop the
+    study: the other chain's rows are kept and StudyFailed names the failed chain and its error."""
+    from armswing_mj.study.execute import StudyFailed
+    from armswing_mj.study.storage import write_row
+
+    config = {"speeds": "1.0", "replay_steps": 1, "chains": [{"name": "broken", "mode": "bound"},
+                                                             {"name": "done", "mode": "bound"}]}
+    point = {"mode": "bound", "speed": 1.0, "stiffness": 0.0, "free_stiffness": False, "problem": "paper",
+             "branch": "", "index": 0, "status": "converged", "criterion": 700.0}
+    write_row(tmp_path / "drafts" / "broken" / "000.json", dict(point, chain="broken", gait_file="gaits/gone.npz"))
+    write_row(tmp_path / "rows" / "done" / "000.json", dict(point, chain="done", gait_file=""))
+    with pytest.raises(StudyFailed, match="1 chain failed \\(broken: .*gone.npz.*\\); 1 of 2 rows kept") as info:
+        run_study(config, tmp_path, workers=2)
+    assert list(info.value.failures) == ["broken"] and [r["chain"] for r in collect(tmp_path)] == ["done"]
+
+
+def test_the_first_resonance_per_setting_is_tabled_with_its_order():
+    """One stiffness scan of passive arms per setting of the open limits: each row gives the first amplitude
+    peak's k, T, 2T/To(k) and its order j (eq. 23), the arm phase, amplitude and C, and the scan's lowest C."""
+    from armswing_mj.robot.physics import Physics
+    from armswing_mj.study.findings import resonance_sensitivity
+
+    config = {"speeds": "1.0", "chains": [{"name": "base", "mode": "passive", "stiffness": "0:10:5"},
+                                          {"name": "mu", "mode": "passive", "stiffness": "0:10:5", "limits": {"mu": 1.0}}]}
+    period = Physics.of("passive").arm.period(5.0)
+
+    def row(k, amplitude, c, step_time=0.4):
+        return {"status": "converged", "stiffness": k, "step_time": step_time, "arm_phase": "opposite",
+                "arm_amplitude": amplitude, "criterion": c}
+
+    rows = {"base": [row(0.0, 40.0, 790.0), row(5.0, 60.0, 640.0, period / 2), row(10.0, 20.0, 650.0)],
+            "mu": [row(0.0, 40.0, 790.0), row(5.0, 30.0, 700.0), row(10.0, 20.0, 650.0)]}
+    text = "\n".join(resonance_sensitivity(rows, plan(config)))
+    assert f"| default | 5 | {period / 2:.3f} | 1.00 | 1 | opposite | 60.0 | 640.0 | 640.0 (5) | 790.0 |" in text
+    assert "| mu 1.0 | no peak in k = 0-10 (3 of 3 converged) | | | | | | | 650.0 (10) | 790.0 |" in text
+
+
+def test_the_readme_quotes_the_computed_study_findings():
+    """Every decimal number the README's default-study paragraph quotes is one the report computes from
+    docs/study/results.csv (its findings, resonances and the margins' cost), and the table's gait files exist."""
+    from armswing_mj.study.findings import by_chain, by_problem, findings, resonance_lines, variant_lines
+    from armswing_mj.study.report import timing_line
+
+    folder = ROOT / "docs" / "study"
+    rows = read_table(folder / "results.csv")
+    assert all((ROOT / r["gait_file"]).is_file() for r in rows if r["status"] == "converged")
+    chains = by_chain(rows)
+    paper = by_problem(chains)["paper"]
+    text = "\n".join([" ".join(f) for f in findings(paper)] + resonance_lines(paper) + [timing_line(folder, rows)]
+                     + variant_lines(chains, plan(json.loads((folder / "config.json").read_text()))))
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("The default study (`docs/study/`", 1)[1].split("\n\n", 1)[0]
+    quoted = re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", section)
+    assert len(quoted) >= 8
+    for value in quoted:
+        assert value in text, value
+
+
+def test_the_committed_study_report_is_rebuilt_from_its_table(tmp_path):
+    """docs/study/'s report from its table alone: the findings judged on the paper problem, the margins set
+    beside it, the resonances, the wall time, and every figure the report names written and decodable."""
+    import imageio.v3 as iio
+
+    from armswing_mj.study.report import write_report
+
+    folder = ROOT / "docs" / "study"
+    rows = [dict(r, gait_file=str(ROOT / r["gait_file"]) if r["gait_file"] else "")
+            for r in read_table(folder / "results.csv")]
+    for name in ("config.json", "timing.json"):
+        (tmp_path / name).write_text((folder / name).read_text())
+    text = write_report(tmp_path, rows).read_text()
+    for heading in ("## Findings of the paper, with ours (`paper` problem)", "## Passive-arm resonances (Fig. 12)",
+                    "## The `paper` problem against `margins`", "Wall time "):
+        assert heading in text, heading
+    figures = re.findall(r"!\[[^]]*\]\(([^)]+)\)", text)
+    assert {"fig_criterion.png", "fig_springs.png", "fig_all_modes.png", "fig_optimal_k.png", "fig_passive_k.png",
+            "fig_variants.png"} <= set(figures)
+    for name in figures:
+        assert iio.imread(tmp_path / name).ndim == 3, name
+
+
+def test_tenths_of_a_degree_between_local_optima_are_no_peak():
+    """An amplitude peak rises by at least PEAK_PROMINENCE above both sides: the few-tenths wobble of
+    neighbouring local optima is not one (the in-phase branch's 3.5-4.4 deg), a resonance's tens are."""
+    rows = [{"stiffness": float(k), "status": "converged", "arm_amplitude": a, "criterion": 700.0}
+            for k, a in ((30, 3.9), (33, 4.4), (36, 3.6), (39, 4.0), (42, 3.5))]
+    assert amplitude_peaks(rows) == []
+    rows[2]["arm_amplitude"] = 30.0
+    assert [r["stiffness"] for r in amplitude_peaks(rows)] == [36.0]
+    # a plateau at the arms' range with a shoulder just below it on its descent (mu 0.5 in docs/sensitivity_resonance/)
+    plateau = [{"stiffness": float(k), "status": "converged", "arm_amplitude": a, "criterion": c}
+               for k, a, c in ((0, 44.2, 799), (1, 60.0, 740), (7, 60.0, 643), (8, 60.0, 645), (9, 59.3, 653), (10, 5.6, 669))]
+    assert [r["stiffness"] for r in amplitude_peaks(plateau)] == [7.0]
+    assert amplitude_peaks(plateau[:-1]) == []  # still rising or level at the scan's end: no peak inside it
+
+
+def test_the_readme_quotes_the_computed_first_resonance_per_setting():
+    """Every decimal number the README's first-resonance-per-setting paragraph quotes is one the report's
+    table computes from docs/sensitivity_resonance/results.csv (or its wall time, or its configuration's)."""
+    from armswing_mj.study.findings import by_chain, resonance_sensitivity
+    from armswing_mj.study.report import timing_line
+
+    folder = ROOT / "docs" / "sensitivity_resonance"
+    rows = read_table(folder / "results.csv")
+    config = (folder / "config.json").read_text()
+    text = "\n".join(resonance_sensitivity(by_chain(rows), plan(json.loads(config))) + [timing_line(folder, rows), config])
+    section = (ROOT / "README.md").read_text().split("The first resonance per setting (`docs/sensitivity_resonance/`", 1)[1]
+    section = section.split("\n\n", 1)[0]
+    quoted = re.findall(r"(?<![\w.+-])\d+\.\d+(?![\w.])", section)
+    assert len(quoted) >= 8
+    for value in quoted:
+        assert value in text, value

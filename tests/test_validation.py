@@ -12,6 +12,7 @@ from armswing_mj.study.validation import COLUMNS, findings, read_validation_tabl
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TABLE = ROOT / "docs" / "validation" / "validation.csv"
 PD_TABLE = ROOT / "docs" / "validation" / "joint_pd" / "validation.csv"
+STUDY_TABLE = ROOT / "docs" / "validation" / "study" / "validation.csv"
 
 
 def _row(path, scale, walkable, failed="", problem="paper", consistent=True):
@@ -56,7 +57,7 @@ def test_bad_validation_input_is_refused(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("table", [TABLE, PD_TABLE])
+@pytest.mark.parametrize("table", [TABLE, PD_TABLE, STUDY_TABLE])
 def test_the_committed_validation_names_committed_gaits(table):
     rows = read_validation_table(table)
     assert {r["gain_scale"] for r in rows} == {0.8, 1.0, 1.25}
@@ -66,9 +67,10 @@ def test_the_committed_validation_names_committed_gaits(table):
 
 def test_the_readme_quotes_the_computed_validation_findings():
     """Every count and share the README's validator section quotes is one the findings compute (of the
-    whole-body table or of the joint-PD one)."""
+    whole-body table, the joint-PD one, or the whole-body table of docs/study/'s gaits)."""
     section = (ROOT / "README.md").read_text().split("## The validator", 1)[1].split("\n## ", 1)[0]
-    text = "\n".join(findings(read_validation_table(TABLE)) + findings(read_validation_table(PD_TABLE)))
+    text = "\n".join(findings(read_validation_table(TABLE)) + findings(read_validation_table(PD_TABLE))
+                     + findings(read_validation_table(STUDY_TABLE)))
     quoted = re.findall(r"\d+ of \d+", section) + re.findall(r"\d+\.\d%", section)
     assert len(quoted) >= 6
     for value in quoted:

@@ -15,8 +15,10 @@ record (status, C, violation, iterations, seconds) kept in the result's
    same starts) with the arms released: hanging still and re-seeded on both
    branches (a good leg motion is most of a passive gait);
 5. for a free shoulder stiffness, the best optimum of the fixed-stiffness
-   problem it contains (k fixed at ``stiffness``): the free problem is solved
-   from it, so its result is never above that optimum (nesting).
+   problem it contains (k fixed at ``stiffness``, solved from the same starts and the
+   fixed-stiffness warm starts): the free problem is solved from it, so its result is
+   never above that optimum (nesting). A warm solve from free-stiffness neighbours
+   alone (a chain's next point) nests nothing: its neighbours were nested.
 
 Each start is solved with the full limits at once; a guess start that does not
 converge so is solved again by continuation: the margins the paper does not
@@ -321,10 +323,10 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
         if bound.converged:
             todo += warm_starts(problem, gait_from_result(bound_problem, bound), label="bound-arm optimum",
                                 branch=branch)
-    if arms.free:
-        fixed_problem, fixed = optimize(arms.fixed(), speed, limits=limits, starts=starts, warm=[
-            g for g in warm if not g.meta.get("free_stiffness")], seed=seed, workers=workers, method=method,
-            progress=progress, **solver_options)
+    nested_warm = [g for g in warm if not g.meta.get("free_stiffness")]
+    if arms.free and (starts or nested_warm):
+        fixed_problem, fixed = optimize(arms.fixed(), speed, limits=limits, starts=starts, warm=nested_warm, seed=seed,
+                                        workers=workers, method=method, progress=progress, **solver_options)
         if fixed.converged:
             values = dict(zip(fixed_problem.layout.names, fixed.x))
             x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])

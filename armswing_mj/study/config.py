@@ -14,16 +14,30 @@ import numpy as np
 from armswing_mj.robot.arms import FREE, ArmConfig
 from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, check_problem
 
+#: The default study (docs/study/): the paper's problem first (its findings are judged on it) and the
+#: margins variant beside it (what the project's robustness margins cost). Bound and active arms on a
+#: 0.1 m/s grid to find the speed limits; passive arms and the free-stiffness chains on a 0.3 m/s grid
+#: through 1 m/s; the k scan at 1 m/s once per arm branch (the opposite one must be seeded), refined to
+#: 0.2 N m/rad around its amplitude peaks and the predicted resonances k_j (eq. 23); the margins variant
+#: of bound and active arms over 0.8-1.4 m/s and of passive arms at 1 m/s. 20 minutes on 2 cores
+#: (docs/study/timing.json; the goal is 15); the chains run in this order, the longest first.
 DEFAULT_CONFIG = {
+    "problem": "paper",
     "speeds": "0.7:2.2:0.1",
     "replay_steps": 10,
     "chains": [
-        {"name": "bound", "mode": "bound"},
+        {"name": "passive_k_in_phase", "mode": "passive", "speeds": "1.0", "stiffness": "0:60:12",
+         "branch": "in phase", "refine": 0.2},
+        {"name": "passive_k_opposite", "mode": "passive", "speeds": "1.0", "stiffness": "0:10:2",
+         "branch": "opposite", "refine": 0.2},
+        {"name": "passive_free_k", "mode": "passive", "stiffness": "free", "speeds": "0.7:2.2:0.3"},
+        {"name": "passive", "mode": "passive", "speeds": "0.7:2.2:0.3"},
+        {"name": "active_free_k", "mode": "active", "stiffness": "free", "speeds": "0.7:2.2:0.3"},
         {"name": "active", "mode": "active"},
-        {"name": "passive", "mode": "passive"},
-        {"name": "passive_free_k", "mode": "passive", "stiffness": "free"},
-        {"name": "active_free_k", "mode": "active", "stiffness": "free"},
-        {"name": "passive_k_scan", "mode": "passive", "speeds": "1.0", "stiffness": "0:250:10"},
+        {"name": "bound", "mode": "bound"},
+        {"name": "passive_margins", "mode": "passive", "problem": "margins", "speeds": "1.0"},
+        {"name": "active_margins", "mode": "active", "problem": "margins", "speeds": "0.8:1.4:0.2"},
+        {"name": "bound_margins", "mode": "bound", "problem": "margins", "speeds": "0.8:1.4:0.2"},
     ],
 }
 

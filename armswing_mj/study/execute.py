@@ -12,15 +12,19 @@ Every finished point is written at once as its own row file
 most the points being solved; a re-run skips the points that have a row and
 warm-starts from their gait files. The results table ``DIR/results.csv`` is
 rebuilt from the row files (atomically) after every chain and at the end (:mod:`armswing_mj.study.storage`).
+Each run that finishes rows adds its wall time and workers to ``DIR/timing.json`` (the report's wall
+time and core efficiency).
 """
 
 from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import datetime
 import fcntl
 import itertools
 import json
+import logging
 import os
 import pathlib
 import shutil
@@ -34,7 +38,9 @@ from armswing_mj.robot.physics import Physics
 from armswing_mj.study.config import Chain, config_hash, plan, point_mismatch, validate_config
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.rows import refinement, result_row
-from armswing_mj.study.storage import collect, draft_path, row_path, write_row, write_table
+from armswing_mj.study.storage import TIMING_FILE, collect, draft_path, record_run, row_path, write_row, write_table
+
+log = logging.getLogger("armswing")
 
 #: A stiffness scan refines at most this many amplitude peaks (the first in k), in at most
 #: REFINE_ROUNDS rounds (each halves the spacing around a peak: 10 N m/rad to 0.2 takes 6).
@@ -102,7 +108,8 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
     from its converged neighbours, and keeps the result as a draft (``DIR/drafts/``); the second
     pass, in reverse, solves each point again from every converged neighbour it was not yet
     started from, keeps the lower criterion, replays the gait and writes the point's final row.
-    A final row is never rewritten; a resumed run continues from the drafts and final rows.
+    A final row is never rewritten; a resumed run continues from the drafts and final rows. A row's
+    ``work_seconds`` is the worker's time on the point: both passes, every start, and the replay.
     """
     from armswing_mj.optim.export import gait_from_result
     from armswing_mj.optim.pipeline import optimize
@@ -135,13 +142,15 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
 
     for i, (speed, k) in enumerate(chain.points):
         if i not in rows and i not in drafts:
+            began = time.perf_counter()
             sources = [j for j in near[i] if j in gaits]
             problem, result = _solve_point(chain, speed, k, [gaits[j] for j in sources])
-            drafts[i] = row_of(i, problem, result, sources)
+            drafts[i] = dict(row_of(i, problem, result, sources), work_seconds=round(time.perf_counter() - began, 3))
             write_row(draft_path(out, chain, i), drafts[i])
     for i in reversed(range(len(chain.points))):
         if i in rows:
             continue
+        began = time.perf_counter()
         speed, k = chain.points[i]
         row = drafts[i]
         fresh = [j for j in near[i] if j in gaits and j not in row["warm_from"]]
@@ -153,7 +162,7 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
                 row["status"] != "converged" or (chain.branch is not None and row["arm_phase"] != chain.branch)
                 or result.criterion < row["criterion"])
             if better:
-                row = row_of(i, problem, result, tried)
+                row = dict(row_of(i, problem, result, tried), work_seconds=row.get("work_seconds", 0.0))
             else:
                 row = dict(row, warm_from=sorted(tried))
         verdict, failed = "skipped", ""
@@ -162,7 +171,8 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
             verdict = "pass" if report["passed"] else "fail"
             failed = " ".join([f"consistency_{name}" for name, c in report["consistency"]["checks"].items()
                                if not c["pass"]] + [name for name, c in report["checks"].items() if not c["pass"]])
-        rows[i] = dict(row, replay=verdict, replay_failed=failed)
+        rows[i] = dict(row, replay=verdict, replay_failed=failed,
+                       work_seconds=round(row.get("work_seconds", 0.0) + time.perf_counter() - began, 3))
         write_row(row_path(out, chain, i), rows[i])
         draft_path(out, chain, i).unlink(missing_ok=True)
     for folder in (draft_path(out, chain, 0).parent, out / "drafts"):
@@ -199,6 +209,16 @@ def _executor(kind: str, workers: int, scheduler: str | None):
     raise ValueError(f"executor must be local or dask, got {kind!r}")
 
 
+class StudyFailed(Exception):
+    """One or more chains raised: their finished rows and the other chains' rows are kept."""
+
+    def __init__(self, failures: dict[str, str], kept: int, total: int):
+        chains = "; ".join(f"{name}: {error}" for name, error in failures.items())
+        super().__init__(f"{len(failures)} chain{'s' * (len(failures) > 1)} failed ({chains}); {kept} of {total} "
+                         "rows kept; re-running the same command resumes")
+        self.failures, self.kept, self.total = failures, kept, total
+
+
 class StudyInterrupted(Exception):
     """Ctrl-C during a study: the workers are stopped, the finished rows kept."""
 
@@ -225,7 +245,7 @@ def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool
     if restart:
         for name in ("rows", "drafts", "gaits"):
             shutil.rmtree(out / name, ignore_errors=True)
-        for name in ("results.csv", "config.json"):
+        for name in ("results.csv", "config.json", TIMING_FILE):
             (out / name).unlink(missing_ok=True)
     stored = out / "config.json"
     if stored.is_file():
@@ -264,7 +284,8 @@ def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "loca
 
     The configuration is validated whole before anything is written; the folder is locked for the
     run; a folder of another configuration is refused unless ``restart`` (which clears it). Ctrl-C
-    stops the workers at once and raises :class:`StudyInterrupted` (the finished rows are kept)."""
+    stops the workers at once and raises :class:`StudyInterrupted` (the finished rows are kept). A chain
+    that raises is logged at once and the others go on; :class:`StudyFailed` names it at the end."""
     if not (isinstance(workers, int) and workers >= 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     validate_config(config)
@@ -291,34 +312,38 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
     os.environ.update(WORKER_ENVIRONMENT)  # inherited by the workers spawned from here on
     pool, client = _executor(executor, workers, scheduler)
     start = time.perf_counter()
+    started = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     seen: dict = {}
+    failures: dict[str, str] = {}
     interrupted = False
     try:
         if client is not None:
-            futures = [client.submit(run_chain, c, str(out), steps, digest, pure=False) for c in chains]
+            futures = {client.submit(run_chain, c, str(out), steps, digest, pure=False): c.name for c in chains}
             pending = set(futures)
             while pending:
                 finished = {f for f in pending if f.done()}
                 pending -= finished
                 for f in finished:
-                    f.result()
+                    _chain_result(f, futures[f], failures)
                 report_progress(out, total, done_before, start, progress, seen, names)
                 time.sleep(1.0)
         else:
-            futures = {pool.submit(run_chain, c, str(out), steps, digest) for c in chains}
+            futures = {pool.submit(run_chain, c, str(out), steps, digest): c.name for c in chains}
             pending = set(futures)
             while pending:
                 finished, pending = concurrent.futures.wait(pending, timeout=1.0)
                 for f in finished:
-                    f.result()
+                    _chain_result(f, futures[f], failures)
                     write_table(out, names)
                 report_progress(out, total, done_before, start, progress, seen, names)
-    except KeyboardInterrupt:
+    except BaseException as exc:  # Ctrl-C, or an error of this process: the workers stop at once, not drained
         interrupted = True
         if pool is not None:
-            for process in list(getattr(pool, "_processes", {}).values()):  # stopped at once, not drained
+            for process in list(getattr(pool, "_processes", {}).values()):
                 process.terminate()
             pool.shutdown(wait=False, cancel_futures=True)
+        if not isinstance(exc, KeyboardInterrupt):
+            raise
     finally:
         if client is not None:
             cluster = client.cluster
@@ -333,8 +358,24 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
             else:
                 os.environ[key] = value
         write_table(out, names)
+        new_rows = len(collect(out, names)) - done_before
+        if new_rows:
+            record_run(out, {"started": started, "wall_seconds": round(time.perf_counter() - start, 1),
+                              "executor": executor, "workers": workers, "rows": new_rows})
     if interrupted:
         raise StudyInterrupted(len(collect(out, names)), total)
+    if failures:
+        raise StudyFailed(failures, len(collect(out, names)), total)
     return collect(out, names)
+
+
+def _chain_result(future, name: str, failures: dict[str, str]) -> None:
+    """A finished chain's outcome: an error is logged at once and kept in ``failures`` (the other chains
+    go on; :class:`StudyFailed` is raised once they are done)."""
+    try:
+        future.result()
+    except Exception as exc:  # noqa: BLE001 (any error of a chain's solves: reported, the study goes on)
+        failures[name] = f"{type(exc).__name__}: {exc}"
+        log.error("study: chain %s failed (%s); the other chains go on", name, failures[name])
 
 

@@ -32,21 +32,36 @@ def result_row(problem: GaitProblem, result: SolveResult, gait_file: str) -> dic
             "criterion_spread": (max(feasible) - min(feasible)) if feasible else math.nan, "gait_file": gait_file}
 
 
-def amplitude_peaks(rows: list[dict], tolerance: float = 0.05) -> list[dict]:
+#: Degrees by which an amplitude peak rises above its neighbours on both sides: the amplitudes of
+#: neighbouring local optima differ by tenths of a degree, a resonance by tens.
+PEAK_PROMINENCE = 1.0
+
+
+def amplitude_peaks(rows: list[dict], tolerance: float = 0.05, prominence: float = PEAK_PROMINENCE) -> list[dict]:
     """Peaks of the arm amplitude of a stiffness scan's converged rows, in increasing k.
 
     A peak is a run of neighbouring points whose amplitudes agree to ``tolerance`` degrees (one
-    point, or a plateau where the arms meet their range) with a lower amplitude on both sides;
-    the row of least criterion in the run stands for it.
+    point, or a plateau where the arms meet their range) from which the amplitude falls by at least
+    ``prominence`` degrees on both sides before it rises above the run again (a shoulder of 59.3 deg
+    beside a 60 deg plateau belongs to its descent); the row of least criterion in the run stands for it.
     """
     ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
     amp = [r["arm_amplitude"] for r in ok]
-    peaks, i = [], 1
-    while i < len(ok) - 1:
+
+    def falls(side: list[float], top: float) -> bool:
+        for a in side:
+            if a > top + tolerance:
+                return False
+            if a < top - prominence:
+                return True
+        return False
+
+    peaks, i = [], 0
+    while i < len(ok):
         j = i
         while j + 1 < len(ok) and abs(amp[j + 1] - amp[i]) <= tolerance:
             j += 1
-        if amp[i] > amp[i - 1] + tolerance and j + 1 < len(ok) and amp[j + 1] < amp[i] - tolerance:
+        if falls(amp[:i][::-1], amp[i]) and falls(amp[j + 1:], amp[i]):
             peaks.append(min(ok[i:j + 1], key=lambda r: r["criterion"]))
         i = j + 1
     return peaks

@@ -2,7 +2,7 @@
 the results table rebuilt from them (docs/spec.md section 5).
 
 ``DIR/rows/<chain>/<index>.json`` holds a point's final row, ``DIR/drafts/<chain>/<index>.json`` the
-first pass of the two-sided continuation; both are written atomically. ``DIR/results.csv``: CSV,
+first pass of the two-sided continuation; both are written atomically. ``DIR/timing.json`` records each run's wall time and workers. ``DIR/results.csv``: CSV,
 because a table of a few hundred rows opens directly in a spreadsheet, pandas or R, needs no extra
 dependency, and diffs well under version control.
 """
@@ -22,7 +22,7 @@ from armswing_mj.study.config import Chain
 COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "problem", "status", "criterion", "step_length",
            "step_time", "ds_ratio", "arm_amplitude", "arm_phase", "max_violation", "worst_constraint", "iterations",
            "evaluations", "seconds", "start", "starts", "starts_converged", "criterion_spread", "replay",
-           "replay_failed", "gait_file", "branch", "config_hash")
+           "replay_failed", "gait_file", "branch", "config_hash", "work_seconds")
 
 
 #: The row files of a study folder (``row_path``): a temporary of the atomic writer never matches.
@@ -50,17 +50,75 @@ def collect(out_dir: str | os.PathLike, chains: list[str] | None = None) -> list
     return sorted(rows, key=lambda r: (r["chain"], r["index"]))
 
 
+def table_gait_path(out_dir: str | os.PathLike, gait_file: str) -> str:
+    """A row's gait file (relative to the study folder, as the row files hold it) as the results table
+    names it: relative to the working directory when the folder lies below it (the repository root, for
+    a study run from there as the README's commands are), else absolute; "" stays "" (no gait)."""
+    if not gait_file:
+        return ""
+    path = (pathlib.Path(out_dir) / gait_file).absolute()
+    here = pathlib.Path.cwd()
+    return str(path.relative_to(here)) if path.is_relative_to(here) else str(path)
+
+
 def write_table(out_dir: str | os.PathLike, chains: list[str] | None = None) -> pathlib.Path:
-    """Rebuild DIR/results.csv from the row files (of ``chains``, if given), atomically."""
+    """Rebuild DIR/results.csv from the row files (of ``chains``, if given), atomically; its gait_file
+    column by :func:`table_gait_path`."""
     rows = collect(out_dir, chains)
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore")
     writer.writeheader()
     for r in rows:
-        writer.writerow({k: ("" if isinstance(r.get(k), float) and math.isnan(r[k]) else r.get(k)) for k in COLUMNS})
+        cells = {k: ("" if isinstance(r.get(k), float) and math.isnan(r[k]) else r.get(k)) for k in COLUMNS}
+        writer.writerow(dict(cells, gait_file=table_gait_path(out_dir, r.get("gait_file", ""))))
     path = pathlib.Path(out_dir) / "results.csv"
     with atomic_path(path) as tmp, open(tmp, "w") as f:
         f.write(buf.getvalue())
     return path
 
 
+#: The text columns of results.csv; every other column is a number ("" for none: NaN), free_stiffness a bool.
+TEXT_COLUMNS = ("chain", "mode", "problem", "status", "arm_phase", "worst_constraint", "start", "replay",
+                "replay_failed", "gait_file", "branch", "config_hash")
+
+
+def read_table(path: str | os.PathLike) -> list[dict]:
+    """The rows of a results table (:func:`write_table`) with their types: numbers as floats (index an int,
+    a blank NaN), free_stiffness a bool, the rest text; ValueError naming the file for a table of other columns."""
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        missing = [c for c in ("chain", "index", "speed", "stiffness", "status", "criterion") if c not in (reader.fieldnames or [])]
+        if missing:
+            raise ValueError(f"{path}: expected a study results table, it lacks the columns {', '.join(missing)}")
+        rows = []
+        for raw in reader:
+            row: dict = {}
+            for key, text in raw.items():
+                if key in TEXT_COLUMNS or key not in COLUMNS:
+                    row[key] = text
+                elif key == "free_stiffness":
+                    row[key] = text == "True"
+                elif key == "index":
+                    row[key] = int(text)
+                else:
+                    row[key] = float(text) if text != "" else math.nan
+            rows.append(row)
+    return rows
+
+
+#: The study folder's record of its runs (a resumed study has several): one entry per run with its
+#: start (UTC, ISO 8601), wall time (s), executor, workers and the rows it finished.
+TIMING_FILE = "timing.json"
+
+
+def read_timing(out_dir: str | os.PathLike) -> list[dict]:
+    """The runs recorded in a study folder (:data:`TIMING_FILE`; [] if none)."""
+    path = pathlib.Path(out_dir) / TIMING_FILE
+    return json.loads(path.read_text()) if path.is_file() else []
+
+
+def record_run(out: pathlib.Path, entry: dict) -> None:
+    """Add a run's entry to the folder's :data:`TIMING_FILE`, atomically."""
+    runs = read_timing(out) + [entry]
+    with atomic_path(out / TIMING_FILE) as tmp, open(tmp, "w") as f:
+        json.dump(runs, f, indent=2)

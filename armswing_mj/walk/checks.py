@@ -14,7 +14,6 @@ from scipy.ndimage import uniform_filter1d
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import Gait, grf_columns
 from armswing_mj.robot.kinematics import BipedKinematics
-from armswing_mj.robot.params import DEFAULT_LIMITS
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import step_labels
 from armswing_mj.walk.simulate import Run
@@ -31,7 +30,7 @@ class Thresholds:
     grf_rms: rms difference of MuJoCo's foot forces and the gait's, as a fraction of m g,
       outside the grace windows (the gait's impact is instantaneous, MuJoCo's lasts ms).
     friction_ratio: largest |fx| / fz of a loaded foot (fz > ``loaded`` m g) outside the grace
-      windows, against the gait's mu.
+      windows, against this limit; None: the gait's own mu (meta.mu, the cone it was optimised in).
     slip: horizontal travel of a contact point while touching, m.
     zmp_margin: smallest distance of the stance foot's centre of pressure to the sole's
       ends in single support outside the grace windows (MuJoCo forces), m.
@@ -55,7 +54,7 @@ class Thresholds:
     tracking_max: float = 0.15
     feedback_share: float = 0.5
     grf_rms: float = 0.25
-    friction_ratio: float = DEFAULT_LIMITS.mu
+    friction_ratio: float | None = None
     slip: float = 0.01
     zmp_margin: float = 0.002
     arm_period: float = 0.2
@@ -182,10 +181,10 @@ def no_fall(steps: list[dict], n_steps: int, fell_at: float | None) -> Check:
                  fell_at is None and len(steps) == n_steps)
 
 
-def friction_ratio(steps: list[dict], th: Thresholds) -> Check:
-    """The largest |fx| / fz of a loaded foot in any step."""
+def friction_ratio(steps: list[dict], gait: Gait, th: Thresholds) -> Check:
+    """The largest |fx| / fz of a loaded foot in any step, against ``th.friction_ratio`` (None: the gait's mu)."""
     worst = max((max(s["friction_ratio"].values()) for s in steps), default=float("nan"))
-    return compare(worst, "<=", th.friction_ratio, "1")
+    return compare(worst, "<=", float(gait.meta["mu"]) if th.friction_ratio is None else th.friction_ratio, "1")
 
 
 def unexpected_contacts(steps: list[dict]) -> Check:
@@ -260,7 +259,7 @@ def validate(gait: Gait, run: Run, steps: int, thresholds: Thresholds = Threshol
         "tracking_max": compare(_worst(s, "tracking_max"), "<=", th.tracking_max, "rad"),
         "feedback_share": compare(_worst(s, "feedback_share"), "<=", th.feedback_share, "1"),
         "grf_rms": compare(_worst(s, "grf_rms"), "<=", th.grf_rms, "m g"),
-        "friction_ratio": friction_ratio(s, th),
+        "friction_ratio": friction_ratio(s, gait, th),
         "slip": compare(_worst(s, "slip"), "<=", th.slip, "m"),
         "unexpected_contacts": unexpected_contacts(s),
         "zmp_replay": compare(min((x["zmp_margin"] for x in s), default=float("nan")), ">=", th.zmp_margin, "m"),
