@@ -167,3 +167,29 @@ def test_a_branch_solve_starts_and_ends_on_its_arm_branch():
     assert [s["label"] for s in result.starts] == ["guess, arms opposite", "guess+noise 1"]
     assert result.converged and arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1] == "opposite"
     assert result.criterion == pytest.approx(1190.49, abs=0.01)
+
+
+def test_a_seed_is_one_start_as_it_is_and_a_fixed_k_seed_is_nested_without_a_solve(monkeypatch):
+    """A neighbour is a start as it is and re-seeded on the other arm branch; a seed (another chain's
+    optimum) only as it is. A free k given the optimum of its own fixed-k problem (same k, speed, arms)
+    nests it as it is: no fixed-k multi-start is solved again."""
+    from armswing_mj.optim import pipeline
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    gait = load_gait(root / "docs" / "study" / "gaits" / "active_1.0.npz")
+    problem = GaitProblem("active", 1.0)
+    assert [s.label for s in pipeline.warm_starts(problem, gait)] == ["warm 1 m/s, k 0", "warm 1 m/s, k 0, arms in phase"]
+    assert [s.label for s in pipeline.warm_starts(problem, gait, label="seed", reseed=False)] == ["seed"]
+    assert [s.label for s in pipeline.warm_starts(problem, gait, label="seed", branch="in phase", reseed=False)] == \
+        ["seed, arms in phase"]
+    solved = []
+
+    def record(spec, starts, workers, progress, options):
+        solved.extend(starts)
+        raise StopIteration
+
+    monkeypatch.setattr(pipeline, "_run", record)
+    with pytest.raises(StopIteration):
+        optimize(ArmConfig("active", 0.0, True), 1.0, starts=0, seeds=[gait])
+    assert [s.label for s in solved] == ["seed 1 m/s, k 0", "fixed-k optimum (k = 0)"]
+    assert np.allclose(solved[1].x0, solved[0].x0)

@@ -35,6 +35,11 @@ def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
     ({"chains": [{"name": "x", "mode": "wings"}]}, "arm mode must be one of"),
     ({"chains": [{"name": "a", "mode": "active"}, {"name": "a", "mode": "bound"}]}, "unique identifier name"),
     ({"chains": [{"name": "a", "mode": "active", "speeds": "1:0:1"}]}, "START:STOP:STEP"),
+    ({"chains": [{"name": "a", "mode": "active", "seeds": ["b"]}]}, "seeds name no chain of the study: b"),
+    ({"chains": [{"name": "a", "mode": "active", "seeds": "bound"}]}, "seeds must be a list of other chains"),
+    ({"chains": [{"name": "a", "mode": "active", "seeds": ["a"]}]}, "seeds must be a list of other chains"),
+    ({"chains": [{"name": "a", "mode": "active", "seeds": ["b"]}, {"name": "b", "mode": "bound", "seeds": ["a"]},
+                 {"name": "c", "mode": "bound"}]}, "seeds form a cycle: a, b$"),
 ])
 def test_bad_configs(config, message):
     with pytest.raises(ValueError, match=message):
@@ -126,6 +131,18 @@ def test_refinement_halves_the_spacing_around_peaks_and_adds_predicted_resonance
     # once the peak's neighbours are within the resolution, nothing more is added there
     close = [row(9.9, 1.0), row(10.0, 2.0), row(10.1, 1.0)]
     assert refinement(close, resolution=0.2, peaks=3, resonance_k=lambda t: []) == []
+
+
+def test_a_branch_is_refined_at_the_resonances_of_its_parity():
+    """eq. 23: odd j swing in opposite phase, even j in phase; without a branch, every j."""
+    from armswing_mj.robot.physics import Physics
+    from armswing_mj.study.execute import branch_resonances
+
+    every = Physics.of("passive").arm.resonance_stiffness(0.4, 200.0)
+    assert len(every) >= 4
+    assert branch_resonances("opposite", 0.4, 200.0) == every[0::2]
+    assert branch_resonances("in phase", 0.4, 200.0) == every[1::2]
+    assert branch_resonances(None, 0.4, 200.0) == every
 
 
 def test_refine_is_a_stiffness_scan_option():
@@ -237,6 +254,46 @@ def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
     assert "| bound / bound_margins | 1 | 600.0 | 1200.0 | 2.00 | 0.400 | 0.800 | 0.400 | 0.800 | 0.100 | 0.100 |" in text
     assert "- bound_margins: C x2.00 to x3.00 of bound's at 2 speeds; T 0.400 to 0.600 s becomes 0.800 to 1.800 s" in text
     assert "active_mu" not in text
+
+
+@pytest.mark.slow
+def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
+    """Two workers, two chains of the same problem, one seeded with the other: it starts only once its
+    seed is finished, its anchor from the seed's optimum alone (the seed is a multi-start's result; no
+    multi-start again), and so ends at or below the seed's criterion."""
+    from armswing_mj.optim.pipeline import DEFAULT_STARTS
+
+    config = {"speeds": "1.0", "replay_steps": 1, "chains": [{"name": "seeded", "mode": "bound", "seeds": ["first"]},
+                                                             {"name": "first", "mode": "bound"}]}
+    first, seeded = sorted(run_study(config, tmp_path, workers=2), key=lambda r: r["chain"])
+    assert first["status"] == seeded["status"] == "converged"
+    assert first["starts"] == DEFAULT_STARTS and seeded["starts"] == 1 and seeded["start"].startswith("seed 1 m/s")
+    assert seeded["criterion"] <= first["criterion"] + 1e-9
+
+
+def test_seed_gaits_take_each_seed_chains_least_criterion_at_each_speed(tmp_path):
+    import shutil
+
+    from armswing_mj.study.execute import seed_gaits
+    from armswing_mj.study.storage import write_row
+
+    gaits = ROOT / "docs" / "study" / "gaits"
+    (tmp_path / "gaits").mkdir()
+    rows = [("scan", 0, 1.0, 659.1, "passive_k_opposite_1.0.npz", "converged"),
+            ("scan", 1, 1.0, 642.7, "passive_k_opposite_1.0_k7.375.npz", "converged"),
+            ("scan", 2, 1.0, 600.0, "passive_k_opposite_1.0_k7.npz", "infeasible"),
+            ("fixed", 0, 1.0, 659.1, "passive_1.0.npz", "converged"),
+            ("fixed", 1, 0.7, 341.9, "passive_0.7.npz", "converged")]
+    for chain, index, speed, c, name, status in rows:
+        shutil.copy(gaits / name, tmp_path / "gaits" / name)
+        write_row(tmp_path / "rows" / chain / f"{index:03d}.json",
+                  {"chain": chain, "index": index, "speed": speed, "criterion": c, "status": status,
+                   "gait_file": f"gaits/{name}"})
+    chain = plan({"chains": [{"name": "fixed", "mode": "passive"}, {"name": "scan", "mode": "passive"},
+                             {"name": "free", "mode": "passive", "stiffness": "free", "seeds": ["fixed", "scan"]}]})[2]
+    seeded = seed_gaits(chain, tmp_path)
+    assert sorted(seeded) == [0.7, 1.0]
+    assert [g.stiffness for g in seeded[1.0]] == [0.0, 7.375] and [g.stiffness for g in seeded[0.7]] == [0.0]
 
 
 def test_a_failing_chain_is_named_and_the_others_finish(tmp_path):

@@ -10,14 +10,16 @@ record (status, C, violation, iterations, seconds) kept in the result's
 2. seeded perturbations of the default guess (the same call gives the same
    starts), up to ``starts`` starts in all;
 3. every warm start given (neighbouring optima of a chain), as it is and with its
-   arms re-seeded on the other branch (:func:`warm_starts`);
+   arms re-seeded on the other branch (:func:`warm_starts`), and every seed (an
+   optimum of another problem) as it is;
 4. for passive arms, the bound-arm optimum at the same speed (solved with the
    same starts) with the arms released: hanging still and re-seeded on both
    branches (a good leg motion is most of a passive gait);
 5. for a free shoulder stiffness, the best optimum of the fixed-stiffness
    problem it contains (k fixed at ``stiffness``, solved from the same starts and the
-   fixed-stiffness warm starts): the free problem is solved from it, so its result is
-   never above that optimum (nesting). A warm solve from free-stiffness neighbours
+   fixed-stiffness warm starts and seeds; a given optimum of that very problem, same k and
+   speed, is taken as it is, a multi-start's result already): the free problem is solved
+   from it, so a converged result is never above that optimum (nesting). A warm solve from free-stiffness neighbours
    alone (a chain's next point) nests nothing: its neighbours were nested.
 
 Each start is solved with the full limits at once; a guess start that does not
@@ -89,10 +91,12 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     return np.clip(x, lo, hi)
 
 
-def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None, branch: str | None = None) -> list[Start]:
+def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None, branch: str | None = None,
+                reseed: bool = True) -> list[Start]:
     """A neighbouring optimum as starts: as it is and, for arm modes, with its arms re-seeded on
     the other branch (:func:`arm_seed`; both branches if its arms are still), at its amplitude.
-    With ``branch``, only the starts on that branch.
+    With ``branch``, only the starts on that branch; without ``reseed``, the gait as it is only (or,
+    off ``branch``, re-seeded on it).
     Branches of a chain can cross: the opposite-phase optimum may be the lower one at one
     speed and the in-phase one at the next."""
     label = label or f"warm {gait.meta['speed']:g} m/s, k {gait.stiffness:g}"
@@ -104,7 +108,7 @@ def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None, bran
             degrees, phase = arm_swing(Physics.of(gait.arms).arm_coordinates(gait.qpos))
             amplitude = np.radians(degrees) if degrees > 5.0 else ARM_SEED_AMPLITUDE
         for other in ("opposite", "in phase"):
-            if other != phase and branch in (None, other):
+            if other != phase and branch in (None, other) and (reseed or branch is not None):
                 starts.append(Start(f"{label}, arms {other}", arm_seed(problem, x, other, amplitude), False))
         if branch is not None and phase != branch:
             starts = starts[1:]  # the gait as it is lies on the other branch
@@ -278,7 +282,7 @@ def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, sol
 
 
 def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None, limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
-             x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = Method.SLSQP,
+             seeds: Sequence[Gait] = (), x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = Method.SLSQP,
              branch: str | None = None,
              progress: Callable[[TraceRow], None] | None = None,
              **solver_options) -> tuple[GaitProblem, SolveResult]:
@@ -290,7 +294,9 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
       problem: a problem variant of :data:`armswing_mj.robot.params.PROBLEMS` (its margins replace
         those of ``limits``); None: ``limits`` as given (default: the paper's problem).
       starts: default guess plus perturbations (0: none; then ``warm`` or ``x0`` must be given).
-      warm: neighbouring optima, each a start. x0: one more start (solved at once).
+      warm: neighbouring optima, each a start as it is and with its arms re-seeded on the other branch.
+      seeds: optima of other problems (a study chain's ``seeds``), each one start as it is; a seed of
+        the fixed-k problem a free k contains is nested like a warm start. x0: one more start.
       seed: of the perturbations. workers: processes for the starts (1: in this process,
         with a progress line per iteration). method, solver_options: for :func:`solve`.
       branch: ``opposite`` or ``in phase``: follow one arm branch (paper Sect. 4.3): only starts
@@ -314,6 +320,9 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
         todo = [s for s in todo if not s.label.startswith("guess, arms") or s.label in keep][:starts]
     for g in warm:
         todo += warm_starts(problem, g, branch=branch)
+    for g in seeds:
+        todo += warm_starts(problem, g, label=f"seed {g.meta['speed']:g} m/s, k {g.stiffness:g}", branch=branch,
+                            reseed=False)
     if x0 is not None:
         todo.append(Start("given", problem.layout.check(x0), False))
     results = []
@@ -323,8 +332,12 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
         if bound.converged:
             todo += warm_starts(problem, gait_from_result(bound_problem, bound), label="bound-arm optimum",
                                 branch=branch)
-    nested_warm = [g for g in warm if not g.meta.get("free_stiffness")]
-    if arms.free and (starts or nested_warm):
+    nested_warm = [g for g in (*warm, *seeds) if not g.meta.get("free_stiffness")]
+    own = [g for g in nested_warm if g.stiffness == arms.stiffness and float(g.meta["speed"]) == float(speed)
+           and g.mode == arms.mode]
+    if arms.free and own:  # an optimum of the very fixed-k problem, a multi-start's result: nested as it is
+        todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", warm_start(own[0], problem), False))
+    elif arms.free and (starts or nested_warm):
         fixed_problem, fixed = optimize(arms.fixed(), speed, limits=limits, starts=starts, warm=nested_warm, seed=seed,
                                         workers=workers, method=method, progress=progress, **solver_options)
         if fixed.converged:
@@ -332,6 +345,6 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
             x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])
             todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", x_nest, False))
     if not todo:
-        raise ValueError("no start: give starts >= 1, a warm start or x0")
+        raise ValueError("no start: give starts >= 1, a warm start, a seed or x0")
     results += _run(spec, todo, workers, progress, options)
     return problem, best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)

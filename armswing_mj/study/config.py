@@ -17,10 +17,12 @@ from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, check_problem
 #: The default study (docs/study/): the paper's problem first (its findings are judged on it) and the
 #: margins variant beside it (what the project's robustness margins cost). Bound and active arms on a
 #: 0.1 m/s grid to find the speed limits; passive arms and the free-stiffness chains on a 0.3 m/s grid
-#: through 1 m/s; the k scan at 1 m/s once per arm branch (the opposite one must be seeded), refined to
-#: 0.2 N m/rad around its amplitude peaks and the predicted resonances k_j (eq. 23); the margins variant
-#: of bound and active arms over 0.8-1.4 m/s and of passive arms at 1 m/s. 20 minutes on 2 cores
-#: (docs/study/timing.json; the goal is 15); the chains run in this order, the longest first.
+#: over 0.7-1.9 m/s; the k scan at 1 m/s once per arm branch (the opposite one must be seeded), refined
+#: to 0.2 N m/rad around its amplitude peaks and the resonances k_j its branch can show (eq. 23); the
+#: margins variant of bound and active arms over 0.8-1.4 m/s and of passive arms at 1 m/s. A problem
+#: that contains another starts from that one's optima (``seeds``): passive arms at 1 m/s from the
+#: in-phase scan's (its k = 0 is the same problem), a free k from the fixed-k chains at the same speed.
+#: The chains start in this order as workers and seeds allow; docs/study/timing.json has the wall time.
 DEFAULT_CONFIG = {
     "problem": "paper",
     "speeds": "0.7:2.2:0.1",
@@ -30,11 +32,13 @@ DEFAULT_CONFIG = {
          "branch": "in phase", "refine": 0.2},
         {"name": "passive_k_opposite", "mode": "passive", "speeds": "1.0", "stiffness": "0:10:2",
          "branch": "opposite", "refine": 0.2},
-        {"name": "passive_free_k", "mode": "passive", "stiffness": "free", "speeds": "0.7:2.2:0.3"},
-        {"name": "passive", "mode": "passive", "speeds": "0.7:2.2:0.3"},
-        {"name": "active_free_k", "mode": "active", "stiffness": "free", "speeds": "0.7:2.2:0.3"},
+        {"name": "passive", "mode": "passive", "speeds": "0.7:1.9:0.3", "seeds": ["passive_k_in_phase"]},
+        {"name": "passive_free_k", "mode": "passive", "stiffness": "free", "speeds": "0.7:1.9:0.3",
+         "seeds": ["passive", "passive_k_opposite"]},
         {"name": "active", "mode": "active"},
         {"name": "bound", "mode": "bound"},
+        {"name": "active_free_k", "mode": "active", "stiffness": "free", "speeds": "0.7:1.9:0.3",
+         "seeds": ["active"]},
         {"name": "passive_margins", "mode": "passive", "problem": "margins", "speeds": "1.0"},
         {"name": "active_margins", "mode": "active", "problem": "margins", "speeds": "0.8:1.4:0.2"},
         {"name": "bound_margins", "mode": "bound", "problem": "margins", "speeds": "0.8:1.4:0.2"},
@@ -55,7 +59,9 @@ CONFIG_KEYS = {"speeds": "a range", "replay_steps": "an integer >= 1", "problem"
 CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range",
               "stiffness": "a range of N m/rad or 'free'", "problem": "a problem variant",
               "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'",
-              "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip)"}
+              "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip)",
+              "seeds": "a list of other chains' names (solved first; their least-C gait at a point's speed "
+                       "is one more start of the point)"}
 
 
 def parse_range(text: str) -> np.ndarray:
@@ -125,6 +131,7 @@ class Chain:
     refine: float = 0.0  # stiffness scans: resolution of the peaks' k, N m/rad (0: the grid only)
     branch: str | None = None  # arm modes: follow the "opposite" or the "in phase" arm branch only
     limits: GaitLimits = DEFAULT_LIMITS  # the open limits (a sensitivity's changes), the problem's margins apart
+    seeds: tuple[str, ...] = ()  # chains solved before this one: their least-C gait at a point's speed starts it
 
     @property
     def mode(self) -> str:
@@ -202,8 +209,28 @@ def plan(config: dict) -> list[Chain]:
             limits = DEFAULT_LIMITS.replaced(overrides)
         except ValueError as exc:
             raise ValueError(f"chain {name}: {exc}") from None
-        chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits))
+        seeds = entry.get("seeds", [])
+        if not (isinstance(seeds, list) and all(isinstance(n, str) for n in seeds)) or name in seeds:
+            raise ValueError(f"chain {name}: seeds must be {CHAIN_KEYS['seeds']}, got {seeds!r}")
+        chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits, tuple(seeds)))
+    _check_seeds(chains)
     return chains
+
+
+def _check_seeds(chains: list[Chain]) -> None:
+    """ValueError unless every seed names a chain of the study and no chain waits on itself."""
+    by_name = {c.name: c for c in chains}
+    for chain in chains:
+        unknown = [n for n in chain.seeds if n not in by_name]
+        if unknown:
+            raise ValueError(f"chain {chain.name}: seeds name no chain of the study: {', '.join(unknown)} "
+                             f"(chains: {', '.join(by_name)})")
+    done: set[str] = set()
+    while len(done) < len(chains):
+        ready = {c.name for c in chains if c.name not in done and set(c.seeds) <= done}
+        if not ready:
+            raise ValueError("chains' seeds form a cycle: " + ", ".join(c.name for c in chains if c.name not in done))
+        done |= ready
 
 
 def config_hash(config: dict) -> str:

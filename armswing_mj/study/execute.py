@@ -59,15 +59,16 @@ def neighbours(chain: Chain) -> list[list[int]]:
     return [sorted(n) for n in out]
 
 
-def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait]):
-    """Warm starts first; the default guess and its perturbations only if none of them converges (on
-    the chain's arm branch, if it has one)."""
+def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait]):
+    """From the converged neighbours ``warm`` (re-seeded on the other arm branch too) and the seed gaits
+    (optima of other chains, themselves multi-start results, as they are), the default guess and its perturbations only if there are none or none of
+    them converges (on the chain's arm branch, if it has one)."""
     from armswing_mj.optim.pipeline import best_of, optimize
 
     options = {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits}
     arms = chain.arms_at(k)
-    if warm:
-        problem, result = optimize(arms, speed, starts=0, warm=warm, **options)
+    if warm or seeds:
+        problem, result = optimize(arms, speed, starts=0, warm=warm, seeds=seeds, **options)
         if result.converged and _on_branch(chain, problem, result):
             return problem, result
         problem, cold = optimize(arms, speed, **options)
@@ -82,30 +83,56 @@ def _on_branch(chain: Chain, problem, result) -> bool:
     return chain.branch is None or arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1] == chain.branch
 
 
+def seed_gaits(chain: Chain, out_dir: str | os.PathLike) -> dict[float, list[Gait]]:
+    """By speed (m/s), the starts a chain takes from its ``seeds``: of each seed chain, the converged
+    gait of least criterion at that speed (of a stiffness scan: its best k; its arms on either branch)."""
+    out = pathlib.Path(out_dir)
+    best: dict[tuple[str, float], dict] = {}
+    for row in collect(out, list(chain.seeds)):
+        key = (row["chain"], round(float(row["speed"]), 9))
+        if row["status"] == "converged" and row["gait_file"] and (
+                key not in best or row["criterion"] < best[key]["criterion"]):
+            best[key] = row
+    seeded: dict[float, list[Gait]] = {}
+    for (_, speed), row in sorted(best.items()):
+        seeded.setdefault(speed, []).append(load_gait(out / row["gait_file"]))
+    return seeded
+
+
+def branch_resonances(branch: str | None, step_time: float, k_max: float) -> list[float]:
+    """The predicted resonances k_j(T) up to ``k_max`` (eq. 23) that an arm branch can show: odd j on
+    the opposite-phase branch, even j on the in-phase one (eq. 23's parity), every j without a branch."""
+    ks = Physics.of("passive").arm.resonance_stiffness(step_time, k_max)
+    return [k for j, k in enumerate(ks, 1) if branch is None or (j % 2 == 1) == (branch == "opposite")]
+
+
 def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -> list[dict]:
     """Solve a chain (in a worker), writing each row as it completes; a stiffness scan with
     ``refine`` > 0 then adds points around its amplitude peaks and predicted resonances
     (:func:`armswing_mj.study.rows.refinement`) until each of its first REFINE_PEAKS peaks is known to ``refine``
     N m/rad. Refinement points follow the grid's indices, in the order they are found, so a
-    resumed run finds the same ones."""
-    rows = _run_points(chain, out_dir, replay_steps, digest)
+    resumed run finds the same ones. The chain's seeds (:func:`seed_gaits`) must be finished."""
+    seeded = seed_gaits(chain, out_dir)
+    rows = _run_points(chain, out_dir, replay_steps, digest, seeded)
     ks = [k for _, k in chain.points]
+    branch = chain.branch
     for _ in range(REFINE_ROUNDS if chain.refine > 0 else 0):
         extra = [k for k in refinement(rows, resolution=chain.refine, peaks=REFINE_PEAKS,
-                                       resonance_k=lambda t: Physics.of("passive").arm.resonance_stiffness(t, max(ks)))
+                                       resonance_k=lambda t: branch_resonances(branch, t, max(ks)))
                  if min(ks) <= k <= max(ks) and k not in {p[1] for p in chain.points}]
         if not extra:
             break
         chain = dataclasses.replace(chain, points=chain.points + tuple((chain.points[0][0], k) for k in extra))
-        rows = _run_points(chain, out_dir, replay_steps, digest)
+        rows = _run_points(chain, out_dir, replay_steps, digest, seeded)
     return rows
 
 
-def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> list[dict]:
+def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
+                seeded: dict[float, list[Gait]]) -> list[dict]:
     """Solve a chain's missing points, writing each row as it completes.
 
     Continuation from both sides: the first pass solves the points in the chain's order, each
-    from its converged neighbours, and keeps the result as a draft (``DIR/drafts/``); the second
+    from its converged neighbours and its seed gaits (``seeded``, by speed), and keeps the result as a draft (``DIR/drafts/``); the second
     pass, in reverse, solves each point again from every converged neighbour it was not yet
     started from, keeps the lower criterion, replays the gait and writes the point's final row.
     A final row is never rewritten; a resumed run continues from the drafts and final rows. A row's
@@ -144,7 +171,8 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str) -> l
         if i not in rows and i not in drafts:
             began = time.perf_counter()
             sources = [j for j in near[i] if j in gaits]
-            problem, result = _solve_point(chain, speed, k, [gaits[j] for j in sources])
+            seeds = seeded.get(round(speed, 9), [])
+            problem, result = _solve_point(chain, speed, k, [gaits[j] for j in sources], seeds)
             drafts[i] = dict(row_of(i, problem, result, sources), work_seconds=round(time.perf_counter() - began, 3))
             write_row(draft_path(out, chain, i), drafts[i])
     for i in reversed(range(len(chain.points))):
@@ -316,26 +344,39 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
     seen: dict = {}
     failures: dict[str, str] = {}
     interrupted = False
+    waiting = list(chains)  # in the configuration's order, which is the order of priority
+    running: dict = {}
+    finished_chains: set[str] = set()
+
+    def submit_ready() -> None:
+        """Start the waiting chains whose seeds are finished, in order, while workers are free (a dask
+        cluster queues every ready chain)."""
+        for chain in list(waiting):
+            if client is None and len(running) >= workers:
+                return
+            if set(chain.seeds) <= finished_chains:
+                waiting.remove(chain)
+                future = (client.submit(run_chain, chain, str(out), steps, digest, pure=False) if client is not None
+                          else pool.submit(run_chain, chain, str(out), steps, digest))
+                running[future] = chain.name
+
     try:
-        if client is not None:
-            futures = {client.submit(run_chain, c, str(out), steps, digest, pure=False): c.name for c in chains}
-            pending = set(futures)
-            while pending:
-                finished = {f for f in pending if f.done()}
-                pending -= finished
-                for f in finished:
-                    _chain_result(f, futures[f], failures)
-                report_progress(out, total, done_before, start, progress, seen, names)
-                time.sleep(1.0)
-        else:
-            futures = {pool.submit(run_chain, c, str(out), steps, digest): c.name for c in chains}
-            pending = set(futures)
-            while pending:
-                finished, pending = concurrent.futures.wait(pending, timeout=1.0)
-                for f in finished:
-                    _chain_result(f, futures[f], failures)
-                    write_table(out, names)
-                report_progress(out, total, done_before, start, progress, seen, names)
+        submit_ready()
+        while running:
+            if client is not None:
+                finished = {f for f in running if f.done()}
+                if not finished:
+                    time.sleep(1.0)
+            else:
+                finished, _ = concurrent.futures.wait(set(running), timeout=1.0,
+                                                      return_when=concurrent.futures.FIRST_COMPLETED)
+            for f in finished:
+                name = running.pop(f)
+                _chain_result(f, name, failures)
+                finished_chains.add(name)  # a failed seed's finished rows still seed its dependants
+                write_table(out, names)
+            submit_ready()
+            report_progress(out, total, done_before, start, progress, seen, names)
     except BaseException as exc:  # Ctrl-C, or an error of this process: the workers stop at once, not drained
         interrupted = True
         if pool is not None:

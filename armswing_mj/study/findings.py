@@ -105,8 +105,9 @@ def best_over_branches(scans: dict[str, list[dict]]) -> list[dict]:
 
 def resonance_lines(chains) -> list[str]:
     """Markdown: the resonances predicted from each stiffness scan's step time at its smallest k
-    (k_j = Is (pi j / T)^2 - m g l, eq. 23, within the scanned range) and every amplitude peak found, per
-    scan and, for a scan along several arm branches, of their lower C (:func:`best_over_branches`)."""
+    (k_j = Is (pi j / T)^2 - m g l, eq. 23, within the scanned range), the range of 2T/To(k) its optima
+    cover (a peak of order j needs 2T/To = j: the optimiser moves T with k) and every amplitude peak
+    found, per scan and, for a scan along several arm branches, of their lower C (:func:`best_over_branches`)."""
     groups = scan_groups(chains)
     if not groups:
         return []
@@ -124,8 +125,10 @@ def resonance_lines(chains) -> list[str]:
             top = max(r["stiffness"] for r in rs)
             predicted = ", ".join(f"k_{j} = {k:.1f}" for j, k in enumerate(arm.resonance_stiffness(ok[0]["step_time"], top), 1))
             peaks = peak_lines(ok)
+            ratios = [2 * r["step_time"] / arm_period(r["stiffness"]) for r in ok]
             lines.append(f"- {name} (k = {ok[0]['stiffness']:g} to {top:g} N m/rad, {len(ok)} converged; from T = "
-                         f"{ok[0]['step_time']:.3f} s at k = {ok[0]['stiffness']:g}: {predicted or 'no k_j in range'}): "
+                         f"{ok[0]['step_time']:.3f} s at k = {ok[0]['stiffness']:g}: {predicted or 'no k_j in range'}; "
+                         f"along the scan 2T/To(k) = {min(ratios):.2f} to {max(ratios):.2f}): "
                          + ("; ".join(peaks) if peaks else "no amplitude peak"))
     return lines + [""]
 

@@ -11,7 +11,8 @@ from armswing_mj.study.storage import collect
 
 @dataclasses.dataclass(frozen=True)
 class StudyProgress:
-    """Where a study stands: ``done`` of ``total`` planned points finished (``resumed`` of them from an
+    """Where a study stands: ``done`` of ``total`` points finished (the planned ones, or as many as are
+    finished or drafted when a scan's refinement has added points) (``resumed`` of them from an
     earlier run), ``failed`` of those not converged, ``one_sided`` more solved from one neighbour only
     (a draft waiting for the other side), ``elapsed`` seconds since this run began."""
 
@@ -33,4 +34,4 @@ def report_progress(out: pathlib.Path, total: int, before: int, start: float, si
         return
     seen["done"] = (done, drafts)
     failed = sum(r["status"] != "converged" for r in rows)
-    sink(StudyProgress(done, total, before, failed, drafts, time.perf_counter() - start))
+    sink(StudyProgress(done, max(total, done + drafts), before, failed, drafts, time.perf_counter() - start))
