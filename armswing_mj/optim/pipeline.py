@@ -19,8 +19,9 @@ record (status, C, violation, iterations, seconds) kept in the result's
    problem it contains (k fixed at ``stiffness``, solved from the same starts and the
    fixed-stiffness warm starts and seeds; a given optimum of that very problem, same k and
    speed, is taken as it is, a multi-start's result already): the free problem is solved
-   from it, so a converged result is never above that optimum (nesting). A warm solve from free-stiffness neighbours
-   alone (a chain's next point) nests nothing: its neighbours were nested.
+   from it, so a converged result is never above that optimum (nesting, up to the solver's
+   tolerance). A warm solve from free-stiffness neighbours alone (a chain's next point)
+   nests nothing: its neighbours were nested.
 
 Each start is solved with the full limits at once; a guess start that does not
 converge so is solved again by continuation: the margins the paper does not

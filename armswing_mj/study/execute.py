@@ -60,9 +60,10 @@ def neighbours(chain: Chain) -> list[list[int]]:
 
 
 def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait]):
-    """From the converged neighbours ``warm`` (re-seeded on the other arm branch too) and the seed gaits
-    (optima of other chains, themselves multi-start results, as they are), the default guess and its perturbations only if there are none or none of
-    them converges (on the chain's arm branch, if it has one)."""
+    """From the converged neighbours ``warm`` (re-seeded on the other arm branch too) and the seed
+    gaits (optima of other chains, themselves multi-start results, as they are); the default guess
+    and its perturbations only if there are none, or none of them converges (on the chain's arm
+    branch, if it has one)."""
     from armswing_mj.optim.pipeline import best_of, optimize
 
     options = {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits}
@@ -132,7 +133,8 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
     """Solve a chain's missing points, writing each row as it completes.
 
     Continuation from both sides: the first pass solves the points in the chain's order, each
-    from its converged neighbours and its seed gaits (``seeded``, by speed), and keeps the result as a draft (``DIR/drafts/``); the second
+    from its converged neighbours and its seed gaits (``seeded``, by speed), and keeps the result
+    as a draft (``DIR/drafts/``); the second
     pass, in reverse, solves each point again from every converged neighbour it was not yet
     started from, keeps the lower criterion, replays the gait and writes the point's final row.
     A final row is never rewritten; a resumed run continues from the drafts and final rows. A row's

@@ -11,8 +11,8 @@ from armswing_mj.study.storage import collect
 
 @dataclasses.dataclass(frozen=True)
 class StudyProgress:
-    """Where a study stands: ``done`` of ``total`` points finished (the planned ones, or as many as are
-    finished or drafted when a scan's refinement has added points) (``resumed`` of them from an
+    """Where a study stands: ``done`` of ``total`` points finished (``total``: the planned points, or
+    the finished and drafted ones once a scan's refinement has added more; ``resumed`` of them from an
     earlier run), ``failed`` of those not converged, ``one_sided`` more solved from one neighbour only
     (a draft waiting for the other side), ``elapsed`` seconds since this run began."""
 
