@@ -384,7 +384,10 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
         if pool is not None:
             for process in list(getattr(pool, "_processes", {}).values()):
                 process.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
+            # joined, not left to the interpreter's exit: with the workers gone this returns at once, and
+            # an unjoined pool's manager thread may write to its closed wakeup pipe while the process
+            # exits (an OSError after the interrupted line)
+            pool.shutdown(wait=True, cancel_futures=True)
         if not isinstance(exc, KeyboardInterrupt):
             raise
     finally:
