@@ -6,9 +6,12 @@ reference the raw cost of ``mj_step`` on the replay model in a Python loop with
 the same controls (what a naive per-step controller would pay). Goal: at least
 200x real time; MuJoCo's own step at the replay's 0.5 ms (chosen for the contact
 accuracy, see simulate.py) bounds it near 75x. Batch: the three committed bound gaits (6 copies
-each, so every thread has work) in one ``simulate_many`` call on 1 and 2 threads, as simulated
-steps per second against bare ``mj_step`` on the same model and timestep (goals: >= 0.9 per
-thread, >= 1.7 with 2 threads). The whole-body walker (the default walkability controller, a QP
+each, so every thread has work) in one ``simulate_many`` call on 1 and 2 threads (plan, rollout and
+decoding included), as simulated steps per second against bare ``mj_step`` on one thread doing the
+same simulations: each gait's replay model, timestep, initial state and controls, in a Python loop
+with nothing else (goals: >= 0.9 per thread, >= 1.7 with 2 threads). Bare ``mj_step`` from the
+gait's first state without controls is printed too: that robot collapses and lies on the floor,
+a cheaper contact workload than walking, so it overstates what MuJoCo alone would take. The whole-body walker (the default walkability controller, a QP
 per 1 ms control period in Python, so not inside ``mujoco.rollout``): its simulated steps per second
 against bare ``mj_step`` on its own model, one walk, and many walks on a process pool of 2 (the
 ``armswing validate`` and study batches). Rendering: 640x480 frames per second through
@@ -27,7 +30,7 @@ import numpy as np
 
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.walk.render import GaitRenderer
-from armswing_mj.walk.simulate import replay_model, simulate, simulate_many
+from armswing_mj.walk.simulate import replay_model, replay_plan, simulate, simulate_many
 from armswing_mj.walk.walker import walk, walker_model
 
 GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
@@ -55,21 +58,25 @@ def main(steps: int = 10) -> None:
     print(f"  simulate(), prebuilt model:       {sim_time / no_build:7.1f} x real time")
     print(f"  bare mj_step Python loop:         {sim_time / loop:7.1f} x real time (ratio simulate/loop "
           f"{loop / no_build:.2f})")
-    batch = [load_gait(p) for p in sorted(GAIT.parent.glob("bound_*.npz"))] * 6
+    distinct = [load_gait(p) for p in sorted(GAIT.parent.glob("bound_*.npz"))]
+    batch = distinct * 6
     steps_total = sum(round(steps * g.step_time / model.opt.timestep) for g in batch)
+    bare = _bare_rate([replay_plan(g, steps) for g in distinct])
     bound_model = replay_model(batch[0])
     bound_data = mujoco.MjData(bound_model)
     bound_data.qpos[:], bound_data.qvel[:] = batch[0].qpos[0], batch[0].qvel[0]
     start = time.perf_counter()
     for _ in range(n):
         mujoco.mj_step(bound_model, bound_data)
-    bare = n / (time.perf_counter() - start)  # bare mj_step on the batch's model, steps/s
+    collapsing = n / (time.perf_counter() - start)
+    print(f"  bare mj_step, the batch's simulations: {bare:9.0f} steps/s (a collapsing robot without "
+          f"controls: {collapsing:.0f} steps/s)")
     for threads in (1, 2):
         start = time.perf_counter()
         simulate_many(batch, steps, threads=threads)
         rate = steps_total / (time.perf_counter() - start)
         print(f"  batch of {len(batch)} bound gaits, {threads} thread{'s' if threads > 1 else ''}: "
-              f"{rate:9.0f} steps/s = {rate / bare:4.2f} x bare mj_step")
+              f"{rate:9.0f} steps/s = {rate / bare:4.2f} x bare mj_step (goal {0.9 if threads == 1 else 1.7:g})")
     walker = walker_model(gait)
     wdata = mujoco.MjData(walker)
     wdata.qpos[:], wdata.qvel[:] = gait.qpos[0], gait.qvel[0]
@@ -102,6 +109,23 @@ def main(steps: int = 10) -> None:
         fps = len(idx) / (time.perf_counter() - start)
         rend.close()
         print(f"  rendering 640x480 {'with' if ghost else 'without'} ghost: {fps:6.1f} frames/s")
+
+
+def _bare_rate(plans) -> float:
+    """Steps per second of bare ``mj_step`` in a Python loop on one thread over the simulations of
+    ``plans`` (:func:`~armswing_mj.walk.simulate.replay_plan`: each one's model, state at t = 0 and
+    controls): MuJoCo's own cost of the batch's work."""
+    steps, seconds = 0, 0.0
+    for plan in plans:
+        data = mujoco.MjData(plan.model)
+        mujoco.mj_setState(plan.model, data, plan.state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        start = time.perf_counter()
+        for u in plan.ctrl:
+            data.ctrl[:] = u
+            mujoco.mj_step(plan.model, data)
+        seconds += time.perf_counter() - start
+        steps += len(plan.ctrl)
+    return steps / seconds
 
 
 def _walk_steps(path: str, steps: int) -> int:

@@ -24,11 +24,16 @@
   - timestep 0.5 ms with the implicitfast integrator (the PD damping of the
     light feet is integrated implicitly).
   - solref "0.001 6": a 1 ms contact time constant (MuJoCo asks >= 2 timesteps)
-    keeps the stance foot's sinking at about 0.1 mm; with 4 ms the feedforward
+    keeps the stance foot's sinking below 0.4 mm; with 4 ms the feedforward
     torques of an optimal gait let the stance ankle drift 0.02 rad a step. The
     damping ratio 6 absorbs the toe impact in about 30 ms instead of bouncing
     the new stance foot for 100 ms (the gait's rigid impact is plastic).
-  - solimp "0.95 0.99 0.001": impedance close to 1 from 1 mm on, a hard contact.
+  - solimp "0.9 0.99 0.001": impedance 0.9 at first touch, rising to 0.99 at
+    1 mm, a hard contact (the sole sinks 0.24 mm on average in single support
+    at 1 m/s). With 0.95 at first touch a lightly loaded flat foot (single
+    support at 1.9 m/s, 0.2-0.45 m g) rested its heel at zero penetration and
+    switched it on and off every timestep: its force jumped by 0.05 m g per
+    0.5 ms on average (0.3 m g at the 99th percentile), against 0.001 m g now.
   - cone elliptic, impratio 10: the friction cone is enforced nearly as hard as
     the normal force, so a stance foot does not creep.
   - friction 1.0 on the contacts: above the optimiser's mu = 0.7 (params.py),
@@ -53,7 +58,7 @@
     <motor gear="1" ctrllimited="true"/>
     <default class="contact">
       <geom type="sphere" size="0.005" contype="1" conaffinity="0" condim="3" group="2"
-            friction="1.0 0.005 0.0001" solref="0.001 6" solimp="0.95 0.99 0.001" rgba="0.9 0.2 0.2 1"/>
+            friction="1.0 0.005 0.0001" solref="0.001 6" solimp="0.9 0.99 0.001" rgba="0.9 0.2 0.2 1"/>
     </default>
     <default class="leg_1"><geom rgba="0.25 0.45 0.85 1"/></default>
     <default class="leg_2"><geom rgba="0.85 0.55 0.25 1"/></default>
@@ -72,7 +77,7 @@
     <light name="key" pos="0 -2 4" dir="0 0.5 -1" directional="true" castshadow="false" diffuse="0.8 0.8 0.8"/>
     <light name="fill" pos="0 2 3" dir="0 -0.5 -1" directional="true" castshadow="false" diffuse="0.3 0.3 0.3"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="floor" contype="0" conaffinity="1" group="0"
-          friction="1.0 0.005 0.0001" solref="0.001 6" solimp="0.95 0.99 0.001"/>
+          friction="1.0 0.005 0.0001" solref="0.001 6" solimp="0.9 0.99 0.001"/>
 
     <!-- torso (trunk + head); its frame is at the hip, 0.392 + 0.392 + 0.06425 above the floor -->
     <body name="torso" pos="0 0 0.84825">

@@ -11,9 +11,10 @@ import pytest
 from armswing_mj.cli import main
 from armswing_mj.robot.gaitfile import load_gait, write_gait
 from armswing_mj.robot.kinematics import BipedKinematics
-from armswing_mj.walk.checks import validate
+from armswing_mj.robot.physics import Physics
+from armswing_mj.walk.checks import Thresholds, validate
 from armswing_mj.walk.consistency import consistency
-from armswing_mj.walk.control import PhaseClock
+from armswing_mj.walk.control import PhaseClock, step_labels
 from armswing_mj.walk.reference import Reference
 from armswing_mj.walk.render import frame_times, write_video
 from armswing_mj.walk.replay import replay
@@ -272,3 +273,59 @@ def test_swing_lift_raises_the_swing_foot_straight_up_by_its_bound():
             assert np.array_equal(q[stance], q0[stance])
             lifts.append(rise[1])
     assert max(lifts) == pytest.approx(SWING_LIFT, rel=1e-6)
+
+
+def test_the_reference_is_anchored_where_the_front_heel_lands():
+    """The gait is a motion relative to its stance foot: after each landing the reference moves along
+    the floor by where the front heel came down against the gait's stride, so the reference's heel is
+    the run's, and every later step needs the feedback of the one before (a periodic walk, not a
+    pull growing step by step back to the gait's own footprints)."""
+    gait = load_gait(GAITS / "paper" / "active_1.0.npz")
+    run = walk(gait, 8)
+    report = validate(gait, run, 8)
+    assert report["steps_completed"] == 8
+    kin = BipedKinematics(walker_model(gait))
+    offsets = []
+    for k in range(1, 8):
+        i = int(np.argmax(run.step == k)) + 10  # 5 ms after the landing
+        heel = step_labels(k)["heel_1"]
+        ran, ref = (kin.site(kin.frames(q[i:i + 1]), heel)[0, 0] for q in (run.qpos, run.qpos_ref))
+        offsets.append(ref - (kin.site(kin.frames(gait.qpos[:1]), "heel_1")[0, 0] + k * gait.step_length))
+        assert abs(ran - ref) < 1e-3, k
+    assert max(np.abs(offsets)) > 1e-3  # the landings do differ from the gait's stride
+    share = [s["feedback_share"] for s in report["per_step"][2:]]
+    assert max(share) <= 1.05 * min(share), share
+
+
+def test_a_stance_foot_tipping_over_its_toe_fails_foot_flat():
+    """The flat-foot check measures the stance foot's heel and toe heights: the walk passes it, and the
+    same walk with the stance foot turned 0.02 rad toe down (its heel up 0.072 x 0.02 = 1.4 mm) fails
+    it with that lift, less the sole's sink."""
+    gait = load_gait(GAITS / "paper" / "bound_1.0.npz")
+    run = walk(gait, 2)
+    assert validate(gait, run, 2)["checks"]["foot_flat"]["pass"]
+    tipped = run.qpos.copy()
+    physics = Physics.of(gait.arms)
+    for k, ankle in ((0, "ankle_1"), (1, "ankle_2")):
+        tipped[(run.step == k) & (run.phase == 1), physics.qpos_index(ankle)] += 0.02
+    check = validate(gait, dataclasses.replace(run, qpos=tipped), 2)["checks"]["foot_flat"]
+    rise = 0.072 * 0.02  # less the sole's sink in MuJoCo's contact (below 0.5 mm)
+    assert not check["pass"] and rise - 0.0005 <= check["value"] <= rise
+
+
+def test_friction_ratio_reads_the_forces_as_a_force_plate():
+    """One 0.5 ms timestep of a heel force at the cone's edge (contact chatter) leaves the friction
+    check passing; the same force held for the force window fails it."""
+    gait = load_gait(GAITS / "paper" / "bound_1.0.npz")
+    run = walk(gait, 2)
+    assert validate(gait, run, 2)["checks"]["friction_ratio"]["pass"]
+    heel, toe = step_labels(1)["heel_1"], step_labels(1)["toe_1"]
+    i = int(np.argmax((run.step == 1) & (run.local > gait.ds_time + 0.5 * (gait.step_time - gait.ds_time))))
+    width = round(Thresholds().force_window / (run.time[1] - run.time[0]))
+    for samples, passed in ((1, True), (2 * width, False)):
+        force = {g: f.copy() for g, f in run.force.items()}
+        rows = slice(i, i + samples)
+        force[heel][rows, 0] = force[heel][rows, 1] + force[toe][rows, 1]  # |fx| = fz of the foot
+        force[toe][rows, 0] = 0.0
+        check = validate(gait, dataclasses.replace(run, force=force), 2)["checks"]["friction_ratio"]
+        assert check["pass"] is passed, (samples, check)

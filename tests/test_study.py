@@ -12,6 +12,8 @@ import time
 
 import pytest
 
+from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.robot.params import Bound
 from armswing_mj.study.config import QUICK_CONFIG, load_config, plan
 from armswing_mj.study.execute import neighbours, run_study
 from armswing_mj.study.rows import amplitude_peaks, refinement
@@ -202,10 +204,24 @@ def test_a_chain_sets_the_open_limits_and_the_sensitivity_table_reads_them():
 
 @pytest.mark.parametrize("limits, message", [({"mux": 1}, "unknown limit 'mux'"),
                                               ({"ankle": 1.2}, "limit ankle must be \\[lower, upper\\]"),
-                                              ({"mu": -1}, "GaitLimits.mu must be a positive finite number")])
+                                              ({"mu": -1}, "GaitLimits.mu must be a positive finite number"),
+                                              ({"step_length": 0.4}, "limit step_length must be \\[lower, upper\\] in m"),
+                                              ({"step_length": [0.5, 0.4]}, "Bound needs lower <= upper")])
 def test_bad_chain_limits_are_refused(limits, message):
     with pytest.raises(ValueError, match=message):
         plan({"chains": [{"name": "b", "mode": "bound", "limits": limits}]})
+
+
+def test_a_chains_step_length_limit_bounds_the_optimisers_step_length():
+    """``limits: {step_length: [lower, upper]}`` (m) becomes the bounds of the optimiser's d: at speed V the
+    step time T = d / V is held in [lower / V, upper / V] (docs/resonance_held_T/)."""
+    chain, = plan({"chains": [{"name": "held", "mode": "bound", "speeds": "1.0",
+                               "limits": {"step_length": [0.366, 0.368]}}]})
+    assert chain.limits.step_length == Bound(0.366, 0.368, "m")
+    problem = GaitProblem("bound", 1.0, limits=chain.limits)
+    lay = problem.layout
+    lo, hi = lay.bounds()
+    assert lo[lay.slice("step_length")][0] == 0.366 and hi[lay.slice("step_length")][0] == 0.368
 
 
 def _scan_row(chain, k, c, amplitude, phase, step_time=0.4, problem="paper"):

@@ -26,13 +26,13 @@ def test_findings_are_computed_from_the_table():
     """Shares, failures by check and the agreement across gain scales, from a synthetic table."""
     rows = [_row("a", s, True) for s in (0.8, 1.0, 1.25)]
     rows += [_row("b", 0.8, False, "no_fall"), _row("b", 1.0, True), _row("b", 1.25, True)]
-    rows += [_row("c", s, False, "zmp_replay friction_ratio", problem="margins", consistent=False)
+    rows += [_row("c", s, False, "foot_flat friction_ratio", problem="margins", consistent=False)
              for s in (0.8, 1.0, 1.25)]
     text = "\n".join(findings(rows))
     assert "2 of 3 gaits (66.7%), below the 90% bar" in text
     assert "paper problem: 2 of 2" in text and "margins problem: 0 of 1" in text
     assert "  ./: 2 of 3." in text
-    assert "friction_ratio 1" in text and "zmp_replay 1" in text
+    assert "friction_ratio 1" in text and "foot_flat 1" in text
     assert "Verdict the same at gain scales 0.8, 1, 1.25: 2 of 3 gaits (66.7%), below the 95% bar" in text
     assert "gain scale 0.8: 1 of 3 walkable" in text
     assert "Consistency (open loop, no gains) fails for 1 of 3 gaits" in text

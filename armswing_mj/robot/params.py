@@ -120,7 +120,7 @@ class GaitLimits:
             if isinstance(getattr(self, key), Bound):
                 if not (isinstance(value, list | tuple) and len(value) == 2
                         and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
-                    raise ValueError(f"limit {key} must be [lower, upper] in rad, got {value!r}")
+                    raise ValueError(f"limit {key} must be [lower, upper] in {getattr(self, key).unit}, got {value!r}")
                 value = Bound(float(value[0]), float(value[1]), getattr(self, key).unit)
             changes[key] = value
         return dataclasses.replace(self, **changes)
@@ -142,7 +142,8 @@ DEFAULT_LIMITS = GaitLimits()
 NO_RATE_LIMIT = 1000.0
 #: The limits a study chain may change (``"limits"`` in its configuration), with what each holds.
 OPEN_LIMITS = {"mu": "friction coefficient", "joint_speed_max": "rad/s or 'none'", "leg_torque_max": "N m",
-               "ankle": "[lower, upper] rad", "knee": "[lower, upper] rad", "hip": "[lower, upper] rad"}
+               "ankle": "[lower, upper] rad", "knee": "[lower, upper] rad", "hip": "[lower, upper] rad",
+               "step_length": "[lower, upper] m"}
 
 #: Problem variants: the margins each one sets on top of the other limits. ``paper`` is the
 #: paper's problem (Sect. 3, eq. 12-18; swing clearance > 0 with a 1 mm epsilon); ``margins`` adds

@@ -31,6 +31,12 @@ def swap_permutation(names: tuple[str, ...] | list[str]) -> np.ndarray:
                      for i, n in enumerate(names)], dtype=int)
 
 
+def resonance_phase(order: int) -> str:
+    """The arms' phase at the resonance of order j (eq. 23, the stride 2T lasting j natural periods):
+    ``opposite`` for odd j, ``in phase`` for even j."""
+    return "opposite" if order % 2 else "in phase"
+
+
 @dataclasses.dataclass(frozen=True)
 class ArmPendulum:
     """One arm as a pendulum about its shoulder, read from the model: mass (kg), CoM distance

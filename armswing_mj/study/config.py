@@ -59,7 +59,7 @@ CONFIG_KEYS = {"speeds": "a range", "replay_steps": "an integer >= 1", "problem"
 CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range",
               "stiffness": "a range of N m/rad or 'free'", "problem": "a problem variant",
               "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'",
-              "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip)",
+              "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip, step_length)",
               "seeds": "a list of other chains' names (solved first; their least-C gait at a point's speed "
                        "is one more start of the point)"}
 

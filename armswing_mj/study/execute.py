@@ -34,7 +34,7 @@ from collections.abc import Callable
 
 from armswing_mj.robot.atomic import atomic_path, remove_partials
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
-from armswing_mj.robot.physics import Physics
+from armswing_mj.robot.physics import Physics, resonance_phase
 from armswing_mj.study.config import Chain, config_hash, plan, point_mismatch, validate_config
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.rows import refinement, result_row
@@ -104,7 +104,7 @@ def branch_resonances(branch: str | None, step_time: float, k_max: float) -> lis
     """The predicted resonances k_j(T) up to ``k_max`` (eq. 23) that an arm branch can show: odd j on
     the opposite-phase branch, even j on the in-phase one (eq. 23's parity), every j without a branch."""
     ks = Physics.of("passive").arm.resonance_stiffness(step_time, k_max)
-    return [k for j, k in enumerate(ks, 1) if branch is None or (j % 2 == 1) == (branch == "opposite")]
+    return [k for j, k in enumerate(ks, 1) if branch is None or resonance_phase(j) == branch]
 
 
 def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -> list[dict]:

@@ -10,7 +10,7 @@ import numpy as np
 
 from armswing_mj.optim.passive_arms import resonance_order
 from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT
-from armswing_mj.robot.physics import Physics
+from armswing_mj.robot.physics import Physics, resonance_phase
 from armswing_mj.study.rows import amplitude_peaks
 
 PAPER_SPEED_LIMITS = {"bound": 1.65, "active": 2.1}
@@ -148,8 +148,8 @@ def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
     for r in peaks:
         period = arm_period(r["stiffness"])
         j = resonance_order(2 * r["step_time"], period)
-        orders.add(j % 2)
-        parity_ok &= r["arm_phase"] == ("opposite" if j % 2 else "in phase")
+        orders.add(resonance_phase(j))
+        parity_ok &= r["arm_phase"] == resonance_phase(j)
         text.append(f"k = {r['stiffness']:g}: {r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, "
                     f"2T/To = {2 * r['step_time'] / period:.2f} (j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}")
     first, base = peaks[0], ok[0]
@@ -160,7 +160,7 @@ def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
     text.append(f"first peak against k = {base['stiffness']:g} ({base['arm_amplitude']:.1f} deg, C = "
                 f"{base['criterion']:.1f}): amplitude x{first['arm_amplitude'] / max(base['arm_amplitude'], 1e-9):.1f}, "
                 f"C {'lower' if lower else 'higher'}")
-    checks = [ratio_ok, amplitude_ok, parity_ok, orders == {0, 1}, lower]
+    checks = [ratio_ok, amplitude_ok, parity_ok, orders == {"opposite", "in phase"}, lower]
     verdict = "reproduced" if all(checks) else "partly" if any(checks) else "not reproduced"
     return title, "; ".join(text), verdict
 
@@ -356,7 +356,7 @@ def _changes(limits, default) -> list[str]:
     changed = [f"{k} {'none' if k == 'joint_speed_max' and getattr(limits, k) >= NO_RATE_LIMIT else getattr(limits, k)}"
                for k in ("mu", "joint_speed_max", "leg_torque_max") if getattr(limits, k) != getattr(default, k)]
     return changed + [f"{k} [{getattr(limits, k).lower:g}, {getattr(limits, k).upper:g}]"
-                      for k in ("ankle", "knee", "hip") if getattr(limits, k) != getattr(default, k)]
+                      for k in ("ankle", "knee", "hip", "step_length") if getattr(limits, k) != getattr(default, k)]
 
 
 def resonance_sensitivity(chains: dict[str, list[dict]], plan) -> list[str]:

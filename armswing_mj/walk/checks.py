@@ -30,22 +30,28 @@ class Thresholds:
     grf_rms: rms difference of MuJoCo's foot forces and the gait's, as a fraction of m g,
       outside the grace windows (the gait's impact is instantaneous, MuJoCo's lasts ms).
     friction_ratio: largest |fx| / fz of a loaded foot (fz > ``loaded`` m g) outside the grace
-      windows, against this limit; None: the gait's own mu (meta.mu, the cone it was optimised in).
+      windows, forces read as a force plate does (``force_window``), against this limit; None: the
+      gait's own mu (meta.mu, the cone it was optimised in).
     slip: horizontal travel of a contact point while touching, m.
-    zmp_margin: smallest distance of the stance foot's centre of pressure to the sole's
-      ends in single support outside the grace windows (MuJoCo forces), m.
+    foot_lift: the stance foot is flat in single support while its heel and toe contact points stay
+      within this of the floor outside the grace windows, m: MuJoCo's soft contact sinks the sole
+      about 0.1 mm, a foot that tips over its heel or toe lifts the other end by millimetres.
+      (The centre of pressure of MuJoCo's heel and toe forces, each step's ``zmp_margin``, is
+      reported, not judged: a flat foot whose heel rests at zero penetration carries its load in
+      alternate 0.5 ms timesteps, so a single support whose gait has its ZMP well inside the sole
+      reads as on its edge.)
     arm_period: passive arm state at each step start against the gait's, as a fraction of the
       gait's arm motion (angles against the arm's half range, rates against its peak rate; at least
       0.05 rad and 0.5 rad/s): a 60 deg swing is not judged by the tolerance of a 5 deg one.
     arm_growth: largest growth per step of that deviation of a periodic arm motion.
     grace: time around each phase boundary where contacts of both phases are expected, s.
     settle: time after the toe impact that MuJoCo's soft contact takes to bring the new
-      stance foot to rest flat (the rigid model does it at once); the force, friction and
-      ZMP checks skip it, and each step reports its actual settling time, s.
+      stance foot down flat (heel and toe within ``foot_lift`` of the floor; the rigid model
+      does it at once); the force, friction and flat-foot checks skip it, and each step reports
+      its actual settling time, s.
     force_window: contact forces are averaged over this window before the centre of
-      pressure and the flat-foot test (a force plate of 1 / window bandwidth): single
-      0.5 ms steps of contact chatter are solver noise, not a tipping foot, s.
-    flat_load: a foot is flat when heel and toe each carry this fraction of m g.
+      pressure and the friction ratio (a force plate of 1 / window bandwidth): single
+      0.5 ms steps of contact chatter are solver noise, not a slipping foot, s.
     loaded: a foot is loaded (its friction ratio counts) above this fraction of m g.
     fall_height: torso (hip) height below which the biped has fallen, m; fall_pitch: |torso pitch|, rad.
     """
@@ -56,13 +62,12 @@ class Thresholds:
     grf_rms: float = 0.25
     friction_ratio: float | None = None
     slip: float = 0.01
-    zmp_margin: float = 0.002
+    foot_lift: float = 0.0005
     arm_period: float = 0.2
     arm_growth: float = 1.0
     grace: float = 0.03
     settle: float = 0.08
     force_window: float = 0.005
-    flat_load: float = 0.02
     loaded: float = 0.1
     fall_height: float = 0.5
     fall_pitch: float = 0.8
@@ -126,7 +131,8 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     width = max(1, round(th.force_window / (run.time[1] - run.time[0])))
     fz_heel = uniform_filter1d(run.force[lab["heel_1"]][sel][:, 1], width)
     fz_toe = uniform_filter1d(run.force[lab["toe_1"]][sel][:, 1], width)
-    flat = (fz_heel > th.flat_load * weight) & (fz_toe > th.flat_load * weight)
+    lift = np.maximum(sites[lab["heel_1"]][sel][:, 1], sites[lab["toe_1"]][sel][:, 1])  # stance foot, m
+    flat = lift <= th.foot_lift
     # settling time: from the impact to the start of the last unbroken flat-foot stretch of the window
     window = np.flatnonzero((t_local >= gait.ds_time) & (t_local < gait.ds_time + 2 * th.settle))
     broken = window[~flat[window]]
@@ -142,8 +148,9 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
                                run.force[lab["heel_2"]][sel] + run.force[lab["toe_2"]][sel]])
     grf_rms = float(np.sqrt(np.mean((grf_sim[calm] - grf_ref[calm]) ** 2)) / weight)
     ratio = []
+    plate = uniform_filter1d(grf_sim, width, axis=0)
     for j in range(2):
-        fx, fz = grf_sim[:, 2 * j], grf_sim[:, 2 * j + 1]
+        fx, fz = plate[:, 2 * j], plate[:, 2 * j + 1]
         loaded = calm & (fz > th.loaded * weight)
         ratio.append(float(np.max(np.abs(fx[loaded]) / fz[loaded])) if loaded.any() else 0.0)
     # slip: horizontal travel of each contact point while it keeps touching
@@ -162,12 +169,14 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     fz_h, fz_t = fz_heel[ss], fz_toe[ss]
     cop = fz_t * sole / np.maximum(fz_h + fz_t, 1e-9)  # from the heel, along the sole
     margin = float(np.min(np.minimum(cop, sole - cop))) if ss.any() else float("nan")
+    foot_lift = float(np.max(lift[ss])) if ss.any() else float("nan")
     return {
         "step": k, "tracking_rms": float(np.sqrt(np.mean(err**2))), "tracking_max": float(np.abs(err).max()),
         "tracking_rms_per_joint": dict(zip(physics.actuator_names, np.sqrt(np.mean(err**2, 0)).round(5).tolist())),
         "feedback_share": float(fb / ff), "grf_rms": grf_rms,
         "friction_ratio": dict(zip(("foot_1", "foot_2"), ratio)),
-        "slip": slip, "unexpected_contacts": unexpected, "zmp_margin": margin, "settle_time": settle_time,
+        "slip": slip, "unexpected_contacts": unexpected, "zmp_margin": margin, "foot_lift": foot_lift,
+        "settle_time": settle_time,
     }
 
 
@@ -262,7 +271,7 @@ def validate(gait: Gait, run: Run, steps: int, thresholds: Thresholds = Threshol
         "friction_ratio": friction_ratio(s, gait, th),
         "slip": compare(_worst(s, "slip"), "<=", th.slip, "m"),
         "unexpected_contacts": unexpected_contacts(s),
-        "zmp_replay": compare(min((x["zmp_margin"] for x in s), default=float("nan")), ">=", th.zmp_margin, "m"),
+        "foot_flat": compare(_worst(s, "foot_lift"), "<=", th.foot_lift, "m"),
         "impact_settle": compare(_worst(s, "settle_time"), "<=", th.settle, "s"),
         "zmp_reference": zmp_reference(gait, physics.sole_length),
     }

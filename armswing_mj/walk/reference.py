@@ -28,6 +28,10 @@ class ReferenceSample:
     phase: np.ndarray
     step: np.ndarray
 
+    def rows(self, index) -> ReferenceSample:
+        """The sample at the times ``index`` selects (a slice or an index array of its rows)."""
+        return ReferenceSample(*(getattr(self, f.name)[index] for f in dataclasses.fields(self)))
+
 
 class Reference:
     """The periodic multi-step reference of a gait."""

@@ -29,7 +29,7 @@ CONTROLLERS = {
     "wholebody": (f"task-space inverse dynamics QP (friction cones, unilateral heel and toe forces, the stance "
                   f"foot's centre of pressure {COP_MARGIN * 1000:g} mm inside the sole, torque limits) on the phase clock (toe impact and heel landing reset it; the heel counts after "
                   f"{MIN_SINGLE:g} of single support, double support waits up to {TOE_WAIT * 1000:g} ms for the "
-                  f"toe); correction of bounded authority: the swing foot's reference raised by up to "
+                  f"toe), the reference moved along the floor to where the front heel landed; correction of bounded authority: the swing foot's reference raised by up to "
                   f"{SWING_LIFT * 1000:g} mm (ramped over the first {LIFT_RISE:g} and last {LIFT_FADE:g} of "
                   f"single support)"),
     "joint-pd": "time-indexed reference, feedforward torques plus a joint PD scheduled by phase and stance role "

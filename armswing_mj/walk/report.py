@@ -55,10 +55,11 @@ def format_report(report: dict) -> str:
                          f"(those periods kept the last correction)")
     lines += _check_lines(report["checks"])
     lines.append(f"{'step':>4s} {'rms rad':>8s} {'max rad':>8s} {'fb share':>8s} {'grf rms':>8s} {'slip m':>8s} "
-                 f"{'zmp m':>7s} {'settle s':>8s}")
+                 f"{'lift mm':>7s} {'cop m':>7s} {'settle s':>8s}")
     for s in report["per_step"]:
         lines.append(f"{s['step']:4d} {s['tracking_rms']:8.4f} {s['tracking_max']:8.4f} {s['feedback_share']:8.3f} "
-                     f"{s['grf_rms']:8.3f} {s['slip']:8.5f} {s['zmp_margin']:7.4f} {s['settle_time']:8.3f}")
+                     f"{s['grf_rms']:8.3f} {s['slip']:8.5f} {1000 * s['foot_lift']:7.3f} {s['zmp_margin']:7.4f} "
+                     f"{s['settle_time']:8.3f}")
     return "\n".join(lines)
 
 

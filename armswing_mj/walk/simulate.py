@@ -110,8 +110,8 @@ class Run:
 
 
 @dataclasses.dataclass(frozen=True)
-class _Plan:
-    """The open-loop controls of one gait's replay and what decoding its run needs."""
+class ReplayPlan:
+    """The open-loop controls of one gait's replay (:func:`replay_plan`) and what decoding its run needs."""
 
     gait: Gait
     model: mujoco.MjModel
@@ -122,7 +122,10 @@ class _Plan:
     kd: np.ndarray
 
 
-def _plan(gait: Gait, steps: int, schedule: GainSchedule | None, model: mujoco.MjModel | None) -> _Plan:
+def replay_plan(gait: Gait, steps: int, schedule: GainSchedule | None = None,
+                model: mujoco.MjModel | None = None) -> ReplayPlan:
+    """The replay of ``steps`` steps as one rollout's input: the model, the state at t = 0 and the
+    controls of every timestep (the gait's torques plus the PD's affine actuators, ``schedule``)."""
     schedule = schedule if schedule is not None else GainSchedule()
     if not (isinstance(steps, int) and steps >= 1):
         raise ValueError(f"steps must be a positive integer, got {steps!r}")
@@ -132,8 +135,8 @@ def _plan(gait: Gait, steps: int, schedule: GainSchedule | None, model: mujoco.M
     reference = Reference(gait)
     dofs = reference.physics.actuated
     joints = reference.physics.actuator_names
-    ref_now = reference.sample(np.arange(n) * dt)  # controls held over each step
-    ref_next = reference.sample((np.arange(n) + 1) * dt)
+    ref_all = reference.sample(np.arange(n + 1) * dt)
+    ref_now, ref_next = ref_all.rows(slice(0, n)), ref_all.rows(slice(1, n + 1))  # controls held over each step
     kp, kd = schedule.gains(joints, ref_now.phase, ref_now.step)
     # implicitfast integrates the actuators' damping implicitly, i.e. with the velocity at the end of
     # the step: the damping reference is therefore the reference velocity at the end of the step too
@@ -147,10 +150,10 @@ def _plan(gait: Gait, steps: int, schedule: GainSchedule | None, model: mujoco.M
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state0 = np.empty(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, data, state0, spec)
-    return _Plan(gait, m, state0, ctrl, ref_next, kp, kd)
+    return ReplayPlan(gait, m, state0, ctrl, ref_next, kp, kd)
 
 
-def _decode(plan: _Plan, state: np.ndarray, sensors: np.ndarray) -> Run:
+def _decode(plan: ReplayPlan, state: np.ndarray, sensors: np.ndarray) -> Run:
     """The run of a plan from its rollout states (n, nstate) and sensors (n, nsensordata)."""
     physics, gait, ref = Physics(plan.model), plan.gait, plan.ref
     n = len(plan.ctrl)
@@ -188,7 +191,7 @@ def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = Non
              model: mujoco.MjModel | None = None) -> Run:
     """Roll MuJoCo out for ``steps`` steps from the gait's initial state (one rollout call), under
     ``schedule`` (default :class:`GainSchedule`)."""
-    plan = _plan(gait, steps, schedule, model)
+    plan = replay_plan(gait, steps, schedule, model)
     data = mujoco.MjData(plan.model)
     state, sensors = rollout.rollout(plan.model, data, plan.state0[None], plan.ctrl[None])
     return _decode(plan, state[0], sensors[0])
@@ -202,7 +205,7 @@ def simulate_many(gaits: list[Gait], steps: int = 10, *, schedule: GainSchedule 
     threads = threads or os.cpu_count() or 1
     if not (isinstance(threads, int) and threads >= 1):
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
-    plans = [_plan(g, steps, schedule, None) for g in gaits]
+    plans = [replay_plan(g, steps, schedule) for g in gaits]
     runs: list[Run | None] = [None] * len(plans)
     for mode in {p.gait.mode for p in plans}:
         group = [i for i, p in enumerate(plans) if p.gait.mode == mode]

@@ -14,7 +14,9 @@ of the flat stance foot in single support; the gait's labels, legs swapped every
 
 with qdd_des = qdd_ref + kp (q_ref - q) + kd (qd_ref - qd) on the actuated joints and the torso's
 pitch (weight 1) and on the root's position (weight 0.1), the reference at the phase clock's time
-(:class:`armswing_mj.walk.control.PhaseClock`). The torques follow from the actuated rows of the
+(:class:`armswing_mj.walk.control.PhaseClock`), anchored on the floor where the front heel landed
+(:meth:`WholeBodyController.anchor`): the clock resets the reference in time at each event, the
+anchor in space at each landing. The torques follow from the actuated rows of the
 equations of motion. Passive shoulders have no task: their motion is the dynamics'. tau_gait and
 f_gait are the gait's torques and ground reactions at the clock's time (in single support the
 stance foot's force split between heel and toe by its centre of pressure): where the gait is
@@ -55,6 +57,9 @@ from armswing_mj.walk.reference import Reference, ReferenceSample
 SWING_LIFT = 0.005
 #: Fractions of single support over which the lift ramps in (at its start) and out (at its end).
 LIFT_RISE, LIFT_FADE = 0.1, 0.2
+#: A landed heel anchors the reference (:meth:`WholeBodyController.anchor`) once its contact point is
+#: this close to the floor, m.
+ANCHOR_HEIGHT = 0.0005
 #: In single support the QP keeps the stance foot's centre of pressure this far inside its sole, m.
 COP_MARGIN = 0.005
 #: The contact points of the QP, by gait label, and each phase's support (double, single); the others carry no force.
@@ -167,11 +172,31 @@ class WholeBodyController:
         self._mass = np.zeros((nv, nv))
         self._last_fb = np.zeros(nu)
         self.failures = self.periods = 0
+        # the reference's anchor on the floor: its root x moved by where the front heel landed
+        self._root_x = physics.qpos_index("root_x")
+        self._scratch.qpos[:] = gait.qpos[0]
+        mujoco.mj_kinematics(model, self._scratch)
+        self._heel_start = float(self._scratch.site_xpos[model.site("heel_1").id][0])
+        self._anchored_step, self.offset = 0, 0.0
 
-    def targets(self, clock: PhaseClock) -> tuple[np.ndarray, ReferenceSample]:
-        """The reference at the clock's time (one sample) and its configuration with the swing foot
-        raised (:data:`SWING_LIFT`), (nq,)."""
+    def anchor(self, data: mujoco.MjData, step: int) -> float:
+        """The reference's shift along the floor in step ``step``, m: where the front heel (label heel_1)
+        landed against where the gait puts it (its place at t = 0 plus ``step`` step lengths), taken once
+        the heel is down (within :data:`ANCHOR_HEIGHT` of the floor) and kept for the step. The gait is
+        a motion relative to its stance foot; a landing some millimetres off the gait's stride is where
+        the next step starts, not an error to pull the body back from."""
+        if step != self._anchored_step:
+            site = self.model.site(step_labels(step)["heel_1"]).id
+            if data.site_xpos[site][2] <= ANCHOR_HEIGHT:
+                self.offset = float(data.site_xpos[site][0]) - (self._heel_start + step * self.gait.step_length)
+                self._anchored_step = step
+        return self.offset
+
+    def targets(self, clock: PhaseClock, offset: float = 0.0) -> tuple[np.ndarray, ReferenceSample]:
+        """The reference at the clock's time (one sample), its root moved by ``offset`` m along the
+        floor (:meth:`anchor`), and its configuration with the swing foot raised (:data:`SWING_LIFT`), (nq,)."""
         ref = self.reference.sample(np.array([clock.time]))
+        ref.qpos[0, self._root_x] += offset
         q = ref.qpos[0]
         if ref.phase[0] == 1:
             q = self._lifted(q, clock.step, clock.local)
@@ -222,7 +247,7 @@ class WholeBodyController:
 
     def __call__(self, data: mujoco.MjData, clock: PhaseClock) -> tuple[np.ndarray, ReferenceSample]:
         m, gains = self.model, self.gains
-        q_ref, ref = self.targets(clock)
+        q_ref, ref = self.targets(clock, self.anchor(data, clock.step))
         tau_gait = ref.tau[0]
         qdd_des = ref.qacc[0] + gains.kp * (q_ref - data.qpos) + gains.kd * (ref.qvel[0] - data.qvel)
         mujoco.mj_fullM(m, data, self._mass)
