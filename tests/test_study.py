@@ -16,6 +16,7 @@ from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.robot.params import Bound
 from armswing_mj.study.config import QUICK_CONFIG, load_config, plan
 from armswing_mj.study.execute import neighbours, run_study
+from armswing_mj.study.findings import arm_period
 from armswing_mj.study.rows import amplitude_peaks, refinement
 from armswing_mj.study.storage import ROW_FILES, collect, read_table, read_timing, table_gait_path
 
@@ -350,6 +351,16 @@ def test_the_first_resonance_per_setting_is_tabled_with_its_order():
     assert "| mu 1.0 | no peak in k = 0-10 (3 of 3 converged) | | | | | | | 650.0 (10) | 790.0 |" in text
 
 
+def _assert_readme_quotes(text: str, opening: str, *, at_least: int) -> None:
+    """Every decimal number of the README paragraph that begins with ``opening`` is in ``text`` (what
+    the code computed), and the paragraph quotes at least ``at_least`` of them."""
+    section = (ROOT / "README.md").read_text().split(opening, 1)[1].split("\n\n", 1)[0]
+    quoted = re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", section)
+    assert len(quoted) >= at_least
+    for value in quoted:
+        assert value in text, value
+
+
 def test_the_readme_quotes_the_computed_study_findings():
     """Every decimal number the README's default-study paragraph quotes is one the report computes from
     docs/study/results.csv (its findings, resonances and the margins' cost), and the table's gait files exist."""
@@ -363,12 +374,33 @@ def test_the_readme_quotes_the_computed_study_findings():
     paper = by_problem(chains)["paper"]
     text = "\n".join([" ".join(f) for f in findings(paper)] + resonance_lines(paper) + [timing_line(folder, rows)]
                      + variant_lines(chains, plan(json.loads((folder / "config.json").read_text()))))
-    readme = (ROOT / "README.md").read_text()
-    section = readme.split("The default study (`docs/study/`", 1)[1].split("\n\n", 1)[0]
-    quoted = re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", section)
-    assert len(quoted) >= 8
-    for value in quoted:
-        assert value in text, value
+    _assert_readme_quotes(text, "The default study (`docs/study/`", at_least=8)
+
+
+def test_the_readme_quotes_the_held_step_scan_as_its_report_computes_it():
+    """The README's paragraph on docs/resonance_held_T/ quotes only numbers of that study's report (its
+    findings, resonances, timing and table) or its config; the chain holds the step length it names,
+    and each even-j peak it quotes is an amplitude peak of the table, in phase, with j = 2."""
+    from armswing_mj.study.findings import by_chain, findings, resonance_lines
+    from armswing_mj.study.report import timing_line
+
+    folder = ROOT / "docs" / "resonance_held_T"
+    rows = read_table(folder / "results.csv")
+    chains = by_chain(rows)
+    config = json.loads((folder / "config.json").read_text())
+    text = "\n".join([" ".join(f) for f in findings(chains)] + resonance_lines(chains) + [timing_line(folder, rows)]
+                     + [(folder / "report.md").read_text(), json.dumps(config)]
+                     + [" ".join(f"{r['stiffness']:g}" for r in rows)])
+    _assert_readme_quotes(text, "The even-j resonance appears once the step is held", at_least=10)
+    chain, = plan(config)
+    assert chain.limits.step_length == Bound(0.366, 0.368, "m") and chain.branch == "in phase"
+    peaks = {r["stiffness"]: r for r in amplitude_peaks([r for r in rows if r["status"] == "converged"])}
+    for k in (42.75, 47.25):
+        assert peaks[k]["arm_phase"] == "in phase" and round(2 * peaks[k]["step_time"] / arm_period(k)) == 2
+    # as the paragraph says: the replay fails from k = 39 up, consistency at the five of k = 44.25 to 48
+    assert all((r["replay"] == "fail") == (r["stiffness"] >= 39) for r in rows)
+    inconsistent = [r["stiffness"] for r in rows if "consistency" in r["replay_failed"]]
+    assert len(inconsistent) == 5 and (min(inconsistent), max(inconsistent)) == (44.25, 48)
 
 
 def test_the_committed_study_report_is_rebuilt_from_its_table(tmp_path):

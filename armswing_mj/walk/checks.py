@@ -35,11 +35,10 @@ class Thresholds:
     slip: horizontal travel of a contact point while touching, m.
     foot_lift: the stance foot is flat in single support while its heel and toe contact points stay
       within this of the floor outside the grace windows, m: MuJoCo's soft contact sinks the sole
-      about 0.1 mm, a foot that tips over its heel or toe lifts the other end by millimetres.
+      about 0.25 mm, a foot that tips over its heel or toe lifts the other end by millimetres.
       (The centre of pressure of MuJoCo's heel and toe forces, each step's ``zmp_margin``, is
-      reported, not judged: a flat foot whose heel rests at zero penetration carries its load in
-      alternate 0.5 ms timesteps, so a single support whose gait has its ZMP well inside the sole
-      reads as on its edge.)
+      reported, not judged: it is as noisy as the split of the load between two stiff contacts of
+      one rigid sole, while the foot's heights say whether it turned.)
     arm_period: passive arm state at each step start against the gait's, as a fraction of the
       gait's arm motion (angles against the arm's half range, rates against its peak rate; at least
       0.05 rad and 0.5 rad/s): a 60 deg swing is not judged by the tolerance of a 5 deg one.
