@@ -3,10 +3,12 @@ quotes the computed findings, and a small run has one row per gait and gain scal
 
 import pathlib
 import re
+import time
 
 import pytest
 
 from armswing_mj.cli import main
+from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.validation import COLUMNS, findings, read_validation_table, run_validation
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -75,3 +77,19 @@ def test_the_readme_quotes_the_computed_validation_findings():
     assert len(quoted) >= 6
     for value in quoted:
         assert value in text, value
+
+
+def test_an_interrupted_pool_stops_its_workers_and_leaves_the_queue(tmp_path):
+    """Ctrl-C (or a task's error) while many gaits are walking: the workers are terminated and the queued
+    tasks cancelled, not drained. Eight tasks of 2 s on 2 workers, interrupted when the first is done:
+    at most the two of the first wave finish."""
+    tasks = [(f"import pathlib, time; time.sleep(2); pathlib.Path({str(tmp_path / str(i))!r}).touch()",)
+             for i in range(8)]
+
+    def interrupt(done, total):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        map_tasks(exec, tasks, workers=2, progress=interrupt)
+    time.sleep(2.5)  # what a surviving worker would still finish
+    assert 1 <= len(list(tmp_path.iterdir())) <= 2

@@ -36,6 +36,7 @@ from armswing_mj.robot.atomic import atomic_path, remove_partials
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.physics import Physics, resonance_phase
 from armswing_mj.study.config import Chain, config_hash, plan, point_mismatch, validate_config
+from armswing_mj.study.pool import stop
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.rows import refinement, result_row
 from armswing_mj.study.storage import TIMING_FILE, collect, draft_path, record_run, row_path, write_row, write_table
@@ -382,12 +383,7 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
     except BaseException as exc:  # Ctrl-C, or an error of this process: the workers stop at once, not drained
         interrupted = True
         if pool is not None:
-            for process in list(getattr(pool, "_processes", {}).values()):
-                process.terminate()
-            # joined, not left to the interpreter's exit: with the workers gone this returns at once, and
-            # an unjoined pool's manager thread may write to its closed wakeup pipe while the process
-            # exits (an OSError after the interrupted line)
-            pool.shutdown(wait=True, cancel_futures=True)
+            stop(pool)
         if not isinstance(exc, KeyboardInterrupt):
             raise
     finally:

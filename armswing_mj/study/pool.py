@@ -20,10 +20,24 @@ def map_tasks(task: Callable, arguments: Sequence[tuple], *, workers: int = 1,
             if progress is not None:
                 progress(i + 1, len(arguments))
         return results
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    try:
         futures = [pool.submit(task, *a) for a in arguments]
         for i, f in enumerate(concurrent.futures.as_completed(futures)):
             f.result()
             if progress is not None:
                 progress(i + 1, len(arguments))
         return [f.result() for f in futures]
+    except BaseException:  # Ctrl-C, or a task's error: the workers stop at once, the queue is not drained
+        stop(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Terminate a pool's workers and cancel what is queued, then join it: with the workers gone this
+    returns at once (a pool left to the interpreter's exit may write to its closed wakeup pipe)."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
