@@ -27,12 +27,12 @@ def map_tasks(task: Callable, arguments: Sequence[tuple], *, workers: int = 1,
             f.result()
             if progress is not None:
                 progress(i + 1, len(arguments))
-        return [f.result() for f in futures]
+        results = [f.result() for f in futures]
     except BaseException:  # Ctrl-C, or a task's error: the workers stop at once, the queue is not drained
         stop(pool)
         raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    pool.shutdown(wait=True)
+    return results
 
 
 def stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
