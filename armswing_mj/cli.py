@@ -435,6 +435,33 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_consistency(args: argparse.Namespace) -> int:
+    """The consistency check of many gait files: table and report."""
+    from armswing_mj.robot.gaitfile import load_gait
+    from armswing_mj.study.consistency_table import (
+        consistency_findings,
+        run_consistency,
+        write_consistency_report,
+        write_consistency_table,
+    )
+
+    for path in args.files:
+        load_gait(path)  # every file checked before any run
+    out = _writable(args.out)
+    log.info("checking the consistency of %d gait file%s, %d worker%s, into %s/", len(args.files),
+             "s" if len(args.files) > 1 else "", args.workers, "s" if args.workers > 1 else "", out)
+    rows, seconds = _per_gait("consistency", lambda progress: run_consistency(
+        args.files, workers=args.workers, progress=progress))
+    print(f"wrote {write_consistency_table(out / 'consistency.csv', rows)}")
+    command = " ".join(["armswing consistency", *_file_patterns(args.files), f"--workers {args.workers}",
+                        f"--out {args.out}"])
+    report = write_consistency_report(out, rows, wall_seconds=seconds, command=command)
+    for line in consistency_findings(rows):
+        print(line)
+    print(f"wrote {report}")
+    return 0 if all(r["consistent"] for r in rows) else 1
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error (no usage dump) and exit code 2."""
 
@@ -495,6 +522,8 @@ EXAMPLES = {
             "  armswing push gaits/bound_1.0.npz gaits/active_1.0.npz --arm-feedback both --workers 2 --out out/push",
     "validate": "armswing validate gaits/*.npz gaits/paper/*.npz --workers 2\n"
                 "  armswing validate docs/paper_speeds/gaits/*.npz --gain-scale 1 --out out/validation",
+    "consistency": "armswing consistency gaits/*.npz gaits/paper/*.npz\n"
+                   "  armswing consistency docs/*/gaits/*.npz --workers 2 --out out/consistency",
 }
 
 
@@ -633,6 +662,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
     p.add_argument("--out", default="out/validation", help="output folder (default out/validation/)")
     p.set_defaults(func=cmd_validate)
+
+    p = _command(sub, "consistency", "check many gait files' consistency (open loop, no controller, no gains)",
+                 "Per gait file and phase, MuJoCo's forward dynamics with the phase's contacts as equality\n"
+                 "constraints, driven by the file's torques; consistency.csv and report.md with the verdicts,\n"
+                 "the failures by check and every gait's figures; exit 1 if a gait fails.", common)
+    p.add_argument("files", nargs="+", help="gait files (.npz)")
+    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
+    p.add_argument("--out", default="out/consistency", help="output folder (default out/consistency/)")
+    p.set_defaults(func=cmd_consistency)
     return parser
 
 

@@ -255,15 +255,15 @@ def test_criterion_recomputed_from_tau_and_t(checked):
 
 def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
     """Consistency: from each sample, MuJoCo's forward dynamics with the phase's contacts as equality
-    constraints and the file's torques reach the next sample (mean acceleration error <= 3 rad/s^2), its
-    constraint forces are the file's ground reactions (2% of m g), and no foot held off the floor
-    touches it; the open-loop end-state error of each phase is reported."""
+    constraints and the file's torques reach the next sample (mean acceleration error <= 1% of the
+    phase's peak acceleration), its constraint forces are the file's ground reactions (2% of m g), and
+    no foot held off the floor touches it; the open-loop end-state error of each phase is reported."""
     _, gait, _ = checked
     report = consistency(gait)
     failed = {k: c for k, c in report["checks"].items() if not c["pass"]}
     assert report["passed"], failed
     for phase in report["phases"].values():
-        assert phase["acceleration_defect"] < 2.0 and phase["force_rms"] < 0.005
+        assert phase["relative_defect"] < 0.005 and phase["force_rms"] < 0.005
         assert np.isfinite(phase["end_angle_error"]) and np.isfinite(phase["end_rate_error"])
 
 

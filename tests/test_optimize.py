@@ -15,7 +15,7 @@ from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
 from armswing_mj.optim.pipeline import optimize, warm_start
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.solver import Status, solve
+from armswing_mj.optim.solver import STATIONARY_TOL, Status, solve
 from armswing_mj.optim.variables import GaitLayout
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import load_gait
@@ -52,15 +52,49 @@ def test_fresh_solve_from_the_default_guess_converges(tmp_path):
     assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=1e-9)
 
 
-@pytest.mark.parametrize("name", ["bound_1.0", "active_1.0"])
+@pytest.mark.parametrize("name", ["bound_1.0", "active_1.0", "paper/active_1.0"])
 def test_committed_gait_is_a_local_optimum(name):
-    """Restarted from a committed gait, SLSQP stops at once without a better point (KKT holds there)."""
+    """Restarted from a committed gait with a fresh quasi-Newton Hessian, SLSQP stops at once without
+    a point lower by more than STATIONARY_TOL of C."""
     gait = load_gait(GAITS / f"{name}.npz")
     problem = GaitProblem(gait.mode, gait.meta["speed"], limits=problem_limits(gait.meta["problem"]))
-    result = solve(problem, np.array(gait.meta["variables"]))
+    result = solve(problem, np.array(gait.meta["variables"]), stationary_tol=None)
     assert result.status is Status.CONVERGED
     assert result.iterations <= 10
-    assert result.criterion == pytest.approx(gait.meta["criterion"], rel=5e-3)
+    assert result.criterion >= gait.meta["criterion"] * (1 - STATIONARY_TOL)
+
+
+def test_a_restart_finds_nothing_much_lower_than_the_paper_bound_gait():
+    """gaits/paper/bound_1.0 lies in a flat valley: SLSQP restarted from it with a fresh Hessian first
+    steps far off (C above 750) and does not settle within its 1000 iterations, so the confirmation
+    keeps the point as the multi-start left it; none of the restart's feasible iterates is lower by
+    more than 1e-4 of C."""
+    gait = load_gait(GAITS / "paper" / "bound_1.0.npz")
+    problem = GaitProblem("bound", 1.0, limits=problem_limits("paper"))
+    result = solve(problem, np.array(gait.meta["variables"]), stationary_tol=None)
+    assert result.trace[0].criterion > 750.0
+    feasible = [row.criterion for row in result.trace if row.violation <= 1e-6]
+    assert feasible and min(feasible) >= gait.meta["criterion"] * (1 - 1e-4)
+
+
+@pytest.mark.slow
+def test_a_converged_solve_is_stationary_under_a_fresh_hessian():
+    """SLSQP's quasi-Newton model can stall and report success short of the optimum (bound arms,
+    0.7 m/s, from the default guess): the solve restarts it until a restart gains at most
+    STATIONARY_TOL, so its result is never above the unchecked one and a further restart gains no more."""
+    problem = GaitProblem("bound", 0.7)
+    x0 = initial_guess(problem.biped, problem.layout, 0.7)
+    unchecked = solve(problem, x0, stationary_tol=None)
+    checked = solve(problem, x0)
+    assert unchecked.converged and checked.converged
+    assert checked.criterion <= unchecked.criterion
+    again = solve(problem, checked.x, stationary_tol=None)
+    assert again.criterion >= checked.criterion * (1 - STATIONARY_TOL)
+    assert checked.iterations > unchecked.iterations and checked.label == unchecked.label == ""
+    problem, best = optimize("bound", 0.7)  # a multi-start confirms its winner only, the same way
+    assert best.converged and best.criterion <= min(s["criterion"] for s in best.starts if s["status"] == "converged")
+    again = solve(problem, best.x, stationary_tol=None)
+    assert again.criterion >= best.criterion * (1 - STATIONARY_TOL)
 
 
 def test_warm_start_from_a_neighbouring_speed():

@@ -223,10 +223,10 @@ def test_batch_replay_is_the_one_by_one_replay():
 
 
 def _clock_walk(gait, touches, **options):
-    """(step, local) of a PhaseClock after each 1 ms tick; ``touches(step, local)``: the touching geoms."""
+    """(step, local) of a PhaseClock after each 1 ms tick up to 3 T; ``touches(step, local)``: the touching geoms."""
     clock = PhaseClock(gait, **options)
     out = []
-    for _ in range(round(3 * gait.step_time / 0.001)):
+    for _ in range(int(3 * gait.step_time / 0.001)):
         flags = {g: False for g in ("heel_1", "toe_1", "heel_2", "toe_2")}
         for g in touches(clock.step, clock.local):
             flags[g] = True
@@ -329,3 +329,19 @@ def test_friction_ratio_reads_the_forces_as_a_force_plate():
         force[toe][rows, 0] = 0.0
         check = validate(gait, dataclasses.replace(run, force=force), 2)["checks"]["friction_ratio"]
         assert check["pass"] is passed, (samples, check)
+
+
+def test_a_gait_of_stronger_legs_is_walked_and_checked_with_its_own_motors():
+    """A gait optimised with 300 N m leg motors (docs/sensitivity/) is walked by models whose hip, knee
+    and ankle bounds are 300 N m (the shoulders keep the MJCF's 60), and its consistency run does not
+    clamp its torques (those above 150 N m produce its motion; clamped at the MJCF's 150 N m, it failed)."""
+    gait = load_gait(GAITS.parent / "docs" / "sensitivity" / "gaits" / "active_torque_300_2.2.npz")
+    assert gait.leg_torque_max == 300.0 and np.abs(gait.tau).max() > 250.0
+    legs = [i for i, n in enumerate(gait.meta["actuator_names"]) if not n.startswith("shoulder")]
+    arms = [i for i in range(len(gait.meta["actuator_names"])) if i not in legs]
+    bounds = walker_model(gait).actuator_ctrlrange[:, 1]
+    assert np.all(bounds[legs] == 300.0) and np.all(bounds[arms] == 60.0)
+    replayed = replay_model(gait)
+    assert sorted(set(replayed.jnt_actfrcrange[replayed.jnt_actfrclimited.astype(bool), 1])) == [60.0, 300.0]
+    assert walker_model(load_gait(GAITS / "active_1.0.npz")).actuator_ctrlrange[legs, 1].tolist() == [150.0] * 6
+    assert consistency(gait)["passed"]

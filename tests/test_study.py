@@ -31,6 +31,10 @@ def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
     assert [v for v, _ in a.points] == [1.0, 1.1, 1.2, 0.9, 0.8, 0.7]
     assert neighbours(a) == [[1, 3], [0, 2], [1], [0, 4], [3, 5], [4]]  # along the speed axis
     assert k.points == ((1.0, 0.0), (1.0, 10.0), (1.0, 20.0)) and neighbours(k) == [[1], [0, 2], [1]]
+    assert a.cold == () and plan({"speeds": "0.7:1.2:0.1", "chains": [{"name": "a", "mode": "active",
+                                                                      "cold": "0.7,1.2"}]})[0].cold == (0.7, 1.2)
+    assert a.samples == (11, 31) and plan({"chains": [{"name": "a", "mode": "bound", "samples": [21, 31]}]})[0].samples \
+        == (21, 31)
 
 
 @pytest.mark.parametrize("config, message", [
@@ -43,6 +47,12 @@ def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
     ({"chains": [{"name": "a", "mode": "active", "seeds": ["a"]}]}, "seeds must be a list of other chains"),
     ({"chains": [{"name": "a", "mode": "active", "seeds": ["b"]}, {"name": "b", "mode": "bound", "seeds": ["a"]},
                  {"name": "c", "mode": "bound"}]}, "seeds form a cycle: a, b$"),
+    ({"speeds": "0.8:1.0:0.1", "chains": [{"name": "a", "mode": "active", "cold": "0.7"}]},
+     r"cold must be a range of the chain's speeds .* \(\[0.8, 0.9, 1.0\]\), got '0.7'"),
+    ({"chains": [{"name": "a", "mode": "active", "cold": "x"}]}, "cold: expected START:STOP:STEP"),
+    ({"chains": [{"name": "a", "mode": "active", "samples": [10, 31]}]},
+     r"samples must be \[n_ds, n_ss\]: odd sample counts >= 3 .*, got \[10, 31\]"),
+    ({"chains": [{"name": "a", "mode": "active", "samples": 21}]}, "samples must be"),
 ])
 def test_bad_configs(config, message):
     with pytest.raises(ValueError, match=message):
@@ -134,6 +144,12 @@ def test_refinement_halves_the_spacing_around_peaks_and_adds_predicted_resonance
     # once the peak's neighbours are within the resolution, nothing more is added there
     close = [row(9.9, 1.0), row(10.0, 2.0), row(10.1, 1.0)]
     assert refinement(close, resolution=0.2, peaks=3, resonance_k=lambda t: []) == []
+    # k_j(T) = 100 T - 8: from k = 20 (T 0.3, k_j 22) to 30 (T 0.31, k_j 23) the scan meets k_j at
+    # 20 + 10 * 2 / 9; with T jumping from 0.3 to 0.36 (k_j 28) it hops over k_j: no point
+    step = [row(20, 3.0, 0.3), row(30, 2.0, 0.31)]
+    assert refinement(step, resolution=0.2, peaks=0, resonance_k=lambda t: [100 * t - 8]) == [22.222222]
+    jump = [row(20, 3.0, 0.3), row(30, 2.0, 0.36)]
+    assert refinement(jump, resolution=0.2, peaks=0, resonance_k=lambda t: [100 * t - 8]) == []
 
 
 def test_a_branch_is_refined_at_the_resonances_of_its_parity():

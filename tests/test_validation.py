@@ -8,6 +8,7 @@ import time
 import pytest
 
 from armswing_mj.cli import main
+from armswing_mj.study.consistency_table import consistency_findings, read_consistency_table
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.validation import COLUMNS, findings, read_validation_table, run_validation
 
@@ -15,6 +16,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 TABLE = ROOT / "docs" / "validation" / "validation.csv"
 PD_TABLE = ROOT / "docs" / "validation" / "joint_pd" / "validation.csv"
 STUDY_TABLE = ROOT / "docs" / "validation" / "study" / "validation.csv"
+CONSISTENCY_TABLE = ROOT / "docs" / "validation" / "consistency" / "consistency.csv"
 
 
 def _row(path, scale, walkable, failed="", problem="paper", consistent=True):
@@ -69,10 +71,12 @@ def test_the_committed_validation_names_committed_gaits(table):
 
 def test_the_readme_quotes_the_computed_validation_findings():
     """Every count and share the README's validator section quotes is one the findings compute (of the
-    whole-body table, the joint-PD one, or the whole-body table of docs/study/'s gaits)."""
+    whole-body table, the joint-PD one, the whole-body table of docs/study/'s gaits, or the consistency
+    table of every committed gait)."""
     section = (ROOT / "README.md").read_text().split("## The validator", 1)[1].split("\n## ", 1)[0]
     text = "\n".join(findings(read_validation_table(TABLE)) + findings(read_validation_table(PD_TABLE))
-                     + findings(read_validation_table(STUDY_TABLE)))
+                     + findings(read_validation_table(STUDY_TABLE))
+                     + consistency_findings(read_consistency_table(CONSISTENCY_TABLE)))
     quoted = re.findall(r"\d+ of \d+", section) + re.findall(r"\d+\.\d%", section)
     assert len(quoted) >= 6
     for value in quoted:

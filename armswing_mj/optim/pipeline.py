@@ -43,10 +43,10 @@ from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.solver import Method, SolveResult, TraceRow, solve
+from armswing_mj.optim.solver import STATIONARY_TOL, Method, SolveResult, TraceRow, solve
 from armswing_mj.robot.arms import ArmConfig, as_arms
 from armswing_mj.robot.gaitfile import Gait
-from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, problem_limits
+from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, problem_limits
 from armswing_mj.robot.physics import Physics
 
 #: Starts from the default guess and its perturbations (the guess itself is the first).
@@ -138,9 +138,11 @@ class ProblemSpec:
     arms: ArmConfig
     speed: float
     limits: GaitLimits = DEFAULT_LIMITS
+    samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss)
 
     def build(self, limits: GaitLimits | None = None) -> GaitProblem:
-        return GaitProblem(self.arms, self.speed, limits=self.limits if limits is None else limits)
+        return GaitProblem(self.arms, self.speed, n_ds=self.samples[0], n_ss=self.samples[1],
+                           limits=self.limits if limits is None else limits)
 
 
 def arm_seed(problem: GaitProblem, x: np.ndarray, branch: str, amplitude: float = ARM_SEED_AMPLITUDE) -> np.ndarray:
@@ -284,7 +286,7 @@ def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, sol
 
 def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None, limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
              seeds: Sequence[Gait] = (), x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = Method.SLSQP,
-             branch: str | None = None,
+             branch: str | None = None, samples: tuple[int, int] = DEFAULT_SAMPLES,
              progress: Callable[[TraceRow], None] | None = None,
              **solver_options) -> tuple[GaitProblem, SolveResult]:
     """The best gait of ``arms`` at ``speed`` (m/s) over the starts of the module docstring.
@@ -302,6 +304,7 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
         with a progress line per iteration). method, solver_options: for :func:`solve`.
       branch: ``opposite`` or ``in phase``: follow one arm branch (paper Sect. 4.3): only starts
         seeded on it, and the best result among those whose arms end on it.
+      samples: (n_ds, n_ss), the samples of double and single support (odd, >= 3).
 
     Returns (problem, result); result.starts holds every start's record.
     """
@@ -310,7 +313,7 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
     if problem is not None:
         limits = problem_limits(problem, limits)
     arms = as_arms(arms)
-    spec = ProblemSpec(arms, float(speed), limits)
+    spec = ProblemSpec(arms, float(speed), limits, tuple(samples))
     problem = spec.build()
     options = dict(solver_options, method=method)
     if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
@@ -329,7 +332,7 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
     results = []
     if arms.swinging_freely and starts and not arms.free:
         bound_problem, bound = optimize("bound", speed, limits=limits, starts=starts, seed=seed, workers=workers,
-                                        method=method, progress=progress, **solver_options)
+                                        samples=samples, method=method, progress=progress, **solver_options)
         if bound.converged:
             todo += warm_starts(problem, gait_from_result(bound_problem, bound), label="bound-arm optimum",
                                 branch=branch)
@@ -340,12 +343,39 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
         todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", warm_start(own[0], problem), False))
     elif arms.free and (starts or nested_warm):
         fixed_problem, fixed = optimize(arms.fixed(), speed, limits=limits, starts=starts, warm=nested_warm, seed=seed,
-                                        workers=workers, method=method, progress=progress, **solver_options)
+                                        samples=samples, workers=workers, method=method, progress=progress,
+                                        **solver_options)
         if fixed.converged:
             values = dict(zip(fixed_problem.layout.names, fixed.x))
             x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])
             todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", x_nest, False))
     if not todo:
         raise ValueError("no start: give starts >= 1, a warm start, a seed or x0")
-    results += _run(spec, todo, workers, progress, options)
-    return problem, best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
+    stationary_tol = options.pop("stationary_tol", STATIONARY_TOL)
+    results += _run(spec, todo, workers, progress, dict(options, stationary_tol=None))
+    best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
+    return problem, _stationary(spec, best, stationary_tol, progress, options)
+
+
+def _stationary(spec: ProblemSpec, best: SolveResult, stationary_tol: float | None, progress,
+                options: dict) -> SolveResult:
+    """A multi-start's best, solved on from itself until a fresh-Hessian restart gains at most
+    ``stationary_tol`` of C (:func:`armswing_mj.optim.solver.solve`): the starts are compared as SLSQP
+    leaves them and only the winner is confirmed (polishing every start cost the default study a
+    fifth more work). Its start record holds the confirmed C and the iterations of both solves."""
+    if stationary_tol is None or not best.converged or Method(options["method"]) is not Method.SLSQP:
+        return best
+    again = solve(spec.build(), best.x, label=best.label, progress=progress, stationary_tol=stationary_tol,
+                  **options)
+    if not (again.converged and again.criterion <= best.criterion):
+        return best
+    records, done = [], False
+    for r in best.starts:
+        if not done and r["label"] == best.label and r["criterion"] == best.criterion:
+            r = dict(again.record(), iterations=r["iterations"] + again.iterations,
+                     seconds=round(r["seconds"] + again.seconds, 3))
+            done = True
+        records.append(r)
+    return dataclasses.replace(again, starts=tuple(records), iterations=best.iterations + again.iterations,
+                               evaluations=best.evaluations + again.evaluations, seconds=best.seconds + again.seconds,
+                               trace=best.trace + again.trace)

@@ -48,7 +48,7 @@ from armswing_mj.robot.dynamics import (
     zmp_rows,
 )
 from armswing_mj.robot.gaitfile import grf_columns
-from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, check_speed
+from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, check_speed
 
 #: Heights and loop-reach margins enter the constraints in this unit, m (1 cm): order one.
 HEIGHT_SCALE = 0.01
@@ -98,7 +98,8 @@ class GaitProblem:
       limits: the gait limits (used when no ``biped`` is given).
     """
 
-    def __init__(self, arms: ArmConfig | str, speed: float, *, n_ds: int = 11, n_ss: int = 31,
+    def __init__(self, arms: ArmConfig | str, speed: float, *, n_ds: int = DEFAULT_SAMPLES[0],
+                 n_ss: int = DEFAULT_SAMPLES[1],
                  limits: GaitLimits = DEFAULT_LIMITS, biped: Biped | None = None):
         self.speed = check_speed(speed)
         self.biped = biped if biped is not None else Biped(arms, limits=limits)

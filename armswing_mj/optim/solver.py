@@ -36,6 +36,15 @@ from armswing_mj.optim.transcription import parameter_values
 #: Iteration cap of one solve: SLSQP crawls for several hundred iterations on some passive-arm
 #: optima of the paper's problem before it meets its tolerance.
 MAX_ITERATIONS = 1000
+#: Restarts of an SLSQP solve that stops short at a point of lower C than any converged one: measured
+#: (active, 0.8 m/s, from the 0.7 m/s optimum): after one restart it stopped at C 410.6 (feasible to
+#: 8e-7), and the other start's 434.4 won; after up to six it converged at 410.4.
+RESTARTS = 5
+#: A converged SLSQP point is restarted with a fresh quasi-Newton Hessian until a restart lowers C by
+#: at most this fraction: SLSQP's BFGS model can stall and report success short of the optimum
+#: (measured on the study's optima: bound 0.7 m/s went 337.64 -> 335.44 over five restarts, while
+#: the 1 m/s optima moved by less than 2e-5).
+STATIONARY_TOL = 1e-6
 #: scipy's SLSQP exit code for "iteration limit reached"
 _SLSQP_ITERATION_LIMIT = 9
 
@@ -149,8 +158,8 @@ class _Memo:
 
 def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method.SLSQP,
           derivatives: Derivatives | None = None, max_iterations: int = MAX_ITERATIONS, ftol: float = 1e-9,
-          feasibility_tol: float = 1e-6, restarts: int = 1, label: str = "",
-          progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
+          feasibility_tol: float = 1e-6, restarts: int = RESTARTS, stationary_tol: float | None = STATIONARY_TOL,
+          label: str = "", progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
     """Minimise the criterion from ``x0`` (n,) under the problem's constraints.
 
     Args:
@@ -163,6 +172,9 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
       restarts: when SLSQP stops short (incompatible linearised constraints, a failed line
         search) it is restarted from where it stopped, with a fresh quasi-Newton Hessian, at
         most this many times.
+      stationary_tol: a converged SLSQP point is solved again from itself with a fresh Hessian until
+        that lowers C by at most this fraction (None: no such check); the iterations count against
+        ``max_iterations``, and a restart that does not converge leaves the converged point as it was.
       label: names the start in the trace and the result.
       progress: called with each iteration's :class:`TraceRow`.
     """
@@ -184,11 +196,28 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
             again = _solve_slsqp(problem, derivatives, result.x, max_iterations=left, ftol=ftol,
                                  feasibility_tol=feasibility_tol, label=f"{label}, restart", progress=progress,
                                  first_iteration=result.iterations + 1, clock=time.perf_counter() - result.seconds)
-            result = dataclasses.replace(again, iterations=result.iterations + again.iterations,
-                                         evaluations=result.evaluations + again.evaluations,
-                                         seconds=result.seconds + again.seconds, trace=result.trace + again.trace,
-                                         message=f"{again.message} (after a restart)")
+            result = _merged(again, result, again, f"{again.message} (after a restart)")
+        while stationary_tol is not None and result.converged and result.iterations < max_iterations:
+            again = _solve_slsqp(problem, derivatives, result.x, max_iterations=max_iterations - result.iterations,
+                                 ftol=ftol, feasibility_tol=feasibility_tol, label=f"{label}, fresh Hessian",
+                                 progress=progress, first_iteration=result.iterations + 1,
+                                 clock=time.perf_counter() - result.seconds)
+            gain = (result.criterion - again.criterion) / abs(result.criterion)
+            if not again.converged or gain <= 0:
+                result = _merged(result, result, again, result.message)
+                break
+            result = _merged(again, result, again, again.message)
+            if gain <= stationary_tol:
+                break
         return result
+
+
+def _merged(kept: SolveResult, first: SolveResult, then: SolveResult, message: str) -> SolveResult:
+    """The result ``kept`` with the label of the first of two successive solves and the iterations,
+    evaluations, time and trace of both."""
+    return dataclasses.replace(kept, label=first.label, iterations=first.iterations + then.iterations,
+                               evaluations=first.evaluations + then.evaluations, seconds=first.seconds + then.seconds,
+                               trace=first.trace + then.trace, message=message)
 
 
 def _verdict(problem: GaitProblem, x: np.ndarray, success: bool, hit_limit: bool, feasibility_tol: float):

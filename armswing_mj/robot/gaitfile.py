@@ -89,6 +89,12 @@ class Gait:
         return ArmConfig(self.meta["mode"], self.meta["stiffness"])
 
     @property
+    def leg_torque_max(self) -> float | None:
+        """The hip, knee and ankle torque bound the gait was optimised under, N m (None: the MJCF's)."""
+        value = (self.meta.get("limits") or {}).get("leg_torque_max")
+        return None if value is None else float(value)
+
+    @property
     def speed(self) -> float:
         """V, m/s."""
         return float(self.meta["speed"])

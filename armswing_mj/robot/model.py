@@ -18,13 +18,16 @@ def model_path() -> pathlib.Path:
     return pathlib.Path(str(importlib.resources.files("armswing_mj.models") / "biped2d.xml"))
 
 
-def build_spec(arms: ArmConfig | str = "active", *, xml_path: str | os.PathLike | None = None) -> mujoco.MjSpec:
+def build_spec(arms: ArmConfig | str = "active", *, leg_torque_max: float | None = None,
+               xml_path: str | os.PathLike | None = None) -> mujoco.MjSpec:
     """The :class:`mujoco.MjSpec` of an arm configuration (a mode name: its arms without a spring).
 
     bound: shoulder joints and motors removed, the arms welded to the torso.
     active: everything of the XML. passive: shoulder motors removed.
     The shoulder spring enters the physics here and only here: the joints' stiffness, spring
     reference 0 (arm along the torso); a free stiffness is built at its start value.
+    ``leg_torque_max`` (N m): the hip, knee and ankle motors' ``ctrlrange`` of a limits variant
+    (a gait optimised with stronger or weaker legs); None: the MJCF's.
     """
     arms = as_arms(arms)
     path = pathlib.Path(xml_path) if xml_path is not None else model_path()
@@ -39,6 +42,12 @@ def build_spec(arms: ArmConfig | str = "active", *, xml_path: str | os.PathLike 
         else:
             spec.joint(name).stiffness[0] = arms.stiffness
             spec.joint(name).springref = 0.0
+    if leg_torque_max is not None:
+        if not leg_torque_max > 0:
+            raise ValueError(f"leg_torque_max must be a positive torque in N m or None; got {leg_torque_max!r}")
+        for act in spec.actuators:
+            if act.target not in ARM_JOINTS:
+                act.ctrlrange = [-leg_torque_max, leg_torque_max]
     spec.modelname = f"armswing_biped2d_{arms.mode}"
     return spec
 

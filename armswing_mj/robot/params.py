@@ -27,6 +27,12 @@ def check_number(value: object, *, name: str, unit: str, minimum: float = 0.0, s
     return v
 
 
+#: Samples of double and single support of a step (n_ds, n_ss; odd, for Simpson's rule) unless a
+#: solve asks for others: a long double support whose front foot loads fast needs more
+#: (docs/resonance_held_T/: 21 in double support).
+DEFAULT_SAMPLES = (11, 31)
+
+
 #: The highest walking speed asked of the optimiser, m/s: a Froude number V^2 / (g l) of 1 with l the
 #: standing hip height (0.848 m; tests/test_model.py holds it against the MJCF). Above it gravity cannot
 #: keep the body on a stance leg that vaults over the foot (the inverted pendulum's bound): no walking gait,

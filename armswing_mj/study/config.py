@@ -12,7 +12,7 @@ import pathlib
 import numpy as np
 
 from armswing_mj.robot.arms import FREE, ArmConfig
-from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, check_problem
+from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, check_problem
 
 #: The default study (docs/study/): the paper's problem first (its findings are judged on it) and the
 #: margins variant beside it (what the project's robustness margins cost). Bound and active arms on a
@@ -22,6 +22,9 @@ from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, check_problem
 #: margins variant of bound and active arms over 0.8-1.4 m/s and of passive arms at 1 m/s. A problem
 #: that contains another starts from that one's optima (``seeds``): passive arms at 1 m/s from the
 #: in-phase scan's (its k = 0 is the same problem), a free k from the fixed-k chains at the same speed.
+#: Bound and active arms also start cold at 0.7 m/s (``cold``): continued down from 1 m/s, active
+#: arms kept a wide swing that costs more than bound arms there (C 347 against 335), while the default
+#: guess finds C 317, and the second pass carries that optimum up the chain (1 m/s: 641.6 -> 618.8).
 #: The chains start in this order as workers and seeds allow; docs/study/timing.json has the wall time.
 DEFAULT_CONFIG = {
     "problem": "paper",
@@ -35,8 +38,8 @@ DEFAULT_CONFIG = {
         {"name": "passive", "mode": "passive", "speeds": "0.7:1.9:0.3", "seeds": ["passive_k_in_phase"]},
         {"name": "passive_free_k", "mode": "passive", "stiffness": "free", "speeds": "0.7:1.9:0.3",
          "seeds": ["passive", "passive_k_opposite"]},
-        {"name": "active", "mode": "active"},
-        {"name": "bound", "mode": "bound"},
+        {"name": "active", "mode": "active", "cold": "0.7"},
+        {"name": "bound", "mode": "bound", "cold": "0.7"},
         {"name": "active_free_k", "mode": "active", "stiffness": "free", "speeds": "0.7:1.9:0.3",
          "seeds": ["active"]},
         {"name": "passive_margins", "mode": "passive", "problem": "margins", "speeds": "1.0"},
@@ -61,7 +64,10 @@ CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range
               "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'",
               "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip, step_length)",
               "seeds": "a list of other chains' names (solved first; their least-C gait at a point's speed "
-                       "is one more start of the point)"}
+                       "is one more start of the point)",
+              "cold": "a range of the chain's speeds whose points also run the default multi-start besides "
+                      "their warm starts",
+              "samples": "[n_ds, n_ss]: odd sample counts >= 3 of double and single support (default [11, 31])"}
 
 
 def parse_range(text: str) -> np.ndarray:
@@ -132,6 +138,8 @@ class Chain:
     branch: str | None = None  # arm modes: follow the "opposite" or the "in phase" arm branch only
     limits: GaitLimits = DEFAULT_LIMITS  # the open limits (a sensitivity's changes), the problem's margins apart
     seeds: tuple[str, ...] = ()  # chains solved before this one: their least-C gait at a point's speed starts it
+    cold: tuple[float, ...] = ()  # speeds (m/s) whose points run the default multi-start besides their warm starts
+    samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss) of the chain's problems
 
     @property
     def mode(self) -> str:
@@ -212,7 +220,18 @@ def plan(config: dict) -> list[Chain]:
         seeds = entry.get("seeds", [])
         if not (isinstance(seeds, list) and all(isinstance(n, str) for n in seeds)) or name in seeds:
             raise ValueError(f"chain {name}: seeds must be {CHAIN_KEYS['seeds']}, got {seeds!r}")
-        chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits, tuple(seeds)))
+        try:
+            cold = sorted(set(parse_range(str(entry["cold"])).tolist())) if "cold" in entry else []
+        except ValueError as exc:
+            raise ValueError(f"chain {name}: cold: {exc}") from None
+        if not set(cold) <= set(speeds):
+            raise ValueError(f"chain {name}: cold must be {CHAIN_KEYS['cold']} ({speeds}), got {entry['cold']!r}")
+        samples = entry.get("samples", list(DEFAULT_SAMPLES))
+        if not (isinstance(samples, list) and len(samples) == 2
+                and all(isinstance(n, int) and not isinstance(n, bool) and n >= 3 and n % 2 for n in samples)):
+            raise ValueError(f"chain {name}: samples must be {CHAIN_KEYS['samples']}, got {samples!r}")
+        chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits, tuple(seeds),
+                            tuple(cold), tuple(samples)))
     _check_seeds(chains)
     return chains
 

@@ -49,11 +49,16 @@ REFINE_PEAKS = 3
 REFINE_ROUNDS = 8
 
 
+def scan_order(chain: Chain) -> list[int]:
+    """The chain's point indices in increasing scanned value (speed, or stiffness for a k scan)."""
+    scanned = [k if len({p[1] for p in chain.points}) > 1 else v for v, k in chain.points]
+    return sorted(range(len(scanned)), key=lambda i: scanned[i])
+
+
 def neighbours(chain: Chain) -> list[list[int]]:
     """For each point, the points next to it along the chain's scanned value (speed or stiffness)."""
-    scanned = [k if len({p[1] for p in chain.points}) > 1 else v for v, k in chain.points]
-    order = sorted(range(len(scanned)), key=lambda i: scanned[i])
-    out: list[list[int]] = [[] for _ in scanned]
+    order = scan_order(chain)
+    out: list[list[int]] = [[] for _ in order]
     for a, b in itertools.pairwise(order):
         out[a].append(b)
         out[b].append(a)
@@ -62,16 +67,17 @@ def neighbours(chain: Chain) -> list[list[int]]:
 
 def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait]):
     """From the converged neighbours ``warm`` (re-seeded on the other arm branch too) and the seed
-    gaits (optima of other chains, themselves multi-start results, as they are); the default guess
-    and its perturbations only if there are none, or none of them converges (on the chain's arm
-    branch, if it has one)."""
-    from armswing_mj.optim.pipeline import best_of, optimize
+    gaits (optima of other chains, themselves multi-start results, as they are), with the default
+    guess and its perturbations at the chain's ``cold`` speeds; those alone if there are none, or none
+    of them converges (on the chain's arm branch, if it has one)."""
+    from armswing_mj.optim.pipeline import DEFAULT_STARTS, best_of, optimize
 
-    options = {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits}
+    options = {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits, "samples": chain.samples}
     arms = chain.arms_at(k)
     if warm or seeds:
-        problem, result = optimize(arms, speed, starts=0, warm=warm, seeds=seeds, **options)
-        if result.converged and _on_branch(chain, problem, result):
+        starts = DEFAULT_STARTS if any(abs(speed - v) <= 1e-9 for v in chain.cold) else 0
+        problem, result = optimize(arms, speed, starts=starts, warm=warm, seeds=seeds, **options)
+        if starts or (result.converged and _on_branch(chain, problem, result)):
             return problem, result
         problem, cold = optimize(arms, speed, **options)
         return problem, best_of([result, cold], branch=chain.branch, arm_dofs=problem.biped.arm_dofs)
@@ -135,9 +141,11 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
 
     Continuation from both sides: the first pass solves the points in the chain's order, each
     from its converged neighbours and its seed gaits (``seeded``, by speed), and keeps the result
-    as a draft (``DIR/drafts/``); the second
-    pass, in reverse, solves each point again from every converged neighbour it was not yet
-    started from, keeps the lower criterion, replays the gait and writes the point's final row.
+    as a draft (``DIR/drafts/``); the second pass, in increasing speed (or k), solves each point
+    again from every converged neighbour it was not yet started from or whose gait this pass
+    improved (so a better optimum found at one end, e.g. by a ``cold`` start at the slowest speed,
+    is carried along the whole chain), keeps the lower criterion, replays the gait and writes the
+    point's final row.
     A final row is never rewritten; a resumed run continues from the drafts and final rows. A row's
     ``work_seconds`` is the worker's time on the point: both passes, every start, and the replay.
     """
@@ -178,22 +186,24 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
             problem, result = _solve_point(chain, speed, k, [gaits[j] for j in sources], seeds)
             drafts[i] = dict(row_of(i, problem, result, sources), work_seconds=round(time.perf_counter() - began, 3))
             write_row(draft_path(out, chain, i), drafts[i])
-    for i in reversed(range(len(chain.points))):
+    improved: set[int] = set()
+    for i in scan_order(chain):
         if i in rows:
             continue
         began = time.perf_counter()
         speed, k = chain.points[i]
         row = drafts[i]
-        fresh = [j for j in near[i] if j in gaits and j not in row["warm_from"]]
+        fresh = [j for j in near[i] if j in gaits and (j not in row["warm_from"] or j in improved)]
         if fresh:
             problem, result = optimize(chain.arms_at(k), speed, problem=chain.problem, branch=chain.branch, starts=0,
-                                       warm=[gaits[j] for j in fresh], limits=chain.limits)
-            tried = row["warm_from"] + fresh
+                                       warm=[gaits[j] for j in fresh], limits=chain.limits, samples=chain.samples)
+            tried = sorted(set(row["warm_from"]) | set(fresh))
             better = result.converged and _on_branch(chain, problem, result) and (
                 row["status"] != "converged" or (chain.branch is not None and row["arm_phase"] != chain.branch)
                 or result.criterion < row["criterion"])
             if better:
                 row = dict(row_of(i, problem, result, tried), work_seconds=row.get("work_seconds", 0.0))
+                improved.add(i)
             else:
                 row = dict(row, warm_from=sorted(tried))
         verdict, failed = "skipped", ""

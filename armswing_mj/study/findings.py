@@ -4,6 +4,7 @@ open limits (docs/spec.md section 5). Text only; :mod:`armswing_mj.study.report`
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -11,7 +12,7 @@ import numpy as np
 from armswing_mj.optim.passive_arms import resonance_order
 from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT
 from armswing_mj.robot.physics import Physics, resonance_phase
-from armswing_mj.study.rows import amplitude_peaks
+from armswing_mj.study.rows import STEP_TIME_JUMP, amplitude_peaks
 
 PAPER_SPEED_LIMITS = {"bound": 1.65, "active": 2.1}
 
@@ -128,9 +129,22 @@ def resonance_lines(chains) -> list[str]:
             ratios = [2 * r["step_time"] / arm_period(r["stiffness"]) for r in ok]
             lines.append(f"- {name} (k = {ok[0]['stiffness']:g} to {top:g} N m/rad, {len(ok)} converged; from T = "
                          f"{ok[0]['step_time']:.3f} s at k = {ok[0]['stiffness']:g}: {predicted or 'no k_j in range'}; "
-                         f"along the scan 2T/To(k) = {min(ratios):.2f} to {max(ratios):.2f}): "
+                         f"along the scan 2T/To(k) = {min(ratios):.2f} to {max(ratios):.2f}{_step_jump(ok)}): "
                          + ("; ".join(peaks) if peaks else "no amplitude peak"))
     return lines + [""]
+
+
+def _step_jump(ok: list[dict]) -> str:
+    """The scan's largest jump of the step time between neighbouring optima, if above
+    :data:`armswing_mj.study.rows.STEP_TIME_JUMP` (a change of branch: a k_j between them is
+    jumped over), as a clause; "" otherwise."""
+    a, b = max(itertools.pairwise(ok), key=lambda p: abs(p[1]["step_time"] - p[0]["step_time"]), default=(None, None))
+    if a is None or abs(b["step_time"] - a["step_time"]) <= STEP_TIME_JUMP * min(a["step_time"], b["step_time"]):
+        return ""
+    ratio = [2 * r["step_time"] / arm_period(r["stiffness"]) for r in (a, b)]
+    return (f"; the step jumps from T = {a['step_time']:.3f} to {b['step_time']:.3f} s between k = {a['stiffness']:g} "
+            f"and {b['stiffness']:g} (2T/To {ratio[0]:.2f} to {ratio[1]:.2f}, C {a['criterion']:.1f} to "
+            f"{b['criterion']:.1f})")
 
 
 def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:

@@ -19,6 +19,7 @@ import numpy as np
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
+from armswing_mj.study.storage import write_csv
 from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.push import DIRECTIONS, MAX_IMPULSE, PHASES, PUSH_DURATION, RESOLUTION, STEPS_AFTER, robustness
 
@@ -72,12 +73,7 @@ def run_push_study(paths: Sequence[str | os.PathLike], *, phases: Sequence[str] 
 
 def write_push_table(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
     """The rows as CSV (atomically)."""
-    path = pathlib.Path(path)
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows([{k: ("" if r[k] is None else r[k]) for k in COLUMNS} for r in rows])
-    return path
+    return write_csv(path, COLUMNS, rows)
 
 
 def read_push_table(path: str | os.PathLike) -> list[dict]:

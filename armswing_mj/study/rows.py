@@ -67,12 +67,20 @@ def amplitude_peaks(rows: list[dict], tolerance: float = 0.05, prominence: float
     return peaks
 
 
+#: Two neighbouring optima of a scan whose step times differ by more than this fraction lie on two
+#: branches: a predicted resonance k_j(T) between them is jumped over, not met. Measured on the
+#: default study's in-phase scan: T jumped from 0.332 to 0.506 s between k = 33.3 and 33.7 N m/rad,
+#: k_2(T) lay on either side, and five refinement points (215 s of work) bisected the jump.
+STEP_TIME_JUMP = 0.1
+
+
 def refinement(rows: list[dict], *, resolution: float, peaks: int, resonance_k) -> list[float]:
     """New stiffness values of a scan (N m/rad), rounded to 1e-6: the midpoints between each of the
     first ``peaks`` amplitude peaks and its neighbouring points while they lie more than
     ``resolution`` apart, and the stiffnesses where a predicted resonance k_j(T) (``resonance_k``:
     T -> the k of orders j = 1, 2, ..., eq. 23) meets the scan, interpolated between two points
-    whose k lies on either side of k_j(T(k)), unless a point is already within ``resolution``."""
+    whose k lies on either side of k_j(T(k)) and whose step times differ by at most
+    :data:`STEP_TIME_JUMP`, unless a point is already within ``resolution``."""
     ks = sorted({r["stiffness"] for r in rows})
     ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
     new: set[float] = set()
@@ -82,6 +90,8 @@ def refinement(rows: list[dict], *, resolution: float, peaks: int, resonance_k) 
             if 0 <= j < len(ks) and abs(ks[j] - ks[i]) > resolution:
                 new.add(round((ks[i] + ks[j]) / 2, 6))
     for a, b in itertools.pairwise(ok):
+        if abs(a["step_time"] - b["step_time"]) > STEP_TIME_JUMP * min(a["step_time"], b["step_time"]):
+            continue
         for ka, kb in zip(resonance_k(a["step_time"]), resonance_k(b["step_time"])):
             da, db = a["stiffness"] - ka, b["stiffness"] - kb
             if da * db < 0:

@@ -29,6 +29,16 @@ COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "pr
 ROW_FILES = "rows/*/[0-9][0-9][0-9].json"
 
 
+def write_csv(path: str | os.PathLike, columns: tuple[str, ...], rows: list[dict]) -> pathlib.Path:
+    """``rows`` as CSV with ``columns`` (a None as an empty cell), written atomically."""
+    path = pathlib.Path(path)
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=columns)
+        w.writeheader()
+        w.writerows([{k: ("" if r[k] is None else r[k]) for k in columns} for r in rows])
+    return path
+
+
 def row_path(out: pathlib.Path, chain: Chain, index: int) -> pathlib.Path:
     return out / "rows" / chain.name / f"{index:03d}.json"
 

@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
+from armswing_mj.study.storage import write_csv
 from armswing_mj.walk.checks import validate
 from armswing_mj.walk.consistency import consistency
 from armswing_mj.walk.replay import CONTROLLERS, walkability_run
@@ -65,12 +66,7 @@ def run_validation(paths: Sequence[str | os.PathLike], *, steps: int = 10, scale
 
 def write_validation_table(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
     """The rows as CSV (atomically)."""
-    path = pathlib.Path(path)
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
-    return path
+    return write_csv(path, COLUMNS, rows)
 
 
 def read_validation_table(path: str | os.PathLike) -> list[dict]:

@@ -4,11 +4,15 @@ Per phase, the model of the gait's arms with contacts off and the phase's contac
 equality constraints instead (double support: heel_1 and toe_2 pinned to the floor where they
 are at the phase start; single support: foot 1 held flat, heel_1 and toe_1 pinned, which in the
 plane welds it), driven open loop by the
-gait's torques (a cubic spline through the file's samples), integrated by RK4:
+gait's torques (a cubic spline through the file's samples, not clamped: the torque limits are the
+optimiser's constraints at the samples, and a spline between two samples at the limit overshoots
+it), integrated by RK4:
 
 - shooting: from every sample's state to the next sample; the mean acceleration error over the
-  interval, |dqd| / h, is the verdict's figure (rad/s^2 or m/s^2): it measures whether the file's
-  torques produce the file's motion, whatever the stability of the motion.
+  interval, |dqd| / h (rad/s^2 or m/s^2), as a fraction of the phase's peak acceleration |qdd| is
+  the verdict's figure: it measures whether the file's torques produce the file's motion, whatever
+  the stability of the motion, at the motion's own scale (a 2 m/s gait accelerates its joints
+  three times as hard as a 1 m/s one, and the spline's error between samples grows with it).
 - open loop: from the phase's start (the post-impact state for single support) to its end; the
   end-state error is reported, not judged: a biped on one foot is an inverted pendulum, so the
   error of a consistent gait grows by the phase's own instability (e^(t / 0.3 s) or so).
@@ -51,13 +55,16 @@ TOUCH_DEPTH = 1e-4
 
 @dataclasses.dataclass(frozen=True)
 class ConsistencyThresholds:
-    """acceleration_defect: largest mean acceleration error of a sample interval, rad/s^2 or m/s^2.
-      Measured over the 117 committed gaits: at most 1.4 (the first double-support interval of the
-      light front foot, where the torque spline ends); torques 5% off: at least 8.9.
+    """acceleration_defect: largest mean acceleration error of a sample interval as a fraction of
+      the phase's peak |qdd|. Measured over the 558 committed gaits (docs/validation/consistency/):
+      at most 0.0055 outside the held-step scan (the first double-support interval of a 2.3 m/s
+      gait, where the torques change by 100 N m between the first two samples and the spline cannot
+      follow), 0.012-0.028 for that scan's optima at k = 44.25-51, whose double support 11 samples
+      do not resolve (README); the same gaits with their torques 5% off: at least 0.023.
     force_rms: rms difference of MuJoCo's constraint forces and the gait's ground reactions, m g
       (committed gaits: at most 3e-4)."""
 
-    acceleration_defect: float = 3.0
+    acceleration_defect: float = 0.01
     force_rms: float = 0.02
 
 
@@ -82,6 +89,8 @@ def _phase_model(arms: ArmConfig, phase: str, qpos0: tuple) -> mujoco.MjModel:
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    for act in spec.actuators:
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
     for site in PHASES[phase]["pinned"]:
         spec.worldbody.add_site(name=f"anchor_{site}", pos=data.site_xpos[physics.model.site(site).id].copy())
         eq = spec.add_equality(name=f"hold_{site}", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
@@ -148,9 +157,12 @@ def phase_consistency(gait: Gait, phase: str, *, scale: float = 1.0) -> dict:
     _integrate(model, data, torque, gait.t[samples[0]], gait.t[samples[-1]], scale)
     end = samples[-1]
     joints = physics.joints
+    peak = float(np.abs(gait.qacc[samples]).max())
     return {
         "duration": float(gait.t[end] - gait.t[samples[0]]),
         "acceleration_defect": max(defects),
+        "peak_acceleration": peak,
+        "relative_defect": max(defects) / peak,
         "force_rms": float(np.sqrt(np.mean(np.square(forces)))) / physics.weight,
         "end_angle_error": float(np.abs(data.qpos[joints] - gait.qpos[end, joints]).max()),
         "end_rate_error": float(np.abs(data.qvel - gait.qvel[end]).max()),
@@ -167,7 +179,7 @@ def consistency(gait: Gait, thresholds: ConsistencyThresholds = ConsistencyThres
     checks: dict[str, Check] = {}
     for name, f in phases.items():
         short = "ds" if name == "double_support" else "ss"
-        checks[f"defect_{short}"] = compare(f["acceleration_defect"], "<=", th.acceleration_defect, "rad/s^2")
+        checks[f"defect_{short}"] = compare(f["relative_defect"], "<=", th.acceleration_defect, "of peak qdd")
         checks[f"force_{short}"] = compare(f["force_rms"], "<=", th.force_rms, "m g")
         touch = f["first_touch"]
         checks[f"no_touch_{short}"] = Check("none" if touch is None else f"at {touch:.4f} s", "none", "==", "s",

@@ -37,11 +37,12 @@ def format_report(report: dict) -> str:
         lines.append(f"consistency (open loop, contacts as equality constraints, no gains): "
                      f"{verdict[report['consistent']]}")
         lines += _check_lines(report["consistency"]["checks"])
-        lines.append(f"{'phase':16s} {'s':>6s} {'defect rad/s^2':>14s} {'force m g':>10s} {'end rad':>8s} "
-                     f"{'end rad/s':>9s}  first touch")
+        lines.append(f"{'phase':16s} {'s':>6s} {'defect rad/s^2':>14s} {'peak qdd':>9s} {'force m g':>10s} "
+                     f"{'end rad':>8s} {'end rad/s':>9s}  first touch")
         for name, f in report["consistency"]["phases"].items():
             touch = "none" if f["first_touch"] is None else f"{f['first_touch']:.4f} s"
-            lines.append(f"{name:16s} {f['duration']:6.3f} {f['acceleration_defect']:14.3g} {f['force_rms']:10.2g} "
+            lines.append(f"{name:16s} {f['duration']:6.3f} {f['acceleration_defect']:14.3g} "
+                         f"{f['peak_acceleration']:9.4g} {f['force_rms']:10.2g} "
                          f"{f['end_angle_error']:8.3g} {f['end_rate_error']:9.3g}  {touch}")
     controller = report.get("controller", {}).get("name", "joint-pd")
     lines.append(f"walkability ({report['steps_completed']}/{report['steps_requested']} steps in MuJoCo's contacts, "

@@ -13,7 +13,7 @@ as transmission,
     kd:  force = -qd * u_kd,   u_kd = kd(t)
 
 (affine gains on the actuator length and velocity), their sum clamped at the
-joint's torque limit (``actuatorfrcrange``, the MJCF's ctrlrange). Passive
+joint's torque limit (``actuatorfrcrange``: the MJCF's ctrlrange, the gait's own leg bound). Passive
 shoulders get none. Contact sensors on the heel and toe spheres record forces
 and points.
 """
@@ -40,7 +40,7 @@ from armswing_mj.walk.reference import Reference
 def replay_model(gait: Gait) -> mujoco.MjModel:
     """The gait's model with ff/kp/kd actuators per actuated joint and heel/toe contact sensors
     (a fresh copy: callers may edit it)."""
-    return copy.deepcopy(_replay_model(gait.arms))
+    return copy.deepcopy(_replay_model(gait.arms, gait.leg_torque_max))
 
 
 # found (1), force (3), pos (3), normal (3), tangent (3): the fields of mjtConDataField the sensors record
@@ -49,8 +49,8 @@ _CONTACT_DATA = sum(1 << int(getattr(mujoco.mjtConDataField, f"mjCONDATA_{f.uppe
 
 
 @functools.lru_cache(maxsize=16)
-def _replay_model(arms: ArmConfig) -> mujoco.MjModel:
-    spec = build_spec(arms)
+def _replay_model(arms: ArmConfig, leg_torque_max: float | None) -> mujoco.MjModel:
+    spec = build_spec(arms, leg_torque_max=leg_torque_max)
     joints = [(a.target, a.ctrlrange[1]) for a in spec.actuators]
     for act in list(spec.actuators):
         spec.delete(act)

@@ -38,16 +38,16 @@ TIME_ALLOWANCE = 1.5
 
 
 @functools.lru_cache(maxsize=16)
-def _walker_model(arms: ArmConfig) -> mujoco.MjModel:
-    spec = build_spec(arms)
+def _walker_model(arms: ArmConfig, leg_torque_max: float | None) -> mujoco.MjModel:
+    spec = build_spec(arms, leg_torque_max=leg_torque_max)
     add_contact_sensors(spec)
     return spec.compile()
 
 
 def walker_model(gait: Gait) -> mujoco.MjModel:
-    """The gait's model (the MJCF's motors) with heel and toe contact sensors; a fresh copy, callers
-    may edit it (e.g. its friction)."""
-    return copy.deepcopy(_walker_model(gait.arms))
+    """The gait's model (the MJCF's motors, the legs' bound the gait's own) with heel and toe contact
+    sensors; a fresh copy, callers may edit it (e.g. its friction)."""
+    return copy.deepcopy(_walker_model(gait.arms, gait.leg_torque_max))
 
 
 def walk(gait: Gait, steps: int = 10, *, gains: WholeBodyGains | None = None,

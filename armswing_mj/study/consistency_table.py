@@ -1,0 +1,125 @@
+"""The consistency check on many gaits (issue 12: it passes for every converged committed gait): one
+row per gait file with its per-phase figures, the table's findings computed from it, and a report.
+
+Consistency needs no controller and no gains (:mod:`armswing_mj.walk.consistency`), so this table is
+cheap beside the validator's walks (about a second a gait) and can cover every committed gait. Each
+row keeps the gait's criterion, so a table left behind by a re-optimised gait is told apart.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import pathlib
+from collections.abc import Callable, Sequence
+
+from armswing_mj.robot.atomic import atomic_path
+from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.study.pool import map_tasks
+from armswing_mj.study.storage import write_csv
+from armswing_mj.walk.consistency import ConsistencyThresholds, consistency
+
+#: Per phase (ds, ss): the relative acceleration defect (of the phase's peak qdd), the constraint
+#: forces' rms difference from the gait's ground reactions (m g), the open-loop end-state errors
+#: (rad, rad/s) and the first touch of a foot held off the floor (s, empty if none).
+PHASE_FIGURES = ("defect", "force_rms", "end_angle_error", "end_rate_error", "first_touch")
+COLUMNS = ("gait_file", "problem", "mode", "speed", "stiffness", "criterion", "consistent", "failed_checks",
+           *(f"{f}_{p}" for p in ("ds", "ss") for f in PHASE_FIGURES))
+_PHASES = {"ds": "double_support", "ss": "single_support"}
+
+
+def _task(path: str) -> dict:
+    gait = load_gait(path)
+    report = consistency(gait)
+    row = {"gait_file": path, "problem": gait.meta.get("problem", ""), "mode": gait.mode, "speed": gait.speed,
+           "stiffness": gait.stiffness, "criterion": float(gait.meta["criterion"]), "consistent": report["passed"],
+           "failed_checks": " ".join(k for k, c in report["checks"].items() if not c["pass"])}
+    for short, name in _PHASES.items():
+        f = report["phases"][name]
+        row.update({f"defect_{short}": f["relative_defect"], f"force_rms_{short}": f["force_rms"],
+                    f"end_angle_error_{short}": f["end_angle_error"], f"end_rate_error_{short}": f["end_rate_error"],
+                    f"first_touch_{short}": "" if f["first_touch"] is None else f["first_touch"]})
+    return row
+
+
+def run_consistency(paths: Sequence[str | os.PathLike], *, workers: int = 1,
+                    progress: Callable[[int, int], None] | None = None) -> list[dict]:
+    """Rows of :data:`COLUMNS`, one per gait file in the order of ``paths``; every file is read before
+    any check runs; ``progress(done, total)`` after each gait."""
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    paths = [str(p) for p in paths]
+    for p in paths:
+        load_gait(p)
+    return map_tasks(_task, [(p,) for p in paths], workers=workers, progress=progress)
+
+
+def write_consistency_table(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
+    """The rows as CSV (atomically)."""
+    return write_csv(path, COLUMNS, rows)
+
+
+def read_consistency_table(path: str | os.PathLike) -> list[dict]:
+    """The rows of a consistency table, numbers and verdicts typed (a first touch None if there was none)."""
+    rows = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            for k in COLUMNS[3:6] + COLUMNS[8:]:
+                if not k.startswith("first_touch"):
+                    r[k] = float(r[k])
+            for p in _PHASES:
+                r[f"first_touch_{p}"] = float(r[f"first_touch_{p}"]) if r[f"first_touch_{p}"] else None
+            r["consistent"] = r["consistent"] == "True"
+            rows.append(r)
+    return rows
+
+
+def consistency_findings(rows: list[dict]) -> list[str]:
+    """The table's findings: how many gaits pass (overall and per folder), the failures by check, and
+    the largest figures of each phase (relative defect, force rms, end-state errors) with their gait."""
+    if not rows:
+        return ["no gaits"]
+    th = ConsistencyThresholds()
+    n, ok = len(rows), sum(r["consistent"] for r in rows)
+    out = [f"Consistency passes for {ok} of {n} gaits ({100 * ok / n:.1f}%)."]
+    for folder in dict.fromkeys(str(pathlib.PurePosixPath(r["gait_file"]).parent) for r in rows):
+        sub = [r for r in rows if str(pathlib.PurePosixPath(r["gait_file"]).parent) == folder]
+        out.append(f"  {folder}/: {sum(r['consistent'] for r in sub)} of {len(sub)}.")
+    failed: dict[str, int] = {}
+    for r in rows:
+        for c in r["failed_checks"].split():
+            failed[c] = failed.get(c, 0) + 1
+    if failed:
+        out.append("Failed checks (gaits failing each): "
+                   + ", ".join(f"{c} {k}" for c, k in sorted(failed.items(), key=lambda x: -x[1])) + ".")
+    for short, name in _PHASES.items():
+        worst = {f: max(rows, key=lambda r, f=f: r[f"{f}_{short}"]) for f in PHASE_FIGURES[:4]}
+        d = worst["defect"]
+        out.append(f"{name.replace('_', ' ').capitalize()}: largest defect {d[f'defect_{short}']:.4f} of the peak "
+                   f"acceleration (threshold {th.acceleration_defect:g}; {d['gait_file']}), largest force rms "
+                   f"{worst['force_rms'][f'force_rms_{short}']:.2g} m g (threshold {th.force_rms:g}), largest "
+                   f"open-loop end error {worst['end_angle_error'][f'end_angle_error_{short}']:.3g} rad and "
+                   f"{worst['end_rate_error'][f'end_rate_error_{short}']:.3g} rad/s (reported, not judged).")
+    return out
+
+
+def write_consistency_report(out: str | os.PathLike, rows: list[dict], *, wall_seconds: float,
+                             command: str = "armswing consistency") -> pathlib.Path:
+    """``report.md``: how it was run, the findings, and every gait's figures."""
+    how = (f"Produced by `{command}` ({len(rows)} gaits, {wall_seconds:.0f} s wall). Per phase, MuJoCo's "
+           "forward dynamics with the phase's contacts as equality constraints, driven open loop by the "
+           "file's torques (armswing_mj/walk/consistency.py); no controller, no gains.")
+    lines = ["# Consistency of the committed gaits", "", how, "", "## Findings", ""]
+    lines += [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in consistency_findings(rows)]
+    header = ("| gait | problem | consistent | defect ds | defect ss | force ds m g | force ss m g "
+              "| end ds rad | end ss rad | end ds rad/s | end ss rad/s | failed |")
+    lines += ["", "## Every gait", "", header, "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['gait_file']} | {r['problem']} | {'yes' if r['consistent'] else 'no'} | "
+                     f"{r['defect_ds']:.2g} | {r['defect_ss']:.2g} | {r['force_rms_ds']:.2g} | "
+                     f"{r['force_rms_ss']:.2g} | {r['end_angle_error_ds']:.2g} | {r['end_angle_error_ss']:.2g} | "
+                     f"{r['end_rate_error_ds']:.2g} | {r['end_rate_error_ss']:.2g} | {r['failed_checks']} |")
+    path = pathlib.Path(out) / "report.md"
+    with atomic_path(path) as tmp:
+        pathlib.Path(tmp).write_text("\n".join(lines) + "\n")
+    return path
