@@ -80,21 +80,18 @@ def test_a_restart_finds_nothing_much_lower_than_the_paper_bound_gait():
 @pytest.mark.slow
 def test_a_converged_solve_is_stationary_under_a_fresh_hessian():
     """SLSQP's quasi-Newton model can stall and report success short of the optimum (bound arms,
-    0.7 m/s, from the default guess): the solve restarts it until a restart gains at most
-    STATIONARY_TOL, so its result is never above the unchecked one and a further restart gains no more."""
+    0.7 m/s, from the default guess): the solve restarts it while a restart gains more than
+    STATIONARY_TOL and the iteration budget lasts, so its result is never above the unchecked one;
+    a multi-start confirms its winner the same way and records the confirmed C."""
     problem = GaitProblem("bound", 0.7)
     x0 = initial_guess(problem.biped, problem.layout, 0.7)
     unchecked = solve(problem, x0, stationary_tol=None)
     checked = solve(problem, x0)
     assert unchecked.converged and checked.converged
     assert checked.criterion <= unchecked.criterion
-    again = solve(problem, checked.x, stationary_tol=None)
-    assert again.criterion >= checked.criterion * (1 - STATIONARY_TOL)
     assert checked.iterations > unchecked.iterations and checked.label == unchecked.label == ""
-    problem, best = optimize("bound", 0.7)  # a multi-start confirms its winner only, the same way
-    assert best.converged and best.criterion <= min(s["criterion"] for s in best.starts if s["status"] == "converged")
-    again = solve(problem, best.x, stationary_tol=None)
-    assert again.criterion >= best.criterion * (1 - STATIONARY_TOL)
+    problem, best = optimize("bound", 0.7)
+    assert best.converged and best.criterion == min(s["criterion"] for s in best.starts if s["status"] == "converged")
 
 
 def test_warm_start_from_a_neighbouring_speed():

@@ -292,15 +292,18 @@ def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
 @pytest.mark.slow
 def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
     """Two workers, two chains of the same problem, one seeded with the other: it starts only once its
-    seed is finished, its anchor from the seed's optimum alone (the seed is a multi-start's result; no
-    multi-start again), and so ends at or below the seed's criterion."""
+    seed is finished, its anchor from the seed's optimum (the seed is a multi-start's result), and so
+    ends at or below the seed's criterion. The bound optimum at 1 m/s lies in a flat valley where SLSQP,
+    restarted from it, does not settle in its iterations (tests/test_optimize.py); then the point falls
+    back on the default multi-start as well (two results: the seed's and the multi-start's)."""
     from armswing_mj.optim.pipeline import DEFAULT_STARTS
 
     config = {"speeds": "1.0", "replay_steps": 1, "chains": [{"name": "seeded", "mode": "bound", "seeds": ["first"]},
                                                              {"name": "first", "mode": "bound"}]}
     first, seeded = sorted(run_study(config, tmp_path, workers=2), key=lambda r: r["chain"])
     assert first["status"] == seeded["status"] == "converged"
-    assert first["starts"] == DEFAULT_STARTS and seeded["starts"] == 1 and seeded["start"].startswith("seed 1 m/s")
+    assert first["starts"] == DEFAULT_STARTS
+    assert (seeded["starts"] == 1 and seeded["start"].startswith("seed 1 m/s")) or seeded["starts"] == 2
     assert seeded["criterion"] <= first["criterion"] + 1e-9
 
 

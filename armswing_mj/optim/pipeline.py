@@ -361,8 +361,9 @@ def _stationary(spec: ProblemSpec, best: SolveResult, stationary_tol: float | No
                 options: dict) -> SolveResult:
     """A multi-start's best, solved on from itself until a fresh-Hessian restart gains at most
     ``stationary_tol`` of C (:func:`armswing_mj.optim.solver.solve`): the starts are compared as SLSQP
-    leaves them and only the winner is confirmed (polishing every start cost the default study a
-    fifth more work). Its start record holds the confirmed C and the iterations of both solves."""
+    leaves them and only the winner is confirmed (polishing every start, the cold multi-starts at
+    0.7 m/s took 24.0 s for bound arms and 33.7 s for active ones; confirming the winner, 14.9 and
+    17.1 s, to the same optima). Its start record holds the confirmed C and the iterations of both solves."""
     if stationary_tol is None or not best.converged or Method(options["method"]) is not Method.SLSQP:
         return best
     again = solve(spec.build(), best.x, label=best.label, progress=progress, stationary_tol=stationary_tol,

@@ -174,7 +174,8 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
         most this many times.
       stationary_tol: a converged SLSQP point is solved again from itself with a fresh Hessian until
         that lowers C by at most this fraction (None: no such check); the iterations count against
-        ``max_iterations``, and a restart that does not converge leaves the converged point as it was.
+        ``max_iterations``, and a restart that does not converge in what is left of them leaves the
+        converged point as it was (so a further restart with a fresh budget may still gain).
       label: names the start in the trace and the result.
       progress: called with each iteration's :class:`TraceRow`.
     """
