@@ -70,9 +70,11 @@ def _rows_by_key(rows):
 
 @pytest.fixture(scope="module")
 def resumed_quick_study(tmp_path_factory):
-    """The quick study killed (SIGKILL) once its first point is written, then re-run to the end."""
+    """The quick study killed (SIGKILL) once its first point is written, then re-run to the end; the
+    killed run's duration (s) is written to ``out/../killed_seconds``."""
     out = tmp_path_factory.mktemp("quick_local")
     cmd = [sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(out)]
+    started = time.time()
     proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 600
@@ -80,6 +82,7 @@ def resumed_quick_study(tmp_path_factory):
         time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
+    (out.parent / "killed_seconds").write_text(str(time.time() - started))
     before = {p: p.read_text() for p in out.glob(ROW_FILES)}
     assert before, "the study wrote no row before it was killed"
     rows = run_study(QUICK_CONFIG, out, executor="local", workers=2)
@@ -105,7 +108,9 @@ def test_killed_study_resumes_and_has_every_row_once(resumed_quick_study):
     assert len(runs) == 1 and runs[0]["workers"] == 2 and runs[0]["rows"] == total - len(before)
     kept = {(p.parent.name, int(p.stem)) for p in before}
     fresh = [r for r in rows if (r["chain"], r["index"]) not in kept]
-    assert fresh and all(0 < r["work_seconds"] <= runs[0]["wall_seconds"] for r in fresh)
+    # a fresh row's work includes its draft's, which the killed run may have solved
+    killed = float((out.parent / "killed_seconds").read_text())
+    assert fresh and all(0 < r["work_seconds"] <= runs[0]["wall_seconds"] + killed for r in fresh)
 
 
 @pytest.mark.slow
