@@ -7,9 +7,11 @@ the same controls (what a naive per-step controller would pay). Goal: at least
 200x real time; MuJoCo's own step at the replay's 0.5 ms (chosen for the contact
 accuracy, see simulate.py) bounds it near 75x. Batch: the three committed bound gaits (6 copies
 each, so every thread has work) in one ``simulate_many`` call on 1 and 2 threads (plan, rollout and
-decoding included), as simulated steps per second against bare ``mj_step`` on one thread doing the
-same simulations: each gait's replay model, timestep, initial state and controls, in a Python loop
-with nothing else (goals: >= 0.9 per thread, >= 1.7 with 2 threads). Bare ``mj_step`` from the
+decoding included; a ``mujoco.rollout`` call per gait, on a thread pool), as simulated steps per
+second against bare ``mj_step`` on one thread doing the same simulations: each gait's replay model,
+timestep, initial state and controls, in a Python loop with nothing else (goals: >= 0.9 per thread,
+>= 1.7 with 2 threads); each the fastest of :data:`REPEATS` runs. Printed beside it: the extra steps one rollout call over the whole batch
+would take (one ``nstep``: every run as long as the longest). Bare ``mj_step`` from the
 gait's first state without controls is printed too: that robot collapses and lies on the floor,
 a cheaper contact workload than walking, so it overstates what MuJoCo alone would take. The whole-body walker (the default walkability controller, a QP
 per 1 ms control period in Python, so not inside ``mujoco.rollout``): its simulated steps per second
@@ -34,6 +36,9 @@ from armswing_mj.walk.simulate import replay_model, replay_plan, simulate, simul
 from armswing_mj.walk.walker import walk, walker_model
 
 GAIT = pathlib.Path(__file__).resolve().parents[1] / "gaits" / "active_1.0.npz"
+#: The batch and its bare reference are each timed this many times, the fastest kept (a shared
+#: machine's other load only ever slows a run down).
+REPEATS = 3
 
 
 def main(steps: int = 10) -> None:
@@ -61,7 +66,8 @@ def main(steps: int = 10) -> None:
     distinct = [load_gait(p) for p in sorted(GAIT.parent.glob("bound_*.npz"))]
     batch = distinct * 6
     steps_total = sum(round(steps * g.step_time / model.opt.timestep) for g in batch)
-    bare = _bare_rate([replay_plan(g, steps) for g in distinct])
+    plans = [replay_plan(g, steps) for g in distinct]
+    bare = max(_bare_rate(plans) for _ in range(REPEATS))
     bound_model = replay_model(batch[0])
     bound_data = mujoco.MjData(bound_model)
     bound_data.qpos[:], bound_data.qvel[:] = batch[0].qpos[0], batch[0].qvel[0]
@@ -71,10 +77,16 @@ def main(steps: int = 10) -> None:
     collapsing = n / (time.perf_counter() - start)
     print(f"  bare mj_step, the batch's simulations: {bare:9.0f} steps/s (a collapsing robot without "
           f"controls: {collapsing:.0f} steps/s)")
+    padded = len(batch) * max(round(steps * g.step_time / model.opt.timestep) for g in batch)
+    print(f"  one rollout call over the batch would take {padded / steps_total - 1:.1%} more steps than its "
+          f"{steps_total} (every run padded to the longest)")
     for threads in (1, 2):
-        start = time.perf_counter()
-        simulate_many(batch, steps, threads=threads)
-        rate = steps_total / (time.perf_counter() - start)
+        seconds = []
+        for _ in range(REPEATS):
+            start = time.perf_counter()
+            simulate_many(batch, steps, threads=threads)
+            seconds.append(time.perf_counter() - start)
+        rate = steps_total / min(seconds)
         print(f"  batch of {len(batch)} bound gaits, {threads} thread{'s' if threads > 1 else ''}: "
               f"{rate:9.0f} steps/s = {rate / bare:4.2f} x bare mj_step (goal {0.9 if threads == 1 else 1.7:g})")
     walker = walker_model(gait)

@@ -214,7 +214,7 @@ def test_every_check_states_its_unit_and_direction_and_obeys_them():
 
 
 def test_batch_replay_is_the_one_by_one_replay():
-    """Many gaits of several modes in one rollout call per mode, on two threads, give each gait's own run."""
+    """Many gaits of several modes replayed on a pool of two threads give each gait's own run, bit for bit."""
     gaits = [load_gait(GAITS / f"{name}.npz") for name in ("bound_1.0", "active_0.8", "passive_1.0_k250", "bound_1.2")]
     for gait, run in zip(gaits, simulate_many(gaits, 2, threads=2)):
         alone = simulate(gait, 2)

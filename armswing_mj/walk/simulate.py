@@ -20,6 +20,7 @@ and points.
 
 from __future__ import annotations
 
+import concurrent.futures
 import copy
 import dataclasses
 import functools
@@ -75,15 +76,6 @@ def add_contact_sensors(spec: mujoco.MjSpec) -> None:
                         refname="floor", intprm=[_CONTACT_DATA, 0, 1])
 
 
-def _contact_fields(reading: np.ndarray) -> dict[str, np.ndarray]:
-    """A contact sensor's reading (N, 13) split into its named fields."""
-    out, start = {}, 0
-    for name, width in _CONTACT_FIELDS:
-        out[name] = reading[:, start:start + width]
-        start += width
-    return out
-
-
 @dataclasses.dataclass(frozen=True)
 class Run:
     """A simulated run: time (M,) s, qpos (M, nq), qvel (M, nv), actuator forces (M, nu) N m (the
@@ -135,7 +127,7 @@ def replay_plan(gait: Gait, steps: int, schedule: GainSchedule | None = None,
     reference = Reference(gait)
     dofs = reference.physics.actuated
     joints = reference.physics.actuator_names
-    ref_all = reference.sample(np.arange(n + 1) * dt)
+    ref_all = reference.sample(np.arange(n + 1) * dt, accelerations=False)
     ref_now, ref_next = ref_all.rows(slice(0, n)), ref_all.rows(slice(1, n + 1))  # controls held over each step
     kp, kd = schedule.gains(joints, ref_now.phase, ref_now.step)
     # implicitfast integrates the actuators' damping implicitly, i.e. with the velocity at the end of
@@ -175,15 +167,16 @@ def contact_readings(physics: Physics, sensors: np.ndarray) -> tuple[dict, dict,
     touching (n,), the floor's force on the foot (n, 2) world (fx, fz) N, and the contact point's x (n,) m."""
     touching, force, point = {}, {}, {}
     for name in CONTACTS:
-        c = _contact_fields(physics.sensor(sensors, f"contact_{name}"))
-        found = c["found"][:, 0] > 0
-        third = np.cross(c["normal"], c["tangent"])
-        f = c["force"]
-        # the sensor gives the force on geom2 (floor) in the contact frame; the foot gets its opposite
-        world = -(f[:, :1] * c["normal"] + f[:, 1:2] * c["tangent"] + f[:, 2:3] * third)
-        touching[name] = found
-        force[name] = np.where(found[:, None], world[:, [0, 2]], 0.0)
-        point[name] = np.where(found, c["pos"][:, 0], np.nan)
+        # one row per field component (the order of _CONTACT_FIELDS), each contiguous
+        found, f0, f1, f2, x, _, _, n0, n1, n2, t0, t1, t2 = np.ascontiguousarray(
+            physics.sensor(sensors, f"contact_{name}").T)
+        # the frame's third axis is normal x tangent; the sensor gives the force on geom2 (floor) in the
+        # contact frame, the foot gets its opposite: its world x and z (the plane's components)
+        fx = -(f0 * n0 + f1 * t0 + f2 * (n1 * t2 - n2 * t1))
+        fz = -(f0 * n2 + f1 * t2 + f2 * (n0 * t1 - n1 * t0))
+        touching[name] = found > 0
+        force[name] = np.where(touching[name][:, None], np.stack([fx, fz], axis=1), 0.0)
+        point[name] = np.where(touching[name], x, np.nan)
     return touching, force, point
 
 
@@ -199,23 +192,17 @@ def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = Non
 
 def simulate_many(gaits: list[Gait], steps: int = 10, *, schedule: GainSchedule | None = None,
                   threads: int | None = None) -> list[Run]:
-    """:func:`simulate` of many gaits, one ``mujoco.rollout`` call per arm mode (models of one mode
-    share their sizes; each gait keeps its own model, spring included) on ``threads`` threads (default:
-    one per core). Shorter runs are padded with their last control and cut back after the call."""
+    """:func:`simulate` of many gaits on ``threads`` threads (default: one per core), each gait one
+    task (plan, ``mujoco.rollout`` call, decoding) in a thread pool; with one thread, in this thread.
+
+    ``mujoco.rollout`` releases the GIL, so one thread's rollout runs while another plans or decodes.
+    One call over the whole batch would run every simulation for the longest one's number of steps
+    (a call has one ``nstep``; benchmarks/bench_replay.py prints what that costs its batch)."""
     threads = threads or os.cpu_count() or 1
     if not (isinstance(threads, int) and threads >= 1):
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
-    plans = [replay_plan(g, steps, schedule) for g in gaits]
-    runs: list[Run | None] = [None] * len(plans)
-    for mode in {p.gait.mode for p in plans}:
-        group = [i for i, p in enumerate(plans) if p.gait.mode == mode]
-        n = max(len(plans[i].ctrl) for i in group)
-        ctrl = np.stack([np.concatenate([plans[i].ctrl, np.repeat(plans[i].ctrl[-1:], n - len(plans[i].ctrl), 0)])
-                         for i in group])
-        models = [plans[i].model for i in group]
-        data = [mujoco.MjData(models[0]) for _ in range(min(threads, len(group)))]
-        state, sensors = rollout.rollout(models, data, np.stack([plans[i].state0 for i in group]), ctrl)
-        for row, i in enumerate(group):
-            k = len(plans[i].ctrl)
-            runs[i] = _decode(plans[i], state[row, :k], sensors[row, :k])
-    return runs  # type: ignore[return-value]
+    task = functools.partial(simulate, steps=steps, schedule=schedule)
+    if threads == 1:
+        return [task(g) for g in gaits]
+    with concurrent.futures.ThreadPoolExecutor(threads) as pool:
+        return list(pool.map(task, gaits))

@@ -178,6 +178,8 @@ class WholeBodyController:
         mujoco.mj_kinematics(model, self._scratch)
         self._heel_start = float(self._scratch.site_xpos[model.site("heel_1").id][0])
         self._anchored_step, self.offset = 0, 0.0
+        # the site of each contact point in even and odd steps (odd steps swap the legs)
+        self._sites = [{p: model.site(step_labels(step)[p]).id for p in POINTS} for step in (0, 1)]
 
     def anchor(self, data: mujoco.MjData, step: int) -> float:
         """The reference's shift along the floor in step ``step``, m: where the front heel (label heel_1)
@@ -252,7 +254,7 @@ class WholeBodyController:
         qdd_des = ref.qacc[0] + gains.kp * (q_ref - data.qpos) + gains.kd * (ref.qvel[0] - data.qvel)
         mujoco.mj_fullM(m, data, self._mass)
         bias = data.qfrc_bias - data.qfrc_passive
-        labels = step_labels(clock.step)
+        sites = self._sites[clock.step % 2]
         single = clock.local >= self.gait.ds_time
         support = SUPPORT[int(single)]
         nv, nf = m.nv, 2 * len(POINTS)
@@ -265,7 +267,7 @@ class WholeBodyController:
             f_upper[3 * i:3 * i + 3] = (0.0, 0.0, inf) if point in support else (0.0, 0.0, 0.0)  # else no force
             if point not in support:
                 continue
-            site = m.site(labels[point]).id
+            site = sites[point]
             mujoco.mj_jacSite(m, data, self._jac, None, site)
             mujoco.mj_jacDot(m, data, self._jac_dot, None, data.site_xpos[site], m.site_bodyid[site])
             jc[2 * i:2 * i + 2] = self._jac[[0, 2]]
@@ -274,18 +276,19 @@ class WholeBodyController:
             # two supporting points of one rigid foot: the toe's x follows from the heel's and the foot's pitch
             if not (point.startswith("toe") and "heel" + point[3:] in support):
                 c_lower[2 * i] = c_upper[2 * i] = rhs[2 * i]
-        contact = np.hstack([jc, np.zeros((nf, nf))])
+        contact = np.concatenate([jc, np.zeros((nf, nf))], axis=1)
         # tau = M_a qdd + h_a - J_a^T f, linear in x = (qdd, f)
-        torque = np.hstack([self._mass[self.actuated], -jc[:, self.actuated].T])
+        torque = np.concatenate([self._mass[self.actuated], -jc[:, self.actuated].T], axis=1)
         torque0 = bias[self.actuated]
-        hessian = np.diag(np.r_[self.weights, np.zeros(nf)]) + gains.torque_weight * torque.T @ torque
+        hessian = np.diag(np.concatenate([self.weights, np.zeros(nf)])) + gains.torque_weight * torque.T @ torque
         hessian[nv:, nv:] += gains.force_weight * np.eye(nf)
-        gradient = -np.r_[self.weights * qdd_des, gains.force_weight * self.gait_forces(clock.local)] \
+        gradient = -np.concatenate([self.weights * qdd_des, gains.force_weight * self.gait_forces(clock.local)]) \
             + gains.torque_weight * torque.T @ (torque0 - tau_gait)
-        floating = np.hstack([self._mass[self.unactuated], -jc[:, self.unactuated].T])
+        floating = np.concatenate([self._mass[self.unactuated], -jc[:, self.unactuated].T], axis=1)
         a = np.vstack([floating, contact, self._force_rows, torque])
-        lower = np.r_[-bias[self.unactuated], c_lower, f_lower, [0.0 if single else -inf] * 2, -self.limit - torque0]
-        upper = np.r_[-bias[self.unactuated], c_upper, f_upper, [inf, inf], self.limit - torque0]
+        lower = np.concatenate([-bias[self.unactuated], c_lower, f_lower, [0.0 if single else -inf] * 2,
+                                -self.limit - torque0])
+        upper = np.concatenate([-bias[self.unactuated], c_upper, f_upper, [inf, inf], self.limit - torque0])
         with _quiet_stdout() if self.periods == 0 else contextlib.nullcontext():
             solution = self._qp(h=hessian, g=gradient, a=a, lba=lower, uba=upper)
         self.periods += 1
