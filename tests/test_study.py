@@ -15,7 +15,7 @@ import pytest
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.robot.params import Bound
 from armswing_mj.study.config import QUICK_CONFIG, load_config, plan
-from armswing_mj.study.execute import neighbours, run_study
+from armswing_mj.study.execute import neighbours, run_chain, run_study
 from armswing_mj.study.findings import arm_period
 from armswing_mj.study.rows import amplitude_peaks, refinement
 from armswing_mj.study.storage import ROW_FILES, collect, read_table, read_timing, table_gait_path
@@ -35,6 +35,52 @@ def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
                                                                       "cold": "0.7,1.2"}]})[0].cold == (0.7, 1.2)
     assert a.samples == (11, 31) and plan({"chains": [{"name": "a", "mode": "bound", "samples": [21, 31]}]})[0].samples \
         == (21, 31)
+    assert a.max_iterations == 1000
+    assert plan({"chains": [{"name": "a", "mode": "bound", "max_iterations": 3000}]})[0].max_iterations == 3000
+
+
+def test_a_chains_iteration_cap_reaches_every_solve_of_its_points(tmp_path, monkeypatch):
+    """``max_iterations`` caps every solve of a chain's points (here two cold multi-starts, capped at 2)."""
+    from armswing_mj.optim import pipeline
+
+    caps = []
+    real = pipeline.optimize
+
+    def spy(*args, **kwargs):
+        caps.append(kwargs.get("max_iterations"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "optimize", spy)
+    chain, = plan({"speeds": "1.0:1.1:0.1", "chains": [{"name": "b", "mode": "bound", "max_iterations": 2}]})
+    rows = run_chain(chain, str(tmp_path), replay_steps=1)
+    assert len(caps) == 2 and set(caps) == {2}
+    assert [r["status"] for r in rows] == ["max_iterations"] * 2
+    # the sum over the multi-start's starts, each solved at once and then by continuation over the stages
+    assert all(0 < r["iterations"] <= 2 * r["starts"] * (1 + len(pipeline.STAGES)) for r in rows)
+
+
+@pytest.mark.slow
+def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(tmp_path, monkeypatch):
+    """Bound arms at 2.1 m/s lie beyond their speed limit: started from the 2.0 m/s optimum in the first
+    pass it fails, and only the second pass (its other neighbour having nothing to offer) runs the default
+    multi-start there, once; the row says so."""
+    from armswing_mj.optim import pipeline
+
+    calls = []
+    real = pipeline.optimize
+
+    def spy(arms, speed, **kwargs):
+        calls.append((round(speed, 9), kwargs.get("starts", pipeline.DEFAULT_STARTS), len(kwargs.get("warm", ()))))
+        return real(arms, speed, **kwargs)
+
+    monkeypatch.setattr(pipeline, "optimize", spy)
+    chain, = plan({"speeds": "2.0:2.1:0.1", "chains": [{"name": "b", "mode": "bound"}]})
+    rows = {r["speed"]: r for r in run_chain(chain, str(tmp_path), replay_steps=1)}
+    assert rows[2.0]["status"] == "converged" and rows[2.1]["status"] != "converged"
+    default = pipeline.DEFAULT_STARTS
+    assert calls == [(2.0, default, 0), (2.1, 0, 1), (2.1, default, 0)]
+    final = json.loads(next((tmp_path / "rows").glob("b/001.json")).read_text())
+    assert final["multistart"] is True and final["warm_from"] == [0]
 
 
 @pytest.mark.parametrize("config, message", [
@@ -53,6 +99,10 @@ def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
     ({"chains": [{"name": "a", "mode": "active", "samples": [10, 31]}]},
      r"samples must be \[n_ds, n_ss\]: odd sample counts >= 3 .*, got \[10, 31\]"),
     ({"chains": [{"name": "a", "mode": "active", "samples": 21}]}, "samples must be"),
+    ({"chains": [{"name": "a", "mode": "active", "max_iterations": 0}]},
+     r"max_iterations must be an integer >= 1: .*, got 0"),
+    ({"chains": [{"name": "a", "mode": "active", "max_iterations": True}]}, "max_iterations must be"),
+    ({"chains": [{"name": "a", "mode": "active", "max_iterations": "1000"}]}, "max_iterations must be"),
 ])
 def test_bad_configs(config, message):
     with pytest.raises(ValueError, match=message):
@@ -299,8 +349,8 @@ def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
     """Two workers, two chains of the same problem, one seeded with the other: it starts only once its
     seed is finished, its anchor from the seed's optimum (the seed is a multi-start's result), and so
     ends at or below the seed's criterion. The bound optimum at 1 m/s lies in a flat valley where SLSQP,
-    restarted from it, does not settle in its iterations (tests/test_optimize.py); then the point falls
-    back on the default multi-start as well (two results: the seed's and the multi-start's)."""
+    restarted from it, does not settle in its iterations (tests/test_optimize.py); then the second pass
+    runs the default multi-start there, and the row is that multi-start's."""
     from armswing_mj.optim.pipeline import DEFAULT_STARTS
 
     config = {"speeds": "1.0", "replay_steps": 1, "chains": [{"name": "seeded", "mode": "bound", "seeds": ["first"]},
@@ -308,7 +358,7 @@ def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
     first, seeded = sorted(run_study(config, tmp_path, workers=2), key=lambda r: r["chain"])
     assert first["status"] == seeded["status"] == "converged"
     assert first["starts"] == DEFAULT_STARTS
-    assert (seeded["starts"] == 1 and seeded["start"].startswith("seed 1 m/s")) or seeded["starts"] == 2
+    assert (seeded["starts"] == 1 and seeded["start"].startswith("seed 1 m/s")) or seeded["starts"] == DEFAULT_STARTS
     assert seeded["criterion"] <= first["criterion"] + 1e-9
 
 

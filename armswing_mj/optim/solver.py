@@ -32,10 +32,8 @@ import threadpoolctl
 from armswing_mj.optim.derivatives import ExactDerivatives, Family, compiled
 from armswing_mj.optim.problem import Evaluation, GaitProblem
 from armswing_mj.optim.transcription import parameter_values
+from armswing_mj.robot.params import MAX_ITERATIONS
 
-#: Iteration cap of one solve: SLSQP crawls for several hundred iterations on some passive-arm
-#: optima of the paper's problem before it meets its tolerance.
-MAX_ITERATIONS = 1000
 #: Restarts of an SLSQP solve that stops short at a point of lower C than any converged one: measured
 #: (active, 0.8 m/s, from the 0.7 m/s optimum): after one restart it stopped at C 410.6 (feasible to
 #: 8e-7), and the other start's 434.4 won; after up to six it converged at 410.4.

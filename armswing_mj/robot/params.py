@@ -31,6 +31,10 @@ def check_number(value: object, *, name: str, unit: str, minimum: float = 0.0, s
 #: solve asks for others: a long double support whose front foot loads fast needs more
 #: (docs/resonance_held_T/: 21 in double support).
 DEFAULT_SAMPLES = (11, 31)
+#: Iteration cap of one solve: SLSQP crawls for several hundred iterations on some passive-arm
+#: optima of the paper's problem before it meets its tolerance (on 21 samples of double support,
+#: over a thousand: docs/resonance_held_T/).
+MAX_ITERATIONS = 1000
 
 
 #: The highest walking speed asked of the optimiser, m/s: a Froude number V^2 / (g l) of 1 with l the

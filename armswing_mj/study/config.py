@@ -12,7 +12,7 @@ import pathlib
 import numpy as np
 
 from armswing_mj.robot.arms import FREE, ArmConfig
-from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, check_problem
+from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, MAX_ITERATIONS, GaitLimits, check_problem
 
 #: The default study (docs/study/): the paper's problem first (its findings are judged on it) and the
 #: margins variant beside it (what the project's robustness margins cost). Bound and active arms on a
@@ -67,7 +67,9 @@ CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range
                        "is one more start of the point)",
               "cold": "a range of the chain's speeds whose points also run the default multi-start besides "
                       "their warm starts",
-              "samples": "[n_ds, n_ss]: odd sample counts >= 3 of double and single support (default [11, 31])"}
+              "samples": "[n_ds, n_ss]: odd sample counts >= 3 of double and single support (default [11, 31])",
+              "max_iterations": f"an integer >= 1: the solver's iterations per start, its restarts included "
+                                f"(default {MAX_ITERATIONS})"}
 
 
 def parse_range(text: str) -> np.ndarray:
@@ -140,6 +142,7 @@ class Chain:
     seeds: tuple[str, ...] = ()  # chains solved before this one: their least-C gait at a point's speed starts it
     cold: tuple[float, ...] = ()  # speeds (m/s) whose points run the default multi-start besides their warm starts
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss) of the chain's problems
+    max_iterations: int = MAX_ITERATIONS  # the solver's iterations per start (finer samples need more)
 
     @property
     def mode(self) -> str:
@@ -230,8 +233,12 @@ def plan(config: dict) -> list[Chain]:
         if not (isinstance(samples, list) and len(samples) == 2
                 and all(isinstance(n, int) and not isinstance(n, bool) and n >= 3 and n % 2 for n in samples)):
             raise ValueError(f"chain {name}: samples must be {CHAIN_KEYS['samples']}, got {samples!r}")
+        max_iterations = entry.get("max_iterations", MAX_ITERATIONS)
+        if isinstance(max_iterations, bool) or not (isinstance(max_iterations, int) and max_iterations >= 1):
+            raise ValueError(f"chain {name}: max_iterations must be {CHAIN_KEYS['max_iterations']}, "
+                             f"got {max_iterations!r}")
         chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits, tuple(seeds),
-                            tuple(cold), tuple(samples)))
+                            tuple(cold), tuple(samples), max_iterations))
     _check_seeds(chains)
     return chains
 

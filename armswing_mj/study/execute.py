@@ -65,23 +65,32 @@ def neighbours(chain: Chain) -> list[list[int]]:
     return [sorted(n) for n in out]
 
 
-def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait]):
-    """From the converged neighbours ``warm`` (re-seeded on the other arm branch too) and the seed
-    gaits (optima of other chains, themselves multi-start results, as they are), with the default
-    guess and its perturbations at the chain's ``cold`` speeds; those alone if there are none, or none
-    of them converges (on the chain's arm branch, if it has one)."""
-    from armswing_mj.optim.pipeline import DEFAULT_STARTS, best_of, optimize
+def _options(chain: Chain) -> dict:
+    """The keyword options of every ``optimize`` call of a chain's points."""
+    return {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits, "samples": chain.samples,
+            "max_iterations": chain.max_iterations}
 
-    options = {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits, "samples": chain.samples}
+
+def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait]):
+    """(problem, result, multistart) of a point's first pass: from the converged neighbours ``warm``
+    (re-seeded on the other arm branch too) and the seed gaits (optima of other chains, themselves
+    multi-start results, as they are), with the default guess and its perturbations at the chain's
+    ``cold`` speeds; those alone if there are none. ``multistart``: whether the default multi-start
+    ran (a point none of whose starts converges runs it in the second pass, after its other
+    neighbour: measured, the active chain's 2.2 m/s point from the first pass's 2.1 m/s optimum ran
+    a cold multi-start of 112 s that the second pass's start from the improved 2.1 m/s one made moot)."""
+    from armswing_mj.optim.pipeline import DEFAULT_STARTS, optimize
+
     arms = chain.arms_at(k)
     if warm or seeds:
         starts = DEFAULT_STARTS if any(abs(speed - v) <= 1e-9 for v in chain.cold) else 0
-        problem, result = optimize(arms, speed, starts=starts, warm=warm, seeds=seeds, **options)
-        if starts or (result.converged and _on_branch(chain, problem, result)):
-            return problem, result
-        problem, cold = optimize(arms, speed, **options)
-        return problem, best_of([result, cold], branch=chain.branch, arm_dofs=problem.biped.arm_dofs)
-    return optimize(arms, speed, **options)
+        return (*optimize(arms, speed, starts=starts, warm=warm, seeds=seeds, **_options(chain)), bool(starts))
+    return (*optimize(arms, speed, **_options(chain)), True)
+
+
+def _settled(chain: Chain, row: dict) -> bool:
+    """The row's gait converged on the chain's arm branch (any, without one)."""
+    return row["status"] == "converged" and (chain.branch is None or row["arm_phase"] == chain.branch)
 
 
 def _on_branch(chain: Chain, problem, result) -> bool:
@@ -144,8 +153,9 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
     as a draft (``DIR/drafts/``); the second pass, in increasing speed (or k), solves each point
     again from every converged neighbour it was not yet started from or whose gait this pass
     improved (so a better optimum found at one end, e.g. by a ``cold`` start at the slowest speed,
-    is carried along the whole chain), keeps the lower criterion, replays the gait and writes the
-    point's final row.
+    is carried along the whole chain), keeps the lower criterion, runs the default multi-start at a
+    point that has still not converged (on the branch) and has not run it, replays the gait and
+    writes the point's final row.
     A final row is never rewritten; a resumed run continues from the drafts and final rows. A row's
     ``work_seconds`` is the worker's time on the point: both passes, every start, and the replay.
     """
@@ -183,10 +193,22 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
             began = time.perf_counter()
             sources = [j for j in near[i] if j in gaits]
             seeds = seeded.get(round(speed, 9), [])
-            problem, result = _solve_point(chain, speed, k, [gaits[j] for j in sources], seeds)
-            drafts[i] = dict(row_of(i, problem, result, sources), work_seconds=round(time.perf_counter() - began, 3))
+            problem, result, multistart = _solve_point(chain, speed, k, [gaits[j] for j in sources], seeds)
+            drafts[i] = dict(row_of(i, problem, result, sources), multistart=multistart,
+                             work_seconds=round(time.perf_counter() - began, 3))
             write_row(draft_path(out, chain, i), drafts[i])
     improved: set[int] = set()
+
+    def kept(i: int, row: dict, problem, result, tried: list[int]) -> dict:
+        """Point i's row after a second-pass solve started from ``tried``: the result's if it converged on
+        the branch below the row's C (or the row has not), else the row (marked improved if replaced)."""
+        if result.converged and _on_branch(chain, problem, result) and (
+                not _settled(chain, row) or result.criterion < row["criterion"]):
+            improved.add(i)
+            return dict(row_of(i, problem, result, tried), multistart=row.get("multistart", True),
+                        work_seconds=row.get("work_seconds", 0.0))
+        return dict(row, warm_from=tried)
+
     for i in scan_order(chain):
         if i in rows:
             continue
@@ -195,17 +217,11 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
         row = drafts[i]
         fresh = [j for j in near[i] if j in gaits and (j not in row["warm_from"] or j in improved)]
         if fresh:
-            problem, result = optimize(chain.arms_at(k), speed, problem=chain.problem, branch=chain.branch, starts=0,
-                                       warm=[gaits[j] for j in fresh], limits=chain.limits, samples=chain.samples)
-            tried = sorted(set(row["warm_from"]) | set(fresh))
-            better = result.converged and _on_branch(chain, problem, result) and (
-                row["status"] != "converged" or (chain.branch is not None and row["arm_phase"] != chain.branch)
-                or result.criterion < row["criterion"])
-            if better:
-                row = dict(row_of(i, problem, result, tried), work_seconds=row.get("work_seconds", 0.0))
-                improved.add(i)
-            else:
-                row = dict(row, warm_from=sorted(tried))
+            row = kept(i, row, *optimize(chain.arms_at(k), speed, starts=0, warm=[gaits[j] for j in fresh],
+                                         **_options(chain)), sorted(set(row["warm_from"]) | set(fresh)))
+        if not row.get("multistart", True) and not _settled(chain, row):  # (an earlier run's draft: it ran)
+            row = dict(kept(i, row, *optimize(chain.arms_at(k), speed, **_options(chain)), row["warm_from"]),
+                       multistart=True)
         verdict, failed = "skipped", ""
         if i in gaits and row["gait_file"]:
             _, report = replay(gaits[i], replay_steps)
