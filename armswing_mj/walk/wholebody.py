@@ -178,6 +178,15 @@ class WholeBodyController:
         mujoco.mj_kinematics(model, self._scratch)
         self._heel_start = float(self._scratch.site_xpos[model.site("heel_1").id][0])
         self._anchored_step, self.offset = 0, 0.0
+        # the gait's (fx_1, fz_1, my_1, fx_2, fz_2) samples of each phase, and their times
+        self._grf = [(gait.t[sel], gait.grf[sel][:, grf_columns("fx_1", "fz_1", "my_1", "fx_2", "fz_2")].T.copy())
+                     for sel in (slice(0, gait.n_ds), slice(gait.n_ds, len(gait.t)))]
+        # the swing foot of each leg: its body, and the dofs and qpos entries of its hip, knee and ankle
+        self._swing = {}
+        for leg in "12":
+            joints = [f"{j}_{leg}" for j in ("hip", "knee", "ankle")]
+            self._swing[leg] = (model.body(f"foot_{leg}").id, [physics.dof(j) for j in joints],
+                                [physics.qpos_index(j) for j in joints])
         # the site of each contact point in even and odd steps (odd steps swap the legs)
         self._sites = [{p: model.site(step_labels(step)[p]).id for p in POINTS} for step in (0, 1)]
 
@@ -209,9 +218,8 @@ class WholeBodyController:
         in double support on heel 1 and toe 2, in single support on heel 1 and toe 1 (the stance
         foot's force split by its centre of pressure); zero elsewhere."""
         g = self.gait
-        sel = slice(0, g.n_ds) if local < g.ds_time else slice(g.n_ds, len(g.t))
-        fx1, fz1, my1, fx2, fz2 = (np.interp(local, g.t[sel], g.grf[sel, c])
-                                   for c in grf_columns("fx_1", "fz_1", "my_1", "fx_2", "fz_2"))
+        times, columns = self._grf[int(local >= g.ds_time)]
+        fx1, fz1, my1, fx2, fz2 = (np.interp(local, times, column) for column in columns)
         out = np.zeros(2 * len(POINTS))
         if local < g.ds_time:
             out[0:2], out[6:8] = (fx1, fz1), (fx2, fz2)
@@ -227,11 +235,7 @@ class WholeBodyController:
         if weight <= 0:
             return q
         m, d = self.model, self._scratch
-        leg = step_labels(step)["heel_2"][-1]  # the swing leg's MuJoCo index in this step
-        body = m.body(f"foot_{leg}").id
-        joints = [f"{j}_{leg}" for j in ("hip", "knee", "ankle")]
-        cols = [self.physics.dof(j) for j in joints]
-        rows = [self.physics.qpos_index(j) for j in joints]
+        body, cols, rows = self._swing[step_labels(step)["heel_2"][-1]]  # the swing leg in this step
         q = q.copy()
         target = None
         for _ in range(3):  # Newton on the foot's (x, z, pitch): the foot translates up, to 1e-9 m
