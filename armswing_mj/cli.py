@@ -266,7 +266,8 @@ def cmd_study(args: argparse.Namespace) -> int:
 
     config = load_config(args.config, quick=args.quick)
     out = _writable(args.out)
-    log.info("study into %s/ with the %s executor, %d workers (%s configuration)", out, args.executor, args.workers,
+    log.info("study into %s/ with the %s executor, %d worker%s (%s configuration)", out, args.executor, args.workers,
+             "s" * (args.workers != 1),
              "config " + args.config if args.config else "quick" if args.quick else "default")
     rows, _ = _study(config, out, "study", executor=args.executor, workers=args.workers,
                      scheduler=args.scheduler, restart=args.restart)

@@ -76,9 +76,10 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: 
     (re-seeded on the other arm branch too) and the seed gaits (optima of other chains, themselves
     multi-start results, as they are), with the default guess and its perturbations at the chain's
     ``cold`` speeds; those alone if there are none. ``multistart``: whether the default multi-start
-    ran (a point none of whose starts converges runs it in the second pass, after its other
-    neighbour: measured, the active chain's 2.2 m/s point from the first pass's 2.1 m/s optimum ran
-    a cold multi-start of 112 s that the second pass's start from the improved 2.1 m/s one made moot)."""
+    ran. A point none of whose starts converges runs it in the second pass, after its other
+    neighbour's start: in the study of docs/study/ before this order, the active chain's 2.2 m/s
+    point took 160 s of work, a cold multi-start there takes 112 s alone, and its row came from the
+    second pass's start from the improved 2.1 m/s optimum (13.6 s)."""
     from armswing_mj.optim.pipeline import DEFAULT_STARTS, optimize
 
     arms = chain.arms_at(k)

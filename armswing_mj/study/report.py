@@ -124,7 +124,7 @@ def timing_line(out: pathlib.Path, rows: list[dict]) -> str:
     work = sum(r.get("work_seconds") or 0.0 for r in rows)
     workers = sorted({r["workers"] for r in runs})
     return (f"Wall time {wall:.0f} s ({wall / 60:.1f} min) in {len(runs)} run{'s' * (len(runs) > 1)} on "
-            f"{'/'.join(map(str, workers))} workers; the workers spent {work:.0f} s on the points, a core "
+            f"{'/'.join(map(str, workers))} worker{'s' * (workers != [1])}; the workers spent {work:.0f} s on the points, a core "
             f"efficiency of {work / capacity:.0%}.")
 
 
