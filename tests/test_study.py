@@ -118,6 +118,36 @@ def _rows_by_key(rows):
     return {(r["chain"], r["index"]): r for r in rows}
 
 
+def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
+    """Ctrl-C (SIGINT to the terminal's whole process group: the study, its worker, the resource tracker)
+    while a worker solves: the study exits 130 within seconds, its worker gone, with a one-line message
+    and no traceback (README: "Ctrl-C stops the workers at once")."""
+    cmd = [sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(tmp_path / "s"), "--workers", "1"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        worker = None
+        deadline = time.time() + 120
+        while worker is None and time.time() < deadline:  # the pool's worker process, once it is solving
+            children = subprocess.run(["ps", "--ppid", str(proc.pid), "-o", "pid=,pcpu="], capture_output=True,
+                                      text=True).stdout.split("\n")
+            busy = [int(c.split()[0]) for c in children if c.strip() and float(c.split()[1]) > 20]
+            worker = busy[0] if busy else None
+            time.sleep(0.5)
+        assert worker is not None, "no worker started solving"
+        time.sleep(2.0)
+        sent = time.time()
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+        took = time.time() - sent
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130 and took < 10, (proc.returncode, took, err[-300:])
+    assert subprocess.run(["ps", "-p", str(worker)], capture_output=True).returncode != 0, "the worker survived"
+    assert "interrupted" in err and "Traceback" not in err, err[-500:]
+
+
 @pytest.fixture(scope="module")
 def resumed_quick_study(tmp_path_factory):
     """The quick study killed (SIGKILL) once its first point is written, then re-run to the end; the
