@@ -6,8 +6,6 @@ import dataclasses
 import pathlib
 import re
 
-import pytest
-
 from armswing_mj.cli import main
 from armswing_mj.robot.gaitfile import load_gait, write_gait
 from armswing_mj.study.consistency_table import consistency_findings, read_consistency_table
@@ -32,38 +30,12 @@ def test_the_committed_table_is_of_every_committed_gait_as_it_is():
     assert not stale
 
 
-#: The committed gaits that fail consistency: the held-step scan's optima at k = 44.25-51 N m/rad
-#: (README, the held-step paragraph), whose double support of 0.116 s, the front foot's load rising
-#: from 54 to 359 N over its first two sample intervals (k = 46.5), the 11 samples do not resolve.
-UNRESOLVED = {f"docs/resonance_held_T/gaits/passive_k_in_phase_held_T_1.0_k{k}.npz"
-              for k in ("44.25", "45", "46.5", "47.25", "48", "49.5", "51")}
-
-
-def test_every_committed_gait_is_consistent_but_the_unresolved_seven():
-    """Consistency passes for every committed gait (all are converged optima) but UNRESOLVED, which
-    fail on the double-support defect alone."""
+def test_every_committed_gait_is_consistent():
+    """Consistency passes for every committed gait (all are converged optima), each phase's defect at most
+    1% of its peak acceleration."""
     rows = read_consistency_table(TABLE)
-    failed = {r["gait_file"]: r["failed_checks"] for r in rows if not r["consistent"]}
-    assert set(failed) == UNRESOLVED
-    assert set(failed.values()) == {"defect_ds"}
-    assert all(r["defect_ds"] <= 0.01 and r["defect_ss"] <= 0.01 for r in rows if r["gait_file"] not in UNRESOLVED)
-
-
-def test_the_unresolved_gaits_are_consistent_on_finer_double_support_samples():
-    """The same optimum (the file's variables) sampled on 21 instead of 11 points of double support
-    passes consistency: the motion is what the optimiser claims, its samples are too coarse."""
-    from armswing_mj.optim.export import gait_from_evaluation
-    from armswing_mj.optim.problem import GaitProblem
-    from armswing_mj.robot.params import DEFAULT_LIMITS, problem_limits
-    from armswing_mj.walk.consistency import consistency
-
-    for name in sorted(UNRESOLVED):
-        gait = load_gait(ROOT / name)
-        recorded = {k: v for k, v in gait.meta["limits"].items() if v is not None}
-        problem = GaitProblem(gait.arms, gait.speed, n_ds=21, limits=problem_limits("paper", DEFAULT_LIMITS.replaced(recorded)))
-        finer = gait_from_evaluation(problem, problem.evaluate(gait.meta["variables"]), {})
-        assert finer.meta["criterion"] == pytest.approx(gait.meta["criterion"], rel=2e-3), name
-        assert consistency(finer)["checks"]["defect_ds"]["value"] < 0.005 and consistency(finer)["passed"], name
+    assert not {r["gait_file"]: r["failed_checks"] for r in rows if not r["consistent"]}
+    assert all(r["defect_ds"] <= 0.01 and r["defect_ss"] <= 0.01 for r in rows)
 
 
 def test_the_readme_quotes_the_computed_consistency_findings():

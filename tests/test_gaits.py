@@ -29,7 +29,8 @@ SPEEDS = ("0.8", "1.0", "1.2")
 FILES = ([f"gaits/{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEEDS] + ["gaits/passive_1.0.npz"]
          + [f"gaits/paper/{name}.npz" for name in ("bound_1.0", "active_1.0", "passive_1.0", "passive_1.0_k2")]
          + sorted(str(p.relative_to(ROOT))
-                  for folder in ("passive_paper", "paper_speeds", "study", "sensitivity_resonance", "push/scan_0.8", "push/scan_1.2")
+                  for folder in ("passive_paper", "paper_speeds", "study", "sensitivity_resonance", "resonance_held_T",
+                                 "push/scan_0.8", "push/scan_1.2")
                   for p in (ROOT / "docs" / folder / "gaits").glob("[!.]*.npz")))
 LP = 0.207
 TOL_X, TOL_V = 1e-6, 1e-6

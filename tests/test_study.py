@@ -129,7 +129,7 @@ def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
         worker = None
         deadline = time.time() + 120
         while worker is None and time.time() < deadline:  # the pool's worker process, once it is solving
-            children = subprocess.run(["ps", "--ppid", str(proc.pid), "-o", "pid=,pcpu="], capture_output=True,
+            children = subprocess.run(["ps", "--ppid", str(proc.pid), "-o", "pid=,pcpu="], capture_output=True, check=False,
                                       text=True).stdout.split("\n")
             busy = [int(c.split()[0]) for c in children if c.strip() and float(c.split()[1]) > 20]
             worker = busy[0] if busy else None
@@ -144,7 +144,7 @@ def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130 and took < 10, (proc.returncode, took, err[-300:])
-    assert subprocess.run(["ps", "-p", str(worker)], capture_output=True).returncode != 0, "the worker survived"
+    assert subprocess.run(["ps", "-p", str(worker)], capture_output=True, check=False).returncode != 0, "the worker survived"
     assert "interrupted" in err and "Traceback" not in err, err[-500:]
 
 
@@ -501,10 +501,13 @@ def test_the_readme_quotes_the_held_step_scan_as_its_report_computes_it():
     peaks = {r["stiffness"]: r for r in amplitude_peaks([r for r in rows if r["status"] == "converged"])}
     for k in (42.75, 47.25):
         assert peaks[k]["arm_phase"] == "in phase" and round(2 * peaks[k]["step_time"] / arm_period(k)) == 2
-    # as the paragraph says: the replay fails from k = 39 up, consistency at the five of k = 44.25 to 48
+    # as the paragraph says: the replay fails from k = 39 up, the biped falls from k = 43.5 to 54, and
+    # every gait is consistent (on the chain's 21 samples of double support)
     assert all((r["replay"] == "fail") == (r["stiffness"] >= 39) for r in rows)
-    inconsistent = [r["stiffness"] for r in rows if "consistency" in r["replay_failed"]]
-    assert len(inconsistent) == 5 and (min(inconsistent), max(inconsistent)) == (44.25, 48)
+    falls = [r["stiffness"] for r in rows if "no_fall" in r["replay_failed"].split()]
+    assert set(falls) == {r["stiffness"] for r in rows if 43.5 <= r["stiffness"] <= 54}
+    assert chain.samples == (21, 31) and chain.max_iterations == 3000
+    assert len(rows) == 21 and not [r for r in rows if "consistency" in r["replay_failed"]]
 
 
 def test_the_committed_study_report_is_rebuilt_from_its_table(tmp_path):

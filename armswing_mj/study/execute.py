@@ -71,21 +71,29 @@ def _options(chain: Chain) -> dict:
             "max_iterations": chain.max_iterations}
 
 
-def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait]):
+def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait], *, last: bool):
     """(problem, result, multistart) of a point's first pass: from the converged neighbours ``warm``
     (re-seeded on the other arm branch too) and the seed gaits (optima of other chains, themselves
     multi-start results, as they are), with the default guess and its perturbations at the chain's
-    ``cold`` speeds; those alone if there are none. ``multistart``: whether the default multi-start
-    ran. A point none of whose starts converges runs it in the second pass, after its other
-    neighbour's start: in the study of docs/study/ before this order, the active chain's 2.2 m/s
-    point took 160 s of work, a cold multi-start there takes 112 s alone, and its row came from the
-    second pass's start from the improved 2.1 m/s optimum (13.6 s)."""
-    from armswing_mj.optim.pipeline import DEFAULT_STARTS, optimize
+    ``cold`` speeds; those alone if there are none, or none of them converges (on the chain's arm
+    branch, if it has one), unless the point is the ``last`` of the second pass (the chain's highest
+    speed or k), whose draft no later point of that pass starts from: there it waits for the second
+    pass, after its other neighbour's start. ``multistart``: whether the default multi-start ran.
+
+    Measured in docs/study/: the active chain's 2.2 m/s point took 160 s of work with the multi-start
+    at once (112 s of it, measured alone), 42 s waiting (its row the same). Waiting at an inner point
+    costs its lower neighbour, which the second pass solves first, the start from it: at k = 2 of the
+    opposite-phase scan that left k = 0 on the other branch."""
+    from armswing_mj.optim.pipeline import DEFAULT_STARTS, best_of, optimize
 
     arms = chain.arms_at(k)
     if warm or seeds:
         starts = DEFAULT_STARTS if any(abs(speed - v) <= 1e-9 for v in chain.cold) else 0
-        return (*optimize(arms, speed, starts=starts, warm=warm, seeds=seeds, **_options(chain)), bool(starts))
+        problem, result = optimize(arms, speed, starts=starts, warm=warm, seeds=seeds, **_options(chain))
+        if starts or last or (result.converged and _on_branch(chain, problem, result)):
+            return problem, result, bool(starts)
+        problem, cold = optimize(arms, speed, **_options(chain))
+        return problem, best_of([result, cold], branch=chain.branch, arm_dofs=problem.biped.arm_dofs), True
     return (*optimize(arms, speed, **_options(chain)), True)
 
 
@@ -154,9 +162,9 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
     as a draft (``DIR/drafts/``); the second pass, in increasing speed (or k), solves each point
     again from every converged neighbour it was not yet started from or whose gait this pass
     improved (so a better optimum found at one end, e.g. by a ``cold`` start at the slowest speed,
-    is carried along the whole chain), keeps the lower criterion, runs the default multi-start at a
-    point that has still not converged (on the branch) and has not run it, replays the gait and
-    writes the point's final row.
+    is carried along the whole chain), keeps the lower criterion, runs the default multi-start at the
+    last point if it has still not converged (on the branch) and has not run it (:func:`_solve_point`),
+    replays the gait and writes the point's final row.
     A final row is never rewritten; a resumed run continues from the drafts and final rows. A row's
     ``work_seconds`` is the worker's time on the point: both passes, every start, and the replay.
     """
@@ -194,7 +202,8 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
             began = time.perf_counter()
             sources = [j for j in near[i] if j in gaits]
             seeds = seeded.get(round(speed, 9), [])
-            problem, result, multistart = _solve_point(chain, speed, k, [gaits[j] for j in sources], seeds)
+            problem, result, multistart = _solve_point(chain, speed, k, [gaits[j] for j in sources], seeds,
+                                                       last=i == scan_order(chain)[-1])
             drafts[i] = dict(row_of(i, problem, result, sources), multistart=multistart,
                              work_seconds=round(time.perf_counter() - began, 3))
             write_row(draft_path(out, chain, i), drafts[i])
@@ -220,7 +229,8 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
         if fresh:
             row = kept(i, row, *optimize(chain.arms_at(k), speed, starts=0, warm=[gaits[j] for j in fresh],
                                          **_options(chain)), sorted(set(row["warm_from"]) | set(fresh)))
-        if not row.get("multistart", True) and not _settled(chain, row):  # (an earlier run's draft: it ran)
+        # (a draft without the flag is of an earlier version, which ran the multi-start in the first pass)
+        if not row.get("multistart", True) and not _settled(chain, row):
             row = dict(kept(i, row, *optimize(chain.arms_at(k), speed, **_options(chain)), row["warm_from"]),
                        multistart=True)
         verdict, failed = "skipped", ""
