@@ -269,12 +269,13 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 
 
 def test_problem_variant_is_recorded(checked):
-    """gaits/paper/, docs/passive_paper/, docs/paper_speeds/, docs/sensitivity/, docs/sensitivity_resonance/
-    and docs/study/'s chains
+    """gaits/paper/, docs/passive_paper/, docs/paper_speeds/, docs/sensitivity/, docs/sensitivity_resonance/,
+    docs/resonance_held_T/ and docs/study/'s chains
     without a _margins suffix hold optima of the paper's problem; gaits/, docs/push/'s scans and
     docs/study/'s _margins chains those with the replay margins."""
     name, gait, _ = checked
-    paper = ("paper" in name or name.startswith(("docs/sensitivity/", "docs/sensitivity_resonance/"))
+    paper = ("paper" in name or name.startswith(("docs/sensitivity/", "docs/sensitivity_resonance/",
+                                                  "docs/resonance_held_T/"))
              or (name.startswith("docs/study/") and "_margins_" not in name))
     assert gait.meta["problem"] == ("paper" if paper else "margins")
 
