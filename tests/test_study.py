@@ -121,8 +121,12 @@ def _rows_by_key(rows):
 def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
     """Ctrl-C (SIGINT to the terminal's whole process group: the study, its worker, the resource tracker)
     while a worker solves: the study exits 130 within seconds, its worker gone, with a one-line message
-    and no traceback (README: "Ctrl-C stops the workers at once")."""
-    cmd = [sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(tmp_path / "s"), "--workers", "1"]
+    and no traceback (README: "Ctrl-C stops the workers at once"). The study runs as a terminal's foreground
+    job would, SIGINT at its default: a shell's background job (a CI run started with ``&``) ignores it, and
+    so would the study."""
+    foreground = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                  "from armswing_mj.cli import main; sys.exit(main())")
+    cmd = [sys.executable, "-c", foreground, "study", "--quick", "--out", str(tmp_path / "s"), "--workers", "1"]
     proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True)
     try:
