@@ -639,40 +639,41 @@ def build_parser() -> argparse.ArgumentParser:
                  "Horizontal 50 ms impulses on the torso at the centre of mass height while each gait walks under\n"
                  "the phase-synchronised controller; the largest impulse after which it walks 10 more steps, by\n"
                  "bisection to 1 N s, and the steps to recover: push.csv, push.png and report.md.", common)
-    p.add_argument("files", nargs="+", help="gait files (.npz)")
+    _batch_arguments(p, "out/push")
     p.add_argument("--phase", action="append", choices=tuple(PUSH_PHASES),
                    help="when in the step (repeatable; default all): mid double support, 20/50/80%% into single")
     p.add_argument("--direction", action="append", choices=("forward", "backward"),
                    help="push direction (repeatable; default both)")
     p.add_argument("--arm-feedback", choices=("on", "off", "both"), default="on",
                    help="the shoulders' PD for active arms: on, off (feedforward only) or both (default on)")
-    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
-    p.add_argument("--out", default="out/push", help="output folder (default out/push/)")
     p.set_defaults(func=cmd_push)
 
     p = _command(sub, "validate", "replay many gait files at several gain scales (the validator's own test)",
                  "Consistency once and walkability (whole-body controller) once per gain scale for each gait file;\n"
                  "validation.csv and report.md with the walkable share, the failures by check and the share whose\n"
                  "verdict is the same at every gain scale.", common)
-    p.add_argument("files", nargs="+", help="gait files (.npz)")
+    _batch_arguments(p, "out/validation")
     p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
     p.add_argument("--gain-scale", type=_positive, action="append",
                    help="feedback gain scale (repeatable; default 0.8, 1 and 1.25)")
     p.add_argument("--controller", choices=("wholebody", "joint-pd"), default="wholebody",
                    help="walkability controller (default wholebody)")
-    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
-    p.add_argument("--out", default="out/validation", help="output folder (default out/validation/)")
     p.set_defaults(func=cmd_validate)
 
     p = _command(sub, "consistency", "check many gait files' consistency (open loop, no controller, no gains)",
                  "Per gait file and phase, MuJoCo's forward dynamics with the phase's contacts as equality\n"
                  "constraints, driven by the file's torques; consistency.csv and report.md with the verdicts,\n"
                  "the failures by check and every gait's figures; exit 1 if a gait fails.", common)
-    p.add_argument("files", nargs="+", help="gait files (.npz)")
-    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
-    p.add_argument("--out", default="out/consistency", help="output folder (default out/consistency/)")
+    _batch_arguments(p, "out/consistency")
     p.set_defaults(func=cmd_consistency)
     return parser
+
+
+def _batch_arguments(p: argparse.ArgumentParser, out: str) -> None:
+    """The arguments of a command over many gait files: the files, its process pool and its output folder."""
+    p.add_argument("files", nargs="+", help="gait files (.npz)")
+    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
+    p.add_argument("--out", default=out, help=f"output folder (default {out}/)")
 
 
 def _logging(level: int) -> None:

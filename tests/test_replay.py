@@ -40,6 +40,24 @@ def test_reference_is_periodic_and_matches_the_samples():
     assert after.step[0] == 3 and before.step[0] == 2
 
 
+
+@pytest.mark.parametrize("name", ["active_1.0", "passive_1.0"])
+def test_one_time_reference_is_the_array_reference_bit_for_bit(name):
+    """A controller samples the reference one time at a time (its own code path, for speed): at every
+    time of four steps' grid (samples, phase ends, step ends) it returns exactly the array path's
+    numbers, with and without accelerations."""
+    gait = load_gait(GAITS / f"{name}.npz")
+    ref = Reference(gait)
+    T = gait.step_time
+    times = np.unique(np.concatenate([np.linspace(0.0, 4 * T, 601), gait.t, gait.t + T, [gait.ds_time, T, 2 * T]]))
+    whole = ref.sample(times)
+    for accelerations in (True, False):
+        for i, t in enumerate(times):
+            one = ref.sample(np.array([t]), accelerations=accelerations)
+            for field in ("qpos", "qvel", "tau", "phase", "step") + (("qacc",) if accelerations else ()):
+                assert np.array_equal(getattr(one, field)[0], getattr(whole, field)[i]), (field, t)
+            assert accelerations or one.qacc is None
+
 @pytest.mark.parametrize("name", ["active_1.0", "bound_1.0"])
 def test_optimal_gait_walks_ten_steps_under_the_joint_pd(name):
     """The first validator's time-indexed joint PD walks the margins gaits it was tuned on."""

@@ -1,6 +1,7 @@
 """The study runner: planning, resuming after a kill, and the same rows from both executors."""
 
 import csv
+import itertools
 import json
 import os
 import pathlib
@@ -349,6 +350,25 @@ def test_fig_12_takes_the_lower_branch_at_each_k():
     for k in {r["stiffness"] for r in in_phase + opposite}:
         at_k = [r["criterion"] for r in in_phase + opposite if r["stiffness"] == k]
         assert all(r["criterion"] == min(at_k) for r in curve if r["stiffness"] == k)
+
+
+def test_a_scan_jumps_over_a_resonance_only_where_its_step_changes_branch_and_meets_neither_side():
+    """eq. 23 with the model's To(k): a step time that follows k along a resonance (2T/To held at 1.01)
+    jumps over nothing; a step that jumps from 2T/To = 1.4 to 2.4 passes j = 2 without meeting it; a jump
+    that lands within 10% of j meets it; a smooth crossing of j (step times within 10%) is no jump."""
+    from armswing_mj.study.findings import arm_period, jumped_resonances
+
+    def row(k, ratio):  # the step time that puts 2T/To(k) at ``ratio``
+        return {"stiffness": k, "step_time": ratio * arm_period(k) / 2, "criterion": 700.0}
+
+    following = [row(k, 1.01) for k in (0, 2, 4)]
+    assert all(abs(b["step_time"] / a["step_time"] - 1) > 0.1 for a, b in itertools.pairwise(following))
+    assert jumped_resonances(following) == []
+    jump = [row(24, 1.41), row(36, 2.39)]
+    assert [(a["stiffness"], b["stiffness"], js) for a, b, js in jumped_resonances(jump)] == [(24, 36, [2])]
+    assert [js for _, _, js in jumped_resonances([row(0, 0.6), row(100, 4.5)])] == [[1, 2, 3, 4]]
+    assert jumped_resonances([row(24, 1.41), row(36, 1.95)]) == []  # lands on j = 2
+    assert jumped_resonances([row(40, 1.9), row(41, 2.1)]) == []  # T within 10%: the step follows k
 
 
 def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):

@@ -183,6 +183,7 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
                 if store[i]["gait_file"]:
                     gaits[i] = load_gait(out / store[i]["gait_file"])
     near = neighbours(chain)
+    last = scan_order(chain)[-1]  # the second pass's last point (see _solve_point)
 
     def row_of(i: int, problem, result, warm_from: list[int]) -> dict:
         speed, k = chain.points[i]
@@ -203,7 +204,7 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
             sources = [j for j in near[i] if j in gaits]
             seeds = seeded.get(round(speed, 9), [])
             problem, result, multistart = _solve_point(chain, speed, k, [gaits[j] for j in sources], seeds,
-                                                       last=i == scan_order(chain)[-1])
+                                                       last=i == last)
             drafts[i] = dict(row_of(i, problem, result, sources), multistart=multistart,
                              work_seconds=round(time.perf_counter() - began, 3))
             write_row(draft_path(out, chain, i), drafts[i])

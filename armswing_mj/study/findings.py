@@ -129,22 +129,34 @@ def resonance_lines(chains) -> list[str]:
             ratios = [2 * r["step_time"] / arm_period(r["stiffness"]) for r in ok]
             lines.append(f"- {name} (k = {ok[0]['stiffness']:g} to {top:g} N m/rad, {len(ok)} converged; from T = "
                          f"{ok[0]['step_time']:.3f} s at k = {ok[0]['stiffness']:g}: {predicted or 'no k_j in range'}; "
-                         f"along the scan 2T/To(k) = {min(ratios):.2f} to {max(ratios):.2f}{_step_jump(ok)}): "
+                         f"along the scan 2T/To(k) = {min(ratios):.2f} to {max(ratios):.2f}"
+                         f"{''.join('; ' + _jump_clause(*jump) for jump in jumped_resonances(ok))}): "
                          + ("; ".join(peaks) if peaks else "no amplitude peak"))
     return lines + [""]
 
 
-def _step_jump(ok: list[dict]) -> str:
-    """The scan's largest jump of the step time between neighbouring optima, if above
-    :data:`armswing_mj.study.rows.STEP_TIME_JUMP` (a change of branch: a k_j between them is
-    jumped over), as a clause; "" otherwise."""
-    a, b = max(itertools.pairwise(ok), key=lambda p: abs(p[1]["step_time"] - p[0]["step_time"]), default=(None, None))
-    if a is None or abs(b["step_time"] - a["step_time"]) <= STEP_TIME_JUMP * min(a["step_time"], b["step_time"]):
-        return ""
+def jumped_resonances(ok: list[dict]) -> list[tuple[dict, dict, list[int]]]:
+    """Where a stiffness scan's optimum jumps over resonances: neighbouring converged rows (in increasing
+    k) whose step times differ by more than :data:`armswing_mj.study.rows.STEP_TIME_JUMP` (a change of
+    branch, not the step following k), each with the orders j of eq. 23 that their 2T/To(k) straddle
+    while neither lies within :data:`RESONANCE_TOLERANCE` of j (the scan passes j without meeting it)."""
+    out = []
+    for a, b in itertools.pairwise(ok):
+        if abs(b["step_time"] - a["step_time"]) > STEP_TIME_JUMP * min(a["step_time"], b["step_time"]):
+            lo, hi = sorted(2 * r["step_time"] / arm_period(r["stiffness"]) for r in (a, b))
+            orders = [j for j in range(math.floor(lo) + 1, math.ceil(hi))
+                      if lo < j < hi and min(abs(lo / j - 1), abs(hi / j - 1)) > RESONANCE_TOLERANCE]
+            if orders:
+                out.append((a, b, orders))
+    return out
+
+
+def _jump_clause(a: dict, b: dict, orders: list[int]) -> str:
+    """A jump of :func:`jumped_resonances` as a clause: the step times, the k, 2T/To and C on either side."""
     ratio = [2 * r["step_time"] / arm_period(r["stiffness"]) for r in (a, b)]
-    return (f"; the step jumps from T = {a['step_time']:.3f} to {b['step_time']:.3f} s between k = {a['stiffness']:g} "
-            f"and {b['stiffness']:g} (2T/To {ratio[0]:.2f} to {ratio[1]:.2f}, C {a['criterion']:.1f} to "
-            f"{b['criterion']:.1f})")
+    return (f"the step jumps over j = {', '.join(map(str, orders))} from T = {a['step_time']:.3f} to {b['step_time']:.3f} s between k = "
+            f"{a['stiffness']:g} and {b['stiffness']:g} (2T/To {ratio[0]:.2f} to {ratio[1]:.2f}, C "
+            f"{a['criterion']:.1f} to {b['criterion']:.1f})")
 
 
 def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
@@ -166,6 +178,11 @@ def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
         parity_ok &= r["arm_phase"] == resonance_phase(j)
         text.append(f"k = {r['stiffness']:g}: {r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, "
                     f"2T/To = {2 * r['step_time'] / period:.2f} (j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}")
+    for phase in sorted({"opposite", "in phase"} - orders):
+        over = [(a, b, [j for j in js if resonance_phase(j) == phase]) for a, b, js in jumped_resonances(ok)]
+        over = [jump for jump in over if jump[2]]
+        text.append(f"no peak {'in phase (even j)' if phase == 'in phase' else 'in opposite phase (odd j)'}"
+                    + "".join(f"; {_jump_clause(*jump)}" for jump in over))
     first, base = peaks[0], ok[0]
     j = resonance_order(2 * first["step_time"], arm_period(first["stiffness"]))
     ratio_ok = abs(2 * first["step_time"] / arm_period(first["stiffness"]) / j - 1) <= RESONANCE_TOLERANCE
