@@ -4,7 +4,7 @@ The package is a stack of sub-packages, each importing only those below it (docs
 ``robot`` (the MJCF model, its named read-out, kinematics, inverse dynamics, the gait file),
 ``optim`` (the gait optimiser), ``walk`` (reference, controller, replay and its checks, rendering,
 the gymnasium env), ``study`` (the paper's study and its report), and, on top, the Python face
-(:mod:`armswing_mj.api`: ``optimize``, ``replay``, ``render_video``, ``make_env``, ``load_gait``) and the ``cli``.
+(:mod:`armswing_mj.api`: ``load_model``, ``optimize``, ``replay``, ``render_video``, ``make_env``, ``load_gait``) and the ``cli``.
 The face is imported on first use, so ``import armswing_mj`` stays light (no CasADi, no gymnasium).
 """
 
@@ -18,8 +18,8 @@ if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not 
     _os.environ["MUJOCO_GL"] = "egl"
 
 __version__ = _metadata.version("armswing-mj")
-__all__ = ["Gait", "NotConverged", "Report", "__version__", "load_gait", "make_env", "optimize", "render_video",
-           "replay", "write_gait"]
+__all__ = ["Gait", "NotConverged", "Report", "__version__", "load_gait", "load_model", "make_env", "optimize",
+           "render_video", "replay", "write_gait"]
 _API = frozenset(__all__) - {"__version__"}
 
 

@@ -19,16 +19,19 @@ import os
 import pathlib
 from collections.abc import Callable, Sequence
 
+import mujoco
+
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.pipeline import DEFAULT_STARTS
 from armswing_mj.optim.pipeline import optimize as _optimize
 from armswing_mj.optim.solver import MAX_ITERATIONS, SolveResult, TraceRow
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait, load_gait, write_gait
+from armswing_mj.robot.model import load_model as _load_model
 from armswing_mj.walk.report import Report
 
-__all__ = ["Gait", "NotConverged", "Report", "load_gait", "make_env", "optimize", "render_video", "replay",
-           "write_gait"]
+__all__ = ["Gait", "NotConverged", "Report", "load_gait", "load_model", "make_env", "optimize", "render_video",
+           "replay", "write_gait"]
 
 
 class NotConverged(RuntimeError):
@@ -37,6 +40,20 @@ class NotConverged(RuntimeError):
     def __init__(self, message: str, result: SolveResult):
         super().__init__(message)
         self.result = result
+
+
+def load_model(mode: str = "active", stiffness: float = 0.0) -> mujoco.MjModel:
+    """The MuJoCo model of ``models/biped2d.xml`` for an arm mode, a fresh copy the caller may edit.
+
+    Args:
+      mode: ``bound`` (nq = nv = 9, nu = 6), ``active`` (11, 11, 8) or ``passive`` (11, 11, 6).
+      stiffness: the shoulder springs' k in N m/rad (>= 0; arm modes only).
+
+    Raises ValueError for an unknown mode or a bad stiffness.
+    """
+    if isinstance(stiffness, bool) or not isinstance(stiffness, (int, float)):
+        raise ValueError(f"stiffness must be a number of N m/rad, got {stiffness!r}")  # noqa: TRY004 (bad input is a ValueError throughout)
+    return _load_model(ArmConfig.parse(mode, float(stiffness)))
 
 
 def optimize(*, mode: str = "active", speed: float = 1.0, stiffness: float | str = 0.0, problem: str = "paper",

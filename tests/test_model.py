@@ -149,6 +149,23 @@ def test_bad_model_input_raises(mode, k, message):
         load_model(ArmConfig(mode, k))
 
 
+@pytest.mark.parametrize("mode, counts", [("active", (11, 11, 8)), ("passive", (11, 11, 6)), ("bound", (9, 9, 6))])
+def test_the_package_face_builds_the_model_of_a_mode_and_stiffness(mode, counts):
+    """The spec's interface ``armswing_mj.load_model(mode, stiffness)``: the model of the arm mode, its
+    shoulder springs of stiffness k; bad input is a ValueError, as for the robot layer's."""
+    import armswing_mj
+
+    k = 0.0 if mode == "bound" else 4.8
+    m = armswing_mj.load_model(mode, stiffness=k)
+    assert (m.nq, m.nv, m.nu) == counts
+    shoulders = [m.joint(f"shoulder_{i}").id for i in (1, 2)] if mode != "bound" else []
+    assert np.array_equal(m.jnt_stiffness[shoulders], [k] * len(shoulders))
+    assert armswing_mj.load_model(mode).nq == counts[0]
+    for bad in (("walking", 0.0), (mode, -1.0), (mode, "free")):
+        with pytest.raises(ValueError):
+            armswing_mj.load_model(*bad)
+
+
 def test_read_out_numbers_are_the_models():
     """The named read-out reports Table 1's numbers from the compiled model (no copy of them)."""
     p = Physics.of("active")

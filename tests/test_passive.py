@@ -120,3 +120,49 @@ def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
     best = min((r for r in rows if r["status"] == "converged"), key=lambda r: r["criterion"])
     assert best["arm_phase"] == "opposite" and resonance_order(
         2 * best["step_time"], Physics.of("passive").arm.period(best["stiffness"])) == 1
+
+
+@pytest.mark.parametrize("k", [0.0, 4.8])
+def test_the_body_forces_only_the_in_phase_mode_of_the_arms(k):
+    """Both arms hang from one shoulder point in the plane: with the arms at one angle and rate, any motion
+    of the rest of the body (random state, random leg torques, no contact) gives them the same
+    acceleration, so their difference stays zero (an in-phase start never leaves the in-phase branch:
+    the opposite one must be seeded); a small difference d is driven only through d itself, its
+    acceleration's dependence on the leg torques O(d) against the sum's O(1) (the opposite-phase mode is
+    a free oscillation, the in-phase mode a forced one)."""
+    import mujoco
+
+    import armswing_mj
+
+    model = armswing_mj.load_model("passive", stiffness=k)
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    data = mujoco.MjData(model)
+    (q1, q2), (v1, v2) = ([getattr(model.joint(f"shoulder_{i}"), adr)[0] for i in (1, 2)] for adr in ("qposadr", "dofadr"))
+    rng = np.random.default_rng(1)
+
+    def arm_accelerations(ctrl, difference):
+        data.ctrl[:] = ctrl
+        mujoco.mj_forward(model, data)
+        base = data.qpos[q1]
+        data.qpos[q1], data.qpos[q2] = base + difference / 2, base - difference / 2
+        mujoco.mj_forward(model, data)
+        out = data.qacc[[v1, v2]].copy()
+        data.qpos[q1] = data.qpos[q2] = base
+        return out
+
+    for _ in range(5):
+        data.qpos[:] = model.qpos0 + 0.3 * rng.normal(size=model.nq)
+        data.qvel[:] = rng.normal(size=model.nv)
+        data.qpos[q2], data.qvel[v2] = data.qpos[q1], data.qvel[v1]
+        ctrl = rng.uniform(-50, 50, size=model.nu)
+        a1, a2 = arm_accelerations(ctrl, 0.0)
+        assert abs(a1 - a2) <= 1e-9 * max(1.0, abs(a1))
+        push = rng.uniform(-50, 50, size=model.nu)
+        responses = []
+        for d in (1e-3, 2e-3):
+            (b1, b2), (c1, c2) = arm_accelerations(ctrl, d), arm_accelerations(ctrl + push, d)
+            sum_response, difference_response = abs((c1 + c2) - (b1 + b2)), abs((c1 - c2) - (b1 - b2))
+            assert sum_response > 1.0  # rad/s^2: the leg torques swing the arms together
+            assert difference_response <= 10 * d * sum_response
+            responses.append(difference_response)
+        assert responses[1] == pytest.approx(2 * responses[0], rel=0.01)  # linear in d
