@@ -8,7 +8,6 @@ row keeps the gait's criterion, so a table left behind by a re-optimised gait is
 
 from __future__ import annotations
 
-import csv
 import os
 import pathlib
 from collections.abc import Callable, Sequence
@@ -16,7 +15,7 @@ from collections.abc import Callable, Sequence
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
-from armswing_mj.study.storage import write_csv
+from armswing_mj.study.storage import read_csv, write_csv
 from armswing_mj.walk.consistency import ConsistencyThresholds, consistency
 
 #: Per phase (ds, ss): the relative acceleration defect (of the phase's peak qdd), the constraint
@@ -61,17 +60,9 @@ def write_consistency_table(path: str | os.PathLike, rows: list[dict]) -> pathli
 
 def read_consistency_table(path: str | os.PathLike) -> list[dict]:
     """The rows of a consistency table, numbers and verdicts typed (a first touch None if there was none)."""
-    rows = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            for k in COLUMNS[3:6] + COLUMNS[8:]:
-                if not k.startswith("first_touch"):
-                    r[k] = float(r[k])
-            for p in _PHASES:
-                r[f"first_touch_{p}"] = float(r[f"first_touch_{p}"]) if r[f"first_touch_{p}"] else None
-            r["consistent"] = r["consistent"] == "True"
-            rows.append(r)
-    return rows
+    touches = [f"first_touch_{p}" for p in _PHASES]
+    numbers = [c for c in COLUMNS if c in ("speed", "stiffness", "criterion") or c[-3:] in ("_ds", "_ss")]
+    return read_csv(path, floats=numbers, flags=["consistent"], optional=touches)
 
 
 def consistency_findings(rows: list[dict]) -> list[str]:

@@ -9,7 +9,6 @@ adds to the robustness. The gaits are spread over a process pool, one gait per t
 
 from __future__ import annotations
 
-import csv
 import os
 import pathlib
 from collections.abc import Callable, Sequence
@@ -19,7 +18,7 @@ import numpy as np
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
-from armswing_mj.study.storage import write_csv
+from armswing_mj.study.storage import read_csv, write_csv
 from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.push import DIRECTIONS, MAX_IMPULSE, PHASES, PUSH_DURATION, RESOLUTION, STEPS_AFTER, robustness
 
@@ -78,15 +77,8 @@ def write_push_table(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
 
 def read_push_table(path: str | os.PathLike) -> list[dict]:
     """The rows of a push table, numbers as numbers (None where empty)."""
-    rows = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            for k in ("speed", "stiffness", "max_impulse", "min_failing"):
-                r[k] = float(r[k]) if r[k] != "" else None
-            for k in ("recovery", "walks"):
-                r[k] = int(r[k]) if r[k] != "" else None
-            rows.append(r)
-    return rows
+    numbers, counts = ["speed", "stiffness", "max_impulse", "min_failing"], ["recovery", "walks"]
+    return read_csv(path, floats=numbers, ints=counts, optional=numbers + counts)
 
 
 def _groups(rows: list[dict]) -> dict[tuple, list[dict]]:

@@ -15,6 +15,7 @@ import json
 import math
 import os
 import pathlib
+from collections.abc import Sequence
 
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.study.config import Chain
@@ -37,6 +38,16 @@ def write_csv(path: str | os.PathLike, columns: tuple[str, ...], rows: list[dict
         w.writeheader()
         w.writerows([{k: ("" if r[k] is None else r[k]) for k in columns} for r in rows])
     return path
+
+
+def read_csv(path: str | os.PathLike, *, floats: Sequence[str] = (), ints: Sequence[str] = (),
+             flags: Sequence[str] = (), optional: Sequence[str] = ()) -> list[dict]:
+    """The rows of a CSV table (:func:`write_csv`) typed by column: ``floats``, ``ints``, ``flags``
+    ("True" or not); an empty cell of an ``optional`` column is None; every other column text."""
+    convert = {**dict.fromkeys(floats, float), **dict.fromkeys(ints, int), **dict.fromkeys(flags, lambda t: t == "True")}
+    with open(path, newline="") as f:
+        return [{k: (None if k in optional and v == "" else convert[k](v) if k in convert else v) for k, v in r.items()}
+                for r in csv.DictReader(f)]
 
 
 def row_path(out: pathlib.Path, chain: Chain, index: int) -> pathlib.Path:

@@ -10,7 +10,6 @@ controller (the report names it): ``controller="joint-pd"`` measures the first v
 
 from __future__ import annotations
 
-import csv
 import os
 import pathlib
 from collections.abc import Callable, Sequence
@@ -18,7 +17,7 @@ from collections.abc import Callable, Sequence
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
-from armswing_mj.study.storage import write_csv
+from armswing_mj.study.storage import read_csv, write_csv
 from armswing_mj.walk.checks import validate
 from armswing_mj.walk.consistency import consistency
 from armswing_mj.walk.replay import CONTROLLERS, walkability_run
@@ -71,16 +70,8 @@ def write_validation_table(path: str | os.PathLike, rows: list[dict]) -> pathlib
 
 def read_validation_table(path: str | os.PathLike) -> list[dict]:
     """The rows of a validation table, numbers and verdicts typed."""
-    rows = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            for k in ("speed", "stiffness", "gain_scale", "tracking_rms", "feedback_share"):
-                r[k] = float(r[k])
-            r["steps"], r["steps_completed"] = int(r["steps"]), int(r["steps_completed"])
-            for k in ("consistent", "walkable"):
-                r[k] = r[k] == "True"
-            rows.append(r)
-    return rows
+    return read_csv(path, floats=["speed", "stiffness", "gain_scale", "tracking_rms", "feedback_share"],
+                    ints=["steps", "steps_completed"], flags=["consistent", "walkable"])
 
 
 def _by_gait(rows: list[dict]) -> dict[str, dict[float, dict]]:
