@@ -15,7 +15,7 @@ import pytest
 
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.robot.params import Bound
-from armswing_mj.study.config import QUICK_CONFIG, load_config, plan
+from armswing_mj.study.config import DEFAULT_CONFIG, QUICK_CONFIG, load_config, plan
 from armswing_mj.study.execute import neighbours, run_chain, run_study
 from armswing_mj.study.findings import arm_period
 from armswing_mj.study.rows import amplitude_peaks, refinement
@@ -354,21 +354,24 @@ def test_fig_12_takes_the_lower_branch_at_each_k():
 
 def test_a_scan_jumps_over_a_resonance_only_where_its_step_changes_branch_and_meets_neither_side():
     """eq. 23 with the model's To(k): a step time that follows k along a resonance (2T/To held at 1.01)
-    jumps over nothing; a step that jumps from 2T/To = 1.4 to 2.4 passes j = 2 without meeting it; a jump
-    that lands within 10% of j meets it; a smooth crossing of j (step times within 10%) is no jump."""
+    jumps over nothing; a step that jumps from 2T/To = 1.4 to 2.4 passes j = 2 without meeting it (over);
+    a jump that lands within 10% of j jumps across it; a smooth crossing of j (step times within 10%)
+    is no jump."""
     from armswing_mj.study.findings import arm_period, jumped_resonances
 
     def row(k, ratio):  # the step time that puts 2T/To(k) at ``ratio``
         return {"stiffness": k, "step_time": ratio * arm_period(k) / 2, "criterion": 700.0}
 
+    def jumps(rows):
+        return [(a["stiffness"], b["stiffness"], js, met) for a, b, js, met in jumped_resonances(rows)]
+
     following = [row(k, 1.01) for k in (0, 2, 4)]
     assert all(abs(b["step_time"] / a["step_time"] - 1) > 0.1 for a, b in itertools.pairwise(following))
-    assert jumped_resonances(following) == []
-    jump = [row(24, 1.41), row(36, 2.39)]
-    assert [(a["stiffness"], b["stiffness"], js) for a, b, js in jumped_resonances(jump)] == [(24, 36, [2])]
-    assert [js for _, _, js in jumped_resonances([row(0, 0.6), row(100, 4.5)])] == [[1, 2, 3, 4]]
-    assert jumped_resonances([row(24, 1.41), row(36, 1.95)]) == []  # lands on j = 2
-    assert jumped_resonances([row(40, 1.9), row(41, 2.1)]) == []  # T within 10%: the step follows k
+    assert jumps(following) == []
+    assert jumps([row(24, 1.41), row(36, 2.39)]) == [(24, 36, [2], False)]
+    assert jumps([row(0, 0.6), row(100, 4.5)]) == [(0, 100, [1, 2, 3, 4], False)]
+    assert jumps([row(144, 3.67), row(156, 4.63)]) == [(144, 156, [4], True)]  # 3.67 within 10% of 4
+    assert jumps([row(40, 1.9), row(41, 2.1)]) == []  # T within 10%: the step follows k
 
 
 def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
@@ -532,6 +535,33 @@ def test_the_readme_quotes_the_held_step_scan_as_its_report_computes_it():
     assert set(falls) == {r["stiffness"] for r in rows if 43.5 <= r["stiffness"] <= 54}
     assert chain.samples == (21, 31) and chain.max_iterations == 3000
     assert len(rows) == 21 and not [r for r in rows if "consistency" in r["replay_failed"]]
+
+
+def test_the_readme_quotes_the_free_step_in_phase_scan_as_its_report_computes_it():
+    """The README's paragraph on docs/resonance_in_phase/ quotes only numbers its report computes (findings,
+    resonances, timing, table) or its config; as it says, the scan has no amplitude peak, its amplitude is at
+    most 1.2 deg from k = 72 up, and its step jumps over j = 2 and across j = 4 (eq. 23), each by a change
+    of branch; C rises from k = 60 to the jump across j = 4 and falls at it."""
+    from armswing_mj.study.findings import by_chain, findings, jumped_resonances, resonance_lines
+    from armswing_mj.study.report import timing_line
+
+    folder = ROOT / "docs" / "resonance_in_phase"
+    rows = read_table(folder / "results.csv")
+    chains = by_chain(rows)
+    config = json.loads((folder / "config.json").read_text())
+    text = "\n".join([" ".join(f) for f in findings(chains)] + resonance_lines(chains) + [timing_line(folder, rows)]
+                     + [(folder / "report.md").read_text(), json.dumps(config)]
+                     + [" ".join(f"{r['stiffness']:g}" for r in rows)])
+    _assert_readme_quotes(text, "Over the paper's range of k the free step never meets an even j", at_least=10)
+    chain, = plan(config)
+    assert chain.branch == "in phase" and chain.limits == plan(DEFAULT_CONFIG)[0].limits
+    ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
+    assert len(ok) == 21 and amplitude_peaks(ok) == []
+    assert max(r["arm_amplitude"] for r in ok if r["stiffness"] >= 72) < 1.25
+    jumps = [(a["stiffness"], b["stiffness"], js, met) for a, b, js, met in jumped_resonances(ok)]
+    assert jumps == [(24, 36, [2], False), (144, 156, [4], True)]
+    c = {r["stiffness"]: r["criterion"] for r in ok}
+    assert all(c[k] < c[k + 12] for k in range(60, 144, 12)) and c[156] < c[144]
 
 
 def test_the_committed_study_report_is_rebuilt_from_its_table(tmp_path):

@@ -135,28 +135,30 @@ def resonance_lines(chains) -> list[str]:
     return lines + [""]
 
 
-def jumped_resonances(ok: list[dict]) -> list[tuple[dict, dict, list[int]]]:
-    """Where a stiffness scan's optimum jumps over resonances: neighbouring converged rows (in increasing
-    k) whose step times differ by more than :data:`armswing_mj.study.rows.STEP_TIME_JUMP` (a change of
-    branch, not the step following k), each with the orders j of eq. 23 that their 2T/To(k) straddle
-    while neither lies within :data:`RESONANCE_TOLERANCE` of j (the scan passes j without meeting it)."""
+def jumped_resonances(ok: list[dict]) -> list[tuple[dict, dict, list[int], bool]]:
+    """Where a stiffness scan's optimum jumps across resonances: neighbouring converged rows (in
+    increasing k) whose step times differ by more than :data:`armswing_mj.study.rows.STEP_TIME_JUMP` (a
+    change of branch, not the step following k) and whose 2T/To(k) straddle orders j of eq. 23, each with
+    those orders and whether one side lies within :data:`RESONANCE_TOLERANCE` of one of them (False: the
+    scan passes j without meeting it). Both sides within it: the step follows a resonance, no jump."""
     out = []
     for a, b in itertools.pairwise(ok):
         if abs(b["step_time"] - a["step_time"]) > STEP_TIME_JUMP * min(a["step_time"], b["step_time"]):
             lo, hi = sorted(2 * r["step_time"] / arm_period(r["stiffness"]) for r in (a, b))
-            orders = [j for j in range(math.floor(lo) + 1, math.ceil(hi))
-                      if lo < j < hi and min(abs(lo / j - 1), abs(hi / j - 1)) > RESONANCE_TOLERANCE]
-            if orders:
-                out.append((a, b, orders))
+            orders = [j for j in range(math.floor(lo) + 1, math.ceil(hi)) if lo < j < hi]
+            near = [min(abs(lo / j - 1), abs(hi / j - 1)) <= RESONANCE_TOLERANCE for j in orders]
+            if orders and not all(abs(x / j - 1) <= RESONANCE_TOLERANCE for j in orders for x in (lo, hi)):
+                out.append((a, b, orders, any(near)))
     return out
 
 
-def _jump_clause(a: dict, b: dict, orders: list[int]) -> str:
-    """A jump of :func:`jumped_resonances` as a clause: the step times, the k, 2T/To and C on either side."""
+def _jump_clause(a: dict, b: dict, orders: list[int], met: bool) -> str:
+    """A jump of :func:`jumped_resonances` as a clause: "over" j (neither side within 10% of it) or
+    "across" it, the step times, the k, 2T/To and C on either side."""
     ratio = [2 * r["step_time"] / arm_period(r["stiffness"]) for r in (a, b)]
-    return (f"the step jumps over j = {', '.join(map(str, orders))} from T = {a['step_time']:.3f} to {b['step_time']:.3f} s between k = "
-            f"{a['stiffness']:g} and {b['stiffness']:g} (2T/To {ratio[0]:.2f} to {ratio[1]:.2f}, C "
-            f"{a['criterion']:.1f} to {b['criterion']:.1f})")
+    return (f"the step jumps {'across' if met else 'over'} j = {', '.join(map(str, orders))} from T = "
+            f"{a['step_time']:.3f} to {b['step_time']:.3f} s between k = {a['stiffness']:g} and {b['stiffness']:g} "
+            f"(2T/To {ratio[0]:.2f} to {ratio[1]:.2f}, C {a['criterion']:.1f} to {b['criterion']:.1f})")
 
 
 def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
@@ -179,7 +181,7 @@ def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
         text.append(f"k = {r['stiffness']:g}: {r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, "
                     f"2T/To = {2 * r['step_time'] / period:.2f} (j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}")
     for phase in sorted({"opposite", "in phase"} - orders):
-        over = [(a, b, [j for j in js if resonance_phase(j) == phase]) for a, b, js in jumped_resonances(ok)]
+        over = [(a, b, [j for j in js if resonance_phase(j) == phase], met) for a, b, js, met in jumped_resonances(ok)]
         over = [jump for jump in over if jump[2]]
         text.append(f"no peak {'in phase (even j)' if phase == 'in phase' else 'in opposite phase (odd j)'}"
                     + "".join(f"; {_jump_clause(*jump)}" for jump in over))
