@@ -508,20 +508,27 @@ def test_the_readme_quotes_the_computed_study_findings():
     _assert_readme_quotes(text, "The default study (`docs/study/`", at_least=8)
 
 
-def test_the_readme_quotes_the_held_step_scan_as_its_report_computes_it():
-    """The README's paragraph on docs/resonance_held_T/ quotes only numbers of that study's report (its
-    findings, resonances, timing and table) or its config; the chain holds the step length it names,
-    and each even-j peak it quotes is an amplitude peak of the table, in phase, with j = 2."""
+def _scan_folder(folder: pathlib.Path) -> tuple[list[dict], dict, str]:
+    """A committed scan's rows, its config, and the text its report computes (findings, resonances,
+    timing, the report itself, the config and the scanned k): what a README paragraph on it may quote."""
     from armswing_mj.study.findings import by_chain, findings, resonance_lines
     from armswing_mj.study.report import timing_line
 
-    folder = ROOT / "docs" / "resonance_held_T"
     rows = read_table(folder / "results.csv")
     chains = by_chain(rows)
     config = json.loads((folder / "config.json").read_text())
     text = "\n".join([" ".join(f) for f in findings(chains)] + resonance_lines(chains) + [timing_line(folder, rows)]
                      + [(folder / "report.md").read_text(), json.dumps(config)]
                      + [" ".join(f"{r['stiffness']:g}" for r in rows)])
+    return rows, config, text
+
+
+def test_the_readme_quotes_the_held_step_scan_as_its_report_computes_it():
+    """The README's paragraph on docs/resonance_held_T/ quotes only numbers of that study's report (its
+    findings, resonances, timing and table) or its config; the chain holds the step length it names,
+    and each even-j peak it quotes is an amplitude peak of the table, in phase, with j = 2."""
+    folder = ROOT / "docs" / "resonance_held_T"
+    rows, config, text = _scan_folder(folder)
     _assert_readme_quotes(text, "The even-j resonance appears once the step is held", at_least=10)
     chain, = plan(config)
     assert chain.limits.step_length == Bound(0.366, 0.368, "m") and chain.branch == "in phase"
@@ -542,16 +549,9 @@ def test_the_readme_quotes_the_free_step_in_phase_scan_as_its_report_computes_it
     resonances, timing, table) or its config; as it says, the scan has no amplitude peak, its amplitude is at
     most 1.2 deg from k = 72 up, and its step jumps over j = 2 and across j = 4 (eq. 23), each by a change
     of branch; C rises from k = 60 to the jump across j = 4 and falls at it."""
-    from armswing_mj.study.findings import by_chain, findings, jumped_resonances, resonance_lines
-    from armswing_mj.study.report import timing_line
+    from armswing_mj.study.findings import jumped_resonances
 
-    folder = ROOT / "docs" / "resonance_in_phase"
-    rows = read_table(folder / "results.csv")
-    chains = by_chain(rows)
-    config = json.loads((folder / "config.json").read_text())
-    text = "\n".join([" ".join(f) for f in findings(chains)] + resonance_lines(chains) + [timing_line(folder, rows)]
-                     + [(folder / "report.md").read_text(), json.dumps(config)]
-                     + [" ".join(f"{r['stiffness']:g}" for r in rows)])
+    rows, config, text = _scan_folder(ROOT / "docs" / "resonance_in_phase")
     _assert_readme_quotes(text, "Over the paper's range of k the free step never meets an even j", at_least=10)
     chain, = plan(config)
     assert chain.branch == "in phase" and chain.limits == plan(DEFAULT_CONFIG)[0].limits
