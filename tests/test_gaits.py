@@ -30,6 +30,7 @@ FILES = ([f"gaits/{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEED
          + [f"gaits/paper/{name}.npz" for name in ("bound_1.0", "active_1.0", "passive_1.0", "passive_1.0_k2")]
          + sorted(str(p.relative_to(ROOT))
                   for folder in ("passive_paper", "paper_speeds", "study", "sensitivity_resonance", "resonance_held_T", "resonance_in_phase",
+                                 "resonance_in_phase_short",
                                  "push/scan_0.8", "push/scan_1.2")
                   for p in (ROOT / "docs" / folder / "gaits").glob("[!.]*.npz")))
 LP = 0.207
@@ -270,12 +271,12 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 
 def test_problem_variant_is_recorded(checked):
     """gaits/paper/, docs/passive_paper/, docs/paper_speeds/, docs/sensitivity/, docs/sensitivity_resonance/,
-    docs/resonance_held_T/, docs/resonance_in_phase/ and docs/study/'s chains
+    docs/resonance_held_T/, docs/resonance_in_phase*/ and docs/study/'s chains
     without a _margins suffix hold optima of the paper's problem; gaits/, docs/push/'s scans and
     docs/study/'s _margins chains those with the replay margins."""
     name, gait, _ = checked
     paper = ("paper" in name or name.startswith(("docs/sensitivity/", "docs/sensitivity_resonance/",
-                                                  "docs/resonance_held_T/", "docs/resonance_in_phase/"))
+                                                  "docs/resonance_held_T/", "docs/resonance_in_phase"))
              or (name.startswith("docs/study/") and "_margins_" not in name))
     assert gait.meta["problem"] == ("paper" if paper else "margins")
 

@@ -552,7 +552,9 @@ def test_the_readme_quotes_the_free_step_in_phase_scan_as_its_report_computes_it
     from armswing_mj.study.findings import jumped_resonances
 
     rows, config, text = _scan_folder(ROOT / "docs" / "resonance_in_phase")
-    _assert_readme_quotes(text, "Over the paper's range of k the free step never meets an even j", at_least=10)
+    short_rows, short_config, short_text = _scan_folder(ROOT / "docs" / "resonance_in_phase_short")
+    _assert_readme_quotes(text + short_text, "Over the paper's range of k the free step never meets an even j",
+                          at_least=20)
     chain, = plan(config)
     assert chain.branch == "in phase" and chain.limits == plan(DEFAULT_CONFIG)[0].limits
     ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
@@ -562,6 +564,16 @@ def test_the_readme_quotes_the_free_step_in_phase_scan_as_its_report_computes_it
     assert jumps == [(24, 36, [2], False), (144, 156, [4], True)]
     c = {r["stiffness"]: r["criterion"] for r in ok}
     assert all(c[k] < c[k + 12] for k in range(60, 144, 12)) and c[156] < c[144]
+    # the short-step branch, reached with the step held at k = 36 and released below a bound it never
+    # touches (so its optima are the paper's problem's): below the scan's C at k = 36 and 42, above it at 48,
+    # its 2T/To more than 10% below j = 2 throughout
+    held, short = plan(short_config)
+    assert short.seeds == (held.name,) and short.limits.step_length.upper == 0.34
+    branch = {r["stiffness"]: r for r in short_rows if r["chain"] == short.name and r["status"] == "converged"}
+    assert sorted(branch) == [36, 42, 48, 54, 60]
+    assert all(r["step_length"] < 0.34 - 0.005 and r["arm_phase"] == "in phase" for r in branch.values())
+    assert branch[36]["criterion"] < c[36] and branch[42]["criterion"] < min(c[36], c[48]) < branch[48]["criterion"]
+    assert max(2 * r["step_time"] / arm_period(k) for k, r in branch.items()) < 0.9 * 2
 
 
 def test_the_committed_study_report_is_rebuilt_from_its_table(tmp_path):
