@@ -48,6 +48,11 @@ def arm_period(stiffness: float) -> float:
     return Physics.of("passive").arm.period(stiffness)
 
 
+def stride_ratio(row: dict) -> float:
+    """2T / To(k) of a row (eq. 23: near an integer j at a resonance)."""
+    return 2 * row["step_time"] / arm_period(row["stiffness"])
+
+
 def peak_lines(rows: list[dict]) -> list[str]:
     """One line per arm-amplitude peak of a stiffness scan: k, amplitude, T, To, 2T/To, j, phase, C."""
     lines = []
@@ -126,7 +131,7 @@ def resonance_lines(chains) -> list[str]:
             top = max(r["stiffness"] for r in rs)
             predicted = ", ".join(f"k_{j} = {k:.1f}" for j, k in enumerate(arm.resonance_stiffness(ok[0]["step_time"], top), 1))
             peaks = peak_lines(ok)
-            ratios = [2 * r["step_time"] / arm_period(r["stiffness"]) for r in ok]
+            ratios = [stride_ratio(r) for r in ok]
             lines.append(f"- {name} (k = {ok[0]['stiffness']:g} to {top:g} N m/rad, {len(ok)} converged; from T = "
                          f"{ok[0]['step_time']:.3f} s at k = {ok[0]['stiffness']:g}: {predicted or 'no k_j in range'}; "
                          f"along the scan 2T/To(k) = {min(ratios):.2f} to {max(ratios):.2f}"
@@ -144,7 +149,7 @@ def jumped_resonances(ok: list[dict]) -> list[tuple[dict, dict, list[int], bool]
     out = []
     for a, b in itertools.pairwise(ok):
         if abs(b["step_time"] - a["step_time"]) > STEP_TIME_JUMP * min(a["step_time"], b["step_time"]):
-            lo, hi = sorted(2 * r["step_time"] / arm_period(r["stiffness"]) for r in (a, b))
+            lo, hi = sorted(map(stride_ratio, (a, b)))
             orders = [j for j in range(math.floor(lo) + 1, math.ceil(hi)) if lo < j < hi]
             near = [min(abs(lo / j - 1), abs(hi / j - 1)) <= RESONANCE_TOLERANCE for j in orders]
             if orders and not all(abs(x / j - 1) <= RESONANCE_TOLERANCE for j in orders for x in (lo, hi)):
@@ -155,7 +160,7 @@ def jumped_resonances(ok: list[dict]) -> list[tuple[dict, dict, list[int], bool]
 def _jump_clause(a: dict, b: dict, orders: list[int], met: bool) -> str:
     """A jump of :func:`jumped_resonances` as a clause: "over" j (neither side within 10% of it) or
     "across" it, the step times, the k, 2T/To and C on either side."""
-    ratio = [2 * r["step_time"] / arm_period(r["stiffness"]) for r in (a, b)]
+    ratio = [stride_ratio(a), stride_ratio(b)]
     return (f"the step jumps {'across' if met else 'over'} j = {', '.join(map(str, orders))} from T = "
             f"{a['step_time']:.3f} to {b['step_time']:.3f} s between k = {a['stiffness']:g} and {b['stiffness']:g} "
             f"(2T/To {ratio[0]:.2f} to {ratio[1]:.2f}, C {a['criterion']:.1f} to {b['criterion']:.1f})")
@@ -181,13 +186,12 @@ def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
         text.append(f"k = {r['stiffness']:g}: {r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, "
                     f"2T/To = {2 * r['step_time'] / period:.2f} (j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}")
     for phase in sorted({"opposite", "in phase"} - orders):
-        over = [(a, b, [j for j in js if resonance_phase(j) == phase], met) for a, b, js, met in jumped_resonances(ok)]
-        over = [jump for jump in over if jump[2]]
+        jumps = [(a, b, [j for j in js if resonance_phase(j) == phase], met) for a, b, js, met in jumped_resonances(ok)]
         text.append(f"no peak {'in phase (even j)' if phase == 'in phase' else 'in opposite phase (odd j)'}"
-                    + "".join(f"; {_jump_clause(*jump)}" for jump in over))
+                    + "".join(f"; {_jump_clause(*jump)}" for jump in jumps if jump[2]))
     first, base = peaks[0], ok[0]
     j = resonance_order(2 * first["step_time"], arm_period(first["stiffness"]))
-    ratio_ok = abs(2 * first["step_time"] / arm_period(first["stiffness"]) / j - 1) <= RESONANCE_TOLERANCE
+    ratio_ok = abs(stride_ratio(first) / j - 1) <= RESONANCE_TOLERANCE
     amplitude_ok = first["arm_amplitude"] >= 2 * base["arm_amplitude"]
     lower = first["criterion"] < base["criterion"]
     text.append(f"first peak against k = {base['stiffness']:g} ({base['arm_amplitude']:.1f} deg, C = "
