@@ -630,3 +630,93 @@ def test_the_readme_quotes_the_computed_first_resonance_per_setting():
     assert len(quoted) >= 8
     for value in quoted:
         assert value in text, value
+
+
+def test_a_continuation_runs_its_points_in_its_direction_from_its_seeds_point():
+    """``continuation``: a stiffness scan's points in decreasing k ("down") or increasing ("up"); it needs
+    seeds, one of which has its first point, and takes neither ``cold`` nor a speed range."""
+    base = {"speeds": "1.0", "chains": [{"name": "scan", "mode": "passive", "stiffness": "0:60:12"}]}
+    down = {"name": "down", "mode": "passive", "stiffness": "0,4,60", "continuation": "down", "seeds": ["scan"]}
+    chain = plan(dict(base, chains=base["chains"] + [down]))[1]
+    assert chain.continuation == "down" and chain.points == ((1.0, 60.0), (1.0, 4.0), (1.0, 0.0))
+    up = plan(dict(base, chains=base["chains"] + [dict(down, continuation="up")]))[1]
+    assert up.points == ((1.0, 0.0), (1.0, 4.0), (1.0, 60.0))
+    assert plan(base)[0].continuation == ""
+    for entry, message in [(dict(down, continuation="sideways"), "continuation must be 'down' or 'up'"),
+                           ({k: v for k, v in down.items() if k != "seeds"}, "on a stiffness scan with seeds; got 'down'"),
+                           (dict(down, stiffness="5"), "on 1 k value with seeds"),
+                           (dict(down, stiffness="0,4,61"), r"its first point \(V = 1 m/s, k = 61 N m/rad\); no seed"),
+                           (dict(down, cold="1.0"), "a continuation runs no multi-start; got cold '1.0'")]:
+        with pytest.raises(ValueError, match=message):
+            plan(dict(base, chains=base["chains"] + [entry]))
+
+
+@pytest.mark.slow
+def test_a_continuation_starts_each_point_from_the_one_before_it_only(tmp_path, monkeypatch):
+    """Continued down from the in-phase scan's optimum at k = 60 (docs/study): the first point starts from
+    that seed gait alone, the next from the first point's gait alone; no default multi-start, no second
+    pass, and each row says it is a continuation's."""
+    import shutil
+
+    from armswing_mj.optim import pipeline
+    from armswing_mj.study.execute import continuation_start
+    from armswing_mj.study.storage import write_row
+
+    gaits = ROOT / "docs" / "study" / "gaits"
+    (tmp_path / "gaits").mkdir()
+    for index, k, c, status in ((0, 48.0, 784.4, "converged"), (1, 60.0, 782.1, "converged"),
+                                (2, 60.0, 700.0, "infeasible")):
+        name = f"passive_k_in_phase_1.0_k{k:g}.npz"
+        shutil.copy(gaits / name, tmp_path / "gaits" / name)
+        write_row(tmp_path / "rows" / "scan" / f"{index:03d}.json",
+                  {"chain": "scan", "index": index, "speed": 1.0, "stiffness": k, "criterion": c, "status": status,
+                   "gait_file": f"gaits/{name}"})
+    chain = plan({"speeds": "1.0", "chains": [
+        {"name": "scan", "mode": "passive", "stiffness": "48,60"},
+        {"name": "down", "mode": "passive", "stiffness": "48,60", "branch": "in phase", "continuation": "down",
+         "seeds": ["scan"]}]})[1]
+    assert continuation_start(chain, tmp_path).stiffness == 60.0
+    calls = []
+    real = pipeline.optimize
+
+    def spy(arms, speed, **kwargs):
+        calls.append((arms.stiffness, kwargs.get("starts", pipeline.DEFAULT_STARTS),
+                      [g.stiffness for g in kwargs.get("warm", ())]))
+        return real(arms, speed, **kwargs)
+
+    monkeypatch.setattr(pipeline, "optimize", spy)
+    rows = run_chain(chain, str(tmp_path), replay_steps=1)
+    assert calls == [(60.0, 0, [60.0]), (48.0, 0, [60.0])]
+    assert [(r["stiffness"], r["continuation"], r["warm_from"]) for r in rows] == [(60.0, "down", []), (48.0, "down", [0])]
+    assert all(r["status"] == "converged" and r["arm_phase"] == "in phase" for r in rows)
+    assert abs(rows[0]["criterion"] - 782.1) < 0.1  # the seed's optimum, solved on from itself
+    assert not (tmp_path / "drafts").exists()
+
+
+def test_a_continuations_peak_gives_the_fig_12_finding_the_parity_its_scans_lack():
+    """Two branch scans with an odd-j peak only, and a continuation of the in-phase one with a peak where
+    2T/To(k) = 2.1: the Fig. 12 finding of the scans' lower C counts the continuation's even-j peak, with its
+    C against the curve's at its k; the continuation is not judged again alone, and it stands apart from
+    the branch scans' group (its own resonance line)."""
+    from armswing_mj.study.findings import findings, resonance_lines, scan_groups
+
+    def at_ratio(k, ratio):
+        return ratio * arm_period(k) / 2
+
+    in_phase = [_scan_row("ip", k, c, 10.0, "in phase", 0.37) for k, c in ((0, 659), (6, 658), (12, 661))]
+    opposite = [_scan_row("op", k, c, a, "opposite", at_ratio(k, 1.01))
+                for k, c, a in ((0, 792, 40), (4, 660, 50), (6, 640, 60), (8, 645, 50), (12, 662, 30))]
+    down = [dict(_scan_row("dn", k, c, a, "in phase", at_ratio(k, 2.1)), continuation="down")
+            for k, c, a in ((0, 765, 7), (4, 3000, 60), (8, 1800, 34), (12, 1300, 20))]
+    chains = {"ip": in_phase, "op": opposite, "dn": down}
+    assert [sorted(g) for g in scan_groups(chains)] == [["ip", "op"], ["dn"]]
+    rows = [f for f in findings(chains) if f[0].startswith("Arm amplitude peaks")]
+    assert len(rows) == 1
+    _, text, verdict = rows[0]
+    assert "no peak in phase (even j) on this curve" in text
+    assert ("a peak in phase (even j) on dn (one branch continued down from k = 12): k = 4: 60.0 deg, "
+            f"T = {at_ratio(4, 2.1):.3f} s, 2T/To = 2.10 (j = 2), in phase, C = 3000.0 against 646.3 on this curve") in text  # 659 at k = 0, 640 at 6
+    assert verdict == "reproduced"
+    without = findings({"ip": in_phase, "op": opposite})
+    assert [f[2] for f in without if f[0].startswith("Arm amplitude peaks")] == ["partly"]
+    assert any(line.startswith("- dn (one branch continued down from k = 12)") for line in resonance_lines(chains))

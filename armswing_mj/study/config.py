@@ -69,7 +69,10 @@ CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range
                       "their warm starts",
               "samples": "[n_ds, n_ss]: odd sample counts >= 3 of double and single support (default [11, 31])",
               "max_iterations": f"an integer >= 1: the solver's iterations per start, its restarts included "
-                                f"(default {MAX_ITERATIONS})"}
+                                f"(default {MAX_ITERATIONS})",
+              "continuation": "'down' or 'up': a stiffness scan that follows one branch in that direction from the "
+                              "seeds' optimum at its first k, each point started only from the nearest converged "
+                              "one before it (no multi-start, no second pass)"}
 
 
 def parse_range(text: str) -> np.ndarray:
@@ -143,6 +146,7 @@ class Chain:
     cold: tuple[float, ...] = ()  # speeds (m/s) whose points run the default multi-start besides their warm starts
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss) of the chain's problems
     max_iterations: int = MAX_ITERATIONS  # the solver's iterations per start (finer samples need more)
+    continuation: str = ""  # stiffness scans: "down" or "up", one branch followed from the seeds' optimum at the first k
 
     @property
     def mode(self) -> str:
@@ -195,8 +199,15 @@ def plan(config: dict) -> list[Chain]:
             raise ValueError(f"chain {name}: {exc}") from None
         if len(ks) > 1 and len(speeds) > 1:
             raise ValueError(f"chain {name}: scan either speeds or stiffness values, not both")
-        if len(ks) > 1:  # stiffness scan: in increasing k
-            points = [(speeds[0], k) for k in ks]
+        continuation = entry.get("continuation", "")
+        if continuation not in ("", "down", "up") or (continuation and (len(ks) < 2 or not entry.get("seeds"))):
+            raise ValueError(f"chain {name}: continuation must be 'down' or 'up', on a stiffness scan with seeds; "
+                             f"got {continuation!r} on {len(ks)} k value{'s' * (len(ks) != 1)} with seeds "
+                             f"{entry.get('seeds', [])!r}")
+        if continuation and "cold" in entry:
+            raise ValueError(f"chain {name}: a continuation runs no multi-start; got cold {entry['cold']!r}")
+        if len(ks) > 1:  # stiffness scan: in increasing k (decreasing, continued down)
+            points = [(speeds[0], k) for k in (ks[::-1] if continuation == "down" else ks)]
         else:  # speed chain: anchor nearest 1 m/s, up from it, then down from it
             anchor = int(np.argmin(np.abs(np.array(speeds) - 1.0)))
             order = list(range(anchor, len(speeds))) + list(range(anchor - 1, -1, -1))
@@ -238,9 +249,23 @@ def plan(config: dict) -> list[Chain]:
             raise ValueError(f"chain {name}: max_iterations must be {CHAIN_KEYS['max_iterations']}, "
                              f"got {max_iterations!r}")
         chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits, tuple(seeds),
-                            tuple(cold), tuple(samples), max_iterations))
+                            tuple(cold), tuple(samples), max_iterations, continuation))
     _check_seeds(chains)
+    _check_continuation_start(chains)
     return chains
+
+
+def _check_continuation_start(chains: list[Chain]) -> None:
+    """ValueError unless every continuation's first point is a point of one of its seeds (its start)."""
+    by_name = {c.name: c for c in chains}
+    for chain in chains:
+        if chain.continuation:
+            first = chain.points[0]
+            if not any(abs(first[0] - v) <= 1e-9 and abs(first[1] - k) <= 1e-9
+                       for n in chain.seeds for v, k in by_name[n].points):
+                raise ValueError(f"chain {chain.name}: a continuation starts from its seeds' optimum at its first "
+                                 f"point (V = {first[0]:g} m/s, k = {first[1]:g} N m/rad); no seed "
+                                 f"({', '.join(chain.seeds)}) has that point")
 
 
 def _check_seeds(chains: list[Chain]) -> None:

@@ -125,6 +125,16 @@ def seed_gaits(chain: Chain, out_dir: str | os.PathLike) -> dict[float, list[Gai
     return seeded
 
 
+def continuation_start(chain: Chain, out_dir: str | os.PathLike) -> Gait | None:
+    """A continuation's start: of its seeds' converged rows at its first point (speed and k), the gait
+    of least criterion; None if none converged there."""
+    out = pathlib.Path(out_dir)
+    (speed, k), rows = chain.points[0], collect(out_dir, list(chain.seeds))
+    at = [r for r in rows if r["status"] == "converged" and r["gait_file"] and abs(r["speed"] - speed) <= 1e-9
+          and abs(r["stiffness"] - k) <= 1e-9]
+    return load_gait(out / min(at, key=lambda r: r["criterion"])["gait_file"]) if at else None
+
+
 def branch_resonances(branch: str | None, step_time: float, k_max: float) -> list[float]:
     """The predicted resonances k_j(T) up to ``k_max`` (eq. 23) that an arm branch can show: odd j on
     the opposite-phase branch, even j on the in-phase one (eq. 23's parity), every j without a branch."""
@@ -138,7 +148,7 @@ def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -
     (:func:`armswing_mj.study.rows.refinement`) until each of its first REFINE_PEAKS peaks is known to ``refine``
     N m/rad. Refinement points follow the grid's indices, in the order they are found, so a
     resumed run finds the same ones. The chain's seeds (:func:`seed_gaits`) must be finished."""
-    seeded = seed_gaits(chain, out_dir)
+    seeded = {"start": continuation_start(chain, out_dir)} if chain.continuation else seed_gaits(chain, out_dir)
     rows = _run_points(chain, out_dir, replay_steps, digest, seeded)
     ks = [k for _, k in chain.points]
     branch = chain.branch
@@ -167,6 +177,8 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
     replays the gait and writes the point's final row.
     A final row is never rewritten; a resumed run continues from the drafts and final rows. A row's
     ``work_seconds`` is the worker's time on the point: both passes, every start, and the replay.
+
+    A ``continuation`` is one pass along its direction instead (:func:`_continue`).
     """
     from armswing_mj.optim.export import gait_from_result
     from armswing_mj.optim.pipeline import optimize
@@ -195,9 +207,26 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
             gaits[i] = gait
         row = result_row(problem, result, gait_file)
         row.update(chain=chain.name, index=i, free_stiffness=chain.arms.free, problem=chain.problem,
-                   branch=chain.branch or "", config_hash=digest, warm_from=sorted(warm_from))
+                   branch=chain.branch or "", continuation=chain.continuation, config_hash=digest,
+                   warm_from=sorted(warm_from))
         return row
 
+    def finish(i: int, row: dict, began: float) -> None:
+        """Replay point i's gait (if it has one) and write its final row."""
+        verdict, failed = "skipped", ""
+        if i in gaits and row["gait_file"]:
+            _, report = replay(gaits[i], replay_steps)
+            verdict = "pass" if report["passed"] else "fail"
+            failed = " ".join([f"consistency_{name}" for name, c in report["consistency"]["checks"].items()
+                               if not c["pass"]] + [name for name, c in report["checks"].items() if not c["pass"]])
+        rows[i] = dict(row, replay=verdict, replay_failed=failed,
+                       work_seconds=round(row.get("work_seconds", 0.0) + time.perf_counter() - began, 3))
+        write_row(row_path(out, chain, i), rows[i])
+        draft_path(out, chain, i).unlink(missing_ok=True)
+
+    if chain.continuation:
+        _continue(chain, rows, gaits, seeded["start"], row_of, finish)
+        return [rows[i] for i in sorted(rows)]
     for i, (speed, k) in enumerate(chain.points):
         if i not in rows and i not in drafts:
             began = time.perf_counter()
@@ -234,20 +263,37 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
         if not row.get("multistart", True) and not _settled(chain, row):
             row = dict(kept(i, row, *optimize(chain.arms_at(k), speed, **_options(chain)), row["warm_from"]),
                        multistart=True)
-        verdict, failed = "skipped", ""
-        if i in gaits and row["gait_file"]:
-            _, report = replay(gaits[i], replay_steps)
-            verdict = "pass" if report["passed"] else "fail"
-            failed = " ".join([f"consistency_{name}" for name, c in report["consistency"]["checks"].items()
-                               if not c["pass"]] + [name for name, c in report["checks"].items() if not c["pass"]])
-        rows[i] = dict(row, replay=verdict, replay_failed=failed,
-                       work_seconds=round(row.get("work_seconds", 0.0) + time.perf_counter() - began, 3))
-        write_row(row_path(out, chain, i), rows[i])
-        draft_path(out, chain, i).unlink(missing_ok=True)
+        finish(i, row, began)
     for folder in (draft_path(out, chain, 0).parent, out / "drafts"):
         if folder.is_dir() and not any(folder.iterdir()):
             folder.rmdir()
     return [rows[i] for i in sorted(rows)]
+
+
+def _continue(chain: Chain, rows: dict[int, dict], gaits: dict[int, Gait], start: Gait | None, row_of, finish) -> None:
+    """Solve a continuation's missing points in its direction (decreasing k, continued down), each
+    from the nearest converged point before it in that order, the first from ``start`` (its seeds'
+    optimum there; the default multi-start if there is none): one branch followed as far as it goes,
+    as the paper scans k "starting from optimal variables corresponding to an optimal solution"
+    (Sect. 4.3). A point where the branch ends keeps its failed row; the next starts from the last
+    converged one. No second pass and no multi-start: a lower optimum elsewhere is not this branch's.
+    ``rows``, ``gaits``: the finished rows and their gaits by index, filled in place."""
+    from armswing_mj.optim.pipeline import DEFAULT_STARTS, optimize
+
+    sign = -1 if chain.continuation == "down" else 1
+    order = sorted(range(len(chain.points)), key=lambda i: sign * chain.points[i][1])
+    for n, i in enumerate(order):
+        if i in rows:
+            continue
+        began = time.perf_counter()
+        speed, k = chain.points[i]
+        before = [j for j in order[:n] if j in gaits]
+        warm = [gaits[before[-1]]] if before else [start] if start is not None else []
+        problem, result = optimize(chain.arms_at(k), speed, starts=0 if warm else DEFAULT_STARTS, warm=warm,
+                                   **_options(chain))
+        row = dict(row_of(i, problem, result, before[-1:]), multistart=not warm,
+                   work_seconds=round(time.perf_counter() - began, 3))
+        finish(i, row, time.perf_counter())
 
 
 #: Single-threaded BLAS in every worker: the optimiser is chaotic enough that the rounding of a

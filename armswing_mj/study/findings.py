@@ -76,18 +76,49 @@ def _stiffness_scans(chains) -> dict[str, list[dict]]:
     return {n: rs for n, rs in chains.items() if len({r["stiffness"] for r in rs}) > 1 and len({r["speed"] for r in rs}) == 1}
 
 
+def _scan_key(rows: list[dict]) -> tuple:
+    return rows[0]["speed"], rows[0]["mode"], rows[0].get("problem")
+
+
+def continued(rows: list[dict]) -> str:
+    """A scan's continuation direction ("down", "up"; "" for a two-pass scan or a table without the column)."""
+    return rows[0].get("continuation") or ""
+
+
 def scan_groups(chains) -> list[dict[str, list[dict]]]:
     """The stiffness scans of ``chains`` grouped as the arm branches of one scan: the same speed, mode and
     problem, each along another branch (rows of a table without a branch column: each chain its own).
-    Scans that share a branch (a sensitivity's settings) stand alone."""
+    Scans that share a branch (a sensitivity's settings) and continuations (one branch followed in k,
+    :func:`continuations`) stand alone."""
     groups: dict[tuple, dict[str, list[dict]]] = {}
+    alone = []
     for name, rs in _stiffness_scans(chains).items():
-        groups.setdefault((rs[0]["speed"], rs[0]["mode"], rs[0].get("problem")), {})[name] = rs
+        if continued(rs):
+            alone.append({name: rs})
+        else:
+            groups.setdefault(_scan_key(rs), {})[name] = rs
     out = []
     for group in groups.values():
         branches = [rs[0].get("branch", name) for name, rs in group.items()]  # a table without the column: by name
         out += [group] if len(set(branches)) == len(branches) else [{n: rs} for n, rs in group.items()]
-    return out
+    return out + alone
+
+
+def continuations(chains, group: dict[str, list[dict]]) -> dict[str, list[dict]]:
+    """The continuations of ``chains`` (stiffness scans that follow one branch from an optimum, each
+    point only from its neighbour before it) at the speed, mode and problem of the scans ``group``."""
+    key = _scan_key(next(iter(group.values())))
+    return {n: rs for n, rs in _stiffness_scans(chains).items()
+            if continued(rs) and n not in group and _scan_key(rs) == key}
+
+
+def scan_label(name: str, rows: list[dict]) -> str:
+    """A scan's name, with the direction and first k of a continuation."""
+    direction = continued(rows)
+    if not direction:
+        return name
+    first = (max if direction == "down" else min)(r["stiffness"] for r in rows)
+    return f"{name} (one branch continued {direction} from k = {first:g})"
 
 
 def best_over_branches(scans: dict[str, list[dict]]) -> list[dict]:
@@ -132,7 +163,7 @@ def resonance_lines(chains) -> list[str]:
             predicted = ", ".join(f"k_{j} = {k:.1f}" for j, k in enumerate(arm.resonance_stiffness(ok[0]["step_time"], top), 1))
             peaks = peak_lines(ok)
             ratios = [stride_ratio(r) for r in ok]
-            lines.append(f"- {name} (k = {ok[0]['stiffness']:g} to {top:g} N m/rad, {len(ok)} converged; from T = "
+            lines.append(f"- {scan_label(name, rs)} (k = {ok[0]['stiffness']:g} to {top:g} N m/rad, {len(ok)} converged; from T = "
                          f"{ok[0]['step_time']:.3f} s at k = {ok[0]['stiffness']:g}: {predicted or 'no k_j in range'}; "
                          f"along the scan 2T/To(k) = {min(ratios):.2f} to {max(ratios):.2f}"
                          f"{''.join('; ' + _jump_clause(*jump) for jump in jumped_resonances(ok))}): "
@@ -166,11 +197,14 @@ def _jump_clause(a: dict, b: dict, orders: list[int], met: bool) -> str:
             f"(2T/To {ratio[0]:.2f} to {ratio[1]:.2f}, C {a['criterion']:.1f} to {b['criterion']:.1f})")
 
 
-def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
+def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] | None = None) -> tuple[str, str, str]:
     """The Fig. 12 finding of one stiffness scan's converged rows: the first amplitude peak obeys
     2T = j To(k) within 10%, its amplitude is at least twice that at the smallest k, odd-j peaks
     swing in opposite phase and even-j in phase (at least one of each), and C at the first peak
-    is below C at the smallest k (the paper: lower)."""
+    is below C at the smallest k (the paper: lower). A parity without a peak on the scan may be
+    found on ``others`` (continuations of the same speed, mode and problem: the paper's scan is one,
+    Sect. 4.3): their peaks of that parity, each with C against the scan's at its k (where the scan
+    reaches it, a local optimum when higher)."""
     title = (f"Arm amplitude peaks in k where 2T = j To(k); first peak near k = 4.8 with a lower C than k = 0; "
              f"odd j opposite, even j in phase (Fig. 12, {name})")
     peaks = amplitude_peaks(ok)
@@ -187,8 +221,20 @@ def resonance_finding(name: str, ok: list[dict]) -> tuple[str, str, str]:
                     f"2T/To = {2 * r['step_time'] / period:.2f} (j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}")
     for phase in sorted({"opposite", "in phase"} - orders):
         jumps = [(a, b, [j for j in js if resonance_phase(j) == phase], met) for a, b, js, met in jumped_resonances(ok)]
-        text.append(f"no peak {'in phase (even j)' if phase == 'in phase' else 'in opposite phase (odd j)'}"
+        parity = "in phase (even j)" if phase == "in phase" else "in opposite phase (odd j)"
+        text.append(f"no peak {parity}" + (" on this curve" if others else "")
                     + "".join(f"; {_jump_clause(*jump)}" for jump in jumps if jump[2]))
+        for other, rs in (others or {}).items():
+            for r in amplitude_peaks(converged_rows(rs)):
+                j = resonance_order(2 * r["step_time"], arm_period(r["stiffness"]))
+                if resonance_phase(j) == phase:
+                    orders.add(phase)
+                    parity_ok &= r["arm_phase"] == phase
+                    here = (f" against {float(np.interp(r['stiffness'], [o['stiffness'] for o in ok], [o['criterion'] for o in ok])):.1f} "
+                            f"on this curve" if ok[0]["stiffness"] <= r["stiffness"] <= ok[-1]["stiffness"] else "")
+                    text.append(f"a peak {parity} on {scan_label(other, rs)}: k = {r['stiffness']:g}: "
+                                f"{r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, 2T/To = {stride_ratio(r):.2f} "
+                                f"(j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}{here}")
     first, base = peaks[0], ok[0]
     j = resonance_order(2 * first["step_time"], arm_period(first["stiffness"]))
     ratio_ok = abs(stride_ratio(first) / j - 1) <= RESONANCE_TOLERANCE
@@ -267,12 +313,15 @@ def findings(chains) -> list[tuple[str, str, str]]:
                     f"{min(amp):.1f} to {max(amp):.1f} deg" if both else "no common speeds",
                     "reproduced" if both and max(diff) < 0.05 and max(amp) < 30 else "partly"))
     groups = scan_groups(chains)
+    attached = {n for group in groups if not continued(next(iter(group.values()))) for n in continuations(chains, group)}
+    groups = [group for group in groups if not set(group) <= attached]  # judged with the scans they continue
     for group in groups:
         if len(group) == 1:
             (name, rs), = group.items()
-            out.append(resonance_finding(name, converged_rows(rs)))
+            out.append(resonance_finding(scan_label(name, rs), converged_rows(rs), continuations(chains, group)))
         else:
-            out.append(resonance_finding("the lower C of " + " and ".join(group), best_over_branches(group)))
+            out.append(resonance_finding("the lower C of " + " and ".join(group), best_over_branches(group),
+                                         continuations(chains, group)))
             out.append(branch_finding({n: converged_rows(rs) for n, rs in group.items()}))
     timing = step_time_finding(chains)
     if timing:

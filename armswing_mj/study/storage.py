@@ -23,7 +23,7 @@ from armswing_mj.study.config import Chain
 COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "problem", "status", "criterion", "step_length",
            "step_time", "ds_ratio", "arm_amplitude", "arm_phase", "max_violation", "worst_constraint", "iterations",
            "evaluations", "seconds", "start", "starts", "starts_converged", "criterion_spread", "replay",
-           "replay_failed", "gait_file", "branch", "config_hash", "work_seconds")
+           "replay_failed", "gait_file", "branch", "continuation", "config_hash", "work_seconds")
 
 
 #: The row files of a study folder (``row_path``): a temporary of the atomic writer never matches.
@@ -100,7 +100,7 @@ def write_table(out_dir: str | os.PathLike, chains: list[str] | None = None) -> 
 
 #: The text columns of results.csv; every other column is a number ("" for none: NaN), free_stiffness a bool.
 TEXT_COLUMNS = ("chain", "mode", "problem", "status", "arm_phase", "worst_constraint", "start", "replay",
-                "replay_failed", "gait_file", "branch", "config_hash")
+                "replay_failed", "gait_file", "branch", "continuation", "config_hash")
 
 
 def read_table(path: str | os.PathLike) -> list[dict]:
