@@ -30,7 +30,7 @@ FILES = ([f"gaits/{mode}_{v}.npz" for mode in ("bound", "active") for v in SPEED
          + [f"gaits/paper/{name}.npz" for name in ("bound_1.0", "active_1.0", "passive_1.0", "passive_1.0_k2")]
          + sorted(str(p.relative_to(ROOT))
                   for folder in ("passive_paper", "paper_speeds", "study", "sensitivity_resonance", "resonance_held_T", "resonance_in_phase",
-                                 "resonance_in_phase_short",
+                                 "resonance_in_phase_short", "resonance_in_phase_down",
                                  "push/scan_0.8", "push/scan_1.2")
                   for p in (ROOT / "docs" / folder / "gaits").glob("[!.]*.npz")))
 LP = 0.207

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from armswing_mj.optim.problem import GaitProblem
@@ -134,9 +135,10 @@ def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
         worker = None
         deadline = time.time() + 120
         while worker is None and time.time() < deadline:  # the pool's worker process, once it is solving
-            children = subprocess.run(["ps", "--ppid", str(proc.pid), "-o", "pid=,pcpu="], capture_output=True, check=False,
-                                      text=True).stdout.split("\n")
-            busy = [int(c.split()[0]) for c in children if c.strip() and float(c.split()[1]) > 20]
+            children = subprocess.run(["ps", "-ww", "--ppid", str(proc.pid), "-o", "pid=,pcpu=,args="], capture_output=True,
+                                      check=False, text=True).stdout.split("\n")
+            # a spawned pool worker (not the resource tracker, also a child and busy for a moment as it starts)
+            busy = [int(c.split()[0]) for c in children if "spawn_main" in c and float(c.split()[1]) > 20]
             worker = busy[0] if busy else None
             time.sleep(0.5)
         assert worker is not None, "no worker started solving"
@@ -720,3 +722,41 @@ def test_a_continuations_peak_gives_the_fig_12_finding_the_parity_its_scans_lack
     without = findings({"ip": in_phase, "op": opposite})
     assert [f[2] for f in without if f[0].startswith("Arm amplitude peaks")] == ["partly"]
     assert any(line.startswith("- dn (one branch continued down from k = 12)") for line in resonance_lines(chains))
+    # a scan without a peak of its own: the continuation's peak is named, the first peak's checks cannot be made
+    (_, text, verdict), = [f for f in findings({"ip": in_phase, "dn": down}) if f[0].startswith("Arm amplitude peaks")]
+    assert text.startswith("no amplitude peak on this curve; a peak in phase (even j) on dn") and verdict == "partly"
+    assert [f[2] for f in findings({"ip": in_phase}) if f[0].startswith("Arm amplitude peaks")] == ["not reproduced"]
+
+
+def test_the_readme_quotes_the_in_phase_continuation_as_its_report_computes_it():
+    """The README's paragraph on docs/resonance_in_phase_down/ quotes only numbers its report computes, or its
+    config; as it says: the default study's in-phase scan, continued down from its optimum at k = 60 along
+    one branch, gives an even-j amplitude peak (j = 2 within 10%, in phase, at the 60 deg range limit) at a C
+    far above the two-pass scan's at that k; along the branch from k = 60 to the peak the step lengthens and
+    the swing grows; the branch ends below k = 3 (no solution at k = 2); its gaits walk from k = 8 up."""
+    from armswing_mj.study.findings import RESONANCE_TOLERANCE, stride_ratio
+
+    rows, config, text = _scan_folder(ROOT / "docs" / "resonance_in_phase_down")
+    _assert_readme_quotes(text, "Continued down along one branch, as the paper scans k", at_least=15)
+    scan, down = plan(config)
+    assert scan == plan(DEFAULT_CONFIG)[0]
+    assert (down.continuation, down.seeds, down.branch, down.points[0]) == ("down", (scan.name,), "in phase", (1.0, 60.0))
+    assert down.samples == (21, 31) and down.max_iterations == 3000
+    branch = [r for r in rows if r["chain"] == down.name]
+    ok = sorted((r for r in branch if r["status"] == "converged"), key=lambda r: r["stiffness"])
+    peak, = amplitude_peaks(ok)
+    assert peak["stiffness"] == 5.125 and peak["arm_phase"] == "in phase" and peak["arm_amplitude"] > 59.9
+    assert round(stride_ratio(peak)) == 2 and abs(stride_ratio(peak) / 2 - 1) <= RESONANCE_TOLERANCE
+    along = [r for r in ok if r["stiffness"] >= peak["stiffness"]]
+    assert all(a["step_time"] > b["step_time"] and a["arm_amplitude"] >= b["arm_amplitude"] - 0.5
+               for a, b in itertools.pairwise(along))
+    assert [r["stiffness"] for r in branch if r["status"] != "converged"] == [2.0]
+    assert min(r["stiffness"] for r in ok if r["stiffness"] > 0) == 3.0 and ok[0]["arm_amplitude"] < 10
+    two_pass = sorted((r for r in rows if r["chain"] == scan.name), key=lambda r: r["stiffness"])
+    assert peak["criterion"] > 3 * np.interp(peak["stiffness"], [r["stiffness"] for r in two_pass],
+                                             [r["criterion"] for r in two_pass])
+    assert all((r["replay"] == "pass") == (r["stiffness"] >= 8) for r in ok if r["stiffness"] > 0)
+    # the two-pass scan here is the default study's: the same optima
+    study = {r["stiffness"]: r["criterion"] for r in read_table(ROOT / "docs" / "study" / "results.csv")
+             if r["chain"] == scan.name}
+    assert all(abs(r["criterion"] - study[r["stiffness"]]) < 1e-6 * study[r["stiffness"]] for r in two_pass)

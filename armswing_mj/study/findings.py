@@ -208,10 +208,10 @@ def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] |
     title = (f"Arm amplitude peaks in k where 2T = j To(k); first peak near k = 4.8 with a lower C than k = 0; "
              f"odd j opposite, even j in phase (Fig. 12, {name})")
     peaks = amplitude_peaks(ok)
-    if not peaks:
+    if not peaks and not others:
         return title, "no amplitude peak in the scan", "not reproduced"
     ok = sorted(ok, key=lambda r: r["stiffness"])
-    text, parity_ok, orders = [], True, set()
+    text, parity_ok, orders = [] if peaks else ["no amplitude peak on this curve"], True, set()
     for r in peaks:
         period = arm_period(r["stiffness"])
         j = resonance_order(2 * r["step_time"], period)
@@ -222,8 +222,9 @@ def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] |
     for phase in sorted({"opposite", "in phase"} - orders):
         jumps = [(a, b, [j for j in js if resonance_phase(j) == phase], met) for a, b, js, met in jumped_resonances(ok)]
         parity = "in phase (even j)" if phase == "in phase" else "in opposite phase (odd j)"
-        text.append(f"no peak {parity}" + (" on this curve" if others else "")
-                    + "".join(f"; {_jump_clause(*jump)}" for jump in jumps if jump[2]))
+        if peaks:
+            text.append(f"no peak {parity}" + (" on this curve" if others else "")
+                        + "".join(f"; {_jump_clause(*jump)}" for jump in jumps if jump[2]))
         for other, rs in (others or {}).items():
             for r in amplitude_peaks(converged_rows(rs)):
                 j = resonance_order(2 * r["step_time"], arm_period(r["stiffness"]))
@@ -231,10 +232,12 @@ def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] |
                     orders.add(phase)
                     parity_ok &= r["arm_phase"] == phase
                     here = (f" against {float(np.interp(r['stiffness'], [o['stiffness'] for o in ok], [o['criterion'] for o in ok])):.1f} "
-                            f"on this curve" if ok[0]["stiffness"] <= r["stiffness"] <= ok[-1]["stiffness"] else "")
+                            f"on this curve" if ok and ok[0]["stiffness"] <= r["stiffness"] <= ok[-1]["stiffness"] else "")
                     text.append(f"a peak {parity} on {scan_label(other, rs)}: k = {r['stiffness']:g}: "
                                 f"{r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, 2T/To = {stride_ratio(r):.2f} "
                                 f"(j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}{here}")
+    if not peaks:  # the first peak's checks need one on this curve
+        return title, "; ".join(text), "partly" if orders else "not reproduced"
     first, base = peaks[0], ok[0]
     j = resonance_order(2 * first["step_time"], arm_period(first["stiffness"]))
     ratio_ok = abs(stride_ratio(first) / j - 1) <= RESONANCE_TOLERANCE
