@@ -33,3 +33,15 @@ def hermite(t: np.ndarray, t0: float, t1: float, p0, v0, p1, v1) -> tuple[np.nda
     """:func:`cubic` at times t (N,) of a phase [t0, t1]; p/v (k,): position, velocity, acceleration, (N, k) each."""
     s = ((t - t0) / (t1 - t0))[:, None]
     return cubic(s, t1 - t0, *(np.asarray(a, float)[None] for a in (p0, v0, p1, v1)))
+
+
+def cubic_weights(s, h) -> tuple[tuple, tuple]:
+    """The weights of (p0, v0, p1, v1) in :func:`cubic_position` and in :func:`cubic_velocity` (the
+    first two of the latter still to be divided by h) at one phase fraction s of a phase of h seconds,
+    numpy float64 scalars: the same operations as those functions on numpy arrays, s**2 as s * s (numpy's
+    arrays square so, its scalars by pow), so that ``sum(w * row)`` in their order gives their values
+    to the last bit, at a fraction of the cost of the arrays' (1, 1) broadcasting."""
+    s2, s3 = s * s, s**3
+    position = (2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, -2 * s3 + 3 * s2, (s3 - s2) * h)
+    velocity = (6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s)
+    return position, velocity

@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from armswing_mj.robot.cubic import cubic_position, cubic_velocity
+from armswing_mj.robot.cubic import cubic_position, cubic_velocity, cubic_weights
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.physics import Physics
 
@@ -85,7 +85,9 @@ class Reference:
         return ReferenceSample(qpos, qvel, qacc, tau, phase, step)
 
     def _sample_one(self, t: float, accelerations: bool) -> ReferenceSample:
-        """:meth:`sample` at one time (a controller's every period), the same arithmetic without its masks."""
+        """:meth:`sample` at one time (a controller's every period), the same arithmetic without its
+        masks: one interval's cubic on (nq,) rows by :func:`~armswing_mj.robot.cubic.cubic_weights`,
+        equal to the bit."""
         g = self.gait
         step = int(np.floor(t / g.step_time + 1e-12))
         local = min(max(t - step * g.step_time, 0.0), g.step_time)
@@ -93,14 +95,15 @@ class Reference:
         first, last = (0, self.n_ds) if phase == 0 else (self.n_ds, len(g.t))
         ts = g.t[first:last]
         k = min(max(int(np.searchsorted(ts, local, side="right")) - 1, 0), len(ts) - 2)
-        h = np.array([[ts[k + 1] - ts[k]]])
+        h = ts[k + 1] - ts[k]
         s = (local - ts[k]) / h
-        i0 = first + k + (len(g.t) if step % 2 else 0)
-        a, b = slice(i0, i0 + 1), slice(i0 + 1, i0 + 2)
-        qpos = cubic_position(s, h, self._qpos[a], self._qvel[a], self._qpos[b], self._qvel[b])
-        ends = (self._qvel[a], self._qacc[a], self._qvel[b], self._qacc[b])
-        qvel = cubic_position(s, h, *ends)
-        qacc = cubic_velocity(s, h, *ends) if accelerations else None
+        a = first + k + (len(g.t) if step % 2 else 0)
+        b = a + 1
+        (p0, p1, p2, p3), (d0, d1, d2, d3) = cubic_weights(s, h)
+        v0, v1, a0, a1 = self._qvel[a], self._qvel[b], self._qacc[a], self._qacc[b]
+        qpos = p0 * self._qpos[a] + p1 * v0 + p2 * self._qpos[b] + p3 * v1
+        qvel = p0 * v0 + p1 * a0 + p2 * v1 + p3 * a1
+        qacc = ((d0 * v0 + d2 * v1) / h + d1 * a0 + d3 * a1)[None] if accelerations else None
         tau = (1 - s) * self._tau[a] + s * self._tau[b]
-        qpos[:, self.root_x] += step * g.step_length
-        return ReferenceSample(qpos, qvel, qacc, tau, np.array([phase]), np.array([step]))
+        qpos[self.root_x] += step * g.step_length
+        return ReferenceSample(qpos[None], qvel[None], qacc, tau[None], np.array([phase]), np.array([step]))

@@ -119,6 +119,20 @@ def _quiet_stdout():
         os.close(saved)
 
 
+def _interp(x: float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """``np.interp(x, xp, row)`` of every row of fp (k, len(xp)) at one x, (k,): numpy's arithmetic
+    (the ends held, a sample's own value at its time), one search for all rows."""
+    j = int(np.searchsorted(xp, x, side="right")) - 1
+    if j < 0:
+        return fp[:, 0]
+    if j >= len(xp) - 1:
+        return fp[:, -1]
+    if xp[j] == x:
+        return fp[:, j]
+    slope = (fp[:, j + 1] - fp[:, j]) / (xp[j + 1] - xp[j])
+    return slope * (x - xp[j]) + fp[:, j]
+
+
 class WholeBodyController:
     """The QP controller of one gait on one MuJoCo model; call it with the data (after
     ``mj_step1``: mass matrix, bias forces and positions of the current state) and the phase clock.
@@ -148,9 +162,21 @@ class WholeBodyController:
         self.nx = nv + 2 * len(POINTS)
         rows = len(self.unactuated) + 5 * len(POINTS) + 2 + nu
         with _quiet_stdout():
-            self._qp = casadi.conic("wholebody", "qpoases", {"h": casadi.Sparsity.dense(self.nx, self.nx),
-                                                             "a": casadi.Sparsity.dense(rows, self.nx)},
-                                    {"printLevel": "none", "error_on_fail": False})
+            qp = casadi.conic("wholebody", "qpoases", {"h": casadi.Sparsity.dense(self.nx, self.nx),
+                                                       "a": casadi.Sparsity.dense(rows, self.nx)},
+                              {"printLevel": "none", "error_on_fail": False})
+            # called through a buffer bound to these arrays (no conversion per period): the dense
+            # matrices column-major, so H and A are written transposed; the bounds on x are none
+            # and the starts zero, the defaults of a call by keywords
+            self._qp_buffer, self._qp_run = qp.buffer()
+        self._qp_in = {"h": np.zeros((self.nx, self.nx)), "g": np.zeros(self.nx), "a": np.zeros((self.nx, rows)),
+                       "lba": np.zeros(rows), "uba": np.zeros(rows), "lbx": np.full(self.nx, -np.inf),
+                       "ubx": np.full(self.nx, np.inf), "x0": np.zeros(self.nx), "lam_x0": np.zeros(self.nx),
+                       "lam_a0": np.zeros(rows)}
+        self._qp_x = np.zeros(self.nx)
+        for name, array in self._qp_in.items():
+            self._qp_buffer.set_arg(qp.index_in(name), memoryview(array))
+        self._qp_buffer.set_res(qp.index_out("x"), memoryview(self._qp_x))
         # rows on the forces alone, the same every period: friction cones of each point, and the stance
         # foot's centre of pressure at least COP_MARGIN inside its sole (each end carries r of its load)
         cones = np.zeros((3 * len(POINTS), self.nx))
@@ -166,9 +192,9 @@ class WholeBodyController:
         cop[1, [heel, toe]] = -r, 1.0 - r
         self._force_rows = np.vstack([cones, cop])
         self._scratch = mujoco.MjData(model)
-        self._jac = np.zeros((3, nv))
+        self._jacobians = np.zeros((6, nv))  # translation and rotation of a point, by mj_jacBody / mj_jacSite
+        self._jac, self._jac_rot = self._jacobians[:3], self._jacobians[3:]
         self._jac_dot = np.zeros((3, nv))
-        self._jac_rot = np.zeros((3, nv))
         self._mass = np.zeros((nv, nv))
         self._last_fb = np.zeros(nu)
         self.failures = self.periods = 0
@@ -185,8 +211,10 @@ class WholeBodyController:
         self._swing = {}
         for leg in "12":
             joints = [f"{j}_{leg}" for j in ("hip", "knee", "ankle")]
-            self._swing[leg] = (model.body(f"foot_{leg}").id, [physics.dof(j) for j in joints],
-                                [physics.qpos_index(j) for j in joints])
+            cols = [physics.dof(j) for j in joints]
+            # the foot's (x, z, pitch) rows of self._jacobians at these dofs, as one gather
+            gather = (np.array([0, 2, 4])[:, None] * nv + np.array(cols)[None, :]).ravel()
+            self._swing[leg] = (model.body(f"foot_{leg}").id, gather, [physics.qpos_index(j) for j in joints])
         # the site of each contact point in even and odd steps (odd steps swap the legs)
         self._sites = [{p: model.site(step_labels(step)[p]).id for p in POINTS} for step in (0, 1)]
 
@@ -219,7 +247,7 @@ class WholeBodyController:
         foot's force split by its centre of pressure); zero elsewhere."""
         g = self.gait
         times, columns = self._grf[int(local >= g.ds_time)]
-        fx1, fz1, my1, fx2, fz2 = (np.interp(local, times, column) for column in columns)
+        fx1, fz1, my1, fx2, fz2 = _interp(local, times, columns)
         out = np.zeros(2 * len(POINTS))
         if local < g.ds_time:
             out[0:2], out[6:8] = (fx1, fz1), (fx2, fz2)
@@ -235,7 +263,7 @@ class WholeBodyController:
         if weight <= 0:
             return q
         m, d = self.model, self._scratch
-        body, cols, rows = self._swing[step_labels(step)["heel_2"][-1]]  # the swing leg in this step
+        body, gather, rows = self._swing[step_labels(step)["heel_2"][-1]]  # the swing leg in this step
         q = q.copy()
         target = None
         for _ in range(3):  # Newton on the foot's (x, z, pitch): the foot translates up, to 1e-9 m
@@ -247,7 +275,7 @@ class WholeBodyController:
             if target is None:
                 target = pose + [0.0, SWING_LIFT * weight, 0.0]
             mujoco.mj_jacBody(m, d, self._jac, self._jac_rot, body)
-            jac = np.array([self._jac[0, cols], self._jac[2, cols], self._jac_rot[1, cols]])
+            jac = self._jacobians.take(gather).reshape(3, 3)
             q[rows] += np.linalg.solve(jac, target - pose)
         return q
 
@@ -289,15 +317,18 @@ class WholeBodyController:
         gradient = -np.concatenate([self.weights * qdd_des, gains.force_weight * self.gait_forces(clock.local)]) \
             + gains.torque_weight * torque.T @ (torque0 - tau_gait)
         floating = np.concatenate([self._mass[self.unactuated], -jc[:, self.unactuated].T], axis=1)
-        a = np.vstack([floating, contact, self._force_rows, torque])
-        lower = np.concatenate([-bias[self.unactuated], c_lower, f_lower, [0.0 if single else -inf] * 2,
-                                -self.limit - torque0])
-        upper = np.concatenate([-bias[self.unactuated], c_upper, f_upper, [inf, inf], self.limit - torque0])
+        qp = self._qp_in
+        qp["h"][:] = hessian.T
+        qp["g"][:] = gradient
+        qp["a"][:] = np.vstack([floating, contact, self._force_rows, torque]).T
+        qp["lba"][:] = np.concatenate([-bias[self.unactuated], c_lower, f_lower, [0.0 if single else -inf] * 2,
+                                       -self.limit - torque0])
+        qp["uba"][:] = np.concatenate([-bias[self.unactuated], c_upper, f_upper, [inf, inf], self.limit - torque0])
         with _quiet_stdout() if self.periods == 0 else contextlib.nullcontext():
-            solution = self._qp(h=hessian, g=gradient, a=a, lba=lower, uba=upper)
+            self._qp_run()
         self.periods += 1
-        if self._qp.stats()["success"]:
-            tau = torque @ np.asarray(solution["x"]).ravel() + torque0
+        if self._qp_buffer.stats()["success"]:
+            tau = torque @ self._qp_x + torque0
             self._last_fb = tau - tau_gait
         else:
             self.failures += 1
