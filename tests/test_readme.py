@@ -110,3 +110,31 @@ def test_every_committed_table_names_committed_gait_files():
         for name in files:
             assert not pathlib.Path(name).is_absolute(), (table, name)
             assert (ROOT / name).is_file(), (table, name)
+
+
+@pytest.mark.slow
+def test_the_reproducibility_probe_compares_the_committed_start(monkeypatch, capsys):
+    """scripts/probe_reproducibility.py (README, Reproducibility): the committed gait's first start solved
+    again here, named by its label; "the same" exactly when C and the iterations equal the committed ones,
+    and its last line says which of its verdicts held (on one point, to keep it short)."""
+    import importlib.util
+
+    from armswing_mj.robot.gaitfile import load_gait
+
+    spec = importlib.util.spec_from_file_location("probe", ROOT / "scripts" / "probe_reproducibility.py")
+    probe = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(probe)
+    monkeypatch.setattr(probe, "POINTS", (("bound", 0.7),))
+    probe.main()
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("this machine: ")
+    committed = load_gait(ROOT / "docs" / "study" / "gaits" / "bound_0.7.npz").meta["solver"]["starts"][0]
+    point = next(line for line in lines if line.startswith("bound arms, 0.7 m/s"))
+    here_c, here_it = re.search(r"here C ([\d.]+) in (\d+) iterations", point).groups()
+    assert f"committed C {committed['criterion']:.6f} in {committed['iterations']} " in point
+    same = point.endswith("the same")
+    assert point.endswith(("the same", "another path"))
+    if same:  # equal to the bit, so equal as printed
+        assert here_c == f"{committed['criterion']:.6f}" and int(here_it) == committed["iterations"]
+    assert lines[-1] == ("this machine reproduces the committed starts" if same else
+                         "this machine takes other paths: a re-run of the committed studies gives other local optima")

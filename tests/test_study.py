@@ -19,6 +19,7 @@ from armswing_mj.robot.params import Bound
 from armswing_mj.study.config import DEFAULT_CONFIG, QUICK_CONFIG, load_config, plan
 from armswing_mj.study.execute import neighbours, run_chain, run_study
 from armswing_mj.study.findings import arm_period
+from armswing_mj.study.machine import machine
 from armswing_mj.study.rows import amplitude_peaks, refinement
 from armswing_mj.study.storage import ROW_FILES, collect, read_table, read_timing, table_gait_path
 
@@ -193,11 +194,42 @@ def test_killed_study_resumes_and_has_every_row_once(resumed_quick_study):
     assert named and all(pathlib.Path(g).is_absolute() and pathlib.Path(g).is_file() for g in named)
     runs = read_timing(out)  # the killed run recorded nothing; the resumed one its wall time and workers
     assert len(runs) == 1 and runs[0]["workers"] == 2 and runs[0]["rows"] == total - len(before)
+    assert runs[0]["machine"] == machine()  # what its optima depend on besides the code
     kept = {(p.parent.name, int(p.stem)) for p in before}
     fresh = [r for r in rows if (r["chain"], r["index"]) not in kept]
     # a fresh row's work includes its draft's, which the killed run may have solved
     killed = float((out.parent / "killed_seconds").read_text())
     assert fresh and all(0 < r["work_seconds"] <= runs[0]["wall_seconds"] + killed for r in fresh)
+
+
+def test_a_run_records_the_machine_its_optima_depend_on(tmp_path):
+    """machine(): the versions installed (as importlib reads them), the CPU's widest vector set from its
+    flags; the report's timing line names each run's machine once, and runs recorded without one (before
+    the record existed) add nothing."""
+    import importlib.metadata
+
+    import numpy
+
+    from armswing_mj.study.machine import LIBRARIES, machine_text
+    from armswing_mj.study.report import timing_line
+    from armswing_mj.study.storage import record_run
+
+    record = machine()
+    assert record["numpy"] == numpy.__version__
+    assert all(record[name] == importlib.metadata.version(name) for name in LIBRARIES)
+    flags = pathlib.Path("/proc/cpuinfo").read_text() if pathlib.Path("/proc/cpuinfo").is_file() else ""
+    assert record["vector"] == ("avx512f" if " avx512f" in flags else "avx2" if " avx2" in flags else record["vector"])
+    text = machine_text(record)
+    assert text.startswith(record["cpu"]) and f"numpy {record['numpy']}" in text and f"casadi {record['casadi']}" in text
+    rows = [{"work_seconds": 30.0}]
+    record_run(tmp_path, {"started": "", "wall_seconds": 20.0, "executor": "local", "workers": 2, "rows": 1})
+    assert "Computed on" not in timing_line(tmp_path, rows)
+    other = dict(record, cpu="Another CPU", vector="avx512f")
+    for entry in (record, record, other):
+        record_run(tmp_path, {"started": "", "wall_seconds": 20.0, "executor": "local", "workers": 2, "rows": 1,
+                              "machine": entry})
+    line = timing_line(tmp_path, rows * 4)
+    assert line.count(text) == 1 and line.count(machine_text(other)) == 1 and "a core efficiency of 75%" in line
 
 
 @pytest.mark.slow

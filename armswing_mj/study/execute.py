@@ -36,6 +36,7 @@ from armswing_mj.robot.atomic import atomic_path, remove_partials
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.physics import Physics, resonance_phase
 from armswing_mj.study.config import Chain, config_hash, plan, point_mismatch, validate_config
+from armswing_mj.study.machine import machine
 from armswing_mj.study.pool import stop
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.rows import refinement, result_row
@@ -487,7 +488,7 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
         new_rows = len(collect(out, names)) - done_before
         if new_rows:
             record_run(out, {"started": started, "wall_seconds": round(time.perf_counter() - start, 1),
-                              "executor": executor, "workers": workers, "rows": new_rows})
+                              "executor": executor, "workers": workers, "rows": new_rows, "machine": machine()})
     if interrupted:
         raise StudyInterrupted(len(collect(out, names)), total)
     if failures:

@@ -28,6 +28,7 @@ from armswing_mj.study.findings import (
     variant_lines,
     variant_pairs,
 )
+from armswing_mj.study.machine import machine_text
 from armswing_mj.study.storage import read_timing
 from armswing_mj.walk.plots import _pyplot, joint_colour, plot_stiffness_scan, save_figure
 from armswing_mj.walk.reference import Reference
@@ -123,9 +124,12 @@ def timing_line(out: pathlib.Path, rows: list[dict]) -> str:
     capacity = sum(r["wall_seconds"] * r["workers"] for r in runs)
     work = sum(r.get("work_seconds") or 0.0 for r in rows)
     workers = sorted({r["workers"] for r in runs})
+    machines = list(dict.fromkeys(machine_text(r["machine"]) for r in runs if r.get("machine")))
     return (f"Wall time {wall:.0f} s ({wall / 60:.1f} min) in {len(runs)} run{'s' * (len(runs) > 1)} on "
             f"{'/'.join(map(str, workers))} worker{'s' * (workers != [1])}; the workers spent {work:.0f} s on the points, a core "
-            f"efficiency of {work / capacity:.0%}.")
+            f"efficiency of {work / capacity:.0%}."
+            + (f" Computed on {'; and on '.join(machines)} (the optima depend on the machine: README, "
+               f"Reproducibility)." if machines else ""))
 
 
 def write_report(out_dir: str | os.PathLike, rows: list[dict]) -> pathlib.Path:

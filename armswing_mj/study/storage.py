@@ -128,7 +128,8 @@ def read_table(path: str | os.PathLike) -> list[dict]:
 
 
 #: The study folder's record of its runs (a resumed study has several): one entry per run with its
-#: start (UTC, ISO 8601), wall time (s), executor, workers and the rows it finished.
+#: start (UTC, ISO 8601), wall time (s), executor, workers, the rows it finished and the machine it ran
+#: on (:func:`armswing_mj.study.machine.machine`; runs before 2026-12-18 have none).
 TIMING_FILE = "timing.json"
 
 
