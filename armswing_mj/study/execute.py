@@ -110,15 +110,19 @@ def _on_branch(chain: Chain, problem, result) -> bool:
     return chain.branch is None or arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1] == chain.branch
 
 
+def _seed_optima(chain: Chain, out: pathlib.Path) -> list[dict]:
+    """The converged rows, with a gait file, of a chain's ``seeds``."""
+    return [r for r in collect(out, list(chain.seeds)) if r["status"] == "converged" and r["gait_file"]]
+
+
 def seed_gaits(chain: Chain, out_dir: str | os.PathLike) -> dict[float, list[Gait]]:
     """By speed (m/s), the starts a chain takes from its ``seeds``: of each seed chain, the converged
     gait of least criterion at that speed (of a stiffness scan: its best k; its arms on either branch)."""
     out = pathlib.Path(out_dir)
     best: dict[tuple[str, float], dict] = {}
-    for row in collect(out, list(chain.seeds)):
+    for row in _seed_optima(chain, out):
         key = (row["chain"], round(float(row["speed"]), 9))
-        if row["status"] == "converged" and row["gait_file"] and (
-                key not in best or row["criterion"] < best[key]["criterion"]):
+        if key not in best or row["criterion"] < best[key]["criterion"]:
             best[key] = row
     seeded: dict[float, list[Gait]] = {}
     for (_, speed), row in sorted(best.items()):
@@ -130,9 +134,8 @@ def continuation_start(chain: Chain, out_dir: str | os.PathLike) -> Gait | None:
     """A continuation's start: of its seeds' converged rows at its first point (speed and k), the gait
     of least criterion; None if none converged there."""
     out = pathlib.Path(out_dir)
-    (speed, k), rows = chain.points[0], collect(out_dir, list(chain.seeds))
-    at = [r for r in rows if r["status"] == "converged" and r["gait_file"] and abs(r["speed"] - speed) <= 1e-9
-          and abs(r["stiffness"] - k) <= 1e-9]
+    speed, k = chain.points[0]
+    at = [r for r in _seed_optima(chain, out) if abs(r["speed"] - speed) <= 1e-9 and abs(r["stiffness"] - k) <= 1e-9]
     return load_gait(out / min(at, key=lambda r: r["criterion"])["gait_file"]) if at else None
 
 
