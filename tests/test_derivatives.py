@@ -63,6 +63,10 @@ class _Distance:
         return 2 * (x - self.target), dg, dh
 
 
+#: Projections tried for the 10 feasible points at most.
+MAX_PROJECTIONS = 100
+
+
 def _points(problem, gait_name, seed):
     """10 feasible points and 10 infeasible ones (large perturbations of an optimum whose loops
     close: out of reach the step is not defined, its velocities come from singular loop equations).
@@ -81,7 +85,9 @@ def _points(problem, gait_name, seed):
         if ev.violation() > 1e-3 and ev.motion.reach.min() >= 0:
             infeasible.append(x)
     attempts = 0
-    while len(feasible) < 10 and attempts < 40:
+    # SLSQP's projections converge or not by the machine's rounding (README, Reproducibility): 10 of the
+    # first 40 did on one machine, 9 on an AVX2 EPYC (active arms, free k); the loop stops at 10
+    while len(feasible) < 10 and attempts < MAX_PROJECTIONS:
         attempts += 1
         target = _perturb(problem, x_star, rng, 0.1)
 
