@@ -43,13 +43,15 @@ def test_default_guess_satisfies_the_built_in_equalities():
 @pytest.mark.slow
 def test_fresh_solve_from_the_default_guess_converges(tmp_path):
     """The README's command for the committed gait, run again (default multi-start, about 15 s):
-    converged, saved, and the committed optimum again (the starts are seeded)."""
+    converged, saved, and the committed optimum again (the starts are seeded), to the confirmation's
+    STATIONARY_TOL of C: on another machine the starts take other paths to it (README, Reproducibility;
+    C 1190.493892 against the committed 1190.493827 on an AVX2 EPYC, 5e-8 apart)."""
     assert main(["optimize", "--mode", "active", "--speed", "1.0", "--problem", "margins", "--out", str(tmp_path),
                  "--quiet"]) == 0
     out = tmp_path / "active_1.0.npz"
     fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
     assert fresh.meta["solver"]["status"] == "converged"
-    assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=1e-9)
+    assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=STATIONARY_TOL)
 
 
 @pytest.mark.parametrize("name", ["bound_1.0", "active_1.0", "paper/active_1.0"])
