@@ -36,11 +36,12 @@ def hermite(t: np.ndarray, t0: float, t1: float, p0, v0, p1, v1) -> tuple[np.nda
 
 
 def cubic_weights(s, h) -> tuple[tuple, tuple]:
-    """The weights of (p0, v0, p1, v1) in :func:`cubic_position` and in :func:`cubic_velocity` (the
-    first two of the latter still to be divided by h) at one phase fraction s of a phase of h seconds,
-    numpy float64 scalars: the same operations as those functions on numpy arrays, s**2 as s * s (numpy's
-    arrays square so, its scalars by pow), so that ``sum(w * row)`` in their order gives their values
-    to the last bit, at a fraction of the cost of the arrays' (1, 1) broadcasting."""
+    """The weights of (p0, v0, p1, v1) in :func:`cubic_position` and in :func:`cubic_velocity` at one
+    phase fraction s of a phase of h seconds, numpy float64 scalars. Computed with the operations those
+    functions do on numpy arrays, s**2 as s * s (numpy's arrays square so, its scalars by pow), so that
+    ``w0 p0 + w1 v0 + w2 p1 + w3 v1`` gives cubic_position to the last bit, and
+    ``(w0 p0 + w2 p1) / h + w1 v0 + w3 v1`` cubic_velocity, at a fraction of the cost of the arrays'
+    (1, 1) broadcasting."""
     s2, s3 = s * s, s**3
     position = (2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, -2 * s3 + 3 * s2, (s3 - s2) * h)
     velocity = (6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s)

@@ -67,5 +67,6 @@ def machine_text(record: dict[str, str]) -> str:
     3.11.7, numpy 2.4.6, scipy 1.17.1, casadi 3.8.2, mujoco 4.1.0"."""
     detail = "; ".join(v for v in (record.get("vector", ""), record.get("blas", "")) if v)
     cpu = f"{record.get('cpu', '') or 'an unknown CPU'}" + (f" ({detail})" if detail else "")
-    versions = [f"{name} {record[name]}" for name in ("python",) + LIBRARIES if record.get(name)]
-    return ", ".join([cpu] + [v.replace("python", "Python", 1) for v in versions])
+    versions = [f"{'Python' if name == 'python' else name} {record[name]}" for name in ("python",) + LIBRARIES
+                if record.get(name)]
+    return ", ".join([cpu] + versions)
