@@ -3,7 +3,7 @@
 The optimiser is chaotic (docs/spec.md, README "Reproducibility"): the same code and configuration
 reach other local optima where the floating point of a reduction differs in its last bit, as it does
 between CPUs (their BLAS kernels and numpy's vector loops are chosen by the instruction set) and
-between releases of CasADi (the order of its expression graph). A study records this once per run
+between releases of CasADi (measured, not traced). A study records this once per run
 (its ``timing.json`` entry), so that a re-run that differs from a committed table can be told apart
 from a change of the code.
 """
