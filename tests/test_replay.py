@@ -42,21 +42,31 @@ def test_reference_is_periodic_and_matches_the_samples():
 
 
 @pytest.mark.parametrize("name", ["active_1.0", "passive_1.0"])
-def test_one_time_reference_is_the_array_reference_bit_for_bit(name):
+def test_one_time_reference_is_the_array_reference(name):
     """A controller samples the reference one time at a time (its own code path, for speed): at every
-    time of four steps' grid (samples, phase ends, step ends) it returns exactly the array path's
-    numbers, with and without accelerations."""
+    time of four steps' grid (samples, phase ends, step ends) it returns the array path's numbers to
+    a few units in the last place, with and without accelerations; phase and step exactly.
+
+    Why a tolerance and not the bit: the two paths evaluate the same cubic (eq. 7) in another order of
+    operations, and numpy's kernels for the array path depend on the CPU's vector width (AVX2 or
+    AVX-512): measured, they differ by at most 2.7e-16 relative here and in 37 of 2716 samples on an
+    AVX-512 Xeon; 8 ulps (1.8e-15 relative) bounds any reordering of this four-term sum of O(1) terms."""
     gait = load_gait(GAITS / f"{name}.npz")
     ref = Reference(gait)
     T = gait.step_time
     times = np.unique(np.concatenate([np.linspace(0.0, 4 * T, 601), gait.t, gait.t + T, [gait.ds_time, T, 2 * T]]))
     whole = ref.sample(times)
+    tol = 8 * np.finfo(float).eps
     for accelerations in (True, False):
         for i, t in enumerate(times):
             one = ref.sample(np.array([t]), accelerations=accelerations)
-            for field in ("qpos", "qvel", "tau", "phase", "step") + (("qacc",) if accelerations else ()):
+            for field in ("phase", "step"):
                 assert np.array_equal(getattr(one, field)[0], getattr(whole, field)[i]), (field, t)
+            for field in ("qpos", "qvel", "tau") + (("qacc",) if accelerations else ()):
+                a, b = getattr(one, field)[0], getattr(whole, field)[i]
+                assert np.all(np.abs(a - b) <= tol * np.maximum(1.0, np.abs(b))), (field, t, np.abs(a - b).max())
             assert accelerations or one.qacc is None
+
 
 @pytest.mark.parametrize("name", ["active_1.0", "bound_1.0"])
 def test_optimal_gait_walks_ten_steps_under_the_joint_pd(name):

@@ -39,9 +39,9 @@ def cubic_weights(s, h) -> tuple[tuple, tuple]:
     """The weights of (p0, v0, p1, v1) in :func:`cubic_position` and in :func:`cubic_velocity` at one
     phase fraction s of a phase of h seconds, numpy float64 scalars. Computed with the operations those
     functions do on numpy arrays, s**2 as s * s (numpy's arrays square so, its scalars by pow), so that
-    ``w0 p0 + w1 v0 + w2 p1 + w3 v1`` gives cubic_position to the last bit, and
-    ``(w0 p0 + w2 p1) / h + w1 v0 + w3 v1`` cubic_velocity, at a fraction of the cost of the arrays'
-    (1, 1) broadcasting."""
+    ``w0 p0 + w1 v0 + w2 p1 + w3 v1`` gives cubic_position, and ``(w0 p0 + w2 p1) / h + w1 v0 + w3 v1``
+    cubic_velocity, at a fraction of the cost of the arrays' (1, 1) broadcasting: to the last bit on one
+    CPU, to a few units in the last place across CPUs (numpy's array kernels follow the vector width)."""
     s2, s3 = s * s, s**3
     position = (2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, -2 * s3 + 3 * s2, (s3 - s2) * h)
     velocity = (6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s)

@@ -85,9 +85,10 @@ class Reference:
         return ReferenceSample(qpos, qvel, qacc, tau, phase, step)
 
     def _sample_one(self, t: float, accelerations: bool) -> ReferenceSample:
-        """:meth:`sample` at one time (a controller's every period), the same arithmetic without its
+        """:meth:`sample` at one time (a controller's every period), the same cubic without its
         masks: one interval's cubic on (nq,) rows by :func:`~armswing_mj.robot.cubic.cubic_weights`,
-        equal to the bit."""
+        equal to a few units in the last place (numpy's array kernels order the operations by the
+        CPU's vector width; tests/test_replay.py states the tolerance)."""
         g = self.gait
         step = int(np.floor(t / g.step_time + 1e-12))
         local = min(max(t - step * g.step_time, 0.0), g.step_time)
