@@ -10,11 +10,21 @@
 4. The same cold solve with forward differences of the MuJoCo evaluation (the previous
    solver) against the exact-derivative one (goal: speed-up >= 10x), with the C of each.
 5. SLSQP against IPOPT (exact Hessian), cold, one start.
+6. Every default start of the default study's cold points (bound and active arms at 0.7 m/s, the
+   ``paper`` problem) with each method: iterations, seconds and C per start, the median per method,
+   IPOPT's time split between the problem's functions (Hessian of the Lagrangian, Jacobian) and the
+   rest (its own linear algebra); and the wall time of the plain ``armswing optimize --mode active --speed 1.0``
+   (the issue's goals: <= 100 iterations and <= 1 s a start; <= 3 s for the command).
 
-Run: ``python benchmarks/bench_optimize.py`` (about 4 minutes on 2 cores). Solves on both problem variants:
+Run: ``python benchmarks/bench_optimize.py`` (about 4 minutes on 2 cores for 1-5, 6 about 6 more);
+``--cold`` runs 6 alone. Solves on both problem variants:
 ``margins`` is the problem the earlier solver was measured on.
 """
 
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 import mujoco
@@ -116,6 +126,40 @@ def main() -> None:
           f"(goal >= 10x); C {cold.criterion:.2f} vs {fd.criterion:.2f}")
 
 
+def cold_starts() -> None:
+    """Section 6: the default study's cold points, every default start, both methods."""
+    from armswing_mj.optim import solver as solver_module
+
+    print("cold starts of the default study's cold points (paper problem), each default start:")
+    stats = {"slsqp": [], "ipopt": []}
+    for mode in ("bound", "active"):
+        spec = ProblemSpec(mode, 0.7, limits=problem_limits("paper"))
+        problem = spec.build()
+        for start in guess_starts(problem, 3):
+            for method in stats:
+                r = solve_start(spec, start, method=method)
+                stats[method].append(r)
+                line = (f"  {mode} 0.7 m/s {start.label!r:26s} {method:5s} {r.status.value:14s} C {r.criterion:9.3f}  "
+                        f"{r.iterations:5d} it  {r.seconds:6.2f} s  {1e3 * r.seconds / max(r.iterations, 1):5.1f} ms/it")
+                if method == "ipopt":
+                    family = Family.of(problem)
+                    st = solver_module._ipopt(family, solver_module.MAX_ITERATIONS, 1e-9).stats()
+                    rest = r.seconds - sum(v for k, v in st.items() if k.startswith("t_wall_nlp"))
+                    line += (f"  (Hessian {st['t_wall_nlp_hess_l']:.2f} s, Jacobian {st['t_wall_nlp_jac_g']:.2f} s, "
+                             f"the rest, IPOPT's linear algebra and the MuJoCo verdict, {rest:.2f} s)")
+                print(line)
+    for method, runs in stats.items():
+        print(f"  {method}: median {statistics.median(r.iterations for r in runs):.0f} iterations, "
+              f"{statistics.median(r.seconds for r in runs):.2f} s a start over {len(runs)} starts "
+              f"(goal <= 100 iterations, <= 1 s)")
+    with tempfile.TemporaryDirectory() as out:
+        began = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "active", "--speed", "1.0",
+                        "--out", out, "--quiet"], check=True)
+        print(f"  armswing optimize --mode active --speed 1.0 (defaults): {time.perf_counter() - began:.1f} s wall "
+              "(goal <= 3 s with >= 8 starts)")
+
+
 def _fd_solve(spec: ProblemSpec, start: Start):
     """The same start solved with forward-difference derivatives (the previous solver's)."""
     from armswing_mj.optim.solver import solve
@@ -125,4 +169,6 @@ def _fd_solve(spec: ProblemSpec, start: Start):
 
 
 if __name__ == "__main__":
-    main()
+    if "--cold" not in sys.argv[1:]:
+        main()
+    cold_starts()

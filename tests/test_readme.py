@@ -112,29 +112,57 @@ def test_every_committed_table_names_committed_gait_files():
             assert (ROOT / name).is_file(), (table, name)
 
 
-@pytest.mark.slow
-def test_the_reproducibility_probe_compares_the_committed_start(monkeypatch, capsys):
-    """scripts/probe_reproducibility.py (README, Reproducibility): the committed gait's first start solved
-    again here, named by its label; "the same" exactly when C and the iterations equal the committed ones,
-    and its last line says which of its verdicts held (on one point, to keep it short)."""
+def _probe():
     import importlib.util
-
-    from armswing_mj.robot.gaitfile import load_gait
 
     spec = importlib.util.spec_from_file_location("probe", ROOT / "scripts" / "probe_reproducibility.py")
     probe = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(probe)
-    monkeypatch.setattr(probe, "POINTS", (("bound", 0.7),))
-    probe.main()
-    lines = capsys.readouterr().out.strip().splitlines()
-    assert lines[0].startswith("this machine: ")
-    committed = load_gait(ROOT / "docs" / "study" / "gaits" / "bound_0.7.npz").meta["solver"]["starts"][0]
-    point = next(line for line in lines if line.startswith("bound arms, 0.7 m/s"))
-    here_c, here_it = re.search(r"here C ([\d.]+) in (\d+) iterations", point).groups()
-    assert f"committed C {committed['criterion']:.6f} in {committed['iterations']} " in point
-    same = point.endswith("the same")
-    assert point.endswith(("the same", "another path"))
-    if same:  # equal to the bit, so equal as printed
-        assert here_c == f"{committed['criterion']:.6f}" and int(here_it) == committed["iterations"]
-    assert lines[-1] == ("this machine reproduces the committed starts" if same else
-                         "this machine takes other paths: a re-run of the committed studies gives other local optima")
+    return probe
+
+
+def test_the_reproducibility_probe_starts_from_the_committed_starts():
+    """scripts/probe_reproducibility.py (README, Reproducibility): its points are the default study's cold
+    points (C of their committed first start) and up to 10 of each k scan (the row's C), each from a
+    start it can rebuild (the guess, or the committed optimum its row's label names)."""
+    from armswing_mj.robot.gaitfile import load_gait
+
+    probe = _probe()
+    todo = probe.points("all")
+    cold = [p for p in todo if p["start"] == "guess"]
+    assert [(p["mode"], p["speed"]) for p in cold] == list(probe.COLD)
+    for p in cold:
+        starts = load_gait(ROOT / "docs" / "study" / "gaits" / f"{p['mode']}_{p['speed']}.npz").meta["solver"]["starts"]
+        assert p["committed"] == starts[0]["criterion"]
+    for scan in probe.SCANS:
+        mine = [p for p in todo if p.get("chain") == scan]
+        assert 1 <= len(mine) <= probe.PER_SCAN and all(p["branch"] in ("opposite", "in phase") for p in mine)
+        for p in mine:
+            assert p["start"].startswith(("guess", "warm")) and p["committed"] > 0
+
+
+def test_the_reproducibility_table_says_same_only_when_every_column_agrees():
+    """Same: every setting converged, C within rtol of the first column's and the same branch."""
+    probe = _probe()
+    todo = [{"name": n, "committed": 100.0} for n in ("a", "b", "c", "d")]
+
+    def rec(c, branch="opposite", status="converged"):
+        return {"criterion": c, "branch": branch, "iterations": 10, "status": status}
+
+    results = {"native": {"a": rec(100.0), "b": rec(100.0), "c": rec(100.0), "d": rec(100.0)},
+               "avx2": {"a": rec(100.0 * (1 + 5e-7)), "b": rec(100.0 * (1 + 2e-6)), "c": rec(100.0, "in phase"),
+                        "d": rec(100.0, status="infeasible")}}
+    lines = probe.table(todo, results, ["native", "avx2"], "slsqp", 1e-6)
+    verdicts = [line.split()[-1] for line in lines[2:-1]]
+    assert verdicts == ["same", "DIFFERENT", "DIFFERENT", "DIFFERENT"]
+    assert lines[-1].startswith("1 of 4 points the same") and lines[-2].endswith("*  DIFFERENT")
+
+
+@pytest.mark.slow
+def test_the_reproducibility_probe_solves_a_cold_point_from_its_committed_start():
+    """One point solved in this process as the probe's workers do: converged, its branch named."""
+    probe = _probe()
+    point = next(p for p in probe.points("cold") if p["mode"] == "bound")
+    record = probe.solve_point(point, "slsqp")
+    assert record["status"] == "converged" and record["branch"] == "-" and record["iterations"] > 0
+    assert 300.0 < record["criterion"] < 400.0  # the 0.7 m/s bound optima found on any machine so far: 334.5-346.1
