@@ -690,8 +690,11 @@ def main(argv: list[str] | None = None) -> int:
     _logging(args.level or args.top_level or logging.INFO)
     from armswing_mj.study.execute import StudyFailed, StudyInterrupted
 
+    from armswing_mj.robot.workers import Terminated, sigterm_as_interrupt
+
     try:
-        return args.func(args)
+        with sigterm_as_interrupt():  # SIGTERM stops the workers as Ctrl-C does (exit 143)
+            return args.func(args)
     except CliError as exc:
         log.error("armswing: error: %s", exc)
         return exc.code
@@ -704,10 +707,13 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except StudyInterrupted as exc:
         log.error("armswing: %s", exc)
-        return 130
+        return exc.exit_code
     except StudyFailed as exc:
         log.error("armswing: error: %s", exc)
         return 1
+    except Terminated:
+        log.error("armswing: terminated")
+        return Terminated.exit_code
     except KeyboardInterrupt:
         log.error("armswing: interrupted")
         return 130

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
-import multiprocessing
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -48,6 +47,7 @@ from armswing_mj.robot.arms import ArmConfig, as_arms
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, problem_limits
 from armswing_mj.robot.physics import Physics
+from armswing_mj.robot.workers import pool_options, stop
 
 #: Starts from the default guess and its perturbations (the guess itself is the first).
 DEFAULT_STARTS = 3
@@ -272,8 +272,8 @@ def _phase(result: SolveResult, arm_dofs: np.ndarray) -> str:
 def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, solver_options) -> list[SolveResult]:
     if workers <= 1 or len(starts) <= 1:
         return [solve_start(spec, s, progress=progress, **solver_options) for s in starts]
-    context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(starts)), mp_context=context) as pool:
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(starts)), **pool_options())
+    try:
         futures = [pool.submit(solve_start, spec, s, **solver_options) for s in starts]
         results = []
         for f in futures:
@@ -281,7 +281,11 @@ def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, sol
             r = results[-1]
             if progress is not None:
                 progress(TraceRow(f"{r.label} ({r.status.value})", r.iterations, r.criterion, r.max_violation, r.seconds))
-        return results
+    except BaseException:  # Ctrl-C, SIGTERM or a start's error: the workers stop at once, not drained
+        stop(pool)
+        raise
+    pool.shutdown(wait=True)
+    return results
 
 
 def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None, limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),

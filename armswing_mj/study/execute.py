@@ -28,16 +28,15 @@ import logging
 import os
 import pathlib
 import shutil
-import signal
 import time
 from collections.abc import Callable
 
 from armswing_mj.robot.atomic import atomic_path, remove_partials
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.physics import Physics, resonance_phase
+from armswing_mj.robot.workers import Terminated, pool_options, stop
 from armswing_mj.study.config import Chain, config_hash, plan, point_mismatch, validate_config
 from armswing_mj.study.machine import machine
-from armswing_mj.study.pool import stop
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.rows import refinement, result_row
 from armswing_mj.study.storage import TIMING_FILE, collect, draft_path, record_run, row_path, write_row, write_table
@@ -308,12 +307,8 @@ WORKER_ENVIRONMENT = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_
 
 def _executor(kind: str, workers: int, scheduler: str | None):
     if kind == "local":
-        import multiprocessing
-
-        # spawned (not forked) workers load numpy afresh and read WORKER_ENVIRONMENT
-        context = multiprocessing.get_context("spawn")
-        return concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                                      initializer=_ignore_interrupts), None
+        # spawned (not forked) workers load numpy afresh and read WORKER_ENVIRONMENT; they die with this process
+        return concurrent.futures.ProcessPoolExecutor(max_workers=workers, **pool_options()), None
     if kind == "dask":
         try:
             from dask.distributed import Client, LocalCluster
@@ -339,11 +334,13 @@ class StudyFailed(Exception):
 
 
 class StudyInterrupted(Exception):
-    """Ctrl-C during a study: the workers are stopped, the finished rows kept."""
+    """Ctrl-C (or SIGTERM) during a study: the workers are stopped, the finished rows kept; ``exit_code``
+    130 for Ctrl-C, 143 for SIGTERM."""
 
-    def __init__(self, kept: int, total: int):
-        super().__init__(f"interrupted: {kept} of {total} rows kept; re-run the same command to resume")
-        self.kept, self.total = kept, total
+    def __init__(self, kept: int, total: int, exit_code: int = 130):
+        what = "terminated" if exit_code == Terminated.exit_code else "interrupted"
+        super().__init__(f"{what}: {kept} of {total} rows kept; re-run the same command to resume")
+        self.kept, self.total, self.exit_code = kept, total, exit_code
 
 
 def _lock(out: pathlib.Path):
@@ -391,11 +388,6 @@ def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool
                                          "to replace the study, or choose another --out")
 
 
-def _ignore_interrupts() -> None:
-    """In a worker: Ctrl-C is the main process's to handle (it stops the workers)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "local", workers: int = 2,
               scheduler: str | None = None, progress: Callable[[str], None] | None = None,
               restart: bool = False) -> list[dict]:
@@ -434,7 +426,7 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
     started = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     seen: dict = {}
     failures: dict[str, str] = {}
-    interrupted = False
+    interrupted: BaseException | None = None
     waiting = list(chains)  # in the configuration's order, which is the order of priority
     running: dict = {}
     finished_chains: set[str] = set()
@@ -468,8 +460,8 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
                 write_table(out, names)
             submit_ready()
             report_progress(out, total, done_before, start, progress, seen, names)
-    except BaseException as exc:  # Ctrl-C, or an error of this process: the workers stop at once, not drained
-        interrupted = True
+    except BaseException as exc:  # Ctrl-C, SIGTERM, or an error of this process: the workers stop at once
+        interrupted = exc
         if pool is not None:
             stop(pool)
         if not isinstance(exc, KeyboardInterrupt):
@@ -492,8 +484,8 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
         if new_rows:
             record_run(out, {"started": started, "wall_seconds": round(time.perf_counter() - start, 1),
                               "executor": executor, "workers": workers, "rows": new_rows, "machine": machine()})
-    if interrupted:
-        raise StudyInterrupted(len(collect(out, names)), total)
+    if interrupted is not None:
+        raise StudyInterrupted(len(collect(out, names)), total, getattr(interrupted, "exit_code", 130))
     if failures:
         raise StudyFailed(failures, len(collect(out, names)), total)
     return collect(out, names)

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import concurrent.futures
-import multiprocessing
 from collections.abc import Callable, Sequence
+
+from armswing_mj.robot.workers import pool_options, stop
 
 
 def map_tasks(task: Callable, arguments: Sequence[tuple], *, workers: int = 1,
@@ -20,7 +21,7 @@ def map_tasks(task: Callable, arguments: Sequence[tuple], *, workers: int = 1,
             if progress is not None:
                 progress(i + 1, len(arguments))
         return results
-    pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    pool = concurrent.futures.ProcessPoolExecutor(workers, **pool_options())
     try:
         futures = [pool.submit(task, *a) for a in arguments]
         for i, f in enumerate(concurrent.futures.as_completed(futures)):
@@ -28,16 +29,9 @@ def map_tasks(task: Callable, arguments: Sequence[tuple], *, workers: int = 1,
             if progress is not None:
                 progress(i + 1, len(arguments))
         results = [f.result() for f in futures]
-    except BaseException:  # Ctrl-C, or a task's error: the workers stop at once, the queue is not drained
+    except BaseException:  # Ctrl-C, SIGTERM, or a task's error: the workers stop at once, the queue is not drained
         stop(pool)
         raise
     pool.shutdown(wait=True)
     return results
 
-
-def stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
-    """Terminate a pool's workers and cancel what is queued, then join it: with the workers gone this
-    returns at once (a pool left to the interpreter's exit may write to its closed wakeup pipe)."""
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
-        process.terminate()
-    pool.shutdown(wait=True, cancel_futures=True)
