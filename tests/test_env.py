@@ -434,3 +434,26 @@ def test_bad_actions_and_torques():
     tau = np.array([150.0, -75.0, 0.0, 1.5, 300.0, -150.0])
     assert u.action_from_torque(tau) == pytest.approx(tau / 150.0, rel=1e-15)
     assert make("bound", normalize_actions=False).unwrapped.action_from_torque(tau) == pytest.approx(tau, rel=0)
+
+
+def test_a_blown_up_simulation_ends_the_episode_and_pays_no_survival():
+    """MuJoCo's instability reset (here a push of 1e12 N s: bad QACC, the state back to qpos0, the time to
+    0) looks like a healthy standing biped; the env must not pay for it: the step terminates even with
+    terminate_when_unhealthy False, info names the warning, no survive reward, and the episode's time
+    never runs backwards."""
+    env = make("active", terminate_when_unhealthy=False, push_impulse=(1e12, 1e12))
+    env.reset(seed=0)
+    last, ended = 0.0, None
+    for i in range(20000):
+        _, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        assert info["time"] >= last, (i, info["time"], last)
+        last = info["time"]
+        if terminated or truncated:
+            ended = (terminated, info)
+            break
+    assert ended is not None and ended[0], "the episode never ended"
+    info = ended[1]
+    assert "BADQACC" in info["unstable"], info.get("unstable")
+    assert info["reward_survive"] == 0.0 and not env.unwrapped.is_healthy
+    env.reset(seed=1)
+    assert env.unwrapped.is_healthy  # a reset clears it

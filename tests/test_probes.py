@@ -307,3 +307,69 @@ def test_sigterm_stops_the_optimiser_s_workers_at_once(tmp_path):
         if sig is signal.SIGTERM:
             assert proc.returncode == 143 and err.strip().splitlines() == ["armswing: terminated"], err[-300:]
         assert list(tmp_path.iterdir()) == []
+
+
+def _study_cli(out, capsys, *extra, config=None):
+    """``armswing study`` on ``out`` (the quick config unless given): exit code and stderr lines."""
+    path = out.parent / "config.json"
+    path.write_text(json.dumps(config or QUICK_CONFIG))
+    code = main(["study", "--config", str(path), "--out", str(out), "--workers", "1", "--quiet", *extra])
+    return code, capsys.readouterr().err.strip().splitlines()
+
+
+def test_a_lock_that_is_a_link_is_refused_and_its_target_untouched(tmp_path, capsys):
+    out = _study_dir(tmp_path)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    (out / ".lock").symlink_to(victim)
+    code, err = _study_cli(out, capsys)
+    assert code == 2 and len(err) == 1 and ".lock is a symbolic link" in err[0], err
+    assert victim.read_text() == "precious"
+
+
+def test_restart_refuses_a_folder_no_study_made(tmp_path, capsys):
+    """``--out . --restart`` from a repository root must not delete its gaits: a folder without the study
+    marker, holding other files, is refused with one line and left as it was."""
+    out = tmp_path / "repo"
+    (out / "gaits").mkdir(parents=True)
+    (out / "gaits" / "bound_1.0.npz").write_bytes(b"committed")
+    (out / "config.json").write_text("{}")
+    (out / "results.csv").write_text("a,b\n")
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    code, err = _study_cli(out, capsys, "--restart")
+    assert code == 2 and len(err) == 1 and "--restart clears only a folder a study run made" in err[0], err
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != ".lock"} == before
+
+
+def test_restart_clears_a_folder_a_study_made(tmp_path, monkeypatch):
+    """A folder a study run marked is cleared by a restart (the run itself is not needed to see it)."""
+    from armswing_mj.study import execute
+
+    out = _study_dir(tmp_path)
+    monkeypatch.setattr(execute, "_run", lambda *a: [])
+    run_study(QUICK_CONFIG, out)
+    assert (out / execute.MARKER).is_file()
+    write_row(out / "rows" / "bound" / "000.json", {"chain": "bound", "index": 0})
+    run_study({**QUICK_CONFIG, "speeds": "1.0,1.1,1.2"}, out, restart=True)
+    assert not (out / "rows").exists() and json.loads((out / "config.json").read_text())["speeds"] == "1.0,1.1,1.2"
+
+
+@pytest.mark.parametrize("linked", ["rows", "gaits", "rows/bound"])
+def test_a_linked_rows_or_gaits_folder_is_refused(tmp_path, capsys, linked):
+    out = _study_dir(tmp_path)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (out / linked).parent.mkdir(parents=True, exist_ok=True)
+    (out / linked).symlink_to(elsewhere, target_is_directory=True)
+    code, err = _study_cli(out, capsys)
+    assert code == 2 and len(err) == 1 and f"{linked} is a symbolic link" in err[0], err
+    assert list(elsewhere.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["x/../../victim/evil", "a" * 250, "ä", "1st", ""])
+def test_a_chain_name_that_is_no_safe_folder_name_is_refused_before_any_work(tmp_path, capsys, name):
+    config = {**QUICK_CONFIG, "chains": [{**QUICK_CONFIG["chains"][0], "name": name}]}
+    out = tmp_path / "s"
+    code, err = _study_cli(out, capsys, config=config)
+    assert code == 2 and len(err) == 1 and "1-64 ASCII letters, digits and _" in err[0] and len(err[0]) < 300, err
+    assert not out.exists()

@@ -89,7 +89,7 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
 @pytest.mark.parametrize("config, message", [
     ({"chains": [{"name": "b", "mode": "bound", "stiffness": "5"}]}, "bound arms have no shoulder joint to carry a spring"),
     ({"chains": [{"name": "x", "mode": "wings"}]}, "arm mode must be one of"),
-    ({"chains": [{"name": "a", "mode": "active"}, {"name": "a", "mode": "bound"}]}, "unique identifier name"),
+    ({"chains": [{"name": "a", "mode": "active"}, {"name": "a", "mode": "bound"}]}, "unique name of 1-64 ASCII letters"),
     ({"chains": [{"name": "a", "mode": "active", "speeds": "1:0:1"}]}, "START:STOP:STEP"),
     ({"chains": [{"name": "a", "mode": "active", "seeds": ["b"]}]}, "seeds name no chain of the study: b"),
     ({"chains": [{"name": "a", "mode": "active", "seeds": "bound"}]}, "seeds must be a list of other chains"),

@@ -8,6 +8,7 @@ import hashlib
 import json
 import os
 import pathlib
+import re
 
 import numpy as np
 
@@ -170,14 +171,20 @@ def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -
     return validate_config(config, f"study config {path}")
 
 
+#: A chain's name: it names the chain's folders of rows and gaits, so a safe, bounded file name.
+CHAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
+
+
 def plan(config: dict) -> list[Chain]:
     """The chains of a configuration, points in solve order; ValueError for a bad entry."""
     chains = []
     names = set()
     for entry in config["chains"]:
         name = entry.get("name")
-        if not isinstance(name, str) or not name.isidentifier() or name in names:
-            raise ValueError(f"each chain needs a unique identifier name; got {name!r}")
+        if not isinstance(name, str) or not CHAIN_NAME.fullmatch(name) or name in names:
+            shown = name if not isinstance(name, str) or len(name) <= 80 else f"{name[:40]}... ({len(name)} characters)"
+            raise ValueError(f"each chain needs a unique name of 1-64 ASCII letters, digits and _ (not a digit first), "
+                             f"a folder name in the study; got {shown!r}")
         names.add(name)
         try:
             speeds = sorted(set(parse_range(str(entry.get("speeds", config.get("speeds", "1.0")))).tolist()))

@@ -21,6 +21,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import datetime
+import errno
 import fcntl
 import itertools
 import json
@@ -344,20 +345,50 @@ class StudyInterrupted(Exception):
 
 
 def _lock(out: pathlib.Path):
-    """An exclusive lock on the study folder (``DIR/.lock``), held while the returned file is open."""
-    handle = open(out / ".lock", "w")  # noqa: SIM115 (held open: the lock lives as long as the run)
+    """An exclusive lock on the study folder (``DIR/.lock``), held while the returned file is open. The
+    lock file is opened without following a link and without truncating it (a ``.lock`` that is a link
+    is refused: it could point anywhere)."""
+    path = out / ".lock"
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ValueError(f"{path} is a symbolic link: expected the study's own lock file; remove the link "
+                             "or choose another --out") from None
+        raise
+    handle = os.fdopen(fd, "r+")  # noqa: SIM115 (held open: the lock lives as long as the run)
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         handle.close()
-        raise ValueError(f"study folder {out} is in use by another run (its lock {out / '.lock'} is held); "
+        raise ValueError(f"study folder {out} is in use by another run (its lock {path} is held); "
                          "wait for that run to end or choose another --out") from None
     return handle
 
 
+#: The file a study run writes into its folder: ``--restart`` clears only a folder that holds it.
+MARKER = ".armswing-study"
+
+
+def _inside(out: pathlib.Path, chains: list[Chain]) -> None:
+    """Refuse a study folder whose rows, drafts or gaits (or a chain's folder of them) is a symbolic
+    link: a study writes only inside its folder."""
+    for name in ("rows", "drafts", "gaits"):
+        for path in (out / name, *(out / name / c.name for c in chains)):
+            if path.is_symlink():
+                raise ValueError(f"{path} is a symbolic link: a study writes only inside its folder; remove the "
+                                 "link or choose another --out")
+
+
 def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool) -> None:
     """Under the lock: clear the folder on ``restart``; store the configuration once, or hold the stored
-    one against it; sweep a killed run's temporaries; refuse rows of other points."""
+    one against it; sweep a killed run's temporaries; refuse rows of other points. ``restart`` clears only
+    a folder a study run made (its :data:`MARKER`) or one with nothing but the lock in it."""
+    _inside(out, chains)
+    marked = (out / MARKER).is_file()
+    if restart and not marked and any(p.name != ".lock" for p in out.iterdir()):
+        raise ValueError(f"--restart clears only a folder a study run made; {out} holds other files and no "
+                         f"{MARKER}: choose another --out, or empty the folder yourself")
     if restart:
         for name in ("rows", "drafts", "gaits"):
             shutil.rmtree(out / name, ignore_errors=True)
@@ -377,6 +408,8 @@ def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool
     else:
         with atomic_path(stored) as tmp, open(tmp, "w") as f:
             json.dump(config, f, indent=2)
+    if not marked:
+        (out / MARKER).write_text("a study folder of armswing-mj: --restart may clear it\n")
     remove_partials(out)
     for chain in chains:
         for i in range(len(chain.points)):

@@ -33,6 +33,9 @@ RATE_BOUND = 50.0  # m/s or rad/s, observation bound of qvel entries
 RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
 #: The keys ``reset(options=...)`` accepts.
 RESET_OPTIONS = ("phase",)
+#: MuJoCo's warnings after which it resets the simulation: such a step ends the episode.
+_UNSTABLE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+             mujoco.mjtWarning.mjWARN_BADCTRL)
 
 
 class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
@@ -142,7 +145,11 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     ## Episode end
     Unhealthy when the state is not finite, the hip height leaves ``healthy_z_range`` (m) or
     root_pitch leaves ``healthy_angle_range`` (rad, open intervals); terminated then if
-    ``terminate_when_unhealthy``. Truncated when the simulated time since reset reaches
+    ``terminate_when_unhealthy``. A step in which MuJoCo gave up on the simulation (a bad-QACC,
+    bad-QPOS, bad-QVEL or bad-CTRL warning: MuJoCo then resets the state to ``qpos0`` and the time to
+    0) is terminated whatever ``terminate_when_unhealthy`` says, unhealthy (no survive reward) until
+    the next reset, with ``info["unstable"]`` naming the warning; the time it reports runs on, never
+    back. Truncated when the simulated time since reset reaches
     ``episode_duration`` (s, default 20: a duration, so the episode is as long at every
     ``frame_skip``; no TimeLimit wrapper is registered).
 
@@ -263,6 +270,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         if not self.xml_file.is_file():
             raise ValueError(f"xml_file must be an existing MJCF file, got {str(xml_file)!r}")
 
+        self._unstable = ""  # MuJoCo's warnings of an unstable step, until the next reset
         MujocoEnv.__init__(self, str(self.xml_file), int(frame_skip), observation_space=None,
                            render_mode=render_mode, width=int(width), height=int(height), camera_name=camera_name)
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": min(MAX_RENDER_FPS, int(np.round(1.0 / self.dt)))}
@@ -406,7 +414,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         """A finite state, the hip height inside ``healthy_z_range`` and the torso pitch inside
         ``healthy_angle_range``."""
         d = self.data
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        if self._unstable or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             return False
         (z_low, z_high), (a_low, a_high) = self.healthy_z_range, self.healthy_angle_range
         return bool(z_low < self.hip_height < z_high and a_low < self.torso_pitch < a_high)
@@ -436,8 +444,15 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         if self.residual:
             tau = tau + self.reference_torque()
         x_before = self.x_position
-        push_force = self._push_force(float(self.data.time))
+        time_before = float(self.data.time)
+        push_force = self._push_force(time_before)
+        warnings_before = [int(self.data.warning[w].number) for w in _UNSTABLE]
         self.do_simulation(np.clip(tau, -self._torque_bound, self._torque_bound), self.frame_skip)
+        raised = [w.name[len("mjWARN_"):] for w, n in zip(_UNSTABLE, warnings_before)
+                  if int(self.data.warning[w].number) > n]
+        if raised or float(self.data.time) < time_before:
+            self._unstable = ", ".join(raised) or "time reset"
+            self.data.time = time_before + self.dt  # MuJoCo reset it to 0: the episode's clock runs on
         x_after = self.x_position
         flags = self.contact_flags()
         ref = None
@@ -468,6 +483,9 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
                 **self._state_info()}
         if self.render_mode == "human":
             self.render()
+        if self._unstable:
+            terminated = True
+            info["unstable"] = f"MuJoCo's {self._unstable} warning: the simulation was reset, the episode ends"
         truncated = bool(self.data.time >= self.episode_duration - 0.5 * self.dt)
         return self._get_obs(flags, ref), reward, terminated, truncated, info
 
@@ -520,6 +538,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         qpos[self._root_z] += scale  # the noise never pushes a foot deeper into the floor
         qvel = qvel + self.np_random.uniform(-scale, scale, size=self.model.nv)
         self.set_state(qpos, qvel)
+        self._unstable = ""
         self._clock_last = float(self.data.time)
         self.push_schedule = self._draw_pushes()
         return self._get_obs()
