@@ -685,12 +685,17 @@ def _logging(level: int) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        import mujoco  # noqa: F401 (it checks MUJOCO_GL when imported, and refuses a value it does not know)
+    except RuntimeError as exc:
+        print(f"armswing: error: {exc}; expected egl (off-screen: Debian's libegl1 and libegl-mesa0), osmesa "
+              "(libosmesa6) or glfw (a display)", file=sys.stderr)
+        return 2
     parser = build_parser()
     args = parser.parse_args(argv)
     _logging(args.level or args.top_level or logging.INFO)
-    from armswing_mj.study.execute import StudyFailed, StudyInterrupted
-
     from armswing_mj.robot.workers import Terminated, sigterm_as_interrupt
+    from armswing_mj.study.execute import StudyFailed, StudyInterrupted
 
     try:
         with sigterm_as_interrupt():  # SIGTERM stops the workers as Ctrl-C does (exit 143)

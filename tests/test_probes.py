@@ -373,3 +373,82 @@ def test_a_chain_name_that_is_no_safe_folder_name_is_refused_before_any_work(tmp
     code, err = _study_cli(out, capsys, config=config)
     assert code == 2 and len(err) == 1 and "1-64 ASCII letters, digits and _" in err[0] and len(err[0]) < 300, err
     assert not out.exists()
+
+
+def test_a_zip_bomb_or_a_lying_array_header_is_refused_before_any_array_is_read(tmp_path, capsys):
+    """A gait file is bounded by its archive's directory and its arrays' headers: a member that unpacks to
+    more than MAX_GAIT_BYTES (a zip bomb: 1 MB of zeros a few kB packed, with the limit lowered to show
+    it), or an .npy header claiming a huge shape, is one line, exit 2, no traceback, no allocation."""
+    import zipfile
+
+    from armswing_mj.robot import gaitfile
+
+    bomb = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("t.npy", b"\0" * 2**20)
+    lying = tmp_path / "lying.npz"
+    header = np.lib.format.header_data_from_array_1_0(np.zeros(3))
+    header["shape"] = (10**12,)
+    import io
+
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, header)
+    with zipfile.ZipFile(lying, "w") as z:
+        z.writestr("t.npy", buf.getvalue() + b"\0" * 24)
+    old = gaitfile.MAX_GAIT_BYTES
+    gaitfile.MAX_GAIT_BYTES = 2**19
+    try:
+        with pytest.raises(gaitfile.GaitFileError, match=r"bomb.npz: unpacks to 1048576 bytes"):
+            gaitfile.load_gait(bomb)
+    finally:
+        gaitfile.MAX_GAIT_BYTES = old
+    with pytest.raises(gaitfile.GaitFileError, match=r"lying.npz: array t claims shape \(1000000000000,\)"):
+        gaitfile.load_gait(lying)
+    assert main(["replay", str(lying), "--steps", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "claims shape" in err[0]
+
+
+@pytest.mark.parametrize("content", [None, b"[" * 100000 + b"]" * 100000, b"\xff\xfe{}"],
+                         ids=["dev-zero", "deep", "not-utf8"])
+def test_a_config_that_is_endless_deep_or_not_text_is_one_line(tmp_path, capsys, content):
+    path = "/dev/zero" if content is None else tmp_path / "c.json"
+    if content is not None:
+        path.write_bytes(content)
+    assert main(["study", "--config", str(path), "--out", str(tmp_path / "s"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(path) in err[0] and "Traceback" not in err[0], err
+    assert not (tmp_path / "s").exists()
+
+
+def test_an_unknown_mujoco_gl_is_one_line_and_exit_2():
+    """MUJOCO_GL=foo makes ``import mujoco`` raise: every command says so in one line, exit 2, no traceback."""
+    env = dict(os.environ, MUJOCO_GL="foo")
+    proc = subprocess.run([sys.executable, "-m", "armswing_mj.cli", "replay", str(GAIT), "--steps", "1"], env=env,
+                          capture_output=True, text=True, cwd=ROOT, check=False)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and "MUJOCO_GL" in lines[0] and "expected egl" in lines[0], lines
+
+
+def test_no_gl_context_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    """A backend that cannot make a context (EGL or OSMesa missing): one line naming MUJOCO_GL and the
+    packages, exit 2 (bad environment), not a traceback with the exit of a failed check."""
+    import mujoco
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no EGL display")
+
+    monkeypatch.setattr(mujoco, "Renderer", broken)
+    assert main(["replay", str(GAIT), "--steps", "1", "--video", "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot render with MUJOCO_GL=" in err[0] and "libegl1" in err[0], err
+
+
+def test_a_walk_that_falls_before_its_plot_window_is_a_failed_check_not_an_error(tmp_path, capsys):
+    """Gains x 1000 make the biped fall in its first step: the replay writes its report and plot (the
+    steps it has) and exits 1 (a failed check), not 2 with numpy's "zero-size array" message."""
+    code = main(["replay", str(ROOT / "gaits" / "passive_1.0.npz"), "--steps", "3", "--gain-scale", "1000",
+                 "--out", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1 and "failed checks: no_fall" in err and "zero-size" not in err, err[-300:]
+    assert {p.suffix for p in tmp_path.iterdir()} == {".json", ".png"}

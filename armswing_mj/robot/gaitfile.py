@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import pathlib
 import zipfile
@@ -31,6 +32,10 @@ META_KEYS = ("schema", "mode", "speed", "stiffness", "step_length", "step_time",
 #: The columns of ``grf``: foot 1 (fx, fz, my), then foot 2; forces in N on the foot, world axes; my in
 #: N m about +y at the heel; in double support the point forces at heel_1 and toe_2 (my = 0).
 GRF_FIELDS = ("fx_1", "fz_1", "my_1", "fx_2", "fz_2", "my_2")
+#: The most a gait file may hold, bytes: the whole archive as it unpacks, and so each array (a gait of
+#: 100 000 samples of 13 coordinates is 40 MB). Checked from the archive's directory and each array's
+#: header before any array is read, so a crafted file cannot make a reader allocate more.
+MAX_GAIT_BYTES = 256 * 2**20
 
 
 def grf_columns(*fields: str) -> list[int]:
@@ -134,6 +139,7 @@ def load_gait(path: str | os.PathLike) -> Gait:
     if not zipfile.is_zipfile(path):
         raise GaitFileError(f"{path}: not a gait file (.npz zip archive)")
     try:
+        _check_sizes(path)
         with np.load(path, allow_pickle=False) as npz:
             missing = [k for k in ARRAYS + ("meta",) if k not in npz.files]
             if missing:
@@ -156,6 +162,27 @@ def load_gait(path: str | os.PathLike) -> Gait:
     gait = Gait(meta=meta, **arrays)
     _validate(gait, str(path))
     return gait
+
+
+def _check_sizes(path: pathlib.Path) -> None:
+    """The archive's members by their directory and headers: at most MAX_GAIT_BYTES unpacked in all, and
+    no array whose header claims more elements than its member holds."""
+    with zipfile.ZipFile(path) as archive:
+        members = archive.infolist()
+        total = sum(m.file_size for m in members)
+        if total > MAX_GAIT_BYTES:
+            raise GaitFileError(f"{path}: unpacks to {total} bytes; a gait file holds at most {MAX_GAIT_BYTES}")
+        for member in members:
+            if not member.filename.endswith(".npy"):
+                continue
+            with archive.open(member) as f:
+                version = np.lib.format.read_magic(f)
+                read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                               else np.lib.format.read_array_header_2_0)
+                shape, _, dtype = read_header(f, max_header_size=10_000)
+            if dtype.hasobject or math.prod(shape) * dtype.itemsize > member.file_size:
+                raise GaitFileError(f"{path}: array {member.filename[:-4]} claims shape {shape} of {dtype}, more "
+                                    f"than its {member.file_size} bytes (or objects): not a gait file")
 
 
 def _validate(gait: Gait, where: str) -> None:

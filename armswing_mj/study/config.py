@@ -163,12 +163,25 @@ def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -
     if path is None:
         return QUICK_CONFIG if quick else DEFAULT_CONFIG
     try:
-        config = json.loads(pathlib.Path(path).read_text())
+        with open(path, "rb") as f:
+            raw = f.read(MAX_CONFIG_BYTES + 1)  # bounded: /dev/zero or a huge file is refused, not read
     except (FileNotFoundError, IsADirectoryError):
         raise ValueError(f"study config not found: expected an existing JSON file, got {str(path)!r}") from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ValueError(f"study config {path} is larger than {MAX_CONFIG_BYTES} bytes: expected a small JSON file")
+    try:
+        config = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"study config {path} is not UTF-8 text: {exc}") from None
     except json.JSONDecodeError as exc:
         raise ValueError(f"study config {path} is not valid JSON: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"study config {path} is nested too deeply: expected a configuration") from None
     return validate_config(config, f"study config {path}")
+
+
+#: The largest study configuration read, bytes (the default one is 2 kB).
+MAX_CONFIG_BYTES = 1 << 20
 
 
 #: A chain's name: it names the chain's folders of rows and gaits, so a safe, bounded file name.

@@ -8,6 +8,7 @@ Every figure colours a joint the same way (:data:`JOINT_COLOURS`) and a side of 
 
 from __future__ import annotations
 
+import math
 import os
 import pathlib
 import types
@@ -104,6 +105,9 @@ def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2
     joints = [j for j in ("hip_1", "knee_1", "ankle_1", "shoulder_1") if j in physics.joint_names]
     t0, t1 = first_step * gait.step_time, (first_step + steps) * gait.step_time
     sel = (run.time >= t0) & (run.time < t1)
+    if sel.sum() < 2:  # a walk that fell before those steps: the steps it has
+        first_step, steps = 0, max(1, math.ceil(float(run.time[-1]) / gait.step_time))
+        sel = run.time < steps * gait.step_time
     t = run.time[sel]
     fig, (ax_q, ax_tau) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     replayed, reference = [], []

@@ -54,6 +54,10 @@ def _mediapy():
     return mediapy
 
 
+class RenderUnavailable(ValueError):
+    """No OpenGL context for off-screen rendering: the backend named by ``MUJOCO_GL`` is missing or broken."""
+
+
 class GaitRenderer:
     """Frames of a simulated run (qpos per time), optionally with the reference as a translucent ghost.
 
@@ -69,7 +73,13 @@ class GaitRenderer:
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
         self.data = mujoco.MjData(self.model)
         self.ghost = mujoco.MjData(self.model)
-        self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+        try:
+            self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+        except Exception as exc:  # noqa: BLE001 (any backend's failure to make a GL context: one line)
+            backend = os.environ.get("MUJOCO_GL", "(unset: a display's)")
+            raise RenderUnavailable(f"cannot render with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}); "
+                                    "expected egl (off-screen: Debian's libegl1 and libegl-mesa0) or osmesa "
+                                    "(libosmesa6), set before the command") from None
         if camera == "oblique":
             self.camera = mujoco.MjvCamera()
             self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
