@@ -452,3 +452,50 @@ def test_a_walk_that_falls_before_its_plot_window_is_a_failed_check_not_an_error
     err = capsys.readouterr().err
     assert code == 1 and "failed checks: no_fall" in err and "zero-size" not in err, err[-300:]
     assert {p.suffix for p in tmp_path.iterdir()} == {".json", ".png"}
+
+
+@pytest.mark.parametrize("content,message", [
+    (b"[1, 2]", "expected the row of chain 'bound', index 0; got a JSON list"),
+    (b"null", "got a JSON NoneType"),
+    (b'{"chain": "x/../../victim/evil", "index": 0}', "got chain 'x/../../victim/evil', index 0"),
+    (b"{not json", "not a row file (JSONDecodeError"),
+    (b"\xff\xfe", "not a row file (UnicodeDecodeError"),
+])
+def test_a_corrupt_or_misplaced_row_is_one_line_naming_its_file(tmp_path, capsys, content, message):
+    out = _study_dir(tmp_path)
+    (out / "rows" / "bound").mkdir(parents=True)
+    (out / "rows" / "bound" / "000.json").write_bytes(content)
+    code, err = _study_cli(out, capsys)
+    assert code == 2 and len(err) == 1 and "rows/bound/000.json" in err[0] and message in err[0], err
+
+
+def test_a_row_at_an_unplanned_index_or_a_rows_file_is_refused_before_any_work(tmp_path, capsys):
+    out = _study_dir(tmp_path)
+    write_row(out / "rows" / "bound" / "1000.json", {"chain": "bound", "index": 1000})
+    code, err = _study_cli(out, capsys)
+    assert code == 2 and len(err) == 1 and "1000.json: a row at an index chain bound does not plan" in err[0], err
+    (tmp_path / "b").mkdir()
+    other = _study_dir(tmp_path / "b")
+    (other / "rows").write_text("not a folder")
+    code, err = _study_cli(other, capsys)
+    assert code == 2 and len(err) == 1 and "rows is a file" in err[0], err
+
+
+def test_a_speed_beyond_walking_in_a_config_is_refused_before_any_work(tmp_path, capsys):
+    config = {**QUICK_CONFIG, "speeds": "5.0"}
+    code, err = _study_cli(tmp_path / "s", capsys, config=config)
+    assert code == 2 and len(err) == 1 and "speed must be at most 2.88 m/s" in err[0], err
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("content", [b"[1, 2]", b"null", b'{"a": 1}', b"{bad"])
+def test_a_corrupt_timing_file_is_one_line_naming_it(tmp_path, content):
+    from armswing_mj.study.storage import read_timing
+
+    (tmp_path / "timing.json").write_bytes(content)
+    if content == b"[1, 2]" or content == b"null" or content == b'{"a": 1}':
+        with pytest.raises(ValueError, match=r"timing.json: expected a JSON list of run records"):
+            read_timing(tmp_path)
+    else:
+        with pytest.raises(ValueError, match=r"timing.json: not a timing file"):
+            read_timing(tmp_path)

@@ -158,8 +158,10 @@ def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
 
 @pytest.fixture(scope="module")
 def resumed_quick_study(tmp_path_factory):
-    """The quick study killed (SIGKILL) once its first point is written, then re-run to the end; the
-    killed run's duration (s) is written to ``out/../killed_seconds``."""
+    """The quick study's main process killed (SIGKILL, it alone, as ``kill -9 PID`` would) once its first
+    point is written: its workers die with it within 10 s (the parent-death signal), nothing is written
+    after; then re-run to the end (``test_dask_executor_gives_the_same_rows`` holds the resumed rows to a
+    clean run's). The killed run's duration (s) is written to ``out/../killed_seconds``."""
     out = tmp_path_factory.mktemp("quick_local")
     cmd = [sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(out)]
     started = time.time()
@@ -168,9 +170,27 @@ def resumed_quick_study(tmp_path_factory):
     deadline = time.time() + 600
     while not list(out.glob(ROW_FILES)) and time.time() < deadline and proc.poll() is None:
         time.sleep(0.5)
-    os.killpg(proc.pid, signal.SIGKILL)
+    children = subprocess.run(["ps", "-ww", "--ppid", str(proc.pid), "-o", "pid=,args="], capture_output=True,
+                              check=False, text=True).stdout.splitlines()
+    workers = [int(c.split()[0]) for c in children if "spawn_main" in c]
+    proc.kill()
     proc.wait()
     (out.parent / "killed_seconds").write_text(str(time.time() - started))
+    gone = time.time() + 10
+
+    def alive(pid):
+        state = subprocess.run(["ps", "-o", "stat=", "-p", str(pid)], capture_output=True, text=True).stdout.strip()
+        return bool(state) and not state.startswith("Z")
+
+    while any(alive(w) for w in workers) and time.time() < gone:
+        time.sleep(0.1)
+    left = [w for w in workers if alive(w)]
+    if left:
+        os.killpg(proc.pid, signal.SIGKILL)
+    assert workers and not left, f"workers {left} of {workers} outlived the killed study"
+    files = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    time.sleep(1.0)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == files, "a write after the kill"
     before = {p: p.read_text() for p in out.glob(ROW_FILES)}
     assert before, "the study wrote no row before it was killed"
     rows = run_study(QUICK_CONFIG, out, executor="local", workers=2)

@@ -13,7 +13,14 @@ import re
 import numpy as np
 
 from armswing_mj.robot.arms import FREE, ArmConfig
-from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, MAX_ITERATIONS, GaitLimits, check_problem
+from armswing_mj.robot.params import (
+    DEFAULT_LIMITS,
+    DEFAULT_SAMPLES,
+    MAX_ITERATIONS,
+    GaitLimits,
+    check_problem,
+    check_speed,
+)
 
 #: The default study (docs/study/): the paper's problem first (its findings are judged on it) and the
 #: margins variant beside it (what the project's robustness margins cost). Bound and active arms on a
@@ -205,6 +212,11 @@ def plan(config: dict) -> list[Chain]:
             raise ValueError(f"chain {name}: speeds: {exc}") from None
         if any(not (v > 0) for v in speeds):
             raise ValueError(f"chain {name}: speeds must be > 0 m/s, got {speeds}")
+        try:
+            for v in speeds:
+                check_speed(v)
+        except ValueError as exc:
+            raise ValueError(f"chain {name}: {exc}") from None
         stiffness = entry.get("stiffness", 0.0)
         free = stiffness == FREE
         try:

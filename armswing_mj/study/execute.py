@@ -40,7 +40,17 @@ from armswing_mj.study.config import Chain, config_hash, plan, point_mismatch, v
 from armswing_mj.study.machine import machine
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.rows import refinement, result_row
-from armswing_mj.study.storage import TIMING_FILE, collect, draft_path, record_run, row_path, write_row, write_table
+from armswing_mj.study.storage import (
+    TIMING_FILE,
+    collect,
+    draft_path,
+    read_row,
+    record_run,
+    row_gait_path,
+    row_path,
+    write_row,
+    write_table,
+)
 
 log = logging.getLogger("armswing")
 
@@ -126,7 +136,8 @@ def seed_gaits(chain: Chain, out_dir: str | os.PathLike) -> dict[float, list[Gai
             best[key] = row
     seeded: dict[float, list[Gait]] = {}
     for (_, speed), row in sorted(best.items()):
-        seeded.setdefault(speed, []).append(load_gait(out / row["gait_file"]))
+        gait_file = row_gait_path(out, out / "rows" / row["chain"], row["gait_file"])
+        seeded.setdefault(speed, []).append(load_gait(gait_file))
     return seeded
 
 
@@ -136,7 +147,10 @@ def continuation_start(chain: Chain, out_dir: str | os.PathLike) -> Gait | None:
     out = pathlib.Path(out_dir)
     speed, k = chain.points[0]
     at = [r for r in _seed_optima(chain, out) if abs(r["speed"] - speed) <= 1e-9 and abs(r["stiffness"] - k) <= 1e-9]
-    return load_gait(out / min(at, key=lambda r: r["criterion"])["gait_file"]) if at else None
+    if not at:
+        return None
+    best = min(at, key=lambda r: r["criterion"])
+    return load_gait(row_gait_path(out, out / "rows" / best["chain"], best["gait_file"]))
 
 
 def branch_resonances(branch: str | None, step_time: float, k_max: float) -> list[float]:
@@ -195,9 +209,9 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
     for i in range(len(chain.points)):
         for store, path in ((rows, row_path(out, chain, i)), (drafts, draft_path(out, chain, i))):
             if i not in rows and path.is_file():  # from an earlier run
-                store[i] = json.loads(path.read_text())
-                if store[i]["gait_file"]:
-                    gaits[i] = load_gait(out / store[i]["gait_file"])
+                store[i] = read_row(path)
+                if store[i].get("gait_file"):
+                    gaits[i] = load_gait(row_gait_path(out, path, store[i]["gait_file"]))
     near = neighbours(chain)
     last = scan_order(chain)[-1]  # the second pass's last point (see _solve_point)
 
@@ -378,6 +392,9 @@ def _inside(out: pathlib.Path, chains: list[Chain]) -> None:
             if path.is_symlink():
                 raise ValueError(f"{path} is a symbolic link: a study writes only inside its folder; remove the "
                                  "link or choose another --out")
+            if path.exists() and not path.is_dir():
+                raise ValueError(f"{path} is a file: expected the study's folder of {name} (or nothing); remove it "
+                                 "or choose another --out")
 
 
 def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool) -> None:
@@ -411,11 +428,16 @@ def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool
     if not marked:
         (out / MARKER).write_text("a study folder of armswing-mj: --restart may clear it\n")
     remove_partials(out)
+    for chain in (c for c in chains if not c.refine):  # a refined scan adds points as it goes
+        for path in (out / "rows" / chain.name).glob("[0-9]*.json"):
+            if not (path.stem.isdigit() and int(path.stem) < len(chain.points)):
+                raise ValueError(f"{path}: a row at an index chain {chain.name} does not plan (it has "
+                                 f"{len(chain.points)} points); re-run with --restart, or remove the file")
     for chain in chains:
         for i in range(len(chain.points)):
             for path in (row_path(out, chain, i), draft_path(out, chain, i)):
                 if path.is_file():
-                    differs = point_mismatch(chain, i, json.loads(path.read_text()))
+                    differs = point_mismatch(chain, i, read_row(path))
                     if differs:
                         raise ValueError(f"{path}: a row of another point ({differs}); re-run with --restart "
                                          "to replace the study, or choose another --out")

@@ -26,8 +26,9 @@ COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "pr
            "replay_failed", "gait_file", "branch", "continuation", "config_hash", "work_seconds")
 
 
-#: The row files of a study folder (``row_path``): a temporary of the atomic writer never matches.
-ROW_FILES = "rows/*/[0-9][0-9][0-9].json"
+#: The row files of a study folder (``row_path``: the index, at least 3 digits): a temporary of the atomic
+#: writer (a hidden file) never matches.
+ROW_FILES = "rows/*/[0-9]*.json"
 
 
 def write_csv(path: str | os.PathLike, columns: tuple[str, ...], rows: list[dict]) -> pathlib.Path:
@@ -66,9 +67,35 @@ def write_row(path: pathlib.Path, row: dict) -> None:
 
 def collect(out_dir: str | os.PathLike, chains: list[str] | None = None) -> list[dict]:
     """The finished rows of a study folder (of ``chains`` only, if given), by chain and index."""
-    paths = sorted(pathlib.Path(out_dir).glob(ROW_FILES))
-    rows = [json.loads(p.read_text()) for p in paths if chains is None or p.parent.name in chains]
+    paths = sorted(p for p in pathlib.Path(out_dir).glob(ROW_FILES) if p.stem.isdigit())
+    rows = [read_row(p) for p in paths if chains is None or p.parent.name in chains]
     return sorted(rows, key=lambda r: (r["chain"], r["index"]))
+
+
+def row_gait_path(out: pathlib.Path, row_file: pathlib.Path, gait_file: object) -> pathlib.Path:
+    """The gait file a row names (relative to its study folder), held inside the folder: a path out of
+    it, or not a path, is a ValueError naming the row file."""
+    if not isinstance(gait_file, str):
+        raise ValueError(f"{row_file}: gait_file must be a path in the study folder, got {gait_file!r}")
+    path = (out / gait_file).resolve()
+    if not path.is_relative_to(out.resolve()):
+        raise ValueError(f"{row_file}: gait_file {gait_file!r} lies outside the study folder {out}")
+    return path
+
+
+def read_row(path: pathlib.Path) -> dict:
+    """A row file, held to where it lies: a JSON object whose chain is its folder's name and whose index
+    is its file's (a row naming another chain, e.g. a path, is refused); ValueError naming the file."""
+    try:
+        row = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise ValueError(f"{path}: not a row file ({type(exc).__name__}: {exc}); remove it to solve its point again") \
+            from None
+    if not isinstance(row, dict) or row.get("chain") != path.parent.name or row.get("index") != int(path.stem):
+        got = (f"chain {row.get('chain')!r}, index {row.get('index')!r}" if isinstance(row, dict)
+               else f"a JSON {type(row).__name__}")
+        raise ValueError(f"{path}: expected the row of chain {path.parent.name!r}, index {int(path.stem)}; got {got}")
+    return row
 
 
 def table_gait_path(out_dir: str | os.PathLike, gait_file: str) -> str:
@@ -136,7 +163,15 @@ TIMING_FILE = "timing.json"
 def read_timing(out_dir: str | os.PathLike) -> list[dict]:
     """The runs recorded in a study folder (:data:`TIMING_FILE`; [] if none)."""
     path = pathlib.Path(out_dir) / TIMING_FILE
-    return json.loads(path.read_text()) if path.is_file() else []
+    if not path.is_file():
+        return []
+    try:
+        runs = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise ValueError(f"{path}: not a timing file ({type(exc).__name__}: {exc})") from None
+    if not (isinstance(runs, list) and all(isinstance(r, dict) for r in runs)):
+        raise ValueError(f"{path}: expected a JSON list of run records (objects); got {json.dumps(runs)[:80]}")
+    return runs
 
 
 def record_run(out: pathlib.Path, entry: dict) -> None:
