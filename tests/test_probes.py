@@ -245,31 +245,36 @@ def _snapshot(folder: pathlib.Path) -> dict:
     return {p: (p.stat().st_mtime_ns, p.stat().st_size) for p in folder.rglob("*") if p.is_file()}
 
 
+def _signalled(args: list[str], sig: signal.Signals, settle: float = 0.0) -> tuple[subprocess.Popen, str, list[int]]:
+    """Run ``armswing ARGS``, send ``sig`` to its main process alone once two pool workers run (after
+    ``settle`` s more), and return the process, its stderr and the workers still alive 10 s later."""
+    proc = subprocess.Popen([sys.executable, "-m", "armswing_mj.cli", *args], cwd=ROOT, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline, workers = time.time() + 60, []
+        while len(workers) < 2 and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            workers = _pool_workers(proc.pid)
+        assert len(workers) == 2, f"{args[0]} started {len(workers)} workers"
+        time.sleep(settle)
+        proc.send_signal(sig)
+        sent = time.time()
+        _, err = proc.communicate(timeout=10)  # a surviving worker holds stderr open: this times out
+        while any(_alive(w) for w in workers) and time.time() - sent < 10:
+            time.sleep(0.1)
+        return proc, err, [w for w in workers if _alive(w)]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
 def test_a_signalled_study_leaves_no_worker_and_no_late_write(tmp_path, sig):
     """SIGTERM or SIGKILL to a study's main process alone (its 2 workers solving): within 10 s none of
     its workers is left (SIGKILL: by the parent-death signal; SIGTERM: stopped as Ctrl-C stops them, one
     line, exit 143), and nothing in the folder changes after that."""
     out = tmp_path / "s"
-    proc = subprocess.Popen([sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(out),
-                             "--workers", "2"], cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        deadline, workers = time.time() + 60, []
-        while len(workers) < 2 and time.time() < deadline and proc.poll() is None:
-            time.sleep(0.2)
-            workers = _pool_workers(proc.pid)
-        assert len(workers) == 2, f"the study started {len(workers)} workers"
-        time.sleep(1.0)  # both importing or solving
-        proc.send_signal(sig)
-        sent = time.time()
-        _, err = proc.communicate(timeout=10)
-        while any(_alive(w) for w in workers) and time.time() - sent < 10:
-            time.sleep(0.1)
-        left = [w for w in workers if _alive(w)]
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+    proc, err, left = _signalled(["study", "--quick", "--out", str(out), "--workers", "2"], sig, settle=1.0)
     assert not left, f"workers {left} outlived the study ({sig.name})"
     if sig is signal.SIGTERM:
         assert proc.returncode == 143, err[-300:]
@@ -285,24 +290,8 @@ def test_sigterm_stops_the_optimiser_s_workers_at_once(tmp_path):
     """``armswing optimize --workers 2`` (two starts solving): SIGTERM ends it in seconds, exit 143, one
     line, both workers gone; SIGKILL of the main process takes its workers with it."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
-        proc = subprocess.Popen([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "passive",
-                                 "--speed", "1.0", "--workers", "2", "--out", str(tmp_path), "--quiet"], cwd=ROOT,
-                                start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        try:
-            deadline, workers = time.time() + 60, []
-            while len(workers) < 2 and time.time() < deadline and proc.poll() is None:
-                time.sleep(0.2)
-                workers = _pool_workers(proc.pid)
-            assert len(workers) == 2, f"optimize started {len(workers)} workers"
-            proc.send_signal(sig)
-            sent = time.time()
-            _, err = proc.communicate(timeout=10)
-            while any(_alive(w) for w in workers) and time.time() - sent < 10:
-                time.sleep(0.1)
-            left = [w for w in workers if _alive(w)]
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
+        proc, err, left = _signalled(["optimize", "--mode", "passive", "--speed", "1.0", "--workers", "2", "--out",
+                                      str(tmp_path), "--quiet"], sig)
         assert not left, f"workers {left} outlived optimize ({sig.name})"
         if sig is signal.SIGTERM:
             assert proc.returncode == 143 and err.strip().splitlines() == ["armswing: terminated"], err[-300:]
