@@ -306,8 +306,11 @@ def run_replay(gait, gait_path: pathlib.Path, out: pathlib.Path, *, steps: int, 
 def cmd_replay(args: argparse.Namespace) -> int:
     from armswing_mj.robot.gaitfile import load_gait
 
+    from armswing_mj.walk.render import check_rendering
+
     path = pathlib.Path(args.file)
     gait = load_gait(path)
+    check_rendering()  # the still (and the video): before the replay, not after it
     out = _writable(args.out)
     report = run_replay(gait, path, out, steps=args.steps, video=args.video, ghost=not args.no_ghost,
                         gain_scale=args.gain_scale, controller=args.controller, video_options=_video_options(args))
@@ -320,7 +323,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """The README's main job: optimise one gait (margins problem), replay it, write report, plot, still, video."""
     from armswing_mj.robot.gaitfile import gait_file_name, write_gait
 
+    from armswing_mj.walk.render import check_rendering
+
     arms = ArmConfig(args.mode)
+    check_rendering()  # the still and the video: before the solve, not after it
     out = _writable(args.out)
     log.info("demo: optimizing the %s gait at %s m/s, margins problem (its replay needs them), about 20 s",
              arms, args.speed)

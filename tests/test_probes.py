@@ -421,7 +421,8 @@ def test_an_unknown_mujoco_gl_is_one_line_and_exit_2():
 
 def test_no_gl_context_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     """A backend that cannot make a context (EGL or OSMesa missing): one line naming MUJOCO_GL and the
-    packages, exit 2 (bad environment), not a traceback with the exit of a failed check."""
+    packages, exit 2 (bad environment), before the replay's work, not a traceback with the exit of a
+    failed check."""
     import mujoco
 
     def broken(*args, **kwargs):
@@ -431,6 +432,7 @@ def test_no_gl_context_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     assert main(["replay", str(GAIT), "--steps", "1", "--video", "--out", str(tmp_path), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot render with MUJOCO_GL=" in err[0] and "libegl1" in err[0], err
+    assert list(tmp_path.iterdir()) == []  # found before the replay: no report, no plot
 
 
 def test_a_walk_that_falls_before_its_plot_window_is_a_failed_check_not_an_error(tmp_path, capsys):

@@ -58,6 +58,24 @@ class RenderUnavailable(ValueError):
     """No OpenGL context for off-screen rendering: the backend named by ``MUJOCO_GL`` is missing or broken."""
 
 
+def _renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """A ``mujoco.Renderer``, or :class:`RenderUnavailable` in one line naming MUJOCO_GL and the packages."""
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # noqa: BLE001 (any backend's failure to make a GL context: one line)
+        backend = os.environ.get("MUJOCO_GL", "(unset: a display's)")
+        raise RenderUnavailable(f"cannot render with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}); "
+                                "expected egl (off-screen: Debian's libegl1 and libegl-mesa0) or osmesa "
+                                "(libosmesa6), set before the command") from None
+
+
+def check_rendering() -> None:
+    """Make (and free) a tiny off-screen context, so that a command that will render says at its start,
+    before any work, that it cannot (:class:`RenderUnavailable`)."""
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+    _renderer(model, 8, 8).close()
+
+
 class GaitRenderer:
     """Frames of a simulated run (qpos per time), optionally with the reference as a translucent ghost.
 
@@ -73,13 +91,7 @@ class GaitRenderer:
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
         self.data = mujoco.MjData(self.model)
         self.ghost = mujoco.MjData(self.model)
-        try:
-            self.renderer = mujoco.Renderer(self.model, height=height, width=width)
-        except Exception as exc:  # noqa: BLE001 (any backend's failure to make a GL context: one line)
-            backend = os.environ.get("MUJOCO_GL", "(unset: a display's)")
-            raise RenderUnavailable(f"cannot render with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}); "
-                                    "expected egl (off-screen: Debian's libegl1 and libegl-mesa0) or osmesa "
-                                    "(libosmesa6), set before the command") from None
+        self.renderer = _renderer(self.model, height, width)
         if camera == "oblique":
             self.camera = mujoco.MjvCamera()
             self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
