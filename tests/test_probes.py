@@ -490,3 +490,20 @@ def test_a_corrupt_timing_file_is_one_line_naming_it(tmp_path, content):
     else:
         with pytest.raises(ValueError, match=r"timing.json: not a timing file"):
             read_timing(tmp_path)
+
+
+@pytest.mark.parametrize("key,value,message", [
+    ("solver", [1, 2], "meta.solver must be a JSON dict"),
+    ("variables", "x", "meta.variables must be a JSON list"),
+    ("variables", [1.0, None], "meta.variables must be a list of finite numbers"),
+    ("free_stiffness", "yes", "meta.free_stiffness must be a JSON bool"),
+    ("package_version", 1, "meta.package_version must be a JSON str"),
+])
+def test_a_meta_value_of_the_wrong_type_is_one_line_naming_the_key(tmp_path, capsys, key, value, message):
+    gait = load_gait(GAIT)
+    path = tmp_path / "g.npz"  # crafted by hand: the writer validates what it writes
+    arrays = {name: getattr(gait, name) for name in ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")}
+    np.savez(path, meta=np.array(json.dumps({**gait.meta, key: value})), **arrays)
+    assert main(["replay", str(path), "--steps", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and "g.npz" in err[0], err

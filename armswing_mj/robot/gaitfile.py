@@ -222,6 +222,7 @@ def _validate(gait: Gait, where: str) -> None:
                                  ("step_time", 0.0, MAX_STEP_TIME, "s")):
         if not low < meta[key] <= high:
             raise GaitFileError(f"{where}: meta.{key} must be in ({low:g}, {high:g}] {unit}, got {meta[key]!r}")
+    _check_meta_types(meta, where)
     if not 0 < meta["ds_time"] < meta["step_time"]:
         raise GaitFileError(f"{where}: meta.ds_time must be in (0, step_time = {meta['step_time']:g}) s, "
                             f"got {meta['ds_time']!r}")
@@ -238,6 +239,28 @@ def _validate(gait: Gait, where: str) -> None:
             and abs(ss[-1] - meta["step_time"]) <= tol and np.all(np.diff(ds) > 0) and np.all(np.diff(ss) > 0)):
         raise GaitFileError(f"{where}: t must rise strictly from 0 to ds_time in DS and from ds_time to step_time "
                             f"in SS (the impact sample in both); got {gait.t[0]:g} ... {gait.t[-1]:g} s")
+
+
+#: Meta keys other than the numbers and names checked above, by the JSON type they must hold when present
+#: (the optional ones: a file of an older writer may lack them).
+META_TYPES = {"mode": str, "solver": dict, "package_version": str, "problem": str, "free_stiffness": bool,
+              "limits": dict, "variable_names": list, "variables": list}
+
+
+def _check_meta_types(meta: dict, where: str) -> None:
+    """Each meta value of :data:`META_TYPES` of its type, and the variables finite numbers, one per name."""
+    for key, kind in META_TYPES.items():
+        if key in meta and not isinstance(meta[key], kind):
+            raise GaitFileError(f"{where}: meta.{key} must be a JSON {kind.__name__}, got {meta[key]!r:.80}")
+    names, values = meta.get("variable_names"), meta.get("variables")
+    if names is not None and not all(isinstance(n, str) for n in names):
+        raise GaitFileError(f"{where}: meta.variable_names must be a list of names, got {names!r:.80}")
+    if values is not None and not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                      for v in values):
+        raise GaitFileError(f"{where}: meta.variables must be a list of finite numbers, got {values!r:.80}")
+    if names is not None and values is not None and len(names) != len(values):
+        raise GaitFileError(f"{where}: meta.variables must have one value per variable name "
+                            f"({len(names)} names), got {len(values)}")
 
 
 def _names(where: str, meta: dict, key: str) -> int:
