@@ -136,8 +136,7 @@ def seed_gaits(chain: Chain, out_dir: str | os.PathLike) -> dict[float, list[Gai
             best[key] = row
     seeded: dict[float, list[Gait]] = {}
     for (_, speed), row in sorted(best.items()):
-        gait_file = row_gait_path(out, out / "rows" / row["chain"], row["gait_file"])
-        seeded.setdefault(speed, []).append(load_gait(gait_file))
+        seeded.setdefault(speed, []).append(load_gait(row_gait_path(out, row)))
     return seeded
 
 
@@ -149,8 +148,7 @@ def continuation_start(chain: Chain, out_dir: str | os.PathLike) -> Gait | None:
     at = [r for r in _seed_optima(chain, out) if abs(r["speed"] - speed) <= 1e-9 and abs(r["stiffness"] - k) <= 1e-9]
     if not at:
         return None
-    best = min(at, key=lambda r: r["criterion"])
-    return load_gait(row_gait_path(out, out / "rows" / best["chain"], best["gait_file"]))
+    return load_gait(row_gait_path(out, min(at, key=lambda r: r["criterion"])))
 
 
 def branch_resonances(branch: str | None, step_time: float, k_max: float) -> list[float]:
@@ -211,7 +209,7 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
             if i not in rows and path.is_file():  # from an earlier run
                 store[i] = read_row(path)
                 if store[i].get("gait_file"):
-                    gaits[i] = load_gait(row_gait_path(out, path, store[i]["gait_file"]))
+                    gaits[i] = load_gait(row_gait_path(out, store[i]))
     near = neighbours(chain)
     last = scan_order(chain)[-1]  # the second pass's last point (see _solve_point)
 

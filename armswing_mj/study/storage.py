@@ -72,14 +72,15 @@ def collect(out_dir: str | os.PathLike, chains: list[str] | None = None) -> list
     return sorted(rows, key=lambda r: (r["chain"], r["index"]))
 
 
-def row_gait_path(out: pathlib.Path, row_file: pathlib.Path, gait_file: object) -> pathlib.Path:
+def row_gait_path(out: pathlib.Path, row: dict) -> pathlib.Path:
     """The gait file a row names (relative to its study folder), held inside the folder: a path out of
-    it, or not a path, is a ValueError naming the row file."""
+    it, or not a path, is a ValueError naming the row's file."""
+    gait_file, where = row.get("gait_file"), out / "rows" / str(row.get("chain")) / f"{row.get('index', 0):03d}.json"
     if not isinstance(gait_file, str):
-        raise ValueError(f"{row_file}: gait_file must be a path in the study folder, got {gait_file!r}")
+        raise ValueError(f"{where}: gait_file must be a path in the study folder, got {gait_file!r}")
     path = (out / gait_file).resolve()
     if not path.is_relative_to(out.resolve()):
-        raise ValueError(f"{row_file}: gait_file {gait_file!r} lies outside the study folder {out}")
+        raise ValueError(f"{where}: gait_file {gait_file!r} lies outside the study folder {out}")
     return path
 
 

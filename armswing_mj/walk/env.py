@@ -33,7 +33,8 @@ RATE_BOUND = 50.0  # m/s or rad/s, observation bound of qvel entries
 RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
 #: The keys ``reset(options=...)`` accepts.
 RESET_OPTIONS = ("phase",)
-#: MuJoCo's warnings after which it resets the simulation: such a step ends the episode.
+#: MuJoCo's warnings after which it resets the simulation (state and time): such a step ends the episode.
+#: A reset is seen by the time (cheap, every step); these name it (the episode's counts: a reset clears them).
 _UNSTABLE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
              mujoco.mjtWarning.mjWARN_BADCTRL)
 
@@ -446,13 +447,11 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         x_before = self.x_position
         time_before = float(self.data.time)
         push_force = self._push_force(time_before)
-        warnings_before = [int(self.data.warning[w].number) for w in _UNSTABLE]
         self.do_simulation(np.clip(tau, -self._torque_bound, self._torque_bound), self.frame_skip)
-        raised = [w.name[len("mjWARN_"):] for w, n in zip(_UNSTABLE, warnings_before)
-                  if int(self.data.warning[w].number) > n]
-        if raised or float(self.data.time) < time_before:
-            self._unstable = ", ".join(raised) or "time reset"
-            self.data.time = time_before + self.dt  # MuJoCo reset it to 0: the episode's clock runs on
+        if float(self.data.time) < time_before + 0.5 * self.dt:  # MuJoCo reset the state (and the time) mid-step
+            raised = [w.name[len("mjWARN_"):] for w in _UNSTABLE if self.data.warning[w].number > 0]
+            self._unstable = ", ".join(raised) or "reset"
+            self.data.time = time_before + self.dt  # the episode's clock runs on
         x_after = self.x_position
         flags = self.contact_flags()
         ref = None
