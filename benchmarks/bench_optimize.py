@@ -143,7 +143,7 @@ def cold_starts() -> None:
                         f"{r.iterations:5d} it  {r.seconds:6.2f} s  {1e3 * r.seconds / max(r.iterations, 1):5.1f} ms/it")
                 if method == "ipopt":
                     family = Family.of(problem)
-                    st = solver_module._ipopt(family, solver_module.MAX_ITERATIONS, 1e-9).stats()
+                    st = solver_module._ipopt(family, solver_module.MAX_ITERATIONS, 1e-9, False).solver.stats()
                     rest = r.seconds - sum(v for k, v in st.items() if k.startswith("t_wall_nlp"))
                     line += (f"  (Hessian {st['t_wall_nlp_hess_l']:.2f} s, Jacobian {st['t_wall_nlp_jac_g']:.2f} s, "
                              f"the rest, IPOPT's linear algebra and the MuJoCo verdict, {rest:.2f} s)")

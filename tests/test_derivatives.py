@@ -8,10 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from armswing_mj.optim.derivatives import ExactDerivatives
+import casadi as ca
+
+from armswing_mj.optim.derivatives import ExactDerivatives, Family, free_split
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.solver import solve
-from armswing_mj.optim.transcription import SymbolicBiped
+from armswing_mj.optim.transcription import SymbolicBiped, parameter_values
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.biped import Biped
 from armswing_mj.robot.dynamics import split_double_support
@@ -167,6 +169,40 @@ def test_transcription_values_are_the_mujoco_evaluation(label, mode, gait_name, 
         assert c == pytest.approx(ev.criterion, rel=1e-9)
         assert np.abs(g - ev.constraints).max() <= 1e-8 * max(1.0, np.abs(ev.constraints).max())
         assert np.abs(h - ev.equalities).max(initial=0.0) <= 1e-9
+
+
+@pytest.mark.parametrize("label, mode, gait_name, k, free", CASES[::2], ids=[c[0] for c in CASES[::2]])
+def test_a_free_split_at_appendix_a_is_the_problem_and_elsewhere_no_lower(label, mode, gait_name, k, free):
+    """The free-split transcription (r2x of each DS sample a variable, IPOPT's problem) with r2x set to
+    Appendix A's choice gives the criterion and every row of the problem (1e-9); with r2x moved off it,
+    the criterion never drops (Appendix A's r2x is the per-sample least torque norm inside the friction
+    cones, and Simpson's weights are positive) whenever the moved r2x stays inside those cones."""
+    problem = _problem(mode, k, free)
+    exact = ExactDerivatives(problem)
+    tr = free_split(Family.of(problem))
+    fn = ca.Function("free", [tr.x, tr.split, tr.p], [tr.criterion, tr.inequalities, tr.equalities])
+    appendix_a = ca.Function("appendix_a", [tr.x, tr.p], [tr.appendix_a])
+    p = parameter_values(problem)
+    rng = np.random.default_rng(3)
+    x_star = _anchor(problem, gait_name, rng)
+    n_ds = problem.builder.n_ds
+    cones = dict(problem.evaluate(x_star).groups)["friction_ds"]
+    moved = 0
+    for x in [x_star] + [_perturb(problem, x_star, rng, 0.1) for _ in range(3)]:
+        r = np.array(appendix_a(x, p)).ravel()
+        assert r.shape == (n_ds,)
+        c, g, h = (np.array(v).ravel() for v in fn(x, r, p))
+        c0, g0, h0 = exact.values(x)
+        assert c[0] == pytest.approx(c0, rel=1e-9)
+        assert np.abs(g - g0).max() <= 1e-9 * max(1.0, np.abs(g0).max())
+        assert np.abs(h - h0).max(initial=0.0) <= 1e-9
+        for _ in range(20):
+            r_off = r + rng.normal(size=n_ds) * 0.02 * problem.weight
+            c_off, g_off, _ = (np.array(v).ravel() for v in fn(x, r_off, p))
+            if g_off[cones].min() >= 0 and g0[cones].min() >= 0:
+                moved += 1
+                assert c_off[0] >= c0 * (1 - 1e-12)
+    assert moved > 0, "some moved r2x must stay inside the friction cones"
 
 
 @pytest.mark.parametrize("mode, k", [("bound", 0.0), ("active", 4.8), ("passive", 120.0)])

@@ -96,6 +96,22 @@ def test_a_converged_solve_is_stationary_under_a_fresh_hessian():
     assert best.converged and best.criterion == min(s["criterion"] for s in best.starts if s["status"] == "converged")
 
 
+@pytest.mark.parametrize("name", ["bound_1.0", "paper/bound_1.0", "paper/active_1.0"])
+def test_ipopt_from_a_committed_optimum_ends_no_higher_with_appendix_a_r2x(name):
+    """IPOPT (exact Hessian, the DS split free) started warm at a committed SLSQP optimum converges on
+    the KKT conditions, and the MuJoCo verdict (Appendix A's r2x) confirms a point no higher than it by more
+    than 1e-6 of C (paper/bound_1.0 lies in a flat valley SLSQP does not settle in: see the test above);
+    the free r2x ends on Appendix A's choice (within 0.01 N: the interior point stops 1e-9 inside the
+    active cones), so the free split is a change of the path, not of the problem."""
+    gait = load_gait(GAITS / f"{name}.npz")
+    problem = GaitProblem(gait.mode, gait.meta["speed"], limits=problem_limits(gait.meta["problem"]))
+    result = solve(problem, np.array(gait.meta["variables"]), method="ipopt", warm=True)
+    assert result.status is Status.CONVERGED, result.message
+    assert result.criterion <= gait.meta["criterion"] * (1 + 1e-6)
+    assert result.split_gap is not None and result.split_gap < 1e-2
+    assert result.summary()["split_gap"] == result.split_gap
+
+
 def test_warm_start_from_a_neighbouring_speed():
     gait = load_gait(GAITS / "bound_1.0.npz")
     problem = GaitProblem("bound", 1.1, limits=problem_limits("margins"))  # the committed gaits' variant

@@ -47,12 +47,23 @@ class Compiled:
     jacobian: ca.Function  # (x, p) -> (dC/dx, dg/dx, dh/dx)
 
 
+def _representative(family: Family) -> GaitProblem:
+    return GaitProblem(family.arms, 1.0, n_ds=family.n_ds, n_ss=family.n_ss, limits=family.limits)
+
+
 @functools.lru_cache(maxsize=16)
 def compiled(family: Family) -> Compiled:
     """Build (once per process) the transcription of a problem family."""
-    problem = GaitProblem(family.arms, 1.0, n_ds=family.n_ds, n_ss=family.n_ss, limits=family.limits)
-    tr = transcribe(problem)
+    tr = transcribe(_representative(family))
     return Compiled(tr, tr.function(), tr.jacobian())
+
+
+@functools.lru_cache(maxsize=16)
+def free_split(family: Family) -> Transcription:
+    """Build (once per process) the transcription of a problem family with a free double-support
+    split (r2x of each double-support sample a variable;
+    :class:`armswing_mj.optim.transcription.ProblemTranscriber`)."""
+    return transcribe(_representative(family), free_split=True)
 
 
 class ExactDerivatives:

@@ -232,7 +232,8 @@ def solve_start(spec: ProblemSpec, start: Start, *, stages: Sequence[float] = ST
         progress(dataclasses.replace(row, iteration=row.iteration + done))
 
     staged = None if progress is None else counted
-    runs = [solve(spec.build(), start.x0, label=start.label, progress=staged, **solver_options)]
+    runs = [solve(spec.build(), start.x0, label=start.label, progress=staged, warm=not start.continuation,
+                  **solver_options)]
     if start.continuation and not runs[0].converged:
         x0 = start.x0
         for fraction in stages:

@@ -9,7 +9,10 @@ when the method reports success and those re-evaluated constraints hold to
 - ``slsqp`` (default): scipy's SLSQP with the exact Jacobians. 19-31
   variables and about 2,400 inequality rows suit its dense QP.
 - ``ipopt``: CasADi's IPOPT (shipped in CasADi's wheel) with the exact Hessian
-  of the Lagrangian; slower here (``benchmarks/bench_optimize.py`` compares them).
+  of the Lagrangian, on the problem with the double-support split free (r2x of
+  each double-support sample a variable, so that C has no kinks:
+  :class:`armswing_mj.optim.transcription.ProblemTranscriber`); fewer iterations,
+  each dearer (``benchmarks/bench_optimize.py`` compares them).
 
 BLAS runs single-threaded inside a solve, so the iterates do not depend on the
 machine's thread count.
@@ -29,7 +32,7 @@ import numpy as np
 import scipy.optimize
 import threadpoolctl
 
-from armswing_mj.optim.derivatives import ExactDerivatives, Family, compiled
+from armswing_mj.optim.derivatives import ExactDerivatives, Family, free_split
 from armswing_mj.optim.problem import Evaluation, GaitProblem
 from armswing_mj.optim.transcription import parameter_values
 from armswing_mj.robot.params import MAX_ITERATIONS
@@ -43,8 +46,25 @@ RESTARTS = 5
 #: (measured on the study's optima: bound 0.7 m/s went 337.64 -> 335.44 over five restarts, while
 #: the 1 m/s optima moved by less than 2e-5).
 STATIONARY_TOL = 1e-6
+#: IPOPT's options for a warm start (an optimum of a neighbouring problem): a barrier parameter this small
+#: and starts pushed this little off the bounds. With IPOPT's defaults (barrier 0.1) the first steps
+#: leave the neighbourhood: measured from gaits/paper/bound_1.0 (C 649.882), IPOPT ended at 769.206 in
+#: 51 iterations; with these, at 649.832 in 14 (0.7 s).
+IPOPT_WARM = {"mu_init": 1e-6, "bound_push": 1e-8, "bound_frac": 1e-8, "slack_bound_push": 1e-8,
+              "slack_bound_frac": 1e-8}
 #: scipy's SLSQP exit code for "iteration limit reached"
 _SLSQP_ITERATION_LIMIT = 9
+
+
+class _CasadiOpenBLAS(threadpoolctl.OpenBLASController):
+    """The OpenBLAS bundled in CasADi's wheel (under MUMPS, IPOPT's linear solver): left alone, its
+    threads spin in sched_yield between calls, measured at 2.5 s of system time in a 7 s solve, a
+    core's worth where starts run in parallel on 2 cores."""
+
+    filename_prefixes = ("libcasadi-tp-openblas",)
+
+
+threadpoolctl.register(_CasadiOpenBLAS)
 
 
 class Method(enum.Enum):
@@ -78,6 +98,8 @@ class SolveResult:
     seconds: wall time. trace: one row per iteration. method: slsqp or ipopt.
     label: the start this result came from. starts: for a multi-start result,
     one record per start (label, status, criterion, max_violation, iterations, seconds).
+    split_gap: of an IPOPT solve, the largest difference between its free r2x and Appendix A's at x
+    over the double-support samples, N (None for SLSQP, which uses Appendix A's).
     """
 
     status: Status
@@ -93,6 +115,7 @@ class SolveResult:
     method: Method = Method.SLSQP
     label: str = ""
     starts: tuple[dict, ...] = ()
+    split_gap: float | None = None
 
     @property
     def converged(self) -> bool:
@@ -113,6 +136,8 @@ class SolveResult:
                "evaluations": self.evaluations, "max_violation": self.max_violation,
                "seconds": round(self.seconds, 3), "method": self.method.value, "start": self.label,
                "derivatives": "exact (CasADi transcription)"}
+        if self.split_gap is not None:
+            out["split_gap"] = self.split_gap
         if self.starts:
             feasible = [s["criterion"] for s in self.starts if s["status"] == "converged"]
             out["starts"] = list(self.starts)
@@ -157,7 +182,7 @@ class _Memo:
 def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method.SLSQP,
           derivatives: Derivatives | None = None, max_iterations: int = MAX_ITERATIONS, ftol: float = 1e-9,
           feasibility_tol: float = 1e-6, restarts: int = RESTARTS, stationary_tol: float | None = STATIONARY_TOL,
-          label: str = "", progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
+          warm: bool = False, label: str = "", progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
     """Minimise the criterion from ``x0`` (n,) under the problem's constraints.
 
     Args:
@@ -174,6 +199,8 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
         that lowers C by at most this fraction (None: no such check); the iterations count against
         ``max_iterations``, and a restart that does not converge in what is left of them leaves the
         converged point as it was (so a further restart with a fresh budget may still gain).
+      warm: x0 is an optimum of a neighbouring problem (a chain's neighbour, a nested optimum):
+        IPOPT starts with :data:`IPOPT_WARM` instead of its defaults (SLSQP: no difference).
       label: names the start in the trace and the result.
       progress: called with each iteration's :class:`TraceRow`.
     """
@@ -181,9 +208,11 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
     if not (isinstance(max_iterations, int) and max_iterations >= 1):
         raise ValueError(f"max_iterations must be a positive integer; got {max_iterations!r}")
     x0 = problem.layout.check(x0)
+    if method is Method.IPOPT:
+        _ipopt(Family.of(problem), max_iterations, ftol, warm)  # its plugins load CasADi's OpenBLAS, limited below
     with threadpoolctl.threadpool_limits(limits=1):
         if method is Method.IPOPT:
-            return _solve_ipopt(problem, x0, max_iterations=max_iterations, tol=ftol,
+            return _solve_ipopt(problem, x0, max_iterations=max_iterations, tol=ftol, warm=warm,
                                 feasibility_tol=feasibility_tol, label=label, progress=progress)
         derivatives = derivatives if derivatives is not None else ExactDerivatives(problem)
         result = _solve_slsqp(problem, derivatives, x0, max_iterations=max_iterations, ftol=ftol,
@@ -271,27 +300,49 @@ def _solve_slsqp(problem: GaitProblem, derivatives: Derivatives, x0: np.ndarray,
                        seconds=time.perf_counter() - start, trace=tuple(trace), method=Method.SLSQP, label=label)
 
 
+@dataclasses.dataclass(frozen=True)
+class _Ipopt:
+    """IPOPT on the free-split transcription of a family, and Appendix A's r2x to start it from."""
+
+    solver: ca.Function
+    appendix_a: ca.Function  # (x, p) -> r2x (N,)
+    n_ineq: int
+    n_eq: int
+
+
 @functools.lru_cache(maxsize=8)
-def _ipopt(family: Family, max_iterations: int, tol: float) -> ca.Function:
-    tr = compiled(family).transcription
-    nlp = {"x": tr.x, "p": tr.p, "f": tr.criterion / 1000.0, "g": ca.vertcat(tr.inequalities, tr.equalities)}
-    return ca.nlpsol("gait_ipopt", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
-                                                  "ipopt.sb": "yes", "ipopt.max_iter": max_iterations,
-                                                  "ipopt.tol": tol})
+def _ipopt(family: Family, max_iterations: int, tol: float, warm: bool) -> _Ipopt:
+    tr = free_split(family)
+    nlp = {"x": tr.variables, "p": tr.p, "f": tr.criterion / 1000.0, "g": ca.vertcat(tr.inequalities, tr.equalities)}
+    options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": max_iterations,
+               "ipopt.tol": tol}
+    if warm:
+        options.update({f"ipopt.{k}": v for k, v in IPOPT_WARM.items()})
+    solver = ca.nlpsol("gait_ipopt", "ipopt", nlp, options)
+    return _Ipopt(solver, ca.Function("appendix_a", [tr.x, tr.p], [tr.appendix_a]), tr.n_ineq, tr.n_eq)
 
 
-def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, tol: float, feasibility_tol: float,
-                 label: str, progress) -> SolveResult:
+def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, tol: float, warm: bool,
+                 feasibility_tol: float, label: str, progress) -> SolveResult:
+    """IPOPT with the exact Hessian on the free-split problem (x and r2x at each double-support
+    sample), started with Appendix A's r2x at x0; the verdict re-evaluates x alone (with Appendix A's
+    r2x), so an optimum whose r2x is not Appendix A's shows in its C and violation."""
     start = time.perf_counter()
-    family = Family.of(problem)
-    tr = compiled(family).transcription
-    solver = _ipopt(family, max_iterations, tol)
+    nlp = _ipopt(Family.of(problem), max_iterations, tol, warm)
     lo, hi = problem.layout.bounds()
-    m, q = tr.n_ineq, tr.n_eq
-    res = solver(x0=np.clip(x0, lo, hi), p=parameter_values(problem), lbx=lo, ubx=hi,
-                 lbg=np.zeros(m + q), ubg=np.concatenate([np.full(m, np.inf), np.zeros(q)]))
-    stats = solver.stats()
-    x = np.clip(np.array(res["x"]).ravel(), lo, hi)
+    x0 = np.clip(x0, lo, hi)
+    p = parameter_values(problem)
+    r0 = np.array(nlp.appendix_a(x0, p)).ravel()
+    r0 = np.where(np.isfinite(r0), r0, 0.0)
+    m, q = nlp.n_ineq, nlp.n_eq
+    free = np.full(r0.size, np.inf)
+    res = nlp.solver(x0=np.concatenate([x0, r0]), p=p, lbx=np.concatenate([lo, -free]),
+                     ubx=np.concatenate([hi, free]), lbg=np.zeros(m + q),
+                     ubg=np.concatenate([np.full(m, np.inf), np.zeros(q)]))
+    stats = nlp.solver.stats()
+    solution = np.array(res["x"]).ravel()
+    x = np.clip(solution[:problem.size], lo, hi)
+    gap = float(np.abs(solution[problem.size:] - np.array(nlp.appendix_a(x, p)).ravel()).max(initial=0.0))
     final, violation, status = _verdict(problem, x, bool(stats["success"]),
                                         stats["return_status"] == "Maximum_Iterations_Exceeded", feasibility_tol)
     seconds = time.perf_counter() - start
@@ -301,4 +352,4 @@ def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, t
     return SolveResult(status=status, message=str(stats["return_status"]), x=x, evaluation=final,
                        iterations=int(stats["iter_count"]), evaluations=int(stats["iter_count"]) + 1,
                        max_violation=violation, violations=final.violations_by_group(), seconds=seconds,
-                       trace=(row,), method=Method.IPOPT, label=label)
+                       trace=(row,), method=Method.IPOPT, label=label, split_gap=gap)

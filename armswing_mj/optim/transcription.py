@@ -185,13 +185,25 @@ def _simpson(values: list, h) -> ca.SX:
 @dataclasses.dataclass(frozen=True)
 class Transcription:
     """CasADi functions of one problem: ``f(x) -> [C / c_scale; g; h]``, its Jacobian and the
-    Hessian of the Lagrangian; ``n_ineq`` rows of g, ``n_eq`` rows of h."""
+    Hessian of the Lagrangian; ``n_ineq`` rows of g, ``n_eq`` rows of h.
+
+    ``split`` holds the free r2x of each double-support sample (N) of a transcription with a free
+    split (empty otherwise): the expressions are then functions of ``vertcat(x, split)``
+    (:attr:`variables`). ``appendix_a`` is Appendix A's r2x at each sample, a function of x and p
+    (the one the rows use when the split is not free; a start for a free split)."""
 
     x: ca.SX
     p: ca.SX
     criterion: ca.SX
     inequalities: ca.SX
     equalities: ca.SX
+    split: ca.SX
+    appendix_a: ca.SX
+
+    @property
+    def variables(self) -> ca.SX:
+        """x, then the free split's r2x (N), if any."""
+        return ca.vertcat(self.x, self.split)
 
     @property
     def n_ineq(self) -> int:
@@ -214,10 +226,19 @@ class Transcription:
 
 
 class ProblemTranscriber:
-    """Builds the :class:`Transcription` of a :class:`GaitProblem` (same rows, same order)."""
+    """Builds the :class:`Transcription` of a :class:`GaitProblem` (same rows, same order).
 
-    def __init__(self, problem: GaitProblem):
+    With ``free_split``, the horizontal force r2x of each double-support sample is a variable
+    instead of Appendix A's choice (the r2x of least torque norm inside the friction cones, a clamp:
+    C has kinks where the clamp switches, which second-order methods cross slowly). The rows that
+    bound it (both feet's friction cones and normal-force floor, the torque limits) are rows of the
+    problem already, and Simpson's weights are positive, so at an optimum the free r2x is Appendix
+    A's wherever the floor and the torque limits leave it free: the MuJoCo verdict, which uses
+    Appendix A's choice, confirms it (:func:`armswing_mj.optim.solver.solve`)."""
+
+    def __init__(self, problem: GaitProblem, *, free_split: bool = False):
         self.problem = problem
+        self.free_split = free_split
         self.sym = SymbolicBiped(problem)
         b = problem.biped
         kin = b.kin
@@ -511,6 +532,9 @@ class ProblemTranscriber:
         low_m, up_m = _interval([a - best_margin for a in rows_a], rows_b)
         best = ca.fmin(ca.fmax(r2x_opt, low_m), ca.fmax(low_m, up_m))
         r2x = ca.if_else(feasible, clamped, best)
+        self._appendix_a.append(r2x)
+        if self.free_split:
+            r2x = self._free_r2x[len(self._appendix_a) - 1]
         forces = [c0[i] + c1[i] * r2x for i in range(4)]
         tau = f1 + f2 * r2x
         return tau, forces[:2], forces[2:]
@@ -525,6 +549,8 @@ class ProblemTranscriber:
         st = self.step(x)
         k = st["k"]
         ds, ss = st["ds"], st["ss"]
+        self._free_r2x = ca.SX.sym("r2x", len(ds)) if self.free_split else ca.SX(0, 1)
+        self._appendix_a = []
         mu, w, lp = lim.mu, problem.weight, self.sole_length
         ds_split = [self._split_ds(q, self.sym.lhs_fn(_vec(q), _vec(qd), _vec(qdd), k), mu) for q, qd, qdd in ds]
         ss_split = [self._split_ss(q, self.sym.lhs_fn(_vec(q), _vec(qd), _vec(qdd), k)) for q, qd, qdd in ss]
@@ -575,9 +601,11 @@ class ProblemTranscriber:
                            + [hi - q[j] for q, _, _ in samples for j, hi in zip(problem.range_joints, problem.range_upper)]))
         scale = problem._periodicity_scale
         eq = _vec([scale[i] * p for i, p in enumerate(st["periodicity"])]) if st["periodicity"] else ca.SX(0, 1)
-        return Transcription(x=x, p=p, criterion=criterion, inequalities=ca.vertcat(*groups), equalities=eq)
+        return Transcription(x=x, p=p, criterion=criterion, inequalities=ca.vertcat(*groups), equalities=eq,
+                             split=self._free_r2x, appendix_a=ca.vertcat(*self._appendix_a))
 
 
-def transcribe(problem: GaitProblem) -> Transcription:
-    """The :class:`Transcription` of a problem."""
-    return ProblemTranscriber(problem).transcribe()
+def transcribe(problem: GaitProblem, *, free_split: bool = False) -> Transcription:
+    """The :class:`Transcription` of a problem; with ``free_split``, r2x of each double-support sample
+    a variable (:class:`ProblemTranscriber`)."""
+    return ProblemTranscriber(problem, free_split=free_split).transcribe()
