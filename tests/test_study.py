@@ -106,10 +106,19 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
      r"max_iterations must be an integer >= 1: .*, got 0"),
     ({"chains": [{"name": "a", "mode": "active", "max_iterations": True}]}, "max_iterations must be"),
     ({"chains": [{"name": "a", "mode": "active", "max_iterations": "1000"}]}, "max_iterations must be"),
+    ({"method": "newton", "chains": [{"name": "a", "mode": "active"}]},
+     r"'method' must be the local solver, 'slsqp' \(default\) or 'ipopt', got 'newton'"),
+    ({"method": ["ipopt"], "chains": [{"name": "a", "mode": "active"}]}, "'method' must be"),
 ])
 def test_bad_configs(config, message):
     with pytest.raises(ValueError, match=message):
         plan(config)
+
+
+def test_a_config_method_is_every_chain_s_solver():
+    assert {c.method for c in plan({"chains": [{"name": "a", "mode": "active"}, {"name": "b", "mode": "bound"}]})} \
+        == {"slsqp"}
+    assert {c.method for c in plan({"method": "ipopt", "chains": [{"name": "a", "mode": "active"}]})} == {"ipopt"}
 
 
 def test_missing_config_file():

@@ -11,8 +11,13 @@ when the method reports success and those re-evaluated constraints hold to
 - ``ipopt``: CasADi's IPOPT (shipped in CasADi's wheel) with the exact Hessian
   of the Lagrangian, on the problem with the double-support split free (r2x of
   each double-support sample a variable, so that C has no kinks:
-  :class:`armswing_mj.optim.transcription.ProblemTranscriber`); fewer iterations,
-  each dearer (``benchmarks/bench_optimize.py`` compares them).
+  :class:`armswing_mj.optim.transcription.ProblemTranscriber`), converged on
+  IPOPT's KKT test (``tol``: stationarity, feasibility and complementarity,
+  scaled) and then by the verdict; the adaptive barrier from a cold start, a small
+  monotone one from a warm start (:data:`IPOPT_COLD`, :data:`IPOPT_WARM`). Fewer
+  iterations than SLSQP, each dearer (``benchmarks/bench_optimize.py`` compares
+  them), and the same path under the numeric settings that send SLSQP elsewhere
+  (``scripts/probe_reproducibility.py``).
 
 BLAS runs single-threaded inside a solve, so the iterates do not depend on the
 machine's thread count.
@@ -46,10 +51,15 @@ RESTARTS = 5
 #: (measured on the study's optima: bound 0.7 m/s went 337.64 -> 335.44 over five restarts, while
 #: the 1 m/s optima moved by less than 2e-5).
 STATIONARY_TOL = 1e-6
+#: IPOPT's options for a cold start (a template guess or a perturbation of it): the adaptive barrier update.
+#: With IPOPT's monotone default, every start at passive arms 1 m/s (the 3 seeds and 5 perturbations of
+#: the guess) ended at C 764.597; adaptive, the 3 seeds at 659.055 (SLSQP: 659.056 in 1509 iterations),
+#: and active arms at 1 m/s from the opposite-phase seed at 618.784 (the study's best; monotone 641.627).
+IPOPT_COLD = {"mu_strategy": "adaptive"}
 #: IPOPT's options for a warm start (an optimum of a neighbouring problem): a barrier parameter this small
 #: and starts pushed this little off the bounds. With IPOPT's defaults (barrier 0.1) the first steps
 #: leave the neighbourhood: measured from gaits/paper/bound_1.0 (C 649.882), IPOPT ended at 769.206 in
-#: 51 iterations; with these, at 649.832 in 14 (0.7 s).
+#: 51 iterations (adaptive, as cold: 769.206 in 43); with these, at 649.832 in 14 (0.7 s).
 IPOPT_WARM = {"mu_init": 1e-6, "bound_push": 1e-8, "bound_frac": 1e-8, "slack_bound_push": 1e-8,
               "slack_bound_frac": 1e-8}
 #: scipy's SLSQP exit code for "iteration limit reached"
@@ -200,7 +210,7 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
         ``max_iterations``, and a restart that does not converge in what is left of them leaves the
         converged point as it was (so a further restart with a fresh budget may still gain).
       warm: x0 is an optimum of a neighbouring problem (a chain's neighbour, a nested optimum):
-        IPOPT starts with :data:`IPOPT_WARM` instead of its defaults (SLSQP: no difference).
+        IPOPT runs with :data:`IPOPT_WARM`, else with :data:`IPOPT_COLD` (SLSQP: no difference).
       label: names the start in the trace and the result.
       progress: called with each iteration's :class:`TraceRow`.
     """
@@ -316,8 +326,7 @@ def _ipopt(family: Family, max_iterations: int, tol: float, warm: bool) -> _Ipop
     nlp = {"x": tr.variables, "p": tr.p, "f": tr.criterion / 1000.0, "g": ca.vertcat(tr.inequalities, tr.equalities)}
     options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": max_iterations,
                "ipopt.tol": tol}
-    if warm:
-        options.update({f"ipopt.{k}": v for k, v in IPOPT_WARM.items()})
+    options.update({f"ipopt.{k}": v for k, v in (IPOPT_WARM if warm else IPOPT_COLD).items()})
     solver = ca.nlpsol("gait_ipopt", "ipopt", nlp, options)
     return _Ipopt(solver, ca.Function("appendix_a", [tr.x, tr.p], [tr.appendix_a]), tr.n_ineq, tr.n_eq)
 

@@ -62,11 +62,13 @@ QUICK_CONFIG = {
     "chains": [{"name": "bound", "mode": "bound"}, {"name": "active", "mode": "active"}],
 }
 
+#: The local solvers a configuration may name (:class:`armswing_mj.optim.solver.Method`).
+METHODS = ("slsqp", "ipopt")
 #: Values a range may hold at most (a study of more points is a mistake, not a plan).
 MAX_RANGE_VALUES = 1000
 #: The keys of a study configuration and of one of its chains, and what each must be.
 CONFIG_KEYS = {"speeds": "a range", "replay_steps": "an integer >= 1", "problem": "a problem variant",
-               "chains": "a non-empty list of chains"}
+               "method": "the local solver, 'slsqp' (default) or 'ipopt'", "chains": "a non-empty list of chains"}
 CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range",
               "stiffness": "a range of N m/rad or 'free'", "problem": "a problem variant",
               "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'",
@@ -155,6 +157,7 @@ class Chain:
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss) of the chain's problems
     max_iterations: int = MAX_ITERATIONS  # the solver's iterations per start (finer samples need more)
     continuation: str = ""  # stiffness scans: "down" or "up", one branch followed from the seeds' optimum at the first k
+    method: str = "slsqp"  # the local solver of every start (the configuration's "method")
 
     @property
     def mode(self) -> str:
@@ -197,6 +200,9 @@ CHAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 def plan(config: dict) -> list[Chain]:
     """The chains of a configuration, points in solve order; ValueError for a bad entry."""
+    method = config.get("method", "slsqp")
+    if method not in METHODS:
+        raise ValueError(f"'method' must be {CONFIG_KEYS['method']}, got {method!r}")
     chains = []
     names = set()
     for entry in config["chains"]:
@@ -281,7 +287,7 @@ def plan(config: dict) -> list[Chain]:
             raise ValueError(f"chain {name}: max_iterations must be {CHAIN_KEYS['max_iterations']}, "
                              f"got {max_iterations!r}")
         chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits, tuple(seeds),
-                            tuple(cold), tuple(samples), max_iterations, continuation))
+                            tuple(cold), tuple(samples), max_iterations, continuation, method))
     _check_seeds(chains)
     _check_continuation_start(chains)
     return chains

@@ -79,7 +79,7 @@ def neighbours(chain: Chain) -> list[list[int]]:
 def _options(chain: Chain) -> dict:
     """The keyword options of every ``optimize`` call of a chain's points."""
     return {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits, "samples": chain.samples,
-            "max_iterations": chain.max_iterations}
+            "max_iterations": chain.max_iterations, "method": chain.method}
 
 
 def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait], *, last: bool):
