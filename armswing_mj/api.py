@@ -24,7 +24,7 @@ import mujoco
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.pipeline import DEFAULT_STARTS
 from armswing_mj.optim.pipeline import optimize as _optimize
-from armswing_mj.optim.solver import MAX_ITERATIONS, SolveResult, TraceRow
+from armswing_mj.optim.solver import DEFAULT_METHOD, MAX_ITERATIONS, SolveResult, TraceRow
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait, load_gait, write_gait
 from armswing_mj.robot.model import load_model as _load_model
@@ -57,7 +57,7 @@ def load_model(mode: str = "active", stiffness: float = 0.0) -> mujoco.MjModel:
 
 
 def optimize(*, mode: str = "active", speed: float = 1.0, stiffness: float | str = 0.0, problem: str = "paper",
-             starts: int = DEFAULT_STARTS, seed: int = 0, workers: int = 1, method: str = "slsqp",
+             starts: int = DEFAULT_STARTS, seed: int = 0, workers: int = 1, method: str = DEFAULT_METHOD.value,
              warm: Sequence[Gait] = (), max_iterations: int = MAX_ITERATIONS,
              progress: Callable[[TraceRow], None] | None = None) -> Gait:
     """The optimal gait of one arm mode at one speed: the multi-start of ``armswing optimize``.
@@ -67,7 +67,7 @@ def optimize(*, mode: str = "active", speed: float = 1.0, stiffness: float | str
       stiffness: shoulder spring k in N m/rad, or ``"free"`` to optimise it (arm modes).
       problem: ``paper`` (the paper's constraints) or ``margins`` (with the replay margins).
       starts, seed: the default guess and its seeded perturbations. workers: processes.
-      method: ``slsqp`` or ``ipopt``. warm: neighbouring gaits to start from.
+      method: ``ipopt`` (default) or ``slsqp``. warm: neighbouring gaits to start from.
       progress: called with each iteration's :class:`TraceRow` (label, iteration, C, violation, s).
 
     Returns the :class:`Gait`; ``gait.meta["solver"]`` is the solver's record (status, iterations,

@@ -542,7 +542,7 @@ def _command(sub, name: str, summary: str, description: str, common) -> argparse
 def build_parser() -> argparse.ArgumentParser:
     from armswing_mj import __version__
     from armswing_mj.optim.pipeline import DEFAULT_STARTS
-    from armswing_mj.optim.solver import MAX_ITERATIONS
+    from armswing_mj.optim.solver import DEFAULT_METHOD, MAX_ITERATIONS
 
     common = _verbosity("level")
     parser = _Parser(prog="armswing", parents=[_verbosity("top_level")], formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -572,7 +572,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbed starts (default 0)")
     p.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
                    help="processes for the starts (default: the number of cores)")
-    p.add_argument("--method", choices=("slsqp", "ipopt"), default="slsqp", help="local solver (default slsqp)")
+    p.add_argument("--method", choices=("ipopt", "slsqp"), default=DEFAULT_METHOD.value,
+                   help=f"local solver (default {DEFAULT_METHOD.value}: IPOPT, exact Hessian; slsqp: SLSQP, "
+                        "the earlier default, to compare)")
     p.add_argument("--max-iterations", type=_positive_int, default=MAX_ITERATIONS,
                    help=f"iteration cap of each solve (default {MAX_ITERATIONS})")
     p.set_defaults(func=cmd_optimize)

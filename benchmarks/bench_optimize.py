@@ -13,14 +13,16 @@
 6. Every default start of the default study's cold points (bound and active arms at 0.7 m/s, the
    ``paper`` problem) with each method: iterations, seconds and C per start, the median per method,
    IPOPT's time split between the problem's functions (Hessian of the Lagrangian, Jacobian) and the
-   rest (its own linear algebra); and the wall time of the plain ``armswing optimize --mode active --speed 1.0``
-   (the issue's goals: <= 100 iterations and <= 1 s a start; <= 3 s for the command).
+   rest (its own linear algebra); and the wall time and C of the plain ``armswing optimize --mode active
+   --speed 1.0`` with each method, IPOPT (the default) against SLSQP (the issue's goals: <= 100 iterations
+   and <= 1 s a start; <= 3 s for the command, >= 10x faster).
 
 Run: ``python benchmarks/bench_optimize.py`` (about 4 minutes on 2 cores for 1-5, 6 about 6 more);
 ``--cold`` runs 6 alone. Solves on both problem variants:
 ``margins`` is the problem the earlier solver was measured on.
 """
 
+import pathlib
 import statistics
 import subprocess
 import sys
@@ -35,6 +37,7 @@ from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.pipeline import ProblemSpec, Start, guess_starts, optimize, solve_start
 from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.params import problem_limits
 
 
@@ -107,9 +110,9 @@ def main() -> None:
         print(f"solves, active arms, 1 m/s, {variant} problem:")
         spec = ProblemSpec("active", 1.0, limits=problem_limits(variant))
         guess = guess_starts(spec.build(), 1)[0]
-        cold = report(f"cold, one start ({guess.label!r}), SLSQP", solve_start(spec, guess))
+        cold = report(f"cold, one start ({guess.label!r}), SLSQP", solve_start(spec, guess, method="slsqp"))
         ipopt = report("cold, the same start, IPOPT", solve_start(spec, guess, method="ipopt"))
-        multi = report("cold, default multi-start (1 worker)", optimize("active", 1.0, problem=variant)[1])
+        multi = report("cold, default multi-start (1 worker, IPOPT)", optimize("active", 1.0, problem=variant)[1])
         p09, r09 = optimize("active", 0.9, problem=variant)
         report("0.9 m/s, default multi-start", r09)
         warm = report("warm from the 0.9 m/s optimum", optimize("active", 1.0, problem=variant, starts=0,
@@ -152,12 +155,17 @@ def cold_starts() -> None:
         print(f"  {method}: median {statistics.median(r.iterations for r in runs):.0f} iterations, "
               f"{statistics.median(r.seconds for r in runs):.2f} s a start over {len(runs)} starts "
               f"(goal <= 100 iterations, <= 1 s)")
-    with tempfile.TemporaryDirectory() as out:
-        began = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "active", "--speed", "1.0",
-                        "--out", out, "--quiet"], check=True)
-        print(f"  armswing optimize --mode active --speed 1.0 (defaults): {time.perf_counter() - began:.1f} s wall "
-              "(goal <= 3 s with >= 8 starts)")
+    walls = {}
+    for method in ("slsqp", "ipopt"):
+        with tempfile.TemporaryDirectory() as out:
+            began = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "active", "--speed", "1.0",
+                            "--method", method, "--out", out, "--quiet"], check=True)
+            walls[method] = time.perf_counter() - began
+            c = load_gait(pathlib.Path(out) / "active_1.0.npz").meta["criterion"]
+        print(f"  armswing optimize --mode active --speed 1.0 --method {method}: {walls[method]:.1f} s wall, C {c:.3f}")
+    print(f"  IPOPT (the default) against SLSQP: {walls['slsqp'] / walls['ipopt']:.2f}x faster "
+          "(goal <= 3 s with >= 8 starts, >= 10x)")
 
 
 def _fd_solve(spec: ProblemSpec, start: Start):
@@ -165,7 +173,7 @@ def _fd_solve(spec: ProblemSpec, start: Start):
     from armswing_mj.optim.solver import solve
 
     problem = spec.build()
-    return solve(problem, start.x0, derivatives=ForwardDifferences(problem), label=start.label)
+    return solve(problem, start.x0, method="slsqp", derivatives=ForwardDifferences(problem), label=start.label)
 
 
 if __name__ == "__main__":

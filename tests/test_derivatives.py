@@ -93,7 +93,7 @@ def _points(problem, gait_name, seed):
         attempts += 1
         target = _perturb(problem, x_star, rng, 0.1)
 
-        result = solve(problem, target, derivatives=_Distance(exact, target), max_iterations=200)
+        result = solve(problem, target, method="slsqp", derivatives=_Distance(exact, target), max_iterations=200)
         if result.converged:
             feasible.append(result.x)
     assert len(feasible) == 10, f"only {len(feasible)} feasible projections in {attempts} attempts"

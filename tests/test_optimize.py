@@ -60,7 +60,7 @@ def test_committed_gait_is_a_local_optimum(name):
     a point lower by more than STATIONARY_TOL of C."""
     gait = load_gait(GAITS / f"{name}.npz")
     problem = GaitProblem(gait.mode, gait.meta["speed"], limits=problem_limits(gait.meta["problem"]))
-    result = solve(problem, np.array(gait.meta["variables"]), stationary_tol=None)
+    result = solve(problem, np.array(gait.meta["variables"]), method="slsqp", stationary_tol=None)
     assert result.status is Status.CONVERGED
     assert result.iterations <= 10
     assert result.criterion >= gait.meta["criterion"] * (1 - STATIONARY_TOL)
@@ -73,7 +73,7 @@ def test_a_restart_finds_nothing_much_lower_than_the_paper_bound_gait():
     more than 1e-4 of C."""
     gait = load_gait(GAITS / "paper" / "bound_1.0.npz")
     problem = GaitProblem("bound", 1.0, limits=problem_limits("paper"))
-    result = solve(problem, np.array(gait.meta["variables"]), stationary_tol=None)
+    result = solve(problem, np.array(gait.meta["variables"]), method="slsqp", stationary_tol=None)
     assert result.trace[0].criterion > 750.0
     feasible = [row.criterion for row in result.trace if row.violation <= 1e-6]
     assert feasible and min(feasible) >= gait.meta["criterion"] * (1 - 1e-4)
@@ -87,12 +87,12 @@ def test_a_converged_solve_is_stationary_under_a_fresh_hessian():
     a multi-start confirms its winner the same way and records the confirmed C."""
     problem = GaitProblem("bound", 0.7)
     x0 = initial_guess(problem.biped, problem.layout, 0.7)
-    unchecked = solve(problem, x0, stationary_tol=None)
-    checked = solve(problem, x0)
+    unchecked = solve(problem, x0, method="slsqp", stationary_tol=None)
+    checked = solve(problem, x0, method="slsqp")
     assert unchecked.converged and checked.converged
     assert checked.criterion <= unchecked.criterion
     assert checked.iterations > unchecked.iterations and checked.label == unchecked.label == ""
-    problem, best = optimize("bound", 0.7)
+    problem, best = optimize("bound", 0.7, method="slsqp")
     assert best.converged and best.criterion == min(s["criterion"] for s in best.starts if s["status"] == "converged")
 
 
@@ -112,10 +112,26 @@ def test_ipopt_from_a_committed_optimum_ends_no_higher_with_appendix_a_r2x(name)
     assert result.summary()["split_gap"] == result.split_gap
 
 
+def test_an_ipopt_optimum_the_verdict_refuses_is_polished_by_slsqp():
+    """Active arms at 2 m/s from the committed 1.9 m/s optimum (docs/paper_speeds/): IPOPT's free split
+    keeps the torque limits with an r2x off Appendix A's, so the MuJoCo verdict (Appendix A's r2x) refuses
+    its optimum; SLSQP on the problem itself, from there, converges, at SLSQP's own optimum from the same
+    start (to 1e-6 of C), and the result says both."""
+    gait = load_gait(GAITS.parent / "docs" / "paper_speeds" / "gaits" / "active_1.9_k0.npz")
+    problem = GaitProblem("active", 2.0, limits=problem_limits("paper"))
+    x0 = warm_start(gait, problem)
+    result = solve(problem, x0, warm=True)
+    slsqp = solve(problem, x0, method="slsqp")
+    assert result.status is Status.CONVERGED and slsqp.status is Status.CONVERGED
+    assert "SLSQP polish" in result.message and result.split_gap > 1e-2
+    assert result.criterion == pytest.approx(slsqp.criterion, rel=1e-6)
+    assert result.trace[-1].iteration == result.iterations > result.trace[0].iteration
+
+
 def test_warm_start_from_a_neighbouring_speed():
     gait = load_gait(GAITS / "bound_1.0.npz")
     problem = GaitProblem("bound", 1.1, limits=problem_limits("margins"))  # the committed gaits' variant
-    result = solve(problem, warm_start(gait, problem))
+    result = solve(problem, warm_start(gait, problem), warm=True)
     assert result.status is Status.CONVERGED
     c_10, c_12 = gait.meta["criterion"], load_gait(GAITS / "bound_1.2.npz").meta["criterion"]
     assert c_10 < result.criterion < c_12  # C grows with speed

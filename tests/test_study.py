@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.params import Bound
 from armswing_mj.study.config import DEFAULT_CONFIG, QUICK_CONFIG, load_config, plan
 from armswing_mj.study.execute import neighbours, run_chain, run_study
@@ -107,7 +108,7 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
     ({"chains": [{"name": "a", "mode": "active", "max_iterations": True}]}, "max_iterations must be"),
     ({"chains": [{"name": "a", "mode": "active", "max_iterations": "1000"}]}, "max_iterations must be"),
     ({"method": "newton", "chains": [{"name": "a", "mode": "active"}]},
-     r"'method' must be the local solver, 'slsqp' \(default\) or 'ipopt', got 'newton'"),
+     r"'method' must be the local solver, 'slsqp' or 'ipopt' \(default 'ipopt'\), got 'newton'"),
     ({"method": ["ipopt"], "chains": [{"name": "a", "mode": "active"}]}, "'method' must be"),
 ])
 def test_bad_configs(config, message):
@@ -117,8 +118,8 @@ def test_bad_configs(config, message):
 
 def test_a_config_method_is_every_chain_s_solver():
     assert {c.method for c in plan({"chains": [{"name": "a", "mode": "active"}, {"name": "b", "mode": "bound"}]})} \
-        == {"slsqp"}
-    assert {c.method for c in plan({"method": "ipopt", "chains": [{"name": "a", "mode": "active"}]})} == {"ipopt"}
+        == {"ipopt"}
+    assert {c.method for c in plan({"method": "slsqp", "chains": [{"name": "a", "mode": "active"}]})} == {"slsqp"}
 
 
 def test_missing_config_file():
@@ -817,7 +818,5 @@ def test_the_readme_quotes_the_in_phase_continuation_as_its_report_computes_it()
     assert peak["criterion"] > 3 * np.interp(peak["stiffness"], [r["stiffness"] for r in two_pass],
                                              [r["criterion"] for r in two_pass])
     assert all((r["replay"] == "pass") == (r["stiffness"] >= 8) for r in ok if r["stiffness"] > 0)
-    # the two-pass scan here is the default study's: the same optima
-    study = {r["stiffness"]: r["criterion"] for r in read_table(ROOT / "docs" / "study" / "results.csv")
-             if r["chain"] == scan.name}
-    assert all(abs(r["criterion"] - study[r["stiffness"]]) < 1e-6 * study[r["stiffness"]] for r in two_pass)
+    # the two-pass scan here is the default study's as SLSQP solved it (the default before IPOPT)
+    assert all(load_gait(ROOT / r["gait_file"]).meta["solver"]["method"] == "slsqp" for r in two_pass)

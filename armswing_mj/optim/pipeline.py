@@ -42,7 +42,7 @@ from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.solver import STATIONARY_TOL, Method, SolveResult, TraceRow, solve
+from armswing_mj.optim.solver import DEFAULT_METHOD, STATIONARY_TOL, Method, SolveResult, TraceRow, solve
 from armswing_mj.robot.arms import ArmConfig, as_arms
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, problem_limits
@@ -290,7 +290,7 @@ def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, sol
 
 
 def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None, limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
-             seeds: Sequence[Gait] = (), x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = Method.SLSQP,
+             seeds: Sequence[Gait] = (), x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = DEFAULT_METHOD,
              branch: str | None = None, samples: tuple[int, int] = DEFAULT_SAMPLES,
              progress: Callable[[TraceRow], None] | None = None,
              **solver_options) -> tuple[GaitProblem, SolveResult]:

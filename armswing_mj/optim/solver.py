@@ -6,9 +6,7 @@ evaluation (:meth:`GaitProblem.evaluate`), and a result is ``CONVERGED`` only
 when the method reports success and those re-evaluated constraints hold to
 ``feasibility_tol``. Two methods:
 
-- ``slsqp`` (default): scipy's SLSQP with the exact Jacobians. 19-31
-  variables and about 2,400 inequality rows suit its dense QP.
-- ``ipopt``: CasADi's IPOPT (shipped in CasADi's wheel) with the exact Hessian
+- ``ipopt`` (default, :data:`DEFAULT_METHOD`): CasADi's IPOPT (shipped in CasADi's wheel) with the exact Hessian
   of the Lagrangian, on the problem with the double-support split free (r2x of
   each double-support sample a variable, so that C has no kinks:
   :class:`armswing_mj.optim.transcription.ProblemTranscriber`), converged on
@@ -18,6 +16,8 @@ when the method reports success and those re-evaluated constraints hold to
   iterations than SLSQP, each dearer (``benchmarks/bench_optimize.py`` compares
   them), and the same path under the numeric settings that send SLSQP elsewhere
   (``scripts/probe_reproducibility.py``).
+- ``slsqp``: scipy's SLSQP with the exact Jacobians (19-31 variables and about
+  2,400 inequality rows suit its dense QP); the default before, kept to compare.
 
 BLAS runs single-threaded inside a solve, so the iterates do not depend on the
 machine's thread count.
@@ -62,6 +62,8 @@ IPOPT_COLD = {"mu_strategy": "adaptive"}
 #: 51 iterations (adaptive, as cold: 769.206 in 43); with these, at 649.832 in 14 (0.7 s).
 IPOPT_WARM = {"mu_init": 1e-6, "bound_push": 1e-8, "bound_frac": 1e-8, "slack_bound_push": 1e-8,
               "slack_bound_frac": 1e-8}
+#: IPOPT's return statuses of a point it accepts as optimal
+_IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: scipy's SLSQP exit code for "iteration limit reached"
 _SLSQP_ITERATION_LIMIT = 9
 
@@ -80,6 +82,13 @@ threadpoolctl.register(_CasadiOpenBLAS)
 class Method(enum.Enum):
     SLSQP = "slsqp"
     IPOPT = "ipopt"
+
+
+#: The local solver when none is named: measured on the default study's cold points and 16 points of its k
+#: scans (``scripts/probe_reproducibility.py``), IPOPT takes the same path under this machine's and an
+#: emulated AVX2 machine's floating point at 18 of 18 points (SLSQP 11), and from the cold starts reaches
+#: optima below SLSQP's (bound 0.7 m/s: 334.495 against 346.069; active 1 m/s: 618.784 against 641.627).
+DEFAULT_METHOD = Method.IPOPT
 
 
 class Status(enum.Enum):
@@ -189,7 +198,7 @@ class _Memo:
         return self._j
 
 
-def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method.SLSQP,
+def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = DEFAULT_METHOD,
           derivatives: Derivatives | None = None, max_iterations: int = MAX_ITERATIONS, ftol: float = 1e-9,
           feasibility_tol: float = 1e-6, restarts: int = RESTARTS, stationary_tol: float | None = STATIONARY_TOL,
           warm: bool = False, label: str = "", progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
@@ -197,7 +206,7 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
 
     Args:
       method: ``slsqp`` or ``ipopt`` (see the module docstring).
-      derivatives: values and Jacobians of the problem; default the exact ones of its
+      derivatives: values and Jacobians of the problem for SLSQP; default the exact ones of its
         transcription (the benchmark passes finite differences to compare).
       max_iterations: iteration cap (over all restarts). ftol: SLSQP's tolerance on the
         scaled criterion C / C(x0) (IPOPT: its ``tol``). feasibility_tol: largest scaled
@@ -211,10 +220,16 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
         converged point as it was (so a further restart with a fresh budget may still gain).
       warm: x0 is an optimum of a neighbouring problem (a chain's neighbour, a nested optimum):
         IPOPT runs with :data:`IPOPT_WARM`, else with :data:`IPOPT_COLD` (SLSQP: no difference).
+        An IPOPT optimum the verdict refuses (the free split kept a limit that Appendix A's r2x breaks:
+        measured at active arms, 2 m/s, torque 1.6e-3 over with r2x 3.7 N off) is polished by SLSQP on
+        the problem itself from there, in what is left of ``max_iterations`` (there: 9 iterations, 0.2 s,
+        to SLSQP's own optimum); the message says so.
       label: names the start in the trace and the result.
       progress: called with each iteration's :class:`TraceRow`.
     """
     method = Method(method)
+    if derivatives is not None and method is not Method.SLSQP:
+        raise ValueError(f"derivatives are SLSQP's (IPOPT takes its own, with the Hessian); got method {method.value!r}")
     if not (isinstance(max_iterations, int) and max_iterations >= 1):
         raise ValueError(f"max_iterations must be a positive integer; got {max_iterations!r}")
     x0 = problem.layout.check(x0)
@@ -222,8 +237,22 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = Method
         _ipopt(Family.of(problem), max_iterations, ftol, warm)  # its plugins load CasADi's OpenBLAS, limited below
     with threadpoolctl.threadpool_limits(limits=1):
         if method is Method.IPOPT:
-            return _solve_ipopt(problem, x0, max_iterations=max_iterations, tol=ftol, warm=warm,
-                                feasibility_tol=feasibility_tol, label=label, progress=progress)
+            result = _solve_ipopt(problem, x0, max_iterations=max_iterations, tol=ftol, warm=warm,
+                                  feasibility_tol=feasibility_tol, label=label, progress=progress)
+            left = max_iterations - result.iterations
+            if result.converged or result.message not in _IPOPT_SUCCESS or left <= 0:
+                return result
+            # IPOPT's optimum of the free split, refused by the verdict (Appendix A's r2x breaks a limit
+            # the free one kept): SLSQP on the problem itself, from there
+            polish = _solve_slsqp(problem, ExactDerivatives(problem), result.x, max_iterations=left, ftol=ftol,
+                                  feasibility_tol=feasibility_tol, label=f"{label}, SLSQP polish", progress=progress,
+                                  first_iteration=result.iterations + 1,
+                                  clock=time.perf_counter() - result.seconds)
+            kept = polish if polish.converged else result
+            return dataclasses.replace(
+                _merged(kept, result, polish, f"{result.message}, r2x {result.split_gap:.2g} N off Appendix A's; "
+                                              f"SLSQP polish: {polish.message}"),
+                method=Method.IPOPT, split_gap=result.split_gap)
         derivatives = derivatives if derivatives is not None else ExactDerivatives(problem)
         result = _solve_slsqp(problem, derivatives, x0, max_iterations=max_iterations, ftol=ftol,
                               feasibility_tol=feasibility_tol, label=label, progress=progress)

@@ -12,6 +12,7 @@ import re
 
 import numpy as np
 
+from armswing_mj.optim.solver import DEFAULT_METHOD, Method
 from armswing_mj.robot.arms import FREE, ArmConfig
 from armswing_mj.robot.params import (
     DEFAULT_LIMITS,
@@ -43,11 +44,12 @@ DEFAULT_CONFIG = {
          "branch": "in phase", "refine": 0.2},
         {"name": "passive_k_opposite", "mode": "passive", "speeds": "1.0", "stiffness": "0:10:2",
          "branch": "opposite", "refine": 0.2},
-        {"name": "passive", "mode": "passive", "speeds": "0.7:1.9:0.3", "seeds": ["passive_k_in_phase"]},
+        {"name": "passive", "mode": "passive", "speeds": "0.7:1.9:0.3", "seeds": ["passive_k_in_phase"],
+         "cold": "0.7:1.9:0.3"},
         {"name": "passive_free_k", "mode": "passive", "stiffness": "free", "speeds": "0.7:1.9:0.3",
          "seeds": ["passive", "passive_k_opposite"]},
-        {"name": "active", "mode": "active", "cold": "0.7"},
-        {"name": "bound", "mode": "bound", "cold": "0.7"},
+        {"name": "active", "mode": "active", "cold": "0.7:2.2:0.1"},
+        {"name": "bound", "mode": "bound", "cold": "0.7:2.2:0.1"},
         {"name": "active_free_k", "mode": "active", "stiffness": "free", "speeds": "0.7:1.9:0.3",
          "seeds": ["active"]},
         {"name": "passive_margins", "mode": "passive", "problem": "margins", "speeds": "1.0"},
@@ -63,12 +65,13 @@ QUICK_CONFIG = {
 }
 
 #: The local solvers a configuration may name (:class:`armswing_mj.optim.solver.Method`).
-METHODS = ("slsqp", "ipopt")
+METHODS = tuple(m.value for m in Method)
 #: Values a range may hold at most (a study of more points is a mistake, not a plan).
 MAX_RANGE_VALUES = 1000
 #: The keys of a study configuration and of one of its chains, and what each must be.
 CONFIG_KEYS = {"speeds": "a range", "replay_steps": "an integer >= 1", "problem": "a problem variant",
-               "method": "the local solver, 'slsqp' (default) or 'ipopt'", "chains": "a non-empty list of chains"}
+               "method": f"the local solver, {' or '.join(repr(m) for m in METHODS)} (default {DEFAULT_METHOD.value!r})",
+               "chains": "a non-empty list of chains"}
 CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range",
               "stiffness": "a range of N m/rad or 'free'", "problem": "a problem variant",
               "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'",
@@ -157,7 +160,7 @@ class Chain:
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss) of the chain's problems
     max_iterations: int = MAX_ITERATIONS  # the solver's iterations per start (finer samples need more)
     continuation: str = ""  # stiffness scans: "down" or "up", one branch followed from the seeds' optimum at the first k
-    method: str = "slsqp"  # the local solver of every start (the configuration's "method")
+    method: str = DEFAULT_METHOD.value  # the local solver of every start (the configuration's "method")
 
     @property
     def mode(self) -> str:
@@ -200,7 +203,7 @@ CHAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 def plan(config: dict) -> list[Chain]:
     """The chains of a configuration, points in solve order; ValueError for a bad entry."""
-    method = config.get("method", "slsqp")
+    method = config.get("method", DEFAULT_METHOD.value)
     if method not in METHODS:
         raise ValueError(f"'method' must be {CONFIG_KEYS['method']}, got {method!r}")
     chains = []
