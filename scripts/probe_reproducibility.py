@@ -3,7 +3,7 @@
 floating point and under an emulated AVX2 machine on the same host, and a table of the two.
 
 Points: the first start of each cold chain (bound and active arms at 0.7 m/s from the default
-guess); each k scan's points (passive arms at 1 m/s, the ``paper`` problem), each from the committed
+guess); each k scan's points (passive arms at 1 m/s, the ``paper`` problem) whose start it rebuilds, each from the committed
 optimum its row says it was warm-started from (``warm 1 m/s, k 24``, re-seeded on a branch where
 the label says so), on the scan's branch. Every point is solved once per numeric setting, in a
 process of its own with one BLAS thread:
@@ -50,7 +50,7 @@ def points(which: str) -> list[dict]:
 
     out = [{"name": f"{mode} {speed} m/s cold", "mode": mode, "speed": speed, "k": 0.0, "branch": None,
             "start": "guess",
-            "committed": load_gait(STUDY / "gaits" / f"{mode}_{speed}.npz").meta["solver"]["starts"][0]["criterion"]}
+            "committed": _first_guess(load_gait(STUDY / "gaits" / f"{mode}_{speed}.npz"))["criterion"]}
            for mode, speed in COLD]
     if which == "cold":
         return out
@@ -59,12 +59,23 @@ def points(which: str) -> list[dict]:
     with open(STUDY / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     for scan in SCANS:
-        mine = [r for r in rows if r["chain"] == scan and r["status"] == "converged"]
+        mine = [r for r in rows if r["chain"] == scan and r["status"] == "converged"
+                and r["start"].startswith(REBUILT_STARTS)]
         for r in mine[:PER_SCAN]:
             out.append({"name": f"{scan} k {float(r['stiffness']):g}", "mode": r["mode"], "speed": float(r["speed"]),
                         "k": float(r["stiffness"]), "branch": branches[scan], "start": r["start"], "chain": scan,
                         "committed": float(r["criterion"])})
     return out
+
+
+#: The row starts the probe rebuilds (the default guess's, a committed neighbour's); rows of other starts
+#: (a seed chain's optimum, the bound-arm optimum) are left out.
+REBUILT_STARTS = ("guess", "warm")
+
+
+def _first_guess(gait) -> dict:
+    """The start record of a committed gait's first default-guess start (a cold point's first start)."""
+    return next(s for s in gait.meta["solver"]["starts"] if s["label"].startswith("guess"))
 
 
 def solve_point(point: dict, method: str) -> dict:

@@ -163,8 +163,8 @@ def test_comparing_two_study_tables_names_each_point_s_verdict(tmp_path, capsys)
 
 def test_the_reproducibility_probe_starts_from_the_committed_starts():
     """scripts/probe_reproducibility.py (README, Reproducibility): its points are the default study's cold
-    points (C of their committed first start) and up to 10 of each k scan (the row's C), each from a
-    start it can rebuild (the guess, or the committed optimum its row's label names)."""
+    points (C of their committed first default-guess start) and up to 10 of each k scan (the row's C),
+    each from a start it can rebuild (the guess, or the committed optimum its row's label names)."""
     from armswing_mj.robot.gaitfile import load_gait
 
     probe = _probe()
@@ -173,7 +173,7 @@ def test_the_reproducibility_probe_starts_from_the_committed_starts():
     assert [(p["mode"], p["speed"]) for p in cold] == list(probe.COLD)
     for p in cold:
         starts = load_gait(ROOT / "docs" / "study" / "gaits" / f"{p['mode']}_{p['speed']}.npz").meta["solver"]["starts"]
-        assert p["committed"] == starts[0]["criterion"]
+        assert p["committed"] == next(s for s in starts if s["label"].startswith("guess"))["criterion"]
     for scan in probe.SCANS:
         mine = [p for p in todo if p.get("chain") == scan]
         assert 1 <= len(mine) <= probe.PER_SCAN and all(p["branch"] in ("opposite", "in phase") for p in mine)

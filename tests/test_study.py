@@ -469,9 +469,9 @@ def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
 def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
     """Two workers, two chains of the same problem, one seeded with the other: it starts only once its
     seed is finished, its anchor from the seed's optimum (the seed is a multi-start's result), and so
-    ends at or below the seed's criterion. The bound optimum at 1 m/s lies in a flat valley where SLSQP,
-    restarted from it, does not settle in its iterations (tests/test_optimize.py); then the second pass
-    runs the default multi-start there, and the row is that multi-start's."""
+    ends at or below the seed's criterion, to IPOPT's tolerance (a warm solve from an optimum stops within
+    its KKT tolerance of it: measured 6e-13 of C above, hence 1e-9 relative); where the warm solve does not
+    converge, the second pass runs the default multi-start there, and the row is that multi-start's."""
     from armswing_mj.optim.pipeline import DEFAULT_STARTS
 
     config = {"speeds": "1.0", "replay_steps": 1, "chains": [{"name": "seeded", "mode": "bound", "seeds": ["first"]},
@@ -480,7 +480,7 @@ def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
     assert first["status"] == seeded["status"] == "converged"
     assert first["starts"] == DEFAULT_STARTS
     assert (seeded["starts"] == 1 and seeded["start"].startswith("seed 1 m/s")) or seeded["starts"] == DEFAULT_STARTS
-    assert seeded["criterion"] <= first["criterion"] + 1e-9
+    assert seeded["criterion"] <= first["criterion"] * (1 + 1e-9)
 
 
 def test_seed_gaits_take_each_seed_chains_least_criterion_at_each_speed(tmp_path):
@@ -728,8 +728,9 @@ def test_a_continuation_starts_each_point_from_the_one_before_it_only(tmp_path, 
 
     gaits = ROOT / "docs" / "study" / "gaits"
     (tmp_path / "gaits").mkdir()
-    for index, k, c, status in ((0, 48.0, 784.4, "converged"), (1, 60.0, 782.1, "converged"),
-                                (2, 60.0, 700.0, "infeasible")):
+    committed = {k: load_gait(gaits / f"passive_k_in_phase_1.0_k{k:g}.npz").meta["criterion"] for k in (48.0, 60.0)}
+    for index, k, c, status in ((0, 48.0, committed[48.0], "converged"), (1, 60.0, committed[60.0], "converged"),
+                                (2, 60.0, 0.9 * committed[60.0], "infeasible")):
         name = f"passive_k_in_phase_1.0_k{k:g}.npz"
         shutil.copy(gaits / name, tmp_path / "gaits" / name)
         write_row(tmp_path / "rows" / "scan" / f"{index:03d}.json",
@@ -753,7 +754,7 @@ def test_a_continuation_starts_each_point_from_the_one_before_it_only(tmp_path, 
     assert calls == [(60.0, 0, [60.0]), (48.0, 0, [60.0])]
     assert [(r["stiffness"], r["continuation"], r["warm_from"]) for r in rows] == [(60.0, "down", []), (48.0, "down", [0])]
     assert all(r["status"] == "converged" and r["arm_phase"] == "in phase" for r in rows)
-    assert abs(rows[0]["criterion"] - 782.1) < 0.1  # the seed's optimum, solved on from itself
+    assert rows[0]["criterion"] == pytest.approx(committed[60.0], rel=1e-6)  # the seed's optimum, solved on from itself
     assert not (tmp_path / "drafts").exists()
 
 
