@@ -45,6 +45,15 @@ def verdict(first: dict | None, second: dict | None, rtol: float) -> str:
     return "lower" if c2 < c1 else "HIGHER"
 
 
+def _start(row: dict | None) -> str:
+    return "-" if row is None else row["start"]
+
+
+def _crit(row: dict | None) -> str:
+    """A row's C as an 11-wide cell, ``-`` where it did not converge or is missing."""
+    return f"{'-':>11s}" if row is None or row["status"] != "converged" else f"{float(row['criterion']):11.4f}"
+
+
 def compare(a: dict, b: dict, rtol: float, every: bool) -> list[str]:
     """The comparison's lines: a header, a line a point (all of them with ``every``, else those not
     ``same``), the verdict counts and the two folders' solver totals."""
@@ -57,20 +66,13 @@ def compare(a: dict, b: dict, rtol: float, every: bool) -> list[str]:
         counts[v] += 1
         if v == "same" and not every:
             continue
-
-        def cell(r, name, width):
-            return f"{'-' if r is None else r[name]:>{width}s}"
-
-        def crit(r):
-            return f"{'-':>11s}" if r is None or r["status"] != "converged" else f"{float(r['criterion']):11.4f}"
-
         rel = ""
         if r1 is not None and r2 is not None and "converged" == r1["status"] == r2["status"]:
             rel = f"{float(r2['criterion']) / float(r1['criterion']) - 1:+.2e}"
         branch = f"{(r1 or {}).get('arm_phase', '-') or '-'}/{(r2 or {}).get('arm_phase', '-') or '-'}"
         its = f"{(r1 or {}).get('iterations', '-')}/{(r2 or {}).get('iterations', '-')}"
-        lines.append(f"{key[0]:22s} {key[1]:4.1f} {key[2]:7.3f} {crit(r1)} {crit(r2)} {rel:>9s} {branch:>17s} "
-                     f"{its:>10s}  {v}  ({cell(r1, 'start', 0)} | {cell(r2, 'start', 0)})")
+        lines.append(f"{key[0]:22s} {key[1]:4.1f} {key[2]:7.3f} {_crit(r1)} {_crit(r2)} {rel:>9s} {branch:>17s} "
+                     f"{its:>10s}  {v}  ({_start(r1)} | {_start(r2)})")
     lines.append("; ".join(f"{n} {v}" for v, n in sorted(counts.items())) + f" of {sum(counts.values())} points")
     for name, table in (("first", a), ("second", b)):
         seconds = sum(float(r.get("work_seconds") or 0) for r in table.values())

@@ -15,7 +15,11 @@ when the method reports success and those re-evaluated constraints hold to
   monotone one from a warm start (:data:`IPOPT_COLD`, :data:`IPOPT_WARM`). Fewer
   iterations than SLSQP, each dearer (``benchmarks/bench_optimize.py`` compares
   them), and the same path under the numeric settings that send SLSQP elsewhere
-  (``scripts/probe_reproducibility.py``).
+  (``scripts/probe_reproducibility.py``). An IPOPT optimum the verdict refuses (the
+  free split kept a limit that Appendix A's r2x breaks: measured at active arms,
+  2 m/s, torque 1.6e-3 over with r2x 3.7 N off) is polished by SLSQP on the problem
+  itself from there, in what is left of ``max_iterations`` (there: 9 iterations,
+  0.2 s, to SLSQP's own optimum); the message says so.
 - ``slsqp``: scipy's SLSQP with the exact Jacobians (19-31 variables and about
   2,400 inequality rows suit its dense QP); the default before, kept to compare.
 
@@ -220,10 +224,6 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = DEFAUL
         converged point as it was (so a further restart with a fresh budget may still gain).
       warm: x0 is an optimum of a neighbouring problem (a chain's neighbour, a nested optimum):
         IPOPT runs with :data:`IPOPT_WARM`, else with :data:`IPOPT_COLD` (SLSQP: no difference).
-        An IPOPT optimum the verdict refuses (the free split kept a limit that Appendix A's r2x breaks:
-        measured at active arms, 2 m/s, torque 1.6e-3 over with r2x 3.7 N off) is polished by SLSQP on
-        the problem itself from there, in what is left of ``max_iterations`` (there: 9 iterations, 0.2 s,
-        to SLSQP's own optimum); the message says so.
       label: names the start in the trace and the result.
       progress: called with each iteration's :class:`TraceRow`.
     """
