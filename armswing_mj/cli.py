@@ -568,7 +568,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--warm-start", action="append", default=None,
                    help="gait file of a neighbouring solution to start from (repeatable)")
     p.add_argument("--starts", type=_count, default=DEFAULT_STARTS,
-                   help=f"starts from the default guess and its seeded perturbations (default {DEFAULT_STARTS})")
+                   help=f"cold starts: the default guess's arm seeds, then seeded Sobol points about them (default {DEFAULT_STARTS})")
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbed starts (default 0)")
     p.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
                    help="processes for the starts (default: the number of cores)")

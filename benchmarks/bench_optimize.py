@@ -10,12 +10,13 @@
 4. The same cold solve with forward differences of the MuJoCo evaluation (the previous
    solver) against the exact-derivative one (goal: speed-up >= 10x), with the C of each.
 5. SLSQP against IPOPT (exact Hessian), cold, one start.
-6. Every default start of the default study's cold points (bound and active arms at 0.7 m/s, the
-   ``paper`` problem) with each method: iterations, seconds and C per start, the median per method,
+6. The first three default starts of the default study's cold points (bound and active arms at
+   0.7 m/s, the ``paper`` problem: the arm seeds, or the guess and two Sobol starts) with each method: iterations, seconds and C per start, the median per method,
    IPOPT's time split between the problem's functions (Hessian of the Lagrangian, Jacobian) and the
    rest (its own linear algebra); and the wall time and C of the plain ``armswing optimize --mode active
-   --speed 1.0`` with each method, IPOPT (the default) against SLSQP (the issue's goals: <= 100 iterations
-   and <= 1 s a start; <= 3 s for the command, >= 10x faster).
+   --speed 1.0`` (IPOPT, 8 starts and the second round) against the previous default (SLSQP, 3
+   starts: ``--method slsqp --starts 3``) (the issue's goals: <= 100 iterations and <= 1 s a start;
+   <= 3 s for the command, >= 10x faster).
 
 Run: ``python benchmarks/bench_optimize.py`` (about 4 minutes on 2 cores for 1-5, 6 about 6 more);
 ``--cold`` runs 6 alone. Solves on both problem variants:
@@ -133,7 +134,7 @@ def cold_starts() -> None:
     """Section 6: the default study's cold points, every default start, both methods."""
     from armswing_mj.optim import solver as solver_module
 
-    print("cold starts of the default study's cold points (paper problem), each default start:")
+    print("cold starts of the default study's cold points (paper problem), the first three default starts:")
     stats = {"slsqp": [], "ipopt": []}
     for mode in ("bound", "active"):
         spec = ProblemSpec(mode, 0.7, limits=problem_limits("paper"))
@@ -156,15 +157,16 @@ def cold_starts() -> None:
               f"{statistics.median(r.seconds for r in runs):.2f} s a start over {len(runs)} starts "
               f"(goal <= 100 iterations, <= 1 s)")
     walls = {}
-    for method in ("slsqp", "ipopt"):
+    for name, extra in (("previous default", ["--method", "slsqp", "--starts", "3"]), ("default", [])):
         with tempfile.TemporaryDirectory() as out:
             began = time.perf_counter()
             subprocess.run([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "active", "--speed", "1.0",
-                            "--method", method, "--out", out, "--quiet"], check=True)
-            walls[method] = time.perf_counter() - began
-            c = load_gait(pathlib.Path(out) / "active_1.0.npz").meta["criterion"]
-        print(f"  armswing optimize --mode active --speed 1.0 --method {method}: {walls[method]:.1f} s wall, C {c:.3f}")
-    print(f"  IPOPT (the default) against SLSQP: {walls['slsqp'] / walls['ipopt']:.2f}x faster "
+                            *extra, "--out", out, "--quiet"], check=True, stdout=subprocess.DEVNULL)
+            walls[name] = time.perf_counter() - began
+            gait = load_gait(pathlib.Path(out) / "active_1.0.npz")
+        print(f"  armswing optimize --mode active --speed 1.0 {' '.join(extra):26s} ({name}): {walls[name]:.1f} s "
+              f"wall, {len(gait.meta['solver']['starts'])} starts, C {gait.meta['criterion']:.4f}")
+    print(f"  the default against the previous default: {walls['previous default'] / walls['default']:.2f}x faster "
           "(goal <= 3 s with >= 8 starts, >= 10x)")
 
 

@@ -68,9 +68,9 @@ def points(which: str) -> list[dict]:
     return out
 
 
-#: The row starts the probe rebuilds (the default guess's, a committed neighbour's); rows of other starts
-#: (a seed chain's optimum, the bound-arm optimum) are left out.
-REBUILT_STARTS = ("guess", "warm")
+#: The row starts the probe rebuilds (a default start's, a committed neighbour's); rows of other starts
+#: (a seed chain's optimum, the bound-arm optimum, the second round's branch swap) are left out.
+REBUILT_STARTS = ("guess", "sobol", "warm")
 
 
 def _first_guess(gait) -> dict:
@@ -83,7 +83,7 @@ def solve_point(point: dict, method: str) -> dict:
     import numpy as np
 
     from armswing_mj.optim.passive_arms import arm_swing
-    from armswing_mj.optim.pipeline import ProblemSpec, guess_starts, solve_start, warm_starts
+    from armswing_mj.optim.pipeline import DEFAULT_STARTS, ProblemSpec, guess_starts, solve_start, warm_starts
     from armswing_mj.robot.arms import ArmConfig
     from armswing_mj.robot.params import problem_limits
 
@@ -91,8 +91,9 @@ def solve_point(point: dict, method: str) -> dict:
     problem = spec.build()
     if point["start"] == "guess":  # a cold point: the first default start
         start = guess_starts(problem, 1)[0]
-    elif point["start"].startswith("guess"):  # a scan's row started from the default guess
-        start = next(s for s in guess_starts(problem, 3) if s.label == point["start"])
+    elif point["start"].startswith(("guess", "sobol")):  # a scan's row started from a default start
+        start = next(s for s in guess_starts(problem, DEFAULT_STARTS, branch=point["branch"])
+                     if s.label == point["start"])
     else:
         m = re.fullmatch(r"warm ([\d.]+) m/s, k ([\d.e+-]+)(, arms (opposite|in phase))?", point["start"])
         if m is None:
@@ -153,7 +154,7 @@ def table(todo: list[dict], results: dict[str, dict[str, dict]], names: list[str
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--method", choices=("slsqp", "ipopt"), default="slsqp")
+    parser.add_argument("--method", choices=("slsqp", "ipopt"), default="ipopt")
     parser.add_argument("--points", choices=("cold", "all"), default="all")
     parser.add_argument("--rtol", type=float, default=1e-6)
     parser.add_argument("--python", action="append", default=[], metavar="PATH",

@@ -205,6 +205,45 @@ def test_a_free_split_at_appendix_a_is_the_problem_and_elsewhere_no_lower(label,
     assert moved > 0, "some moved r2x must stay inside the friction cones"
 
 
+@pytest.mark.parametrize("label, mode, gait_name, k, free", CASES[::2], ids=[c[0] for c in CASES[::2]])
+def test_ranged_rows_are_the_two_sided_limits(label, mode, gait_name, k, free):
+    """Each pair of rows the transcription names (torque, joint rate, joint range: e - lo >= 0 and
+    hi - e >= 0, scaled) sums to its width at any point (the law that lets IPOPT take the pair as one
+    row 0 <= a <= width), to 1e-12 of the width (rounding of one subtraction): so the ranged rows'
+    worst violation is the one-sided rows' to 1e-12. The ranged rows are the kept rows themselves, and the pairs cover the three
+    limit groups (at least one torque, rate and range row each sample)."""
+    problem = _problem(mode, k, free)
+    tr = free_split(Family.of(problem))
+    rows, upper = tr.ranged()
+    fn = ca.Function("rows", [tr.x, tr.split, tr.p], [tr.inequalities, rows])
+    p = parameter_values(problem)
+    rng = np.random.default_rng(5)
+    x_star = _anchor(problem, gait_name, rng)
+    n_samples = problem.builder.n_ds + problem.builder.n_ss
+    assert len(tr.pairs) == 3
+    assert sum(w.size for _, w in tr.pairs) >= 3 * n_samples
+    assert rows.numel() == tr.n_ineq - sum(w.size for _, w in tr.pairs)
+    assert np.all(upper[np.isfinite(upper)] > 0)
+    points = [x_star]
+    while len(points) < 4:  # loops that close: out of reach the torques are 1e21 and a + b is rounding
+        x = _perturb(problem, x_star, rng, 0.5)
+        if problem.builder.build(x).reach.min() >= 0:
+            points.append(x)
+    for x in points:
+        r = rng.normal(size=problem.builder.n_ds) * problem.weight
+        g, kept = (np.array(v).ravel() for v in fn(x, r, p))
+        for offset, widths in tr.pairs:
+            a, b = g[offset:offset + widths.size], g[offset + widths.size:offset + 2 * widths.size]
+            np.testing.assert_allclose(a + b, widths, rtol=0, atol=1e-12 * max(1.0, widths.max()))
+        keep = np.ones(g.size, bool)
+        for offset, widths in tr.pairs:
+            keep[offset + widths.size:offset + 2 * widths.size] = False
+        np.testing.assert_array_equal(kept, g[keep])
+        one_sided = np.maximum(-g, 0).max()
+        ranged = max(np.maximum(-kept, 0).max(), np.maximum(kept - upper, 0).max())
+        assert ranged == pytest.approx(one_sided, rel=0, abs=1e-12)
+
+
 @pytest.mark.parametrize("mode, k", [("bound", 0.0), ("active", 4.8), ("passive", 120.0)])
 def test_symbolic_inverse_dynamics_is_mj_inverse(mode, k):
     """Newton-Euler projection of the transcription = qfrc_inverse at random states (1e-10 N m)."""

@@ -42,10 +42,11 @@ def test_default_guess_satisfies_the_built_in_equalities():
 
 @pytest.mark.slow
 def test_fresh_solve_from_the_default_guess_converges(tmp_path):
-    """The README's command for the committed gait, run again (default multi-start, about 15 s):
-    converged, saved, and the committed optimum again (the starts are seeded), to the confirmation's
-    STATIONARY_TOL of C: on another machine the starts take other paths to it (README, Reproducibility;
-    C 1190.493892 against the committed 1190.493827 on an AVX2 EPYC, 5e-8 apart)."""
+    """The README's command for the committed gait, run again (default multi-start, IPOPT, about 30 s):
+    converged, saved, and the committed optimum again, to STATIONARY_TOL of C. The committed gait is
+    SLSQP's (C 1190.493827); IPOPT's eight cold starts all end on the in-phase optimum 1199.588 or
+    higher, and the second round (the best with its arms swapped to the opposite branch) reaches
+    1190.493762: the same optimum, 6e-8 apart."""
     assert main(["optimize", "--mode", "active", "--speed", "1.0", "--problem", "margins", "--out", str(tmp_path),
                  "--quiet"]) == 0
     out = tmp_path / "active_1.0.npz"
@@ -219,7 +220,7 @@ def test_multistart_record_is_in_the_gait_file(tmp_path):
                  "--out", str(tmp_path)]) == 0
     solver = load_gait(out).meta["solver"]
     assert solver["derivatives"].startswith("exact")
-    assert [s["label"] for s in solver["starts"]] == ["guess", "guess+noise 1"]
+    assert [s["label"] for s in solver["starts"]] == ["guess", "sobol 1"]
     assert solver["spread"]["starts"] == 2 and solver["spread"]["best"] == min(
         s["criterion"] for s in solver["starts"] if s["status"] == "converged")
 
@@ -227,9 +228,12 @@ def test_multistart_record_is_in_the_gait_file(tmp_path):
 @pytest.mark.slow
 def test_a_branch_solve_starts_and_ends_on_its_arm_branch():
     """1 m/s, margins: asked for the opposite-phase branch, the optimiser starts only from seeds on
-    it and returns its optimum (C 1190.5, below the in-phase local optimum 1199.6)."""
+    it and returns its optimum (C 1190.5, below the in-phase local optimum 1199.6). IPOPT takes both
+    opposite seeds to the in-phase optimum; the second round re-seeds that on the opposite branch."""
     problem, result = optimize("active", 1.0, problem="margins", starts=2, branch="opposite")
-    assert [s["label"] for s in result.starts] == ["guess, arms opposite", "guess+noise 1"]
+    labels = [s["label"] for s in result.starts]
+    assert labels[:2] == ["guess, arms opposite", "sobol 1, arms opposite"]
+    assert len(labels) == 3 and labels[2].startswith("best start") and labels[2].endswith("arms opposite")
     assert result.converged and arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1] == "opposite"
     assert result.criterion == pytest.approx(1190.49, abs=0.01)
 

@@ -7,8 +7,10 @@ record (status, C, violation, iterations, seconds) kept in the result's
 
 1. the default guess (:mod:`armswing_mj.optim.guess`), for arm modes with the arms seeded
    on the opposite-phase and the in-phase branch (:func:`arm_seed`) and still;
-2. seeded perturbations of the default guess (the same call gives the same
-   starts), up to ``starts`` starts in all;
+2. quasi-random starts around those seeds: a scrambled Sobol sequence (seeded: the same call
+   gives the same starts) in a box of half-widths :data:`START_BOX` about each seed, the arm
+   amplitude drawn in :data:`START_AMPLITUDE`, inside the bounds, up to ``starts`` starts in all
+   (:data:`DEFAULT_STARTS`; :func:`guess_starts`);
 3. every warm start given (neighbouring optima of a chain), as it is and with its
    arms re-seeded on the other branch (:func:`warm_starts`), and every seed (an
    optimum of another problem) as it is;
@@ -21,7 +23,12 @@ record (status, C, violation, iterations, seconds) kept in the result's
    speed, is taken as it is, a multi-start's result already): the free problem is solved
    from it, so a converged result is never above that optimum (nesting, up to the solver's
    tolerance). A warm solve from free-stiffness neighbours alone (a chain's next point)
-   nests nothing: its neighbours were nested.
+   nests nothing: its neighbours were nested;
+6. for arm modes from cold starts (``starts`` >= 1), a second round: the best optimum of the
+   starts above with its arms re-seeded on the other branch (:func:`warm_starts`), solved on.
+   The opposite-phase optimum of the margins problem at 1 m/s (C 1190.494) is reached by none of
+   24 Sobol starts, from either branch's seed, yet from the in-phase optimum (1199.588) with its arms
+   swapped in 24 iterations: the branches are each other's best starts.
 
 Each start is solved with the full limits at once; a guess start that does not
 converge so is solved again by continuation: the margins the paper does not
@@ -37,6 +44,7 @@ import dataclasses
 from collections.abc import Callable, Sequence
 
 import numpy as np
+import scipy.stats
 
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
@@ -49,10 +57,13 @@ from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits
 from armswing_mj.robot.physics import Physics
 from armswing_mj.robot.workers import pool_options, stop
 
-#: Starts from the default guess and its perturbations (the guess itself is the first).
-DEFAULT_STARTS = 3
-#: Standard deviations of the perturbed guesses, by variable group (rad, rad/s, relative, 1).
-PERTURBATION = {"q": 0.05, "v": 0.5, "step_length": 0.05, "ds_ratio": 0.03, "arm_angle": 0.2}
+#: Starts of a cold point: the seeded guesses (three for arm modes, one for bound arms), then Sobol starts.
+DEFAULT_STARTS = 8
+#: Half-widths of the box about the default guess that the Sobol starts fill, by variable group
+#: (rad, rad/s, relative to the guess's step length, 1, rad); the other variables stay at the guess.
+START_BOX = {"q": 0.1, "v": 1.0, "step_length": 0.1, "ds_ratio": 0.06, "arm_angle": 0.4}
+#: Range of the arm amplitude (rad) of the Sobol starts about a swinging seed (:func:`arm_seed`).
+START_AMPLITUDE = (0.2, 1.0)
 #: Arm amplitude of the branch seeds, rad.
 ARM_SEED_AMPLITUDE = 0.5
 #: Limits that the continuation from a guess relaxes (scaled by each stage's fraction).
@@ -180,41 +191,59 @@ def arm_seed(problem: GaitProblem, x: np.ndarray, branch: str, amplitude: float 
     return np.clip(x, lo, hi)
 
 
-def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0) -> list[Start]:
+def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str | None = None) -> list[Start]:
     """The first ``count`` starts of: for arm modes, the default guess with the arms seeded in
-    opposite phase, then in phase (:func:`arm_seed`), then still; for bound arms the guess; then
-    seeded perturbations of the guess (PERTURBATION, normal), each redrawn until every loop of the
-    step closes (a perturbed leg out of reach gives no motion)."""
+    opposite phase, then in phase (:func:`arm_seed`), then still (with ``branch``, only the seed on
+    it, and still arms for the in-phase branch, s1 = s2); for bound arms the guess; then
+    quasi-random starts about those seeds in turn: the points of a scrambled Sobol sequence
+    (``seed`` its scrambling) in the box :data:`START_BOX` about the seed, its arms re-seeded at an
+    amplitude of :data:`START_AMPLITUDE` (one more dimension of the sequence) on a swinging seed's
+    branch, clipped to the bounds, in the sequence's order, each kept only when every loop of the step closes at least as well as the guess's (a leg out of
+    reach gives no motion). The same call gives the same starts on any machine: the sequence is
+    integer arithmetic on a seeded PCG64 scrambling, and the filter could differ only for a point whose
+    loops close to within rounding."""
     lay = problem.layout
     x0 = initial_guess(problem.biped, lay, problem.speed)
     if lay.arms.free:
         x0[lay.slice("stiffness")] = lay.arms.stiffness
     lo, hi = lay.bounds()
-    sigma = np.zeros(lay.size)
+    half = np.zeros(lay.size)
     for group, scale in (("q_ds", "q"), ("q_end", "q"), ("v_ds", "v"), ("v_end", "v"), ("ds_ratio", "ds_ratio")):
-        sigma[lay.slice(group)] = PERTURBATION[scale]
-    sigma[lay.slice("step_length")] = PERTURBATION["step_length"] * x0[lay.slice("step_length")]
+        half[lay.slice(group)] = START_BOX[scale]
+    half[lay.slice("step_length")] = START_BOX["step_length"] * x0[lay.slice("step_length")]
     if lay.arms.swinging_freely:
-        sigma[lay.slice("arm_0")][:2] = PERTURBATION["arm_angle"]
+        half[lay.slice("arm_0")][:2] = START_BOX["arm_angle"]
     starts = []
     if lay.arms.has_shoulders:
-        starts += [Start(f"guess, arms {b}", arm_seed(problem, x0, b), True) for b in ("opposite", "in phase")]
-    starts.append(Start("guess" + (", arms still" if lay.arms.has_shoulders else ""), x0, True))
+        starts += [Start(f"guess, arms {b}", arm_seed(problem, x0, b), True) for b in ("opposite", "in phase")
+                   if branch in (None, b)]
+    if branch in (None, "in phase"):
+        starts.append(Start("guess" + (", arms still" if lay.arms.has_shoulders else ""), x0, True))
+    centres = [s.label.removeprefix("guess").removeprefix(", arms ") for s in starts]  # "" for bound arms
     reach = min(0.0, float(problem.builder.build(x0).reach.min()))  # no worse than the guess's own loops
-    i = 0
+    sobol = scipy.stats.qmc.Sobol(lay.size + 1, scramble=True, seed=np.random.default_rng([seed, 2029]))
+    drawn = 0
     while len(starts) < count:
-        i += 1
-        for attempt in range(_DRAWS):
-            x = np.clip(x0 + sigma * np.random.default_rng([seed, i, attempt]).standard_normal(lay.size), lo, hi)
+        if drawn >= _DRAWS * count:
+            raise RuntimeError(f"{count - len(starts)} of {count} starts missing: no closed loops in {drawn} Sobol "
+                               f"points about the guess (seed {seed})")
+        block = sobol.random(max(drawn, _BLOCK))  # the sequence in powers of two: its balance holds
+        for u in block:
+            drawn += 1
+            arms = centres[(len(starts) - len(centres)) % len(centres)]
+            amplitude = START_AMPLITUDE[0] + (START_AMPLITUDE[1] - START_AMPLITUDE[0]) * u[-1]
+            centre = arm_seed(problem, x0, arms, amplitude) if arms in ("opposite", "in phase") else x0
+            x = np.clip(centre + half * (2 * u[:-1] - 1), lo, hi)
             if problem.builder.build(x).reach.min() >= reach:
-                break
-        else:
-            raise RuntimeError(f"no perturbed guess with closed loops in {_DRAWS} draws (start {i}, seed {seed})")
-        starts.append(Start(f"guess+noise {i}", x, True))
+                starts.append(Start(f"sobol {drawn}" + (f", arms {arms}" if arms else ""), x, True))
+                if len(starts) == count:
+                    break
     return starts[:count]
 
 
-#: Draws of a perturbed guess before giving up on closing its loops.
+#: Sobol points drawn at a time (a power of two; each further block doubles the sequence).
+_BLOCK = 16
+#: Sobol points per start before giving up on closing the loops.
 _DRAWS = 50
 
 
@@ -323,10 +352,7 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
     options = dict(solver_options, method=method)
     if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
         raise ValueError(f"branch must be 'opposite' or 'in phase' for arm modes, or None; got {branch!r} ({arms})")
-    todo = guess_starts(problem, starts + (2 if branch else 0), seed=seed) if starts else []
-    if branch:  # the guess seeded on the branch (still arms: on the in-phase one, s1 = s2), then perturbations
-        keep = {f"guess, arms {branch}"} | ({"guess, arms still"} if branch == "in phase" else set())
-        todo = [s for s in todo if not s.label.startswith("guess, arms") or s.label in keep][:starts]
+    todo = guess_starts(problem, starts, seed=seed, branch=branch) if starts else []
     for g in warm:
         todo += warm_starts(problem, g, branch=branch)
     for g in seeds:
@@ -359,6 +385,12 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
     stationary_tol = options.pop("stationary_tol", STATIONARY_TOL)
     results += _run(spec, todo, workers, progress, dict(options, stationary_tol=None))
     best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
+    if arms.has_shoulders and starts and best.converged:  # the best with its arms on the other branch
+        label = f"best start ({best.label})"
+        swapped = [s for s in warm_starts(problem, gait_from_result(problem, best), label=label, branch=branch)
+                   if s.label != label]
+        results += _run(spec, swapped, workers, progress, dict(options, stationary_tol=None))
+        best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
     return problem, _stationary(spec, best, stationary_tol, progress, options)
 
 

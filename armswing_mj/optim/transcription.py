@@ -190,7 +190,12 @@ class Transcription:
     ``split`` holds the free r2x of each double-support sample (N) of a transcription with a free
     split (empty otherwise): the expressions are then functions of ``vertcat(x, split)``
     (:attr:`variables`). ``appendix_a`` is Appendix A's r2x at each sample, a function of x and p
-    (the one the rows use when the split is not free; a start for a free split)."""
+    (the one the rows use when the split is not free; a start for a free split).
+
+    ``pairs`` names the two-sided limits among the rows of g (torque, joint rate, joint range): each
+    (offset, widths) holds rows a = g[offset:offset + k] and b = g[offset + k:offset + 2k], k = widths.size,
+    with a + b = widths, constants of the family (a two-sided limit lo <= e <= hi written as e - lo >= 0
+    and hi - e >= 0, scaled). :meth:`ranged` writes each pair as one row 0 <= a <= width."""
 
     x: ca.SX
     p: ca.SX
@@ -199,6 +204,7 @@ class Transcription:
     equalities: ca.SX
     split: ca.SX
     appendix_a: ca.SX
+    pairs: tuple[tuple[int, np.ndarray], ...] = ()
 
     @property
     def variables(self) -> ca.SX:
@@ -212,6 +218,18 @@ class Transcription:
     @property
     def n_eq(self) -> int:
         return int(self.equalities.numel())
+
+    def ranged(self) -> tuple[ca.SX, np.ndarray]:
+        """(rows (r,), upper (r,)): the inequalities with each pair of :attr:`pairs` as its first half
+        a, 0 <= a <= width, and the unpaired rows 0 <= g < inf; the same feasible set with r = m - the
+        pairs' rows (an interior-point method's KKT system then has one slack per limit, not two)."""
+        keep, upper = np.ones(self.n_ineq, bool), np.full(self.n_ineq, np.inf)
+        for offset, widths in self.pairs:
+            k = widths.size
+            keep[offset + k:offset + 2 * k] = False
+            upper[offset:offset + k] = widths
+        rows = np.flatnonzero(keep)
+        return self.inequalities[rows.tolist()], upper[rows]
 
     def function(self) -> ca.Function:
         """(x (n,), p (len(PARAMETERS),)) -> (criterion, g (m,), h (q,))."""
@@ -590,19 +608,28 @@ class ProblemTranscriber:
         groups.append(_vec([z["heel_2"][n_ds + i] - clear[i] for i in range(n_ss - 1)]
                            + [z["toe_2"][n_ds + i] - clear[i] for i in range(1, n_ss)]
                            + z["toe_1"][:n_ds - 1] + z["heel_2"][1:n_ds]) / HEIGHT_SCALE)
+        pairs = []
+
+        def paired(rows: ca.SX, widths) -> None:
+            pairs.append((sum(int(gr.numel()) for gr in groups), np.asarray(widths, float)))
+            groups.append(rows)
+
         tmax = b.torque_max
-        groups.append(_vec([tmax[a] - t[a] for t in tau for a in range(len(tmax))]
-                           + [tmax[a] + t[a] for t in tau for a in range(len(tmax))]) / float(tmax.max()))
-        vmax = lim.joint_speed_max
         samples = ds + ss
-        groups.append(_vec([vmax - qd[j] for _, qd, _ in samples for j in problem.speed_joints]
-                           + [vmax + qd[j] for _, qd, _ in samples for j in problem.speed_joints]) / vmax)
-        groups.append(_vec([q[j] - lo for q, _, _ in samples for j, lo in zip(problem.range_joints, problem.range_lower)]
-                           + [hi - q[j] for q, _, _ in samples for j, hi in zip(problem.range_joints, problem.range_upper)]))
+        paired(_vec([tmax[a] - t[a] for t in tau for a in range(len(tmax))]
+                    + [tmax[a] + t[a] for t in tau for a in range(len(tmax))]) / float(tmax.max()),
+               np.tile(2 * tmax / float(tmax.max()), len(tau)))
+        vmax = lim.joint_speed_max
+        paired(_vec([vmax - qd[j] for _, qd, _ in samples for j in problem.speed_joints]
+                    + [vmax + qd[j] for _, qd, _ in samples for j in problem.speed_joints]) / vmax,
+               np.full(len(samples) * len(problem.speed_joints), 2.0))
+        paired(_vec([q[j] - lo for q, _, _ in samples for j, lo in zip(problem.range_joints, problem.range_lower)]
+                    + [hi - q[j] for q, _, _ in samples for j, hi in zip(problem.range_joints, problem.range_upper)]),
+               np.tile(problem.range_upper - problem.range_lower, len(samples)))
         scale = problem._periodicity_scale
         eq = _vec([scale[i] * p for i, p in enumerate(st["periodicity"])]) if st["periodicity"] else ca.SX(0, 1)
         return Transcription(x=x, p=p, criterion=criterion, inequalities=ca.vertcat(*groups), equalities=eq,
-                             split=self._free_r2x, appendix_a=ca.vertcat(*self._appendix_a))
+                             split=self._free_r2x, appendix_a=ca.vertcat(*self._appendix_a), pairs=tuple(pairs))
 
 
 def transcribe(problem: GaitProblem, *, free_split: bool = False) -> Transcription:

@@ -85,7 +85,7 @@ def _options(chain: Chain) -> dict:
 def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait], *, last: bool):
     """(problem, result, multistart) of a point's first pass: from the converged neighbours ``warm``
     (re-seeded on the other arm branch too) and the seed gaits (optima of other chains, themselves
-    multi-start results, as they are), with the default guess and its perturbations at the chain's
+    multi-start results, as they are), with the default guess, its Sobol starts and the second round at the chain's
     ``cold`` speeds; those alone if there are none, or none of them converges (on the chain's arm
     branch, if it has one), unless the point is the ``last`` of the second pass (the chain's highest
     speed or k), whose draft no later point of that pass starts from: there it waits for the second
