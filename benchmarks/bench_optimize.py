@@ -4,6 +4,7 @@
    the 42 ``mj_inverse`` calls a MuJoCo evaluation makes (goal: ratio <= 10), and against
    the MuJoCo evaluation itself (:meth:`GaitProblem.evaluate`).
 2. One exact Jacobian against one evaluation (goal: ratio <= 3), both evaluations.
+   Both against the 42 ``mj_inverse`` calls too (the compiled formulation's goals: <= 3 and <= 10).
 3. Cold solve of the 1 m/s active gait from the default guess, one start (goal <= 5 s), and
    the default multi-start; warm solve from the 0.9 m/s optimum, as it is and with its arms
    re-seeded on the other branch (goal <= 1 s; C equal to the cold one within 0.1%).
@@ -15,7 +16,7 @@
    IPOPT's time split between the problem's functions (Hessian of the Lagrangian, Jacobian) and the
    rest (its own linear algebra); and the wall time and C of the plain ``armswing optimize --mode active
    --speed 1.0`` (IPOPT, 8 starts and the second round) against the previous default (SLSQP, 3
-   starts: ``--method slsqp --starts 3``) (the issue's goals: <= 100 iterations and <= 1 s a start;
+   starts: ``--method slsqp --starts 3``; the second round, which came with the Sobol starts, runs for both) (the issue's goals: <= 100 iterations and <= 1 s a start;
    <= 3 s for the command, >= 10x faster).
 
 Run: ``python benchmarks/bench_optimize.py`` (about 4 minutes on 2 cores for 1-5, 6 about 6 more);
@@ -106,6 +107,8 @@ def main() -> None:
           f"(ratio {t_mj / t_inv:.1f})")
     print(f"exact Jacobian {t_jac * 1e3:.2f} ms: {t_jac / t_eval:.1f}x the transcription evaluation, "
           f"{t_jac / t_mj:.2f}x the MuJoCo evaluation (goal <= 3)")
+    print(f"against the {n} mj_inverse calls: evaluation {t_eval / t_inv:.2f}x (goal <= 3), Jacobian "
+          f"{t_jac / t_inv:.1f}x (goal <= 10)")
 
     for variant in ("margins", "paper"):
         print(f"solves, active arms, 1 m/s, {variant} problem:")
