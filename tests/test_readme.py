@@ -127,36 +127,38 @@ def _probe():
 
 def test_comparing_two_study_tables_names_each_point_s_verdict(tmp_path, capsys):
     """scripts/compare_studies.py: a folder against itself is all ``same``; a second folder's point
-    above, below, missing or not converged is named so, with the relative difference of C."""
+    above, below, missing or not converged is named so, with the relative difference of C; a free
+    stiffness is the optimum's, not the point's: its rows meet by chain and speed."""
     import csv
 
     compare = _script("compare_studies")
-    fields = ["chain", "speed", "stiffness", "status", "criterion", "arm_phase", "iterations", "start", "seconds",
-              "work_seconds"]
+    fields = ["chain", "speed", "stiffness", "free_stiffness", "status", "criterion", "arm_phase", "iterations",
+              "start", "seconds", "work_seconds"]
 
     def write(folder, rows):
         folder.mkdir()
         with open(folder / "results.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fields)
             w.writeheader()
-            for chain, c, status in rows:
-                w.writerow({"chain": chain, "speed": 1.0, "stiffness": 0.0, "status": status, "criterion": c,
+            for chain, c, status, *k in rows:  # k: a free stiffness, the optimum's
+                w.writerow({"chain": chain, "speed": 1.0, "stiffness": k[0] if k else 0.0, "free_stiffness": bool(k),
+                            "status": status, "criterion": c,
                             "arm_phase": "opposite", "iterations": 10, "start": "guess", "seconds": 1.0,
                             "work_seconds": 2.0})
 
     write(tmp_path / "a", [("same", 100.0, "converged"), ("up", 100.0, "converged"), ("down", 100.0, "converged"),
-                           ("gone", 100.0, "converged"), ("lost", 100.0, "converged")])
+                           ("gone", 100.0, "converged"), ("lost", 100.0, "converged"), ("free", 90.0, "converged", 7.331)])
     write(tmp_path / "b", [("same", 100.00005, "converged"), ("up", 101.0, "converged"), ("down", 99.0, "converged"),
-                           ("lost", 100.0, "infeasible"), ("new", 90.0, "converged")])
+                           ("lost", 100.0, "infeasible"), ("new", 90.0, "converged"), ("free", 90.0, "converged", 7.3312)])
     compare.main([str(tmp_path / "a"), str(tmp_path / "b")])
     out = capsys.readouterr().out.splitlines()
     verdicts = {line.split()[0]: line.split("  ")[-2].split()[-1] for line in out[1:-3]}
     assert verdicts == {"up": "HIGHER", "down": "lower", "gone": "first", "lost": "UNCONVERGED", "new": "second"}
     assert "+1.00e-02" in next(line for line in out if line.startswith("up"))
-    assert out[-3] == "1 HIGHER; 1 UNCONVERGED; 1 lower; 1 only first; 1 only second; 1 same of 6 points"
-    assert out[-2] == "first: 5 points, 50 iterations, 10 s of work (the points' work_seconds)"
+    assert out[-3] == "1 HIGHER; 1 UNCONVERGED; 1 lower; 1 only first; 1 only second; 2 same of 7 points"
+    assert out[-2] == "first: 6 points, 60 iterations, 12 s of work (the points' work_seconds)"
     compare.main([str(tmp_path / "a"), str(tmp_path / "a")])
-    assert capsys.readouterr().out.splitlines()[-3] == "5 same of 5 points"
+    assert capsys.readouterr().out.splitlines()[-3] == "6 same of 6 points"
     with pytest.raises(SystemExit, match="expected a study folder with results.csv"):
         compare.main([str(tmp_path / "a"), str(tmp_path / "missing")])
 
