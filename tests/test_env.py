@@ -437,14 +437,16 @@ def test_bad_actions_and_torques():
 
 
 def test_a_blown_up_simulation_ends_the_episode_and_pays_no_survival():
-    """MuJoCo's instability reset (here a push of 1e12 N s: bad QACC, the state back to qpos0, the time to
-    0) looks like a healthy standing biped; the env must not pay for it: the step terminates even with
-    terminate_when_unhealthy False, info names the warning, no survive reward, and the episode's time
-    never runs backwards."""
-    env = make("active", terminate_when_unhealthy=False, push_impulse=(1e12, 1e12))
+    """MuJoCo's instability reset (here a generalised force of 1e15 set from outside after 0.05 s, as a push
+    the env refuses would be: bad QACC, the state back to qpos0, the time to 0) looks like a healthy
+    standing biped; the env must not pay for it: the step terminates even with terminate_when_unhealthy
+    False, info names the warning, no survive reward, and the episode's time never runs backwards."""
+    env = make("active", terminate_when_unhealthy=False)
     env.reset(seed=0)
     last, ended = 0.0, None
     for i in range(20000):
+        if i == 50:
+            env.unwrapped.data.qfrc_applied[:] = 1e15
         _, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
         assert info["time"] >= last, (i, info["time"], last)
         last = info["time"]

@@ -139,6 +139,7 @@ def test_the_env_pushes_follow_the_seed():
 @pytest.mark.parametrize("kwargs, message", [
     ({"push_impulse": (5.0, 1.0)}, "push_impulse must be \\(low, high\\), finite numbers 0 <= low <= high"),
     ({"push_impulse": (-1.0, 1.0)}, "0 <= low <= high"),
+    ({"push_impulse": (1.0, 1e12)}, "0 <= low <= high <= 640 in N s; got \\(1.0, 1000000000000.0\\)"),
     ({"push_interval": 0.01}, "push_interval must be a finite number > 0.05"),
 ])
 def test_bad_push_options(kwargs, message):

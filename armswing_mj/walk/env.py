@@ -20,7 +20,7 @@ from armswing_mj.robot.model import build_spec, load_model, model_path
 from armswing_mj.robot.params import check_number
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
-from armswing_mj.walk.push import PUSH_DURATION, torso_wrench
+from armswing_mj.walk.push import MAX_IMPULSE, PUSH_DURATION, torso_wrench
 from armswing_mj.walk.reference import Reference
 
 #: Width of the speed reward's bell, m/s, and of the tracking reward's, rad^2.
@@ -33,6 +33,11 @@ RATE_BOUND = 50.0  # m/s or rad/s, observation bound of qvel entries
 RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
 #: The keys ``reset(options=...)`` accepts.
 RESET_OPTIONS = ("phase",)
+#: The largest push impulse, N s: ten times the push study's range (:data:`armswing_mj.walk.push.MAX_IMPULSE`,
+#: beyond which no committed gait stays up), a 14 m/s change of the 45 kg biped's velocity. Measured on the
+#: active 1 m/s gait: pushes of 1000 N s leave MuJoCo integrating (the biped flails, |qvel| up to 1.4e3),
+#: 1e4 N s and more blow it up (bad QACC) within the push.
+MAX_PUSH_IMPULSE = 10 * MAX_IMPULSE
 #: MuJoCo's warnings after which it resets the simulation (state and time): such a step ends the episode.
 #: A reset is seen by the time (cheap, every step); these name it (the episode's counts: a reset clears them).
 _UNSTABLE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -186,7 +191,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     | ``render_mode``                                | None        | human, rgb_array, depth_array, rgbd_tuple  |
     | ``width``, ``height``                          | 480, 480    | pixels of off-screen frames                |
     | ``camera_name``                                | ``"side"``  | the model's camera to render from          |
-    | ``push_impulse``                               | None        | (low, high) N s: random pushes (see below) |
+    | ``push_impulse``                               | None        | (low, high) N s, at most 640: random pushes (see below) |
     | ``push_interval``                              | 1.0         | s, one push in each interval               |
 
     ## Pushes
@@ -237,7 +242,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             target_speed = self.gait.speed if self.gait is not None else 1.0
         self.target_speed = check_number(target_speed, name="target_speed", unit="m/s")
         self.episode_duration = check_number(episode_duration, name="episode_duration", unit="s", strict=True)
-        self.push_impulse = None if push_impulse is None else _interval(push_impulse, "push_impulse", "N s", minimum=0.0)
+        self.push_impulse = None if push_impulse is None else _interval(push_impulse, "push_impulse", "N s", minimum=0.0,
+                                                                         maximum=MAX_PUSH_IMPULSE)
         self.push_interval = check_number(push_interval, name="push_interval", unit="s", minimum=PUSH_DURATION,
                                           strict=True)
         self.push_schedule = np.zeros((0, 3))
@@ -587,16 +593,20 @@ def _arms(arm_mode, shoulder_stiffness, gait: Gait | None) -> ArmConfig:
     return arms
 
 
-def _interval(value, name: str, unit: str, *, minimum: float | None = None) -> tuple[float, float]:
-    """(low, high), two finite numbers low < high, else ValueError; with ``minimum``: minimum <= low <= high."""
+def _interval(value, name: str, unit: str, *, minimum: float | None = None,
+              maximum: float | None = None) -> tuple[float, float]:
+    """(low, high), two finite numbers low < high, else ValueError; with ``minimum``: minimum <= low <= high;
+    with ``maximum``: high <= maximum."""
     try:
         low, high = (float(v) for v in value)
         ok = all(not isinstance(v, bool) for v in value) and np.isfinite(low) and np.isfinite(high)
         ok = ok and (low < high if minimum is None else minimum <= low <= high)
+        ok = ok and (maximum is None or high <= maximum)
     except (TypeError, ValueError):
         ok = False
     if not ok:
         order = "low < high" if minimum is None else f"{minimum:g} <= low <= high"
+        order += "" if maximum is None else f" <= {maximum:g}"
         raise ValueError(f"{name} must be (low, high), finite numbers {order} in {unit}; got {value!r}")
     return low, high
 
