@@ -310,7 +310,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     path = pathlib.Path(args.file)
     gait = load_gait(path)
-    check_rendering()  # the still (and the video): before the replay, not after it
+    check_rendering(video=args.video)  # the still (and the video): before the replay, not after it
     out = _writable(args.out)
     report = run_replay(gait, path, out, steps=args.steps, video=args.video, ghost=not args.no_ghost,
                         gain_scale=args.gain_scale, controller=args.controller, video_options=_video_options(args))
@@ -326,9 +326,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from armswing_mj.walk.render import check_rendering
 
     arms = ArmConfig(args.mode)
-    check_rendering()  # the still and the video: before the solve, not after it
+    check_rendering(video=True)  # the still and the video: before the solve, not after it
     out = _writable(args.out)
-    log.info("demo: optimizing the %s gait at %s m/s, margins problem (its replay needs them), about 20 s",
+    log.info("demo: optimizing the %s gait at %s m/s, margins problem (its replay needs them), about a minute",
              arms, args.speed)
     gait = _solve(arms, args.speed, workers=os.cpu_count() or 1, problem="margins")
     _print_gait(gait)

@@ -435,6 +435,19 @@ def test_no_gl_context_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     assert list(tmp_path.iterdir()) == []  # found before the replay: no report, no plot
 
 
+@pytest.mark.parametrize("exe", ["/nonexistent/ffmpeg", "README.md"], ids=["missing", "not executable"])
+def test_no_ffmpeg_for_a_video_is_one_line_and_exit_2_before_any_work(tmp_path, capsys, monkeypatch, exe):
+    """A video needs the ffmpeg binary (the imageio-ffmpeg wheel's, or IMAGEIO_FFMPEG_EXE, which
+    imageio-ffmpeg takes on trust): one that is missing or not executable is one line naming the variable
+    and the package, exit 2, found before the replay (no report, no plot, no still)."""
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(ROOT / exe) if exe == "README.md" else exe)
+    assert main(["replay", str(GAIT), "--steps", "1", "--video", "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no ffmpeg binary to write videos with (IMAGEIO_FFMPEG_EXE=" in err[0], err
+    assert "pip install imageio-ffmpeg" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_walk_that_falls_before_its_plot_window_is_a_failed_check_not_an_error(tmp_path, capsys):
     """Gains x 1000 make the biped fall in its first step: the replay writes its report and plot (the
     steps it has) and exits 1 (a failed check), not 2 with numpy's "zero-size array" message."""

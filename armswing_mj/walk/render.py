@@ -47,15 +47,32 @@ SLOW_MOTION_RANGE = (0.1, 20.0)
 
 
 def _mediapy():
-    import imageio_ffmpeg
     import mediapy
 
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    mediapy.set_ffmpeg(_ffmpeg())
     return mediapy
 
 
 class RenderUnavailable(ValueError):
-    """No OpenGL context for off-screen rendering: the backend named by ``MUJOCO_GL`` is missing or broken."""
+    """No OpenGL context for off-screen rendering (the backend named by ``MUJOCO_GL`` is missing or broken),
+    or no ffmpeg binary to write a video with."""
+
+
+def _ffmpeg() -> str:
+    """The ffmpeg binary videos are written with (the ``imageio-ffmpeg`` wheel's, or ``IMAGEIO_FFMPEG_EXE``),
+    or :class:`RenderUnavailable` in one line naming the package and the variable."""
+    import imageio_ffmpeg
+
+    try:
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        exe = None
+    if exe is None or not (os.path.isfile(exe) and os.access(exe, os.X_OK)):
+        named = os.environ.get("IMAGEIO_FFMPEG_EXE")
+        given = f" (IMAGEIO_FFMPEG_EXE={named!r})" if named else ""
+        raise RenderUnavailable(f"no ffmpeg binary to write videos with{given}: expected the imageio-ffmpeg wheel's "
+                                "(pip install imageio-ffmpeg) or IMAGEIO_FFMPEG_EXE naming an executable ffmpeg")
+    return exe
 
 
 def _renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
@@ -69,11 +86,13 @@ def _renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer
                                 "(libosmesa6), set before the command") from None
 
 
-def check_rendering() -> None:
-    """Make (and free) a tiny off-screen context, so that a command that will render says at its start,
-    before any work, that it cannot (:class:`RenderUnavailable`)."""
+def check_rendering(*, video: bool = False) -> None:
+    """Make (and free) a tiny off-screen context and, with ``video``, find the ffmpeg binary, so that a
+    command that will render says at its start, before any work, that it cannot (:class:`RenderUnavailable`)."""
     model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
     _renderer(model, 8, 8).close()
+    if video:
+        _ffmpeg()
 
 
 class GaitRenderer:
