@@ -464,6 +464,7 @@ def test_a_walk_that_falls_before_its_plot_window_is_a_failed_check_not_an_error
     (b'{"chain": "x/../../victim/evil", "index": 0}', "got chain 'x/../../victim/evil', index 0"),
     (b"{not json", "not a row file (JSONDecodeError"),
     (b"\xff\xfe", "not a row file (UnicodeDecodeError"),
+    (b" " * (2**20 + 1), "larger than 1048576 bytes: expected a row file"),
 ])
 def test_a_corrupt_or_misplaced_row_is_one_line_naming_its_file(tmp_path, capsys, content, message):
     out = _study_dir(tmp_path)
@@ -503,6 +504,17 @@ def test_a_corrupt_timing_file_is_one_line_naming_it(tmp_path, content):
     else:
         with pytest.raises(ValueError, match=r"timing.json: not a timing file"):
             read_timing(tmp_path)
+
+
+def test_a_huge_timing_file_is_refused_not_read(tmp_path):
+    """A crafted folder's timing.json of 8 GB (sparse: no disk used) is read to at most MAX_RECORD_BYTES
+    and refused in one line naming it, not read until memory runs out."""
+    from armswing_mj.study.storage import read_timing
+
+    with open(tmp_path / "timing.json", "wb") as f:
+        f.truncate(8 * 2**30)
+    with pytest.raises(ValueError, match=r"timing.json: larger than 1048576 bytes: expected a timing file"):
+        read_timing(tmp_path)
 
 
 @pytest.mark.parametrize("key,value,message", [

@@ -84,11 +84,25 @@ def row_gait_path(out: pathlib.Path, row: dict) -> pathlib.Path:
     return path
 
 
+#: The largest row or timing file read, bytes (a row is about 2 kB, a run's timing record 0.4 kB).
+MAX_RECORD_BYTES = 1 << 20
+
+
+def _read_record(path: pathlib.Path, what: str) -> bytes:
+    """A row or timing file's bytes, read to at most :data:`MAX_RECORD_BYTES` (a crafted folder's huge file,
+    or a link to /dev/zero, is refused, not read); ValueError naming the file."""
+    with open(path, "rb") as f:
+        raw = f.read(MAX_RECORD_BYTES + 1)
+    if len(raw) > MAX_RECORD_BYTES:
+        raise ValueError(f"{path}: larger than {MAX_RECORD_BYTES} bytes: expected a {what} (a small JSON file)")
+    return raw
+
+
 def read_row(path: pathlib.Path) -> dict:
     """A row file, held to where it lies: a JSON object whose chain is its folder's name and whose index
     is its file's (a row naming another chain, e.g. a path, is refused); ValueError naming the file."""
     try:
-        row = json.loads(path.read_bytes().decode("utf-8"))
+        row = json.loads(_read_record(path, "row file").decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise ValueError(f"{path}: not a row file ({type(exc).__name__}: {exc}); remove it to solve its point again") \
             from None
@@ -167,7 +181,7 @@ def read_timing(out_dir: str | os.PathLike) -> list[dict]:
     if not path.is_file():
         return []
     try:
-        runs = json.loads(path.read_bytes().decode("utf-8"))
+        runs = json.loads(_read_record(path, "timing file").decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise ValueError(f"{path}: not a timing file ({type(exc).__name__}: {exc})") from None
     if not (isinstance(runs, list) and all(isinstance(r, dict) for r in runs)):
