@@ -465,6 +465,9 @@ def test_a_walk_that_falls_before_its_plot_window_is_a_failed_check_not_an_error
     (b"{not json", "not a row file (JSONDecodeError"),
     (b"\xff\xfe", "not a row file (UnicodeDecodeError"),
     (b" " * (2**20 + 1), "larger than 1048576 bytes: expected a row file"),
+    (b'{"chain": "bound", "index": 0, "criterion": "cheap"}', "criterion must be a number; got \"cheap\""),
+    (b'{"chain": "bound", "index": 0, "warm_from": [1, "x"]}', "warm_from must be a list of integers"),
+    (b'{"chain": "bound", "index": 0, "free_stiffness": 1}', "free_stiffness must be a bool; got 1"),
 ])
 def test_a_corrupt_or_misplaced_row_is_one_line_naming_its_file(tmp_path, capsys, content, message):
     out = _study_dir(tmp_path)

@@ -98,9 +98,35 @@ def _read_record(path: pathlib.Path, what: str) -> bytes:
     return raw
 
 
+_NUMBER, _COUNT, _TEXT, _FLAG = "a number", "an integer", "a string", "a bool"
+#: The type of each value a row holds (a row need not hold them all: a draft's, a test's).
+ROW_TYPES = {**dict.fromkeys(("speed", "stiffness", "criterion", "step_length", "step_time", "ds_ratio", "arm_amplitude",
+                              "max_violation", "seconds", "criterion_spread", "work_seconds"), _NUMBER),
+             **dict.fromkeys(("index", "iterations", "evaluations", "starts", "starts_converged"), _COUNT),
+             **dict.fromkeys(("chain", "mode", "status", "arm_phase", "worst_constraint", "start", "gait_file", "problem",
+                              "branch", "continuation", "config_hash", "replay", "replay_failed"), _TEXT),
+             **dict.fromkeys(("free_stiffness", "multistart"), _FLAG),
+             "warm_from": "a list of integers"}
+
+
+def _typed(value, kind: str) -> bool:
+    """Whether ``value`` is of the ``kind`` of :data:`ROW_TYPES` (a bool is no number)."""
+    integer = isinstance(value, int) and not isinstance(value, bool)
+    if kind == _NUMBER:
+        return integer or isinstance(value, float)
+    if kind == _COUNT:
+        return integer
+    if kind == _TEXT:
+        return isinstance(value, str)
+    if kind == _FLAG:
+        return isinstance(value, bool)
+    return isinstance(value, list) and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+
+
 def read_row(path: pathlib.Path) -> dict:
     """A row file, held to where it lies: a JSON object whose chain is its folder's name and whose index
-    is its file's (a row naming another chain, e.g. a path, is refused); ValueError naming the file."""
+    is its file's (a row naming another chain, e.g. a path, is refused), each value it holds of its
+    :data:`ROW_TYPES` type; ValueError naming the file (and the key)."""
     try:
         row = json.loads(_read_record(path, "row file").decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
@@ -110,6 +136,9 @@ def read_row(path: pathlib.Path) -> dict:
         got = (f"chain {row.get('chain')!r}, index {row.get('index')!r}" if isinstance(row, dict)
                else f"a JSON {type(row).__name__}")
         raise ValueError(f"{path}: expected the row of chain {path.parent.name!r}, index {int(path.stem)}; got {got}")
+    for key, kind in ROW_TYPES.items():
+        if key in row and not _typed(row[key], kind):
+            raise ValueError(f"{path}: {key} must be {kind}; got {json.dumps(row[key])[:80]}")
     return row
 
 
