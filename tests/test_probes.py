@@ -298,6 +298,19 @@ def test_sigterm_stops_the_optimiser_s_workers_at_once(tmp_path):
         assert list(tmp_path.iterdir()) == []
 
 
+def test_a_signalled_validate_leaves_no_worker(tmp_path):
+    """``armswing validate`` of four gaits on 2 workers (each walking 10 steps): SIGTERM ends it, exit 143,
+    one line; SIGKILL of its main process alone takes its workers with it, within 10 s."""
+    gaits = [str(ROOT / "gaits" / f"{m}_1.0.npz") for m in ("bound", "active")] * 2
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        proc, err, left = _signalled(["validate", *gaits, "--steps", "10", "--workers", "2", "--out",
+                                      str(tmp_path / sig.name), "--quiet"], sig)
+        assert not left, f"workers {left} outlived validate ({sig.name})"
+        if sig is signal.SIGTERM:
+            assert proc.returncode == 143 and err.strip().splitlines()[-1].startswith("armswing: terminated"), \
+                err[-300:]
+
+
 def _study_cli(out, capsys, *extra, config=None):
     """``armswing study`` on ``out`` (the quick config unless given): exit code and stderr lines."""
     path = out.parent / "config.json"
