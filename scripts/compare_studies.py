@@ -16,19 +16,18 @@ from __future__ import annotations
 import argparse
 import collections
 import csv
-import math
 import pathlib
 import sys
 
 
-def read_table(folder: pathlib.Path) -> dict[tuple[str, float, float], dict]:
+def read_table(folder: pathlib.Path) -> dict[tuple[str, float, float | None], dict]:
     """The rows of a study folder's results.csv by (chain, speed m/s, stiffness N m/rad); a free
-    stiffness is a result, not the point, and stands as nan in the key."""
+    stiffness is a result, not the point, and stands as None in the key (nan would match only by identity)."""
     path = folder / "results.csv"
     if not path.is_file():
         raise SystemExit(f"compare_studies: expected a study folder with results.csv; got {str(folder)!r}")
     with open(path, newline="") as f:
-        return {(r["chain"], float(r["speed"]), math.nan if r["free_stiffness"] == "True" else float(r["stiffness"])): r
+        return {(r["chain"], float(r["speed"]), None if r["free_stiffness"] == "True" else float(r["stiffness"])): r
                 for r in csv.DictReader(f)}
 
 
@@ -75,7 +74,7 @@ def compare(a: dict, b: dict, rtol: float, every: bool) -> list[str]:
             rel = f"{float(r2['criterion']) / float(r1['criterion']) - 1:+.2e}"
         branch = f"{(r1 or {}).get('arm_phase', '-') or '-'}/{(r2 or {}).get('arm_phase', '-') or '-'}"
         its = f"{(r1 or {}).get('iterations', '-')}/{(r2 or {}).get('iterations', '-')}"
-        k = "free" if math.isnan(key[2]) else f"{key[2]:.3f}"
+        k = "free" if key[2] is None else f"{key[2]:.3f}"
         lines.append(f"{key[0]:22s} {key[1]:4.1f} {k:>7s} {_crit(r1)} {_crit(r2)} {rel:>9s} {branch:>17s} "
                      f"{its:>10s}  {v}  ({_start(r1)} | {_start(r2)})")
     lines.append("; ".join(f"{n} {v}" for v, n in sorted(counts.items())) + f" of {sum(counts.values())} points")

@@ -90,7 +90,7 @@ MAX_RECORD_BYTES = 1 << 20
 
 def _read_record(path: pathlib.Path, what: str) -> bytes:
     """A row or timing file's bytes, read to at most :data:`MAX_RECORD_BYTES` (a crafted folder's huge file,
-    or a link to /dev/zero, is refused, not read); ValueError naming the file."""
+    or a row file linked to /dev/zero, is refused, not read); ValueError naming the file."""
     with open(path, "rb") as f:
         raw = f.read(MAX_RECORD_BYTES + 1)
     if len(raw) > MAX_RECORD_BYTES:
