@@ -1,15 +1,15 @@
 """Speed of the optimiser, as ratios against references measured in the same run.
 
 1. One evaluation of the transcription (criterion and every constraint, 42 samples) against
-   the 42 ``mj_inverse`` calls a MuJoCo evaluation makes (goal: ratio <= 10), and against
-   the MuJoCo evaluation itself (:meth:`GaitProblem.evaluate`).
+   the 42 ``mj_inverse`` calls (goal: ratio <= 10), and the verdict's cost: the step at its samples
+   and MuJoCo's laws there (:func:`armswing_mj.optim.evaluation.evaluate`, ``judge``).
 2. One exact Jacobian against one evaluation (goal: ratio <= 3), both evaluations.
    Both against the 42 ``mj_inverse`` calls too (the compiled formulation's goals: <= 3 and <= 10).
 3. Cold solve of the 1 m/s active gait from the default guess, one start (goal <= 5 s), and
    the default multi-start; warm solve from the 0.9 m/s optimum, as it is and with its arms
    re-seeded on the other branch (goal <= 1 s; C equal to the cold one within 0.1%).
-4. The same cold solve with forward differences of the MuJoCo evaluation (the previous
-   solver) against the exact-derivative one (goal: speed-up >= 10x), with the C of each.
+4. The same cold solve with forward differences of the evaluation (the earlier solver's
+   derivatives) against the exact-derivative one (goal: speed-up >= 10x), with the C of each.
 5. SLSQP against IPOPT (exact Hessian), cold, one start.
 6. The first three default starts of the default study's cold points (bound and active arms at
    0.7 m/s, the ``paper`` problem: the arm seeds, or the guess and two Sobol starts) with each method: iterations, seconds and C per start, the median per method,
@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 
 from armswing_mj.optim.derivatives import ExactDerivatives, Family, compiled
+from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.pipeline import ProblemSpec, Start, guess_starts, optimize, solve_start
@@ -44,15 +45,15 @@ from armswing_mj.robot.params import problem_limits
 
 
 class ForwardDifferences:
-    """The previous solver's derivatives: one-sided differences of the MuJoCo evaluation."""
+    """The earlier solver's derivatives: one-sided differences of the evaluation."""
 
     def __init__(self, problem: GaitProblem, step: float = 1e-6):
         self.problem, self.step = problem, step
-        ev = problem.evaluate(initial_guess(problem.biped, problem.layout, problem.speed))
+        ev = evaluate(problem, initial_guess(problem.biped, problem.layout, problem.speed))
         self.n_ineq, self.n_eq = ev.constraints.size, ev.equalities.size
 
     def values(self, x):
-        ev = self.problem.evaluate(x)
+        ev = evaluate(self.problem, x)
         return ev.criterion, ev.constraints, ev.equalities
 
     def jacobian(self, x):
@@ -89,7 +90,7 @@ def main() -> None:
     print(f"transcription of the active family built in {time.perf_counter() - start:.2f} s (once per process)")
     exact = ExactDerivatives(problem)
     x = initial_guess(problem.biped, problem.layout, 1.0)
-    motion = problem.builder.build(x)
+    motion = evaluate(problem, x).motion
     m, d = problem.biped.model, problem.biped.data
     n = len(motion.t)
 
@@ -100,13 +101,12 @@ def main() -> None:
 
     t_inv = per_call(inverse_calls, 200)
     t_eval = per_call(lambda: exact.values(x), 200)
-    t_mj = per_call(lambda: problem.evaluate(x), 50)
+    t_mj = per_call(lambda: judge(problem, evaluate(problem, x)), 50)
     t_jac = per_call(lambda: exact.jacobian(x), 30)
     print(f"{n} mj_inverse calls {t_inv * 1e3:.3f} ms; transcription evaluation {t_eval * 1e3:.3f} ms "
-          f"(ratio {t_eval / t_inv:.2f}, goal <= 10); MuJoCo evaluation {t_mj * 1e3:.2f} ms "
-          f"(ratio {t_mj / t_inv:.1f})")
-    print(f"exact Jacobian {t_jac * 1e3:.2f} ms: {t_jac / t_eval:.1f}x the transcription evaluation, "
-          f"{t_jac / t_mj:.2f}x the MuJoCo evaluation (goal <= 3)")
+          f"(ratio {t_eval / t_inv:.2f}, goal <= 10); the verdict (samples and MuJoCo's laws) "
+          f"{t_mj * 1e3:.2f} ms (ratio {t_mj / t_inv:.1f})")
+    print(f"exact Jacobian {t_jac * 1e3:.2f} ms: {t_jac / t_eval:.1f}x the transcription evaluation")
     print(f"against the {n} mj_inverse calls: evaluation {t_eval / t_inv:.2f}x (goal <= 3), Jacobian "
           f"{t_jac / t_inv:.1f}x (goal <= 10)")
 

@@ -1,4 +1,4 @@
-"""Exact derivatives: the CasADi transcription is the MuJoCo evaluation, and its Jacobian is the
+"""Exact derivatives: the CasADi transcription's step obeys MuJoCo's laws, and its Jacobian is the
 derivative of it (central differences of the same functions, per constraint group)."""
 
 import pathlib
@@ -11,12 +11,12 @@ import pytest
 import casadi as ca
 
 from armswing_mj.optim.derivatives import ExactDerivatives, Family, free_split
+from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.solver import solve
 from armswing_mj.optim.transcription import SymbolicBiped, parameter_values
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.biped import Biped
-from armswing_mj.robot.dynamics import split_double_support
 from armswing_mj.robot.gaitfile import load_gait
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
@@ -83,7 +83,7 @@ def _points(problem, gait_name, seed):
     feasible, infeasible = [], []
     while len(infeasible) < 10:
         x = _perturb(problem, x_star, rng, 0.5)
-        ev = problem.evaluate(x)
+        ev = evaluate(problem, x)
         if ev.violation() > 1e-3 and ev.motion.reach.min() >= 0:
             infeasible.append(x)
     attempts = 0
@@ -115,11 +115,12 @@ def _central(exact, x, h=1e-6):
 
 
 def _clamped_samples(problem, x):
-    """(DS samples where the friction clamp moves r2x off its unconstrained optimum, samples where it does not)."""
-    motion = problem.builder.build(x)
-    n = motion.n_ds
-    ds = split_double_support(problem.biped, motion.qpos[:n], motion.qvel[:n], motion.qacc[:n])
-    moved = np.abs(ds.r2[:, 0] - ds.r2x_opt) > 1e-9 * np.maximum(1.0, np.abs(ds.r2x_opt))
+    """(DS samples where the friction clamp moves r2x off its unconstrained optimum, samples where it
+    does not): the clamp puts Appendix A's r2x on a cone's edge, a friction row at 0 (or, with no
+    admissible r2x, below it); the unconstrained optimum meets an edge on a set of measure zero."""
+    ev = evaluate(problem, x)
+    rows = ev.constraints[dict(ev.groups)["friction_ds"]].reshape(6, problem.n_ds)[[1, 2, 4, 5]]
+    moved = rows.min(axis=0) <= 1e-9
     return int(moved.sum()), int((~moved).sum())
 
 
@@ -132,7 +133,7 @@ def test_jacobian_is_central_differences_per_group(label, mode, gait_name, k, fr
     clamped = free_r2x = 0
     for kind, points in (("feasible", feasible), ("infeasible", infeasible)):
         for x in points:
-            ev = problem.evaluate(x)
+            ev = evaluate(problem, x)
             assert (ev.violation() <= 1e-6) == (kind == "feasible")
             dc, dg, dh = exact.jacobian(x)
             analytic = np.vstack([dc[None], dg, dh])
@@ -152,23 +153,31 @@ def test_jacobian_is_central_differences_per_group(label, mode, gait_name, k, fr
 
 
 @pytest.mark.parametrize("label, mode, gait_name, k, free", CASES, ids=[c[0] for c in CASES])
-def test_transcription_values_are_the_mujoco_evaluation(label, mode, gait_name, k, free):
-    """Criterion and every constraint row of the transcription equal GaitProblem.evaluate (mj_inverse)."""
+def test_transcription_step_obeys_mujocos_laws_and_its_rows_are_mujocos(label, mode, gait_name, k, free):
+    """At an optimum and at perturbations of it (loops closed), the transcription's step keeps its
+    contacts, solves eq. 1 (mj_inverse) and eq. 5 (mj_fullM) and repeats after the leg swap, by MuJoCo's
+    read-outs (robot/laws.py, to its tolerances; passive arms repeat only where eq. 10's rows hold, so
+    their periodicity is the rows' to judge); every row group's worst violation computed from MuJoCo's
+    read-outs is the transcription's (1e-8 scaled, rounding), and so is C (1e-9 relative)."""
     problem = _problem(mode, k, free)
-    exact = ExactDerivatives(problem)
     rng = np.random.default_rng(1)
     x_star = _anchor(problem, gait_name, rng)
     points = [x_star]
     while len(points) < 6:  # perturbed, with closed loops (out of reach the loop equations are singular)
         x = _perturb(problem, x_star, rng, 0.3)
-        if problem.builder.build(x).reach.min() >= 0:
+        if evaluate(problem, x).motion.reach.min() >= 0:
             points.append(x)
     for x in points:
-        ev = problem.evaluate(x)
-        c, g, h = exact.values(x)
-        assert c == pytest.approx(ev.criterion, rel=1e-9)
-        assert np.abs(g - ev.constraints).max() <= 1e-8 * max(1.0, np.abs(ev.constraints).max())
-        assert np.abs(h - ev.equalities).max(initial=0.0) <= 1e-9
+        ev = evaluate(problem, x)
+        laws = judge(problem, ev)
+        failed = laws.failed()
+        if mode == "passive":
+            failed = {k: v for k, v in failed.items() if not k.startswith("periodicity")}
+        assert not failed
+        assert laws.criterion == pytest.approx(ev.criterion, rel=1e-9)
+        rows = ev.violations_by_group()
+        for group, violation in laws.violations.items():
+            assert violation == pytest.approx(rows[group], abs=1e-8), group
 
 
 @pytest.mark.parametrize("label, mode, gait_name, k, free", CASES[::2], ids=[c[0] for c in CASES[::2]])
@@ -185,8 +194,8 @@ def test_a_free_split_at_appendix_a_is_the_problem_and_elsewhere_no_lower(label,
     p = parameter_values(problem)
     rng = np.random.default_rng(3)
     x_star = _anchor(problem, gait_name, rng)
-    n_ds = problem.builder.n_ds
-    cones = dict(problem.evaluate(x_star).groups)["friction_ds"]
+    n_ds = problem.n_ds
+    cones = dict(evaluate(problem, x_star).groups)["friction_ds"]
     moved = 0
     for x in [x_star] + [_perturb(problem, x_star, rng, 0.1) for _ in range(3)]:
         r = np.array(appendix_a(x, p)).ravel()
@@ -219,7 +228,7 @@ def test_ranged_rows_are_the_two_sided_limits(label, mode, gait_name, k, free):
     p = parameter_values(problem)
     rng = np.random.default_rng(5)
     x_star = _anchor(problem, gait_name, rng)
-    n_samples = problem.builder.n_ds + problem.builder.n_ss
+    n_samples = problem.n_ds + problem.n_ss
     assert len(tr.pairs) == 3
     assert sum(w.size for _, w in tr.pairs) >= 3 * n_samples
     assert rows.numel() == tr.n_ineq - sum(w.size for _, w in tr.pairs)
@@ -227,10 +236,10 @@ def test_ranged_rows_are_the_two_sided_limits(label, mode, gait_name, k, free):
     points = [x_star]
     while len(points) < 4:  # loops that close: out of reach the torques are 1e21 and a + b is rounding
         x = _perturb(problem, x_star, rng, 0.5)
-        if problem.builder.build(x).reach.min() >= 0:
+        if evaluate(problem, x).motion.reach.min() >= 0:
             points.append(x)
     for x in points:
-        r = rng.normal(size=problem.builder.n_ds) * problem.weight
+        r = rng.normal(size=problem.n_ds) * problem.weight
         g, kept = (np.array(v).ravel() for v in fn(x, r, p))
         for offset, widths in tr.pairs:
             a, b = g[offset:offset + widths.size], g[offset + widths.size:offset + 2 * widths.size]

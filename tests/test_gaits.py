@@ -19,6 +19,7 @@ import pytest
 import scipy.integrate
 
 from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.robot.laws import Judge, Samples
 from armswing_mj.robot.model import load_model
 from armswing_mj.robot.params import DEFAULT_LIMITS, problem_limits
 from armswing_mj.walk.consistency import consistency
@@ -267,6 +268,20 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
     for phase in report["phases"].values():
         assert phase["relative_defect"] < 0.005 and phase["force_rms"] < 0.005
         assert np.isfinite(phase["end_angle_error"]) and np.isfinite(phase["end_rate_error"])
+
+
+def test_mujocos_laws_hold(checked):
+    """The solver's verdict, robot/laws.py, on the file alone: every equality law (contacts, landing,
+    periodicity, eq. 5, eq. 1) to its tolerance, every inequality row, as MuJoCo's read-outs give it,
+    violated by at most the solver's feasibility tolerance (1e-6 scaled), and C from tau to 1e-9."""
+    _, gait, _ = checked
+    judge = Judge(load_model(gait.arms), limits_of(gait), torque_limits_of(gait))
+    report = judge.check(Samples(t=gait.t, phase=gait.phase, qpos=gait.qpos, qvel=gait.qvel, qacc=gait.qacc,
+                                 tau=gait.tau, grf=gait.grf, impulse=gait.impulse, step_length=gait.step_length,
+                                 step_time=gait.step_time))
+    assert not report.failed()
+    assert report.violation <= 1e-6, report.violations
+    assert report.criterion == pytest.approx(gait.meta["criterion"], rel=1e-9)
 
 
 def test_problem_variant_is_recorded(checked):

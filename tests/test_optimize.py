@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from armswing_mj.cli import main
+from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
@@ -30,14 +31,14 @@ def test_layout_sizes_match_table_2():
 
 
 def test_default_guess_satisfies_the_built_in_equalities():
-    """Whatever the variables, the step closes: contacts fixed, periodic state, impact map."""
+    """Whatever the variables, the step closes: by MuJoCo's read-outs (robot/laws.py), the contacts hold,
+    heel_2 lands at d, the state repeats after the leg swap, and the impact and eq. 1 are solved, each to
+    its law's tolerance, at the default guess, which violates the inequalities."""
     problem = GaitProblem("active", 1.0)
-    motion = problem.builder.build(initial_guess(problem.biped, problem.layout, 1.0))
-    kin = problem.biped.kin
-    f = kin.frames(motion.qpos)
-    assert np.abs(kin.site(f, "heel_1")).max() < 1e-12
-    assert np.abs(kin.foot_pitch(motion.qpos[motion.n_ds:], 1)).max() < 1e-12
-    assert np.allclose(kin.site(f, "heel_2")[-1], [motion.step_length, 0.0], atol=1e-12)
+    ev = evaluate(problem, initial_guess(problem.biped, problem.layout, 1.0))
+    laws = judge(problem, ev)
+    assert not laws.failed() and set(laws.residuals) >= {"contact_ds", "contact_ss", "landing", "impact", "eq_1"}
+    assert laws.violation > 0.1
 
 
 @pytest.mark.slow

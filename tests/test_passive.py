@@ -1,12 +1,14 @@
 """Passive arms: the pendulum of eq. 9 against MuJoCo, its integrator, and the passive optimum."""
 
 import csv
+import math
 import pathlib
 
+import mujoco
 import numpy as np
 import pytest
 
-from armswing_mj.optim.passive_arms import arm_swing, resonance_order, rk4
+from armswing_mj.optim.passive_arms import arm_swing, resonance_order, rk4_steps
 from armswing_mj.optim.variables import GaitLayout
 from armswing_mj.robot import dynamics as dyn
 from armswing_mj.robot.arms import ArmConfig
@@ -20,37 +22,45 @@ GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
 @pytest.mark.parametrize("k", [0.0, 4.8, 120.0])
 def test_pendulum_equation_is_eq_9(k):
-    """The shoulder-frame pendulum gives the same arm accelerations as MuJoCo's arm rows of eq. 1."""
+    """The shoulder-frame pendulum gives the arm accelerations of MuJoCo's arm rows of eq. 1 with no
+    shoulder torque: M_aa qdd_a = -(qfrc_inverse at qdd_a = 0)_a, the shoulder's acceleration from
+    mj_jacBody and mj_jacDot (1e-9 rad/s^2)."""
     biped = Biped(ArmConfig("passive", k))
-    pendulum = biped.arm
-    kin = biped.kin
+    m, d, pendulum, arms = biped.model, biped.data, biped.arm, biped.passive_arms
     rng = np.random.default_rng(0)
-    arm_body = biped.model.body("arm_1").id
+    arm_body = m.body("arm_1").id
     for _ in range(5):
         q = 0.3 * rng.normal(size=biped.nq)
         qvel, qacc = rng.normal(size=biped.nv), 3 * rng.normal(size=biped.nv)
-        expected = dyn.passive_arm_acceleration(biped, q, qvel, qacc)
-        f = kin.frames(q[None])
-        qacc[biped.passive_arms] = 0.0
-        shoulder = kin.jacobian(f, arm_body, np.zeros(2))[0] @ qacc + kin.jacdot_qvel(f, qvel[None], arm_body,
-                                                                                       np.zeros(2))[0]
+        qacc[arms] = 0.0
+        d.qpos[:], d.qvel[:], d.qacc[:] = q, qvel, qacc
+        mujoco.mj_inverse(m, d)
+        expected = -np.linalg.solve(biped.mass_matrix(q)[np.ix_(arms, arms)], d.qfrc_inverse[arms])
+        jac, jdot = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacBody(m, d, jac, None, arm_body)
+        mujoco.mj_jacDot(m, d, jdot, None, d.xpos[arm_body], arm_body)
+        shoulder = (jac @ qacc + jdot @ qvel)[[0, 2]]
         pitch = biped.qpos_index("root_pitch")
-        got = pendulum.acceleration(q[biped.passive_arms], q[pitch], qacc[pitch], shoulder, k)
+        got = pendulum.acceleration(q[arms], q[pitch], qacc[pitch], shoulder[None], k)
         assert np.allclose(got, expected, atol=1e-9)
 
 
 def test_rk4_swings_a_held_arm_at_its_natural_period_and_keeps_its_energy():
+    """rk4_steps (the transcription's integrator) on a held arm: the small-angle period of the spring
+    pendulum (0.2%) and its energy (1e-6 relative) over 3 s in 1 ms steps."""
     pendulum = Biped("passive").arm
     k, h, n = 4.8, 1e-3, 3000
-    zeros = np.zeros(2 * n + 1)
-    s, sd = rk4(pendulum, h, zeros, zeros, np.zeros((2 * n + 1, 2)), np.array([0.05, -0.05]), np.zeros(2), k)
+
+    def acceleration(_, s):
+        return (-pendulum.mass * pendulum.com * pendulum.gravity * math.sin(s) - k * s) / pendulum.inertia
+
+    s, sd = (np.array(v) for v in rk4_steps(acceleration, h, 0.05, 0.0, n))
     t = np.arange(n + 1) * h
-    down = np.flatnonzero((s[:-1, 0] > 0) & (s[1:, 0] <= 0))
+    down = np.flatnonzero((s[:-1] > 0) & (s[1:] <= 0))
     assert np.mean(np.diff(t[down])) == pytest.approx(Physics.of("passive").arm.period(k), rel=2e-3)  # small angle 0.05 rad
-    energy = 0.5 * pendulum.inertia * sd[:, 0] ** 2 + pendulum.mass * pendulum.gravity * pendulum.com * (
-        1 - np.cos(s[:, 0])) + 0.5 * k * s[:, 0] ** 2
+    energy = 0.5 * pendulum.inertia * sd ** 2 + pendulum.mass * pendulum.gravity * pendulum.com * (1 - np.cos(s)) \
+        + 0.5 * k * s ** 2
     assert np.ptp(energy) < 1e-6 * energy[0]
-    assert np.allclose(s[:, 1], -s[:, 0])  # the arms are independent
 
 
 def test_arm_phase_relation():

@@ -35,16 +35,22 @@ class Family:
     def of(cls, problem: GaitProblem) -> Family:
         lim = dataclasses.replace(problem.biped.limits, clearance=0.0, zmp_margin=0.0, normal_force_min=0.0)
         arms = dataclasses.replace(problem.layout.arms, stiffness=0.0)
-        return cls(arms, problem.builder.n_ds, problem.builder.n_ss, lim)
+        return cls(arms, problem.n_ds, problem.n_ss, lim)
 
 
-@dataclasses.dataclass(frozen=True)
 class Compiled:
-    """The transcription of a family and its CasADi functions."""
+    """The transcription of a family and its CasADi functions: ``values`` (x, p) -> (C, g, h),
+    ``sampled`` (x, p) -> the step at its samples (:meth:`Transcription.sampled`), and, built at first
+    use, ``jacobian`` (x, p) -> (dC/dx, dg/dx, dh/dx)."""
 
-    transcription: Transcription
-    values: ca.Function  # (x, p) -> (C, g, h)
-    jacobian: ca.Function  # (x, p) -> (dC/dx, dg/dx, dh/dx)
+    def __init__(self, transcription: Transcription):
+        self.transcription = transcription
+        self.values = transcription.function()
+        self.sampled = transcription.sampled()
+
+    @functools.cached_property
+    def jacobian(self) -> ca.Function:
+        return self.transcription.jacobian()
 
 
 def _representative(family: Family) -> GaitProblem:
@@ -54,8 +60,7 @@ def _representative(family: Family) -> GaitProblem:
 @functools.lru_cache(maxsize=16)
 def compiled(family: Family) -> Compiled:
     """Build (once per process) the transcription of a problem family."""
-    tr = transcribe(_representative(family))
-    return Compiled(tr, tr.function(), tr.jacobian())
+    return Compiled(transcribe(_representative(family)))
 
 
 @functools.lru_cache(maxsize=16)
@@ -71,7 +76,7 @@ class ExactDerivatives:
 
     ``values(x)`` returns (C in N^2 m s, g (m,), h (q,)); ``jacobian(x)`` returns
     (dC/dx (n,), dg/dx (m, n), dh/dx (q, n)). The rows are those of
-    :meth:`GaitProblem.evaluate`.
+    :func:`armswing_mj.optim.evaluation.evaluate`.
     """
 
     def __init__(self, problem: GaitProblem):

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import importlib.metadata
 
-from armswing_mj.optim.problem import Evaluation, GaitProblem
+from armswing_mj.optim.evaluation import Evaluation
+from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.solver import SolveResult
 from armswing_mj.robot.gaitfile import SCHEMA, Gait
 from armswing_mj.robot.params import OPEN_LIMITS, problem_of
@@ -20,14 +21,14 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         "joint_names": list(b.joint_names), "actuator_names": list(b.actuator_names),
         "package_version": importlib.metadata.version("armswing-mj"),
         "variables": evaluation.x.tolist(), "variable_names": list(problem.layout.names),
-        "samples": [problem.builder.n_ds, problem.builder.n_ss],
+        "samples": [problem.n_ds, problem.n_ss],
         "free_stiffness": problem.layout.arms.free,
         "limits": _open_limits(b.limits),
         "units": {"t": "s", "qpos": "m, rad", "qvel": "m/s, rad/s", "tau": "N m", "grf": "N, N m",
                   "zmp": "m", "impulse": "N s", "criterion": "N^2 m s"},
     }
     return Gait(t=m.t, phase=m.phase, qpos=m.qpos, qvel=m.qvel, qacc=m.qacc, tau=evaluation.tau,
-                grf=evaluation.grf, zmp=evaluation.zmp, impulse=m.impact.impulse, meta=meta)
+                grf=evaluation.grf, zmp=evaluation.zmp, impulse=m.impulse, meta=meta)
 
 
 def _open_limits(limits) -> dict:

@@ -14,42 +14,13 @@ the steps and their midpoints.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-
-from armswing_mj.robot.physics import ArmPendulum
-
-
-def rk4(pendulum: ArmPendulum, h: float, pitch: np.ndarray, pitch_acc: np.ndarray, shoulder_acc: np.ndarray,
-        s0: np.ndarray, sd0: np.ndarray, stiffness: float) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate the two arms over M steps of h seconds.
-
-    pitch, pitch_acc (2M + 1,) and shoulder_acc (2M + 1, 2): the torso's motion at the
-    step points and midpoints; s0, sd0 (2,): the arm angles and rates at the start.
-    Returns s, sd, each (M + 1, 2), at the step points. The loop runs on Python floats
-    (two arms are too few for numpy to pay off; it is the optimiser's inner loop).
-    """
-    m = (len(pitch) - 1) // 2
-    c_grav = pendulum.mass * pendulum.com / pendulum.inertia
-    c_spring = stiffness / pendulum.inertia
-    g = pendulum.gravity
-    p_l, pa_l = pitch.tolist(), pitch_acc.tolist()
-    ax_l, az_l = shoulder_acc[:, 0].tolist(), shoulder_acc[:, 1].tolist()
-
-    def f(j, q):
-        phi = p_l[j] + q
-        return -c_grav * ((g + az_l[j]) * math.sin(phi) - ax_l[j] * math.cos(phi)) - c_spring * q - pa_l[j]
-
-    runs = [rk4_steps(f, h, float(s0[arm]), float(sd0[arm]), m) for arm in range(2)]
-    return np.array([r[0] for r in runs]).T, np.array([r[1] for r in runs]).T
 
 
 def rk4_steps(acceleration, h, q, v, steps: int) -> tuple[list, list]:
     """Classical RK4 of q'' = acceleration(j, q), the forcing sampled at index j: 2n at the start of
     step n, 2n + 1 at its midpoint, 2n + 2 at its end. Returns the positions and rates at the step
-    points, lists of steps + 1. Works on any number type (floats here, CasADi symbols in the
-    transcription)."""
+    points, lists of steps + 1. Works on any number type (CasADi symbols in the transcription)."""
     qs, vs = [q], [v]
     for n in range(steps):
         i = 2 * n

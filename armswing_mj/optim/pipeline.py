@@ -46,6 +46,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import scipy.stats
 
+from armswing_mj.optim.evaluation import evaluate
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
@@ -220,7 +221,7 @@ def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str
     if branch in (None, "in phase"):
         starts.append(Start("guess" + (", arms still" if lay.arms.has_shoulders else ""), x0, True))
     centres = [s.label.removeprefix("guess").removeprefix(", arms ") for s in starts]  # "" for bound arms
-    reach = min(0.0, float(problem.builder.build(x0).reach.min()))  # no worse than the guess's own loops
+    reach = min(0.0, float(evaluate(problem, x0).motion.reach.min()))  # no worse than the guess's own loops
     sobol = scipy.stats.qmc.Sobol(lay.size + 1, scramble=True, seed=np.random.default_rng([seed, 2029]))
     drawn = 0
     while len(starts) < count:
@@ -234,7 +235,7 @@ def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str
             amplitude = START_AMPLITUDE[0] + (START_AMPLITUDE[1] - START_AMPLITUDE[0]) * u[-1]
             centre = arm_seed(problem, x0, arms, amplitude) if arms in ("opposite", "in phase") else x0
             x = np.clip(centre + half * (2 * u[:-1] - 1), lo, hi)
-            if problem.builder.build(x).reach.min() >= reach:
+            if evaluate(problem, x).motion.reach.min() >= reach:
                 starts.append(Start(f"sobol {drawn}" + (f", arms {arms}" if arms else ""), x, True))
                 if len(starts) == count:
                     break

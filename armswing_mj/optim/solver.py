@@ -1,10 +1,12 @@
 """Local solves of the gait problem with exact derivatives, and an honest report.
 
 The derivatives come from the CasADi transcription (:mod:`armswing_mj.optim.derivatives`);
-the verdict does not: the returned point is re-evaluated by the MuJoCo
-evaluation (:meth:`GaitProblem.evaluate`), and a result is ``CONVERGED`` only
-when the method reports success and those re-evaluated constraints hold to
-``feasibility_tol``. Two methods:
+the verdict does not trust them: the returned point is evaluated again
+(:func:`armswing_mj.optim.evaluation.evaluate`, Appendix A's split) and its samples handed to
+MuJoCo's laws (:mod:`armswing_mj.robot.laws`: contacts, eq. 1, eq. 5, periodicity, and every
+inequality row re-computed from MuJoCo's read-outs). A result is ``CONVERGED`` only when the method
+reports success, the rows hold to ``feasibility_tol`` both as the transcription and as MuJoCo
+computes them, and every law holds to its tolerance. Two methods:
 
 - ``ipopt`` (default, :data:`DEFAULT_METHOD`): CasADi's IPOPT (shipped in CasADi's wheel) with the exact Hessian
   of the Lagrangian, on the problem with the double-support split free (r2x of
@@ -44,8 +46,10 @@ import scipy.optimize
 import threadpoolctl
 
 from armswing_mj.optim.derivatives import ExactDerivatives, Family, free_split
-from armswing_mj.optim.problem import Evaluation, GaitProblem
+from armswing_mj.optim.evaluation import Evaluation, evaluate, judge
+from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.transcription import parameter_values
+from armswing_mj.robot.laws import LawReport
 from armswing_mj.robot.params import MAX_ITERATIONS
 
 #: Restarts of an SLSQP solve that stops short at a point of lower C than any converged one: measured
@@ -118,13 +122,15 @@ class SolveResult:
     """Outcome of :func:`solve`.
 
     status, message: verdict and the method's own words. x: (n,) final variables.
-    evaluation: the MuJoCo evaluation at x. iterations, evaluations: of the method.
-    max_violation: largest scaled violation at x (re-evaluated); violations: per group.
+    evaluation: the evaluation at x (:func:`armswing_mj.optim.evaluation.evaluate`). iterations, evaluations: of the method.
+    max_violation: largest scaled violation at x (re-evaluated: the transcription's rows and MuJoCo's);
+    violations: per group (the transcription's).
     seconds: wall time. trace: one row per iteration. method: slsqp or ipopt.
     label: the start this result came from. starts: for a multi-start result,
     one record per start (label, status, criterion, max_violation, iterations, seconds).
     split_gap: of an IPOPT solve, the largest difference between its free r2x and Appendix A's at x
     over the double-support samples, N (None for SLSQP, which uses Appendix A's).
+    laws: MuJoCo's laws at x (:class:`armswing_mj.robot.laws.LawReport`).
     """
 
     status: Status
@@ -141,6 +147,7 @@ class SolveResult:
     label: str = ""
     starts: tuple[dict, ...] = ()
     split_gap: float | None = None
+    laws: LawReport | None = None
 
     @property
     def converged(self) -> bool:
@@ -163,6 +170,8 @@ class SolveResult:
                "derivatives": "exact (CasADi transcription)"}
         if self.split_gap is not None:
             out["split_gap"] = self.split_gap
+        if self.laws is not None:
+            out["laws"] = self.laws.residuals
         if self.starts:
             feasible = [s["criterion"] for s in self.starts if s["status"] == "converged"]
             out["starts"] = list(self.starts)
@@ -242,7 +251,7 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = DEFAUL
             result = _solve_ipopt(problem, x0, max_iterations=max_iterations, tol=ftol, warm=warm,
                                   feasibility_tol=feasibility_tol, label=label, progress=progress)
             left = max_iterations - result.iterations
-            if result.converged or result.message not in _IPOPT_SUCCESS or left <= 0:
+            if result.converged or not result.message.startswith(_IPOPT_SUCCESS) or left <= 0:
                 return result
             # IPOPT's optimum of the free split, refused by the verdict (Appendix A's r2x breaks a limit
             # the free one kept): SLSQP on the problem itself, from there
@@ -289,16 +298,23 @@ def _merged(kept: SolveResult, first: SolveResult, then: SolveResult, message: s
                                trace=first.trace + then.trace, message=message)
 
 
-def _verdict(problem: GaitProblem, x: np.ndarray, success: bool, hit_limit: bool, feasibility_tol: float):
-    final = problem.evaluate(x)
-    violation = final.violation()
-    if violation > feasibility_tol or not np.isfinite(final.criterion):
+def _verdict(problem: GaitProblem, x: np.ndarray, success: bool, hit_limit: bool, feasibility_tol: float,
+             message: str) -> tuple[Evaluation, float, Status, LawReport, str]:
+    """The evaluation at x, its largest violation (the transcription's rows or MuJoCo's, whichever is
+    larger), the status, MuJoCo's laws and the message (the method's, with any law it breaks)."""
+    final = evaluate(problem, x)
+    laws = judge(problem, final)
+    violation = max(final.violation(), laws.violation)
+    broken = laws.failed()
+    if broken:
+        message = f"{message}; MuJoCo's laws broken: " + ", ".join(f"{k} {v:.2g}" for k, v in broken.items())
+    if violation > feasibility_tol or broken or not np.isfinite(final.criterion):
         status = Status.MAX_ITERATIONS if hit_limit else Status.INFEASIBLE
     elif success:
         status = Status.CONVERGED
     else:
         status = Status.MAX_ITERATIONS if hit_limit else Status.FAILED
-    return final, violation, status
+    return final, violation, status, laws, message
 
 
 def _solve_slsqp(problem: GaitProblem, derivatives: Derivatives, x0: np.ndarray, *, max_iterations: int, ftol: float,
@@ -334,11 +350,13 @@ def _solve_slsqp(problem: GaitProblem, derivatives: Derivatives, x0: np.ndarray,
         bounds=scipy.optimize.Bounds(lo, hi), constraints=constraints,
         options={"maxiter": max_iterations, "ftol": ftol}, callback=callback)
     x = np.clip(res.x, lo, hi)
-    final, violation, status = _verdict(problem, x, bool(res.success), res.status == _SLSQP_ITERATION_LIMIT,
-                                        feasibility_tol)
-    return SolveResult(status=status, message=str(res.message), x=x, evaluation=final, iterations=int(res.nit),
+    final, violation, status, laws, message = _verdict(problem, x, bool(res.success),
+                                                       res.status == _SLSQP_ITERATION_LIMIT, feasibility_tol,
+                                                       str(res.message))
+    return SolveResult(status=status, message=message, x=x, evaluation=final, iterations=int(res.nit),
                        evaluations=memo.count, max_violation=violation, violations=final.violations_by_group(),
-                       seconds=time.perf_counter() - start, trace=tuple(trace), method=Method.SLSQP, label=label)
+                       seconds=time.perf_counter() - start, trace=tuple(trace), method=Method.SLSQP, label=label,
+                       laws=laws)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -384,13 +402,14 @@ def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, t
     solution = np.array(res["x"]).ravel()
     x = np.clip(solution[:problem.size], lo, hi)
     gap = float(np.abs(solution[problem.size:] - np.array(nlp.appendix_a(x, p)).ravel()).max(initial=0.0))
-    final, violation, status = _verdict(problem, x, bool(stats["success"]),
-                                        stats["return_status"] == "Maximum_Iterations_Exceeded", feasibility_tol)
+    final, violation, status, laws, message = _verdict(problem, x, bool(stats["success"]),
+                                                       stats["return_status"] == "Maximum_Iterations_Exceeded",
+                                                       feasibility_tol, str(stats["return_status"]))
     seconds = time.perf_counter() - start
     row = TraceRow(label, int(stats["iter_count"]), final.criterion, violation, seconds)
     if progress is not None:
         progress(row)
-    return SolveResult(status=status, message=str(stats["return_status"]), x=x, evaluation=final,
+    return SolveResult(status=status, message=message, x=x, evaluation=final,
                        iterations=int(stats["iter_count"]), evaluations=int(stats["iter_count"]) + 1,
                        max_violation=violation, violations=final.violations_by_group(), seconds=seconds,
-                       trace=(row,), method=Method.IPOPT, label=label, split_gap=gap)
+                       trace=(row,), method=Method.IPOPT, label=label, split_gap=gap, laws=laws)

@@ -1,21 +1,26 @@
-"""The gait problem as a CasADi expression graph: exact first and second derivatives.
+"""The gait problem as a CasADi expression graph: the one formulation, with exact first and second derivatives.
 
-:class:`armswing_mj.optim.problem.GaitProblem` evaluates a variable vector with MuJoCo
-(``mj_inverse``, ``mj_fullM``) and numpy; it is the reference and the judge of
-every result. This module writes the same map, x -> [C, g(x), h(x)], as one
-CasADi ``SX`` function, so that the solver gets the chain rule through the
-cubic phases (eq. 7), the double-support loop closure, the leg swap, the toe
-impact (eq. 5), the Appendix A choice of r2x (clamp and least-violation
-branches included), the passive-arm RK4 integration (eq. 9) and the inverse
-dynamics (eq. 1) by algorithmic differentiation: exact, no finite differences.
+The map x -> [C, g(x), h(x)] of docs/spec.md sections 2-4 is written once, as one CasADi ``SX``
+graph, so that the solver gets the chain rule through the cubic phases (eq. 7), the double-support
+loop closure, the leg swap, the toe impact (eq. 5), the Appendix A choice of r2x (clamp and
+least-violation branches included), the passive-arm RK4 integration (eq. 9) and the inverse dynamics
+(eq. 1) by algorithmic differentiation: exact, no finite differences. The same graph gives the step
+at its samples (:meth:`Transcription.sampled`); MuJoCo judges them (:mod:`armswing_mj.robot.laws`).
+
+The step: double support [0, Tds]: root_pitch, hip_1, knee_1, ankle_1, hip_2 (and active shoulders)
+are cubic in time between the state at 0 and the state just before the impact; knee_2 and ankle_2
+close the loop to toe_2, the base keeps heel_1 at x = 0; velocities and accelerations satisfy the
+differentiated loop closure. The toe impact maps the velocities (eq. 5). Single support [Tds, T]:
+every joint is cubic between the post-impact state and the state at T, foot 1 stays flat. The state
+at 0 is the state at T with legs and arms swapped and shifted back by d.
 
 The numbers are read from the compiled model and the problem (one source):
 body offsets, joint axes, masses, CoMs and inertias from the ``MjModel``
 (bodies unrotated, hinges about y, no damping or armature: the planar
 Newton-Euler projection below is then MuJoCo's ``qfrc_inverse`` exactly; a
 test checks it at random states), limits and sample counts from the problem.
-Each row of g and h is the row of the same index of ``GaitProblem.evaluate``
-(tests compare the two to 1e-9).
+The rows of g and h are those of :mod:`armswing_mj.optim.problem`'s table, in its order (named
+blocks: :attr:`Transcription.groups`).
 
 Inverse dynamics: for bodies b with mass m_b, CoM c_b(q) and pitch theta_b(q),
 
@@ -34,10 +39,11 @@ import casadi as ca
 import numpy as np
 
 from armswing_mj.optim.passive_arms import rk4_steps
-from armswing_mj.optim.problem import HEIGHT_SCALE, GaitProblem
+from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.robot.cubic import cubic
 from armswing_mj.robot.dynamics import friction_cone_rows, zmp_rows
 from armswing_mj.robot.kinematics import STRAIGHT, direction
+from armswing_mj.robot.params import HEIGHT_SCALE, PERIODICITY_SCALE
 
 #: Entries of the parameter vector p: what changes between problems of one mode and layout, so that
 #: one transcription serves a whole speed or stiffness chain and every continuation stage.
@@ -163,7 +169,7 @@ def _wrap(angle):
 
 
 def _interval(rows_a: list, rows_b: list):
-    """(lower, upper) of r where every a + b r >= 0 (dynamics._interval); lower = inf when a row
+    """(lower, upper) of r where every a + b r >= 0; lower = inf when a row
     with b = 0 fails."""
     lower, upper = -ca.inf, ca.inf
     never = 0
@@ -205,6 +211,8 @@ class Transcription:
     split: ca.SX
     appendix_a: ca.SX
     pairs: tuple[tuple[int, np.ndarray], ...] = ()
+    groups: tuple[tuple[str, slice], ...] = ()
+    samples: dict = dataclasses.field(default_factory=dict)
 
     @property
     def variables(self) -> ca.SX:
@@ -236,6 +244,13 @@ class Transcription:
         return ca.Function("gait", [self.x, self.p], [self.criterion, self.inequalities, self.equalities],
                            ["x", "p"], ["criterion", "g", "h"])
 
+    def sampled(self) -> ca.Function:
+        """(x, p) -> the step at its samples, N = n_ds + n_ss: qpos (N, nq), qvel, qacc (N, nv), tau (N, nu) N m,
+        grf (N, 6) (the gait file's columns), impulse (3,) N s, reach (m), step_length (m), step_time,
+        ds_time (s), stiffness (N m/rad), arm_periodicity (eq. 10 residual, empty but for passive arms)."""
+        names = list(self.samples)
+        return ca.Function("gait_samples", [self.x, self.p], [self.samples[n] for n in names], ["x", "p"], names)
+
     def jacobian(self) -> ca.Function:
         """(x, p) -> (dC/dx (1, n), dg/dx (m, n), dh/dx (q, n)), dense."""
         return ca.Function("gait_jac", [self.x, self.p], [ca.densify(ca.jacobian(e, self.x)) for e in
@@ -261,12 +276,11 @@ class ProblemTranscriber:
         b = problem.biped
         kin = b.kin
         self.kin = kin
-        builder = problem.builder
-        self.builder = builder
-        self.free = list(builder.free)
-        self.ds_interp = list(builder.ds_interp)
-        self.ss_interp = list(builder.ss_interp)
-        self.arms = list(builder.arms)
+        self.free = list(problem.free)
+        self.ds_interp = list(problem.ds_interp)
+        self.ss_interp = list(problem.ss_interp)
+        self.arms = list(problem.arms)
+        self.pendulum = b.arm if self.arms else None
         self.base = list(b.base)
         lay = problem.layout
         self.layout = lay
@@ -321,7 +335,8 @@ class ProblemTranscriber:
         return q, margin
 
     def _rows(self, q: ca.SX, *, flat: bool, site_2: str | None) -> ca.SX:
-        """Velocity constraint rows A (m, nv) of a contact situation (as kinematics.constraint_rows)."""
+        """Velocity constraint rows A (m, nv) of a contact situation: heel_1 fixed (2), foot 1 not rotating
+        (1, if ``flat``), ``site_2`` of foot 2 fixed (2, if given)."""
         rows = [self.sym.site_jac_fn["heel_1"](q)]
         if flat:
             rows.append(self.sym.foot_1_row)
@@ -375,7 +390,6 @@ class ProblemTranscriber:
         vv = x[lay.slice(group_v)]
         for k, i in enumerate(self.free if flat else self.ds_interp):
             v[i] = vv[k]
-        # the numeric builder solves with the rows of q as placed and closed
         v = self._velocities(q, v, flat=flat, site_2=site_2)
         return q, v, margin
 
@@ -409,7 +423,7 @@ class ProblemTranscriber:
         return q[pitch], qdd[pitch], acc
 
     def _arm_acceleration(self, s, pitch, pitch_acc, shoulder_acc, k):
-        pend = self.builder.pendulum
+        pend = self.pendulum
         phi = pitch + s
         phi_dd = (-pend.mass * pend.com * ((pend.gravity + shoulder_acc[1]) * _SIN(phi) - shoulder_acc[0] * _COS(phi))
                   - k * s) / pend.inertia
@@ -449,7 +463,7 @@ class ProblemTranscriber:
 
     def step(self, x: ca.SX):
         """The sampled step: lists of (q, qd, qdd) for DS and SS samples, impact, reach margins, times."""
-        lay, builder, kin = self.layout, self.builder, self.kin
+        lay, problem, kin = self.layout, self.problem, self.kin
         d = x[lay.slice("step_length")][0]
         ratio = x[lay.slice("ds_ratio")][0]
         k = x[lay.slice("stiffness")][0] if lay.arms.free else self.params["stiffness"]
@@ -462,8 +476,8 @@ class ProblemTranscriber:
         v_0 = [v_end[p] for p in self.perm]
         q_0[kin.root_x] = q_0[kin.root_x] - d
         passive = len(self.arms) > 0
-        sub = builder.arm_substeps
-        n_ds, n_ss = builder.n_ds, builder.n_ss
+        sub = problem.arm_substeps
+        n_ds, n_ss = problem.n_ds, problem.n_ss
         n_eval_ds = (n_ds - 1) * 2 * sub + 1 if passive else n_ds
         ds, margins = [], []
         for i in range(n_eval_ds):
@@ -534,7 +548,7 @@ class ProblemTranscriber:
         feasible = lower <= upper
         clamped = ca.fmin(ca.fmax(r2x_opt, lower), ca.fmax(lower, upper))
         # no admissible r2x: the one closest to r2x_opt among those of largest smallest cone margin
-        # (dynamics.least_violating): the largest margin over r2x_opt and the pairwise crossings
+        # (Appendix A): the largest margin over r2x_opt and the pairwise crossings
         cands = [r2x_opt]
         for i in range(6):
             for j in range(i + 1, 6):
@@ -580,6 +594,7 @@ class ProblemTranscriber:
         criterion = (_simpson(power[:n_ds], h_ds) + _simpson(power[n_ds:], h_ss)) / st["d"]
 
         groups = [_vec(st["reach"]) / HEIGHT_SCALE]
+        names = ["reach"]
 
         def cone(fx: list, fz: list, fz_min=0.0):
             return ca.vertcat(*friction_cone_rows(_vec(fx), _vec(fz), mu, fz_min)) / w
@@ -588,16 +603,20 @@ class ProblemTranscriber:
         groups.append(ca.vertcat(cone([r1[0] for _, r1, _ in ds_split], [r1[1] for _, r1, _ in ds_split], fz_min),
                                  cone([r2[0] for _, _, r2 in ds_split], [r2[1] for _, _, r2 in ds_split], fz_min)))
         groups.append(cone([wr[0] for _, wr in ss_split], [wr[1] for _, wr in ss_split]))
+        names += ["friction_ds", "friction_ss"]
         def zmp_inside(fz: list, my: list):
             return ca.vertcat(*zmp_rows(_vec(fz), _vec(my), lp, self.params["zmp_margin"]))
 
         groups.append(zmp_inside([wr[1] for _, wr in ss_split], [wr[2] for _, wr in ss_split]) / (w * lp))
+        names.append("zmp_ss")
         imp = st["impulse"]
         mom = w * st["step_time"]
         groups.append(ca.vertcat(cone([imp[0]], [imp[1]]) * w / mom, zmp_inside([imp[1]], [imp[2]]) / (mom * lp)))
+        names.append("impulse")
         q_imp = _vec(ss[0][0])
         v_plus = _vec(st["v_plus"])
         groups.append(_vec([(self.sym.site_jac_fn[s](q_imp) @ v_plus)[1] for s in ("heel_2", "toe_2")]))
+        names.append("takeoff")
         z = {s: [] for s in ("heel_2", "toe_2", "toe_1")}
         for q, _, _ in ds + ss:
             for s, heights in z.items():
@@ -608,28 +627,44 @@ class ProblemTranscriber:
         groups.append(_vec([z["heel_2"][n_ds + i] - clear[i] for i in range(n_ss - 1)]
                            + [z["toe_2"][n_ds + i] - clear[i] for i in range(1, n_ss)]
                            + z["toe_1"][:n_ds - 1] + z["heel_2"][1:n_ds]) / HEIGHT_SCALE)
+        names.append("clearance")
         pairs = []
 
-        def paired(rows: ca.SX, widths) -> None:
+        def paired(name: str, rows: ca.SX, widths) -> None:
             pairs.append((sum(int(gr.numel()) for gr in groups), np.asarray(widths, float)))
             groups.append(rows)
+            names.append(name)
 
         tmax = b.torque_max
         samples = ds + ss
-        paired(_vec([tmax[a] - t[a] for t in tau for a in range(len(tmax))]
+        paired("torque", _vec([tmax[a] - t[a] for t in tau for a in range(len(tmax))]
                     + [tmax[a] + t[a] for t in tau for a in range(len(tmax))]) / float(tmax.max()),
                np.tile(2 * tmax / float(tmax.max()), len(tau)))
         vmax = lim.joint_speed_max
-        paired(_vec([vmax - qd[j] for _, qd, _ in samples for j in problem.speed_joints]
+        paired("speed", _vec([vmax - qd[j] for _, qd, _ in samples for j in problem.speed_joints]
                     + [vmax + qd[j] for _, qd, _ in samples for j in problem.speed_joints]) / vmax,
                np.full(len(samples) * len(problem.speed_joints), 2.0))
-        paired(_vec([q[j] - lo for q, _, _ in samples for j, lo in zip(problem.range_joints, problem.range_lower)]
+        paired("range", _vec([q[j] - lo for q, _, _ in samples for j, lo in zip(problem.range_joints, problem.range_lower)]
                     + [hi - q[j] for q, _, _ in samples for j, hi in zip(problem.range_joints, problem.range_upper)]),
                np.tile(problem.range_upper - problem.range_lower, len(samples)))
-        scale = problem._periodicity_scale
+        scale = PERIODICITY_SCALE
         eq = _vec([scale[i] * p for i, p in enumerate(st["periodicity"])]) if st["periodicity"] else ca.SX(0, 1)
+        slices, start = [], 0
+        for name, rows in zip(names, groups):
+            slices.append((name, slice(start, start + int(rows.numel()))))
+            start += int(rows.numel())
+        grf = [ca.vertcat(r1[0], r1[1], 0.0, r2[0], r2[1], 0.0) for _, r1, r2 in ds_split] \
+            + [ca.vertcat(wr[0], wr[1], wr[2], 0.0, 0.0, 0.0) for _, wr in ss_split]
+        sampled = {"qpos": ca.horzcat(*[_vec(q) for q, _, _ in samples]).T,
+                   "qvel": ca.horzcat(*[_vec(qd) for _, qd, _ in samples]).T,
+                   "qacc": ca.horzcat(*[_vec(qdd) for _, _, qdd in samples]).T,
+                   "tau": ca.horzcat(*tau).T, "grf": ca.horzcat(*grf).T, "impulse": imp,
+                   "reach": _vec(st["reach"]), "step_length": st["d"], "step_time": st["step_time"],
+                   "ds_time": st["ds_time"], "stiffness": k,
+                   "arm_periodicity": _vec(st["periodicity"]) if st["periodicity"] else ca.SX(0, 1)}
         return Transcription(x=x, p=p, criterion=criterion, inequalities=ca.vertcat(*groups), equalities=eq,
-                             split=self._free_r2x, appendix_a=ca.vertcat(*self._appendix_a), pairs=tuple(pairs))
+                             split=self._free_r2x, appendix_a=ca.vertcat(*self._appendix_a), pairs=tuple(pairs),
+                             groups=tuple(slices), samples=sampled)
 
 
 def transcribe(problem: GaitProblem, *, free_split: bool = False) -> Transcription:

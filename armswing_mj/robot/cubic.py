@@ -29,12 +29,6 @@ def cubic(s, h, p0, v0, p1, v1):
     return tuple(f(s, h, p0, v0, p1, v1) for f in (cubic_position, cubic_velocity, cubic_acceleration))
 
 
-def hermite(t: np.ndarray, t0: float, t1: float, p0, v0, p1, v1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`cubic` at times t (N,) of a phase [t0, t1]; p/v (k,): position, velocity, acceleration, (N, k) each."""
-    s = ((t - t0) / (t1 - t0))[:, None]
-    return cubic(s, t1 - t0, *(np.asarray(a, float)[None] for a in (p0, v0, p1, v1)))
-
-
 def cubic_weights(s, h) -> tuple[tuple, tuple]:
     """The weights of (p0, v0, p1, v1) in :func:`cubic_position` and in :func:`cubic_velocity` at one
     phase fraction s of a phase of h seconds, numpy float64 scalars. Computed with the operations those

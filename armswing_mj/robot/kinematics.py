@@ -1,14 +1,13 @@
-"""Planar kinematics of the biped, vectorised over samples.
+"""Planar kinematics of the biped: the tree, and positions vectorised over samples.
 
 The sagittal-plane tree is read from the compiled :class:`mujoco.MjModel`
 (body offsets, joint types and axes), so there is one source of geometry: the
-MJCF. Points are 2-vectors (x, z) in m; angles are pitch about +y in rad. Every
-function takes a batch: ``qpos`` of shape (N, nq), ``qvel`` (N, nv), and
-returns arrays with a leading N. The tests check all of it against
-``mj_kinematics`` and ``mj_jacSite``.
+MJCF; the optimiser's transcription (:mod:`armswing_mj.optim.transcription`) builds its
+symbolic kinematics on it. Points are 2-vectors (x, z) in m; angles are pitch about +y in rad.
+:meth:`PlanarKinematics.frames` takes a batch ``qpos`` (N, nq) and returns arrays with a leading N.
+The tests check it against ``mj_kinematics``.
 
-Rotation about +y by theta maps (x, z) to (x cos + z sin, -x sin + z cos); its
-derivative is S R with S(x, z) = (z, -x).
+Rotation about +y by theta maps (x, z) to (x cos + z sin, -x sin + z cos).
 """
 
 from __future__ import annotations
@@ -32,13 +31,6 @@ def _rotate_cs(c: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
     out[:, 1] = c * vz - s * vx
     return out
 
-
-def perp(v: np.ndarray) -> np.ndarray:
-    """S v = (z, -x): d/dtheta of R_y(theta) v at theta = 0; (..., 2) -> (..., 2)."""
-    out = np.empty_like(v)
-    out[..., 0] = v[..., 1]
-    out[..., 1] = -v[..., 0]
-    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +57,7 @@ class Frames:
 
 
 class PlanarKinematics:
-    """Planar forward kinematics, Jacobians and Jdot qd for a MuJoCo model whose
+    """Planar forward kinematics of a MuJoCo model whose
     joints are hinges about y and slides in the x-z plane, at body origins."""
 
     def __init__(self, model: mujoco.MjModel):
@@ -130,40 +122,6 @@ class PlanarKinematics:
         """World (x, z) of a point fixed in ``body`` at ``offset`` (x, z) in its frame; (N, 2)."""
         return frames.pos[:, body] + frames.rotate(body, np.asarray(offset, float))
 
-    def jacobian(self, frames: Frames, body: int, offset: np.ndarray) -> np.ndarray:
-        """Translational Jacobian of a body point, (N, 2, nv): d(x, z)/d qvel."""
-        p = self.point(frames, body, offset)
-        jac = np.zeros((p.shape[0], 2, self.nv))
-        for dof, hinge, jbody, axis in self.chain[body]:
-            if hinge:
-                jac[:, :, dof] = axis[0] * perp(p - frames.pos[:, jbody])
-            else:
-                jac[:, :, dof] = frames.rotate(self.parent[jbody], axis)
-        return jac
-
-    def velocity(self, frames: Frames, qvel: np.ndarray, body: int, offset: np.ndarray) -> np.ndarray:
-        """World velocity (N, 2) of a body point."""
-        return np.einsum("nij,nj->ni", self.jacobian(frames, body, offset), np.atleast_2d(qvel))
-
-    def jacdot_qvel(self, frames: Frames, qvel: np.ndarray, body: int, offset: np.ndarray) -> np.ndarray:
-        """Jdot qd of a body point (N, 2), so that its acceleration is J qacc + Jdot qd.
-
-        Hinge columns are S(p - o_j): their rate is S(v_p - v_oj); slide columns
-        R(theta) a rotate at the rate of the frame they are expressed in.
-        """
-        qvel = np.atleast_2d(qvel)
-        v_p = self.velocity(frames, qvel, body, offset)
-        out = np.zeros_like(v_p)
-        for dof, hinge, jbody, axis in self.chain[body]:
-            if hinge:
-                v_o = self.velocity(frames, qvel, jbody, np.zeros(2))
-                out += (axis[0] * qvel[:, dof])[:, None] * perp(v_p - v_o)
-            else:
-                pb = self.parent[jbody]
-                omega = qvel @ self.pitch_jacobian[pb]
-                out += (omega * qvel[:, dof])[:, None] * perp(frames.rotate(pb, axis))
-        return out
-
 
 @dataclasses.dataclass(frozen=True)
 class ContactPoint:
@@ -196,149 +154,16 @@ class BipedKinematics(PlanarKinematics):
         c = self.sites[name]
         return self.point(frames, c.body, c.offset)
 
-    def site_jacobian(self, frames: Frames, name: str) -> np.ndarray:
-        """(N, 2, nv) Jacobian of a contact site."""
-        c = self.sites[name]
-        return self.jacobian(frames, c.body, c.offset)
-
-    def site_velocity(self, frames: Frames, qvel: np.ndarray, name: str) -> np.ndarray:
-        c = self.sites[name]
-        return self.velocity(frames, qvel, c.body, c.offset)
-
-    def site_jacdot_qvel(self, frames: Frames, qvel: np.ndarray, name: str) -> np.ndarray:
-        c = self.sites[name]
-        return self.jacdot_qvel(frames, qvel, c.body, c.offset)
-
-    def foot_pitch(self, qpos: np.ndarray, foot: int) -> np.ndarray:
-        """World pitch of foot 1 or 2 (N,): 0 = flat, < 0 toe up."""
-        return np.atleast_2d(qpos) @ self._pitch_rows(foot)
-
-    def _pitch_rows(self, foot: int) -> np.ndarray:
-        # qpos and qvel coincide for hinges and slides (nq == nv).
-        return self.pitch_jacobian[self.foot[foot]]
-
-    def foot_jacobian(self, frames: Frames, foot: int) -> np.ndarray:
-        """(N, 3, nv) Jacobian of foot i: heel (x, z) and the foot's pitch (J1 of docs/spec.md section 2)."""
-        jac = np.empty((frames.pos.shape[0], 3, self.nv))
-        jac[:, :2] = self.site_jacobian(frames, f"heel_{foot}")
-        jac[:, 2] = self.pitch_jacobian[self.foot[foot]]
-        return jac
-
-    def close_leg_2(self, qpos: np.ndarray, site: str, target_x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        """Loop closure: set knee_2 and ankle_2 so that ``site`` (heel_2 or toe_2) is
-        at (target_x, 0), everything else of qpos (base included) kept.
-
-        Closed-form two-link solution (tibia, ankle-to-site); of its two
-        branches the one with foot 2 closer to flat. Returns (qpos (N, nq),
-        reach margin (N,) in m, negative where the target is out of reach).
-        """
-        qpos = np.array(np.atleast_2d(qpos), dtype=float)
-        frames = self.frames(qpos)
-        tibia, foot = self.parent[self.foot[2]], self.foot[2]
-        femur = self.parent[tibia]
-        shank = self.offset[foot]  # knee -> ankle, tibia frame
-        sole = self.sites[site].offset  # ankle -> site, foot frame
-        target = np.stack([np.broadcast_to(np.asarray(target_x, float), qpos.shape[:1]), np.zeros(len(qpos))], -1)
-        u = target - frames.pos[:, tibia]
-        best = None
-        for elbow in (1.0, -1.0):
-            phi1, phi2, margin = two_link(u, float(np.linalg.norm(shank)), float(np.linalg.norm(sole)), elbow)
-            shank_angle = phi1 - direction(shank)
-            foot_angle = phi2 - direction(sole)
-            foot_angle = (foot_angle + np.pi) % (2 * np.pi) - np.pi
-            if best is None:
-                best = (shank_angle, foot_angle, margin)
-            else:
-                take = np.abs(foot_angle) < np.abs(best[1])
-                best = tuple(np.where(take, new, old) for new, old in zip((shank_angle, foot_angle, margin), best))
-        shank_angle, foot_angle, margin = best
-        qpos[:, self.knee_2] = shank_angle - frames.angle[:, femur]
-        qpos[:, self.ankle_2] = foot_angle - shank_angle
-        return qpos, margin
-
-    def constraint_rows(self, frames: Frames, qvel: np.ndarray | None, *, flat_foot_1: bool,
-                        site_2: str | None) -> tuple[np.ndarray, np.ndarray | None]:
-        """Velocity constraints A qvel = 0 of a contact situation and their bias Adot qvel.
-
-        Rows: heel_1 fixed (2); foot 1 not rotating (1, if ``flat_foot_1``);
-        ``site_2`` of foot 2 fixed (2, if given). Returns A (N, m, nv) and, when
-        qvel is given, Adot qvel (N, m), so that accelerations obey A qacc = -Adot qvel.
-        """
-        n = frames.pos.shape[0]
-        rows = [self.site_jacobian(frames, "heel_1")]
-        bias = [self.site_jacdot_qvel(frames, qvel, "heel_1")] if qvel is not None else None
-        if flat_foot_1:
-            rows.append(np.broadcast_to(self.pitch_jacobian[self.foot[1]], (n, 1, self.nv)))
-            if bias is not None:
-                bias.append(np.zeros((n, 1)))
-        if site_2 is not None:
-            rows.append(self.site_jacobian(frames, site_2))
-            if bias is not None:
-                bias.append(self.site_jacdot_qvel(frames, qvel, site_2))
-        return np.concatenate(rows, axis=1), (np.concatenate(bias, axis=1) if bias is not None else None)
 
     def dependent_dofs(self, *, flat_foot_1: bool, site_2: str | None) -> np.ndarray:
-        """The dofs that :meth:`complete` solves for: the base translation, the
-        root pitch with a flat foot 1, knee_2 and ankle_2 with a fixed foot-2 site."""
+        """The dofs a contact situation's velocity constraints fix, given the others: the base translation,
+        the root pitch with a flat foot 1, knee_2 and ankle_2 with a fixed foot-2 site."""
         dofs = [self.root_x, self.root_z]
         if flat_foot_1:
             dofs.append(self.root_pitch)
         if site_2 is not None:
             dofs += [self.knee_2, self.ankle_2]
         return np.array(dofs, dtype=int)
-
-    def complete(self, rows: np.ndarray, values: np.ndarray, dependent: np.ndarray, rhs: np.ndarray | None = None) -> np.ndarray:
-        """Solve rows @ v = rhs for the ``dependent`` entries of v, the others taken
-        from ``values`` (N, nv). rhs (N, m) defaults to 0. Returns a copy of values."""
-        values = np.array(np.atleast_2d(values), dtype=float)
-        independent = np.setdiff1d(np.arange(self.nv), dependent)
-        b = -np.einsum("nmi,ni->nm", rows[:, :, independent], values[:, independent])
-        if rhs is not None:
-            b = b + rhs
-        a = rows[:, :, dependent]
-        try:
-            values[:, dependent] = np.linalg.solve(a, b[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            # a singular loop (a leg stretched straight): damped least squares keeps the
-            # result finite, and the reach margin reports the violation
-            at = np.transpose(a, (0, 2, 1))
-            damped = at @ a + 1e-12 * np.eye(a.shape[2])
-            values[:, dependent] = np.linalg.solve(damped, (at @ b[..., None]))[..., 0]
-        return values
-
-    def place_on_site(self, qpos: np.ndarray, site: str, target_x: np.ndarray | float = 0.0) -> np.ndarray:
-        """Shift root_x, root_z so that ``site`` is at (target_x, 0); returns a copy (N, nq)."""
-        qpos = np.array(np.atleast_2d(qpos), dtype=float)
-        where = self.site(self.frames(qpos), site)
-        qpos[:, self.root_x] += np.asarray(target_x) - where[:, 0]
-        qpos[:, self.root_z] -= where[:, 1]
-        return qpos
-
-    def place_single_support(self, qpos: np.ndarray, heel_x: np.ndarray | float = 0.0) -> np.ndarray:
-        """Base of a single-support posture: foot 1 flat with its heel at (heel_x, 0).
-
-        The joint angles of qpos are kept; root_pitch, root_x and root_z are set.
-        """
-        qpos = np.array(np.atleast_2d(qpos), dtype=float)
-        qpos[:, self.root_pitch] = 0.0
-        qpos[:, self.root_pitch] = -self.foot_pitch(qpos, 1)
-        return self.place_on_site(qpos, "heel_1", heel_x)
-
-    def place_double_support(self, qpos: np.ndarray, heel_x: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Base of a double-support posture: heel 1 at (heel_x, 0) and toe 2 on the floor behind it.
-
-        The joint angles are kept; root_pitch turns the body about heel 1 until
-        toe 2 touches. Returns (qpos (N, nq), distance heel 1 - toe 2 (N,) in m).
-        """
-        qpos = np.array(np.atleast_2d(qpos), dtype=float)
-        frames = self.frames(qpos)
-        chord = self.site(frames, "heel_1") - self.site(frames, "toe_2")
-        # turn by beta about y so that the chord becomes horizontal: -x sin b + z cos b = 0
-        beta = np.arctan2(chord[:, 1], chord[:, 0])
-        qpos[:, self.root_pitch] += beta
-        distance = np.hypot(chord[:, 0], chord[:, 1])
-        return self.place_on_site(qpos, "heel_1", heel_x), distance
-
 
 
 def direction(v: np.ndarray) -> np.ndarray:

@@ -35,6 +35,13 @@ DEFAULT_SAMPLES = (11, 31)
 #: optima of the paper's problem before it meets its tolerance (on 21 samples of double support,
 #: over a thousand: docs/resonance_held_T/).
 MAX_ITERATIONS = 1000
+#: Heights and loop-reach margins enter the gait's constraint rows in this unit, m (1 cm): order one.
+HEIGHT_SCALE = 0.01
+#: Scale of the passive-arm periodicity residuals (eq. 10) in the constraint rows: the two arm angles
+#: in rad, their rates in units of 10 rad/s.
+PERIODICITY_SCALE = (1.0, 1.0, 0.1, 0.1)
+#: RK4 steps of the passive arms (eq. 9) per sample interval of the gait.
+ARM_SUBSTEPS = 4
 
 
 #: The highest walking speed asked of the optimiser, m/s: a Froude number V^2 / (g l) of 1 with l the
