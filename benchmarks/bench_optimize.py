@@ -19,6 +19,9 @@
    starts: ``--method slsqp --starts 3``; the second round, which came with the Sobol starts, runs for both) (the issue's goals: <= 100 iterations and <= 1 s a start;
    <= 3 s for the command, >= 10x faster).
 
+7. IPOPT on the family's compiled C against CasADi's virtual machine (``--compiled``, alone; it builds the
+   active family's library first if the cache lacks it, about 2 minutes).
+
 Run: ``python benchmarks/bench_optimize.py`` (about 4 minutes on 2 cores for 1-5, 6 about 6 more);
 ``--cold`` runs 6 alone. Solves on both problem variants:
 ``margins`` is the problem the earlier solver was measured on.
@@ -181,7 +184,49 @@ def _fd_solve(spec: ProblemSpec, start: Start):
     return solve(problem, start.x0, method="slsqp", derivatives=ForwardDifferences(problem), label=start.label)
 
 
+def compiled_against_vm() -> None:
+    """Section 7: IPOPT on the family's compiled C (armswing_mj.optim.compiled) against CasADi's virtual
+    machine, active arms, 1 m/s, paper problem, from the default guess: the build (C size, generation and
+    gcc seconds, if the cache lacks it), the solver's set-up, Hessian and Jacobian per call, the
+    Jacobian's structural non-zeros, and the whole start."""
+    import os
+
+    from armswing_mj.optim import compiled
+    from armswing_mj.optim import solver as solver_module
+
+    problem = ProblemSpec("active", 1.0, limits=problem_limits("paper")).build()
+    family = Family.of(problem)
+    if compiled.library(family) is None:
+        built = compiled.build(family)
+        print(f"built {built.c_bytes / 1e6:.1f} MB of C in {built.generate_seconds:.1f} s, gcc "
+              f"{compiled.OPTIMIZATION} {built.compile_seconds:.0f} s")
+    x0 = initial_guess(problem.biped, problem.layout, 1.0)
+    rows = {}
+    for name, flag in (("virtual machine", "0"), ("compiled C", "1")):
+        os.environ["ARMSWING_COMPILED"] = flag
+        solver_module._ipopt.cache_clear()
+        began = time.perf_counter()
+        nlp = solver_module._ipopt(family, solver_module.MAX_ITERATIONS, 1e-9, False)
+        setup = time.perf_counter() - began
+        r = solver_module.solve(problem, x0, method="ipopt")
+        st = nlp.solver.stats()
+        nnz = nlp.solver.get_function("nlp_jac_g").sparsity_out(1).nnz()
+        rows[name] = r
+        print(f"  {name:16s} set-up {setup:5.2f} s; {r.status.value} C {r.criterion:.6f} in {r.iterations} it, "
+              f"{r.seconds:.2f} s ({1e3 * r.seconds / r.iterations:.1f} ms/it); Hessian "
+              f"{1e3 * st['t_wall_nlp_hess_l'] / st['n_call_nlp_hess_l']:.2f} ms a call, Jacobian "
+              f"{1e3 * st['t_wall_nlp_jac_g'] / st['n_call_nlp_jac_g']:.2f} ms ({nnz} non-zeros)")
+    os.environ.pop("ARMSWING_COMPILED")
+    solver_module._ipopt.cache_clear()
+    vm, c = rows["virtual machine"], rows["compiled C"]
+    print(f"  compiled against the virtual machine: {vm.seconds / c.seconds:.2f}x a start; C differs by "
+          f"{abs(c.criterion / vm.criterion - 1):.1e}")
+
+
 if __name__ == "__main__":
+    if "--compiled" in sys.argv[1:]:
+        compiled_against_vm()
+        sys.exit()
     if "--cold" not in sys.argv[1:]:
         main()
     cold_starts()

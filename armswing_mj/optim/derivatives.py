@@ -53,14 +53,15 @@ class Compiled:
         return self.transcription.jacobian()
 
 
-def _representative(family: Family) -> GaitProblem:
+def representative(family: Family) -> GaitProblem:
+    """A problem of the family (1 m/s; its parameters are set per solve)."""
     return GaitProblem(family.arms, 1.0, n_ds=family.n_ds, n_ss=family.n_ss, limits=family.limits)
 
 
 @functools.lru_cache(maxsize=16)
 def compiled(family: Family) -> Compiled:
     """Build (once per process) the transcription of a problem family."""
-    return Compiled(transcribe(_representative(family)))
+    return Compiled(transcribe(representative(family)))
 
 
 @functools.lru_cache(maxsize=16)
@@ -68,7 +69,7 @@ def free_split(family: Family) -> Transcription:
     """Build (once per process) the transcription of a problem family with a free double-support
     split (r2x of each double-support sample a variable;
     :class:`armswing_mj.optim.transcription.ProblemTranscriber`)."""
-    return transcribe(_representative(family), free_split=True)
+    return transcribe(representative(family), free_split=True)
 
 
 class ExactDerivatives:

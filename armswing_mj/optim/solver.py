@@ -45,6 +45,7 @@ import numpy as np
 import scipy.optimize
 import threadpoolctl
 
+from armswing_mj.optim import compiled
 from armswing_mj.optim.derivatives import ExactDerivatives, Family, free_split
 from armswing_mj.optim.evaluation import Evaluation, evaluate, judge
 from armswing_mj.optim.problem import GaitProblem
@@ -130,7 +131,8 @@ class SolveResult:
     one record per start (label, status, criterion, max_violation, iterations, seconds).
     split_gap: of an IPOPT solve, the largest difference between its free r2x and Appendix A's at x
     over the double-support samples, N (None for SLSQP, which uses Appendix A's).
-    laws: MuJoCo's laws at x (:class:`armswing_mj.robot.laws.LawReport`).
+    laws: MuJoCo's laws at x (:class:`armswing_mj.robot.laws.LawReport`). compiled: IPOPT ran on the
+    family's compiled C (:mod:`armswing_mj.optim.compiled`), not CasADi's virtual machine.
     """
 
     status: Status
@@ -148,6 +150,7 @@ class SolveResult:
     starts: tuple[dict, ...] = ()
     split_gap: float | None = None
     laws: LawReport | None = None
+    compiled: bool = False
 
     @property
     def converged(self) -> bool:
@@ -167,7 +170,7 @@ class SolveResult:
         out = {"status": self.status.value, "message": self.message, "iterations": self.iterations,
                "evaluations": self.evaluations, "max_violation": self.max_violation,
                "seconds": round(self.seconds, 3), "method": self.method.value, "start": self.label,
-               "derivatives": "exact (CasADi transcription)"}
+               "derivatives": "exact (CasADi transcription" + (", compiled C)" if self.compiled else ")")}
         if self.split_gap is not None:
             out["split_gap"] = self.split_gap
         if self.laws is not None:
@@ -368,19 +371,23 @@ class _Ipopt:
     appendix_a: ca.Function  # (x, p) -> r2x (N,)
     lbg: np.ndarray  # (r + q,): 0 for every row
     ubg: np.ndarray  # (r + q,): each ranged row's width, inf, then 0 for the equalities
+    compiled: bool  # the family's compiled library, not CasADi's virtual machine
 
 
 @functools.lru_cache(maxsize=8)
 def _ipopt(family: Family, max_iterations: int, tol: float, warm: bool) -> _Ipopt:
     tr = free_split(family)
-    rows, upper = tr.ranged()
-    nlp = {"x": tr.variables, "p": tr.p, "f": tr.criterion / 1000.0, "g": ca.vertcat(rows, tr.equalities)}
+    nlp, ubg = tr.nlp()
     options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": max_iterations,
                "ipopt.tol": tol}
     options.update({f"ipopt.{k}": v for k, v in (IPOPT_WARM if warm else IPOPT_COLD).items()})
-    solver = ca.nlpsol("gait_ipopt", "ipopt", nlp, options)
-    ubg = np.concatenate([upper, np.zeros(tr.n_eq)])
-    return _Ipopt(solver, ca.Function("appendix_a", [tr.x, tr.p], [tr.appendix_a]), np.zeros(ubg.size), ubg)
+    lib = compiled.library(family)
+    if lib is not None:  # the family's C (armswing_mj.optim.compiled)
+        solver = ca.nlpsol("gait_ipopt", "ipopt", str(lib), options)
+    else:
+        solver = ca.nlpsol("gait_ipopt", "ipopt", nlp, {**options, "expand": True})
+    return _Ipopt(solver, ca.Function("appendix_a", [tr.x, tr.p], [tr.appendix_a]).expand(), np.zeros(ubg.size), ubg,
+                  lib is not None)
 
 
 def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, tol: float, warm: bool,
@@ -412,4 +419,5 @@ def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, t
     return SolveResult(status=status, message=message, x=x, evaluation=final,
                        iterations=int(stats["iter_count"]), evaluations=int(stats["iter_count"]) + 1,
                        max_violation=violation, violations=final.violations_by_group(), seconds=seconds,
-                       trace=(row,), method=Method.IPOPT, label=label, split_gap=gap, laws=laws)
+                       trace=(row,), method=Method.IPOPT, label=label, split_gap=gap, laws=laws,
+                       compiled=nlp.compiled)

@@ -181,17 +181,26 @@ def _interval(rows_a: list, rows_b: list):
     return ca.if_else(never, ca.inf, lower), ca.if_else(never, -ca.inf, upper)
 
 
-def _simpson(values: list, h) -> ca.SX:
-    """Composite Simpson's rule of an odd number of samples spaced h apart."""
-    n = len(values)
-    w = [1.0] + [4.0 if i % 2 else 2.0 for i in range(1, n - 1)] + [1.0]
-    return h / 3 * sum(wi * v for wi, v in zip(w, values))
+def _simpson_weights(n: int) -> np.ndarray:
+    """Composite Simpson's rule's weights of n (odd) samples spaced 1 apart."""
+    return np.array([1.0] + [4.0 if i % 2 else 2.0 for i in range(1, n - 1)] + [1.0]) / 3
+
+
+def _entries(v: ca.SX) -> list:
+    """The entries of an SX vector, as the list the per-sample methods take."""
+    return [v[i] for i in range(v.numel())]
 
 
 @dataclasses.dataclass(frozen=True)
 class Transcription:
-    """CasADi functions of one problem: ``f(x) -> [C / c_scale; g; h]``, its Jacobian and the
-    Hessian of the Lagrangian; ``n_ineq`` rows of g, ``n_eq`` rows of h.
+    """CasADi expressions of one problem, in the symbols ``x`` (n,) and ``p`` (len(PARAMETERS),): the
+    criterion C, the inequality rows g (feasible where >= 0, named blocks :attr:`groups`), the
+    equalities h, and the step at its samples (:attr:`samples`, :meth:`sampled`).
+
+    The expressions are ``MX`` graphs of the per-sample ``SX`` functions of
+    :meth:`ProblemTranscriber._functions`, each mapped over its samples: :meth:`function`,
+    :meth:`sampled` and :meth:`jacobian` expand them into one ``SX`` graph for CasADi's virtual machine,
+    and the per-sample structure is what a C code generator keeps small.
 
     ``split`` holds the free r2x of each double-support sample (N) of a transcription with a free
     split (empty otherwise): the expressions are then functions of ``vertcat(x, split)``
@@ -203,19 +212,19 @@ class Transcription:
     with a + b = widths, constants of the family (a two-sided limit lo <= e <= hi written as e - lo >= 0
     and hi - e >= 0, scaled). :meth:`ranged` writes each pair as one row 0 <= a <= width."""
 
-    x: ca.SX
-    p: ca.SX
-    criterion: ca.SX
-    inequalities: ca.SX
-    equalities: ca.SX
-    split: ca.SX
-    appendix_a: ca.SX
+    x: ca.MX
+    p: ca.MX
+    criterion: ca.MX
+    inequalities: ca.MX
+    equalities: ca.MX
+    split: ca.MX
+    appendix_a: ca.MX
     pairs: tuple[tuple[int, np.ndarray], ...] = ()
     groups: tuple[tuple[str, slice], ...] = ()
     samples: dict = dataclasses.field(default_factory=dict)
 
     @property
-    def variables(self) -> ca.SX:
+    def variables(self) -> ca.MX:
         """x, then the free split's r2x (N), if any."""
         return ca.vertcat(self.x, self.split)
 
@@ -227,7 +236,7 @@ class Transcription:
     def n_eq(self) -> int:
         return int(self.equalities.numel())
 
-    def ranged(self) -> tuple[ca.SX, np.ndarray]:
+    def ranged(self) -> tuple[ca.MX, np.ndarray]:
         """(rows (r,), upper (r,)): the inequalities with each pair of :attr:`pairs` as its first half
         a, 0 <= a <= width, and the unpaired rows 0 <= g < inf; the same feasible set with r = m - the
         pairs' rows (an interior-point method's KKT system then has one slack per limit, not two)."""
@@ -239,22 +248,32 @@ class Transcription:
         rows = np.flatnonzero(keep)
         return self.inequalities[rows.tolist()], upper[rows]
 
+    def nlp(self) -> tuple[dict, np.ndarray]:
+        """IPOPT's problem: ({x: the variables, p, f: C / 1000, g: the ranged rows then the equalities},
+        the rows' upper bounds (their lower bounds are 0))."""
+        rows, upper = self.ranged()
+        nlp = {"x": self.variables, "p": self.p, "f": self.criterion / 1000.0, "g": ca.vertcat(rows, self.equalities)}
+        return nlp, np.concatenate([upper, np.zeros(self.n_eq)])
+
     def function(self) -> ca.Function:
         """(x (n,), p (len(PARAMETERS),)) -> (criterion, g (m,), h (q,))."""
         return ca.Function("gait", [self.x, self.p], [self.criterion, self.inequalities, self.equalities],
-                           ["x", "p"], ["criterion", "g", "h"])
+                           ["x", "p"], ["criterion", "g", "h"]).expand()
 
     def sampled(self) -> ca.Function:
         """(x, p) -> the step at its samples, N = n_ds + n_ss: qpos (N, nq), qvel, qacc (N, nv), tau (N, nu) N m,
         grf (N, 6) (the gait file's columns), impulse (3,) N s, reach (m), step_length (m), step_time,
         ds_time (s), stiffness (N m/rad), arm_periodicity (eq. 10 residual, empty but for passive arms)."""
         names = list(self.samples)
-        return ca.Function("gait_samples", [self.x, self.p], [self.samples[n] for n in names], ["x", "p"], names)
+        return ca.Function("gait_samples", [self.x, self.p], [self.samples[n] for n in names], ["x", "p"], names).expand()
 
     def jacobian(self) -> ca.Function:
-        """(x, p) -> (dC/dx (1, n), dg/dx (m, n), dh/dx (q, n)), dense."""
-        return ca.Function("gait_jac", [self.x, self.p], [ca.densify(ca.jacobian(e, self.x)) for e in
-                                                          (self.criterion, self.inequalities, self.equalities)],
+        """(x, p) -> (dC/dx (1, n), dg/dx (m, n), dh/dx (q, n)), dense: algorithmic differentiation of the
+        expanded graph."""
+        values = self.function()
+        x, p = values.sx_in()
+        outs = values.call([x, p])
+        return ca.Function("gait_jac", [x, p], [ca.densify(ca.jacobian(e, x)) for e in outs],
                            ["x", "p"], ["dcriterion", "dg", "dh"])
 
 
@@ -269,9 +288,10 @@ class ProblemTranscriber:
     A's wherever the floor and the torque limits leave it free: the MuJoCo verdict, which uses
     Appendix A's choice, confirms it (:func:`armswing_mj.optim.solver.solve`)."""
 
-    def __init__(self, problem: GaitProblem, *, free_split: bool = False):
+    def __init__(self, problem: GaitProblem, *, free_split: bool = False, linear_solver: str = "symbolicqr"):
         self.problem = problem
         self.free_split = free_split
+        self.linear_solver = linear_solver
         self.sym = SymbolicBiped(problem)
         b = problem.biped
         kin = b.kin
@@ -429,92 +449,6 @@ class ProblemTranscriber:
                   - k * s) / pend.inertia
         return phi_dd - pitch_acc
 
-    def _swing_arms(self, points, s0, sd0, h, k):
-        """RK4 of both arms over a phase sampled at steps and midpoints (points: list of (q, qd, qdd));
-        fills the arm entries at the step points; returns the step points."""
-        inputs = [self._arm_inputs(*p) for p in points]
-        steps = (len(points) - 1) // 2
-
-        def f(j, qq):
-            pitch, pitch_acc, acc = inputs[j]
-            return self._arm_acceleration(qq, pitch, pitch_acc, acc, k)
-
-        runs = [rk4_steps(f, h, s0[arm], sd0[arm], steps) for arm in range(2)]
-        arm_s, arm_sd = [r[0] for r in runs], [r[1] for r in runs]
-        out = []
-        for n in range(steps + 1):
-            q, qd, qdd = (list(a) for a in points[2 * n])
-            pitch, pitch_acc, acc = inputs[2 * n]
-            for arm, dof in enumerate(self.arms):
-                q[dof], qd[dof] = arm_s[arm][n], arm_sd[arm][n]
-            for arm, dof in enumerate(self.arms):
-                qdd[dof] = self._arm_acceleration(q[dof], pitch, pitch_acc, acc, k)
-            out.append((q, qd, qdd))
-        return out
-
-    def _impact(self, q, v_minus):
-        nv = self.sym.nv
-        qs = _vec(q)
-        big_d = self.sym.mass_fn(qs)
-        j1 = ca.vertcat(self.sym.site_jac_fn["heel_1"](qs), self.sym.foot_1_row)
-        kkt = ca.blockcat([[big_d, -j1.T], [j1, ca.SX.zeros(3, 3)]])
-        sol = ca.solve(kkt, ca.vertcat(big_d @ _vec(v_minus), ca.SX.zeros(3)))
-        return [sol[i] for i in range(nv)], sol[nv:]
-
-    def step(self, x: ca.SX):
-        """The sampled step: lists of (q, qd, qdd) for DS and SS samples, impact, reach margins, times."""
-        lay, problem, kin = self.layout, self.problem, self.kin
-        d = x[lay.slice("step_length")][0]
-        ratio = x[lay.slice("ds_ratio")][0]
-        k = x[lay.slice("stiffness")][0] if lay.arms.free else self.params["stiffness"]
-        step_time = d / self.params["speed"]
-        ds_time = ratio * step_time
-        toe_2_x = -(d - self.sole_length)
-        q_end, v_end, m_end = self._boundary(x, "q_end", "v_end", "heel_2", d, flat=True)
-        q_ds, v_minus, m_ds = self._boundary(x, "q_ds", "v_ds", "toe_2", toe_2_x, flat=False)
-        q_0 = [q_end[p] for p in self.perm]
-        v_0 = [v_end[p] for p in self.perm]
-        q_0[kin.root_x] = q_0[kin.root_x] - d
-        passive = len(self.arms) > 0
-        sub = problem.arm_substeps
-        n_ds, n_ss = problem.n_ds, problem.n_ss
-        n_eval_ds = (n_ds - 1) * 2 * sub + 1 if passive else n_ds
-        ds, margins = [], []
-        for i in range(n_eval_ds):
-            q, qd, qdd, margin = self._phase_point(i / (n_eval_ds - 1), ds_time, (q_0, v_0), (q_ds, v_minus),
-                                                   self.ds_interp, double=True, toe_2_x=toe_2_x)
-            ds.append((q, qd, qdd))
-            margins.append(margin)
-        m_loop = margins[::2 * sub] if passive else margins
-        periodicity = []
-        q_ds, v_minus = list(q_ds), list(v_minus)
-        if passive:
-            arm_0 = x[lay.slice("arm_0")]
-            ds = self._swing_arms(ds, [arm_0[0], arm_0[1]], [arm_0[2], arm_0[3]],
-                                  ds_time / ((n_ds - 1) * sub), k)
-            for dof in self.arms:
-                q_ds[dof], v_minus[dof] = ds[-1][0][dof], ds[-1][1][dof]
-            ds = ds[::sub]
-        v_plus, impulse = self._impact(q_ds, v_minus)
-        n_eval_ss = (n_ss - 1) * 2 * sub + 1 if passive else n_ss
-        ss = []
-        for i in range(n_eval_ss):
-            q, qd, qdd, _ = self._phase_point(i / (n_eval_ss - 1), step_time - ds_time, (q_ds, v_plus),
-                                              (q_end, v_end), self.ss_interp, double=False)
-            ss.append((q, qd, qdd))
-        if passive:
-            ss = self._swing_arms(ss, [q_ds[a] for a in self.arms], [v_plus[a] for a in self.arms],
-                                  (step_time - ds_time) / ((n_ss - 1) * sub), k)
-            ss = ss[::sub]
-            s_end = [ss[-1][0][a] for a in self.arms]
-            sd_end = [ss[-1][1][a] for a in self.arms]
-            arm_0 = x[lay.slice("arm_0")]
-            periodicity = [s_end[1] - arm_0[0], s_end[0] - arm_0[1], sd_end[1] - arm_0[2], sd_end[0] - arm_0[3]]
-        reach = [m_end, m_ds] + m_loop
-        return {"ds": ds, "ss": ss, "v_plus": v_plus, "impulse": impulse, "reach": reach, "d": d,
-                "step_time": step_time, "ds_time": ds_time, "k": k, "periodicity": periodicity}
-
-    # ---- dynamics splits --------------------------------------------------------------------------------
     def _split_ss(self, q, lhs):
         qs = _vec(q)
         jac = ca.vertcat(self.sym.site_jac_fn["heel_1"](qs), self.sym.foot_1_row)
@@ -523,7 +457,9 @@ class ProblemTranscriber:
         tau = _vec([rest[dof] / self.sym.gear[a] for a, dof in enumerate(self.sym.actuated)])
         return tau, wrench
 
-    def _split_ds(self, q, lhs, mu):
+    def _split_ds(self, q, lhs, mu: float, r2x=None):
+        """(tau, r1 (fx, fz) at heel_1, r2 at toe_2, Appendix A's r2x) of a double-support sample: the
+        torques and forces are affine in r2x, the free one if given, else Appendix A's."""
         qs = _vec(q)
         jh = self.sym.site_jac_fn["heel_1"](qs)
         jt = self.sym.site_jac_fn["toe_2"](qs)
@@ -535,9 +471,19 @@ class ProblemTranscriber:
         act, gear = self.sym.actuated, self.sym.gear
         f1 = _vec([(lhs[dof] - contact0[dof]) / gear[a] for a, dof in enumerate(act)])
         f2 = _vec([-contact1[dof] / gear[a] for a, dof in enumerate(act)])
-        r2x_opt = -ca.dot(f1, f2) / ca.dot(f2, f2)
         c0 = [sol[0, 0], sol[1, 0], 0.0, sol[2, 0]]
         c1 = [sol[0, 1], sol[1, 1], 1.0, sol[2, 1]]
+        appendix_a = self._appendix_a_r2x(f1, f2, c0, c1, mu)
+        r2x = appendix_a if r2x is None else r2x
+        forces = [c0[i] + c1[i] * r2x for i in range(4)]
+        return f1 + f2 * r2x, forces[:2], forces[2:], appendix_a
+
+    @staticmethod
+    def _appendix_a_r2x(f1, f2, c0, c1, mu: float):
+        """Appendix A's r2x: the least torque norm |f1 + f2 r2x| inside both friction cones (forces
+        c0 + c1 r2x), clamped; with no admissible r2x, the one nearest that of least norm among those of
+        largest smallest cone margin."""
+        r2x_opt = -ca.dot(f1, f2) / ca.dot(f2, f2)
         rows_a, rows_b = [], []
         for fx, fz in ((0, 1), (2, 3)):
             rows_a += friction_cone_rows(c0[fx], c0[fz], mu)
@@ -547,8 +493,7 @@ class ProblemTranscriber:
         lower, upper = _interval(rows_a, rows_b)
         feasible = lower <= upper
         clamped = ca.fmin(ca.fmax(r2x_opt, lower), ca.fmax(lower, upper))
-        # no admissible r2x: the one closest to r2x_opt among those of largest smallest cone margin
-        # (Appendix A): the largest margin over r2x_opt and the pairwise crossings
+        # the largest margin over r2x_opt and the pairwise crossings
         cands = [r2x_opt]
         for i in range(6):
             for j in range(i + 1, 6):
@@ -563,111 +508,187 @@ class ProblemTranscriber:
             best_margin = margin if best_margin is None else ca.fmax(best_margin, margin)
         low_m, up_m = _interval([a - best_margin for a in rows_a], rows_b)
         best = ca.fmin(ca.fmax(r2x_opt, low_m), ca.fmax(low_m, up_m))
-        r2x = ca.if_else(feasible, clamped, best)
-        self._appendix_a.append(r2x)
-        if self.free_split:
-            r2x = self._free_r2x[len(self._appendix_a) - 1]
-        forces = [c0[i] + c1[i] * r2x for i in range(4)]
-        tau = f1 + f2 * r2x
-        return tau, forces[:2], forces[2:]
+        return ca.if_else(feasible, clamped, best)
+
+    # ---- per-sample functions ---------------------------------------------------------------------------
+    def _functions(self) -> None:
+        """The SX functions the step is assembled from, each of one sample or one instant:
+        ``boundary`` (x, p) -> the states at 0, Tds- and T and the times; ``ds_kin``, ``ss_kin`` (the
+        phase's end states, its duration, toe_2's x, the phase fraction) -> q, qd, qdd (and the loop
+        margin in DS; the arms' forcing for passive arms); ``ds_dyn`` (q, qd, qdd, k, r2x) -> tau, r1, r2
+        (the free r2x, or Appendix A's); ``ds_appendix`` -> Appendix A's r2x; ``ss_dyn`` -> tau and
+        foot 1's wrench; ``heights`` q -> heel_2, toe_2, toe_1 z; ``impact_kkt`` -> eq. 5's matrix and
+        right-hand side; ``takeoff`` -> the rear foot's vertical velocities; ``arms`` (passive) the RK4
+        of both arms over a phase."""
+        sym, kin, lay = self.sym, self.kin, self.layout
+        nq, nv = sym.nq, sym.nv
+        sx = ca.SX.sym
+        q0, v0, q1, v1 = sx("q0", nq), sx("v0", nv), sx("q1", nq), sx("v1", nv)
+        h, toe, s, k, r2x = sx("h"), sx("toe_2_x"), sx("s"), sx("k"), sx("r2x")
+        ends = ((_entries(q0), _entries(v0)), (_entries(q1), _entries(v1)))
+        passive = bool(self.arms)
+        for name, interp, double in (("ds", self.ds_interp, True), ("ss", self.ss_interp, False)):
+            q, qd, qdd, margin = self._phase_point(s, h, *ends, interp, double=double, toe_2_x=toe)
+            outs = [_vec(q), _vec(qd), _vec(qdd), margin if double else ca.SX(0, 1)]
+            if passive:
+                pitch, pitch_acc, acc = self._arm_inputs(q, qd, qdd)
+                outs.append(ca.vertcat(pitch, pitch_acc, acc))
+            self.fn[f"{name}_kin"] = ca.Function(f"{name}_kin", [q0, v0, q1, v1, h, toe, s], outs)
+        qs, qds, qdds = sx("q", nq), sx("qd", nv), sx("qdd", nv)
+        lhs = sym.lhs_fn(qs, qds, qdds, k)
+        mu = self.problem.biped.limits.mu
+        tau, r1, r2, appendix_a = self._split_ds(_entries(qs), lhs, mu, r2x if self.free_split else None)
+        self.fn["ds_dyn"] = ca.Function("ds_dyn", [qs, qds, qdds, k, r2x], [tau, _vec(r1), _vec(r2)])
+        self.fn["ds_appendix"] = ca.Function("ds_appendix", [qs, qds, qdds, k], [appendix_a])
+        self.fn["ss_dyn"] = ca.Function("ss_dyn", [qs, qds, qdds, k], list(self._split_ss(_entries(qs), lhs)))
+        self.fn["heights"] = ca.Function("heights", [qs], [_vec([sym.site_fn[n](qs)[1] for n in ("heel_2", "toe_2", "toe_1")])])
+        big_d = sym.mass_fn(qs)
+        j1 = ca.vertcat(sym.site_jac_fn["heel_1"](qs), sym.foot_1_row)
+        self.fn["impact_kkt"] = ca.Function("impact_kkt", [qs, qds], [ca.blockcat([[big_d, -j1.T], [j1, ca.SX.zeros(3, 3)]]),
+                                                                     ca.vertcat(big_d @ qds, ca.SX.zeros(3))])
+        self.fn["takeoff"] = ca.Function("takeoff", [qs, qds], [_vec([(sym.site_jac_fn[n](qs) @ qds)[1]
+                                                                      for n in ("heel_2", "toe_2")])])
+        x, p = sx("x", lay.size), sx("p", len(PARAMETERS))
+        params = {name: p[i] for i, name in enumerate(PARAMETERS)}
+        d = x[lay.slice("step_length")][0]
+        step_time = d / params["speed"]
+        toe_2_x = -(d - self.sole_length)
+        q_end, v_end, m_end = self._boundary(x, "q_end", "v_end", "heel_2", d, flat=True)
+        q_ds, v_minus, m_ds = self._boundary(x, "q_ds", "v_ds", "toe_2", toe_2_x, flat=False)
+        q_start = [q_end[i] for i in self.perm]
+        v_start = [v_end[i] for i in self.perm]
+        q_start[kin.root_x] = q_start[kin.root_x] - d
+        stiffness = x[lay.slice("stiffness")][0] if lay.arms.free else params["stiffness"]
+        self.fn["boundary"] = ca.Function("boundary", [x, p], [
+            _vec(q_start), _vec(v_start), _vec(q_ds), _vec(v_minus), _vec(q_end), _vec(v_end), ca.vertcat(m_end, m_ds),
+            d, step_time, x[lay.slice("ds_ratio")][0] * step_time, stiffness, toe_2_x])
+        if passive:
+            sub = self.problem.arm_substeps
+            for name, n in (("ds", self.problem.n_ds), ("ss", self.problem.n_ss)):
+                n_eval = (n - 1) * 2 * sub + 1
+                forcing, s0, sd0, hh = sx("forcing", 4, n_eval), sx("s0", 2), sx("sd0", 2), sx("h")
+
+                def acceleration(j, angle, forcing=forcing):
+                    return self._arm_acceleration(angle, forcing[0, j], forcing[1, j], (forcing[2, j], forcing[3, j]), k)
+
+                runs = [rk4_steps(acceleration, hh, s0[arm], sd0[arm], (n_eval - 1) // 2) for arm in range(2)]
+                at = range(0, (n_eval - 1) // 2 + 1, sub)  # the samples among the RK4 step points
+                self.fn[f"{name}_arms"] = ca.Function(f"{name}_arms", [forcing, s0, sd0, hh, k], [
+                    ca.vertcat(*[ca.horzcat(*[runs[arm][0][i] for i in at]) for arm in range(2)]),
+                    ca.vertcat(*[ca.horzcat(*[runs[arm][1][i] for i in at]) for arm in range(2)]),
+                    ca.vertcat(*[ca.horzcat(*[acceleration(2 * i, runs[arm][0][i]) for i in at]) for arm in range(2)])])
+
+    def _with_arms(self, rows: ca.MX, arm_rows: ca.MX) -> ca.MX:
+        """``rows`` (nq, N) with the passive-arm rows replaced by ``arm_rows`` (2, N)."""
+        out = [rows[i, :] for i in range(rows.shape[0])]
+        for arm, dof in enumerate(self.arms):
+            out[dof] = arm_rows[arm, :]
+        return ca.vertcat(*out)
+
+    def _phase(self, name: str, n: int, start, end, h, toe, k, x0_arms=None):
+        """q, qd, qdd (nv, n) of a phase's samples and its loop margins (DS), from the phase's kinematics
+        mapped over its points (passive arms: the RK4 points, then the arms integrated)."""
+        passive = bool(self.arms)
+        sub = self.problem.arm_substeps
+        n_eval = (n - 1) * 2 * sub + 1 if passive else n
+        out = self.fn[f"{name}_kin"].map(n_eval)(*start, *end, h, toe, ca.DM(np.linspace(0.0, 1.0, n_eval)).T)
+        at = list(range(0, n_eval, 2 * sub if passive else 1))
+        q, qd, qdd, margin = (o[:, at] if o.numel() else o for o in out[:4])
+        if passive:
+            s, sd, sdd = self.fn[f"{name}_arms"](out[4], *x0_arms, h / ((n - 1) * sub), k)
+            q, qd, qdd = self._with_arms(q, s), self._with_arms(qd, sd), self._with_arms(qdd, sdd)
+        return q, qd, qdd, margin
 
     # ---- the problem ------------------------------------------------------------------------------------
     def transcribe(self) -> Transcription:
         problem, b = self.problem, self.problem.biped
-        lim = b.limits
-        x = ca.SX.sym("x", self.layout.size)
-        p = ca.SX.sym("p", len(PARAMETERS))
-        self.params = {name: p[i] for i, name in enumerate(PARAMETERS)}
-        st = self.step(x)
-        k = st["k"]
-        ds, ss = st["ds"], st["ss"]
-        self._free_r2x = ca.SX.sym("r2x", len(ds)) if self.free_split else ca.SX(0, 1)
-        self._appendix_a = []
+        lim, lay = b.limits, self.layout
+        n_ds, n_ss = problem.n_ds, problem.n_ss
+        self.fn = {}
+        self._functions()
+        x = ca.MX.sym("x", lay.size)
+        p = ca.MX.sym("p", len(PARAMETERS))
+        split = ca.MX.sym("r2x", n_ds) if self.free_split else ca.MX(0, 1)
+        q_0, v_0, q_ds, v_minus, q_end, v_end, m_ends, d, step_time, ds_time, k, toe = self.fn["boundary"](x, p)
+        arm_0 = x[lay.slice("arm_0")] if self.arms else None
+        q, qd, qdd, m_loop = self._phase("ds", n_ds, (q_0, v_0), (q_ds, v_minus), ds_time, toe, k,
+                                         (arm_0[0:2], arm_0[2:4]) if self.arms else None)
+        q_ds, v_minus = q[:, -1], qd[:, -1]  # with the arms as integrated
+        tau_ds, r1, r2 = self.fn["ds_dyn"].map(n_ds)(q, qd, qdd, k, split.T if self.free_split else ca.MX.zeros(1, n_ds))
+        appendix_a = self.fn["ds_appendix"].map(n_ds)(q, qd, qdd, k).T
+        kkt, rhs = self.fn["impact_kkt"](q_ds, v_minus)
+        sol = ca.solve(kkt, rhs, self.linear_solver)
+        v_plus, impulse = sol[:self.sym.nv], sol[self.sym.nv:]
+        arms = list(self.arms)
+        q_s, qd_s, qdd_s, _ = self._phase("ss", n_ss, (q_ds, v_plus), (q_end, v_end), step_time - ds_time, toe, k,
+                                          (q_ds[arms], v_plus[arms]) if arms else None)
+        tau_ss, wrench = self.fn["ss_dyn"].map(n_ss)(q_s, qd_s, qdd_s, k)
+        qpos, qvel, qacc, tau = (ca.horzcat(a, b_) for a, b_ in ((q, q_s), (qd, qd_s), (qdd, qdd_s), (tau_ds, tau_ss)))
+        power = ca.sum1(tau**2)
+        criterion = (ds_time / (n_ds - 1) * ca.dot(ca.DM(_simpson_weights(n_ds)), power[:n_ds].T)
+                     + (step_time - ds_time) / (n_ss - 1) * ca.dot(ca.DM(_simpson_weights(n_ss)), power[n_ds:].T)) / d
+
         mu, w, lp = lim.mu, problem.weight, self.sole_length
-        ds_split = [self._split_ds(q, self.sym.lhs_fn(_vec(q), _vec(qd), _vec(qdd), k), mu) for q, qd, qdd in ds]
-        ss_split = [self._split_ss(q, self.sym.lhs_fn(_vec(q), _vec(qd), _vec(qdd), k)) for q, qd, qdd in ss]
-        tau = [t for t, _, _ in ds_split] + [t for t, _ in ss_split]
-        power = [ca.sumsqr(t) for t in tau]
-        n_ds = len(ds)
-        h_ds = st["ds_time"] / (n_ds - 1)
-        h_ss = (st["step_time"] - st["ds_time"]) / (len(ss) - 1)
-        criterion = (_simpson(power[:n_ds], h_ds) + _simpson(power[n_ds:], h_ss)) / st["d"]
+        reach = ca.vertcat(m_ends, m_loop.T)
+        groups: list[tuple[str, ca.MX]] = [("reach", reach / HEIGHT_SCALE)]
 
-        groups = [_vec(st["reach"]) / HEIGHT_SCALE]
-        names = ["reach"]
+        def cone(fx, fz, fz_min=0.0):
+            return ca.vertcat(*friction_cone_rows(fx, fz, mu, fz_min)) / w
 
-        def cone(fx: list, fz: list, fz_min=0.0):
-            return ca.vertcat(*friction_cone_rows(_vec(fx), _vec(fz), mu, fz_min)) / w
+        def zmp_inside(fz, my):
+            return ca.vertcat(*zmp_rows(fz, my, lp, p[PARAMETERS.index("zmp_margin")]))
 
-        fz_min = self.params["normal_force_min"] * w
-        groups.append(ca.vertcat(cone([r1[0] for _, r1, _ in ds_split], [r1[1] for _, r1, _ in ds_split], fz_min),
-                                 cone([r2[0] for _, _, r2 in ds_split], [r2[1] for _, _, r2 in ds_split], fz_min)))
-        groups.append(cone([wr[0] for _, wr in ss_split], [wr[1] for _, wr in ss_split]))
-        names += ["friction_ds", "friction_ss"]
-        def zmp_inside(fz: list, my: list):
-            return ca.vertcat(*zmp_rows(_vec(fz), _vec(my), lp, self.params["zmp_margin"]))
-
-        groups.append(zmp_inside([wr[1] for _, wr in ss_split], [wr[2] for _, wr in ss_split]) / (w * lp))
-        names.append("zmp_ss")
-        imp = st["impulse"]
-        mom = w * st["step_time"]
-        groups.append(ca.vertcat(cone([imp[0]], [imp[1]]) * w / mom, zmp_inside([imp[1]], [imp[2]]) / (mom * lp)))
-        names.append("impulse")
-        q_imp = _vec(ss[0][0])
-        v_plus = _vec(st["v_plus"])
-        groups.append(_vec([(self.sym.site_jac_fn[s](q_imp) @ v_plus)[1] for s in ("heel_2", "toe_2")]))
-        names.append("takeoff")
-        z = {s: [] for s in ("heel_2", "toe_2", "toe_1")}
-        for q, _, _ in ds + ss:
-            for s, heights in z.items():
-                heights.append(self.sym.site_fn[s](_vec(q))[1])
-        n_ss = len(ss)
-        s_ss = [i / (n_ss - 1) for i in range(n_ss)]
-        clear = [self.params["clearance"] * 4 * s * (1 - s) for s in s_ss]
-        groups.append(_vec([z["heel_2"][n_ds + i] - clear[i] for i in range(n_ss - 1)]
-                           + [z["toe_2"][n_ds + i] - clear[i] for i in range(1, n_ss)]
-                           + z["toe_1"][:n_ds - 1] + z["heel_2"][1:n_ds]) / HEIGHT_SCALE)
-        names.append("clearance")
+        fz_min = p[PARAMETERS.index("normal_force_min")] * w
+        groups.append(("friction_ds", ca.vertcat(cone(r1[0, :].T, r1[1, :].T, fz_min), cone(r2[0, :].T, r2[1, :].T, fz_min))))
+        groups.append(("friction_ss", cone(wrench[0, :].T, wrench[1, :].T)))
+        groups.append(("zmp_ss", zmp_inside(wrench[1, :].T, wrench[2, :].T) / (w * lp)))
+        mom = w * step_time  # impulse scale, N s
+        groups.append(("impulse", ca.vertcat(cone(impulse[0], impulse[1]) * w / mom,
+                                             zmp_inside(impulse[1], impulse[2]) / (mom * lp))))
+        groups.append(("takeoff", self.fn["takeoff"](q_ds, v_plus)))
+        z = self.fn["heights"].map(n_ds + n_ss)(qpos)  # heel_2, toe_2, toe_1
+        frac = np.linspace(0.0, 1.0, n_ss)
+        clear = p[PARAMETERS.index("clearance")] * ca.DM(4 * frac * (1 - frac))
+        groups.append(("clearance", ca.vertcat(z[0, n_ds:-1].T - clear[:-1], z[1, n_ds + 1:].T - clear[1:],
+                                               z[2, :n_ds - 1].T, z[0, 1:n_ds].T) / HEIGHT_SCALE))
+        n = n_ds + n_ss
         pairs = []
 
-        def paired(name: str, rows: ca.SX, widths) -> None:
-            pairs.append((sum(int(gr.numel()) for gr in groups), np.asarray(widths, float)))
-            groups.append(rows)
-            names.append(name)
+        def paired(name: str, lower_rows: ca.MX, upper_rows: ca.MX, widths) -> None:
+            pairs.append((sum(int(rows.numel()) for _, rows in groups), np.asarray(widths, float)))
+            groups.append((name, ca.vertcat(ca.vec(lower_rows), ca.vec(upper_rows))))
 
-        tmax = b.torque_max
-        samples = ds + ss
-        paired("torque", _vec([tmax[a] - t[a] for t in tau for a in range(len(tmax))]
-                    + [tmax[a] + t[a] for t in tau for a in range(len(tmax))]) / float(tmax.max()),
-               np.tile(2 * tmax / float(tmax.max()), len(tau)))
+        tmax = ca.repmat(ca.DM(b.torque_max), 1, n)
+        scale = float(b.torque_max.max())
+        paired("torque", (tmax - tau) / scale, (tmax + tau) / scale, np.tile(2 * b.torque_max / scale, n))
         vmax = lim.joint_speed_max
-        paired("speed", _vec([vmax - qd[j] for _, qd, _ in samples for j in problem.speed_joints]
-                    + [vmax + qd[j] for _, qd, _ in samples for j in problem.speed_joints]) / vmax,
-               np.full(len(samples) * len(problem.speed_joints), 2.0))
-        paired("range", _vec([q[j] - lo for q, _, _ in samples for j, lo in zip(problem.range_joints, problem.range_lower)]
-                    + [hi - q[j] for q, _, _ in samples for j, hi in zip(problem.range_joints, problem.range_upper)]),
-               np.tile(problem.range_upper - problem.range_lower, len(samples)))
-        scale = PERIODICITY_SCALE
-        eq = _vec([scale[i] * p for i, p in enumerate(st["periodicity"])]) if st["periodicity"] else ca.SX(0, 1)
+        rates = qvel[list(problem.speed_joints), :]
+        paired("speed", (vmax - rates) / vmax, (vmax + rates) / vmax, np.full(n * len(problem.speed_joints), 2.0))
+        angles = qpos[list(problem.range_joints), :]
+        paired("range", angles - ca.repmat(ca.DM(problem.range_lower), 1, n),
+               ca.repmat(ca.DM(problem.range_upper), 1, n) - angles,
+               np.tile(problem.range_upper - problem.range_lower, n))
+        periodicity = ca.MX(0, 1)
+        if arms:  # eq. 10: the arms at T, swapped, are the arms at 0
+            s_end, sd_end = q_s[arms, -1], qd_s[arms, -1]
+            periodicity = ca.vertcat(s_end[1] - arm_0[0], s_end[0] - arm_0[1], sd_end[1] - arm_0[2], sd_end[0] - arm_0[3])
         slices, start = [], 0
-        for name, rows in zip(names, groups):
+        for name, rows in groups:
             slices.append((name, slice(start, start + int(rows.numel()))))
             start += int(rows.numel())
-        grf = [ca.vertcat(r1[0], r1[1], 0.0, r2[0], r2[1], 0.0) for _, r1, r2 in ds_split] \
-            + [ca.vertcat(wr[0], wr[1], wr[2], 0.0, 0.0, 0.0) for _, wr in ss_split]
-        sampled = {"qpos": ca.horzcat(*[_vec(q) for q, _, _ in samples]).T,
-                   "qvel": ca.horzcat(*[_vec(qd) for _, qd, _ in samples]).T,
-                   "qacc": ca.horzcat(*[_vec(qdd) for _, _, qdd in samples]).T,
-                   "tau": ca.horzcat(*tau).T, "grf": ca.horzcat(*grf).T, "impulse": imp,
-                   "reach": _vec(st["reach"]), "step_length": st["d"], "step_time": st["step_time"],
-                   "ds_time": st["ds_time"], "stiffness": k,
-                   "arm_periodicity": _vec(st["periodicity"]) if st["periodicity"] else ca.SX(0, 1)}
-        return Transcription(x=x, p=p, criterion=criterion, inequalities=ca.vertcat(*groups), equalities=eq,
-                             split=self._free_r2x, appendix_a=ca.vertcat(*self._appendix_a), pairs=tuple(pairs),
-                             groups=tuple(slices), samples=sampled)
+        zeros = ca.MX.zeros(1, n_ds)
+        grf = ca.horzcat(ca.vertcat(r1, zeros, r2, zeros), ca.vertcat(wrench, ca.MX.zeros(3, n_ss)))
+        sampled = {"qpos": qpos.T, "qvel": qvel.T, "qacc": qacc.T, "tau": tau.T, "grf": grf.T, "impulse": impulse,
+                   "reach": reach, "step_length": d, "step_time": step_time, "ds_time": ds_time, "stiffness": k,
+                   "arm_periodicity": periodicity}
+        return Transcription(x=x, p=p, criterion=criterion, inequalities=ca.vertcat(*(r for _, r in groups)),
+                             equalities=ca.DM(PERIODICITY_SCALE[:periodicity.numel()]) * periodicity if arms else periodicity,
+                             split=split, appendix_a=appendix_a, pairs=tuple(pairs), groups=tuple(slices),
+                             samples=sampled)
 
 
-def transcribe(problem: GaitProblem, *, free_split: bool = False) -> Transcription:
+def transcribe(problem: GaitProblem, *, free_split: bool = False, linear_solver: str = "symbolicqr") -> Transcription:
     """The :class:`Transcription` of a problem; with ``free_split``, r2x of each double-support sample
-    a variable (:class:`ProblemTranscriber`)."""
-    return ProblemTranscriber(problem, free_split=free_split).transcribe()
+    a variable (:class:`ProblemTranscriber`). ``linear_solver``: CasADi's solver of eq. 5's KKT system,
+    ``symbolicqr`` (it expands into the SX graph of the virtual machine) or ``qr`` (it generates C)."""
+    return ProblemTranscriber(problem, free_split=free_split, linear_solver=linear_solver).transcribe()
