@@ -19,7 +19,7 @@ import pytest
 import scipy.integrate
 
 from armswing_mj.robot.gaitfile import load_gait
-from armswing_mj.robot.laws import Judge, Samples
+from armswing_mj.robot.laws import Judge
 from armswing_mj.robot.model import load_model
 from armswing_mj.robot.params import DEFAULT_LIMITS, problem_limits
 from armswing_mj.walk.consistency import consistency
@@ -276,9 +276,7 @@ def test_mujocos_laws_hold(checked):
     violated by at most the solver's feasibility tolerance (1e-6 scaled), and C from tau to 1e-9."""
     _, gait, _ = checked
     judge = Judge(load_model(gait.arms), limits_of(gait), torque_limits_of(gait))
-    report = judge.check(Samples(t=gait.t, phase=gait.phase, qpos=gait.qpos, qvel=gait.qvel, qacc=gait.qacc,
-                                 tau=gait.tau, grf=gait.grf, impulse=gait.impulse, step_length=gait.step_length,
-                                 step_time=gait.step_time))
+    report = judge.check(gait)
     assert not report.failed()
     assert report.violation <= 1e-6, report.violations
     assert report.criterion == pytest.approx(gait.meta["criterion"], rel=1e-9)

@@ -15,14 +15,15 @@ from armswing_mj.optim.derivatives import Family, compiled
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.transcription import parameter_values
 from armswing_mj.robot.dynamics import centre_of_pressure
-from armswing_mj.robot.laws import Judge, LawReport, Samples
+from armswing_mj.robot.laws import Judge, LawReport
 
 
 @dataclasses.dataclass(frozen=True)
 class Motion:
     """Sampled motion of one step.
 
-    t (N,) s; phase (N,) 0 = double, 1 = single support; qpos (N, nq), qvel, qacc (N, nv); n_ds: DS
+    t (N,) s; phase (N,) 0 = double, 1 = single support; qpos (N, nq), qvel, qacc (N, nv); tau (N, nu)
+    N m; grf (N, 6) foot 1 (fx, fz, my), foot 2 (fx, fz, my); zmp (N,) world x, NaN in DS; n_ds: DS
     sample count (pre-impact velocity qvel[n_ds - 1], post qvel[n_ds]); impulse (3,) of the toe
     impact, N s; reach: (2 + n_ds,) loop-closure margins in m (>= 0 when every loop closes: state at
     T, at Tds, DS samples); step_length d (m), step_time T (s), ds_time Tds (s); stiffness: shoulder
@@ -35,6 +36,9 @@ class Motion:
     qpos: np.ndarray
     qvel: np.ndarray
     qacc: np.ndarray
+    tau: np.ndarray
+    grf: np.ndarray
+    zmp: np.ndarray
     n_ds: int
     impulse: np.ndarray
     reach: np.ndarray
@@ -47,18 +51,13 @@ class Motion:
 
 @dataclasses.dataclass(frozen=True)
 class Evaluation:
-    """Everything the transcription computes at one variable vector x (n,).
-
-    tau (N, nu) N m; grf (N, 6) foot 1 (fx, fz, my), foot 2 (fx, fz, my); zmp (N,) world x, NaN in DS;
-    criterion N^2 m s; constraints (m,) scaled, feasible where >= 0, in the named row blocks
+    """Everything the transcription computes at one variable vector x (n,): the step (its
+    :class:`Motion`), criterion N^2 m s, constraints (m,) scaled, feasible where >= 0, in the named row blocks
     ``groups``; equalities (q,) scaled, feasible where == 0 (passive-arm periodicity).
     """
 
     x: np.ndarray
     motion: Motion
-    tau: np.ndarray
-    grf: np.ndarray
-    zmp: np.ndarray
     criterion: float
     constraints: np.ndarray
     groups: tuple[tuple[str, slice], ...]
@@ -75,12 +74,6 @@ class Evaluation:
             out["arm_periodicity"] = float(np.abs(self.equalities).max())
         return out
 
-    def samples(self) -> Samples:
-        """The step's samples as the laws read them."""
-        m = self.motion
-        return Samples(t=m.t, phase=m.phase, qpos=m.qpos, qvel=m.qvel, qacc=m.qacc, tau=self.tau, grf=self.grf,
-                       impulse=m.impulse, step_length=m.step_length, step_time=m.step_time)
-
 
 def evaluate(problem: GaitProblem, x: np.ndarray) -> Evaluation:
     """The problem at x (n,): the transcription's step, criterion and rows (Appendix A's split)."""
@@ -93,14 +86,14 @@ def evaluate(problem: GaitProblem, x: np.ndarray) -> Evaluation:
     n_ds, n_ss = problem.n_ds, problem.n_ss
     t = np.concatenate([np.linspace(0.0, scalar["ds_time"], n_ds), np.linspace(scalar["ds_time"], scalar["step_time"], n_ss)])
     phase = np.concatenate([np.zeros(n_ds, int), np.ones(n_ss, int)])
-    motion = Motion(t=t, phase=phase, qpos=out["qpos"], qvel=out["qvel"], qacc=out["qacc"], n_ds=n_ds,
-                    impulse=out["impulse"].ravel(), reach=out["reach"].ravel(),
-                    arm_periodicity=out["arm_periodicity"].ravel(), **scalar)
     grf = out["grf"]
     zmp = np.full(len(t), np.nan)
     zmp[n_ds:] = centre_of_pressure(grf[n_ds:, 1], grf[n_ds:, 2])  # heel_1 is at x = 0
-    return Evaluation(x=np.array(x, float), motion=motion, tau=out["tau"], grf=grf, zmp=zmp, criterion=float(c[0]),
-                      constraints=g, groups=fns.transcription.groups, equalities=h)
+    motion = Motion(t=t, phase=phase, qpos=out["qpos"], qvel=out["qvel"], qacc=out["qacc"], tau=out["tau"], grf=grf,
+                    zmp=zmp, n_ds=n_ds, impulse=out["impulse"].ravel(), reach=out["reach"].ravel(),
+                    arm_periodicity=out["arm_periodicity"].ravel(), **scalar)
+    return Evaluation(x=np.array(x, float), motion=motion, criterion=float(c[0]), constraints=g,
+                      groups=fns.transcription.groups, equalities=h)
 
 
 def judge(problem: GaitProblem, evaluation: Evaluation) -> LawReport:
@@ -108,4 +101,4 @@ def judge(problem: GaitProblem, evaluation: Evaluation) -> LawReport:
     with the step's shoulder spring and the problem's limits."""
     b = problem.biped
     b.set_stiffness(evaluation.motion.stiffness)
-    return Judge(b.model, b.limits, b.torque_max).check(evaluation.samples())
+    return Judge(b.model, b.limits, b.torque_max).check(evaluation.motion)

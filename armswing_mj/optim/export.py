@@ -27,8 +27,8 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         "units": {"t": "s", "qpos": "m, rad", "qvel": "m/s, rad/s", "tau": "N m", "grf": "N, N m",
                   "zmp": "m", "impulse": "N s", "criterion": "N^2 m s"},
     }
-    return Gait(t=m.t, phase=m.phase, qpos=m.qpos, qvel=m.qvel, qacc=m.qacc, tau=evaluation.tau,
-                grf=evaluation.grf, zmp=evaluation.zmp, impulse=m.impulse, meta=meta)
+    return Gait(t=m.t, phase=m.phase, qpos=m.qpos, qvel=m.qvel, qacc=m.qacc, tau=m.tau, grf=m.grf, zmp=m.zmp,
+                impulse=m.impulse, meta=meta)
 
 
 def _open_limits(limits) -> dict:

@@ -28,6 +28,7 @@ the ZMP margin), ``impulse``, ``takeoff``, ``clearance``, ``torque``, ``speed``,
 from __future__ import annotations
 
 import dataclasses
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -42,11 +43,11 @@ TOLERANCES = {"contact_ds": 1e-6, "contact_ss": 1e-6, "landing": 1e-6, "periodic
               "impact": 1e-8, "eq_1": 1e-8}
 
 
-@dataclasses.dataclass(frozen=True)
-class Samples:
-    """The samples of one step (a gait file's arrays): t (N,) s; phase (N,) 0 = DS, 1 = SS;
+class Step(Protocol):
+    """What the laws read of a step: a gait file's :class:`armswing_mj.robot.gaitfile.Gait` or the
+    optimiser's :class:`armswing_mj.optim.evaluation.Motion`. t (N,) s; phase (N,) 0 = DS, 1 = SS;
     qpos (N, nq); qvel, qacc (N, nv); tau (N, nu) N m; grf (N, 6) as the gait file; impulse (3,) N s;
-    step_length d (m); step_time T (s)."""
+    step_length d (m); step_time T, ds_time Tds (s); n_ds the double-support samples."""
 
     t: np.ndarray
     phase: np.ndarray
@@ -56,16 +57,18 @@ class Samples:
     tau: np.ndarray
     grf: np.ndarray
     impulse: np.ndarray
-    step_length: float
-    step_time: float
 
     @property
-    def n_ds(self) -> int:
-        return int(np.count_nonzero(self.phase == 0))
+    def step_length(self) -> float: ...
 
     @property
-    def ds_time(self) -> float:
-        return float(self.t[self.n_ds - 1])
+    def step_time(self) -> float: ...
+
+    @property
+    def ds_time(self) -> float: ...
+
+    @property
+    def n_ds(self) -> int: ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -148,8 +151,8 @@ class Judge:
         mat = self.data.xmat[self.foot_1].reshape(3, 3)
         return float(np.arctan2(mat[0, 2], mat[0, 0])), jac[1]
 
-    def check(self, s: Samples) -> LawReport:
-        """Every law of the module at the samples ``s``."""
+    def check(self, s: Step) -> LawReport:
+        """Every law of the module at the samples of the step ``s``."""
         lp, d_len, n = self.sole_length, s.step_length, len(s.t)
         contact = {"contact_ds": 0.0, "contact_ss": 0.0}
         eq_1, z = 0.0, {name: np.zeros(n) for name in ("heel_2", "toe_2", "toe_1")}
@@ -188,7 +191,7 @@ class Judge:
         violations = {k: float(max(0.0, -r.min())) if r.size else 0.0 for k, r in rows.items()}
         return LawReport(residuals=residuals, violations=violations, criterion=criterion / d_len)
 
-    def _impact(self, s: Samples) -> tuple[float, np.ndarray]:
+    def _impact(self, s: Step) -> tuple[float, np.ndarray]:
         """(worst residual of eq. 5's solution, rear-foot vertical velocities just after the impact)."""
         m, n_ds, nv = self.model, s.n_ds, self.model.nv
         self._at(s.qpos[n_ds - 1], s.qvel[n_ds - 1], s.qacc[n_ds - 1])
@@ -202,7 +205,7 @@ class Judge:
         takeoff = np.array([self._site(name)[1][1] @ s.qvel[n_ds] for name in ("heel_2", "toe_2")])
         return float(residual), takeoff
 
-    def _rows(self, s: Samples, z: dict, takeoff: np.ndarray) -> dict[str, np.ndarray]:
+    def _rows(self, s: Step, z: dict, takeoff: np.ndarray) -> dict[str, np.ndarray]:
         """The inequality rows, scaled as the optimiser's."""
         lim, lp, w = self.limits, self.sole_length, self.weight
         ds, ss, n_ds = s.phase == 0, s.phase == 1, s.n_ds
