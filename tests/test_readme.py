@@ -202,9 +202,12 @@ def test_the_reproducibility_table_says_same_only_when_every_column_agrees():
 
 @pytest.mark.slow
 def test_the_reproducibility_probe_solves_a_cold_point_from_its_committed_start():
-    """One point solved in this process as the probe's workers do: converged, its branch named."""
+    """One point solved in this process as the probe's workers do, with the default method: converged,
+    its branch named, C at the 0.7 m/s bound-arm optimum IPOPT reaches on every machine and formulation
+    measured (334.495). (SLSQP's optimum there moves with the rounding: 334.5-346.1 over CPUs and CasADi
+    releases on the flat graph, 640.9 on the per-sample one, which differs from it by 5e-11.)"""
     probe = _probe()
     point = next(p for p in probe.points("cold") if p["mode"] == "bound")
-    record = probe.solve_point(point, "slsqp")
+    record = probe.solve_point(point, "ipopt")
     assert record["status"] == "converged" and record["branch"] == "-" and record["iterations"] > 0
-    assert 300.0 < record["criterion"] < 400.0  # the 0.7 m/s bound optima found on any machine so far: 334.5-346.1
+    assert record["criterion"] == pytest.approx(334.495, rel=1e-4)

@@ -19,8 +19,8 @@ per-sample sparsities over-approximates), so a cold start gains 1.3x, not the 3x
 
 The cache is ``$ARMSWING_CACHE`` or the user cache directory (``$XDG_CACHE_HOME/armswing-mj`` or
 ``~/.cache/armswing-mj``), a library named by the SHA-256 of the family, the MJCF, the formulation's
-source (``armswing_mj/optim`` and ``armswing_mj/robot``) and the CasADi and package versions, so that
-any change builds anew. ``ARMSWING_COMPILED=0`` makes the solver ignore the cache.
+source (:data:`FORMULATION` and ``armswing_mj/robot``) and the CasADi and package versions, so that
+any change to them builds anew. ``ARMSWING_COMPILED=0`` makes the solver ignore the cache.
 """
 
 from __future__ import annotations
@@ -48,6 +48,9 @@ from armswing_mj.robot.params import DEFAULT_LIMITS
 #: gcc's optimisation level: -O0 compiles in a third of the time and runs no faster than CasADi's
 #: virtual machine (measured: Hessian 27.2 ms against 26.8 ms a call, loaded machine).
 OPTIMIZATION = "-O1"
+#: The optimiser's modules that define the problem (with every module of ``armswing_mj/robot``, where the
+#: model's numbers and the limits live): a change to any of them changes every library's key.
+FORMULATION = ("transcription.py", "problem.py", "variables.py", "passive_arms.py", "derivatives.py")
 #: The C function name prefix of the generated library (CasADi's codegen: a C identifier).
 _NAME = "gait_nlp"
 
@@ -61,16 +64,15 @@ def cache_dir() -> pathlib.Path:
 
 
 def key(family: Family) -> str:
-    """SHA-256 of everything a library depends on: the family, the MJCF, the formulation's source and
-    the CasADi and package versions."""
+    """SHA-256 (32 hex digits) of everything a library depends on: the family, the MJCF, the formulation's
+    source and the CasADi and package versions."""
     h = hashlib.sha256()
     h.update(repr(family).encode())
     h.update(model_path().read_bytes())
     package = pathlib.Path(__file__).resolve().parents[1]
-    for folder in ("optim", "robot"):
-        for source in sorted((package / folder).glob("*.py")):
-            h.update(source.name.encode())
-            h.update(source.read_bytes())
+    for source in [package / "optim" / name for name in FORMULATION] + sorted((package / "robot").glob("*.py")):
+        h.update(source.name.encode())
+        h.update(source.read_bytes())
     h.update(ca.__version__.encode())
     h.update(importlib.metadata.version("armswing-mj").encode())
     return h.hexdigest()[:32]
@@ -127,11 +129,13 @@ def build(family: Family, *, optimization: str = OPTIMIZATION) -> Build:
 
 
 def study_families() -> list[Family]:
-    """The families of the default study: bound, active, passive arms with a fixed and a free spring,
-    on the default samples and limits (its margins and speeds are parameters of each)."""
+    """The families of the default study: bound arms, active and passive arms each with a fixed and a
+    free spring, on the default samples and limits (its margins, speeds and fixed springs are
+    parameters of each)."""
     from armswing_mj.optim.problem import GaitProblem
 
-    configs = [ArmConfig("bound"), ArmConfig("active"), ArmConfig("passive"), ArmConfig("passive", 0.0, True)]
+    configs = [ArmConfig("bound"), ArmConfig("active"), ArmConfig("active", 0.0, True), ArmConfig("passive"),
+               ArmConfig("passive", 0.0, True)]
     return [Family.of(GaitProblem(arms, 1.0, limits=DEFAULT_LIMITS)) for arms in configs]
 
 
