@@ -28,6 +28,7 @@ def test_the_key_names_the_family():
 
 def test_an_empty_cache_leaves_the_virtual_machine(tmp_path, monkeypatch):
     monkeypatch.setenv("ARMSWING_CACHE", str(tmp_path))
+    monkeypatch.setenv("ARMSWING_COMPILED", "1")
     assert compiled.library(Family.of(_small())) is None
 
 
@@ -38,6 +39,7 @@ def test_the_compiled_solve_reaches_the_virtual_machines_optimum(tmp_path, monke
     optimum's variables on 5 + 9 samples): C to 1e-6 relative (the two
     sum in other orders, and IPOPT's path follows the rounding), both judged converged by MuJoCo's laws."""
     monkeypatch.setenv("ARMSWING_CACHE", str(tmp_path))
+    monkeypatch.setenv("ARMSWING_COMPILED", "1")  # conftest.py keeps the other tests on the virtual machine
     problem = _small()
     family = Family.of(problem)
     built = compiled.build(family, optimization="-O0")
