@@ -7,7 +7,7 @@ derivatives once, and gcc compiles them into a shared library. The solver uses a
 when the cache holds one (:func:`library`), else CasADi's virtual machine on the expanded graph; the
 two give the same optimum (tests/test_compiled.py). Building is explicit, because it is slow:
 
-    python -m armswing_mj.optim.compiled            # the default study's bound- and active-arm families
+    python -m armswing_mj.optim.compiled            # the default study's families (about 15 minutes)
     python -m armswing_mj.optim.compiled --mode active
 
 Measured at active arms, 11 + 31 samples, 2 cores (benchmarks/bench_optimize.py, section 7): 23 MB of
@@ -16,8 +16,9 @@ Hessian of the Lagrangian 7.0 ms a call against 20.8 ms, the Jacobian 2.1 ms aga
 solver's set-up 0.01 s against 4.4 s; IPOPT's own linear algebra is slower on the library's
 Jacobian (33,746 structural non-zeros against the expanded graph's 27,479: the composition of
 per-sample sparsities over-approximates), so a cold start gains 1.3x, not the 3x of its functions.
-Bound arms: 15.3 MB, gcc 48 s. Passive arms are not compiled: their RK4 over a whole phase is one SX
-function (not per sample), and the C of its derivatives is 138 MB (gcc did not finish in 7 minutes).
+Bound arms: 15.3 MB, gcc 48 s. Passive arms (their RK4 one step function accumulated over a phase;
+as one function of the whole phase it was 138 MB of C): 38.5 MB, gcc 6.7 min on a loaded machine;
+Hessian 14.5 ms against 30.9, set-up 0.0 s against 9.2 s, a cold start 2.9 s against 4.4 s.
 
 The cache is ``$ARMSWING_CACHE`` or the user cache directory (``$XDG_CACHE_HOME/armswing-mj`` or
 ``~/.cache/armswing-mj``), a library named by the SHA-256 of the family, the MJCF, the formulation's
@@ -102,9 +103,6 @@ def build(family: Family, *, optimization: str = OPTIMIZATION) -> Build:
     """Generate C for IPOPT's functions of a family's free-split problem, compile it with gcc and move
     the library into the cache (atomically: a reader sees a whole library or none). RuntimeError
     when no gcc is found or it fails."""
-    if family.arms.mode == "passive":
-        raise RuntimeError("passive arms are not compiled: the RK4 of a whole phase is one SX function, and its "
-                           "derivatives are 138 MB of C (measured); they run on CasADi's virtual machine")
     compiler = shutil.which("gcc")
     if compiler is None:
         raise RuntimeError("no C compiler: expected gcc on PATH to compile the gait problem; "
@@ -156,10 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         if library(family) is not None:
             print(f"[{i}/{len(families)}] {family.arms}: cached")
             continue
-        if family.arms.mode == "passive":
-            print(f"[{i}/{len(families)}] {family.arms}: not compiled (passive arms: the virtual machine)")
-            continue
-        print(f"[{i}/{len(families)}] {family.arms}: generating and compiling (about 2 minutes)...", flush=True)
+        print(f"[{i}/{len(families)}] {family.arms}: generating and compiling (1-7 minutes)...", flush=True)
         try:
             done = build(family)
         except RuntimeError as exc:

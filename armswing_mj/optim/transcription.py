@@ -518,8 +518,8 @@ class ProblemTranscriber:
         margin in DS; the arms' forcing for passive arms); ``ds_dyn`` (q, qd, qdd, k, r2x) -> tau, r1, r2
         (the free r2x, or Appendix A's); ``ds_appendix`` -> Appendix A's r2x; ``ss_dyn`` -> tau and
         foot 1's wrench; ``heights`` q -> heel_2, toe_2, toe_1 z; ``impact_kkt`` -> eq. 5's matrix and
-        right-hand side; ``takeoff`` -> the rear foot's vertical velocities; ``arms`` (passive) the RK4
-        of both arms over a phase."""
+        right-hand side; ``takeoff`` -> the rear foot's vertical velocities; passive arms: ``arm_step``, one
+        RK4 step of both arms (eq. 9; accumulated over a phase's steps), and ``arm_acceleration``."""
         sym, kin, lay = self.sym, self.kin, self.layout
         nq, nv = sym.nq, sym.nv
         sx = ca.SX.sym
@@ -562,21 +562,17 @@ class ProblemTranscriber:
         self.fn["boundary"] = ca.Function("boundary", [x, p], [
             _vec(q_start), _vec(v_start), _vec(q_ds), _vec(v_minus), _vec(q_end), _vec(v_end), ca.vertcat(m_end, m_ds),
             d, step_time, x[lay.slice("ds_ratio")][0] * step_time, stiffness, toe_2_x])
-        if passive:
-            sub = self.problem.arm_substeps
-            for name, n in (("ds", self.problem.n_ds), ("ss", self.problem.n_ss)):
-                n_eval = (n - 1) * 2 * sub + 1
-                forcing, s0, sd0, hh = sx("forcing", 4, n_eval), sx("s0", 2), sx("sd0", 2), sx("h")
+        if passive:  # one RK4 step of both arms, the forcing at its start, midpoint and end; the arms' s''
+            state, ends, hh = sx("state", 4), sx("forcing", 4, 3), sx("h")
 
-                def acceleration(j, angle, forcing=forcing):
-                    return self._arm_acceleration(angle, forcing[0, j], forcing[1, j], (forcing[2, j], forcing[3, j]), k)
+            def acceleration(j, angle):
+                return self._arm_acceleration(angle, ends[0, j], ends[1, j], (ends[2, j], ends[3, j]), k)
 
-                runs = [rk4_steps(acceleration, hh, s0[arm], sd0[arm], (n_eval - 1) // 2) for arm in range(2)]
-                at = range(0, (n_eval - 1) // 2 + 1, sub)  # the samples among the RK4 step points
-                self.fn[f"{name}_arms"] = ca.Function(f"{name}_arms", [forcing, s0, sd0, hh, k], [
-                    ca.vertcat(*[ca.horzcat(*[runs[arm][0][i] for i in at]) for arm in range(2)]),
-                    ca.vertcat(*[ca.horzcat(*[runs[arm][1][i] for i in at]) for arm in range(2)]),
-                    ca.vertcat(*[ca.horzcat(*[acceleration(2 * i, runs[arm][0][i]) for i in at]) for arm in range(2)])])
+            runs = [rk4_steps(acceleration, hh, state[arm], state[2 + arm], 1) for arm in range(2)]
+            self.fn["arm_step"] = ca.Function("arm_step", [state, ends, hh, k], [
+                ca.vertcat(runs[0][0][1], runs[1][0][1], runs[0][1][1], runs[1][1][1])])
+            self.fn["arm_acceleration"] = ca.Function("arm_acceleration", [state, ends[:, 0], k], [
+                ca.vertcat(*[acceleration(0, state[arm]) for arm in range(2)])])
 
     def _with_arms(self, rows: ca.MX, arm_rows: ca.MX) -> ca.MX:
         """``rows`` (nq, N) with the passive-arm rows replaced by ``arm_rows`` (2, N)."""
@@ -594,9 +590,15 @@ class ProblemTranscriber:
         out = self.fn[f"{name}_kin"].map(n_eval)(*start, *end, h, toe, ca.DM(np.linspace(0.0, 1.0, n_eval)).T)
         at = list(range(0, n_eval, 2 * sub if passive else 1))
         q, qd, qdd, margin = (o[:, at] if o.numel() else o for o in out[:4])
-        if passive:
-            s, sd, sdd = self.fn[f"{name}_arms"](out[4], *x0_arms, h / ((n - 1) * sub), k)
-            q, qd, qdd = self._with_arms(q, s), self._with_arms(qd, sd), self._with_arms(qdd, sdd)
+        if passive:  # RK4 of both arms (eq. 9) over the phase's steps, one step function accumulated
+            steps = (n_eval - 1) // 2
+            forcing = out[4]
+            ends = [forcing[:, 2 * i:2 * i + 3] for i in range(steps)]
+            run = self.fn["arm_step"].mapaccum(steps)(ca.vertcat(*x0_arms), ca.horzcat(*ends),
+                                                      ca.repmat(h / ((n - 1) * sub), 1, steps), ca.repmat(k, 1, steps))
+            states = ca.horzcat(ca.vertcat(*x0_arms), run)[:, list(range(0, steps + 1, sub))]  # at the samples
+            sdd = self.fn["arm_acceleration"].map(n)(states, forcing[:, at], k)
+            q, qd, qdd = self._with_arms(q, states[:2, :]), self._with_arms(qd, states[2:, :]), self._with_arms(qdd, sdd)
         return q, qd, qdd, margin
 
     # ---- the problem ------------------------------------------------------------------------------------
