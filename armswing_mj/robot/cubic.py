@@ -3,8 +3,6 @@ of a gait file's samples."""
 
 from __future__ import annotations
 
-import numpy as np
-
 
 def cubic_position(s, h, p0, v0, p1, v1):
     """Value of the cubic with value and slope p0, v0 at s = 0 and p1, v1 at s = 1 of a phase of h seconds

@@ -106,7 +106,8 @@ class Judge:
     """MuJoCo read-outs of a model (contacts and constraints off) for :func:`check`.
 
     Args:
-      model: the model of the step's arm configuration, with its shoulder spring set.
+      model: the model of the step's arm configuration, with its shoulder spring set (this switches its
+        contacts and constraints off: pass a copy that is the judge's alone, or one already so).
       limits: the limits the step must keep (mu, clearance, ZMP margin, least double-support force,
         joint ranges and rates). torque_max: (nu,) N m.
     """
