@@ -30,7 +30,7 @@ from armswing_mj.robot.gaitfile import Gait, load_gait, write_gait
 from armswing_mj.robot.model import load_model as _load_model
 from armswing_mj.walk.report import Report
 
-__all__ = ["Gait", "NotConverged", "Report", "load_gait", "load_model", "make_env", "optimize", "render_video",
+__all__ = ["Gait", "NotConverged", "Report", "check", "gait_files", "load_gait", "load_model", "make_env", "optimize", "render_video",
            "replay", "write_gait"]
 
 
@@ -124,3 +124,24 @@ def make_env(gait: Gait | str | os.PathLike | None = None, **options):
     if gait is not None:
         options["reference_gait"] = _gait(gait)
     return gymnasium.make(ENV_ID, **options)
+
+
+def gait_files(paths: Sequence[str | os.PathLike]) -> list[pathlib.Path]:
+    """The gait files that ``paths`` name (a folder: every ``.npz`` under it, hidden ones skipped); ValueError
+    for a missing path or a folder without gaits."""
+    from armswing_mj.study.corpus import gait_files as _gait_files
+
+    return _gait_files(paths)
+
+
+def check(paths: Sequence[str | os.PathLike], *, workers: int = 1,
+          progress: Callable[[int, int], None] | None = None) -> list[dict]:
+    """Audit gait files from their samples alone (:mod:`armswing_mj.walk.audit`: the solver's recorded
+    verdict, every law of :mod:`armswing_mj.robot.laws` with MuJoCo's read-outs, the criterion, the
+    derivatives, the consistency); a folder in ``paths`` stands for every ``.npz`` under it.
+
+    Returns one row per file (gait_file, sha256, passed, failed, criterion, figures), in order;
+    ``progress(done, total)`` after each gait. ValueError for a missing path or a bad file, before any audit."""
+    from armswing_mj.study.corpus import check_gaits
+
+    return check_gaits(paths, workers=workers, progress=progress)

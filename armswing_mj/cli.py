@@ -469,6 +469,26 @@ def cmd_consistency(args: argparse.Namespace) -> int:
     return 0 if all(r["consistent"] for r in rows) else 1
 
 
+def cmd_check(args: argparse.Namespace) -> int:
+    """Audit gait files against the laws from their samples alone; optionally write the manifest."""
+    from armswing_mj import api
+    from armswing_mj.study.corpus import findings, write_manifest
+
+    files = api.gait_files(args.paths)
+    if args.manifest is not None:
+        _writable(pathlib.Path(args.manifest).parent)
+    log.info("auditing %d gait file%s, %d worker%s", len(files), "s" if len(files) > 1 else "", args.workers,
+             "s" if args.workers > 1 else "")
+    rows, seconds = _per_gait("check", lambda progress: api.check(files, workers=args.workers, progress=progress))
+    for line in findings(rows):
+        print(line)
+    print(f"{len(rows)} gait files audited in {seconds:.0f} s wall, {args.workers} worker{'s' if args.workers > 1 else ''}")
+    if args.manifest is not None:
+        command = " ".join(["armswing check", *args.paths, f"--workers {args.workers}", f"--manifest {args.manifest}"])
+        print(f"wrote {write_manifest(args.manifest, rows, command=command)}")
+    return 0 if all(r["passed"] for r in rows) else 1
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error (no usage dump) and exit code 2."""
 
@@ -529,6 +549,7 @@ EXAMPLES = {
             "  armswing push gaits/bound_1.0.npz gaits/active_1.0.npz --arm-feedback both --workers 2 --out out/push",
     "validate": "armswing validate gaits/*.npz gaits/paper/*.npz --workers 2\n"
                 "  armswing validate docs/paper_speeds/gaits/*.npz --gain-scale 1 --out out/validation",
+    "check": "armswing check gaits/active_1.0.npz\n  armswing check gaits docs --workers 2 --manifest gaits/manifest.json",
     "consistency": "armswing consistency gaits/*.npz gaits/paper/*.npz\n"
                    "  armswing consistency docs/*/gaits/*.npz --workers 2 --out out/consistency",
 }
@@ -674,6 +695,17 @@ def build_parser() -> argparse.ArgumentParser:
                  "the failures by check and every gait's figures; exit 1 if a gait fails.", common)
     _batch_arguments(p, "out/consistency")
     p.set_defaults(func=cmd_consistency)
+
+    p = _command(sub, "check", "audit gait files against the laws, from their samples alone",
+                 "Per gait file: the solver's recorded verdict, every equality law (contacts, landing, periodicity,\n"
+                 "impact, eq. 1) and inequality row with MuJoCo's read-outs, the criterion, the derivatives and the\n"
+                 "consistency; a folder stands for every .npz under it. Exit 1 if a gait fails a check.", common)
+    p.add_argument("paths", nargs="+", help="gait files (.npz) or folders of them")
+    p.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
+                   help="processes (default: the number of cores)")
+    p.add_argument("--manifest", default=None,
+                   help="also write this manifest: every file's sha256 and verdict (gaits/manifest.json for the corpus)")
+    p.set_defaults(func=cmd_check)
     return parser
 
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.atomic import atomic_path
+from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, problem_limits
 
 SCHEMA = "armswing-gait/1"
 ARRAYS = ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
@@ -98,6 +99,13 @@ class Gait:
         """The hip, knee and ankle torque bound the gait was optimised under, N m (None: the MJCF's)."""
         value = (self.meta.get("limits") or {}).get("leg_torque_max")
         return None if value is None else float(value)
+
+    @property
+    def limits(self) -> GaitLimits:
+        """The limits the gait was solved under: its problem variant's margins (meta.problem) on the open
+        limits its meta records (a sensitivity study's; the defaults where it records none)."""
+        recorded = {k: v for k, v in (self.meta.get("limits") or {}).items() if v is not None}
+        return problem_limits(self.meta["problem"], DEFAULT_LIMITS.replaced(recorded))
 
     @property
     def speed(self) -> float:
