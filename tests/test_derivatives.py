@@ -4,16 +4,14 @@ derivative of it (central differences of the same functions, per constraint grou
 import pathlib
 import zlib
 
+import casadi as ca
 import mujoco
 import numpy as np
 import pytest
 
-import casadi as ca
-
 from armswing_mj.optim.derivatives import ExactDerivatives, Family, free_split
 from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.solver import solve
 from armswing_mj.optim.transcription import SymbolicBiped, parameter_values
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.biped import Biped
@@ -49,24 +47,31 @@ def _perturb(problem, x, rng, scale):
     return np.clip(x + scale * rng.normal(size=x.size) * np.maximum(0.05, 0.1 * np.abs(x)), lo, hi)
 
 
-class _Distance:
-    """Squared distance to a target under the problem's constraints tightened by INTERIOR."""
-
-    def __init__(self, exact, target):
-        self.exact, self.target = exact, target
-        self.n_ineq, self.n_eq = exact.n_ineq, exact.n_eq
-
-    def values(self, x):
-        _, g, h = self.exact.values(x)
-        return 1.0 + float(np.sum((x - self.target) ** 2)), g - INTERIOR, h
-
-    def jacobian(self, x):
-        _, dg, dh = self.exact.jacobian(x)
-        return 2 * (x - self.target), dg, dh
-
-
 #: Projections tried for the 10 feasible points at most.
 MAX_PROJECTIONS = 100
+
+
+def _projection(exact):
+    """IPOPT (limited-memory Hessian: the exact one of every constraint takes longer to build than the
+    projections take) on min |x - target|^2 over the bounds and the rows tightened by INTERIOR; p is the
+    problem's parameters then the target."""
+    tr = exact.compiled.transcription
+    target = ca.MX.sym("target", exact.problem.size)
+    nlp = {"x": tr.x, "p": ca.vertcat(tr.p, target), "f": ca.sumsqr(tr.x - target),
+           "g": ca.vertcat(tr.inequalities, tr.equalities)}
+    solver = ca.nlpsol("projection", "ipopt", nlp, {
+        "expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300,
+        "ipopt.hessian_approximation": "limited-memory"})
+    lo, hi = exact.problem.layout.bounds()
+    lbg = np.concatenate([np.full(exact.n_ineq, INTERIOR), np.zeros(exact.n_eq)])
+    ubg = np.concatenate([np.full(exact.n_ineq, np.inf), np.zeros(exact.n_eq)])
+    p = parameter_values(exact.problem)
+
+    def project(x):
+        result = solver(x0=x, p=np.concatenate([p, x]), lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
+        return np.clip(np.array(result["x"]).ravel(), lo, hi) if solver.stats()["success"] else None
+
+    return project
 
 
 def _points(problem, gait_name, seed):
@@ -86,16 +91,15 @@ def _points(problem, gait_name, seed):
         ev = evaluate(problem, x)
         if ev.violation() > 1e-3 and ev.motion.reach.min() >= 0:
             infeasible.append(x)
+    project = _projection(exact)
     attempts = 0
-    # SLSQP's projections converge or not by the machine's rounding (README, Reproducibility): 10 of the
-    # first 40 did on one machine, 9 on an AVX2 EPYC (active arms, free k); the loop stops at 10
+    # a projection converges or not by the machine's rounding (README, Reproducibility): 10 of the first
+    # 10-13 did on one machine; the loop stops at 10, and a point counts only if MuJoCo's rows agree
     while len(feasible) < 10 and attempts < MAX_PROJECTIONS:
         attempts += 1
-        target = _perturb(problem, x_star, rng, 0.1)
-
-        result = solve(problem, target, method="slsqp", derivatives=_Distance(exact, target), max_iterations=200)
-        if result.converged:
-            feasible.append(result.x)
+        x = project(_perturb(problem, x_star, rng, 0.1))
+        if x is not None and evaluate(problem, x).violation() <= 1e-6:
+            feasible.append(x)
     assert len(feasible) == 10, f"only {len(feasible)} feasible projections in {attempts} attempts"
     return feasible, infeasible
 
@@ -108,9 +112,8 @@ def _central(exact, x, h=1e-6):
         up, down = x.copy(), x.copy()
         up[i] += step
         down[i] -= step
-        fu = np.concatenate([[exact.values(up)[0]], *exact.values(up)[1:]])
-        fd = np.concatenate([[exact.values(down)[0]], *exact.values(down)[1:]])
-        cols.append((fu - fd) / (2 * step))
+        (cu, *gu), (cd, *gd) = exact.values(up), exact.values(down)
+        cols.append((np.concatenate([[cu], *gu]) - np.concatenate([[cd], *gd])) / (2 * step))
     return np.array(cols).T
 
 

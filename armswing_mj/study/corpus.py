@@ -72,8 +72,8 @@ def findings(rows: list[dict]) -> list[str]:
     if not rows:
         return ["no gaits"]
     n, ok = len(rows), sum(r["passed"] for r in rows)
-    out = [f"{ok} of {n} gait files pass every check ({len({str(pathlib.Path(r['gait_file']).parent) for r in rows})}"
-           " folders)."]
+    folders = len({pathlib.Path(r["gait_file"]).parent for r in rows})
+    out = [f"{ok} of {n} gait files pass every check ({folders} folders)."]
     failed: dict[str, list[str]] = {}
     for r in rows:
         for name in r["failed"]:
