@@ -305,7 +305,6 @@ def run_replay(gait, gait_path: pathlib.Path, out: pathlib.Path, *, steps: int, 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from armswing_mj.robot.gaitfile import load_gait
-
     from armswing_mj.walk.render import check_rendering
 
     path = pathlib.Path(args.file)
@@ -322,7 +321,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     """The README's main job: optimise one gait (margins problem), replay it, write report, plot, still, video."""
     from armswing_mj.robot.gaitfile import gait_file_name, write_gait
-
     from armswing_mj.walk.render import check_rendering
 
     arms = ArmConfig(args.mode)

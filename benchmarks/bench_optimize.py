@@ -146,9 +146,9 @@ def cold_starts() -> None:
         spec = ProblemSpec(mode, 0.7, limits=problem_limits("paper"))
         problem = spec.build()
         for start in guess_starts(problem, 3):
-            for method in stats:
+            for method, results in stats.items():
                 r = solve_start(spec, start, method=method)
-                stats[method].append(r)
+                results.append(r)
                 line = (f"  {mode} 0.7 m/s {start.label!r:26s} {method:5s} {r.status.value:14s} C {r.criterion:9.3f}  "
                         f"{r.iterations:5d} it  {r.seconds:6.2f} s  {1e3 * r.seconds / max(r.iterations, 1):5.1f} ms/it")
                 if method == "ipopt":

@@ -60,8 +60,9 @@ def _crit(row: dict | None) -> str:
 def compare(a: dict, b: dict, rtol: float, every: bool) -> list[str]:
     """The comparison's lines: a header, a line a point (all of them with ``every``, else those not
     ``same``), the verdict counts and the two folders' solver totals."""
-    lines = [f"{'chain':22s} {'V':>4s} {'k':>7s} {'C first':>11s} {'C second':>11s} {'rel':>9s} "
-             f"{'branch':>17s} {'it':>10s}  verdict  (start first | start second)"]
+    header = (f"{'chain':22s} {'V':>4s} {'k':>7s} {'C first':>11s} {'C second':>11s} {'rel':>9s} "
+              f"{'branch':>17s} {'it':>10s}  verdict  (start first | start second)")
+    lines = [header]
     counts: collections.Counter = collections.Counter()
     for key in sorted(set(a) | set(b)):
         r1, r2 = a.get(key), b.get(key)

@@ -123,7 +123,7 @@ def _gait_of(chain: str, k: float):
 
 def worker(args) -> None:
     """Solve the points named on stdin (JSON lines), one record a line on stdout."""
-    from armswing_mj.study.machine import machine_text, machine
+    from armswing_mj.study.machine import machine, machine_text
 
     print(json.dumps({"machine": machine_text(machine())}), flush=True)
     for line in sys.stdin:

@@ -11,7 +11,6 @@ from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import load_gait
 
-
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
 

@@ -447,7 +447,7 @@ def test_a_blown_up_simulation_ends_the_episode_and_pays_no_survival():
     for i in range(20000):
         if i == 50:
             env.unwrapped.data.qfrc_applied[:] = 1e15
-        _, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
         assert info["time"] >= last, (i, info["time"], last)
         last = info["time"]
         if terminated or truncated:

@@ -189,7 +189,8 @@ def resumed_quick_study(tmp_path_factory):
     gone = time.time() + 10
 
     def alive(pid):
-        state = subprocess.run(["ps", "-o", "stat=", "-p", str(pid)], capture_output=True, text=True).stdout.strip()
+        state = subprocess.run(["ps", "-o", "stat=", "-p", str(pid)], capture_output=True, text=True,
+                               check=False).stdout.strip()
         return bool(state) and not state.startswith("Z")
 
     while any(alive(w) for w in workers) and time.time() < gone:

@@ -124,7 +124,7 @@ def build(family: Family, *, optimization: str = OPTIMIZATION) -> Build:
         generated = time.perf_counter() - start
         start = time.perf_counter()
         run = subprocess.run([compiler, optimization, "-shared", "-fPIC", str(source), "-o", str(source.with_suffix(".so"))],
-                             capture_output=True, text=True)
+                             capture_output=True, text=True, check=False)
         if run.returncode:
             raise RuntimeError(f"gcc failed on the generated gait problem ({run.returncode}): {run.stderr.strip()[:300]}")
         os.replace(source.with_suffix(".so"), out)

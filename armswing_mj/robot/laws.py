@@ -160,8 +160,8 @@ class Judge:
         for i in range(n):
             d = self._at(s.qpos[i], s.qvel[i], s.qacc[i])
             sites = {name: self._site(name) for name in self.sites}
-            for name in z:
-                z[name][i] = sites[name][0][1]
+            for name, heights in z.items():
+                heights[i] = sites[name][0][1]
             rhs = self.B @ s.tau[i]
             if s.phase[i] == 0:
                 targets = {"heel_1": (0.0, 0.0), "toe_2": (-(d_len - lp), 0.0)}

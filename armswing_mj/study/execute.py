@@ -368,7 +368,7 @@ def _lock(out: pathlib.Path):
             raise ValueError(f"{path} is a symbolic link: expected the study's own lock file; remove the link "
                              "or choose another --out") from None
         raise
-    handle = os.fdopen(fd, "r+")  # noqa: SIM115 (held open: the lock lives as long as the run)
+    handle = os.fdopen(fd, "r+")
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:

@@ -77,7 +77,7 @@ def row_gait_path(out: pathlib.Path, row: dict) -> pathlib.Path:
     it, or not a path, is a ValueError naming the row's file."""
     gait_file, where = row.get("gait_file"), out / "rows" / str(row.get("chain")) / f"{row.get('index', 0):03d}.json"
     if not isinstance(gait_file, str):
-        raise ValueError(f"{where}: gait_file must be a path in the study folder, got {gait_file!r}")
+        raise ValueError(f"{where}: gait_file must be a path in the study folder, got {gait_file!r}")  # noqa: TRY004 (bad input is a ValueError throughout)
     path = (out / gait_file).resolve()
     if not path.is_relative_to(out.resolve()):
         raise ValueError(f"{where}: gait_file {gait_file!r} lies outside the study folder {out}")
