@@ -18,8 +18,19 @@ if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not 
     _os.environ["MUJOCO_GL"] = "egl"
 
 __version__ = _metadata.version("armswing-mj")
-__all__ = ["Gait", "NotConverged", "Report", "__version__", "load_gait", "load_model", "make_env", "optimize",
-           "render_video", "replay", "write_gait"]
+__all__ = [
+    "Gait",
+    "NotConverged",
+    "Report",
+    "__version__",
+    "load_gait",
+    "load_model",
+    "make_env",
+    "optimize",
+    "render_video",
+    "replay",
+    "write_gait",
+]
 _API = frozenset(__all__) - {"__version__"}
 
 

@@ -30,8 +30,20 @@ from armswing_mj.robot.gaitfile import Gait, load_gait, write_gait
 from armswing_mj.robot.model import load_model as _load_model
 from armswing_mj.walk.report import Report
 
-__all__ = ["Gait", "NotConverged", "Report", "check", "gait_files", "load_gait", "load_model", "make_env", "optimize", "render_video",
-           "replay", "write_gait"]
+__all__ = [
+    "Gait",
+    "NotConverged",
+    "Report",
+    "check",
+    "gait_files",
+    "load_gait",
+    "load_model",
+    "make_env",
+    "optimize",
+    "render_video",
+    "replay",
+    "write_gait",
+]
 
 
 class NotConverged(RuntimeError):
@@ -52,14 +64,24 @@ def load_model(mode: str = "active", stiffness: float = 0.0) -> mujoco.MjModel:
     Raises ValueError for an unknown mode or a bad stiffness.
     """
     if isinstance(stiffness, bool) or not isinstance(stiffness, (int, float)):
-        raise ValueError(f"stiffness must be a number of N m/rad, got {stiffness!r}")  # noqa: TRY004 (bad input is a ValueError throughout)
+        raise ValueError(f"stiffness must be a number of N m/rad, got {stiffness!r}")
     return _load_model(ArmConfig.parse(mode, float(stiffness)))
 
 
-def optimize(*, mode: str = "active", speed: float = 1.0, stiffness: float | str = 0.0, problem: str = "paper",
-             starts: int = DEFAULT_STARTS, seed: int = 0, workers: int = 1, method: str = DEFAULT_METHOD.value,
-             warm: Sequence[Gait] = (), max_iterations: int = MAX_ITERATIONS,
-             progress: Callable[[TraceRow], None] | None = None) -> Gait:
+def optimize(
+    *,
+    mode: str = "active",
+    speed: float = 1.0,
+    stiffness: float | str = 0.0,
+    problem: str = "paper",
+    starts: int = DEFAULT_STARTS,
+    seed: int = 0,
+    workers: int = 1,
+    method: str = DEFAULT_METHOD.value,
+    warm: Sequence[Gait] = (),
+    max_iterations: int = MAX_ITERATIONS,
+    progress: Callable[[TraceRow], None] | None = None,
+) -> Gait:
     """The optimal gait of one arm mode at one speed: the multi-start of ``armswing optimize``.
 
     Args:
@@ -75,12 +97,25 @@ def optimize(*, mode: str = "active", speed: float = 1.0, stiffness: float | str
     returned as if optimal) and ValueError for bad input, before any solve.
     """
     arms = ArmConfig.parse(mode, stiffness)
-    solved, result = _optimize(arms, speed, problem=problem, starts=starts, seed=seed, workers=workers,
-                             method=method, warm=list(warm), max_iterations=max_iterations, progress=progress)
+    solved, result = _optimize(
+        arms,
+        speed,
+        problem=problem,
+        starts=starts,
+        seed=seed,
+        workers=workers,
+        method=method,
+        warm=list(warm),
+        max_iterations=max_iterations,
+        progress=progress,
+    )
     if not result.converged:
         worst = max(result.violations, key=result.violations.get)
-        raise NotConverged(f"no converged {arms} gait at V = {speed} m/s: {result.status.value} (worst constraint "
-                           f"group {worst}, violation {result.max_violation:.2e})", result)
+        raise NotConverged(
+            f"no converged {arms} gait at V = {speed} m/s: {result.status.value} (worst constraint "
+            f"group {worst}, violation {result.max_violation:.2e})",
+            result,
+        )
     return gait_from_result(solved, result)
 
 
@@ -88,8 +123,9 @@ def _gait(gait: Gait | str | os.PathLike) -> Gait:
     return gait if isinstance(gait, Gait) else load_gait(gait)
 
 
-def replay(gait: Gait | str | os.PathLike, *, steps: int = 10, gain_scale: float = 1.0,
-           controller: str = "wholebody") -> Report:
+def replay(
+    gait: Gait | str | os.PathLike, *, steps: int = 10, gain_scale: float = 1.0, controller: str = "wholebody"
+) -> Report:
     """Consistency and walkability of a gait (or gait file) over ``steps`` steps under ``controller``
     ("wholebody", the default, or "joint-pd", the first validator's), every feedback gain times
     ``gain_scale``: the :class:`Report` of ``armswing replay``, with the run for plots and videos."""
@@ -100,8 +136,15 @@ def replay(gait: Gait | str | os.PathLike, *, steps: int = 10, gain_scale: float
     return Report(data, run)
 
 
-def render_video(gait: Gait | str | os.PathLike, path: str | os.PathLike, *, report: Report | None = None,
-                 steps: int = 4, ghost: bool = True, **options) -> pathlib.Path:
+def render_video(
+    gait: Gait | str | os.PathLike,
+    path: str | os.PathLike,
+    *,
+    report: Report | None = None,
+    steps: int = 4,
+    ghost: bool = True,
+    **options,
+) -> pathlib.Path:
     """An mp4 of the gait walking in MuJoCo (off-screen, EGL), the reference drawn as a ghost.
 
     The run is ``report``'s if given, else a replay of ``steps`` steps. ``options`` go to
@@ -134,8 +177,9 @@ def gait_files(paths: Sequence[str | os.PathLike]) -> list[pathlib.Path]:
     return _gait_files(paths)
 
 
-def check(paths: Sequence[str | os.PathLike], *, workers: int = 1,
-          progress: Callable[[int, int], None] | None = None) -> list[dict]:
+def check(
+    paths: Sequence[str | os.PathLike], *, workers: int = 1, progress: Callable[[int, int], None] | None = None
+) -> list[dict]:
     """Audit gait files from their samples alone (:mod:`armswing_mj.walk.audit`: the solver's recorded
     verdict, every law of :mod:`armswing_mj.robot.laws` with MuJoCo's read-outs, the criterion, the
     derivatives, the consistency); a folder in ``paths`` stands for every ``.npz`` under it.

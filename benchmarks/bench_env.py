@@ -49,8 +49,10 @@ def main() -> None:
         walker = gymnasium.make("Walker2d-v5", frame_skip=frame_skip)
         a, b = steps_per_second(ours), steps_per_second(walker)
         dt_a, dt_b = ours.unwrapped.dt, walker.unwrapped.dt
-        print(f"frame_skip {frame_skip:2d}: ArmSwingWalker {a:8.0f} steps/s ({a * dt_a:5.1f} sim s/s), "
-              f"Walker2d-v5 {b:8.0f} steps/s ({b * dt_b:5.1f} sim s/s); ratio {a / b:.2f}x")
+        print(
+            f"frame_skip {frame_skip:2d}: ArmSwingWalker {a:8.0f} steps/s ({a * dt_a:5.1f} sim s/s), "
+            f"Walker2d-v5 {b:8.0f} steps/s ({b * dt_b:5.1f} sim s/s); ratio {a / b:.2f}x"
+        )
     for mode in ("sync", "async"):
         print(f"vector env, 2 envs, {mode:5s}: {vector_steps_per_second(mode):8.0f} env steps/s (frame_skip 10)")
 

@@ -69,7 +69,7 @@ class ForwardDifferences:
             xi[i] += h
             c, g, e = self.values(xi)
             jac[:, i] = (np.concatenate([[c], g, e]) - f0) / h
-        return jac[0], jac[1:1 + self.n_ineq], jac[1 + self.n_ineq:]
+        return jac[0], jac[1 : 1 + self.n_ineq], jac[1 + self.n_ineq :]
 
 
 def per_call(fn, repeat: int) -> float:
@@ -81,8 +81,10 @@ def per_call(fn, repeat: int) -> float:
 
 
 def report(label, result):
-    print(f"  {label:40s} {result.status.value:10s} C {result.criterion:8.2f}  iterations {result.iterations:4d}  "
-          f"evaluations {result.evaluations:5d}  {result.seconds:6.2f} s")
+    print(
+        f"  {label:40s} {result.status.value:10s} C {result.criterion:8.2f}  iterations {result.iterations:4d}  "
+        f"evaluations {result.evaluations:5d}  {result.seconds:6.2f} s"
+    )
     return result
 
 
@@ -106,12 +108,16 @@ def main() -> None:
     t_eval = per_call(lambda: exact.values(x), 200)
     t_mj = per_call(lambda: judge(problem, evaluate(problem, x)), 50)
     t_jac = per_call(lambda: exact.jacobian(x), 30)
-    print(f"{n} mj_inverse calls {t_inv * 1e3:.3f} ms; transcription evaluation {t_eval * 1e3:.3f} ms "
-          f"(ratio {t_eval / t_inv:.2f}, goal <= 10); the verdict (samples and MuJoCo's laws) "
-          f"{t_mj * 1e3:.2f} ms (ratio {t_mj / t_inv:.1f})")
+    print(
+        f"{n} mj_inverse calls {t_inv * 1e3:.3f} ms; transcription evaluation {t_eval * 1e3:.3f} ms "
+        f"(ratio {t_eval / t_inv:.2f}, goal <= 10); the verdict (samples and MuJoCo's laws) "
+        f"{t_mj * 1e3:.2f} ms (ratio {t_mj / t_inv:.1f})"
+    )
     print(f"exact Jacobian {t_jac * 1e3:.2f} ms: {t_jac / t_eval:.1f}x the transcription evaluation")
-    print(f"against the {n} mj_inverse calls: evaluation {t_eval / t_inv:.2f}x (goal <= 3), Jacobian "
-          f"{t_jac / t_inv:.1f}x (goal <= 10)")
+    print(
+        f"against the {n} mj_inverse calls: evaluation {t_eval / t_inv:.2f}x (goal <= 3), Jacobian "
+        f"{t_jac / t_inv:.1f}x (goal <= 10)"
+    )
 
     for variant in ("margins", "paper"):
         print(f"solves, active arms, 1 m/s, {variant} problem:")
@@ -122,18 +128,26 @@ def main() -> None:
         multi = report("cold, default multi-start (1 worker, IPOPT)", optimize("active", 1.0, problem=variant)[1])
         p09, r09 = optimize("active", 0.9, problem=variant)
         report("0.9 m/s, default multi-start", r09)
-        warm = report("warm from the 0.9 m/s optimum", optimize("active", 1.0, problem=variant, starts=0,
-                                                                 warm=[gait_from_result(p09, r09)])[1])
+        warm = report(
+            "warm from the 0.9 m/s optimum",
+            optimize("active", 1.0, problem=variant, starts=0, warm=[gait_from_result(p09, r09)])[1],
+        )
         for s in warm.starts:
             print(f"    start {s['label']:36s} C {s['criterion']:8.2f}  {s['iterations']:4d} it  {s['seconds']:5.2f} s")
-        print(f"  warm against the multi-start cold: C differs by {abs(warm.criterion / multi.criterion - 1):.2e} "
-              "(goal <= 1e-3)")
-        print(f"  cold one start {cold.seconds:.2f} s (goal <= 5 s); warm, as it is: {warm.starts[0]['seconds']:.2f} s, "
-              f"with its arm re-seed: {warm.seconds:.2f} s (goal <= 1 s); IPOPT / SLSQP time "
-              f"{ipopt.seconds / cold.seconds:.2f}, C {ipopt.criterion:.2f} vs {cold.criterion:.2f}")
+        print(
+            f"  warm against the multi-start cold: C differs by {abs(warm.criterion / multi.criterion - 1):.2e} "
+            "(goal <= 1e-3)"
+        )
+        print(
+            f"  cold one start {cold.seconds:.2f} s (goal <= 5 s); warm, as it is: {warm.starts[0]['seconds']:.2f} s, "
+            f"with its arm re-seed: {warm.seconds:.2f} s (goal <= 1 s); IPOPT / SLSQP time "
+            f"{ipopt.seconds / cold.seconds:.2f}, C {ipopt.criterion:.2f} vs {cold.criterion:.2f}"
+        )
     fd = report(f"cold, one start, forward differences ({variant})", _fd_solve(spec, guess))
-    print(f"  exact derivatives against forward differences: speed-up {fd.seconds / cold.seconds:.1f}x "
-          f"(goal >= 10x); C {cold.criterion:.2f} vs {fd.criterion:.2f}")
+    print(
+        f"  exact derivatives against forward differences: speed-up {fd.seconds / cold.seconds:.1f}x "
+        f"(goal >= 10x); C {cold.criterion:.2f} vs {fd.criterion:.2f}"
+    )
 
 
 def cold_starts() -> None:
@@ -149,31 +163,57 @@ def cold_starts() -> None:
             for method, results in stats.items():
                 r = solve_start(spec, start, method=method)
                 results.append(r)
-                line = (f"  {mode} 0.7 m/s {start.label!r:26s} {method:5s} {r.status.value:14s} C {r.criterion:9.3f}  "
-                        f"{r.iterations:5d} it  {r.seconds:6.2f} s  {1e3 * r.seconds / max(r.iterations, 1):5.1f} ms/it")
+                line = (
+                    f"  {mode} 0.7 m/s {start.label!r:26s} {method:5s} {r.status.value:14s} C {r.criterion:9.3f}  "
+                    f"{r.iterations:5d} it  {r.seconds:6.2f} s  {1e3 * r.seconds / max(r.iterations, 1):5.1f} ms/it"
+                )
                 if method == "ipopt":
                     family = Family.of(problem)
                     st = solver_module._ipopt(family, solver_module.MAX_ITERATIONS, 1e-9, False).solver.stats()
                     rest = r.seconds - sum(v for k, v in st.items() if k.startswith("t_wall_nlp"))
-                    line += (f"  (Hessian {st['t_wall_nlp_hess_l']:.2f} s, Jacobian {st['t_wall_nlp_jac_g']:.2f} s, "
-                             f"the rest, IPOPT's linear algebra and the MuJoCo verdict, {rest:.2f} s)")
+                    line += (
+                        f"  (Hessian {st['t_wall_nlp_hess_l']:.2f} s, Jacobian {st['t_wall_nlp_jac_g']:.2f} s, "
+                        f"the rest, IPOPT's linear algebra and the MuJoCo verdict, {rest:.2f} s)"
+                    )
                 print(line)
     for method, runs in stats.items():
-        print(f"  {method}: median {statistics.median(r.iterations for r in runs):.0f} iterations, "
-              f"{statistics.median(r.seconds for r in runs):.2f} s a start over {len(runs)} starts "
-              f"(goal <= 100 iterations, <= 1 s)")
+        print(
+            f"  {method}: median {statistics.median(r.iterations for r in runs):.0f} iterations, "
+            f"{statistics.median(r.seconds for r in runs):.2f} s a start over {len(runs)} starts "
+            f"(goal <= 100 iterations, <= 1 s)"
+        )
     walls = {}
     for name, extra in (("previous default", ["--method", "slsqp", "--starts", "3"]), ("default", [])):
         with tempfile.TemporaryDirectory() as out:
             began = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "active", "--speed", "1.0",
-                            *extra, "--out", out, "--quiet"], check=True, stdout=subprocess.DEVNULL)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "armswing_mj.cli",
+                    "optimize",
+                    "--mode",
+                    "active",
+                    "--speed",
+                    "1.0",
+                    *extra,
+                    "--out",
+                    out,
+                    "--quiet",
+                ],
+                check=True,
+                stdout=subprocess.DEVNULL,
+            )
             walls[name] = time.perf_counter() - began
             gait = load_gait(pathlib.Path(out) / "active_1.0.npz")
-        print(f"  armswing optimize --mode active --speed 1.0 {' '.join(extra):26s} ({name}): {walls[name]:.1f} s "
-              f"wall, {len(gait.meta['solver']['starts'])} starts, C {gait.meta['criterion']:.4f}")
-    print(f"  the default against the previous default: {walls['previous default'] / walls['default']:.2f}x faster "
-          "(goal <= 3 s with >= 8 starts, >= 10x)")
+        print(
+            f"  armswing optimize --mode active --speed 1.0 {' '.join(extra):26s} ({name}): {walls[name]:.1f} s "
+            f"wall, {len(gait.meta['solver']['starts'])} starts, C {gait.meta['criterion']:.4f}"
+        )
+    print(
+        f"  the default against the previous default: {walls['previous default'] / walls['default']:.2f}x faster "
+        "(goal <= 3 s with >= 8 starts, >= 10x)"
+    )
 
 
 def _fd_solve(spec: ProblemSpec, start: Start):
@@ -198,8 +238,10 @@ def compiled_against_vm() -> None:
     family = Family.of(problem)
     if compiled.library(family) is None:
         built = compiled.build(family)
-        print(f"built {built.c_bytes / 1e6:.1f} MB of C in {built.generate_seconds:.1f} s, gcc "
-              f"{compiled.OPTIMIZATION} {built.compile_seconds:.0f} s")
+        print(
+            f"built {built.c_bytes / 1e6:.1f} MB of C in {built.generate_seconds:.1f} s, gcc "
+            f"{compiled.OPTIMIZATION} {built.compile_seconds:.0f} s"
+        )
     x0 = initial_guess(problem.biped, problem.layout, 1.0)
     rows = {}
     for name, flag in (("virtual machine", "0"), ("compiled C", "1")):
@@ -212,15 +254,19 @@ def compiled_against_vm() -> None:
         st = nlp.solver.stats()
         nnz = nlp.solver.get_function("nlp_jac_g").sparsity_out(1).nnz()
         rows[name] = r
-        print(f"  {name:16s} set-up {setup:5.2f} s; {r.status.value} C {r.criterion:.6f} in {r.iterations} it, "
-              f"{r.seconds:.2f} s ({1e3 * r.seconds / r.iterations:.1f} ms/it); Hessian "
-              f"{1e3 * st['t_wall_nlp_hess_l'] / st['n_call_nlp_hess_l']:.2f} ms a call, Jacobian "
-              f"{1e3 * st['t_wall_nlp_jac_g'] / st['n_call_nlp_jac_g']:.2f} ms ({nnz} non-zeros)")
+        print(
+            f"  {name:16s} set-up {setup:5.2f} s; {r.status.value} C {r.criterion:.6f} in {r.iterations} it, "
+            f"{r.seconds:.2f} s ({1e3 * r.seconds / r.iterations:.1f} ms/it); Hessian "
+            f"{1e3 * st['t_wall_nlp_hess_l'] / st['n_call_nlp_hess_l']:.2f} ms a call, Jacobian "
+            f"{1e3 * st['t_wall_nlp_jac_g'] / st['n_call_nlp_jac_g']:.2f} ms ({nnz} non-zeros)"
+        )
     os.environ.pop("ARMSWING_COMPILED")
     solver_module._ipopt.cache_clear()
     vm, c = rows["virtual machine"], rows["compiled C"]
-    print(f"  compiled against the virtual machine: {vm.seconds / c.seconds:.2f}x a start; C differs by "
-          f"{abs(c.criterion / vm.criterion - 1):.1e}")
+    print(
+        f"  compiled against the virtual machine: {vm.seconds / c.seconds:.2f}x a start; C differs by "
+        f"{abs(c.criterion / vm.criterion - 1):.1e}"
+    )
 
 
 if __name__ == "__main__":

@@ -61,8 +61,10 @@ def main(steps: int = 10) -> None:
     print(f"simulated {sim_time:.2f} s ({n} steps of {model.opt.timestep * 1e3:.1f} ms)")
     print(f"  simulate(), model build included: {sim_time / whole:7.1f} x real time")
     print(f"  simulate(), prebuilt model:       {sim_time / no_build:7.1f} x real time")
-    print(f"  bare mj_step Python loop:         {sim_time / loop:7.1f} x real time (ratio simulate/loop "
-          f"{loop / no_build:.2f})")
+    print(
+        f"  bare mj_step Python loop:         {sim_time / loop:7.1f} x real time (ratio simulate/loop "
+        f"{loop / no_build:.2f})"
+    )
     distinct = [load_gait(p) for p in sorted(GAIT.parent.glob("bound_*.npz"))]
     batch = distinct * 6
     steps_total = sum(round(steps * g.step_time / model.opt.timestep) for g in batch)
@@ -75,11 +77,15 @@ def main(steps: int = 10) -> None:
     for _ in range(n):
         mujoco.mj_step(bound_model, bound_data)
     collapsing = n / (time.perf_counter() - start)
-    print(f"  bare mj_step, the batch's simulations: {bare:9.0f} steps/s (a collapsing robot without "
-          f"controls: {collapsing:.0f} steps/s)")
+    print(
+        f"  bare mj_step, the batch's simulations: {bare:9.0f} steps/s (a collapsing robot without "
+        f"controls: {collapsing:.0f} steps/s)"
+    )
     padded = len(batch) * max(round(steps * g.step_time / model.opt.timestep) for g in batch)
-    print(f"  one rollout call over the batch would take {padded / steps_total - 1:.1%} more steps than its "
-          f"{steps_total} (every run padded to the longest)")
+    print(
+        f"  one rollout call over the batch would take {padded / steps_total - 1:.1%} more steps than its "
+        f"{steps_total} (every run padded to the longest)"
+    )
     for threads in (1, 2):
         seconds = []
         for _ in range(REPEATS):
@@ -87,8 +93,10 @@ def main(steps: int = 10) -> None:
             simulate_many(batch, steps, threads=threads)
             seconds.append(time.perf_counter() - start)
         rate = steps_total / min(seconds)
-        print(f"  batch of {len(batch)} bound gaits, {threads} thread{'s' if threads > 1 else ''}: "
-              f"{rate:9.0f} steps/s = {rate / bare:4.2f} x bare mj_step (goal {0.9 if threads == 1 else 1.7:g})")
+        print(
+            f"  batch of {len(batch)} bound gaits, {threads} thread{'s' if threads > 1 else ''}: "
+            f"{rate:9.0f} steps/s = {rate / bare:4.2f} x bare mj_step (goal {0.9 if threads == 1 else 1.7:g})"
+        )
     walker = walker_model(gait)
     wdata = mujoco.MjData(walker)
     wdata.qpos[:], wdata.qvel[:] = gait.qpos[0], gait.qvel[0]
@@ -99,8 +107,10 @@ def main(steps: int = 10) -> None:
     start = time.perf_counter()
     walked = walk(gait, steps, model=walker)
     rate = len(walked.time) / (time.perf_counter() - start)
-    print(f"  whole-body walker, one walk:      {rate:9.0f} steps/s = {rate / bare_walker:5.3f} x bare mj_step "
-          f"({walked.time[-1] / (len(walked.time) / rate):.2f} x real time)")
+    print(
+        f"  whole-body walker, one walk:      {rate:9.0f} steps/s = {rate / bare_walker:5.3f} x bare mj_step "
+        f"({walked.time[-1] / (len(walked.time) / rate):.2f} x real time)"
+    )
     import concurrent.futures
     import multiprocessing
 
@@ -109,8 +119,10 @@ def main(steps: int = 10) -> None:
     with concurrent.futures.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
         total = sum(pool.map(_walk_steps, paths, [steps] * len(paths)))
     rate = total / (time.perf_counter() - start)
-    print(f"  whole-body walker, {len(paths)} walks on 2 processes: {rate:9.0f} steps/s = "
-          f"{rate / bare_walker:5.3f} x bare mj_step (one process)")
+    print(
+        f"  whole-body walker, {len(paths)} walks on 2 processes: {rate:9.0f} steps/s = "
+        f"{rate / bare_walker:5.3f} x bare mj_step (one process)"
+    )
     for ghost in (False, True):
         rend = GaitRenderer(gait, width=640, height=480)
         idx = np.linspace(0, n - 1, 60).astype(int)

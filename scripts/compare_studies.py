@@ -27,8 +27,10 @@ def read_table(folder: pathlib.Path) -> dict[tuple[str, float, float | None], di
     if not path.is_file():
         raise SystemExit(f"compare_studies: expected a study folder with results.csv; got {str(folder)!r}")
     with open(path, newline="") as f:
-        return {(r["chain"], float(r["speed"]), None if r["free_stiffness"] == "True" else float(r["stiffness"])): r
-                for r in csv.DictReader(f)}
+        return {
+            (r["chain"], float(r["speed"]), None if r["free_stiffness"] == "True" else float(r["stiffness"])): r
+            for r in csv.DictReader(f)
+        }
 
 
 def verdict(first: dict | None, second: dict | None, rtol: float) -> str:
@@ -60,8 +62,10 @@ def _crit(row: dict | None) -> str:
 def compare(a: dict, b: dict, rtol: float, every: bool) -> list[str]:
     """The comparison's lines: a header, a line a point (all of them with ``every``, else those not
     ``same``), the verdict counts and the two folders' solver totals."""
-    header = (f"{'chain':22s} {'V':>4s} {'k':>7s} {'C first':>11s} {'C second':>11s} {'rel':>9s} "
-              f"{'branch':>17s} {'it':>10s}  verdict  (start first | start second)")
+    header = (
+        f"{'chain':22s} {'V':>4s} {'k':>7s} {'C first':>11s} {'C second':>11s} {'rel':>9s} "
+        f"{'branch':>17s} {'it':>10s}  verdict  (start first | start second)"
+    )
     lines = [header]
     counts: collections.Counter = collections.Counter()
     for key in sorted(set(a) | set(b)):
@@ -76,13 +80,17 @@ def compare(a: dict, b: dict, rtol: float, every: bool) -> list[str]:
         branch = f"{(r1 or {}).get('arm_phase', '-') or '-'}/{(r2 or {}).get('arm_phase', '-') or '-'}"
         its = f"{(r1 or {}).get('iterations', '-')}/{(r2 or {}).get('iterations', '-')}"
         k = "free" if key[2] is None else f"{key[2]:.3f}"
-        lines.append(f"{key[0]:22s} {key[1]:4.1f} {k:>7s} {_crit(r1)} {_crit(r2)} {rel:>9s} {branch:>17s} "
-                     f"{its:>10s}  {v}  ({_start(r1)} | {_start(r2)})")
+        lines.append(
+            f"{key[0]:22s} {key[1]:4.1f} {k:>7s} {_crit(r1)} {_crit(r2)} {rel:>9s} {branch:>17s} "
+            f"{its:>10s}  {v}  ({_start(r1)} | {_start(r2)})"
+        )
     lines.append("; ".join(f"{n} {v}" for v, n in sorted(counts.items())) + f" of {sum(counts.values())} points")
     for name, table in (("first", a), ("second", b)):
         seconds = sum(float(r.get("work_seconds") or 0) for r in table.values())
         iterations = sum(int(r["iterations"] or 0) for r in table.values())
-        lines.append(f"{name}: {len(table)} points, {iterations} iterations, {seconds:.0f} s of work (the points' work_seconds)")
+        lines.append(
+            f"{name}: {len(table)} points, {iterations} iterations, {seconds:.0f} s of work (the points' work_seconds)"
+        )
     return lines
 
 

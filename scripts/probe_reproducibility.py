@@ -40,18 +40,28 @@ COLD = (("bound", 0.7), ("active", 0.7))
 SCANS = ("passive_k_in_phase", "passive_k_opposite")
 PER_SCAN = 10
 #: the numeric settings: name -> environment variables over this machine's
-SETTINGS = {"native": {}, "avx2": {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
-                                   "OPENBLAS_CORETYPE": "Haswell"}}
+SETTINGS = {
+    "native": {},
+    "avx2": {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR", "OPENBLAS_CORETYPE": "Haswell"},
+}
 
 
 def points(which: str) -> list[dict]:
     """The probe's points: name, mode, speed, k, branch and where its start comes from."""
     from armswing_mj.robot.gaitfile import load_gait
 
-    out = [{"name": f"{mode} {speed} m/s cold", "mode": mode, "speed": speed, "k": 0.0, "branch": None,
+    out = [
+        {
+            "name": f"{mode} {speed} m/s cold",
+            "mode": mode,
+            "speed": speed,
+            "k": 0.0,
+            "branch": None,
             "start": "guess",
-            "committed": _first_guess(load_gait(STUDY / "gaits" / f"{mode}_{speed}.npz"))["criterion"]}
-           for mode, speed in COLD]
+            "committed": _first_guess(load_gait(STUDY / "gaits" / f"{mode}_{speed}.npz"))["criterion"],
+        }
+        for mode, speed in COLD
+    ]
     if which == "cold":
         return out
     config = json.loads((STUDY / "config.json").read_text())
@@ -59,12 +69,24 @@ def points(which: str) -> list[dict]:
     with open(STUDY / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     for scan in SCANS:
-        mine = [r for r in rows if r["chain"] == scan and r["status"] == "converged"
-                and r["start"].startswith(REBUILT_STARTS)]
+        mine = [
+            r
+            for r in rows
+            if r["chain"] == scan and r["status"] == "converged" and r["start"].startswith(REBUILT_STARTS)
+        ]
         for r in mine[:PER_SCAN]:
-            out.append({"name": f"{scan} k {float(r['stiffness']):g}", "mode": r["mode"], "speed": float(r["speed"]),
-                        "k": float(r["stiffness"]), "branch": branches[scan], "start": r["start"], "chain": scan,
-                        "committed": float(r["criterion"])})
+            out.append(
+                {
+                    "name": f"{scan} k {float(r['stiffness']):g}",
+                    "mode": r["mode"],
+                    "speed": float(r["speed"]),
+                    "k": float(r["stiffness"]),
+                    "branch": branches[scan],
+                    "start": r["start"],
+                    "chain": scan,
+                    "committed": float(r["criterion"]),
+                }
+            )
     return out
 
 
@@ -92,8 +114,9 @@ def solve_point(point: dict, method: str) -> dict:
     if point["start"] == "guess":  # a cold point: the first default start
         start = guess_starts(problem, 1)[0]
     elif point["start"].startswith(("guess", "sobol")):  # a scan's row started from a default start
-        start = next(s for s in guess_starts(problem, DEFAULT_STARTS, branch=point["branch"])
-                     if s.label == point["start"])
+        start = next(
+            s for s in guess_starts(problem, DEFAULT_STARTS, branch=point["branch"]) if s.label == point["start"]
+        )
     else:
         m = re.fullmatch(r"warm ([\d.]+) m/s, k ([\d.e+-]+)(, arms (opposite|in phase))?", point["start"])
         if m is None:
@@ -105,9 +128,16 @@ def solve_point(point: dict, method: str) -> dict:
     branch = "-"
     if problem.layout.arms.has_shoulders:
         branch = arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1]
-    return {"name": point["name"], "status": result.status.value, "criterion": result.criterion,
-            "branch": branch, "iterations": result.iterations, "seconds": time.perf_counter() - began,
-            "max_violation": result.max_violation, "x": np.asarray(result.x).tolist()}
+    return {
+        "name": point["name"],
+        "status": result.status.value,
+        "criterion": result.criterion,
+        "branch": branch,
+        "iterations": result.iterations,
+        "seconds": time.perf_counter() - began,
+        "max_violation": result.max_violation,
+        "x": np.asarray(result.x).tolist(),
+    }
 
 
 def _gait_of(chain: str, k: float):
@@ -130,23 +160,31 @@ def worker(args) -> None:
         print(json.dumps(solve_point(json.loads(line), args.method)), flush=True)
 
 
-def table(todo: list[dict], results: dict[str, dict[str, dict]], names: list[str], method: str,
-          rtol: float) -> list[str]:
+def table(
+    todo: list[dict], results: dict[str, dict[str, dict]], names: list[str], method: str, rtol: float
+) -> list[str]:
     """The probe's table: a line a point (C, branch and iterations under each setting, the committed C,
     same or DIFFERENT) and a last line counting the points that agree under every setting."""
-    lines = [f"method {method}; same: converged, C within {rtol:g} relative and the same branch in every column",
-             f"{'point':28s} {'committed C':>12s} " + " ".join(f"{'C ' + n:>13s} {'branch':>8s} {'it':>5s}"
-                                                               for n in names) + "  verdict"]
+    lines = [
+        f"method {method}; same: converged, C within {rtol:g} relative and the same branch in every column",
+        f"{'point':28s} {'committed C':>12s} "
+        + " ".join(f"{'C ' + n:>13s} {'branch':>8s} {'it':>5s}" for n in names)
+        + "  verdict",
+    ]
     agree = 0
     for pt in todo:
         recs = [results[n][pt["name"]] for n in names]
         ref = recs[0]
         same = all(r["status"] == "converged" for r in recs) and all(
             abs(r["criterion"] - ref["criterion"]) <= rtol * abs(ref["criterion"]) and r["branch"] == ref["branch"]
-            for r in recs[1:])
+            for r in recs[1:]
+        )
         agree += same
-        cells = " ".join(f"{r['criterion']:13.6f} {r['branch']:>8s} {r['iterations']:5d}"
-                         + ("" if r["status"] == "converged" else "*") for r in recs)
+        cells = " ".join(
+            f"{r['criterion']:13.6f} {r['branch']:>8s} {r['iterations']:5d}"
+            + ("" if r["status"] == "converged" else "*")
+            for r in recs
+        )
         lines.append(f"{pt['name']:28s} {pt['committed']:12.6f} {cells}  {'same' if same else 'DIFFERENT'}")
     lines.append(f"{agree} of {len(todo)} points the same under every setting (* not converged)")
     return lines
@@ -157,8 +195,13 @@ def main() -> None:
     parser.add_argument("--method", choices=("slsqp", "ipopt"), default="ipopt")
     parser.add_argument("--points", choices=("cold", "all"), default="all")
     parser.add_argument("--rtol", type=float, default=1e-6)
-    parser.add_argument("--python", action="append", default=[], metavar="PATH",
-                        help="another interpreter (another CasADi release): one more column")
+    parser.add_argument(
+        "--python",
+        action="append",
+        default=[],
+        metavar="PATH",
+        help="another interpreter (another CasADi release): one more column",
+    )
     parser.add_argument("--json", type=pathlib.Path, help="also write every record to this file")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -173,8 +216,13 @@ def main() -> None:
     procs = []
     for name, exe, extra in columns:
         env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(ROOT), **extra)
-        p = subprocess.Popen([exe, str(pathlib.Path(__file__).resolve()), "--worker", "--method", args.method],
-                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, text=True)
+        p = subprocess.Popen(
+            [exe, str(pathlib.Path(__file__).resolve()), "--worker", "--method", args.method],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+            text=True,
+        )
         p.stdin.write("".join(json.dumps(pt) + "\n" for pt in todo))
         p.stdin.close()
         procs.append((name, p))

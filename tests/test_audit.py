@@ -31,8 +31,17 @@ def _edit(array, index, delta):
 def test_a_committed_gait_passes_every_check():
     result = audit(PASSIVE)
     assert result.passed, result.failed()
-    assert {"recorded_status", "law_eq_1", "law_impact", "law_periodicity", "rows_torque", "criterion_recorded",
-            "zmp_column", "derivative_rate", "consistency_defect_ss"} <= set(result.checks)
+    assert {
+        "recorded_status",
+        "law_eq_1",
+        "law_impact",
+        "law_periodicity",
+        "rows_torque",
+        "criterion_recorded",
+        "zmp_column",
+        "derivative_rate",
+        "consistency_defect_ss",
+    } <= set(result.checks)
 
 
 def _names(gait):
@@ -46,21 +55,28 @@ ROOT_X = _names(PASSIVE).index("root_x")
 
 BREAKS = {
     # law broken: (how, the check that must fail)
-    "solver did not converge": (lambda g: _broken(g, meta={**g.meta, "solver": {**g.meta["solver"], "status": "failed"}}),
-                                "recorded_status"),
-    "criterion misrecorded by 1%": (lambda g: _broken(g, meta={**g.meta, "criterion": g.meta["criterion"] * 1.01}),
-                                    "criterion_recorded"),
+    "solver did not converge": (
+        lambda g: _broken(g, meta={**g.meta, "solver": {**g.meta["solver"], "status": "failed"}}),
+        "recorded_status",
+    ),
+    "criterion misrecorded by 1%": (
+        lambda g: _broken(g, meta={**g.meta, "criterion": g.meta["criterion"] * 1.01}),
+        "criterion_recorded",
+    ),
     "stance foot slides 0.1 mm": (lambda g: _broken(g, qpos=_edit(g.qpos, (SS, ROOT_X), 1e-4)), "law_contact_ss"),
     "a torque off by 1 N m": (lambda g: _broken(g, tau=_edit(g.tau, (SS, 0), 1.0)), "law_eq_1"),
     "post-impact rate off by 1e-3": (lambda g: _broken(g, qvel=_edit(g.qvel, (N_DS, SHOULDER), 1e-3)), "law_impact"),
     "arm not periodic by 1e-3 rad": (lambda g: _broken(g, qpos=_edit(g.qpos, (-1, SHOULDER), 1e-3)), "law_periodicity"),
-    "friction beyond the cone": (lambda g: _broken(g, grf=_edit(g.grf, (SS, 0), 1.5 * g.meta["mu"] * g.grf[SS, 1]
-                                                         - g.grf[SS, 0])),
-                                 "rows_friction_ss"),
+    "friction beyond the cone": (
+        lambda g: _broken(g, grf=_edit(g.grf, (SS, 0), 1.5 * g.meta["mu"] * g.grf[SS, 1] - g.grf[SS, 0])),
+        "rows_friction_ss",
+    ),
     "ZMP column shifted 1 mm": (lambda g: _broken(g, zmp=_edit(g.zmp, SS, 1e-3)), "zmp_column"),
     "accelerations twice too large": (lambda g: _broken(g, qacc=2 * g.qacc), "derivative_rate"),
-    "torques 5% too weak": (lambda g: _broken(g, tau=0.95 * g.tau, meta={**g.meta, "criterion": g.meta["criterion"] * 0.95**2}),
-                            "consistency_defect_ss"),
+    "torques 5% too weak": (
+        lambda g: _broken(g, tau=0.95 * g.tau, meta={**g.meta, "criterion": g.meta["criterion"] * 0.95**2}),
+        "consistency_defect_ss",
+    ),
 }
 
 
@@ -84,8 +100,13 @@ def test_armswing_check_exits_1_and_the_manifest_records_the_failure(tmp_path, c
     assert {pathlib.PurePath(k).name: v["passed"] for k, v in gaits.items()} == {"bad.npz": False, "good.npz": True}
 
 
-@pytest.mark.parametrize("given, expected", [("nowhere.npz", "expected a gait file or a folder of them"),
-                                             ("empty", "expected gait files (.npz) in this folder")])
+@pytest.mark.parametrize(
+    "given, expected",
+    [
+        ("nowhere.npz", "expected a gait file or a folder of them"),
+        ("empty", "expected gait files (.npz) in this folder"),
+    ],
+)
 def test_armswing_check_refuses_a_missing_path_or_an_empty_folder(tmp_path, capsys, given, expected):
     (tmp_path / "empty").mkdir()
     assert main(["check", str(tmp_path / given)]) == 2

@@ -16,8 +16,11 @@ TABLE = ROOT / "docs" / "validation" / "consistency" / "consistency.csv"
 
 def committed_gaits() -> list[str]:
     """Every committed gait file, relative to the repository root (gaits/, gaits/paper/, docs/**/gaits/)."""
-    files = [*(ROOT / "gaits").glob("*.npz"), *(ROOT / "gaits" / "paper").glob("*.npz"),
-             *(ROOT / "docs").glob("**/gaits/*.npz")]
+    files = [
+        *(ROOT / "gaits").glob("*.npz"),
+        *(ROOT / "gaits" / "paper").glob("*.npz"),
+        *(ROOT / "docs").glob("**/gaits/*.npz"),
+    ]
     return sorted(str(p.relative_to(ROOT)) for p in files if not p.name.startswith("."))
 
 

@@ -12,8 +12,13 @@ from armswing_mj.cli import main
 def test_demo_writes_gait_report_plot_still_and_video(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--steps", "3", "--quiet", "--fps", "15"]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["active_1.0.mp4", "active_1.0.npz", "active_1.0_replay.json", "active_1.0_replay.png",
-                     "active_1.0_still.png"]
+    assert names == [
+        "active_1.0.mp4",
+        "active_1.0.npz",
+        "active_1.0_replay.json",
+        "active_1.0_replay.png",
+        "active_1.0_still.png",
+    ]
     report = json.loads((tmp_path / "active_1.0_replay.json").read_text())
     assert report["passed"] and report["steps_completed"] == 3
     assert iio.imread(tmp_path / "active_1.0.mp4", plugin="FFMPEG").shape[1:] == (480, 640, 3)

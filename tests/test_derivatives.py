@@ -57,11 +57,25 @@ def _projection(exact):
     problem's parameters then the target."""
     tr = exact.compiled.transcription
     target = ca.MX.sym("target", exact.problem.size)
-    nlp = {"x": tr.x, "p": ca.vertcat(tr.p, target), "f": ca.sumsqr(tr.x - target),
-           "g": ca.vertcat(tr.inequalities, tr.equalities)}
-    solver = ca.nlpsol("projection", "ipopt", nlp, {
-        "expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 300,
-        "ipopt.hessian_approximation": "limited-memory"})
+    nlp = {
+        "x": tr.x,
+        "p": ca.vertcat(tr.p, target),
+        "f": ca.sumsqr(tr.x - target),
+        "g": ca.vertcat(tr.inequalities, tr.equalities),
+    }
+    solver = ca.nlpsol(
+        "projection",
+        "ipopt",
+        nlp,
+        {
+            "expand": True,
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": 300,
+            "ipopt.hessian_approximation": "limited-memory",
+        },
+    )
     lo, hi = exact.problem.layout.bounds()
     lbg = np.concatenate([np.full(exact.n_ineq, INTERIOR), np.zeros(exact.n_eq)])
     ubg = np.concatenate([np.full(exact.n_ineq, np.inf), np.zeros(exact.n_eq)])
@@ -152,7 +166,9 @@ def test_jacobian_is_central_differences_per_group(label, mode, gait_name, k, fr
                 assert error < 1e-5, f"{label}, {kind} point, group {group}: relative error {error:.2e}"
             a, b = _clamped_samples(problem, x)
             clamped, free_r2x = clamped + a, free_r2x + b
-    assert clamped > 0 and free_r2x > 0, "the points must include DS samples with the friction clamp active and inactive"
+    assert clamped > 0 and free_r2x > 0, (
+        "the points must include DS samples with the friction clamp active and inactive"
+    )
 
 
 @pytest.mark.parametrize("label, mode, gait_name, k, free", CASES, ids=[c[0] for c in CASES])
@@ -245,11 +261,11 @@ def test_ranged_rows_are_the_two_sided_limits(label, mode, gait_name, k, free):
         r = rng.normal(size=problem.n_ds) * problem.weight
         g, kept = (np.array(v).ravel() for v in fn(x, r, p))
         for offset, widths in tr.pairs:
-            a, b = g[offset:offset + widths.size], g[offset + widths.size:offset + 2 * widths.size]
+            a, b = g[offset : offset + widths.size], g[offset + widths.size : offset + 2 * widths.size]
             np.testing.assert_allclose(a + b, widths, rtol=0, atol=1e-12 * max(1.0, widths.max()))
         keep = np.ones(g.size, bool)
         for offset, widths in tr.pairs:
-            keep[offset + widths.size:offset + 2 * widths.size] = False
+            keep[offset + widths.size : offset + 2 * widths.size] = False
         np.testing.assert_array_equal(kept, g[keep])
         one_sided = np.maximum(-g, 0).max()
         ranged = max(np.maximum(-kept, 0).max(), np.maximum(kept - upper, 0).max())

@@ -44,7 +44,9 @@ def test_planar_kinematics_equal_mujoco(biped):
         for foot in (1, 2):
             mat = d.xmat[m.body(f"foot_{foot}").id].reshape(3, 3)
             pitch = biped.kin.pitch_jacobian[biped.kin.foot[foot]] @ d.qpos
-            assert np.arctan2(mat[0, 2], mat[0, 0]) == pytest.approx(np.arctan2(np.sin(pitch), np.cos(pitch)), abs=1e-12)
+            assert np.arctan2(mat[0, 2], mat[0, 0]) == pytest.approx(
+                np.arctan2(np.sin(pitch), np.cos(pitch)), abs=1e-12
+            )
 
 
 def test_wrong_shapes_raise():

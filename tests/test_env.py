@@ -23,8 +23,9 @@ GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 COMMITTED = sorted(p.stem for p in GAITS.glob("[!.]*.npz"))
 MODES = ("active", "bound", "passive")
 #: Registered defaults: each mode without a reference, each mode's 1 m/s gait (and the spring) with one.
-DEFAULTS = [{"arm_mode": m} for m in MODES] + [{"reference_gait": str(GAITS / f"{g}.npz")} for g in
-                                               ("active_1.0", "bound_1.0", "passive_1.0", "passive_1.0_k250")]
+DEFAULTS = [{"arm_mode": m} for m in MODES] + [
+    {"reference_gait": str(GAITS / f"{g}.npz")} for g in ("active_1.0", "bound_1.0", "passive_1.0", "passive_1.0_k250")
+]
 
 
 def gait_path(name):
@@ -56,8 +57,15 @@ def test_spaces_follow_the_model(mode, obs, act, joints):
     assert full.observation_space.shape == (obs + 1 + 2 + 2 * joints,)
     structure = full.unwrapped.observation_structure
     n = (obs - 3) // 2  # nq = nv: obs = (nq - 1) + nv + 4 contact flags
-    assert structure == {"skipped_qpos": 0, "qpos": n, "qvel": n, "contact": 4, "phase": 2, "q_ref": joints,
-                         "qd_ref": joints}
+    assert structure == {
+        "skipped_qpos": 0,
+        "qpos": n,
+        "qvel": n,
+        "contact": 4,
+        "phase": 2,
+        "q_ref": joints,
+        "qd_ref": joints,
+    }
     assert sum(v for k, v in structure.items() if k != "skipped_qpos") == full.observation_space.shape[0]
 
 
@@ -74,8 +82,13 @@ def test_gymnasium_and_sb3_checkers_pass_without_warnings_at_the_registered_defa
 
 @pytest.mark.parametrize("gait", ["active_1.0", "passive_1.0"])
 def test_checkers_pass_in_residual_mode_with_the_reference_observed(gait):
-    env = make(gait=gait, residual=True, reference_in_observation=True,
-               exclude_current_positions_from_observation=False, tracking_reward_weight=0.5)
+    env = make(
+        gait=gait,
+        residual=True,
+        reference_in_observation=True,
+        exclude_current_positions_from_observation=False,
+        tracking_reward_weight=0.5,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env.unwrapped, skip_render_check=True)
@@ -96,8 +109,10 @@ def test_torque_actions_draw_only_the_normalisation_advice():
 
 
 def test_registration_by_module_prefix_without_import():
-    code = ("import gymnasium; env = gymnasium.make('armswing_mj.walk.env:armswing_mj/ArmSwingWalker-v0', "
-            "arm_mode='bound'); print(env.action_space.shape)")
+    code = (
+        "import gymnasium; env = gymnasium.make('armswing_mj.walk.env:armswing_mj/ArmSwingWalker-v0', "
+        "arm_mode='bound'); print(env.action_space.shape)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "(6,)"
 
@@ -244,14 +259,17 @@ def test_phase_reset_walks_with_the_residual_controller():
             assert not terminated
 
 
-@pytest.mark.parametrize("options, message", [
-    ({"phase": 1.0}, r"phase' must be a number in \[0, 1\).*got 1.0"),
-    ({"phase": -0.1}, r"must be a number in \[0, 1\).*got -0.1"),
-    ({"phase": float("nan")}, r"must be a number in \[0, 1\).*got nan"),
-    ({"phase": "half"}, r"must be a number in \[0, 1\).*got 'half'"),
-    ({"phase": True}, r"must be a number in \[0, 1\).*got True"),
-    ({"phse": 0.5}, r"keys among \['phase'\], got \['phse'\]"),
-])
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        ({"phase": 1.0}, r"phase' must be a number in \[0, 1\).*got 1.0"),
+        ({"phase": -0.1}, r"must be a number in \[0, 1\).*got -0.1"),
+        ({"phase": float("nan")}, r"must be a number in \[0, 1\).*got nan"),
+        ({"phase": "half"}, r"must be a number in \[0, 1\).*got 'half'"),
+        ({"phase": True}, r"must be a number in \[0, 1\).*got True"),
+        ({"phse": 0.5}, r"keys among \['phase'\], got \['phse'\]"),
+    ],
+)
 def test_bad_phase_options(options, message):
     env = make(gait="bound_1.0")
     with pytest.raises(ValueError, match=message):
@@ -274,13 +292,23 @@ def test_mode_stiffness_and_speed_come_from_the_gait(gait):
     assert make(gait=gait, target_speed=0.5).unwrapped.target_speed == 0.5  # an explicit target stays
 
 
-@pytest.mark.parametrize("gait, kwargs, message", [
-    ("active_1.0", {"arm_mode": "bound"}, r"arm_mode contradicts the reference gait: expected 'active'.*got 'bound'"),
-    ("bound_1.0", {"arm_mode": "passive"}, r"expected 'bound'.*got 'passive'"),
-    ("passive_1.0_k250", {"shoulder_stiffness": 100.0},
-     r"shoulder_stiffness contradicts the reference gait: expected 250 N m/rad.*got 100.0"),
-    ("passive_1.0", {"shoulder_stiffness": 250}, r"expected 0 N m/rad.*got 250"),
-])
+@pytest.mark.parametrize(
+    "gait, kwargs, message",
+    [
+        (
+            "active_1.0",
+            {"arm_mode": "bound"},
+            r"arm_mode contradicts the reference gait: expected 'active'.*got 'bound'",
+        ),
+        ("bound_1.0", {"arm_mode": "passive"}, r"expected 'bound'.*got 'passive'"),
+        (
+            "passive_1.0_k250",
+            {"shoulder_stiffness": 100.0},
+            r"shoulder_stiffness contradicts the reference gait: expected 250 N m/rad.*got 100.0",
+        ),
+        ("passive_1.0", {"shoulder_stiffness": 250}, r"expected 0 N m/rad.*got 250"),
+    ],
+)
 def test_keywords_contradicting_the_gait_are_refused(gait, kwargs, message):
     with pytest.raises(ValueError, match=message):
         make(gait=gait, **kwargs)
@@ -301,8 +329,16 @@ def test_reference_in_observation_is_the_reference_at_the_reference_time():
     u = env.unwrapped
     ref = Reference(g)
     joints = u.physics.joints
-    assert list(np.array(u.physics.joint_names)[joints]) == ["hip_1", "knee_1", "ankle_1", "hip_2", "knee_2",
-                                                           "ankle_2", "shoulder_1", "shoulder_2"]
+    assert list(np.array(u.physics.joint_names)[joints]) == [
+        "hip_1",
+        "knee_1",
+        "ankle_1",
+        "hip_2",
+        "knee_2",
+        "ankle_2",
+        "shoulder_1",
+        "shoulder_2",
+    ]
     obs, info = env.reset(seed=0, options={"phase": 0.6})
     assert obs.shape == (25 + 2 + 16,)
     for k in range(400):
@@ -403,19 +439,22 @@ def test_vector_envs(mode):
     envs.close()
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"arm_mode": "wings"}, "arm mode must be one of"),
-    ({"arm_mode": "active", "target_speed": -1.0}, "target_speed must be a finite number >= 0"),
-    ({"arm_mode": "active", "frame_skip": 0}, "frame_skip must be a positive integer"),
-    ({"arm_mode": "bound", "reference_gait": str(GAITS / "active_1.0.npz")}, "arm_mode contradicts the reference"),
-    ({"reference_gait": 3}, "reference_gait must be a gait file path, a Gait or None; got int"),
-    ({"healthy_angle_range": (0.8, -0.8)}, r"healthy_angle_range must be \(low, high\).*got \(0.8, -0.8\)"),
-    ({"healthy_z_range": 0.6}, r"healthy_z_range must be \(low, high\).*got 0.6"),
-    ({"normalize_actions": "yes"}, "normalize_actions must be True or False, got 'yes'"),
-    ({"ctrl_cost_weight": float("inf")}, "ctrl_cost_weight must be a finite number >= 0"),
-    ({"render_mode": "ascii"}, "render_mode must be None or one of human, rgb_array"),
-    ({"xml_file": "no/such.xml"}, "xml_file must be an existing MJCF file, got 'no/such.xml'"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"arm_mode": "wings"}, "arm mode must be one of"),
+        ({"arm_mode": "active", "target_speed": -1.0}, "target_speed must be a finite number >= 0"),
+        ({"arm_mode": "active", "frame_skip": 0}, "frame_skip must be a positive integer"),
+        ({"arm_mode": "bound", "reference_gait": str(GAITS / "active_1.0.npz")}, "arm_mode contradicts the reference"),
+        ({"reference_gait": 3}, "reference_gait must be a gait file path, a Gait or None; got int"),
+        ({"healthy_angle_range": (0.8, -0.8)}, r"healthy_angle_range must be \(low, high\).*got \(0.8, -0.8\)"),
+        ({"healthy_z_range": 0.6}, r"healthy_z_range must be \(low, high\).*got 0.6"),
+        ({"normalize_actions": "yes"}, "normalize_actions must be True or False, got 'yes'"),
+        ({"ctrl_cost_weight": float("inf")}, "ctrl_cost_weight must be a finite number >= 0"),
+        ({"render_mode": "ascii"}, "render_mode must be None or one of human, rgb_array"),
+        ({"xml_file": "no/such.xml"}, "xml_file must be an existing MJCF file, got 'no/such.xml'"),
+    ],
+)
 @pytest.mark.filterwarnings("ignore:.*not in the possible render_modes")  # gymnasium.make's, before our error
 def test_bad_options(kwargs, message):
     with pytest.raises(ValueError, match=message):

@@ -74,8 +74,7 @@ def test_the_strip_draws_the_stick_points(active):
         lines = {ln.get_gid(): ln for ax in fig.axes for ln in ax.get_lines() if ln.get_gid()}
         for k, sample in enumerate((3, 20)):
             for name, xz in plots.stick_polylines(plots.stick_points(active, sample)).items():
-                np.testing.assert_allclose(lines[f"0/{sample}/{name}"].get_xydata(), xz + [k * 0.35, 0.0],
-                                           atol=1e-12)
+                np.testing.assert_allclose(lines[f"0/{sample}/{name}"].get_xydata(), xz + [k * 0.35, 0.0], atol=1e-12)
         assert len(lines) == 2 * len(plots.STICK_LINES)
     finally:
         plots._pyplot().close(fig)
@@ -114,8 +113,19 @@ def test_robust_limits_clip_a_spike():
 
 
 def test_stiffness_scan_marks_failed_replays(tmp_path):
-    rows = [{"stiffness": k, "criterion": 700 - k, "arm_amplitude": 10 + k, "status": "converged", "step_time": 0.36,
-             "speed": 1.0, "mode": "passive", "replay": "fail" if k == 2 else "pass"} for k in range(6)]
+    rows = [
+        {
+            "stiffness": k,
+            "criterion": 700 - k,
+            "arm_amplitude": 10 + k,
+            "status": "converged",
+            "step_time": 0.36,
+            "speed": 1.0,
+            "mode": "passive",
+            "replay": "fail" if k == 2 else "pass",
+        }
+        for k in range(6)
+    ]
     rows.append(dict(rows[0], stiffness=7.0, status="max_iterations"))
     _png(plots.plot_stiffness_scan(tmp_path / "scan.png", rows, period=Physics.of("passive").arm.period), 250)
 
@@ -141,8 +151,7 @@ def test_slow_motion_doubles_the_frames_and_fps_is_checked(tmp_path, active):
     qpos = np.repeat(active.qpos[:1], len(time), axis=0)
     counts = []
     for slow in (1, 2):
-        path = write_video(tmp_path / f"v{slow}.mp4", active, time, qpos, fps=10, slow_motion=slow, width=64,
-                           height=48)
+        path = write_video(tmp_path / f"v{slow}.mp4", active, time, qpos, fps=10, slow_motion=slow, width=64, height=48)
         counts.append(len(iio.imread(path, plugin="FFMPEG")))
     assert counts == [len(frame_times(0.5, 10)), len(frame_times(0.5, 20))] == [6, 11]
     assert counts[1] - 1 == 2 * (counts[0] - 1)  # the same simulated time over twice the frames

@@ -69,14 +69,17 @@ def _edited(tmp_path, **changes):
     return path
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"schema": "other/9"}, "schema must be 'armswing-gait/1'"),
-    ({"mode": "flying"}, "arm mode must be one of"),
-    ({"joint_names": ["a"]}, "joint_names must"),
-    ({"qpos": np.zeros((3, 11))}, r"array qpos must have shape \(42, 11\)"),
-    ({"tau": np.full((42, 8), np.nan)}, "array tau has non-finite entries"),
-    ({"speed": "fast"}, "meta.speed must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"schema": "other/9"}, "schema must be 'armswing-gait/1'"),
+        ({"mode": "flying"}, "arm mode must be one of"),
+        ({"joint_names": ["a"]}, "joint_names must"),
+        ({"qpos": np.zeros((3, 11))}, r"array qpos must have shape \(42, 11\)"),
+        ({"tau": np.full((42, 8), np.nan)}, "array tau has non-finite entries"),
+        ({"speed": "fast"}, "meta.speed must be a finite number"),
+    ],
+)
 def test_malformed_files(tmp_path, changes, message):
     with pytest.raises(GaitFileError, match=message):
         load_gait(_edited(tmp_path, **changes))

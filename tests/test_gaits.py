@@ -117,14 +117,17 @@ def test_heel_2_lands_at_d_with_zero_velocity(checked):
     assert np.allclose(heel, [gait.step_length, 0.0], atol=TOL_X)
     assert np.allclose(v_heel, 0.0, atol=TOL_V)
     assert gait.t[-1] == pytest.approx(gait.step_time) and gait.step_time == pytest.approx(
-        gait.step_length / gait.meta["speed"])
+        gait.step_length / gait.meta["speed"]
+    )
 
 
 def test_state_at_T_swapped_and_shifted_is_the_state_at_0(checked):
     _, gait, _ = checked
     names = gait.meta["joint_names"]
-    swap = [names.index(n[:-1] + ("2" if n.endswith("1") else "1")) if n[-2:] in ("_1", "_2") else names.index(n)
-            for n in names]
+    swap = [
+        names.index(n[:-1] + ("2" if n.endswith("1") else "1")) if n[-2:] in ("_1", "_2") else names.index(n)
+        for n in names
+    ]
     q_end, v_end = gait.qpos[-1][swap].copy(), gait.qvel[-1][swap]
     q_end[names.index("root_x")] -= gait.step_length
     assert np.allclose(q_end, gait.qpos[0], atol=1e-6)
@@ -195,8 +198,11 @@ def test_friction_cones_zmp_and_impulse(checked):
     mu, tol = gait.meta["mu"], 1e-6 * 45.052 * 9.81
     assert mu == gait.limits.mu
     ds, ss = gait.phase == 0, gait.phase == 1
-    for fx, fz in ((gait.grf[ds, 0], gait.grf[ds, 1]), (gait.grf[ds, 3], gait.grf[ds, 4]),
-                   (gait.grf[ss, 0], gait.grf[ss, 1])):
+    for fx, fz in (
+        (gait.grf[ds, 0], gait.grf[ds, 1]),
+        (gait.grf[ds, 3], gait.grf[ds, 4]),
+        (gait.grf[ss, 0], gait.grf[ss, 1]),
+    ):
         assert np.all(fz >= -tol) and np.all(np.abs(fx) <= mu * fz + tol)
     # ZMP = heel_1 - my / fz, inside the sole [heel, heel + Lp]; NaN in DS
     zmp = -gait.grf[ss, 2] / gait.grf[ss, 1]
@@ -259,9 +265,18 @@ def test_problem_variant_is_recorded():
     wrong = {}
     for path in gait_files([ROOT / c for c in CORPUS]):
         name = str(path.relative_to(ROOT))
-        paper = ("paper" in name or name.startswith(("docs/sensitivity/", "docs/sensitivity_resonance/",
-                                                      "docs/resonance_held_T/", "docs/resonance_in_phase"))
-                 or (name.startswith("docs/study/") and "_margins_" not in name))
+        paper = (
+            "paper" in name
+            or name.startswith(
+                (
+                    "docs/sensitivity/",
+                    "docs/sensitivity_resonance/",
+                    "docs/resonance_held_T/",
+                    "docs/resonance_in_phase",
+                )
+            )
+            or (name.startswith("docs/study/") and "_margins_" not in name)
+        )
         recorded = load_gait(path).meta["problem"]
         if recorded != ("paper" if paper else "margins"):
             wrong[name] = recorded

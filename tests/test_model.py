@@ -77,8 +77,19 @@ def test_counts_per_mode(mode, counts):
 def test_names_actuators_and_ranges():
     m = load_model("active")
     names = [m.joint(j).name for j in range(m.njnt)]
-    assert names == ["root_x", "root_z", "root_pitch", "hip_1", "knee_1", "ankle_1", "hip_2", "knee_2", "ankle_2",
-                     "shoulder_1", "shoulder_2"]
+    assert names == [
+        "root_x",
+        "root_z",
+        "root_pitch",
+        "hip_1",
+        "knee_1",
+        "ankle_1",
+        "hip_2",
+        "knee_2",
+        "ankle_2",
+        "shoulder_1",
+        "shoulder_2",
+    ]
     for a in range(m.nu):
         act = m.actuator(a)
         joint = m.joint(act.trnid[0]).name
@@ -137,13 +148,16 @@ def test_passive_arm_is_a_pendulum(k, expected):
     assert period == pytest.approx(formula, rel=0.01)
 
 
-@pytest.mark.parametrize("mode, k, message", [
-    ("walking", 0.0, "arm mode must be one of"),
-    ("active", -1.0, "stiffness must be a finite number >= 0"),
-    ("passive", math.nan, "stiffness must be a finite number >= 0"),
-    ("active", "stiff", "stiffness must be a number"),
-    ("bound", 5.0, "bound arms have no shoulder joint"),
-])
+@pytest.mark.parametrize(
+    "mode, k, message",
+    [
+        ("walking", 0.0, "arm mode must be one of"),
+        ("active", -1.0, "stiffness must be a finite number >= 0"),
+        ("passive", math.nan, "stiffness must be a finite number >= 0"),
+        ("active", "stiff", "stiffness must be a number"),
+        ("bound", 5.0, "bound arms have no shoulder joint"),
+    ],
+)
 def test_bad_model_input_raises(mode, k, message):
     with pytest.raises(ValueError, match=message):
         load_model(ArmConfig(mode, k))

@@ -48,8 +48,23 @@ def test_fresh_solve_from_the_default_guess_converges(tmp_path):
     SLSQP's (C 1190.493827); IPOPT's eight cold starts all end on the in-phase optimum 1199.588 or
     higher, and the second round (the best with its arms swapped to the opposite branch) reaches
     1190.493762: the same optimum, 6e-8 apart."""
-    assert main(["optimize", "--mode", "active", "--speed", "1.0", "--problem", "margins", "--out", str(tmp_path),
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "optimize",
+                "--mode",
+                "active",
+                "--speed",
+                "1.0",
+                "--problem",
+                "margins",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     out = tmp_path / "active_1.0.npz"
     fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
     assert fresh.meta["solver"]["status"] == "converged"
@@ -154,8 +169,27 @@ def test_unconverged_result_is_never_saved_as_optimal():
 
 def test_unconverged_solve_exits_nonzero_and_writes_nothing(tmp_path, capsys):
     """A solve stopped at 2 iterations is reported with its status and no gait file."""
-    assert main(["optimize", "--mode", "bound", "--speed", "1.0", "--starts", "1", "--max-iterations", "2",
-                 "--workers", "1", "--out", str(tmp_path), "--quiet"]) == 1
+    assert (
+        main(
+            [
+                "optimize",
+                "--mode",
+                "bound",
+                "--speed",
+                "1.0",
+                "--starts",
+                "1",
+                "--max-iterations",
+                "2",
+                "--workers",
+                "1",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+            ]
+        )
+        == 1
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("armswing: error: no converged bound arms gait at V = 1.0 m/s")
     assert "no gait file written" in err[-1]
@@ -171,13 +205,19 @@ def test_a_speed_beyond_walking_is_refused_before_any_solve(tmp_path, capsys):
     assert captured.err.count("\n") == 1 and "speed must be at most 2.88 m/s" in captured.err
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["optimize", "--mode", "bound", "--speed", "nan"], "speed must be a finite number > 0"),
-    (["optimize", "--mode", "bound", "--speed", "-1"], "speed must be a finite number > 0"),
-    (["optimize", "--mode", "wings", "--speed", "1"], "invalid choice: 'wings'"),
-    (["optimize", "--mode", "active", "--speed", "1", "--stiffness", "-3"], "stiffness must be a finite number >= 0"),
-    (["optimize", "--mode", "active", "--speed", "1", "--warm-start", "/no/such.npz"], "gait file not found"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["optimize", "--mode", "bound", "--speed", "nan"], "speed must be a finite number > 0"),
+        (["optimize", "--mode", "bound", "--speed", "-1"], "speed must be a finite number > 0"),
+        (["optimize", "--mode", "wings", "--speed", "1"], "invalid choice: 'wings'"),
+        (
+            ["optimize", "--mode", "active", "--speed", "1", "--stiffness", "-3"],
+            "stiffness must be a finite number >= 0",
+        ),
+        (["optimize", "--mode", "active", "--speed", "1", "--warm-start", "/no/such.npz"], "gait file not found"),
+    ],
+)
 def test_cli_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     with pytest.raises(SystemExit) as exc_info:
         code = main(argv)
@@ -207,9 +247,28 @@ def test_the_same_command_gives_the_same_optimum_with_1_and_2_blas_threads(tmp_p
     for threads in ("1", "2"):
         env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
         out = tmp_path / threads
-        subprocess.run([sys.executable, "-m", "armswing_mj.cli", "optimize", "--mode", "bound", "--speed", "1.0",
-                        "--starts", "2", "--workers", "1", "--quiet", "--out", str(out)], env=env, check=True,
-                       capture_output=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "armswing_mj.cli",
+                "optimize",
+                "--mode",
+                "bound",
+                "--speed",
+                "1.0",
+                "--starts",
+                "2",
+                "--workers",
+                "1",
+                "--quiet",
+                "--out",
+                str(out),
+            ],
+            env=env,
+            check=True,
+            capture_output=True,
+        )
         variables.append(np.array(load_gait(out / "bound_1.0.npz").meta["variables"]))
     assert np.abs(variables[0] - variables[1]).max() <= 1e-9
 
@@ -217,13 +276,31 @@ def test_the_same_command_gives_the_same_optimum_with_1_and_2_blas_threads(tmp_p
 @pytest.mark.slow
 def test_multistart_record_is_in_the_gait_file(tmp_path):
     out = tmp_path / "bound_1.0.npz"
-    assert main(["optimize", "--mode", "bound", "--speed", "1.0", "--starts", "2", "--workers", "1", "--quiet",
-                 "--out", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "optimize",
+                "--mode",
+                "bound",
+                "--speed",
+                "1.0",
+                "--starts",
+                "2",
+                "--workers",
+                "1",
+                "--quiet",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     solver = load_gait(out).meta["solver"]
     assert solver["derivatives"].startswith("exact")
     assert [s["label"] for s in solver["starts"]] == ["guess", "sobol 1"]
     assert solver["spread"]["starts"] == 2 and solver["spread"]["best"] == min(
-        s["criterion"] for s in solver["starts"] if s["status"] == "converged")
+        s["criterion"] for s in solver["starts"] if s["status"] == "converged"
+    )
 
 
 @pytest.mark.slow
@@ -248,10 +325,14 @@ def test_a_seed_is_one_start_as_it_is_and_a_fixed_k_seed_is_nested_without_a_sol
     root = pathlib.Path(__file__).resolve().parents[1]
     gait = load_gait(root / "docs" / "study" / "gaits" / "active_1.0.npz")
     problem = GaitProblem("active", 1.0)
-    assert [s.label for s in pipeline.warm_starts(problem, gait)] == ["warm 1 m/s, k 0", "warm 1 m/s, k 0, arms in phase"]
+    assert [s.label for s in pipeline.warm_starts(problem, gait)] == [
+        "warm 1 m/s, k 0",
+        "warm 1 m/s, k 0, arms in phase",
+    ]
     assert [s.label for s in pipeline.warm_starts(problem, gait, label="seed", reseed=False)] == ["seed"]
-    assert [s.label for s in pipeline.warm_starts(problem, gait, label="seed", branch="in phase", reseed=False)] == \
-        ["seed, arms in phase"]
+    assert [s.label for s in pipeline.warm_starts(problem, gait, label="seed", branch="in phase", reseed=False)] == [
+        "seed, arms in phase"
+    ]
     solved = []
 
     def record(spec, starts, workers, progress, options):

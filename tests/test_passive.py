@@ -57,9 +57,14 @@ def test_rk4_swings_a_held_arm_at_its_natural_period_and_keeps_its_energy():
     s, sd = (np.array(v) for v in rk4_steps(acceleration, h, 0.05, 0.0, n))
     t = np.arange(n + 1) * h
     down = np.flatnonzero((s[:-1] > 0) & (s[1:] <= 0))
-    assert np.mean(np.diff(t[down])) == pytest.approx(Physics.of("passive").arm.period(k), rel=2e-3)  # small angle 0.05 rad
-    energy = 0.5 * pendulum.inertia * sd ** 2 + pendulum.mass * pendulum.gravity * pendulum.com * (1 - np.cos(s)) \
-        + 0.5 * k * s ** 2
+    assert np.mean(np.diff(t[down])) == pytest.approx(
+        Physics.of("passive").arm.period(k), rel=2e-3
+    )  # small angle 0.05 rad
+    energy = (
+        0.5 * pendulum.inertia * sd**2
+        + pendulum.mass * pendulum.gravity * pendulum.com * (1 - np.cos(s))
+        + 0.5 * k * s**2
+    )
     assert np.ptp(energy) < 1e-6 * energy[0]
 
 
@@ -98,8 +103,10 @@ def test_passive_optimum_at_1_m_per_s():
 def test_stiffness_findings_at_1_m_per_s():
     """From the committed optima (the scan of docs/passive/ picks k = 250 as the best of 0:250:10):
     C(passive, best k) < C(passive, 0) and C(active) <= C(passive, best k)."""
-    c = {name: load_gait(GAITS / f"{name}.npz").meta["criterion"] for name in
-         ("passive_1.0", "passive_1.0_k250", "active_1.0")}
+    c = {
+        name: load_gait(GAITS / f"{name}.npz").meta["criterion"]
+        for name in ("passive_1.0", "passive_1.0_k250", "active_1.0")
+    }
     assert load_gait(GAITS / "passive_1.0_k250.npz").stiffness == 250.0
     assert c["passive_1.0_k250"] < c["passive_1.0"]
     assert c["active_1.0"] <= c["passive_1.0_k250"]
@@ -128,8 +135,10 @@ def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
     text, verdict = next(v for t, v in verdicts.items() if t.startswith("The lowest C over stiffness"))
     assert verdict == "reproduced", text
     best = min((r for r in rows if r["status"] == "converged"), key=lambda r: r["criterion"])
-    assert best["arm_phase"] == "opposite" and resonance_order(
-        2 * best["step_time"], Physics.of("passive").arm.period(best["stiffness"])) == 1
+    assert (
+        best["arm_phase"] == "opposite"
+        and resonance_order(2 * best["step_time"], Physics.of("passive").arm.period(best["stiffness"])) == 1
+    )
 
 
 @pytest.mark.parametrize("k", [0.0, 4.8])
@@ -147,7 +156,9 @@ def test_the_body_forces_only_the_in_phase_mode_of_the_arms(k):
     model = armswing_mj.load_model("passive", stiffness=k)
     model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     data = mujoco.MjData(model)
-    (q1, q2), (v1, v2) = ([getattr(model.joint(f"shoulder_{i}"), adr)[0] for i in (1, 2)] for adr in ("qposadr", "dofadr"))
+    (q1, q2), (v1, v2) = (
+        [getattr(model.joint(f"shoulder_{i}"), adr)[0] for i in (1, 2)] for adr in ("qposadr", "dofadr")
+    )
     rng = np.random.default_rng(1)
 
     def arm_accelerations(ctrl, difference):

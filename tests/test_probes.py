@@ -54,40 +54,102 @@ def _config(tmp_path, config) -> str:
 
 # (name, argv builder, message in the one error line, exit code)
 PROBES = [
-    ("out an existing file", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", str(GAIT)],
-     "expected a folder, got an existing file", 2),
-    ("out where nothing can be written",
-     lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", "/proc/none"], "cannot write there", 1),
-    ("a speed beyond walking", lambda d: ["optimize", "--mode", "bound", "--speed", "4"],
-     "speed must be at most 2.88 m/s", 2),
-    ("bound arms with a spring", lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--stiffness", "5"],
-     "bound arms have no shoulder joint to carry a spring", 2),
-    ("a stiffness that is no number", lambda d: ["optimize", "--mode", "passive", "--speed", "1", "--stiffness", "x"],
-     "shoulder stiffness must be a number >= 0 in N m/rad, or 'free'", 2),
-    ("a k range of 1e12 values", lambda d: ["scan-stiffness", "--speed", "1", "--stiffness", "0:1e12:1", "--out", str(d / "s")],
-     "a range holds at most 1000 values", 2),
-    ("a k range of ten million values",
-     lambda d: ["scan-stiffness", "--speed", "1", "--stiffness", "0:1e6:0.1", "--out", str(d / "s")],
-     "a range holds at most 1000 values", 2),
-    ("a config key misspelt", lambda d: ["study", "--config", _config(d, {**QUICK_CONFIG, "replay_stepz": 3}),
-                                         "--out", str(d / "s")], "unknown key 'replay_stepz'", 2),
-    ("a chain key misspelt", lambda d: ["study", "--config", _config(d, {"chains": [
-        {"name": "p", "mode": "passive", "stifness": "0:10:5"}]}), "--out", str(d / "s")], "unknown key 'stifness'", 2),
-    ("replay steps not an integer", lambda d: ["study", "--config", _config(d, {**QUICK_CONFIG, "replay_steps": "10"}),
-                                               "--out", str(d / "s")], "'replay_steps' must be an integer >= 1", 2),
+    (
+        "out an existing file",
+        lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", str(GAIT)],
+        "expected a folder, got an existing file",
+        2,
+    ),
+    (
+        "out where nothing can be written",
+        lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", "/proc/none"],
+        "cannot write there",
+        1,
+    ),
+    (
+        "a speed beyond walking",
+        lambda d: ["optimize", "--mode", "bound", "--speed", "4"],
+        "speed must be at most 2.88 m/s",
+        2,
+    ),
+    (
+        "bound arms with a spring",
+        lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--stiffness", "5"],
+        "bound arms have no shoulder joint to carry a spring",
+        2,
+    ),
+    (
+        "a stiffness that is no number",
+        lambda d: ["optimize", "--mode", "passive", "--speed", "1", "--stiffness", "x"],
+        "shoulder stiffness must be a number >= 0 in N m/rad, or 'free'",
+        2,
+    ),
+    (
+        "a k range of 1e12 values",
+        lambda d: ["scan-stiffness", "--speed", "1", "--stiffness", "0:1e12:1", "--out", str(d / "s")],
+        "a range holds at most 1000 values",
+        2,
+    ),
+    (
+        "a k range of ten million values",
+        lambda d: ["scan-stiffness", "--speed", "1", "--stiffness", "0:1e6:0.1", "--out", str(d / "s")],
+        "a range holds at most 1000 values",
+        2,
+    ),
+    (
+        "a config key misspelt",
+        lambda d: ["study", "--config", _config(d, {**QUICK_CONFIG, "replay_stepz": 3}), "--out", str(d / "s")],
+        "unknown key 'replay_stepz'",
+        2,
+    ),
+    (
+        "a chain key misspelt",
+        lambda d: [
+            "study",
+            "--config",
+            _config(d, {"chains": [{"name": "p", "mode": "passive", "stifness": "0:10:5"}]}),
+            "--out",
+            str(d / "s"),
+        ],
+        "unknown key 'stifness'",
+        2,
+    ),
+    (
+        "replay steps not an integer",
+        lambda d: ["study", "--config", _config(d, {**QUICK_CONFIG, "replay_steps": "10"}), "--out", str(d / "s")],
+        "'replay_steps' must be an integer >= 1",
+        2,
+    ),
     ("a study folder that is a file", lambda d: ["study", "--quick", "--out", str(GAIT)], "expected a folder", 2),
-    ("gait joint_names a number", lambda d: _replay(d, joint_names=5),
-     "joint_names must be a non-empty list of distinct names", 2),
-    ("gait without single support", lambda d: _replay(d, phase=np.zeros(42, dtype=int)),
-     "phase must hold both phases", 2),
+    (
+        "gait joint_names a number",
+        lambda d: _replay(d, joint_names=5),
+        "joint_names must be a non-empty list of distinct names",
+        2,
+    ),
+    (
+        "gait without single support",
+        lambda d: _replay(d, phase=np.zeros(42, dtype=int)),
+        "phase must hold both phases",
+        2,
+    ),
     ("gait step_time 1e6", lambda d: _replay(d, step_time=1e6), "meta.step_time must be in (0, 10]", 2),
     ("gait step_time 0", lambda d: _replay(d, step_time=0.0), "meta.step_time must be in (0, 10]", 2),
     ("gait ds_time beyond T", lambda d: _replay(d, ds_time=5.0), "meta.ds_time must be in (0, step_time", 2),
     ("gait t constant", lambda d: _replay(d, t=np.zeros(42)), "t must rise strictly", 2),
     ("gait speed true", lambda d: _replay(d, speed=True), "meta.speed must be a finite number", 2),
-    ("a text file named .npz", lambda d: ["replay", "--out", str(d / "o"), str(_text(d))], "not a gait file (.npz zip archive)", 2),
-    ("a video frame rate of 0", lambda d: ["replay", str(GAIT), "--video", "--fps", "0", "--out", str(d / "o")],
-     "expected a number in [1, 120], got '0'", 2),
+    (
+        "a text file named .npz",
+        lambda d: ["replay", "--out", str(d / "o"), str(_text(d))],
+        "not a gait file (.npz zip archive)",
+        2,
+    ),
+    (
+        "a video frame rate of 0",
+        lambda d: ["replay", str(GAIT), "--video", "--fps", "0", "--out", str(d / "o")],
+        "expected a number in [1, 120], got '0'",
+        2,
+    ),
 ]
 
 
@@ -138,9 +200,19 @@ def test_resume_with_another_config_is_refused_unless_restart(tmp_path):
 
 def test_a_row_of_another_point_is_refused(tmp_path):
     out = _study_dir(tmp_path)
-    write_row(out / "rows" / "bound" / "000.json", {"chain": "bound", "index": 0, "mode": "bound", "speed": 0.9,
-                                                    "stiffness": 0.0, "free_stiffness": False, "problem": "paper",
-                                                    "branch": ""})
+    write_row(
+        out / "rows" / "bound" / "000.json",
+        {
+            "chain": "bound",
+            "index": 0,
+            "mode": "bound",
+            "speed": 0.9,
+            "stiffness": 0.0,
+            "free_stiffness": False,
+            "problem": "paper",
+            "branch": "",
+        },
+    )
     with pytest.raises(ValueError, match=r"000.json: a row of another point \(speed 0.9 \(planned 1.0\)\)"):
         run_study(QUICK_CONFIG, out)
 
@@ -211,10 +283,16 @@ def test_ctrl_c_stops_the_workers_keeps_the_rows_and_exits_130(tmp_path):
     (The child takes SIGINT as from a terminal: a background job of a non-interactive shell, as CI
     may be, inherits SIGINT ignored, and Python then keeps ignoring it.)"""
     out = tmp_path / "study"
-    code = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-            "from armswing_mj.cli import main; sys.exit(main(sys.argv[1:]))")
-    proc = subprocess.Popen([sys.executable, "-c", code, "study", "--quick", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    code = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "from armswing_mj.cli import main; sys.exit(main(sys.argv[1:]))"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, "study", "--quick", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 400
     while not list(out.glob(ROW_FILES)) and time.time() < deadline and proc.poll() is None:
         time.sleep(0.5)
@@ -231,8 +309,9 @@ def test_ctrl_c_stops_the_workers_keeps_the_rows_and_exits_130(tmp_path):
 
 def _pool_workers(pid: int) -> list[int]:
     """The spawned pool workers among a process's children (not the resource tracker), by command line."""
-    children = subprocess.run(["ps", "-ww", "--ppid", str(pid), "-o", "pid=,args="], capture_output=True,
-                              check=False, text=True).stdout.splitlines()
+    children = subprocess.run(
+        ["ps", "-ww", "--ppid", str(pid), "-o", "pid=,args="], capture_output=True, check=False, text=True
+    ).stdout.splitlines()
     return [int(c.split()[0]) for c in children if "spawn_main" in c]
 
 
@@ -248,8 +327,14 @@ def _snapshot(folder: pathlib.Path) -> dict:
 def _signalled(args: list[str], sig: signal.Signals, settle: float = 0.0) -> tuple[subprocess.Popen, str, list[int]]:
     """Run ``armswing ARGS``, send ``sig`` to its main process alone once two pool workers run (after
     ``settle`` s more), and return the process, its stderr and the workers still alive 10 s later."""
-    proc = subprocess.Popen([sys.executable, "-m", "armswing_mj.cli", *args], cwd=ROOT, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "armswing_mj.cli", *args],
+        cwd=ROOT,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline, workers = time.time() + 60, []
         while len(workers) < 2 and time.time() < deadline and proc.poll() is None:
@@ -290,8 +375,10 @@ def test_sigterm_stops_the_optimiser_s_workers_at_once(tmp_path):
     """``armswing optimize --workers 2`` (two starts solving): SIGTERM ends it in seconds, exit 143, one
     line, both workers gone; SIGKILL of the main process takes its workers with it."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
-        proc, err, left = _signalled(["optimize", "--mode", "passive", "--speed", "1.0", "--workers", "2", "--out",
-                                      str(tmp_path), "--quiet"], sig)
+        proc, err, left = _signalled(
+            ["optimize", "--mode", "passive", "--speed", "1.0", "--workers", "2", "--out", str(tmp_path), "--quiet"],
+            sig,
+        )
         assert not left, f"workers {left} outlived optimize ({sig.name})"
         if sig is signal.SIGTERM:
             assert proc.returncode == 143 and err.strip().splitlines() == ["armswing: terminated"], err[-300:]
@@ -303,12 +390,14 @@ def test_a_signalled_validate_leaves_no_worker(tmp_path):
     one line; SIGKILL of its main process alone takes its workers with it, within 10 s."""
     gaits = [str(ROOT / "gaits" / f"{m}_1.0.npz") for m in ("bound", "active")] * 2
     for sig in (signal.SIGTERM, signal.SIGKILL):
-        proc, err, left = _signalled(["validate", *gaits, "--steps", "10", "--workers", "2", "--out",
-                                      str(tmp_path / sig.name), "--quiet"], sig)
+        proc, err, left = _signalled(
+            ["validate", *gaits, "--steps", "10", "--workers", "2", "--out", str(tmp_path / sig.name), "--quiet"], sig
+        )
         assert not left, f"workers {left} outlived validate ({sig.name})"
         if sig is signal.SIGTERM:
-            assert proc.returncode == 143 and err.strip().splitlines()[-1].startswith("armswing: terminated"), \
-                err[-300:]
+            assert proc.returncode == 143 and err.strip().splitlines()[-1].startswith("armswing: terminated"), err[
+                -300:
+            ]
 
 
 def _study_cli(out, capsys, *extra, config=None):
@@ -411,8 +500,9 @@ def test_a_zip_bomb_or_a_lying_array_header_is_refused_before_any_array_is_read(
     assert len(err) == 1 and "claims shape" in err[0]
 
 
-@pytest.mark.parametrize("content", [None, b"[" * 100000 + b"]" * 100000, b"\xff\xfe{}"],
-                         ids=["dev-zero", "deep", "not-utf8"])
+@pytest.mark.parametrize(
+    "content", [None, b"[" * 100000 + b"]" * 100000, b"\xff\xfe{}"], ids=["dev-zero", "deep", "not-utf8"]
+)
 def test_a_config_that_is_endless_deep_or_not_text_is_one_line(tmp_path, capsys, content):
     path = "/dev/zero" if content is None else tmp_path / "c.json"
     if content is not None:
@@ -426,8 +516,14 @@ def test_a_config_that_is_endless_deep_or_not_text_is_one_line(tmp_path, capsys,
 def test_an_unknown_mujoco_gl_is_one_line_and_exit_2():
     """MUJOCO_GL=foo makes ``import mujoco`` raise: every command says so in one line, exit 2, no traceback."""
     env = dict(os.environ, MUJOCO_GL="foo")
-    proc = subprocess.run([sys.executable, "-m", "armswing_mj.cli", "replay", str(GAIT), "--steps", "1"], env=env,
-                          capture_output=True, text=True, cwd=ROOT, check=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "armswing_mj.cli", "replay", str(GAIT), "--steps", "1"],
+        env=env,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=False,
+    )
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and "MUJOCO_GL" in lines[0] and "expected egl" in lines[0], lines
 
@@ -464,24 +560,38 @@ def test_no_ffmpeg_for_a_video_is_one_line_and_exit_2_before_any_work(tmp_path, 
 def test_a_walk_that_falls_before_its_plot_window_is_a_failed_check_not_an_error(tmp_path, capsys):
     """Gains x 1000 make the biped fall in its first step: the replay writes its report and plot (the
     steps it has) and exits 1 (a failed check), not 2 with numpy's "zero-size array" message."""
-    code = main(["replay", str(ROOT / "gaits" / "passive_1.0.npz"), "--steps", "3", "--gain-scale", "1000",
-                 "--out", str(tmp_path), "--quiet"])
+    code = main(
+        [
+            "replay",
+            str(ROOT / "gaits" / "passive_1.0.npz"),
+            "--steps",
+            "3",
+            "--gain-scale",
+            "1000",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 1 and "failed checks: no_fall" in err and "zero-size" not in err, err[-300:]
     assert {p.suffix for p in tmp_path.iterdir()} == {".json", ".png"}
 
 
-@pytest.mark.parametrize("content,message", [
-    (b"[1, 2]", "expected the row of chain 'bound', index 0; got a JSON list"),
-    (b"null", "got a JSON NoneType"),
-    (b'{"chain": "x/../../victim/evil", "index": 0}', "got chain 'x/../../victim/evil', index 0"),
-    (b"{not json", "not a row file (JSONDecodeError"),
-    (b"\xff\xfe", "not a row file (UnicodeDecodeError"),
-    (b" " * (2**20 + 1), "larger than 1048576 bytes: expected a row file"),
-    (b'{"chain": "bound", "index": 0, "criterion": "cheap"}', "criterion must be a number; got \"cheap\""),
-    (b'{"chain": "bound", "index": 0, "warm_from": [1, "x"]}', "warm_from must be a list of integers"),
-    (b'{"chain": "bound", "index": 0, "free_stiffness": 1}', "free_stiffness must be a bool; got 1"),
-])
+@pytest.mark.parametrize(
+    "content,message",
+    [
+        (b"[1, 2]", "expected the row of chain 'bound', index 0; got a JSON list"),
+        (b"null", "got a JSON NoneType"),
+        (b'{"chain": "x/../../victim/evil", "index": 0}', "got chain 'x/../../victim/evil', index 0"),
+        (b"{not json", "not a row file (JSONDecodeError"),
+        (b"\xff\xfe", "not a row file (UnicodeDecodeError"),
+        (b" " * (2**20 + 1), "larger than 1048576 bytes: expected a row file"),
+        (b'{"chain": "bound", "index": 0, "criterion": "cheap"}', 'criterion must be a number; got "cheap"'),
+        (b'{"chain": "bound", "index": 0, "warm_from": [1, "x"]}', "warm_from must be a list of integers"),
+        (b'{"chain": "bound", "index": 0, "free_stiffness": 1}', "free_stiffness must be a bool; got 1"),
+    ],
+)
 def test_a_corrupt_or_misplaced_row_is_one_line_naming_its_file(tmp_path, capsys, content, message):
     out = _study_dir(tmp_path)
     (out / "rows" / "bound").mkdir(parents=True)
@@ -533,17 +643,22 @@ def test_a_huge_timing_file_is_refused_not_read(tmp_path):
         read_timing(tmp_path)
 
 
-@pytest.mark.parametrize("key,value,message", [
-    ("solver", [1, 2], "meta.solver must be a JSON dict"),
-    ("variables", "x", "meta.variables must be a JSON list"),
-    ("variables", [1.0, None], "meta.variables must be a list of finite numbers"),
-    ("free_stiffness", "yes", "meta.free_stiffness must be a JSON bool"),
-    ("package_version", 1, "meta.package_version must be a JSON str"),
-])
+@pytest.mark.parametrize(
+    "key,value,message",
+    [
+        ("solver", [1, 2], "meta.solver must be a JSON dict"),
+        ("variables", "x", "meta.variables must be a JSON list"),
+        ("variables", [1.0, None], "meta.variables must be a list of finite numbers"),
+        ("free_stiffness", "yes", "meta.free_stiffness must be a JSON bool"),
+        ("package_version", 1, "meta.package_version must be a JSON str"),
+    ],
+)
 def test_a_meta_value_of_the_wrong_type_is_one_line_naming_the_key(tmp_path, capsys, key, value, message):
     gait = load_gait(GAIT)
     path = tmp_path / "g.npz"  # crafted by hand: the writer validates what it writes
-    arrays = {name: getattr(gait, name) for name in ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")}
+    arrays = {
+        name: getattr(gait, name) for name in ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
+    }
     np.savez(path, meta=np.array(json.dumps({**gait.meta, key: value})), **arrays)
     assert main(["replay", str(path), "--steps", "1", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

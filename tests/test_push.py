@@ -52,10 +52,12 @@ def test_the_push_delivers_its_impulse_to_the_centre_of_mass(direction):
 
 
 def test_bad_pushes_are_refused():
-    for kwargs, message in [({"phase": "swing", "direction": "forward", "impulse": 1.0}, "push phase must be one of"),
-                            ({"phase": "mid single support", "direction": "up", "impulse": 1.0}, "forward or backward"),
-                            ({"phase": "mid single support", "direction": "forward", "impulse": -1.0}, ">= 0 in N s"),
-                            ({"phase": "mid single support", "direction": "forward", "impulse": True}, ">= 0 in N s")]:
+    for kwargs, message in [
+        ({"phase": "swing", "direction": "forward", "impulse": 1.0}, "push phase must be one of"),
+        ({"phase": "mid single support", "direction": "up", "impulse": 1.0}, "forward or backward"),
+        ({"phase": "mid single support", "direction": "forward", "impulse": -1.0}, ">= 0 in N s"),
+        ({"phase": "mid single support", "direction": "forward", "impulse": True}, ">= 0 in N s"),
+    ]:
         with pytest.raises(ValueError, match=message):
             Push(**kwargs)
 
@@ -78,9 +80,22 @@ def test_findings_are_computed_from_the_table(tmp_path):
     rows = []
     for mode, values in (("bound", (10.0, 20.0)), ("active", (15.0, 27.0)), ("passive", (10.0, 20.5))):
         for (phase, direction), x in zip((("double support", "forward"), ("mid single support", "backward")), values):
-            rows.append({"gait_file": f"gaits/{mode}_1.0.npz", "mode": mode, "speed": 1.0, "stiffness": 0.0,
-                         "arm_feedback": "on" if mode == "active" else "-", "phase": phase, "direction": direction,
-                         "max_impulse": x, "min_failing": x + 1, "recovery": 2, "status": "bounded", "walks": 8})
+            rows.append(
+                {
+                    "gait_file": f"gaits/{mode}_1.0.npz",
+                    "mode": mode,
+                    "speed": 1.0,
+                    "stiffness": 0.0,
+                    "arm_feedback": "on" if mode == "active" else "-",
+                    "phase": phase,
+                    "direction": direction,
+                    "max_impulse": x,
+                    "min_failing": x + 1,
+                    "recovery": 2,
+                    "status": "bounded",
+                    "walks": 8,
+                }
+            )
     rows.append({**rows[2], "arm_feedback": "off", "max_impulse": 12.0})
     rows.append({**rows[3], "arm_feedback": "off", "max_impulse": 21.0})
     back = read_push_table(write_push_table(tmp_path / "push.csv", rows))
@@ -95,8 +110,22 @@ def test_findings_are_computed_from_the_table(tmp_path):
 
 @pytest.mark.slow
 def test_cli_push_writes_table_figure_and_report(tmp_path, capsys):
-    assert main(["push", str(GAITS / "bound_1.0.npz"), "--phase", "late", "--direction", "backward",
-                 "--out", str(tmp_path), "-q"]) == 0
+    assert (
+        main(
+            [
+                "push",
+                str(GAITS / "bound_1.0.npz"),
+                "--phase",
+                "late",
+                "--direction",
+                "backward",
+                "--out",
+                str(tmp_path),
+                "-q",
+            ]
+        )
+        == 0
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["push.csv", "push.png", "report.md"]
     (row,) = read_push_table(tmp_path / "push.csv")
     assert row["phase"] == "late single support" and row["status"] in ("bounded", "beyond range")
@@ -107,8 +136,14 @@ def test_cli_push_writes_table_figure_and_report(tmp_path, capsys):
 def _pushes(seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The push schedule of a 2 s episode of the active gait (residual controller, zero action), and
     each step's push force and root_x."""
-    env = gymnasium.make(ENV_ID, reference_gait=GAITS / "active_1.0.npz", push_impulse=(5.0, 15.0),
-                         push_interval=0.5, residual=True, episode_duration=2.0)
+    env = gymnasium.make(
+        ENV_ID,
+        reference_gait=GAITS / "active_1.0.npz",
+        push_impulse=(5.0, 15.0),
+        push_interval=0.5,
+        residual=True,
+        episode_duration=2.0,
+    )
     env.reset(seed=seed)
     schedule = env.unwrapped.push_schedule.copy()
     walk, truncated = [], False
@@ -132,16 +167,21 @@ def test_the_env_pushes_follow_the_seed():
     assert np.all((schedule_a[:, 0] >= starts) & (schedule_a[:, 0] + PUSH_DURATION <= starts + 0.5))
     force = walk_a[:, 0]
     assert abs(np.count_nonzero(force) - 4 * PUSH_DURATION / 0.001) <= 4  # 50 control steps of 1 ms each
-    assert np.allclose(sorted(set(np.round(force[force != 0] * PUSH_DURATION, 9))),
-                       sorted(np.round(schedule_a[:, 1] * schedule_a[:, 2], 9)))
+    assert np.allclose(
+        sorted(set(np.round(force[force != 0] * PUSH_DURATION, 9))),
+        sorted(np.round(schedule_a[:, 1] * schedule_a[:, 2], 9)),
+    )
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"push_impulse": (5.0, 1.0)}, "push_impulse must be \\(low, high\\), finite numbers 0 <= low <= high"),
-    ({"push_impulse": (-1.0, 1.0)}, "0 <= low <= high"),
-    ({"push_impulse": (1.0, 1e12)}, "0 <= low <= high <= 640 in N s; got \\(1.0, 1000000000000.0\\)"),
-    ({"push_interval": 0.01}, "push_interval must be a finite number > 0.05"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"push_impulse": (5.0, 1.0)}, "push_impulse must be \\(low, high\\), finite numbers 0 <= low <= high"),
+        ({"push_impulse": (-1.0, 1.0)}, "0 <= low <= high"),
+        ({"push_impulse": (1.0, 1e12)}, "0 <= low <= high <= 640 in N s; got \\(1.0, 1000000000000.0\\)"),
+        ({"push_interval": 0.01}, "push_interval must be a finite number > 0.05"),
+    ],
+)
 def test_bad_push_options(kwargs, message):
     with pytest.raises(ValueError, match=message):
         gymnasium.make(ENV_ID, arm_mode="bound", **kwargs)

@@ -34,8 +34,10 @@ def test_the_readme_python_example_runs(tmp_path, monkeypatch, capsys):
 
 def test_the_package_face_is_light_and_complete():
     """``import armswing_mj`` loads neither CasADi nor gymnasium; the API's names are there on first use."""
-    code = ("import sys, armswing_mj; print('casadi' in sys.modules, 'gymnasium' in sys.modules); "
-            "armswing_mj.optimize; print('casadi' in sys.modules)")
+    code = (
+        "import sys, armswing_mj; print('casadi' in sys.modules, 'gymnasium' in sys.modules); "
+        "armswing_mj.optimize; print('casadi' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False", "False", "True"]
     assert set(armswing_mj.__all__) >= {"load_gait", "optimize", "replay", "render_video", "make_env"}
@@ -76,7 +78,9 @@ def test_quiet_and_verbose_on_every_command(flag, capsys):
 def test_every_readme_command_parses():
     """Each ``armswing ...`` line of the README's shell blocks parses (no flag renamed under it)."""
     parser = build_parser()
-    lines = [line.strip() for block in re.findall(r"```bash\n(.*?)```", README, re.DOTALL) for line in block.splitlines()]
+    lines = [
+        line.strip() for block in re.findall(r"```bash\n(.*?)```", README, re.DOTALL) for line in block.splitlines()
+    ]
     commands = [part.strip() for line in lines for part in line.split("&&") if part.strip().startswith("armswing ")]
     assert commands, "the README shows no armswing command"
     for command in commands:
@@ -87,9 +91,18 @@ def test_install_and_demo_outputs_are_ignored_by_git():
     """What ``pip install -e .`` and ``armswing demo`` write is ignored, and nothing of it is tracked."""
     if not (ROOT / ".git").exists():
         pytest.skip("not a git checkout")
-    written = ["armswing_mj.egg-info/PKG-INFO", "out/active_1.0.npz", "out/active_1.0.mp4", "MUJOCO_LOG.TXT",
-               "armswing_mj/__pycache__/cli.cpython-311.pyc", ".venv/bin/python", "build/lib/x.py"]
-    ignored = subprocess.run(["git", "check-ignore", *written], check=False, cwd=ROOT, capture_output=True, text=True).stdout
+    written = [
+        "armswing_mj.egg-info/PKG-INFO",
+        "out/active_1.0.npz",
+        "out/active_1.0.mp4",
+        "MUJOCO_LOG.TXT",
+        "armswing_mj/__pycache__/cli.cpython-311.pyc",
+        ".venv/bin/python",
+        "build/lib/x.py",
+    ]
+    ignored = subprocess.run(
+        ["git", "check-ignore", *written], check=False, cwd=ROOT, capture_output=True, text=True
+    ).stdout
     assert sorted(ignored.split()) == sorted(written)
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     assert not [f for f in tracked if f.startswith(("out/", "build/")) or ".egg-info" in f or "MUJOCO_LOG" in f]
@@ -100,8 +113,13 @@ def test_every_committed_table_names_committed_gait_files():
     (docs/spec.md section 6)."""
     import csv
 
-    tracked = subprocess.run(["git", "ls-files", "*results.csv"], cwd=ROOT, capture_output=True, text=True,
-                             check=False).stdout.split() if (ROOT / ".git").exists() else []
+    tracked = (
+        subprocess.run(
+            ["git", "ls-files", "*results.csv"], cwd=ROOT, capture_output=True, text=True, check=False
+        ).stdout.split()
+        if (ROOT / ".git").exists()
+        else []
+    )
     tables = tracked or [str(p.relative_to(ROOT)) for p in ROOT.glob("docs/**/results.csv")]
     assert tables
     for table in tables:
@@ -132,8 +150,19 @@ def test_comparing_two_study_tables_names_each_point_s_verdict(tmp_path, capsys)
     import csv
 
     compare = _script("compare_studies")
-    fields = ["chain", "speed", "stiffness", "free_stiffness", "status", "criterion", "arm_phase", "iterations",
-              "start", "seconds", "work_seconds"]
+    fields = [
+        "chain",
+        "speed",
+        "stiffness",
+        "free_stiffness",
+        "status",
+        "criterion",
+        "arm_phase",
+        "iterations",
+        "start",
+        "seconds",
+        "work_seconds",
+    ]
 
     def write(folder, rows):
         folder.mkdir()
@@ -141,15 +170,44 @@ def test_comparing_two_study_tables_names_each_point_s_verdict(tmp_path, capsys)
             w = csv.DictWriter(f, fields)
             w.writeheader()
             for chain, c, status, *k in rows:  # k: a free stiffness, the optimum's
-                w.writerow({"chain": chain, "speed": 1.0, "stiffness": k[0] if k else 0.0, "free_stiffness": bool(k),
-                            "status": status, "criterion": c,
-                            "arm_phase": "opposite", "iterations": 10, "start": "guess", "seconds": 1.0,
-                            "work_seconds": 2.0})
+                w.writerow(
+                    {
+                        "chain": chain,
+                        "speed": 1.0,
+                        "stiffness": k[0] if k else 0.0,
+                        "free_stiffness": bool(k),
+                        "status": status,
+                        "criterion": c,
+                        "arm_phase": "opposite",
+                        "iterations": 10,
+                        "start": "guess",
+                        "seconds": 1.0,
+                        "work_seconds": 2.0,
+                    }
+                )
 
-    write(tmp_path / "a", [("same", 100.0, "converged"), ("up", 100.0, "converged"), ("down", 100.0, "converged"),
-                           ("gone", 100.0, "converged"), ("lost", 100.0, "converged"), ("free", 90.0, "converged", 7.331)])
-    write(tmp_path / "b", [("same", 100.00005, "converged"), ("up", 101.0, "converged"), ("down", 99.0, "converged"),
-                           ("lost", 100.0, "infeasible"), ("new", 90.0, "converged"), ("free", 90.0, "converged", 7.3312)])
+    write(
+        tmp_path / "a",
+        [
+            ("same", 100.0, "converged"),
+            ("up", 100.0, "converged"),
+            ("down", 100.0, "converged"),
+            ("gone", 100.0, "converged"),
+            ("lost", 100.0, "converged"),
+            ("free", 90.0, "converged", 7.331),
+        ],
+    )
+    write(
+        tmp_path / "b",
+        [
+            ("same", 100.00005, "converged"),
+            ("up", 101.0, "converged"),
+            ("down", 99.0, "converged"),
+            ("lost", 100.0, "infeasible"),
+            ("new", 90.0, "converged"),
+            ("free", 90.0, "converged", 7.3312),
+        ],
+    )
     compare.main([str(tmp_path / "a"), str(tmp_path / "b")])
     out = capsys.readouterr().out.splitlines()
     verdicts = {line.split()[0]: line.split("  ")[-2].split()[-1] for line in out[1:-3]}
@@ -191,9 +249,15 @@ def test_the_reproducibility_table_says_same_only_when_every_column_agrees():
     def rec(c, branch="opposite", status="converged"):
         return {"criterion": c, "branch": branch, "iterations": 10, "status": status}
 
-    results = {"native": {"a": rec(100.0), "b": rec(100.0), "c": rec(100.0), "d": rec(100.0)},
-               "avx2": {"a": rec(100.0 * (1 + 5e-7)), "b": rec(100.0 * (1 + 2e-6)), "c": rec(100.0, "in phase"),
-                        "d": rec(100.0, status="infeasible")}}
+    results = {
+        "native": {"a": rec(100.0), "b": rec(100.0), "c": rec(100.0), "d": rec(100.0)},
+        "avx2": {
+            "a": rec(100.0 * (1 + 5e-7)),
+            "b": rec(100.0 * (1 + 2e-6)),
+            "c": rec(100.0, "in phase"),
+            "d": rec(100.0, status="infeasible"),
+        },
+    }
     lines = probe.table(todo, results, ["native", "avx2"], "slsqp", 1e-6)
     verdicts = [line.split()[-1] for line in lines[2:-1]]
     assert verdicts == ["same", "DIFFERENT", "DIFFERENT", "DIFFERENT"]

@@ -30,7 +30,7 @@ def test_reference_is_periodic_and_matches_the_samples():
     gait = load_gait(GAITS / "active_1.0.npz")
     ref = Reference(gait)
     n = gait.n_ds
-    inner = np.r_[1:n - 1, n + 1:len(gait.t) - 1]
+    inner = np.r_[1 : n - 1, n + 1 : len(gait.t) - 1]
     sample = ref.sample(gait.t[inner])
     assert np.allclose(sample.qpos, gait.qpos[inner], atol=1e-12)
     assert np.allclose(sample.tau, gait.tau[inner], atol=1e-12)
@@ -38,7 +38,6 @@ def test_reference_is_periodic_and_matches_the_samples():
     before, after = ref.sample(np.array([3 * gait.step_time - eps])), ref.sample(np.array([3 * gait.step_time + eps]))
     assert np.allclose(before.qpos, after.qpos, atol=1e-6)
     assert after.step[0] == 3 and before.step[0] == 2
-
 
 
 @pytest.mark.parametrize("name", ["active_1.0", "passive_1.0"])
@@ -177,17 +176,23 @@ def test_zmp_outside_the_sole_fails_the_zmp_check():
 
 def test_cli_replay_writes_a_json_report(tmp_path, capsys):
     assert main(["replay", str(GAITS / "bound_1.0.npz"), "--steps", "3", "--out", str(tmp_path)]) == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bound_1.0_replay.json", "bound_1.0_replay.png",
-                                                          "bound_1.0_still.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "bound_1.0_replay.json",
+        "bound_1.0_replay.png",
+        "bound_1.0_still.png",
+    ]
     report = json.loads((tmp_path / "bound_1.0_replay.json").read_text())
     assert report["steps_completed"] == 3 and report["passed"]
     assert "tracking_rms" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("content, message", [
-    (b"PK\x03\x04 truncated", "not a gait file (.npz zip archive)"),
-    (None, "not an armswing gait file"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"PK\x03\x04 truncated", "not a gait file (.npz zip archive)"),
+        (None, "not an armswing gait file"),
+    ],
+)
 def test_cli_replay_rejects_bad_files(tmp_path, capsys, content, message):
     bad = tmp_path / "bad.npz"
     if content is None:
@@ -317,7 +322,7 @@ def test_the_reference_is_anchored_where_the_front_heel_lands():
     for k in range(1, 8):
         i = int(np.argmax(run.step == k)) + 10  # 5 ms after the landing
         heel = step_labels(k)["heel_1"]
-        ran, ref = (kin.site(kin.frames(q[i:i + 1]), heel)[0, 0] for q in (run.qpos, run.qpos_ref))
+        ran, ref = (kin.site(kin.frames(q[i : i + 1]), heel)[0, 0] for q in (run.qpos, run.qpos_ref))
         offsets.append(ref - (kin.site(kin.frames(gait.qpos[:1]), "heel_1")[0, 0] + k * gait.step_length))
         assert abs(ran - ref) < 1e-3, k
     assert max(np.abs(offsets)) > 1e-3  # the landings do differ from the gait's stride

@@ -28,17 +28,25 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_plan_orders_speed_chains_from_the_anchor_and_scans_in_k():
-    chains = plan({"speeds": "0.7:1.2:0.1", "chains": [{"name": "a", "mode": "active"},
-                                                        {"name": "k", "mode": "passive", "speeds": "1.0",
-                                                         "stiffness": "0:20:10"}]})
+    chains = plan(
+        {
+            "speeds": "0.7:1.2:0.1",
+            "chains": [
+                {"name": "a", "mode": "active"},
+                {"name": "k", "mode": "passive", "speeds": "1.0", "stiffness": "0:20:10"},
+            ],
+        }
+    )
     a, k = chains
     assert [v for v, _ in a.points] == [1.0, 1.1, 1.2, 0.9, 0.8, 0.7]
     assert neighbours(a) == [[1, 3], [0, 2], [1], [0, 4], [3, 5], [4]]  # along the speed axis
     assert k.points == ((1.0, 0.0), (1.0, 10.0), (1.0, 20.0)) and neighbours(k) == [[1], [0, 2], [1]]
-    assert a.cold == () and plan({"speeds": "0.7:1.2:0.1", "chains": [{"name": "a", "mode": "active",
-                                                                      "cold": "0.7,1.2"}]})[0].cold == (0.7, 1.2)
-    assert a.samples == (11, 31) and plan({"chains": [{"name": "a", "mode": "bound", "samples": [21, 31]}]})[0].samples \
-        == (21, 31)
+    assert a.cold == () and plan(
+        {"speeds": "0.7:1.2:0.1", "chains": [{"name": "a", "mode": "active", "cold": "0.7,1.2"}]}
+    )[0].cold == (0.7, 1.2)
+    assert a.samples == (11, 31) and plan({"chains": [{"name": "a", "mode": "bound", "samples": [21, 31]}]})[
+        0
+    ].samples == (21, 31)
     assert a.max_iterations == 1000
     assert plan({"chains": [{"name": "a", "mode": "bound", "max_iterations": 3000}]})[0].max_iterations == 3000
 
@@ -55,7 +63,7 @@ def test_a_chains_iteration_cap_reaches_every_solve_of_its_points(tmp_path, monk
         return real(*args, **kwargs)
 
     monkeypatch.setattr(pipeline, "optimize", spy)
-    chain, = plan({"speeds": "1.0:1.1:0.1", "chains": [{"name": "b", "mode": "bound", "max_iterations": 2}]})
+    (chain,) = plan({"speeds": "1.0:1.1:0.1", "chains": [{"name": "b", "mode": "bound", "max_iterations": 2}]})
     rows = run_chain(chain, str(tmp_path), replay_steps=1)
     assert len(caps) == 2 and set(caps) == {2}
     assert [r["status"] for r in rows] == ["max_iterations"] * 2
@@ -78,7 +86,7 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
         return real(arms, speed, **kwargs)
 
     monkeypatch.setattr(pipeline, "optimize", spy)
-    chain, = plan({"speeds": "2.0:2.1:0.1", "chains": [{"name": "b", "mode": "bound"}]})
+    (chain,) = plan({"speeds": "2.0:2.1:0.1", "chains": [{"name": "b", "mode": "bound"}]})
     rows = {r["speed"]: r for r in run_chain(chain, str(tmp_path), replay_steps=1)}
     assert rows[2.0]["status"] == "converged" and rows[2.1]["status"] != "converged"
     default = pipeline.DEFAULT_STARTS
@@ -87,38 +95,64 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
     assert final["multistart"] is True and final["warm_from"] == [0]
 
 
-@pytest.mark.parametrize("config, message", [
-    ({"chains": [{"name": "b", "mode": "bound", "stiffness": "5"}]}, "bound arms have no shoulder joint to carry a spring"),
-    ({"chains": [{"name": "x", "mode": "wings"}]}, "arm mode must be one of"),
-    ({"chains": [{"name": "a", "mode": "active"}, {"name": "a", "mode": "bound"}]}, "unique name of 1-64 ASCII letters"),
-    ({"chains": [{"name": "a", "mode": "active", "speeds": "1:0:1"}]}, "START:STOP:STEP"),
-    ({"chains": [{"name": "a", "mode": "active", "seeds": ["b"]}]}, "seeds name no chain of the study: b"),
-    ({"chains": [{"name": "a", "mode": "active", "seeds": "bound"}]}, "seeds must be a list of other chains"),
-    ({"chains": [{"name": "a", "mode": "active", "seeds": ["a"]}]}, "seeds must be a list of other chains"),
-    ({"chains": [{"name": "a", "mode": "active", "seeds": ["b"]}, {"name": "b", "mode": "bound", "seeds": ["a"]},
-                 {"name": "c", "mode": "bound"}]}, "seeds form a cycle: a, b$"),
-    ({"speeds": "0.8:1.0:0.1", "chains": [{"name": "a", "mode": "active", "cold": "0.7"}]},
-     r"cold must be a range of the chain's speeds .* \(\[0.8, 0.9, 1.0\]\), got '0.7'"),
-    ({"chains": [{"name": "a", "mode": "active", "cold": "x"}]}, "cold: expected START:STOP:STEP"),
-    ({"chains": [{"name": "a", "mode": "active", "samples": [10, 31]}]},
-     r"samples must be \[n_ds, n_ss\]: odd sample counts >= 3 .*, got \[10, 31\]"),
-    ({"chains": [{"name": "a", "mode": "active", "samples": 21}]}, "samples must be"),
-    ({"chains": [{"name": "a", "mode": "active", "max_iterations": 0}]},
-     r"max_iterations must be an integer >= 1: .*, got 0"),
-    ({"chains": [{"name": "a", "mode": "active", "max_iterations": True}]}, "max_iterations must be"),
-    ({"chains": [{"name": "a", "mode": "active", "max_iterations": "1000"}]}, "max_iterations must be"),
-    ({"method": "newton", "chains": [{"name": "a", "mode": "active"}]},
-     r"'method' must be the local solver, 'slsqp' or 'ipopt' \(default 'ipopt'\), got 'newton'"),
-    ({"method": ["ipopt"], "chains": [{"name": "a", "mode": "active"}]}, "'method' must be"),
-])
+@pytest.mark.parametrize(
+    "config, message",
+    [
+        (
+            {"chains": [{"name": "b", "mode": "bound", "stiffness": "5"}]},
+            "bound arms have no shoulder joint to carry a spring",
+        ),
+        ({"chains": [{"name": "x", "mode": "wings"}]}, "arm mode must be one of"),
+        (
+            {"chains": [{"name": "a", "mode": "active"}, {"name": "a", "mode": "bound"}]},
+            "unique name of 1-64 ASCII letters",
+        ),
+        ({"chains": [{"name": "a", "mode": "active", "speeds": "1:0:1"}]}, "START:STOP:STEP"),
+        ({"chains": [{"name": "a", "mode": "active", "seeds": ["b"]}]}, "seeds name no chain of the study: b"),
+        ({"chains": [{"name": "a", "mode": "active", "seeds": "bound"}]}, "seeds must be a list of other chains"),
+        ({"chains": [{"name": "a", "mode": "active", "seeds": ["a"]}]}, "seeds must be a list of other chains"),
+        (
+            {
+                "chains": [
+                    {"name": "a", "mode": "active", "seeds": ["b"]},
+                    {"name": "b", "mode": "bound", "seeds": ["a"]},
+                    {"name": "c", "mode": "bound"},
+                ]
+            },
+            "seeds form a cycle: a, b$",
+        ),
+        (
+            {"speeds": "0.8:1.0:0.1", "chains": [{"name": "a", "mode": "active", "cold": "0.7"}]},
+            r"cold must be a range of the chain's speeds .* \(\[0.8, 0.9, 1.0\]\), got '0.7'",
+        ),
+        ({"chains": [{"name": "a", "mode": "active", "cold": "x"}]}, "cold: expected START:STOP:STEP"),
+        (
+            {"chains": [{"name": "a", "mode": "active", "samples": [10, 31]}]},
+            r"samples must be \[n_ds, n_ss\]: odd sample counts >= 3 .*, got \[10, 31\]",
+        ),
+        ({"chains": [{"name": "a", "mode": "active", "samples": 21}]}, "samples must be"),
+        (
+            {"chains": [{"name": "a", "mode": "active", "max_iterations": 0}]},
+            r"max_iterations must be an integer >= 1: .*, got 0",
+        ),
+        ({"chains": [{"name": "a", "mode": "active", "max_iterations": True}]}, "max_iterations must be"),
+        ({"chains": [{"name": "a", "mode": "active", "max_iterations": "1000"}]}, "max_iterations must be"),
+        (
+            {"method": "newton", "chains": [{"name": "a", "mode": "active"}]},
+            r"'method' must be the local solver, 'slsqp' or 'ipopt' \(default 'ipopt'\), got 'newton'",
+        ),
+        ({"method": ["ipopt"], "chains": [{"name": "a", "mode": "active"}]}, "'method' must be"),
+    ],
+)
 def test_bad_configs(config, message):
     with pytest.raises(ValueError, match=message):
         plan(config)
 
 
 def test_a_config_method_is_every_chain_s_solver():
-    assert {c.method for c in plan({"chains": [{"name": "a", "mode": "active"}, {"name": "b", "mode": "bound"}]})} \
-        == {"ipopt"}
+    assert {c.method for c in plan({"chains": [{"name": "a", "mode": "active"}, {"name": "b", "mode": "bound"}]})} == {
+        "ipopt"
+    }
     assert {c.method for c in plan({"method": "slsqp", "chains": [{"name": "a", "mode": "active"}]})} == {"slsqp"}
 
 
@@ -137,17 +171,24 @@ def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
     and no traceback (README: "Ctrl-C stops the workers at once"). The study runs as a terminal's foreground
     job would, SIGINT at its default: a shell's background job (a CI run started with ``&``) ignores it, and
     so would the study."""
-    foreground = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-                  "from armswing_mj.cli import main; sys.exit(main())")
+    foreground = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "from armswing_mj.cli import main; sys.exit(main())"
+    )
     cmd = [sys.executable, "-c", foreground, "study", "--quick", "--out", str(tmp_path / "s"), "--workers", "1"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
     try:
         worker = None
         deadline = time.time() + 120
         while worker is None and time.time() < deadline:  # the pool's worker process, once it is solving
-            children = subprocess.run(["ps", "-ww", "--ppid", str(proc.pid), "-o", "pid=,pcpu=,args="], capture_output=True,
-                                      check=False, text=True).stdout.split("\n")
+            children = subprocess.run(
+                ["ps", "-ww", "--ppid", str(proc.pid), "-o", "pid=,pcpu=,args="],
+                capture_output=True,
+                check=False,
+                text=True,
+            ).stdout.split("\n")
             # a spawned pool worker (not the resource tracker, also a child and busy for a moment as it starts)
             busy = [int(c.split()[0]) for c in children if "spawn_main" in c and float(c.split()[1]) > 20]
             worker = busy[0] if busy else None
@@ -162,7 +203,9 @@ def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130 and took < 10, (proc.returncode, took, err[-300:])
-    assert subprocess.run(["ps", "-p", str(worker)], capture_output=True, check=False).returncode != 0, "the worker survived"
+    assert subprocess.run(["ps", "-p", str(worker)], capture_output=True, check=False).returncode != 0, (
+        "the worker survived"
+    )
     assert "interrupted" in err and "Traceback" not in err, err[-500:]
 
 
@@ -175,13 +218,13 @@ def resumed_quick_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("quick_local")
     cmd = [sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(out)]
     started = time.time()
-    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 600
     while not list(out.glob(ROW_FILES)) and time.time() < deadline and proc.poll() is None:
         time.sleep(0.5)
-    children = subprocess.run(["ps", "-ww", "--ppid", str(proc.pid), "-o", "pid=,args="], capture_output=True,
-                              check=False, text=True).stdout.splitlines()
+    children = subprocess.run(
+        ["ps", "-ww", "--ppid", str(proc.pid), "-o", "pid=,args="], capture_output=True, check=False, text=True
+    ).stdout.splitlines()
     workers = [int(c.split()[0]) for c in children if "spawn_main" in c]
     proc.kill()
     proc.wait()
@@ -189,8 +232,9 @@ def resumed_quick_study(tmp_path_factory):
     gone = time.time() + 10
 
     def alive(pid):
-        state = subprocess.run(["ps", "-o", "stat=", "-p", str(pid)], capture_output=True, text=True,
-                               check=False).stdout.strip()
+        state = subprocess.run(
+            ["ps", "-o", "stat=", "-p", str(pid)], capture_output=True, text=True, check=False
+        ).stdout.strip()
         return bool(state) and not state.startswith("Z")
 
     while any(alive(w) for w in workers) and time.time() < gone:
@@ -251,14 +295,18 @@ def test_a_run_records_the_machine_its_optima_depend_on(tmp_path):
     flags = pathlib.Path("/proc/cpuinfo").read_text() if pathlib.Path("/proc/cpuinfo").is_file() else ""
     assert record["vector"] == ("avx512f" if " avx512f" in flags else "avx2" if " avx2" in flags else record["vector"])
     text = machine_text(record)
-    assert text.startswith(record["cpu"]) and f"numpy {record['numpy']}" in text and f"casadi {record['casadi']}" in text
+    assert (
+        text.startswith(record["cpu"]) and f"numpy {record['numpy']}" in text and f"casadi {record['casadi']}" in text
+    )
     rows = [{"work_seconds": 30.0}]
     record_run(tmp_path, {"started": "", "wall_seconds": 20.0, "executor": "local", "workers": 2, "rows": 1})
     assert "Computed on" not in timing_line(tmp_path, rows)
     other = dict(record, cpu="Another CPU", vector="avx512f")
     for entry in (record, record, other):
-        record_run(tmp_path, {"started": "", "wall_seconds": 20.0, "executor": "local", "workers": 2, "rows": 1,
-                              "machine": entry})
+        record_run(
+            tmp_path,
+            {"started": "", "wall_seconds": 20.0, "executor": "local", "workers": 2, "rows": 1, "machine": entry},
+        )
     line = timing_line(tmp_path, rows * 4)
     assert line.count(text) == 1 and line.count(machine_text(other)) == 1 and "a core efficiency of 75%" in line
 
@@ -289,8 +337,13 @@ def test_the_table_names_gait_files_from_the_working_directory(tmp_path, monkeyp
 
 def test_refinement_halves_the_spacing_around_peaks_and_adds_predicted_resonances():
     def row(k, amplitude, step_time=0.5):
-        return {"stiffness": k, "status": "converged", "arm_amplitude": amplitude, "step_time": step_time,
-                "criterion": 700.0 - amplitude}
+        return {
+            "stiffness": k,
+            "status": "converged",
+            "arm_amplitude": amplitude,
+            "step_time": step_time,
+            "criterion": 700.0 - amplitude,
+        }
 
     rows = [row(0, 5.0), row(10, 30.0), row(20, 4.0), row(30, 3.0), row(40, 2.0)]
     # a resonance predicted at k = 25 for every step time: it meets the scan between 20 and 30
@@ -338,9 +391,18 @@ def test_branch_is_an_arm_mode_option():
 
 
 def test_a_plateau_of_amplitude_is_one_peak_at_its_least_criterion():
-    rows = [{"stiffness": k, "status": "converged", "arm_amplitude": a, "criterion": c, "step_time": 0.4}
-            for k, a, c in ((0, 12.0, 659), (2, 60.0, 715), (4, 60.0, 668), (6, 59.99, 647), (8, 60.0, 644),
-                            (10, 43.0, 657), (12, 5.0, 661))]
+    rows = [
+        {"stiffness": k, "status": "converged", "arm_amplitude": a, "criterion": c, "step_time": 0.4}
+        for k, a, c in (
+            (0, 12.0, 659),
+            (2, 60.0, 715),
+            (4, 60.0, 668),
+            (6, 59.99, 647),
+            (8, 60.0, 644),
+            (10, 43.0, 657),
+            (12, 5.0, 661),
+        )
+    ]
     assert [r["stiffness"] for r in amplitude_peaks(rows)] == [8]
 
 
@@ -350,35 +412,63 @@ def test_a_chain_sets_the_open_limits_and_the_sensitivity_table_reads_them():
     from armswing_mj.robot.biped import Biped
     from armswing_mj.study.findings import sensitivity
 
-    config = {"problem": "paper", "speeds": "1.0:1.2:0.1", "chains": [
-        {"name": "bound_base", "mode": "bound"}, {"name": "active_base", "mode": "active"},
-        {"name": "bound_strong", "mode": "bound", "limits": {"leg_torque_max": 300, "joint_speed_max": "none"}},
-        {"name": "active_strong", "mode": "active", "limits": {"leg_torque_max": 300, "joint_speed_max": "none"}}]}
+    config = {
+        "problem": "paper",
+        "speeds": "1.0:1.2:0.1",
+        "chains": [
+            {"name": "bound_base", "mode": "bound"},
+            {"name": "active_base", "mode": "active"},
+            {"name": "bound_strong", "mode": "bound", "limits": {"leg_torque_max": 300, "joint_speed_max": "none"}},
+            {"name": "active_strong", "mode": "active", "limits": {"leg_torque_max": 300, "joint_speed_max": "none"}},
+        ],
+    }
     chains = {c.name: c for c in plan(config)}
     strong = chains["bound_strong"].limits
     assert strong.leg_torque_max == 300 and strong.joint_speed_max == 1000.0 and chains["bound_base"].limits.mu == 0.7
     assert list(Biped("active", limits=strong).torque_max) == [300.0] * 6 + [60.0] * 2
 
     def row(name, speed, ok, c=100.0):
-        return {"chain": name, "speed": speed, "stiffness": 0.0, "status": "converged" if ok else "infeasible",
-                "criterion": c, "worst_constraint": "" if ok else "torque"}
+        return {
+            "chain": name,
+            "speed": speed,
+            "stiffness": 0.0,
+            "status": "converged" if ok else "infeasible",
+            "criterion": c,
+            "worst_constraint": "" if ok else "torque",
+        }
 
-    rows = {"bound_base": [row("bound_base", 1.0, True, 700.0), row("bound_base", 1.1, True), row("bound_base", 1.2, False)],
-            "active_base": [row("active_base", v, True) for v in (1.0, 1.1, 1.2)],
-            "bound_strong": [row("bound_strong", v, True) for v in (1.0, 1.1, 1.2)],
-            "active_strong": [row("active_strong", 1.0, True, 650.0), row("active_strong", 1.1, False),
-                              row("active_strong", 1.2, False)]}
+    rows = {
+        "bound_base": [
+            row("bound_base", 1.0, True, 700.0),
+            row("bound_base", 1.1, True),
+            row("bound_base", 1.2, False),
+        ],
+        "active_base": [row("active_base", v, True) for v in (1.0, 1.1, 1.2)],
+        "bound_strong": [row("bound_strong", v, True) for v in (1.0, 1.1, 1.2)],
+        "active_strong": [
+            row("active_strong", 1.0, True, 650.0),
+            row("active_strong", 1.1, False),
+            row("active_strong", 1.2, False),
+        ],
+    }
     text = "\n".join(sensitivity(rows, list(chains.values())))
     assert "| default | 700.0 | 100.0 | 1.1 (torque) | 1.2 (the grid ends at 1.2) | neither |" in text
-    assert "| joint_speed_max none, leg_torque_max 300 | 100.0 | 650.0 | 1.2 (the grid ends at 1.2) | 1 (torque) |" in text
+    assert (
+        "| joint_speed_max none, leg_torque_max 300 | 100.0 | 650.0 | 1.2 (the grid ends at 1.2) | 1 (torque) |" in text
+    )
     assert "highest speed 1 below the default's 1.2 m/s" in text  # a relaxed problem that lost a speed
 
 
-@pytest.mark.parametrize("limits, message", [({"mux": 1}, "unknown limit 'mux'"),
-                                              ({"ankle": 1.2}, "limit ankle must be \\[lower, upper\\]"),
-                                              ({"mu": -1}, "GaitLimits.mu must be a positive finite number"),
-                                              ({"step_length": 0.4}, "limit step_length must be \\[lower, upper\\] in m"),
-                                              ({"step_length": [0.5, 0.4]}, "Bound needs lower <= upper")])
+@pytest.mark.parametrize(
+    "limits, message",
+    [
+        ({"mux": 1}, "unknown limit 'mux'"),
+        ({"ankle": 1.2}, "limit ankle must be \\[lower, upper\\]"),
+        ({"mu": -1}, "GaitLimits.mu must be a positive finite number"),
+        ({"step_length": 0.4}, "limit step_length must be \\[lower, upper\\] in m"),
+        ({"step_length": [0.5, 0.4]}, "Bound needs lower <= upper"),
+    ],
+)
 def test_bad_chain_limits_are_refused(limits, message):
     with pytest.raises(ValueError, match=message):
         plan({"chains": [{"name": "b", "mode": "bound", "limits": limits}]})
@@ -387,8 +477,9 @@ def test_bad_chain_limits_are_refused(limits, message):
 def test_a_chains_step_length_limit_bounds_the_optimisers_step_length():
     """``limits: {step_length: [lower, upper]}`` (m) becomes the bounds of the optimiser's d: at speed V the
     step time T = d / V is held in [lower / V, upper / V] (docs/resonance_held_T/)."""
-    chain, = plan({"chains": [{"name": "held", "mode": "bound", "speeds": "1.0",
-                               "limits": {"step_length": [0.366, 0.368]}}]})
+    (chain,) = plan(
+        {"chains": [{"name": "held", "mode": "bound", "speeds": "1.0", "limits": {"step_length": [0.366, 0.368]}}]}
+    )
     assert chain.limits.step_length == Bound(0.366, 0.368, "m")
     problem = GaitProblem("bound", 1.0, limits=chain.limits)
     lay = problem.layout
@@ -397,9 +488,18 @@ def test_a_chains_step_length_limit_bounds_the_optimisers_step_length():
 
 
 def _scan_row(chain, k, c, amplitude, phase, step_time=0.4, problem="paper"):
-    return {"chain": chain, "mode": "passive", "speed": 1.0, "stiffness": float(k), "status": "converged",
-            "criterion": float(c), "arm_amplitude": amplitude, "arm_phase": phase, "step_time": step_time,
-            "problem": problem}
+    return {
+        "chain": chain,
+        "mode": "passive",
+        "speed": 1.0,
+        "stiffness": float(k),
+        "status": "converged",
+        "criterion": float(c),
+        "arm_amplitude": amplitude,
+        "arm_phase": phase,
+        "step_time": step_time,
+        "problem": problem,
+    }
 
 
 def test_fig_12_takes_the_lower_branch_at_each_k():
@@ -444,25 +544,45 @@ def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
     and Tds/T of each and the ratio of C; a chain of other arms or limits has no pair."""
     from armswing_mj.study.findings import by_problem, variant_lines, variant_pairs
 
-    config = {"speeds": "1.0,1.2", "chains": [
-        {"name": "bound", "mode": "bound"}, {"name": "active", "mode": "active"},
-        {"name": "bound_margins", "mode": "bound", "problem": "margins"},
-        {"name": "active_mu", "mode": "active", "problem": "margins", "limits": {"mu": 1.0}}]}
+    config = {
+        "speeds": "1.0,1.2",
+        "chains": [
+            {"name": "bound", "mode": "bound"},
+            {"name": "active", "mode": "active"},
+            {"name": "bound_margins", "mode": "bound", "problem": "margins"},
+            {"name": "active_mu", "mode": "active", "problem": "margins", "limits": {"mu": 1.0}},
+        ],
+    }
 
     def row(chain, speed, c, problem):
-        return {"chain": chain, "mode": chain.split("_")[0], "speed": speed, "stiffness": 0.0, "status": "converged",
-                "criterion": c, "step_length": 0.4 * c / 600, "step_time": 0.4 * c / 600, "ds_ratio": 0.1,
-                "problem": problem}
+        return {
+            "chain": chain,
+            "mode": chain.split("_")[0],
+            "speed": speed,
+            "stiffness": 0.0,
+            "status": "converged",
+            "criterion": c,
+            "step_length": 0.4 * c / 600,
+            "step_time": 0.4 * c / 600,
+            "ds_ratio": 0.1,
+            "problem": problem,
+        }
 
-    chains = {"bound": [row("bound", 1.0, 600.0, "paper"), row("bound", 1.2, 900.0, "paper")],
-              "active": [row("active", 1.0, 580.0, "paper")],
-              "bound_margins": [row("bound_margins", 1.0, 1200.0, "margins"), row("bound_margins", 1.2, 2700.0, "margins")],
-              "active_mu": [row("active_mu", 1.0, 1000.0, "margins")]}
+    chains = {
+        "bound": [row("bound", 1.0, 600.0, "paper"), row("bound", 1.2, 900.0, "paper")],
+        "active": [row("active", 1.0, 580.0, "paper")],
+        "bound_margins": [row("bound_margins", 1.0, 1200.0, "margins"), row("bound_margins", 1.2, 2700.0, "margins")],
+        "active_mu": [row("active_mu", 1.0, 1000.0, "margins")],
+    }
     assert list(by_problem(chains)) == ["paper", "margins"]
     assert variant_pairs(chains, plan(config)) == [("bound", "bound_margins")]
     text = "\n".join(variant_lines(chains, plan(config)))
-    assert "| bound / bound_margins | 1 | 600.0 | 1200.0 | 2.00 | 0.400 | 0.800 | 0.400 | 0.800 | 0.100 | 0.100 |" in text
-    assert "- bound_margins: C x2.00 to x3.00 of bound's at 2 speeds; T 0.400 to 0.600 s becomes 0.800 to 1.800 s" in text
+    assert (
+        "| bound / bound_margins | 1 | 600.0 | 1200.0 | 2.00 | 0.400 | 0.800 | 0.400 | 0.800 | 0.100 | 0.100 |" in text
+    )
+    assert (
+        "- bound_margins: C x2.00 to x3.00 of bound's at 2 speeds; T 0.400 to 0.600 s becomes 0.800 to 1.800 s" in text
+    )
     assert "active_mu" not in text
 
 
@@ -475,8 +595,11 @@ def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
     converge, the second pass runs the default multi-start there, and the row is that multi-start's."""
     from armswing_mj.optim.pipeline import DEFAULT_STARTS
 
-    config = {"speeds": "1.0", "replay_steps": 1, "chains": [{"name": "seeded", "mode": "bound", "seeds": ["first"]},
-                                                             {"name": "first", "mode": "bound"}]}
+    config = {
+        "speeds": "1.0",
+        "replay_steps": 1,
+        "chains": [{"name": "seeded", "mode": "bound", "seeds": ["first"]}, {"name": "first", "mode": "bound"}],
+    }
     first, seeded = sorted(run_study(config, tmp_path, workers=2), key=lambda r: r["chain"])
     assert first["status"] == seeded["status"] == "converged"
     assert first["starts"] == DEFAULT_STARTS
@@ -492,18 +615,35 @@ def test_seed_gaits_take_each_seed_chains_least_criterion_at_each_speed(tmp_path
 
     gaits = ROOT / "docs" / "study" / "gaits"
     (tmp_path / "gaits").mkdir()
-    rows = [("scan", 0, 1.0, 659.1, "passive_k_opposite_1.0.npz", "converged"),
-            ("scan", 1, 1.0, 642.7, "passive_k_opposite_1.0_k7.375.npz", "converged"),
-            ("scan", 2, 1.0, 600.0, "passive_k_opposite_1.0_k7.npz", "infeasible"),
-            ("fixed", 0, 1.0, 659.1, "passive_1.0.npz", "converged"),
-            ("fixed", 1, 0.7, 341.9, "passive_0.7.npz", "converged")]
+    rows = [
+        ("scan", 0, 1.0, 659.1, "passive_k_opposite_1.0.npz", "converged"),
+        ("scan", 1, 1.0, 642.7, "passive_k_opposite_1.0_k7.375.npz", "converged"),
+        ("scan", 2, 1.0, 600.0, "passive_k_opposite_1.0_k7.npz", "infeasible"),
+        ("fixed", 0, 1.0, 659.1, "passive_1.0.npz", "converged"),
+        ("fixed", 1, 0.7, 341.9, "passive_0.7.npz", "converged"),
+    ]
     for chain, index, speed, c, name, status in rows:
         shutil.copy(gaits / name, tmp_path / "gaits" / name)
-        write_row(tmp_path / "rows" / chain / f"{index:03d}.json",
-                  {"chain": chain, "index": index, "speed": speed, "criterion": c, "status": status,
-                   "gait_file": f"gaits/{name}"})
-    chain = plan({"chains": [{"name": "fixed", "mode": "passive"}, {"name": "scan", "mode": "passive"},
-                             {"name": "free", "mode": "passive", "stiffness": "free", "seeds": ["fixed", "scan"]}]})[2]
+        write_row(
+            tmp_path / "rows" / chain / f"{index:03d}.json",
+            {
+                "chain": chain,
+                "index": index,
+                "speed": speed,
+                "criterion": c,
+                "status": status,
+                "gait_file": f"gaits/{name}",
+            },
+        )
+    chain = plan(
+        {
+            "chains": [
+                {"name": "fixed", "mode": "passive"},
+                {"name": "scan", "mode": "passive"},
+                {"name": "free", "mode": "passive", "stiffness": "free", "seeds": ["fixed", "scan"]},
+            ]
+        }
+    )[2]
     seeded = seed_gaits(chain, tmp_path)
     assert sorted(seeded) == [0.7, 1.0]
     assert [g.stiffness for g in seeded[1.0]] == [0.0, 7.375] and [g.stiffness for g in seeded[0.7]] == [0.0]
@@ -515,10 +655,22 @@ def test_a_failing_chain_is_named_and_the_others_finish(tmp_path):
     from armswing_mj.study.execute import StudyFailed
     from armswing_mj.study.storage import write_row
 
-    config = {"speeds": "1.0", "replay_steps": 1, "chains": [{"name": "broken", "mode": "bound"},
-                                                             {"name": "done", "mode": "bound"}]}
-    point = {"mode": "bound", "speed": 1.0, "stiffness": 0.0, "free_stiffness": False, "problem": "paper",
-             "branch": "", "index": 0, "status": "converged", "criterion": 700.0}
+    config = {
+        "speeds": "1.0",
+        "replay_steps": 1,
+        "chains": [{"name": "broken", "mode": "bound"}, {"name": "done", "mode": "bound"}],
+    }
+    point = {
+        "mode": "bound",
+        "speed": 1.0,
+        "stiffness": 0.0,
+        "free_stiffness": False,
+        "problem": "paper",
+        "branch": "",
+        "index": 0,
+        "status": "converged",
+        "criterion": 700.0,
+    }
     write_row(tmp_path / "drafts" / "broken" / "000.json", dict(point, chain="broken", gait_file="gaits/gone.npz"))
     write_row(tmp_path / "rows" / "done" / "000.json", dict(point, chain="done", gait_file=""))
     with pytest.raises(StudyFailed, match="1 chain failed \\(broken: .*gone.npz.*\\); 1 of 2 rows kept") as info:
@@ -532,16 +684,29 @@ def test_the_first_resonance_per_setting_is_tabled_with_its_order():
     from armswing_mj.robot.physics import Physics
     from armswing_mj.study.findings import resonance_sensitivity
 
-    config = {"speeds": "1.0", "chains": [{"name": "base", "mode": "passive", "stiffness": "0:10:5"},
-                                          {"name": "mu", "mode": "passive", "stiffness": "0:10:5", "limits": {"mu": 1.0}}]}
+    config = {
+        "speeds": "1.0",
+        "chains": [
+            {"name": "base", "mode": "passive", "stiffness": "0:10:5"},
+            {"name": "mu", "mode": "passive", "stiffness": "0:10:5", "limits": {"mu": 1.0}},
+        ],
+    }
     period = Physics.of("passive").arm.period(5.0)
 
     def row(k, amplitude, c, step_time=0.4):
-        return {"status": "converged", "stiffness": k, "step_time": step_time, "arm_phase": "opposite",
-                "arm_amplitude": amplitude, "criterion": c}
+        return {
+            "status": "converged",
+            "stiffness": k,
+            "step_time": step_time,
+            "arm_phase": "opposite",
+            "arm_amplitude": amplitude,
+            "criterion": c,
+        }
 
-    rows = {"base": [row(0.0, 40.0, 790.0), row(5.0, 60.0, 640.0, period / 2), row(10.0, 20.0, 650.0)],
-            "mu": [row(0.0, 40.0, 790.0), row(5.0, 30.0, 700.0), row(10.0, 20.0, 650.0)]}
+    rows = {
+        "base": [row(0.0, 40.0, 790.0), row(5.0, 60.0, 640.0, period / 2), row(10.0, 20.0, 650.0)],
+        "mu": [row(0.0, 40.0, 790.0), row(5.0, 30.0, 700.0), row(10.0, 20.0, 650.0)],
+    }
     text = "\n".join(resonance_sensitivity(rows, plan(config)))
     assert f"| default | 5 | {period / 2:.3f} | 1.00 | 1 | opposite | 60.0 | 640.0 | 640.0 (5) | 790.0 |" in text
     assert "| mu 1.0 | no peak in k = 0-10 (3 of 3 converged) | | | | | | | 650.0 (10) | 790.0 |" in text
@@ -568,8 +733,12 @@ def test_the_readme_quotes_the_computed_study_findings():
     assert all((ROOT / r["gait_file"]).is_file() for r in rows if r["status"] == "converged")
     chains = by_chain(rows)
     paper = by_problem(chains)["paper"]
-    text = "\n".join([" ".join(f) for f in findings(paper)] + resonance_lines(paper) + [timing_line(folder, rows)]
-                     + variant_lines(chains, plan(json.loads((folder / "config.json").read_text()))))
+    text = "\n".join(
+        [" ".join(f) for f in findings(paper)]
+        + resonance_lines(paper)
+        + [timing_line(folder, rows)]
+        + variant_lines(chains, plan(json.loads((folder / "config.json").read_text())))
+    )
     _assert_readme_quotes(text, "The default study (`docs/study/`", at_least=8)
 
 
@@ -582,9 +751,13 @@ def _scan_folder(folder: pathlib.Path) -> tuple[list[dict], dict, str]:
     rows = read_table(folder / "results.csv")
     chains = by_chain(rows)
     config = json.loads((folder / "config.json").read_text())
-    text = "\n".join([" ".join(f) for f in findings(chains)] + resonance_lines(chains) + [timing_line(folder, rows)]
-                     + [(folder / "report.md").read_text(), json.dumps(config)]
-                     + [" ".join(f"{r['stiffness']:g}" for r in rows)])
+    text = "\n".join(
+        [" ".join(f) for f in findings(chains)]
+        + resonance_lines(chains)
+        + [timing_line(folder, rows)]
+        + [(folder / "report.md").read_text(), json.dumps(config)]
+        + [" ".join(f"{r['stiffness']:g}" for r in rows)]
+    )
     return rows, config, text
 
 
@@ -595,7 +768,7 @@ def test_the_readme_quotes_the_held_step_scan_as_its_report_computes_it():
     folder = ROOT / "docs" / "resonance_held_T"
     rows, config, text = _scan_folder(folder)
     _assert_readme_quotes(text, "The even-j resonance appears once the step is held", at_least=10)
-    chain, = plan(config)
+    (chain,) = plan(config)
     assert chain.limits.step_length == Bound(0.366, 0.368, "m") and chain.branch == "in phase"
     peaks = {r["stiffness"]: r for r in amplitude_peaks([r for r in rows if r["status"] == "converged"])}
     for k in (42.75, 47.25):
@@ -618,9 +791,10 @@ def test_the_readme_quotes_the_free_step_in_phase_scan_as_its_report_computes_it
 
     rows, config, text = _scan_folder(ROOT / "docs" / "resonance_in_phase")
     short_rows, short_config, short_text = _scan_folder(ROOT / "docs" / "resonance_in_phase_short")
-    _assert_readme_quotes(text + short_text, "Over the paper's range of k the free step never meets an even j",
-                          at_least=20)
-    chain, = plan(config)
+    _assert_readme_quotes(
+        text + short_text, "Over the paper's range of k the free step never meets an even j", at_least=20
+    )
+    (chain,) = plan(config)
     assert chain.branch == "in phase" and chain.limits == plan(DEFAULT_CONFIG)[0].limits
     ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
     assert len(ok) == 21 and amplitude_peaks(ok) == []
@@ -649,17 +823,29 @@ def test_the_committed_study_report_is_rebuilt_from_its_table(tmp_path):
     from armswing_mj.study.report import write_report
 
     folder = ROOT / "docs" / "study"
-    rows = [dict(r, gait_file=str(ROOT / r["gait_file"]) if r["gait_file"] else "")
-            for r in read_table(folder / "results.csv")]
+    rows = [
+        dict(r, gait_file=str(ROOT / r["gait_file"]) if r["gait_file"] else "")
+        for r in read_table(folder / "results.csv")
+    ]
     for name in ("config.json", "timing.json"):
         (tmp_path / name).write_text((folder / name).read_text())
     text = write_report(tmp_path, rows).read_text()
-    for heading in ("## Findings of the paper, with ours (`paper` problem)", "## Passive-arm resonances (Fig. 12)",
-                    "## The `paper` problem against `margins`", "Wall time "):
+    for heading in (
+        "## Findings of the paper, with ours (`paper` problem)",
+        "## Passive-arm resonances (Fig. 12)",
+        "## The `paper` problem against `margins`",
+        "Wall time ",
+    ):
         assert heading in text, heading
     figures = re.findall(r"!\[[^]]*\]\(([^)]+)\)", text)
-    assert {"fig_criterion.png", "fig_springs.png", "fig_all_modes.png", "fig_optimal_k.png", "fig_passive_k.png",
-            "fig_variants.png"} <= set(figures)
+    assert {
+        "fig_criterion.png",
+        "fig_springs.png",
+        "fig_all_modes.png",
+        "fig_optimal_k.png",
+        "fig_passive_k.png",
+        "fig_variants.png",
+    } <= set(figures)
     for name in figures:
         assert iio.imread(tmp_path / name).ndim == 3, name
 
@@ -667,14 +853,18 @@ def test_the_committed_study_report_is_rebuilt_from_its_table(tmp_path):
 def test_tenths_of_a_degree_between_local_optima_are_no_peak():
     """An amplitude peak rises by at least PEAK_PROMINENCE above both sides: the few-tenths wobble of
     neighbouring local optima is not one (the in-phase branch's 3.5-4.4 deg), a resonance's tens are."""
-    rows = [{"stiffness": float(k), "status": "converged", "arm_amplitude": a, "criterion": 700.0}
-            for k, a in ((30, 3.9), (33, 4.4), (36, 3.6), (39, 4.0), (42, 3.5))]
+    rows = [
+        {"stiffness": float(k), "status": "converged", "arm_amplitude": a, "criterion": 700.0}
+        for k, a in ((30, 3.9), (33, 4.4), (36, 3.6), (39, 4.0), (42, 3.5))
+    ]
     assert amplitude_peaks(rows) == []
     rows[2]["arm_amplitude"] = 30.0
     assert [r["stiffness"] for r in amplitude_peaks(rows)] == [36.0]
     # a plateau at the arms' range with a shoulder just below it on its descent (mu 0.5 in docs/sensitivity_resonance/)
-    plateau = [{"stiffness": float(k), "status": "converged", "arm_amplitude": a, "criterion": c}
-               for k, a, c in ((0, 44.2, 799), (1, 60.0, 740), (7, 60.0, 643), (8, 60.0, 645), (9, 59.3, 653), (10, 5.6, 669))]
+    plateau = [
+        {"stiffness": float(k), "status": "converged", "arm_amplitude": a, "criterion": c}
+        for k, a, c in ((0, 44.2, 799), (1, 60.0, 740), (7, 60.0, 643), (8, 60.0, 645), (9, 59.3, 653), (10, 5.6, 669))
+    ]
     assert [r["stiffness"] for r in amplitude_peaks(plateau)] == [7.0]
     assert amplitude_peaks(plateau[:-1]) == []  # still rising or level at the scan's end: no peak inside it
 
@@ -688,8 +878,12 @@ def test_the_readme_quotes_the_computed_first_resonance_per_setting():
     folder = ROOT / "docs" / "sensitivity_resonance"
     rows = read_table(folder / "results.csv")
     config = (folder / "config.json").read_text()
-    text = "\n".join(resonance_sensitivity(by_chain(rows), plan(json.loads(config))) + [timing_line(folder, rows), config])
-    section = (ROOT / "README.md").read_text().split("The first resonance per setting (`docs/sensitivity_resonance/`", 1)[1]
+    text = "\n".join(
+        resonance_sensitivity(by_chain(rows), plan(json.loads(config))) + [timing_line(folder, rows), config]
+    )
+    section = (
+        (ROOT / "README.md").read_text().split("The first resonance per setting (`docs/sensitivity_resonance/`", 1)[1]
+    )
     section = section.split("\n\n", 1)[0]
     quoted = re.findall(r"(?<![\w.+-])\d+\.\d+(?![\w.])", section)
     assert len(quoted) >= 8
@@ -707,11 +901,13 @@ def test_a_continuation_runs_its_points_in_its_direction_from_its_seeds_point():
     up = plan(dict(base, chains=base["chains"] + [dict(down, continuation="up")]))[1]
     assert up.points == ((1.0, 0.0), (1.0, 4.0), (1.0, 60.0))
     assert plan(base)[0].continuation == ""
-    for entry, message in [(dict(down, continuation="sideways"), "continuation must be 'down' or 'up'"),
-                           ({k: v for k, v in down.items() if k != "seeds"}, "on a stiffness scan with seeds; got 'down'"),
-                           (dict(down, stiffness="5"), "on 1 k value with seeds"),
-                           (dict(down, stiffness="0,4,61"), r"its first point \(V = 1 m/s, k = 61 N m/rad\); no seed"),
-                           (dict(down, cold="1.0"), "a continuation runs no multi-start; got cold '1.0'")]:
+    for entry, message in [
+        (dict(down, continuation="sideways"), "continuation must be 'down' or 'up'"),
+        ({k: v for k, v in down.items() if k != "seeds"}, "on a stiffness scan with seeds; got 'down'"),
+        (dict(down, stiffness="5"), "on 1 k value with seeds"),
+        (dict(down, stiffness="0,4,61"), r"its first point \(V = 1 m/s, k = 61 N m/rad\); no seed"),
+        (dict(down, cold="1.0"), "a continuation runs no multi-start; got cold '1.0'"),
+    ]:
         with pytest.raises(ValueError, match=message):
             plan(dict(base, chains=base["chains"] + [entry]))
 
@@ -730,30 +926,62 @@ def test_a_continuation_starts_each_point_from_the_one_before_it_only(tmp_path, 
     gaits = ROOT / "docs" / "study" / "gaits"
     (tmp_path / "gaits").mkdir()
     committed = {k: load_gait(gaits / f"passive_k_in_phase_1.0_k{k:g}.npz").meta["criterion"] for k in (48.0, 60.0)}
-    for index, k, c, status in ((0, 48.0, committed[48.0], "converged"), (1, 60.0, committed[60.0], "converged"),
-                                (2, 60.0, 0.9 * committed[60.0], "infeasible")):
+    for index, k, c, status in (
+        (0, 48.0, committed[48.0], "converged"),
+        (1, 60.0, committed[60.0], "converged"),
+        (2, 60.0, 0.9 * committed[60.0], "infeasible"),
+    ):
         name = f"passive_k_in_phase_1.0_k{k:g}.npz"
         shutil.copy(gaits / name, tmp_path / "gaits" / name)
-        write_row(tmp_path / "rows" / "scan" / f"{index:03d}.json",
-                  {"chain": "scan", "index": index, "speed": 1.0, "stiffness": k, "criterion": c, "status": status,
-                   "gait_file": f"gaits/{name}"})
-    chain = plan({"speeds": "1.0", "chains": [
-        {"name": "scan", "mode": "passive", "stiffness": "48,60"},
-        {"name": "down", "mode": "passive", "stiffness": "48,60", "branch": "in phase", "continuation": "down",
-         "seeds": ["scan"]}]})[1]
+        write_row(
+            tmp_path / "rows" / "scan" / f"{index:03d}.json",
+            {
+                "chain": "scan",
+                "index": index,
+                "speed": 1.0,
+                "stiffness": k,
+                "criterion": c,
+                "status": status,
+                "gait_file": f"gaits/{name}",
+            },
+        )
+    chain = plan(
+        {
+            "speeds": "1.0",
+            "chains": [
+                {"name": "scan", "mode": "passive", "stiffness": "48,60"},
+                {
+                    "name": "down",
+                    "mode": "passive",
+                    "stiffness": "48,60",
+                    "branch": "in phase",
+                    "continuation": "down",
+                    "seeds": ["scan"],
+                },
+            ],
+        }
+    )[1]
     assert continuation_start(chain, tmp_path).stiffness == 60.0
     calls = []
     real = pipeline.optimize
 
     def spy(arms, speed, **kwargs):
-        calls.append((arms.stiffness, kwargs.get("starts", pipeline.DEFAULT_STARTS),
-                      [g.stiffness for g in kwargs.get("warm", ())]))
+        calls.append(
+            (
+                arms.stiffness,
+                kwargs.get("starts", pipeline.DEFAULT_STARTS),
+                [g.stiffness for g in kwargs.get("warm", ())],
+            )
+        )
         return real(arms, speed, **kwargs)
 
     monkeypatch.setattr(pipeline, "optimize", spy)
     rows = run_chain(chain, str(tmp_path), replay_steps=1)
     assert calls == [(60.0, 0, [60.0]), (48.0, 0, [60.0])]
-    assert [(r["stiffness"], r["continuation"], r["warm_from"]) for r in rows] == [(60.0, "down", []), (48.0, "down", [0])]
+    assert [(r["stiffness"], r["continuation"], r["warm_from"]) for r in rows] == [
+        (60.0, "down", []),
+        (48.0, "down", [0]),
+    ]
     assert all(r["status"] == "converged" and r["arm_phase"] == "in phase" for r in rows)
     assert rows[0]["criterion"] == pytest.approx(committed[60.0], rel=1e-6)  # the seed's optimum, solved on from itself
     assert not (tmp_path / "drafts").exists()
@@ -770,24 +998,32 @@ def test_a_continuations_peak_gives_the_fig_12_finding_the_parity_its_scans_lack
         return ratio * arm_period(k) / 2
 
     in_phase = [_scan_row("ip", k, c, 10.0, "in phase", 0.37) for k, c in ((0, 659), (6, 658), (12, 661))]
-    opposite = [_scan_row("op", k, c, a, "opposite", at_ratio(k, 1.01))
-                for k, c, a in ((0, 792, 40), (4, 660, 50), (6, 640, 60), (8, 645, 50), (12, 662, 30))]
-    down = [dict(_scan_row("dn", k, c, a, "in phase", at_ratio(k, 2.1)), continuation="down")
-            for k, c, a in ((0, 765, 7), (4, 3000, 60), (8, 1800, 34), (12, 1300, 20))]
+    opposite = [
+        _scan_row("op", k, c, a, "opposite", at_ratio(k, 1.01))
+        for k, c, a in ((0, 792, 40), (4, 660, 50), (6, 640, 60), (8, 645, 50), (12, 662, 30))
+    ]
+    down = [
+        dict(_scan_row("dn", k, c, a, "in phase", at_ratio(k, 2.1)), continuation="down")
+        for k, c, a in ((0, 765, 7), (4, 3000, 60), (8, 1800, 34), (12, 1300, 20))
+    ]
     chains = {"ip": in_phase, "op": opposite, "dn": down}
     assert [sorted(g) for g in scan_groups(chains)] == [["ip", "op"], ["dn"]]
     rows = [f for f in findings(chains) if f[0].startswith("Arm amplitude peaks")]
     assert len(rows) == 1
     _, text, verdict = rows[0]
     assert "no peak in phase (even j) on this curve" in text
-    assert ("a peak in phase (even j) on dn (one branch continued down from k = 12): k = 4: 60.0 deg, "
-            f"T = {at_ratio(4, 2.1):.3f} s, 2T/To = 2.10 (j = 2), in phase, C = 3000.0 against 646.3 on this curve") in text  # 659 at k = 0, 640 at 6
+    assert (
+        "a peak in phase (even j) on dn (one branch continued down from k = 12): k = 4: 60.0 deg, "
+        f"T = {at_ratio(4, 2.1):.3f} s, 2T/To = 2.10 (j = 2), in phase, C = 3000.0 against 646.3 on this curve"
+    ) in text  # 659 at k = 0, 640 at 6
     assert verdict == "reproduced"
     without = findings({"ip": in_phase, "op": opposite})
     assert [f[2] for f in without if f[0].startswith("Arm amplitude peaks")] == ["partly"]
     assert any(line.startswith("- dn (one branch continued down from k = 12)") for line in resonance_lines(chains))
     # a scan without a peak of its own: the continuation's peak is named, the first peak's checks cannot be made
-    (_, text, verdict), = [f for f in findings({"ip": in_phase, "dn": down}) if f[0].startswith("Arm amplitude peaks")]
+    ((_, text, verdict),) = [
+        f for f in findings({"ip": in_phase, "dn": down}) if f[0].startswith("Arm amplitude peaks")
+    ]
     assert text.startswith("no amplitude peak on this curve; a peak in phase (even j) on dn") and verdict == "partly"
     assert [f[2] for f in findings({"ip": in_phase}) if f[0].startswith("Arm amplitude peaks")] == ["not reproduced"]
 
@@ -804,21 +1040,29 @@ def test_the_readme_quotes_the_in_phase_continuation_as_its_report_computes_it()
     _assert_readme_quotes(text, "Continued down along one branch, as the paper scans k", at_least=15)
     scan, down = plan(config)
     assert scan == plan(DEFAULT_CONFIG)[0]
-    assert (down.continuation, down.seeds, down.branch, down.points[0]) == ("down", (scan.name,), "in phase", (1.0, 60.0))
+    assert (down.continuation, down.seeds, down.branch, down.points[0]) == (
+        "down",
+        (scan.name,),
+        "in phase",
+        (1.0, 60.0),
+    )
     assert down.samples == (21, 31) and down.max_iterations == 3000
     branch = [r for r in rows if r["chain"] == down.name]
     ok = sorted((r for r in branch if r["status"] == "converged"), key=lambda r: r["stiffness"])
-    peak, = amplitude_peaks(ok)
+    (peak,) = amplitude_peaks(ok)
     assert peak["stiffness"] == 5.125 and peak["arm_phase"] == "in phase" and peak["arm_amplitude"] > 59.9
     assert round(stride_ratio(peak)) == 2 and abs(stride_ratio(peak) / 2 - 1) <= RESONANCE_TOLERANCE
     along = [r for r in ok if r["stiffness"] >= peak["stiffness"]]
-    assert all(a["step_time"] > b["step_time"] and a["arm_amplitude"] >= b["arm_amplitude"] - 0.5
-               for a, b in itertools.pairwise(along))
+    assert all(
+        a["step_time"] > b["step_time"] and a["arm_amplitude"] >= b["arm_amplitude"] - 0.5
+        for a, b in itertools.pairwise(along)
+    )
     assert [r["stiffness"] for r in branch if r["status"] != "converged"] == [2.0]
     assert min(r["stiffness"] for r in ok if r["stiffness"] > 0) == 3.0 and ok[0]["arm_amplitude"] < 10
     two_pass = sorted((r for r in rows if r["chain"] == scan.name), key=lambda r: r["stiffness"])
-    assert peak["criterion"] > 3 * np.interp(peak["stiffness"], [r["stiffness"] for r in two_pass],
-                                             [r["criterion"] for r in two_pass])
+    assert peak["criterion"] > 3 * np.interp(
+        peak["stiffness"], [r["stiffness"] for r in two_pass], [r["criterion"] for r in two_pass]
+    )
     assert all((r["replay"] == "pass") == (r["stiffness"] >= 8) for r in ok if r["stiffness"] > 0)
     # the two-pass scan here is the default study's as SLSQP solved it (the default before IPOPT)
     assert all(load_gait(ROOT / r["gait_file"]).meta["solver"]["method"] == "slsqp" for r in two_pass)

@@ -105,8 +105,10 @@ def build(family: Family, *, optimization: str = OPTIMIZATION) -> Build:
     when no gcc is found or it fails."""
     compiler = shutil.which("gcc")
     if compiler is None:
-        raise RuntimeError("no C compiler: expected gcc on PATH to compile the gait problem; "
-                           "the solver runs on CasADi's virtual machine")
+        raise RuntimeError(
+            "no C compiler: expected gcc on PATH to compile the gait problem; "
+            "the solver runs on CasADi's virtual machine"
+        )
     tr = transcribe(representative(family), free_split=True, linear_solver="qr")
     nlp, _ = tr.nlp()
     out = cache_dir() / f"nlp_{key(family)}.so"
@@ -123,10 +125,16 @@ def build(family: Family, *, optimization: str = OPTIMIZATION) -> Build:
         source = pathlib.Path(tmp) / f"{_NAME}.c"
         generated = time.perf_counter() - start
         start = time.perf_counter()
-        run = subprocess.run([compiler, optimization, "-shared", "-fPIC", str(source), "-o", str(source.with_suffix(".so"))],
-                             capture_output=True, text=True, check=False)
+        run = subprocess.run(
+            [compiler, optimization, "-shared", "-fPIC", str(source), "-o", str(source.with_suffix(".so"))],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         if run.returncode:
-            raise RuntimeError(f"gcc failed on the generated gait problem ({run.returncode}): {run.stderr.strip()[:300]}")
+            raise RuntimeError(
+                f"gcc failed on the generated gait problem ({run.returncode}): {run.stderr.strip()[:300]}"
+            )
         os.replace(source.with_suffix(".so"), out)
         return Build(out, source.stat().st_size, generated, time.perf_counter() - start)
 
@@ -137,15 +145,24 @@ def study_families() -> list[Family]:
     parameters of each)."""
     from armswing_mj.optim.problem import GaitProblem
 
-    configs = [ArmConfig("bound"), ArmConfig("active"), ArmConfig("active", 0.0, True), ArmConfig("passive"),
-               ArmConfig("passive", 0.0, True)]
+    configs = [
+        ArmConfig("bound"),
+        ArmConfig("active"),
+        ArmConfig("active", 0.0, True),
+        ArmConfig("passive"),
+        ArmConfig("passive", 0.0, True),
+    ]
     return [Family.of(GaitProblem(arms, 1.0, limits=DEFAULT_LIMITS)) for arms in configs]
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m armswing_mj.optim.compiled",
-                                     description="Compile the gait problem's IPOPT functions to C for the cache.")
-    parser.add_argument("--mode", choices=("bound", "active", "passive"), help="one arm mode (default: the study's families)")
+    parser = argparse.ArgumentParser(
+        prog="python -m armswing_mj.optim.compiled",
+        description="Compile the gait problem's IPOPT functions to C for the cache.",
+    )
+    parser.add_argument(
+        "--mode", choices=("bound", "active", "passive"), help="one arm mode (default: the study's families)"
+    )
     args = parser.parse_args(argv)
     families = study_families()
     if args.mode:
@@ -160,8 +177,10 @@ def main(argv: list[str] | None = None) -> int:
         except RuntimeError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1
-        print(f"    {done.c_bytes / 1e6:.1f} MB of C in {done.generate_seconds:.1f} s, compiled in "
-              f"{done.compile_seconds:.0f} s: {done.path}")
+        print(
+            f"    {done.c_bytes / 1e6:.1f} MB of C in {done.generate_seconds:.1f} s, compiled in "
+            f"{done.compile_seconds:.0f} s: {done.path}"
+        )
     return 0
 
 

@@ -84,16 +84,36 @@ def evaluate(problem: GaitProblem, x: np.ndarray) -> Evaluation:
     out = {k: np.array(v, float) for k, v in fns.sampled(x=x, p=p).items()}
     scalar = {k: float(out[k].ravel()[0]) for k in ("step_length", "step_time", "ds_time", "stiffness")}
     n_ds, n_ss = problem.n_ds, problem.n_ss
-    t = np.concatenate([np.linspace(0.0, scalar["ds_time"], n_ds), np.linspace(scalar["ds_time"], scalar["step_time"], n_ss)])
+    t = np.concatenate(
+        [np.linspace(0.0, scalar["ds_time"], n_ds), np.linspace(scalar["ds_time"], scalar["step_time"], n_ss)]
+    )
     phase = np.concatenate([np.zeros(n_ds, int), np.ones(n_ss, int)])
     grf = out["grf"]
     zmp = np.full(len(t), np.nan)
     zmp[n_ds:] = centre_of_pressure(grf[n_ds:, 1], grf[n_ds:, 2])  # heel_1 is at x = 0
-    motion = Motion(t=t, phase=phase, qpos=out["qpos"], qvel=out["qvel"], qacc=out["qacc"], tau=out["tau"], grf=grf,
-                    zmp=zmp, n_ds=n_ds, impulse=out["impulse"].ravel(), reach=out["reach"].ravel(),
-                    arm_periodicity=out["arm_periodicity"].ravel(), **scalar)
-    return Evaluation(x=np.array(x, float), motion=motion, criterion=float(c[0]), constraints=g,
-                      groups=fns.transcription.groups, equalities=h)
+    motion = Motion(
+        t=t,
+        phase=phase,
+        qpos=out["qpos"],
+        qvel=out["qvel"],
+        qacc=out["qacc"],
+        tau=out["tau"],
+        grf=grf,
+        zmp=zmp,
+        n_ds=n_ds,
+        impulse=out["impulse"].ravel(),
+        reach=out["reach"].ravel(),
+        arm_periodicity=out["arm_periodicity"].ravel(),
+        **scalar,
+    )
+    return Evaluation(
+        x=np.array(x, float),
+        motion=motion,
+        criterion=float(c[0]),
+        constraints=g,
+        groups=fns.transcription.groups,
+        equalities=h,
+    )
 
 
 def judge(problem: GaitProblem, evaluation: Evaluation) -> LawReport:

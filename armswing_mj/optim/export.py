@@ -15,20 +15,48 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
     """The :class:`Gait` of an evaluated variable vector, with ``solver`` as meta.solver."""
     m, b = evaluation.motion, problem.biped
     meta = {
-        "schema": SCHEMA, "mode": b.mode, "speed": problem.speed, "stiffness": m.stiffness,
-        "step_length": m.step_length, "step_time": m.step_time, "ds_time": m.ds_time, "mu": b.limits.mu,
-        "criterion": evaluation.criterion, "solver": solver, "problem": problem_of(b.limits),
-        "joint_names": list(b.joint_names), "actuator_names": list(b.actuator_names),
+        "schema": SCHEMA,
+        "mode": b.mode,
+        "speed": problem.speed,
+        "stiffness": m.stiffness,
+        "step_length": m.step_length,
+        "step_time": m.step_time,
+        "ds_time": m.ds_time,
+        "mu": b.limits.mu,
+        "criterion": evaluation.criterion,
+        "solver": solver,
+        "problem": problem_of(b.limits),
+        "joint_names": list(b.joint_names),
+        "actuator_names": list(b.actuator_names),
         "package_version": importlib.metadata.version("armswing-mj"),
-        "variables": evaluation.x.tolist(), "variable_names": list(problem.layout.names),
+        "variables": evaluation.x.tolist(),
+        "variable_names": list(problem.layout.names),
         "samples": [problem.n_ds, problem.n_ss],
         "free_stiffness": problem.layout.arms.free,
         "limits": _open_limits(b.limits),
-        "units": {"t": "s", "qpos": "m, rad", "qvel": "m/s, rad/s", "tau": "N m", "grf": "N, N m",
-                  "zmp": "m", "impulse": "N s", "criterion": "N^2 m s"},
+        "units": {
+            "t": "s",
+            "qpos": "m, rad",
+            "qvel": "m/s, rad/s",
+            "tau": "N m",
+            "grf": "N, N m",
+            "zmp": "m",
+            "impulse": "N s",
+            "criterion": "N^2 m s",
+        },
     }
-    return Gait(t=m.t, phase=m.phase, qpos=m.qpos, qvel=m.qvel, qacc=m.qacc, tau=m.tau, grf=m.grf, zmp=m.zmp,
-                impulse=m.impulse, meta=meta)
+    return Gait(
+        t=m.t,
+        phase=m.phase,
+        qpos=m.qpos,
+        qvel=m.qvel,
+        qacc=m.qacc,
+        tau=m.tau,
+        grf=m.grf,
+        zmp=m.zmp,
+        impulse=m.impulse,
+        meta=meta,
+    )
 
 
 def _open_limits(limits) -> dict:
@@ -44,6 +72,8 @@ def _open_limits(limits) -> dict:
 def gait_from_result(problem: GaitProblem, result: SolveResult) -> Gait:
     """The gait of a converged result; ValueError for any other status (never saved as optimal)."""
     if not result.converged:
-        raise ValueError(f"only a converged optimum is saved as a gait; this result is {result.status.value} "
-                         f"(max violation {result.max_violation:.2e}, {result.message})")
+        raise ValueError(
+            f"only a converged optimum is saved as a gait; this result is {result.status.value} "
+            f"(max violation {result.max_violation:.2e}, {result.message})"
+        )
     return gait_from_evaluation(problem, result.evaluation, result.summary())

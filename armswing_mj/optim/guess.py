@@ -39,8 +39,12 @@ def leg_angles(biped: Biped, hip: np.ndarray, ankle: np.ndarray, foot_pitch: flo
     shank = m.body("foot_1").pos[[0, 2]]
     best = None
     for elbow in (1.0, -1.0):
-        phi1, phi2, _ = two_link((np.asarray(ankle) - np.asarray(hip))[None], float(np.linalg.norm(thigh)),
-                                 float(np.linalg.norm(shank)), elbow)
+        phi1, phi2, _ = two_link(
+            (np.asarray(ankle) - np.asarray(hip))[None],
+            float(np.linalg.norm(thigh)),
+            float(np.linalg.norm(shank)),
+            elbow,
+        )
         femur = phi1[0] - direction(thigh)
         tibia = phi2[0] - direction(shank)
         knee = tibia - femur
@@ -95,8 +99,12 @@ def initial_guess(biped: Biped, layout: GaitLayout, speed: float) -> np.ndarray:
 
     eps = 1e-4 * step_time
     x = np.zeros(layout.size)
-    for group, t, double in (("q_ds", ds_time, True), ("v_ds", ds_time, True),
-                             ("q_end", step_time, False), ("v_end", step_time, False)):
+    for group, t, double in (
+        ("q_ds", ds_time, True),
+        ("v_ds", ds_time, True),
+        ("q_end", step_time, False),
+        ("v_end", step_time, False),
+    ):
         names = [j for g, js in layout.groups if g == group for j in js]
         if group.startswith("v"):
             before, after = joints(t - eps, double), joints(t + eps, double)

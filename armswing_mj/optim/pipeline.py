@@ -89,8 +89,10 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     values.setdefault("stiffness", gait.stiffness)
     missing = [n for n in lay.names if "shoulder" not in n and n != "stiffness" and n not in values]
     if missing:
-        raise ValueError(f"warm start needs a gait with every leg and timing variable of the {lay.mode} layout; "
-                         f"a {gait.mode} gait lacks {', '.join(missing)}")
+        raise ValueError(
+            f"warm start needs a gait with every leg and timing variable of the {lay.mode} layout; "
+            f"a {gait.mode} gait lacks {', '.join(missing)}"
+        )
     guess = initial_guess(problem.biped, lay, problem.speed)
     x = np.array([values.get(n, g) for n, g in zip(lay.names, guess)], float)
     if lay.arms.swinging_freely and "arm_0.shoulder_1" not in values:
@@ -104,8 +106,9 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     return np.clip(x, lo, hi)
 
 
-def warm_starts(problem: GaitProblem, gait: Gait, label: str | None = None, branch: str | None = None,
-                reseed: bool = True) -> list[Start]:
+def warm_starts(
+    problem: GaitProblem, gait: Gait, label: str | None = None, branch: str | None = None, reseed: bool = True
+) -> list[Start]:
     """A neighbouring optimum as starts: as it is and, for arm modes, with its arms re-seeded on
     the other branch (:func:`arm_seed`; both branches if its arms are still), at its amplitude.
     With ``branch``, only the starts on that branch; without ``reseed``, the gait as it is only (or,
@@ -153,8 +156,13 @@ class ProblemSpec:
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss)
 
     def build(self, limits: GaitLimits | None = None) -> GaitProblem:
-        return GaitProblem(self.arms, self.speed, n_ds=self.samples[0], n_ss=self.samples[1],
-                           limits=self.limits if limits is None else limits)
+        return GaitProblem(
+            self.arms,
+            self.speed,
+            n_ds=self.samples[0],
+            n_ss=self.samples[1],
+            limits=self.limits if limits is None else limits,
+        )
 
 
 def arm_seed(problem: GaitProblem, x: np.ndarray, branch: str, amplitude: float = ARM_SEED_AMPLITUDE) -> np.ndarray:
@@ -216,8 +224,11 @@ def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str
         half[lay.slice("arm_0")][:2] = START_BOX["arm_angle"]
     starts = []
     if lay.arms.has_shoulders:
-        starts += [Start(f"guess, arms {b}", arm_seed(problem, x0, b), True) for b in ("opposite", "in phase")
-                   if branch in (None, b)]
+        starts += [
+            Start(f"guess, arms {b}", arm_seed(problem, x0, b), True)
+            for b in ("opposite", "in phase")
+            if branch in (None, b)
+        ]
     if branch in (None, "in phase"):
         starts.append(Start("guess" + (", arms still" if lay.arms.has_shoulders else ""), x0, True))
     centres = [s.label.removeprefix("guess").removeprefix(", arms ") for s in starts]  # "" for bound arms
@@ -226,8 +237,10 @@ def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str
     drawn = 0
     while len(starts) < count:
         if drawn >= _DRAWS * count:
-            raise RuntimeError(f"{count - len(starts)} of {count} starts missing: no closed loops in {drawn} Sobol "
-                               f"points about the guess (seed {seed})")
+            raise RuntimeError(
+                f"{count - len(starts)} of {count} starts missing: no closed loops in {drawn} Sobol "
+                f"points about the guess (seed {seed})"
+            )
         block = sobol.random(max(drawn, _BLOCK))  # the sequence in powers of two: its balance holds
         for u in block:
             drawn += 1
@@ -248,8 +261,14 @@ _BLOCK = 16
 _DRAWS = 50
 
 
-def solve_start(spec: ProblemSpec, start: Start, *, stages: Sequence[float] = STAGES,
-                progress: Callable[[TraceRow], None] | None = None, **solver_options) -> SolveResult:
+def solve_start(
+    spec: ProblemSpec,
+    start: Start,
+    *,
+    stages: Sequence[float] = STAGES,
+    progress: Callable[[TraceRow], None] | None = None,
+    **solver_options,
+) -> SolveResult:
     """One start: solved at once with the full limits; a start marked ``continuation`` that does not
     converge so is solved again by continuation over ``stages`` (the margins scaled by each
     fraction in turn). The result is the full problem's, with the iterations, evaluations,
@@ -262,24 +281,38 @@ def solve_start(spec: ProblemSpec, start: Start, *, stages: Sequence[float] = ST
         progress(dataclasses.replace(row, iteration=row.iteration + done))
 
     staged = None if progress is None else counted
-    runs = [solve(spec.build(), start.x0, label=start.label, progress=staged, warm=not start.continuation,
-                  **solver_options)]
+    runs = [
+        solve(spec.build(), start.x0, label=start.label, progress=staged, warm=not start.continuation, **solver_options)
+    ]
     if start.continuation and not runs[0].converged:
         x0 = start.x0
         for fraction in stages:
             done += runs[-1].iterations
             limits = scaled_limits(spec.limits, fraction)
-            runs.append(solve(spec.build(limits), x0, label=f"{start.label}, margins x{fraction:g}", progress=staged,
-                              **solver_options))
+            runs.append(
+                solve(
+                    spec.build(limits),
+                    x0,
+                    label=f"{start.label}, margins x{fraction:g}",
+                    progress=staged,
+                    **solver_options,
+                )
+            )
             x0 = runs[-1].x
     final = runs[-1] if runs[-1].converged or not runs[0].converged else runs[0]
     return dataclasses.replace(
-        final, label=start.label, iterations=sum(r.iterations for r in runs),
-        evaluations=sum(r.evaluations for r in runs), seconds=sum(r.seconds for r in runs),
-        trace=sum((r.trace for r in runs), ()))
+        final,
+        label=start.label,
+        iterations=sum(r.iterations for r in runs),
+        evaluations=sum(r.evaluations for r in runs),
+        seconds=sum(r.seconds for r in runs),
+        trace=sum((r.trace for r in runs), ()),
+    )
 
 
-def best_of(results: Sequence[SolveResult], branch: str | None = None, arm_dofs: np.ndarray | None = None) -> SolveResult:
+def best_of(
+    results: Sequence[SolveResult], branch: str | None = None, arm_dofs: np.ndarray | None = None
+) -> SolveResult:
     """The converged result of least criterion (the first of equals), else the least violating;
     with the records of all of them. With ``branch``, converged results whose arms swing on it
     come first (``arm_dofs``: the shoulder dofs)."""
@@ -290,10 +323,13 @@ def best_of(results: Sequence[SolveResult], branch: str | None = None, arm_dofs:
         best = min(converged, key=lambda r: r.criterion)
     else:
         best = min(results, key=lambda r: r.max_violation)
-    return dataclasses.replace(best, starts=tuple(r.record() for r in results),
-                               seconds=sum(r.seconds for r in results),
-                               iterations=sum(r.iterations for r in results),
-                               evaluations=sum(r.evaluations for r in results))
+    return dataclasses.replace(
+        best,
+        starts=tuple(r.record() for r in results),
+        seconds=sum(r.seconds for r in results),
+        iterations=sum(r.iterations for r in results),
+        evaluations=sum(r.evaluations for r in results),
+    )
 
 
 def _phase(result: SolveResult, arm_dofs: np.ndarray) -> str:
@@ -311,7 +347,9 @@ def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, sol
             results.append(f.result())
             r = results[-1]
             if progress is not None:
-                progress(TraceRow(f"{r.label} ({r.status.value})", r.iterations, r.criterion, r.max_violation, r.seconds))
+                progress(
+                    TraceRow(f"{r.label} ({r.status.value})", r.iterations, r.criterion, r.max_violation, r.seconds)
+                )
     except BaseException:  # Ctrl-C, SIGTERM or a start's error: the workers stop at once, not drained
         stop(pool)
         raise
@@ -319,11 +357,24 @@ def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, sol
     return results
 
 
-def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None, limits: GaitLimits = DEFAULT_LIMITS, starts: int = DEFAULT_STARTS, warm: Sequence[Gait] = (),
-             seeds: Sequence[Gait] = (), x0: np.ndarray | None = None, seed: int = 0, workers: int = 1, method: Method | str = DEFAULT_METHOD,
-             branch: str | None = None, samples: tuple[int, int] = DEFAULT_SAMPLES,
-             progress: Callable[[TraceRow], None] | None = None,
-             **solver_options) -> tuple[GaitProblem, SolveResult]:
+def optimize(
+    arms: ArmConfig | str,
+    speed: float,
+    *,
+    problem: str | None = None,
+    limits: GaitLimits = DEFAULT_LIMITS,
+    starts: int = DEFAULT_STARTS,
+    warm: Sequence[Gait] = (),
+    seeds: Sequence[Gait] = (),
+    x0: np.ndarray | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    method: Method | str = DEFAULT_METHOD,
+    branch: str | None = None,
+    samples: tuple[int, int] = DEFAULT_SAMPLES,
+    progress: Callable[[TraceRow], None] | None = None,
+    **solver_options,
+) -> tuple[GaitProblem, SolveResult]:
     """The best gait of ``arms`` at ``speed`` (m/s) over the starts of the module docstring.
 
     Args:
@@ -357,26 +408,51 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
     for g in warm:
         todo += warm_starts(problem, g, branch=branch)
     for g in seeds:
-        todo += warm_starts(problem, g, label=f"seed {g.meta['speed']:g} m/s, k {g.stiffness:g}", branch=branch,
-                            reseed=False)
+        todo += warm_starts(
+            problem, g, label=f"seed {g.meta['speed']:g} m/s, k {g.stiffness:g}", branch=branch, reseed=False
+        )
     if x0 is not None:
         todo.append(Start("given", problem.layout.check(x0), False))
     results = []
     if arms.swinging_freely and starts and not arms.free:
-        bound_problem, bound = optimize("bound", speed, limits=limits, starts=starts, seed=seed, workers=workers,
-                                        samples=samples, method=method, progress=progress, **solver_options)
+        bound_problem, bound = optimize(
+            "bound",
+            speed,
+            limits=limits,
+            starts=starts,
+            seed=seed,
+            workers=workers,
+            samples=samples,
+            method=method,
+            progress=progress,
+            **solver_options,
+        )
         if bound.converged:
-            todo += warm_starts(problem, gait_from_result(bound_problem, bound), label="bound-arm optimum",
-                                branch=branch)
+            todo += warm_starts(
+                problem, gait_from_result(bound_problem, bound), label="bound-arm optimum", branch=branch
+            )
     nested_warm = [g for g in (*warm, *seeds) if not g.meta.get("free_stiffness")]
-    own = [g for g in nested_warm if g.stiffness == arms.stiffness and float(g.meta["speed"]) == float(speed)
-           and g.mode == arms.mode]
+    own = [
+        g
+        for g in nested_warm
+        if g.stiffness == arms.stiffness and float(g.meta["speed"]) == float(speed) and g.mode == arms.mode
+    ]
     if arms.free and own:  # an optimum of the very fixed-k problem, a multi-start's result: nested as it is
         todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", warm_start(own[0], problem), False))
     elif arms.free and (starts or nested_warm):
-        fixed_problem, fixed = optimize(arms.fixed(), speed, limits=limits, starts=starts, warm=nested_warm, seed=seed,
-                                        samples=samples, workers=workers, method=method, progress=progress,
-                                        **solver_options)
+        fixed_problem, fixed = optimize(
+            arms.fixed(),
+            speed,
+            limits=limits,
+            starts=starts,
+            warm=nested_warm,
+            seed=seed,
+            samples=samples,
+            workers=workers,
+            method=method,
+            progress=progress,
+            **solver_options,
+        )
         if fixed.converged:
             values = dict(zip(fixed_problem.layout.names, fixed.x))
             x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])
@@ -388,15 +464,19 @@ def optimize(arms: ArmConfig | str, speed: float, *, problem: str | None = None,
     best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
     if arms.has_shoulders and starts and best.converged:  # the best with its arms on the other branch
         label = f"best start ({best.label})"
-        swapped = [s for s in warm_starts(problem, gait_from_result(problem, best), label=label, branch=branch)
-                   if s.label != label]
+        swapped = [
+            s
+            for s in warm_starts(problem, gait_from_result(problem, best), label=label, branch=branch)
+            if s.label != label
+        ]
         results += _run(spec, swapped, workers, progress, dict(options, stationary_tol=None))
         best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
     return problem, _stationary(spec, best, stationary_tol, progress, options)
 
 
-def _stationary(spec: ProblemSpec, best: SolveResult, stationary_tol: float | None, progress,
-                options: dict) -> SolveResult:
+def _stationary(
+    spec: ProblemSpec, best: SolveResult, stationary_tol: float | None, progress, options: dict
+) -> SolveResult:
     """A multi-start's best, solved on from itself until a fresh-Hessian restart gains at most
     ``stationary_tol`` of C (:func:`armswing_mj.optim.solver.solve`): the starts are compared as SLSQP
     leaves them and only the winner is confirmed (polishing every start, the cold multi-starts at
@@ -404,17 +484,24 @@ def _stationary(spec: ProblemSpec, best: SolveResult, stationary_tol: float | No
     17.1 s, to the same optima). Its start record holds the confirmed C and the iterations of both solves."""
     if stationary_tol is None or not best.converged or Method(options["method"]) is not Method.SLSQP:
         return best
-    again = solve(spec.build(), best.x, label=best.label, progress=progress, stationary_tol=stationary_tol,
-                  **options)
+    again = solve(spec.build(), best.x, label=best.label, progress=progress, stationary_tol=stationary_tol, **options)
     if not (again.converged and again.criterion <= best.criterion):
         return best
     records, done = [], False
     for r in best.starts:
         if not done and r["label"] == best.label and r["criterion"] == best.criterion:
-            r = dict(again.record(), iterations=r["iterations"] + again.iterations,
-                     seconds=round(r["seconds"] + again.seconds, 3))
+            r = dict(
+                again.record(),
+                iterations=r["iterations"] + again.iterations,
+                seconds=round(r["seconds"] + again.seconds, 3),
+            )
             done = True
         records.append(r)
-    return dataclasses.replace(again, starts=tuple(records), iterations=best.iterations + again.iterations,
-                               evaluations=best.evaluations + again.evaluations, seconds=best.seconds + again.seconds,
-                               trace=best.trace + again.trace)
+    return dataclasses.replace(
+        again,
+        starts=tuple(records),
+        iterations=best.iterations + again.iterations,
+        evaluations=best.evaluations + again.evaluations,
+        seconds=best.seconds + again.seconds,
+        trace=best.trace + again.trace,
+    )

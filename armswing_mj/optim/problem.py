@@ -61,9 +61,17 @@ class GaitProblem:
     range and its bounds (rad); speed_joints: the joints with a rate limit.
     """
 
-    def __init__(self, arms: ArmConfig | str, speed: float, *, n_ds: int = DEFAULT_SAMPLES[0],
-                 n_ss: int = DEFAULT_SAMPLES[1], limits: GaitLimits = DEFAULT_LIMITS, biped: Biped | None = None,
-                 arm_substeps: int = ARM_SUBSTEPS):
+    def __init__(
+        self,
+        arms: ArmConfig | str,
+        speed: float,
+        *,
+        n_ds: int = DEFAULT_SAMPLES[0],
+        n_ss: int = DEFAULT_SAMPLES[1],
+        limits: GaitLimits = DEFAULT_LIMITS,
+        biped: Biped | None = None,
+        arm_substeps: int = ARM_SUBSTEPS,
+    ):
         self.speed = check_speed(speed)
         if n_ds < 3 or n_ss < 3 or n_ds % 2 == 0 or n_ss % 2 == 0:
             raise ValueError(f"sample counts must be odd and >= 3 (Simpson's rule); got n_ds={n_ds}, n_ss={n_ss}")

@@ -71,8 +71,13 @@ IPOPT_COLD = {"mu_strategy": "adaptive"}
 #: and starts pushed this little off the bounds. With IPOPT's defaults (barrier 0.1) the first steps
 #: leave the neighbourhood: measured from gaits/paper/bound_1.0 (C 649.882), IPOPT ended at 769.206 in
 #: 51 iterations (adaptive, as cold: 769.206 in 43); with these, at 649.832 in 14 (0.7 s).
-IPOPT_WARM = {"mu_init": 1e-6, "bound_push": 1e-8, "bound_frac": 1e-8, "slack_bound_push": 1e-8,
-              "slack_bound_frac": 1e-8}
+IPOPT_WARM = {
+    "mu_init": 1e-6,
+    "bound_push": 1e-8,
+    "bound_frac": 1e-8,
+    "slack_bound_push": 1e-8,
+    "slack_bound_frac": 1e-8,
+}
 #: IPOPT's return statuses of a point it accepts as optimal
 _IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: scipy's SLSQP exit code for "iteration limit reached"
@@ -162,15 +167,28 @@ class SolveResult:
 
     def record(self) -> dict:
         """This solve as one JSON-ready start record."""
-        return {"label": self.label, "status": self.status.value, "criterion": self.criterion,
-                "max_violation": self.max_violation, "iterations": self.iterations, "seconds": round(self.seconds, 3)}
+        return {
+            "label": self.label,
+            "status": self.status.value,
+            "criterion": self.criterion,
+            "max_violation": self.max_violation,
+            "iterations": self.iterations,
+            "seconds": round(self.seconds, 3),
+        }
 
     def summary(self) -> dict:
         """JSON-ready solver record (the gait file's ``meta.solver``), with the spread of the starts."""
-        out = {"status": self.status.value, "message": self.message, "iterations": self.iterations,
-               "evaluations": self.evaluations, "max_violation": self.max_violation,
-               "seconds": round(self.seconds, 3), "method": self.method.value, "start": self.label,
-               "derivatives": "exact (CasADi transcription" + (", compiled C)" if self.compiled else ")")}
+        out = {
+            "status": self.status.value,
+            "message": self.message,
+            "iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "max_violation": self.max_violation,
+            "seconds": round(self.seconds, 3),
+            "method": self.method.value,
+            "start": self.label,
+            "derivatives": "exact (CasADi transcription" + (", compiled C)" if self.compiled else ")"),
+        }
         if self.split_gap is not None:
             out["split_gap"] = self.split_gap
         if self.laws is not None:
@@ -178,8 +196,12 @@ class SolveResult:
         if self.starts:
             feasible = [s["criterion"] for s in self.starts if s["status"] == "converged"]
             out["starts"] = list(self.starts)
-            out["spread"] = {"starts": len(self.starts), "converged": len(feasible),
-                             "best": min(feasible, default=None), "worst": max(feasible, default=None)}
+            out["spread"] = {
+                "starts": len(self.starts),
+                "converged": len(feasible),
+                "best": min(feasible, default=None),
+                "worst": max(feasible, default=None),
+            }
         return out
 
 
@@ -216,10 +238,21 @@ class _Memo:
         return self._j
 
 
-def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = DEFAULT_METHOD,
-          derivatives: Derivatives | None = None, max_iterations: int = MAX_ITERATIONS, ftol: float = 1e-9,
-          feasibility_tol: float = 1e-6, restarts: int = RESTARTS, stationary_tol: float | None = STATIONARY_TOL,
-          warm: bool = False, label: str = "", progress: Callable[[TraceRow], None] | None = None) -> SolveResult:
+def solve(
+    problem: GaitProblem,
+    x0: np.ndarray,
+    *,
+    method: Method | str = DEFAULT_METHOD,
+    derivatives: Derivatives | None = None,
+    max_iterations: int = MAX_ITERATIONS,
+    ftol: float = 1e-9,
+    feasibility_tol: float = 1e-6,
+    restarts: int = RESTARTS,
+    stationary_tol: float | None = STATIONARY_TOL,
+    warm: bool = False,
+    label: str = "",
+    progress: Callable[[TraceRow], None] | None = None,
+) -> SolveResult:
     """Minimise the criterion from ``x0`` (n,) under the problem's constraints.
 
     Args:
@@ -243,7 +276,9 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = DEFAUL
     """
     method = Method(method)
     if derivatives is not None and method is not Method.SLSQP:
-        raise ValueError(f"derivatives are SLSQP's (IPOPT takes its own, with the Hessian); got method {method.value!r}")
+        raise ValueError(
+            f"derivatives are SLSQP's (IPOPT takes its own, with the Hessian); got method {method.value!r}"
+        )
     if not (isinstance(max_iterations, int) and max_iterations >= 1):
         raise ValueError(f"max_iterations must be a positive integer; got {max_iterations!r}")
     x0 = problem.layout.check(x0)
@@ -251,38 +286,85 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = DEFAUL
         _ipopt(Family.of(problem), max_iterations, ftol, warm)  # its plugins load CasADi's OpenBLAS, limited below
     with threadpoolctl.threadpool_limits(limits=1):
         if method is Method.IPOPT:
-            result = _solve_ipopt(problem, x0, max_iterations=max_iterations, tol=ftol, warm=warm,
-                                  feasibility_tol=feasibility_tol, label=label, progress=progress)
+            result = _solve_ipopt(
+                problem,
+                x0,
+                max_iterations=max_iterations,
+                tol=ftol,
+                warm=warm,
+                feasibility_tol=feasibility_tol,
+                label=label,
+                progress=progress,
+            )
             left = max_iterations - result.iterations
             if result.converged or not result.message.startswith(_IPOPT_SUCCESS) or left <= 0:
                 return result
             # IPOPT's optimum of the free split, refused by the verdict (Appendix A's r2x breaks a limit
             # the free one kept): SLSQP on the problem itself, from there
-            polish = _solve_slsqp(problem, ExactDerivatives(problem), result.x, max_iterations=left, ftol=ftol,
-                                  feasibility_tol=feasibility_tol, label=f"{label}, SLSQP polish", progress=progress,
-                                  first_iteration=result.iterations + 1,
-                                  clock=time.perf_counter() - result.seconds)
+            polish = _solve_slsqp(
+                problem,
+                ExactDerivatives(problem),
+                result.x,
+                max_iterations=left,
+                ftol=ftol,
+                feasibility_tol=feasibility_tol,
+                label=f"{label}, SLSQP polish",
+                progress=progress,
+                first_iteration=result.iterations + 1,
+                clock=time.perf_counter() - result.seconds,
+            )
             kept = polish if polish.converged else result
             return dataclasses.replace(
-                _merged(kept, result, polish, f"{result.message}, r2x {result.split_gap:.2g} N off Appendix A's; "
-                                              f"SLSQP polish: {polish.message}"),
-                method=Method.IPOPT, split_gap=result.split_gap)
+                _merged(
+                    kept,
+                    result,
+                    polish,
+                    f"{result.message}, r2x {result.split_gap:.2g} N off Appendix A's; SLSQP polish: {polish.message}",
+                ),
+                method=Method.IPOPT,
+                split_gap=result.split_gap,
+            )
         derivatives = derivatives if derivatives is not None else ExactDerivatives(problem)
-        result = _solve_slsqp(problem, derivatives, x0, max_iterations=max_iterations, ftol=ftol,
-                              feasibility_tol=feasibility_tol, label=label, progress=progress)
+        result = _solve_slsqp(
+            problem,
+            derivatives,
+            x0,
+            max_iterations=max_iterations,
+            ftol=ftol,
+            feasibility_tol=feasibility_tol,
+            label=label,
+            progress=progress,
+        )
         for _ in range(restarts):
             left = max_iterations - result.iterations
             if result.converged or result.status is Status.MAX_ITERATIONS or left <= 0:
                 break
-            again = _solve_slsqp(problem, derivatives, result.x, max_iterations=left, ftol=ftol,
-                                 feasibility_tol=feasibility_tol, label=f"{label}, restart", progress=progress,
-                                 first_iteration=result.iterations + 1, clock=time.perf_counter() - result.seconds)
+            again = _solve_slsqp(
+                problem,
+                derivatives,
+                result.x,
+                max_iterations=left,
+                ftol=ftol,
+                feasibility_tol=feasibility_tol,
+                label=f"{label}, restart",
+                progress=progress,
+                first_iteration=result.iterations + 1,
+                clock=time.perf_counter() - result.seconds,
+            )
             result = _merged(again, result, again, f"{again.message} (after a restart)")
         while stationary_tol is not None and result.converged and result.iterations < max_iterations:
-            again = _solve_slsqp(problem, derivatives, result.x, max_iterations=max_iterations - result.iterations,
-                                 ftol=ftol, feasibility_tol=feasibility_tol, label=f"{label}, fresh Hessian",
-                                 progress=progress, first_iteration=result.iterations + 1,
-                                 clock=time.perf_counter() - result.seconds)
+            again = _solve_slsqp(
+                problem,
+                derivatives,
+                result.x,
+                max_iterations=max_iterations - result.iterations,
+                ftol=ftol,
+                feasibility_tol=feasibility_tol,
+                label=f"{label}, fresh Hessian",
+                progress=progress,
+                first_iteration=result.iterations + 1,
+                clock=time.perf_counter() - result.seconds,
+            )
             gain = (result.criterion - again.criterion) / abs(result.criterion)
             if not again.converged or gain <= 0:
                 result = _merged(result, result, again, result.message)
@@ -296,13 +378,20 @@ def solve(problem: GaitProblem, x0: np.ndarray, *, method: Method | str = DEFAUL
 def _merged(kept: SolveResult, first: SolveResult, then: SolveResult, message: str) -> SolveResult:
     """The result ``kept`` with the label of the first of two successive solves and the iterations,
     evaluations, time and trace of both."""
-    return dataclasses.replace(kept, label=first.label, iterations=first.iterations + then.iterations,
-                               evaluations=first.evaluations + then.evaluations, seconds=first.seconds + then.seconds,
-                               trace=first.trace + then.trace, message=message)
+    return dataclasses.replace(
+        kept,
+        label=first.label,
+        iterations=first.iterations + then.iterations,
+        evaluations=first.evaluations + then.evaluations,
+        seconds=first.seconds + then.seconds,
+        trace=first.trace + then.trace,
+        message=message,
+    )
 
 
-def _verdict(problem: GaitProblem, x: np.ndarray, success: bool, hit_limit: bool, feasibility_tol: float,
-             message: str) -> tuple[Evaluation, float, Status, LawReport, str]:
+def _verdict(
+    problem: GaitProblem, x: np.ndarray, success: bool, hit_limit: bool, feasibility_tol: float, message: str
+) -> tuple[Evaluation, float, Status, LawReport, str]:
     """The evaluation at x, its largest violation (the transcription's rows or MuJoCo's, whichever is
     larger), the status, MuJoCo's laws and the message (the method's, with any law it breaks)."""
     final = evaluate(problem, x)
@@ -320,46 +409,78 @@ def _verdict(problem: GaitProblem, x: np.ndarray, success: bool, hit_limit: bool
     return final, violation, status, laws, message
 
 
-def _solve_slsqp(problem: GaitProblem, derivatives: Derivatives, x0: np.ndarray, *, max_iterations: int, ftol: float,
-                 feasibility_tol: float, label: str, progress, first_iteration: int = 1,
-                 clock: float | None = None) -> SolveResult:
+def _solve_slsqp(
+    problem: GaitProblem,
+    derivatives: Derivatives,
+    x0: np.ndarray,
+    *,
+    max_iterations: int,
+    ftol: float,
+    feasibility_tol: float,
+    label: str,
+    progress,
+    first_iteration: int = 1,
+    clock: float | None = None,
+) -> SolveResult:
     lo, hi = problem.layout.bounds()
     x0 = np.clip(x0, lo, hi)
     start = time.perf_counter()
     clock = start if clock is None else clock
     c0, g0, h0 = derivatives.values(x0)
     if not (np.isfinite(c0) and np.all(np.isfinite(g0)) and np.all(np.isfinite(h0))):
-        raise ValueError("the initial guess gives a non-finite criterion or constraint; expected a finite starting point")
+        raise ValueError(
+            "the initial guess gives a non-finite criterion or constraint; expected a finite starting point"
+        )
     memo = _Memo(derivatives, max(c0, 1.0))
     m = derivatives.n_ineq
-    constraints = [{"type": "ineq", "fun": lambda x: memo.vector(x)[1:1 + m],
-                    "jac": lambda x: memo.jacobian(x)[1:1 + m]}]
+    constraints = [
+        {"type": "ineq", "fun": lambda x: memo.vector(x)[1 : 1 + m], "jac": lambda x: memo.jacobian(x)[1 : 1 + m]}
+    ]
     if derivatives.n_eq:
-        constraints.append({"type": "eq", "fun": lambda x: memo.vector(x)[1 + m:],
-                            "jac": lambda x: memo.jacobian(x)[1 + m:]})
+        constraints.append(
+            {"type": "eq", "fun": lambda x: memo.vector(x)[1 + m :], "jac": lambda x: memo.jacobian(x)[1 + m :]}
+        )
     trace: list[TraceRow] = []
 
     def callback(xk: np.ndarray) -> None:
         f = memo.vector(xk)
-        viol = max(0.0, -f[1:1 + m].min(), float(np.abs(f[1 + m:]).max()) if f.size > 1 + m else 0.0)
-        row = TraceRow(label, first_iteration + len(trace), f[0] * memo.c_scale, float(viol),
-                       time.perf_counter() - clock)
+        viol = max(0.0, -f[1 : 1 + m].min(), float(np.abs(f[1 + m :]).max()) if f.size > 1 + m else 0.0)
+        row = TraceRow(
+            label, first_iteration + len(trace), f[0] * memo.c_scale, float(viol), time.perf_counter() - clock
+        )
         trace.append(row)
         if progress is not None:
             progress(row)
 
     res = scipy.optimize.minimize(
-        lambda x: memo.vector(x)[0], x0, jac=lambda x: memo.jacobian(x)[0], method="SLSQP",
-        bounds=scipy.optimize.Bounds(lo, hi), constraints=constraints,
-        options={"maxiter": max_iterations, "ftol": ftol}, callback=callback)
+        lambda x: memo.vector(x)[0],
+        x0,
+        jac=lambda x: memo.jacobian(x)[0],
+        method="SLSQP",
+        bounds=scipy.optimize.Bounds(lo, hi),
+        constraints=constraints,
+        options={"maxiter": max_iterations, "ftol": ftol},
+        callback=callback,
+    )
     x = np.clip(res.x, lo, hi)
-    final, violation, status, laws, message = _verdict(problem, x, bool(res.success),
-                                                       res.status == _SLSQP_ITERATION_LIMIT, feasibility_tol,
-                                                       str(res.message))
-    return SolveResult(status=status, message=message, x=x, evaluation=final, iterations=int(res.nit),
-                       evaluations=memo.count, max_violation=violation, violations=final.violations_by_group(),
-                       seconds=time.perf_counter() - start, trace=tuple(trace), method=Method.SLSQP, label=label,
-                       laws=laws)
+    final, violation, status, laws, message = _verdict(
+        problem, x, bool(res.success), res.status == _SLSQP_ITERATION_LIMIT, feasibility_tol, str(res.message)
+    )
+    return SolveResult(
+        status=status,
+        message=message,
+        x=x,
+        evaluation=final,
+        iterations=int(res.nit),
+        evaluations=memo.count,
+        max_violation=violation,
+        violations=final.violations_by_group(),
+        seconds=time.perf_counter() - start,
+        trace=tuple(trace),
+        method=Method.SLSQP,
+        label=label,
+        laws=laws,
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -378,20 +499,39 @@ class _Ipopt:
 def _ipopt(family: Family, max_iterations: int, tol: float, warm: bool) -> _Ipopt:
     tr = free_split(family)
     nlp, ubg = tr.nlp()
-    options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": max_iterations,
-               "ipopt.tol": tol}
+    options = {
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": max_iterations,
+        "ipopt.tol": tol,
+    }
     options.update({f"ipopt.{k}": v for k, v in (IPOPT_WARM if warm else IPOPT_COLD).items()})
     lib = compiled.library(family)
     if lib is not None:  # the family's C (armswing_mj.optim.compiled)
         solver = ca.nlpsol("gait_ipopt", "ipopt", str(lib), options)
     else:
         solver = ca.nlpsol("gait_ipopt", "ipopt", nlp, {**options, "expand": True})
-    return _Ipopt(solver, ca.Function("appendix_a", [tr.x, tr.p], [tr.appendix_a]).expand(), np.zeros(ubg.size), ubg,
-                  lib is not None)
+    return _Ipopt(
+        solver,
+        ca.Function("appendix_a", [tr.x, tr.p], [tr.appendix_a]).expand(),
+        np.zeros(ubg.size),
+        ubg,
+        lib is not None,
+    )
 
 
-def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, tol: float, warm: bool,
-                 feasibility_tol: float, label: str, progress) -> SolveResult:
+def _solve_ipopt(
+    problem: GaitProblem,
+    x0: np.ndarray,
+    *,
+    max_iterations: int,
+    tol: float,
+    warm: bool,
+    feasibility_tol: float,
+    label: str,
+    progress,
+) -> SolveResult:
     """IPOPT with the exact Hessian on the free-split problem (x and r2x at each double-support
     sample), started with Appendix A's r2x at x0; the verdict re-evaluates x alone (with Appendix A's
     r2x), so an optimum whose r2x is not Appendix A's shows in its C and violation."""
@@ -403,21 +543,44 @@ def _solve_ipopt(problem: GaitProblem, x0: np.ndarray, *, max_iterations: int, t
     r0 = np.array(nlp.appendix_a(x0, p)).ravel()
     r0 = np.where(np.isfinite(r0), r0, 0.0)
     free = np.full(r0.size, np.inf)
-    res = nlp.solver(x0=np.concatenate([x0, r0]), p=p, lbx=np.concatenate([lo, -free]),
-                     ubx=np.concatenate([hi, free]), lbg=nlp.lbg, ubg=nlp.ubg)
+    res = nlp.solver(
+        x0=np.concatenate([x0, r0]),
+        p=p,
+        lbx=np.concatenate([lo, -free]),
+        ubx=np.concatenate([hi, free]),
+        lbg=nlp.lbg,
+        ubg=nlp.ubg,
+    )
     stats = nlp.solver.stats()
     solution = np.array(res["x"]).ravel()
-    x = np.clip(solution[:problem.size], lo, hi)
-    gap = float(np.abs(solution[problem.size:] - np.array(nlp.appendix_a(x, p)).ravel()).max(initial=0.0))
-    final, violation, status, laws, message = _verdict(problem, x, bool(stats["success"]),
-                                                       stats["return_status"] == "Maximum_Iterations_Exceeded",
-                                                       feasibility_tol, str(stats["return_status"]))
+    x = np.clip(solution[: problem.size], lo, hi)
+    gap = float(np.abs(solution[problem.size :] - np.array(nlp.appendix_a(x, p)).ravel()).max(initial=0.0))
+    final, violation, status, laws, message = _verdict(
+        problem,
+        x,
+        bool(stats["success"]),
+        stats["return_status"] == "Maximum_Iterations_Exceeded",
+        feasibility_tol,
+        str(stats["return_status"]),
+    )
     seconds = time.perf_counter() - start
     row = TraceRow(label, int(stats["iter_count"]), final.criterion, violation, seconds)
     if progress is not None:
         progress(row)
-    return SolveResult(status=status, message=message, x=x, evaluation=final,
-                       iterations=int(stats["iter_count"]), evaluations=int(stats["iter_count"]) + 1,
-                       max_violation=violation, violations=final.violations_by_group(), seconds=seconds,
-                       trace=(row,), method=Method.IPOPT, label=label, split_gap=gap, laws=laws,
-                       compiled=nlp.compiled)
+    return SolveResult(
+        status=status,
+        message=message,
+        x=x,
+        evaluation=final,
+        iterations=int(stats["iter_count"]),
+        evaluations=int(stats["iter_count"]) + 1,
+        max_violation=violation,
+        violations=final.violations_by_group(),
+        seconds=seconds,
+        trace=(row,),
+        method=Method.IPOPT,
+        label=label,
+        split_gap=gap,
+        laws=laws,
+        compiled=nlp.compiled,
+    )

@@ -80,7 +80,9 @@ class SymbolicBiped:
         self.bodies = [i for i in range(1, m.nbody) if m.body_mass[i] > 0]
         for i in self.bodies:
             if not np.allclose(m.body_iquat[i], [1, 0, 0, 0]):
-                raise ValueError(f"symbolic dynamics expects unrotated inertia frames; body {m.body(i).name!r} is rotated")
+                raise ValueError(
+                    f"symbolic dynamics expects unrotated inertia frames; body {m.body(i).name!r} is rotated"
+                )
         if np.any(m.dof_damping) or np.any(m.dof_armature) or np.any(m.dof_frictionloss):
             raise ValueError("symbolic dynamics expects no joint damping, armature or friction loss")
         self.gravity = float(-m.opt.gravity[2])
@@ -243,8 +245,8 @@ class Transcription:
         keep, upper = np.ones(self.n_ineq, bool), np.full(self.n_ineq, np.inf)
         for offset, widths in self.pairs:
             k = widths.size
-            keep[offset + k:offset + 2 * k] = False
-            upper[offset:offset + k] = widths
+            keep[offset + k : offset + 2 * k] = False
+            upper[offset : offset + k] = widths
         rows = np.flatnonzero(keep)
         return self.inequalities[rows.tolist()], upper[rows]
 
@@ -257,15 +259,22 @@ class Transcription:
 
     def function(self) -> ca.Function:
         """(x (n,), p (len(PARAMETERS),)) -> (criterion, g (m,), h (q,))."""
-        return ca.Function("gait", [self.x, self.p], [self.criterion, self.inequalities, self.equalities],
-                           ["x", "p"], ["criterion", "g", "h"]).expand()
+        return ca.Function(
+            "gait",
+            [self.x, self.p],
+            [self.criterion, self.inequalities, self.equalities],
+            ["x", "p"],
+            ["criterion", "g", "h"],
+        ).expand()
 
     def sampled(self) -> ca.Function:
         """(x, p) -> the step at its samples, N = n_ds + n_ss: qpos (N, nq), qvel, qacc (N, nv), tau (N, nu) N m,
         grf (N, 6) (the gait file's columns), impulse (3,) N s, reach (m), step_length (m), step_time,
         ds_time (s), stiffness (N m/rad), arm_periodicity (eq. 10 residual, empty but for passive arms)."""
         names = list(self.samples)
-        return ca.Function("gait_samples", [self.x, self.p], [self.samples[n] for n in names], ["x", "p"], names).expand()
+        return ca.Function(
+            "gait_samples", [self.x, self.p], [self.samples[n] for n in names], ["x", "p"], names
+        ).expand()
 
     def jacobian(self) -> ca.Function:
         """(x, p) -> (dC/dx (1, n), dg/dx (m, n), dh/dx (q, n)), dense: algorithmic differentiation of the
@@ -273,8 +282,9 @@ class Transcription:
         values = self.function()
         x, p = values.sx_in()
         outs = values.call([x, p])
-        return ca.Function("gait_jac", [x, p], [ca.densify(ca.jacobian(e, x)) for e in outs],
-                           ["x", "p"], ["dcriterion", "dg", "dh"])
+        return ca.Function(
+            "gait_jac", [x, p], [ca.densify(ca.jacobian(e, x)) for e in outs], ["x", "p"], ["dcriterion", "dg", "dh"]
+        )
 
 
 class ProblemTranscriber:
@@ -390,7 +400,9 @@ class ProblemTranscriber:
         return [int(i) for i in self.kin.dependent_dofs(flat_foot_1=flat, site_2=site_2)]
 
     def _velocities(self, q: list, v: list, *, flat: bool, site_2: str | None) -> list:
-        return self._complete(self._rows(_vec(q), flat=flat, site_2=site_2), v, self._dependent(flat=flat, site_2=site_2))
+        return self._complete(
+            self._rows(_vec(q), flat=flat, site_2=site_2), v, self._dependent(flat=flat, site_2=site_2)
+        )
 
     def _accelerations(self, q: list, v: list, a: list, *, flat: bool, site_2: str | None) -> list:
         qs, vs = _vec(q), _vec(v)
@@ -445,8 +457,9 @@ class ProblemTranscriber:
     def _arm_acceleration(self, s, pitch, pitch_acc, shoulder_acc, k):
         pend = self.pendulum
         phi = pitch + s
-        phi_dd = (-pend.mass * pend.com * ((pend.gravity + shoulder_acc[1]) * _SIN(phi) - shoulder_acc[0] * _COS(phi))
-                  - k * s) / pend.inertia
+        phi_dd = (
+            -pend.mass * pend.com * ((pend.gravity + shoulder_acc[1]) * _SIN(phi) - shoulder_acc[0] * _COS(phi)) - k * s
+        ) / pend.inertia
         return phi_dd - pitch_acc
 
     def _split_ss(self, q, lhs):
@@ -488,8 +501,10 @@ class ProblemTranscriber:
         for fx, fz in ((0, 1), (2, 3)):
             rows_a += friction_cone_rows(c0[fx], c0[fz], mu)
             rows_b += friction_cone_rows(c1[fx], c1[fz], mu)
-        rows_b = [ca.if_else(ca.fabs(bb) < 1e-9, 0.0, bb) if isinstance(bb, ca.SX) else (0.0 if abs(bb) < 1e-9 else bb)
-                  for bb in rows_b]
+        rows_b = [
+            ca.if_else(ca.fabs(bb) < 1e-9, 0.0, bb) if isinstance(bb, ca.SX) else (0.0 if abs(bb) < 1e-9 else bb)
+            for bb in rows_b
+        ]
         lower, upper = _interval(rows_a, rows_b)
         feasible = lower <= upper
         clamped = ca.fmin(ca.fmax(r2x_opt, lower), ca.fmax(lower, upper))
@@ -541,13 +556,19 @@ class ProblemTranscriber:
         self.fn["ds_dyn"] = ca.Function("ds_dyn", [qs, qds, qdds, k, r2x], [tau, _vec(r1), _vec(r2)])
         self.fn["ds_appendix"] = ca.Function("ds_appendix", [qs, qds, qdds, k], [appendix_a])
         self.fn["ss_dyn"] = ca.Function("ss_dyn", [qs, qds, qdds, k], list(self._split_ss(_entries(qs), lhs)))
-        self.fn["heights"] = ca.Function("heights", [qs], [_vec([sym.site_fn[n](qs)[1] for n in ("heel_2", "toe_2", "toe_1")])])
+        self.fn["heights"] = ca.Function(
+            "heights", [qs], [_vec([sym.site_fn[n](qs)[1] for n in ("heel_2", "toe_2", "toe_1")])]
+        )
         big_d = sym.mass_fn(qs)
         j1 = ca.vertcat(sym.site_jac_fn["heel_1"](qs), sym.foot_1_row)
-        self.fn["impact_kkt"] = ca.Function("impact_kkt", [qs, qds], [ca.blockcat([[big_d, -j1.T], [j1, ca.SX.zeros(3, 3)]]),
-                                                                     ca.vertcat(big_d @ qds, ca.SX.zeros(3))])
-        self.fn["takeoff"] = ca.Function("takeoff", [qs, qds], [_vec([(sym.site_jac_fn[n](qs) @ qds)[1]
-                                                                      for n in ("heel_2", "toe_2")])])
+        self.fn["impact_kkt"] = ca.Function(
+            "impact_kkt",
+            [qs, qds],
+            [ca.blockcat([[big_d, -j1.T], [j1, ca.SX.zeros(3, 3)]]), ca.vertcat(big_d @ qds, ca.SX.zeros(3))],
+        )
+        self.fn["takeoff"] = ca.Function(
+            "takeoff", [qs, qds], [_vec([(sym.site_jac_fn[n](qs) @ qds)[1] for n in ("heel_2", "toe_2")])]
+        )
         x, p = sx("x", lay.size), sx("p", len(PARAMETERS))
         params = {name: p[i] for i, name in enumerate(PARAMETERS)}
         d = x[lay.slice("step_length")][0]
@@ -559,9 +580,24 @@ class ProblemTranscriber:
         v_start = [v_end[i] for i in self.perm]
         q_start[kin.root_x] = q_start[kin.root_x] - d
         stiffness = x[lay.slice("stiffness")][0] if lay.arms.free else params["stiffness"]
-        self.fn["boundary"] = ca.Function("boundary", [x, p], [
-            _vec(q_start), _vec(v_start), _vec(q_ds), _vec(v_minus), _vec(q_end), _vec(v_end), ca.vertcat(m_end, m_ds),
-            d, step_time, x[lay.slice("ds_ratio")][0] * step_time, stiffness, toe_2_x])
+        self.fn["boundary"] = ca.Function(
+            "boundary",
+            [x, p],
+            [
+                _vec(q_start),
+                _vec(v_start),
+                _vec(q_ds),
+                _vec(v_minus),
+                _vec(q_end),
+                _vec(v_end),
+                ca.vertcat(m_end, m_ds),
+                d,
+                step_time,
+                x[lay.slice("ds_ratio")][0] * step_time,
+                stiffness,
+                toe_2_x,
+            ],
+        )
         if passive:  # one RK4 step of both arms, the forcing at its start, midpoint and end; the arms' s''
             state, ends, hh = sx("state", 4), sx("forcing", 4, 3), sx("h")
 
@@ -569,10 +605,16 @@ class ProblemTranscriber:
                 return self._arm_acceleration(angle, ends[0, j], ends[1, j], (ends[2, j], ends[3, j]), k)
 
             runs = [rk4_steps(acceleration, hh, state[arm], state[2 + arm], 1) for arm in range(2)]
-            self.fn["arm_step"] = ca.Function("arm_step", [state, ends, hh, k], [
-                ca.vertcat(runs[0][0][1], runs[1][0][1], runs[0][1][1], runs[1][1][1])])
-            self.fn["arm_acceleration"] = ca.Function("arm_acceleration", [state, ends[:, 0], k], [
-                ca.vertcat(*[acceleration(0, state[arm]) for arm in range(2)])])
+            self.fn["arm_step"] = ca.Function(
+                "arm_step",
+                [state, ends, hh, k],
+                [ca.vertcat(runs[0][0][1], runs[1][0][1], runs[0][1][1], runs[1][1][1])],
+            )
+            self.fn["arm_acceleration"] = ca.Function(
+                "arm_acceleration",
+                [state, ends[:, 0], k],
+                [ca.vertcat(*[acceleration(0, state[arm]) for arm in range(2)])],
+            )
 
     def _with_arms(self, rows: ca.MX, arm_rows: ca.MX) -> ca.MX:
         """``rows`` (nq, N) with the passive-arm rows replaced by ``arm_rows`` (2, N)."""
@@ -593,12 +635,20 @@ class ProblemTranscriber:
         if passive:  # RK4 of both arms (eq. 9) over the phase's steps, one step function accumulated
             steps = (n_eval - 1) // 2
             forcing = out[4]
-            ends = [forcing[:, 2 * i:2 * i + 3] for i in range(steps)]
-            run = self.fn["arm_step"].mapaccum(steps)(ca.vertcat(*x0_arms), ca.horzcat(*ends),
-                                                      ca.repmat(h / ((n - 1) * sub), 1, steps), ca.repmat(k, 1, steps))
+            ends = [forcing[:, 2 * i : 2 * i + 3] for i in range(steps)]
+            run = self.fn["arm_step"].mapaccum(steps)(
+                ca.vertcat(*x0_arms),
+                ca.horzcat(*ends),
+                ca.repmat(h / ((n - 1) * sub), 1, steps),
+                ca.repmat(k, 1, steps),
+            )
             states = ca.horzcat(ca.vertcat(*x0_arms), run)[:, list(range(0, steps + 1, sub))]  # at the samples
             sdd = self.fn["arm_acceleration"].map(n)(states, forcing[:, at], k)
-            q, qd, qdd = self._with_arms(q, states[:2, :]), self._with_arms(qd, states[2:, :]), self._with_arms(qdd, sdd)
+            q, qd, qdd = (
+                self._with_arms(q, states[:2, :]),
+                self._with_arms(qd, states[2:, :]),
+                self._with_arms(qdd, sdd),
+            )
         return q, qd, qdd, margin
 
     # ---- the problem ------------------------------------------------------------------------------------
@@ -613,22 +663,35 @@ class ProblemTranscriber:
         split = ca.MX.sym("r2x", n_ds) if self.free_split else ca.MX(0, 1)
         q_0, v_0, q_ds, v_minus, q_end, v_end, m_ends, d, step_time, ds_time, k, toe = self.fn["boundary"](x, p)
         arm_0 = x[lay.slice("arm_0")] if self.arms else None
-        q, qd, qdd, m_loop = self._phase("ds", n_ds, (q_0, v_0), (q_ds, v_minus), ds_time, toe, k,
-                                         (arm_0[0:2], arm_0[2:4]) if self.arms else None)
+        q, qd, qdd, m_loop = self._phase(
+            "ds", n_ds, (q_0, v_0), (q_ds, v_minus), ds_time, toe, k, (arm_0[0:2], arm_0[2:4]) if self.arms else None
+        )
         q_ds, v_minus = q[:, -1], qd[:, -1]  # with the arms as integrated
-        tau_ds, r1, r2 = self.fn["ds_dyn"].map(n_ds)(q, qd, qdd, k, split.T if self.free_split else ca.MX.zeros(1, n_ds))
+        tau_ds, r1, r2 = self.fn["ds_dyn"].map(n_ds)(
+            q, qd, qdd, k, split.T if self.free_split else ca.MX.zeros(1, n_ds)
+        )
         appendix_a = self.fn["ds_appendix"].map(n_ds)(q, qd, qdd, k).T
         kkt, rhs = self.fn["impact_kkt"](q_ds, v_minus)
         sol = ca.solve(kkt, rhs, self.linear_solver)
-        v_plus, impulse = sol[:self.sym.nv], sol[self.sym.nv:]
+        v_plus, impulse = sol[: self.sym.nv], sol[self.sym.nv :]
         arms = list(self.arms)
-        q_s, qd_s, qdd_s, _ = self._phase("ss", n_ss, (q_ds, v_plus), (q_end, v_end), step_time - ds_time, toe, k,
-                                          (q_ds[arms], v_plus[arms]) if arms else None)
+        q_s, qd_s, qdd_s, _ = self._phase(
+            "ss",
+            n_ss,
+            (q_ds, v_plus),
+            (q_end, v_end),
+            step_time - ds_time,
+            toe,
+            k,
+            (q_ds[arms], v_plus[arms]) if arms else None,
+        )
         tau_ss, wrench = self.fn["ss_dyn"].map(n_ss)(q_s, qd_s, qdd_s, k)
         qpos, qvel, qacc, tau = (ca.horzcat(a, b_) for a, b_ in ((q, q_s), (qd, qd_s), (qdd, qdd_s), (tau_ds, tau_ss)))
         power = ca.sum1(tau**2)
-        criterion = (ds_time / (n_ds - 1) * ca.dot(ca.DM(_simpson_weights(n_ds)), power[:n_ds].T)
-                     + (step_time - ds_time) / (n_ss - 1) * ca.dot(ca.DM(_simpson_weights(n_ss)), power[n_ds:].T)) / d
+        criterion = (
+            ds_time / (n_ds - 1) * ca.dot(ca.DM(_simpson_weights(n_ds)), power[:n_ds].T)
+            + (step_time - ds_time) / (n_ss - 1) * ca.dot(ca.DM(_simpson_weights(n_ss)), power[n_ds:].T)
+        ) / d
 
         mu, w, lp = lim.mu, problem.weight, self.sole_length
         reach = ca.vertcat(m_ends, m_loop.T)
@@ -641,18 +704,31 @@ class ProblemTranscriber:
             return ca.vertcat(*zmp_rows(fz, my, lp, p[PARAMETERS.index("zmp_margin")]))
 
         fz_min = p[PARAMETERS.index("normal_force_min")] * w
-        groups.append(("friction_ds", ca.vertcat(cone(r1[0, :].T, r1[1, :].T, fz_min), cone(r2[0, :].T, r2[1, :].T, fz_min))))
+        groups.append(
+            ("friction_ds", ca.vertcat(cone(r1[0, :].T, r1[1, :].T, fz_min), cone(r2[0, :].T, r2[1, :].T, fz_min)))
+        )
         groups.append(("friction_ss", cone(wrench[0, :].T, wrench[1, :].T)))
         groups.append(("zmp_ss", zmp_inside(wrench[1, :].T, wrench[2, :].T) / (w * lp)))
         mom = w * step_time  # impulse scale, N s
-        groups.append(("impulse", ca.vertcat(cone(impulse[0], impulse[1]) * w / mom,
-                                             zmp_inside(impulse[1], impulse[2]) / (mom * lp))))
+        groups.append(
+            (
+                "impulse",
+                ca.vertcat(cone(impulse[0], impulse[1]) * w / mom, zmp_inside(impulse[1], impulse[2]) / (mom * lp)),
+            )
+        )
         groups.append(("takeoff", self.fn["takeoff"](q_ds, v_plus)))
         z = self.fn["heights"].map(n_ds + n_ss)(qpos)  # heel_2, toe_2, toe_1
         frac = np.linspace(0.0, 1.0, n_ss)
         clear = p[PARAMETERS.index("clearance")] * ca.DM(4 * frac * (1 - frac))
-        groups.append(("clearance", ca.vertcat(z[0, n_ds:-1].T - clear[:-1], z[1, n_ds + 1:].T - clear[1:],
-                                               z[2, :n_ds - 1].T, z[0, 1:n_ds].T) / HEIGHT_SCALE))
+        groups.append(
+            (
+                "clearance",
+                ca.vertcat(
+                    z[0, n_ds:-1].T - clear[:-1], z[1, n_ds + 1 :].T - clear[1:], z[2, : n_ds - 1].T, z[0, 1:n_ds].T
+                )
+                / HEIGHT_SCALE,
+            )
+        )
         n = n_ds + n_ss
         pairs = []
 
@@ -667,26 +743,50 @@ class ProblemTranscriber:
         rates = qvel[list(problem.speed_joints), :]
         paired("speed", (vmax - rates) / vmax, (vmax + rates) / vmax, np.full(n * len(problem.speed_joints), 2.0))
         angles = qpos[list(problem.range_joints), :]
-        paired("range", angles - ca.repmat(ca.DM(problem.range_lower), 1, n),
-               ca.repmat(ca.DM(problem.range_upper), 1, n) - angles,
-               np.tile(problem.range_upper - problem.range_lower, n))
+        paired(
+            "range",
+            angles - ca.repmat(ca.DM(problem.range_lower), 1, n),
+            ca.repmat(ca.DM(problem.range_upper), 1, n) - angles,
+            np.tile(problem.range_upper - problem.range_lower, n),
+        )
         periodicity = ca.MX(0, 1)
         if arms:  # eq. 10: the arms at T, swapped, are the arms at 0
             s_end, sd_end = q_s[arms, -1], qd_s[arms, -1]
-            periodicity = ca.vertcat(s_end[1] - arm_0[0], s_end[0] - arm_0[1], sd_end[1] - arm_0[2], sd_end[0] - arm_0[3])
+            periodicity = ca.vertcat(
+                s_end[1] - arm_0[0], s_end[0] - arm_0[1], sd_end[1] - arm_0[2], sd_end[0] - arm_0[3]
+            )
         slices, start = [], 0
         for name, rows in groups:
             slices.append((name, slice(start, start + int(rows.numel()))))
             start += int(rows.numel())
         zeros = ca.MX.zeros(1, n_ds)
         grf = ca.horzcat(ca.vertcat(r1, zeros, r2, zeros), ca.vertcat(wrench, ca.MX.zeros(3, n_ss)))
-        sampled = {"qpos": qpos.T, "qvel": qvel.T, "qacc": qacc.T, "tau": tau.T, "grf": grf.T, "impulse": impulse,
-                   "reach": reach, "step_length": d, "step_time": step_time, "ds_time": ds_time, "stiffness": k,
-                   "arm_periodicity": periodicity}
-        return Transcription(x=x, p=p, criterion=criterion, inequalities=ca.vertcat(*(r for _, r in groups)),
-                             equalities=ca.DM(PERIODICITY_SCALE[:periodicity.numel()]) * periodicity if arms else periodicity,
-                             split=split, appendix_a=appendix_a, pairs=tuple(pairs), groups=tuple(slices),
-                             samples=sampled)
+        sampled = {
+            "qpos": qpos.T,
+            "qvel": qvel.T,
+            "qacc": qacc.T,
+            "tau": tau.T,
+            "grf": grf.T,
+            "impulse": impulse,
+            "reach": reach,
+            "step_length": d,
+            "step_time": step_time,
+            "ds_time": ds_time,
+            "stiffness": k,
+            "arm_periodicity": periodicity,
+        }
+        return Transcription(
+            x=x,
+            p=p,
+            criterion=criterion,
+            inequalities=ca.vertcat(*(r for _, r in groups)),
+            equalities=ca.DM(PERIODICITY_SCALE[: periodicity.numel()]) * periodicity if arms else periodicity,
+            split=split,
+            appendix_a=appendix_a,
+            pairs=tuple(pairs),
+            groups=tuple(slices),
+            samples=sampled,
+        )
 
 
 def transcribe(problem: GaitProblem, *, free_split: bool = False, linear_solver: str = "symbolicqr") -> Transcription:

@@ -66,9 +66,14 @@ class GaitLayout:
 
     @property
     def groups(self) -> tuple[tuple[str, tuple[str, ...]], ...]:
-        groups = [("q_ds", self.joints_free), ("v_ds", ("root_pitch",) + self.joints_free),
-                  ("q_end", self.joints_free), ("v_end", self.joints_free),
-                  ("step_length", ("",)), ("ds_ratio", ("",))]
+        groups = [
+            ("q_ds", self.joints_free),
+            ("v_ds", ("root_pitch",) + self.joints_free),
+            ("q_end", self.joints_free),
+            ("v_end", self.joints_free),
+            ("step_length", ("",)),
+            ("ds_ratio", ("",)),
+        ]
         if self.arms.swinging_freely:
             groups.append(("arm_0", ("shoulder_1", "shoulder_2", "shoulder_1_rate", "shoulder_2_rate")))
         if self.arms.free:
@@ -89,8 +94,9 @@ class GaitLayout:
             if g == group:
                 return slice(start, start + len(joints))
             start += len(joints)
-        raise ValueError(f"no variable group {group!r} in the {self.mode} layout; groups are "
-                         f"{', '.join(g for g, _ in self.groups)}")
+        raise ValueError(
+            f"no variable group {group!r} in the {self.mode} layout; groups are {', '.join(g for g, _ in self.groups)}"
+        )
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper), (n,) each, in the variables' units."""
@@ -126,5 +132,7 @@ class GaitLayout:
         if a.shape != (self.size,):
             raise ValueError(f"gait variables of the {self.mode} layout must have shape ({self.size},); got {a.shape}")
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"gait variables must be finite; got non-finite entries at {np.flatnonzero(~np.isfinite(a)).tolist()}")
+            raise ValueError(
+                f"gait variables must be finite; got non-finite entries at {np.flatnonzero(~np.isfinite(a)).tolist()}"
+            )
         return a

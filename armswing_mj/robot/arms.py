@@ -49,7 +49,7 @@ class ArmConfig:
             raise ValueError(f"arm mode must be one of {', '.join(ARM_MODES)}; got {self.mode!r}")
         object.__setattr__(self, "stiffness", _stiffness(self.stiffness))
         if not isinstance(self.free, bool):
-            raise ValueError(f"free must be True or False, got {self.free!r}")  # noqa: TRY004
+            raise ValueError(f"free must be True or False, got {self.free!r}")
         if self.mode == "bound" and (self.stiffness or self.free):
             spring = FREE if self.free else self.stiffness
             raise ValueError(f"bound arms have no shoulder joint to carry a spring; got stiffness {spring}")

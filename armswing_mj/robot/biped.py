@@ -66,8 +66,10 @@ class Biped(Physics):
         if a.ndim == 1:
             a = a[None]
         if a.ndim != 2 or a.shape[1] != width:
-            raise ValueError(f"{name} must have shape ({width},) or (N, {width}) for the {self.mode} model; "
-                             f"got shape {np.shape(array)}")
+            raise ValueError(
+                f"{name} must have shape ({width},) or (N, {width}) for the {self.mode} model; "
+                f"got shape {np.shape(array)}"
+            )
         return a
 
     def mass_matrix(self, qpos: np.ndarray) -> np.ndarray:

@@ -8,13 +8,19 @@ def cubic_position(s, h, p0, v0, p1, v1):
     """Value of the cubic with value and slope p0, v0 at s = 0 and p1, v1 at s = 1 of a phase of h seconds
     (eq. 7), s the phase fraction. Plain arithmetic, so it takes numbers, broadcasting arrays or CasADi
     symbols alike."""
-    return (2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * h * v0 + (-2 * s**3 + 3 * s**2) * p1 \
+    return (
+        (2 * s**3 - 3 * s**2 + 1) * p0
+        + (s**3 - 2 * s**2 + s) * h * v0
+        + (-2 * s**3 + 3 * s**2) * p1
         + (s**3 - s**2) * h * v1
+    )
 
 
 def cubic_velocity(s, h, p0, v0, p1, v1):
     """Time derivative of :func:`cubic_position`."""
-    return ((6 * s**2 - 6 * s) * p0 + (-6 * s**2 + 6 * s) * p1) / h + (3 * s**2 - 4 * s + 1) * v0 + (3 * s**2 - 2 * s) * v1
+    return (
+        ((6 * s**2 - 6 * s) * p0 + (-6 * s**2 + 6 * s) * p1) / h + (3 * s**2 - 4 * s + 1) * v0 + (3 * s**2 - 2 * s) * v1
+    )
 
 
 def cubic_acceleration(s, h, p0, v0, p1, v1):

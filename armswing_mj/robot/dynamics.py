@@ -28,7 +28,9 @@ def inverse_dynamics(biped: Biped, qpos: np.ndarray, qvel: np.ndarray, qacc: np.
     qvel = biped.check_batch("qvel", qvel, biped.nv)
     qacc = biped.check_batch("qacc", qacc, biped.nv)
     if not qpos.shape[0] == qvel.shape[0] == qacc.shape[0]:
-        raise ValueError(f"qpos, qvel, qacc need the same number of rows; got {qpos.shape[0]}, {qvel.shape[0]}, {qacc.shape[0]}")
+        raise ValueError(
+            f"qpos, qvel, qacc need the same number of rows; got {qpos.shape[0]}, {qvel.shape[0]}, {qacc.shape[0]}"
+        )
     m, d = biped.model, biped.data
     out = np.empty((qpos.shape[0], biped.nv))
     for i in range(qpos.shape[0]):
@@ -57,6 +59,3 @@ def zmp_rows(fz, my, sole_length: float, margin=0.0) -> tuple:
 def centre_of_pressure(fz, my):
     """The ZMP of a foot wrench (fz N, my N m about the heel) as its distance ahead of the heel, m."""
     return -my / fz
-
-
-

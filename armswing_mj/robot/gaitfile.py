@@ -28,8 +28,21 @@ from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, problem_limits
 
 SCHEMA = "armswing-gait/1"
 ARRAYS = ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
-META_KEYS = ("schema", "mode", "speed", "stiffness", "step_length", "step_time", "ds_time", "mu", "criterion",
-             "solver", "joint_names", "actuator_names", "package_version")
+META_KEYS = (
+    "schema",
+    "mode",
+    "speed",
+    "stiffness",
+    "step_length",
+    "step_time",
+    "ds_time",
+    "mu",
+    "criterion",
+    "solver",
+    "joint_names",
+    "actuator_names",
+    "package_version",
+)
 #: The columns of ``grf``: foot 1 (fx, fz, my), then foot 2; forces in N on the foot, world axes; my in
 #: N m about +y at the heel; in double support the point forces at heel_1 and toe_2 (my = 0).
 GRF_FIELDS = ("fx_1", "fz_1", "my_1", "fx_2", "fz_2", "my_2")
@@ -151,8 +164,10 @@ def load_gait(path: str | os.PathLike) -> Gait:
         with np.load(path, allow_pickle=False) as npz:
             missing = [k for k in ARRAYS + ("meta",) if k not in npz.files]
             if missing:
-                raise GaitFileError(f"{path}: not an armswing gait file: missing arrays {', '.join(missing)} "
-                                    f"(it has {', '.join(npz.files) or 'none'})")
+                raise GaitFileError(
+                    f"{path}: not an armswing gait file: missing arrays {', '.join(missing)} "
+                    f"(it has {', '.join(npz.files) or 'none'})"
+                )
             arrays = {k: np.array(npz[k]) for k in ARRAYS}
             meta_raw = npz["meta"]
     except (zipfile.BadZipFile, OSError, EOFError) as exc:
@@ -185,12 +200,15 @@ def _check_sizes(path: pathlib.Path) -> None:
                 continue
             with archive.open(member) as f:
                 version = np.lib.format.read_magic(f)
-                read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                               else np.lib.format.read_array_header_2_0)
+                read_header = (
+                    np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                )
                 shape, _, dtype = read_header(f, max_header_size=10_000)
             if dtype.hasobject or math.prod(shape) * dtype.itemsize > member.file_size:
-                raise GaitFileError(f"{path}: array {member.filename[:-4]} claims shape {shape} of {dtype}, more "
-                                    f"than its {member.file_size} bytes (or objects): not a gait file")
+                raise GaitFileError(
+                    f"{path}: array {member.filename[:-4]} claims shape {shape} of {dtype}, more "
+                    f"than its {member.file_size} bytes (or objects): not a gait file"
+                )
 
 
 def _validate(gait: Gait, where: str) -> None:
@@ -206,11 +224,22 @@ def _validate(gait: Gait, where: str) -> None:
         raise GaitFileError(f"{where}: {exc}") from None
     nq, nu = _names(where, meta, "joint_names"), _names(where, meta, "actuator_names")
     if ("shoulder_1" in meta["joint_names"]) != arms.has_shoulders:
-        raise GaitFileError(f"{where}: joint_names must {'' if arms.has_shoulders else 'not '}hold the shoulders "
-                            f"for {arms}; got {meta['joint_names']}")
+        raise GaitFileError(
+            f"{where}: joint_names must {'' if arms.has_shoulders else 'not '}hold the shoulders "
+            f"for {arms}; got {meta['joint_names']}"
+        )
     n = gait.t.shape[0] if gait.t.ndim == 1 else -1
-    expected = {"t": (n,), "phase": (n,), "qpos": (n, nq), "qvel": (n, nq), "qacc": (n, nq),
-                "tau": (n, nu), "grf": (n, len(GRF_FIELDS)), "zmp": (n,), "impulse": (3,)}
+    expected = {
+        "t": (n,),
+        "phase": (n,),
+        "qpos": (n, nq),
+        "qvel": (n, nq),
+        "qacc": (n, nq),
+        "tau": (n, nu),
+        "grf": (n, len(GRF_FIELDS)),
+        "zmp": (n,),
+        "impulse": (3,),
+    }
     for name, shape in expected.items():
         got = getattr(gait, name).shape
         if got != shape or n < 4:
@@ -226,33 +255,55 @@ def _validate(gait: Gait, where: str) -> None:
         value = meta[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
             raise GaitFileError(f"{where}: meta.{key} must be a finite number, got {value!r}")
-    for key, low, high, unit in (("speed", 0.0, MAX_SPEED, "m/s"), ("step_length", 0.0, MAX_STEP_LENGTH, "m"),
-                                 ("step_time", 0.0, MAX_STEP_TIME, "s")):
+    for key, low, high, unit in (
+        ("speed", 0.0, MAX_SPEED, "m/s"),
+        ("step_length", 0.0, MAX_STEP_LENGTH, "m"),
+        ("step_time", 0.0, MAX_STEP_TIME, "s"),
+    ):
         if not low < meta[key] <= high:
             raise GaitFileError(f"{where}: meta.{key} must be in ({low:g}, {high:g}] {unit}, got {meta[key]!r}")
     _check_meta_types(meta, where)
     if not 0 < meta["ds_time"] < meta["step_time"]:
-        raise GaitFileError(f"{where}: meta.ds_time must be in (0, step_time = {meta['step_time']:g}) s, "
-                            f"got {meta['ds_time']!r}")
+        raise GaitFileError(
+            f"{where}: meta.ds_time must be in (0, step_time = {meta['step_time']:g}) s, got {meta['ds_time']!r}"
+        )
     if not np.issubdtype(gait.phase.dtype, np.integer) or set(np.unique(gait.phase)) != {0, 1}:
-        raise GaitFileError(f"{where}: phase must hold both phases, integers 0 (DS) then 1 (SS); got "
-                            f"{np.unique(gait.phase).tolist()} ({gait.phase.dtype})")
+        raise GaitFileError(
+            f"{where}: phase must hold both phases, integers 0 (DS) then 1 (SS); got "
+            f"{np.unique(gait.phase).tolist()} ({gait.phase.dtype})"
+        )
     for name in ARRAYS:
         array = getattr(gait, name)
         if name != "phase" and not np.issubdtype(array.dtype, np.floating):
             raise GaitFileError(f"{where}: array {name} must hold floats, got {array.dtype}")
     ds, ss = gait.t[gait.phase == 0], gait.t[gait.phase == 1]
     tol = 1e-9 * max(1.0, meta["step_time"])
-    if not (abs(ds[0]) <= tol and abs(ds[-1] - meta["ds_time"]) <= tol and abs(ss[0] - meta["ds_time"]) <= tol
-            and abs(ss[-1] - meta["step_time"]) <= tol and np.all(np.diff(ds) > 0) and np.all(np.diff(ss) > 0)):
-        raise GaitFileError(f"{where}: t must rise strictly from 0 to ds_time in DS and from ds_time to step_time "
-                            f"in SS (the impact sample in both); got {gait.t[0]:g} ... {gait.t[-1]:g} s")
+    if not (
+        abs(ds[0]) <= tol
+        and abs(ds[-1] - meta["ds_time"]) <= tol
+        and abs(ss[0] - meta["ds_time"]) <= tol
+        and abs(ss[-1] - meta["step_time"]) <= tol
+        and np.all(np.diff(ds) > 0)
+        and np.all(np.diff(ss) > 0)
+    ):
+        raise GaitFileError(
+            f"{where}: t must rise strictly from 0 to ds_time in DS and from ds_time to step_time "
+            f"in SS (the impact sample in both); got {gait.t[0]:g} ... {gait.t[-1]:g} s"
+        )
 
 
 #: Meta keys other than the numbers and names checked above, by the JSON type they must hold when present
 #: (the optional ones: a file of an older writer may lack them).
-META_TYPES = {"mode": str, "solver": dict, "package_version": str, "problem": str, "free_stiffness": bool,
-              "limits": dict, "variable_names": list, "variables": list}
+META_TYPES = {
+    "mode": str,
+    "solver": dict,
+    "package_version": str,
+    "problem": str,
+    "free_stiffness": bool,
+    "limits": dict,
+    "variable_names": list,
+    "variables": list,
+}
 
 
 def _check_meta_types(meta: dict, where: str) -> None:
@@ -263,18 +314,21 @@ def _check_meta_types(meta: dict, where: str) -> None:
     names, values = meta.get("variable_names"), meta.get("variables")
     if names is not None and not all(isinstance(n, str) for n in names):
         raise GaitFileError(f"{where}: meta.variable_names must be a list of names, got {names!r:.80}")
-    if values is not None and not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                                      for v in values):
+    if values is not None and not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values
+    ):
         raise GaitFileError(f"{where}: meta.variables must be a list of finite numbers, got {values!r:.80}")
     if names is not None and values is not None and len(names) != len(values):
-        raise GaitFileError(f"{where}: meta.variables must have one value per variable name "
-                            f"({len(names)} names), got {len(values)}")
+        raise GaitFileError(
+            f"{where}: meta.variables must have one value per variable name ({len(names)} names), got {len(values)}"
+        )
 
 
 def _names(where: str, meta: dict, key: str) -> int:
     """The count of a list of distinct names in meta (joint or actuator names), else GaitFileError."""
     names = meta[key]
-    if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)
-            and len(set(names)) == len(names)):
+    if not (
+        isinstance(names, list) and names and all(isinstance(n, str) for n in names) and len(set(names)) == len(names)
+    ):
         raise GaitFileError(f"{where}: {key} must be a non-empty list of distinct names, got {names!r}")
     return len(names)

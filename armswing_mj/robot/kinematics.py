@@ -32,7 +32,6 @@ def _rotate_cs(c: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-
 @dataclasses.dataclass(frozen=True)
 class _Joint:
     hinge: bool
@@ -78,11 +77,15 @@ class PlanarKinematics:
                     joints.append(_Joint(True, np.array([np.sign(axis[1])]), model.jnt_qposadr[j], model.jnt_dofadr[j]))
                 elif jtype == mujoco.mjtJoint.mjJNT_SLIDE:
                     if abs(axis[1]) > 1e-12 or any(jt.hinge for jt in joints):
-                        raise ValueError(f"joint {model.joint(j).name!r}: expected a slide in the x-z plane, "
-                                         "before any hinge of its body")
+                        raise ValueError(
+                            f"joint {model.joint(j).name!r}: expected a slide in the x-z plane, "
+                            "before any hinge of its body"
+                        )
                     joints.append(_Joint(False, axis[[0, 2]].copy(), model.jnt_qposadr[j], model.jnt_dofadr[j]))
                 else:
-                    raise ValueError(f"joint {model.joint(j).name!r}: planar kinematics takes hinge and slide joints only")
+                    raise ValueError(
+                        f"joint {model.joint(j).name!r}: planar kinematics takes hinge and slide joints only"
+                    )
             self.joints.append(joints)
         # Dofs acting on each body: (dof, hinge?, body whose origin is the joint, slide axis, angle-before body).
         self.chain: list[list[tuple[int, bool, int, np.ndarray]]] = [[] for _ in range(self.nbody)]
@@ -153,7 +156,6 @@ class BipedKinematics(PlanarKinematics):
         """World (x, z) of a contact site (N, 2)."""
         c = self.sites[name]
         return self.point(frames, c.body, c.offset)
-
 
     def dependent_dofs(self, *, flat_foot_1: bool, site_2: str | None) -> np.ndarray:
         """The dofs a contact situation's velocity constraints fix, given the others: the base translation,

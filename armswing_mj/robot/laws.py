@@ -39,8 +39,14 @@ from armswing_mj.robot.params import HEIGHT_SCALE, GaitLimits
 from armswing_mj.robot.physics import ROOT_JOINTS, swap_permutation
 
 #: Tolerances of the equality laws: (position or first, rate or second), in the units of the table above.
-TOLERANCES = {"contact_ds": 1e-6, "contact_ss": 1e-6, "landing": 1e-6, "periodicity": (1e-6, 1e-5),
-              "impact": 1e-8, "eq_1": 1e-8}
+TOLERANCES = {
+    "contact_ds": 1e-6,
+    "contact_ss": 1e-6,
+    "landing": 1e-6,
+    "periodicity": (1e-6, 1e-5),
+    "impact": 1e-8,
+    "eq_1": 1e-8,
+}
 
 
 class Step(Protocol):
@@ -172,8 +178,9 @@ class Judge:
                 pitch, row = self._foot_1()
                 rhs = rhs + np.vstack([sites["heel_1"][1], row]).T @ s.grf[i, 0:3]
                 extra = abs(pitch)
-            worst = max(max(np.abs(sites[k][0] - t).max(), np.abs(sites[k][1] @ s.qvel[i]).max())
-                        for k, t in targets.items())
+            worst = max(
+                max(np.abs(sites[k][0] - t).max(), np.abs(sites[k][1] @ s.qvel[i]).max()) for k, t in targets.items()
+            )
             key = "contact_ds" if s.phase[i] == 0 else "contact_ss"
             contact[key] = float(max(contact[key], worst, extra))
             lhs = d.qfrc_inverse
@@ -184,8 +191,14 @@ class Judge:
         q_end, v_end = s.qpos[-1][self.swap].copy(), s.qvel[-1][self.swap]
         q_end[self.root_x] -= d_len
         impact, takeoff = self._impact(s)
-        residuals = {**contact, "landing": float(landing), "periodicity": float(np.abs(q_end - s.qpos[0]).max()),
-                     "periodicity_rate": float(np.abs(v_end - s.qvel[0]).max()), "impact": impact, "eq_1": eq_1}
+        residuals = {
+            **contact,
+            "landing": float(landing),
+            "periodicity": float(np.abs(q_end - s.qpos[0]).max()),
+            "periodicity_rate": float(np.abs(v_end - s.qvel[0]).max()),
+            "impact": impact,
+            "eq_1": eq_1,
+        }
         rows = self._rows(s, z, takeoff)
         power = np.sum(s.tau**2, axis=1)
         criterion = sum(float(scipy.integrate.simpson(power[s.phase == p], x=s.t[s.phase == p])) for p in (0, 1))
@@ -201,8 +214,11 @@ class Judge:
         j1 = np.vstack([self._site("heel_1")[1], self._foot_1()[1]])
         kkt = np.block([[big_d, -j1.T], [j1, np.zeros((3, 3))]])
         sol = np.linalg.solve(kkt, np.concatenate([big_d @ s.qvel[n_ds - 1], np.zeros(3)]))
-        residual = max(np.abs(sol[:nv] - s.qvel[n_ds]).max(), np.abs(sol[nv:] - s.impulse).max(),
-                       np.abs(s.qpos[n_ds] - s.qpos[n_ds - 1]).max())
+        residual = max(
+            np.abs(sol[:nv] - s.qvel[n_ds]).max(),
+            np.abs(sol[nv:] - s.impulse).max(),
+            np.abs(s.qpos[n_ds] - s.qpos[n_ds - 1]).max(),
+        )
         takeoff = np.array([self._site(name)[1][1] @ s.qvel[n_ds] for name in ("heel_2", "toe_2")])
         return float(residual), takeoff
 
@@ -232,8 +248,15 @@ class Judge:
             "zmp_ss": zmp_inside(g[ss, 1], g[ss, 2]) / (w * lp),
             "impulse": np.concatenate([cone(imp[:1], imp[1:2]) * w / mom, zmp_inside(imp[1:2], imp[2:3]) / (mom * lp)]),
             "takeoff": takeoff,
-            "clearance": np.concatenate([z["heel_2"][n_ds:-1] - clear[:-1], z["toe_2"][n_ds + 1:] - clear[1:],
-                                         z["toe_1"][:n_ds - 1], z["heel_2"][1:n_ds]]) / HEIGHT_SCALE,
+            "clearance": np.concatenate(
+                [
+                    z["heel_2"][n_ds:-1] - clear[:-1],
+                    z["toe_2"][n_ds + 1 :] - clear[1:],
+                    z["toe_1"][: n_ds - 1],
+                    z["heel_2"][1:n_ds],
+                ]
+            )
+            / HEIGHT_SCALE,
             "torque": (tmax - np.abs(s.tau)).ravel() / tmax.max(),
             "speed": (vmax - np.abs(qd)).ravel() / vmax,
             "range": np.concatenate([(q - lower).ravel(), (upper - q).ravel()]),

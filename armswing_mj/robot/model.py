@@ -18,8 +18,9 @@ def model_path() -> pathlib.Path:
     return pathlib.Path(str(importlib.resources.files("armswing_mj.models") / "biped2d.xml"))
 
 
-def build_spec(arms: ArmConfig | str = "active", *, leg_torque_max: float | None = None,
-               xml_path: str | os.PathLike | None = None) -> mujoco.MjSpec:
+def build_spec(
+    arms: ArmConfig | str = "active", *, leg_torque_max: float | None = None, xml_path: str | os.PathLike | None = None
+) -> mujoco.MjSpec:
     """The :class:`mujoco.MjSpec` of an arm configuration (a mode name: its arms without a spring).
 
     bound: shoulder joints and motors removed, the arms welded to the torso.

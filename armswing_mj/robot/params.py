@@ -11,8 +11,9 @@ import dataclasses
 import math
 
 
-def check_number(value: object, *, name: str, unit: str, minimum: float = 0.0, strict: bool = False,
-                 alternative: str = "") -> float:
+def check_number(
+    value: object, *, name: str, unit: str, minimum: float = 0.0, strict: bool = False, alternative: str = ""
+) -> float:
     """``value`` as a finite float above ``minimum`` (``> minimum`` if ``strict``, else ``>=``), in ``unit``;
     otherwise ValueError saying what was expected (``alternative``: another admissible word) and what came."""
     bound = f"{'>' if strict else '>='} {minimum:g}"
@@ -55,8 +56,9 @@ def check_speed(speed: object) -> float:
     """Walking speed V as a float in m/s, finite, > 0 and at most :data:`MAX_WALKING_SPEED`, else ValueError."""
     v = check_number(speed, name="speed", unit="m/s", strict=True)
     if v > MAX_WALKING_SPEED:
-        raise ValueError(f"speed must be at most {MAX_WALKING_SPEED} m/s (Froude number 1: no walking gait above); "
-                         f"got {speed!r}")
+        raise ValueError(
+            f"speed must be at most {MAX_WALKING_SPEED} m/s (Froude number 1: no walking gait above); got {speed!r}"
+        )
     return v
 
 
@@ -135,8 +137,11 @@ class GaitLimits:
             if key == "joint_speed_max" and value == "none":
                 value = NO_RATE_LIMIT
             if isinstance(getattr(self, key), Bound):
-                if not (isinstance(value, list | tuple) and len(value) == 2
-                        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)):
+                if not (
+                    isinstance(value, list | tuple)
+                    and len(value) == 2
+                    and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+                ):
                     raise ValueError(f"limit {key} must be [lower, upper] in {getattr(self, key).unit}, got {value!r}")
                 value = Bound(float(value[0]), float(value[1]), getattr(self, key).unit)
             changes[key] = value
@@ -152,15 +157,20 @@ class GaitLimits:
         return getattr(self, kind)
 
 
-
 DEFAULT_LIMITS = GaitLimits()
 #: A joint rate limit that no walking gait reaches, rad/s: what "no rate limit" means to the optimiser
 #: (its constraints are scaled by the limit, so it stays finite).
 NO_RATE_LIMIT = 1000.0
 #: The limits a study chain may change (``"limits"`` in its configuration), with what each holds.
-OPEN_LIMITS = {"mu": "friction coefficient", "joint_speed_max": "rad/s or 'none'", "leg_torque_max": "N m",
-               "ankle": "[lower, upper] rad", "knee": "[lower, upper] rad", "hip": "[lower, upper] rad",
-               "step_length": "[lower, upper] m"}
+OPEN_LIMITS = {
+    "mu": "friction coefficient",
+    "joint_speed_max": "rad/s or 'none'",
+    "leg_torque_max": "N m",
+    "ankle": "[lower, upper] rad",
+    "knee": "[lower, upper] rad",
+    "hip": "[lower, upper] rad",
+    "step_length": "[lower, upper] m",
+}
 
 #: Problem variants: the margins each one sets on top of the other limits. ``paper`` is the
 #: paper's problem (Sect. 3, eq. 12-18; swing clearance > 0 with a 1 mm epsilon); ``margins`` adds

@@ -27,8 +27,13 @@ def swap_permutation(names: tuple[str, ...] | list[str]) -> np.ndarray:
     """Index permutation that exchanges the ``_1`` and ``_2`` names (legs and arms) of a list of
     joint or actuator names: the relabelling of every other step."""
     names = list(names)
-    return np.array([names.index(n[:-1] + ("2" if n.endswith("1") else "1")) if n.endswith(("_1", "_2")) else i
-                     for i, n in enumerate(names)], dtype=int)
+    return np.array(
+        [
+            names.index(n[:-1] + ("2" if n.endswith("1") else "1")) if n.endswith(("_1", "_2")) else i
+            for i, n in enumerate(names)
+        ],
+        dtype=int,
+    )
 
 
 def resonance_phase(order: int) -> str:
@@ -60,15 +65,17 @@ class ArmPendulum:
             j += 1
         return out
 
-    def acceleration(self, s: np.ndarray, pitch: np.ndarray, pitch_acc: np.ndarray, shoulder_acc: np.ndarray,
-                     stiffness: float) -> np.ndarray:
+    def acceleration(
+        self, s: np.ndarray, pitch: np.ndarray, pitch_acc: np.ndarray, shoulder_acc: np.ndarray, stiffness: float
+    ) -> np.ndarray:
         """s'' of eq. 9 for arms at relative angles s (..., 2), torso pitch and its acceleration (...,) or
         (..., 1), shoulder acceleration (..., 2) = (a_x, a_z):
         Is phi'' = -m l [(g + a_z) sin(phi) - a_x cos(phi)] - k s, phi = pitch + s."""
         phi = np.asarray(pitch)[..., None] + s
         ax, az = shoulder_acc[..., 0:1], shoulder_acc[..., 1:2]
-        phi_dd = (-self.mass * self.com * ((self.gravity + az) * np.sin(phi) - ax * np.cos(phi))
-                  - stiffness * s) / self.inertia
+        phi_dd = (
+            -self.mass * self.com * ((self.gravity + az) * np.sin(phi) - ax * np.cos(phi)) - stiffness * s
+        ) / self.inertia
         return phi_dd - np.asarray(pitch_acc)[..., None]
 
 
@@ -137,8 +144,9 @@ class Physics:
         try:
             return self.actuator_names.index(actuator)
         except ValueError:
-            raise ValueError(f"no actuator {actuator!r} in the model; actuators are "
-                             f"{', '.join(self.actuator_names)}") from None
+            raise ValueError(
+                f"no actuator {actuator!r} in the model; actuators are {', '.join(self.actuator_names)}"
+            ) from None
 
     def dofs(self, joints) -> np.ndarray:
         """qvel addresses of joints, (len(joints),)."""
@@ -214,12 +222,12 @@ class Physics:
             start[field] = offset
             offset += mujoco.mj_stateSize(m, field)
         q0, v0 = start[bits.mjSTATE_QPOS], start[bits.mjSTATE_QVEL]
-        return state[:, start[bits.mjSTATE_TIME]], state[:, q0:q0 + m.nq], state[:, v0:v0 + m.nv]
+        return state[:, start[bits.mjSTATE_TIME]], state[:, q0 : q0 + m.nq], state[:, v0 : v0 + m.nv]
 
     def sensor(self, sensordata: np.ndarray, name: str) -> np.ndarray:
         """The readings of one sensor in a batch of sensordata (N, nsensordata) -> (N, dim)."""
         s = self.model.sensor(name)
-        return np.asarray(sensordata)[:, s.adr[0]:s.adr[0] + s.dim[0]]
+        return np.asarray(sensordata)[:, s.adr[0] : s.adr[0] + s.dim[0]]
 
     def arm_coordinates(self, qpos: np.ndarray) -> np.ndarray:
         """The shoulder angles (or rates, given qvel), (..., 2); (..., 0) for bound arms."""

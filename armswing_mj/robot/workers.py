@@ -57,8 +57,11 @@ def pool_options() -> dict:
     """The keyword arguments that give a ``ProcessPoolExecutor`` such workers (spawned, not forked)."""
     import multiprocessing
 
-    return {"mp_context": multiprocessing.get_context("spawn"), "initializer": worker_initializer,
-            "initargs": (os.getpid(),)}
+    return {
+        "mp_context": multiprocessing.get_context("spawn"),
+        "initializer": worker_initializer,
+        "initargs": (os.getpid(),),
+    }
 
 
 def stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:

@@ -39,18 +39,39 @@ DEFAULT_CONFIG = {
     "speeds": "0.7:2.2:0.1",
     "replay_steps": 10,
     "chains": [
-        {"name": "passive_k_in_phase", "mode": "passive", "speeds": "1.0", "stiffness": "0:60:12",
-         "branch": "in phase", "refine": 0.2},
-        {"name": "passive_k_opposite", "mode": "passive", "speeds": "1.0", "stiffness": "0:10:2",
-         "branch": "opposite", "refine": 0.2},
-        {"name": "passive", "mode": "passive", "speeds": "0.7:1.9:0.3", "seeds": ["passive_k_in_phase"],
-         "cold": "0.7:1.9:0.3"},
-        {"name": "passive_free_k", "mode": "passive", "stiffness": "free", "speeds": "0.7:1.9:0.3",
-         "seeds": ["passive", "passive_k_opposite"]},
+        {
+            "name": "passive_k_in_phase",
+            "mode": "passive",
+            "speeds": "1.0",
+            "stiffness": "0:60:12",
+            "branch": "in phase",
+            "refine": 0.2,
+        },
+        {
+            "name": "passive_k_opposite",
+            "mode": "passive",
+            "speeds": "1.0",
+            "stiffness": "0:10:2",
+            "branch": "opposite",
+            "refine": 0.2,
+        },
+        {
+            "name": "passive",
+            "mode": "passive",
+            "speeds": "0.7:1.9:0.3",
+            "seeds": ["passive_k_in_phase"],
+            "cold": "0.7:1.9:0.3",
+        },
+        {
+            "name": "passive_free_k",
+            "mode": "passive",
+            "stiffness": "free",
+            "speeds": "0.7:1.9:0.3",
+            "seeds": ["passive", "passive_k_opposite"],
+        },
         {"name": "active", "mode": "active", "cold": "0.7:2.2:0.1"},
         {"name": "bound", "mode": "bound", "cold": "0.7:2.2:0.1"},
-        {"name": "active_free_k", "mode": "active", "stiffness": "free", "speeds": "0.7:1.9:0.3",
-         "seeds": ["active"]},
+        {"name": "active_free_k", "mode": "active", "stiffness": "free", "speeds": "0.7:1.9:0.3", "seeds": ["active"]},
         {"name": "passive_margins", "mode": "passive", "problem": "margins", "speeds": "1.0"},
         {"name": "active_margins", "mode": "active", "problem": "margins", "speeds": "0.8:1.4:0.2"},
         {"name": "bound_margins", "mode": "bound", "problem": "margins", "speeds": "0.8:1.4:0.2"},
@@ -68,23 +89,32 @@ METHODS = tuple(m.value for m in Method)
 #: Values a range may hold at most (a study of more points is a mistake, not a plan).
 MAX_RANGE_VALUES = 1000
 #: The keys of a study configuration and of one of its chains, and what each must be.
-CONFIG_KEYS = {"speeds": "a range", "replay_steps": "an integer >= 1", "problem": "a problem variant",
-               "method": f"the local solver, {' or '.join(repr(m) for m in METHODS)} (default {DEFAULT_METHOD.value!r})",
-               "chains": "a non-empty list of chains"}
-CHAIN_KEYS = {"name": "an identifier", "mode": "an arm mode", "speeds": "a range",
-              "stiffness": "a range of N m/rad or 'free'", "problem": "a problem variant",
-              "refine": "a resolution >= 0 in N m/rad", "branch": "'opposite' or 'in phase'",
-              "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip, step_length)",
-              "seeds": "a list of other chains' names (solved first; their least-C gait at a point's speed "
-                       "is one more start of the point)",
-              "cold": "a range of the chain's speeds whose points also run the default multi-start besides "
-                      "their warm starts",
-              "samples": "[n_ds, n_ss]: odd sample counts >= 3 of double and single support (default [11, 31])",
-              "max_iterations": f"an integer >= 1: the solver's iterations per start, its restarts included "
-                                f"(default {MAX_ITERATIONS})",
-              "continuation": "'down' or 'up': a stiffness scan that follows one branch in that direction from the "
-                              "seeds' optimum at its first k, each point started only from the nearest converged "
-                              "one before it (no multi-start, no second pass)"}
+CONFIG_KEYS = {
+    "speeds": "a range",
+    "replay_steps": "an integer >= 1",
+    "problem": "a problem variant",
+    "method": f"the local solver, {' or '.join(repr(m) for m in METHODS)} (default {DEFAULT_METHOD.value!r})",
+    "chains": "a non-empty list of chains",
+}
+CHAIN_KEYS = {
+    "name": "an identifier",
+    "mode": "an arm mode",
+    "speeds": "a range",
+    "stiffness": "a range of N m/rad or 'free'",
+    "problem": "a problem variant",
+    "refine": "a resolution >= 0 in N m/rad",
+    "branch": "'opposite' or 'in phase'",
+    "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip, step_length)",
+    "seeds": "a list of other chains' names (solved first; their least-C gait at a point's speed "
+    "is one more start of the point)",
+    "cold": "a range of the chain's speeds whose points also run the default multi-start besides their warm starts",
+    "samples": "[n_ds, n_ss]: odd sample counts >= 3 of double and single support (default [11, 31])",
+    "max_iterations": f"an integer >= 1: the solver's iterations per start, its restarts included "
+    f"(default {MAX_ITERATIONS})",
+    "continuation": "'down' or 'up': a stiffness scan that follows one branch in that direction from the "
+    "seeds' optimum at its first k, each point started only from the nearest converged "
+    "one before it (no multi-start, no second pass)",
+}
 
 
 def parse_range(text: str) -> np.ndarray:
@@ -96,8 +126,9 @@ def parse_range(text: str) -> np.ndarray:
             if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start):
                 raise ValueError
             if (stop - start) / step + 1 > MAX_RANGE_VALUES:
-                raise ValueError(f"a range holds at most {MAX_RANGE_VALUES} values; {text!r} holds "
-                                 f"{(stop - start) / step + 1:.3g}")
+                raise ValueError(
+                    f"a range holds at most {MAX_RANGE_VALUES} values; {text!r} holds {(stop - start) / step + 1:.3g}"
+                )
             values = np.round(np.arange(start, stop + step / 2, step), 10)
         else:
             values = np.array([float(p) for p in text.split(",")])
@@ -107,15 +138,17 @@ def parse_range(text: str) -> np.ndarray:
     except ValueError as exc:
         if str(exc).startswith("a range holds"):
             raise
-        raise ValueError(f"expected START:STOP:STEP with STEP > 0 and STOP >= START, or a comma list of at most "
-                         f"{MAX_RANGE_VALUES} numbers; got {text!r}") from None
+        raise ValueError(
+            f"expected START:STOP:STEP with STEP > 0 and STOP >= START, or a comma list of at most "
+            f"{MAX_RANGE_VALUES} numbers; got {text!r}"
+        ) from None
 
 
 def validate_config(config: object, where: str = "study config") -> dict:
     """``config`` if it is a whole valid configuration (every key known and of its kind, every chain
     planned); else ValueError naming ``where`` and the key."""
     if not isinstance(config, dict):
-        raise ValueError(f"{where}: must be a JSON object, got {type(config).__name__}")  # noqa: TRY004
+        raise ValueError(f"{where}: must be a JSON object, got {type(config).__name__}")
     for key in config:
         if key not in CONFIG_KEYS:
             raise ValueError(f"{where}: unknown key {key!r}; keys are {', '.join(CONFIG_KEYS)}")
@@ -127,14 +160,14 @@ def validate_config(config: object, where: str = "study config") -> dict:
         raise ValueError(f"{where}: 'replay_steps' must be {CONFIG_KEYS['replay_steps']}, got {steps!r}")
     for i, entry in enumerate(chains):
         if not isinstance(entry, dict):
-            raise ValueError(f"{where}: chains[{i}] must be an object, got {entry!r}")  # noqa: TRY004
+            raise ValueError(f"{where}: chains[{i}] must be an object, got {entry!r}")
         for key in entry:
             if key not in CHAIN_KEYS:
                 raise ValueError(f"{where}: chains[{i}]: unknown key {key!r}; keys are {', '.join(CHAIN_KEYS)}")
         for key in ("speeds", "stiffness"):
             value = entry.get(key, config.get(key, "1.0") if key == "speeds" else 0.0)
             if isinstance(value, bool) or not isinstance(value, (str, int, float)):
-                raise ValueError(f"{where}: chains[{i}].{key} must be {CHAIN_KEYS[key]}, got {value!r}")  # noqa: TRY004
+                raise ValueError(f"{where}: chains[{i}].{key} must be {CHAIN_KEYS[key]}, got {value!r}")
     try:
         plan(config)
     except ValueError as exc:
@@ -158,7 +191,9 @@ class Chain:
     cold: tuple[float, ...] = ()  # speeds (m/s) whose points run the default multi-start besides their warm starts
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss) of the chain's problems
     max_iterations: int = MAX_ITERATIONS  # the solver's iterations per start (finer samples need more)
-    continuation: str = ""  # stiffness scans: "down" or "up", one branch followed from the seeds' optimum at the first k
+    continuation: str = (
+        ""  # stiffness scans: "down" or "up", one branch followed from the seeds' optimum at the first k
+    )
     method: str = DEFAULT_METHOD.value  # the local solver of every start (the configuration's "method")
 
     @property
@@ -211,8 +246,10 @@ def plan(config: dict) -> list[Chain]:
         name = entry.get("name")
         if not isinstance(name, str) or not CHAIN_NAME.fullmatch(name) or name in names:
             shown = name if not isinstance(name, str) or len(name) <= 80 else f"{name[:40]}... ({len(name)} characters)"
-            raise ValueError(f"each chain needs a unique name of 1-64 ASCII letters, digits and _ (not a digit first), "
-                             f"a folder name in the study; got {shown!r}")
+            raise ValueError(
+                f"each chain needs a unique name of 1-64 ASCII letters, digits and _ (not a digit first), "
+                f"a folder name in the study; got {shown!r}"
+            )
         names.add(name)
         try:
             speeds = sorted(set(parse_range(str(entry.get("speeds", config.get("speeds", "1.0")))).tolist()))
@@ -241,9 +278,11 @@ def plan(config: dict) -> list[Chain]:
             raise ValueError(f"chain {name}: scan either speeds or stiffness values, not both")
         continuation = entry.get("continuation", "")
         if continuation not in ("", "down", "up") or (continuation and (len(ks) < 2 or not entry.get("seeds"))):
-            raise ValueError(f"chain {name}: continuation must be 'down' or 'up', on a stiffness scan with seeds; "
-                             f"got {continuation!r} on {len(ks)} k value{'s' * (len(ks) != 1)} with seeds "
-                             f"{entry.get('seeds', [])!r}")
+            raise ValueError(
+                f"chain {name}: continuation must be 'down' or 'up', on a stiffness scan with seeds; "
+                f"got {continuation!r} on {len(ks)} k value{'s' * (len(ks) != 1)} with seeds "
+                f"{entry.get('seeds', [])!r}"
+            )
         if continuation and "cold" in entry:
             raise ValueError(f"chain {name}: a continuation runs no multi-start; got cold {entry['cold']!r}")
         if len(ks) > 1:  # stiffness scan: in increasing k (decreasing, continued down)
@@ -266,7 +305,7 @@ def plan(config: dict) -> list[Chain]:
             raise ValueError(f"chain {name}: branch must be 'opposite' or 'in phase' for arm modes; got {branch!r}")
         overrides = entry.get("limits", {})
         if not isinstance(overrides, dict):
-            raise ValueError(f"chain {name}: limits must be {CHAIN_KEYS['limits']}, got {overrides!r}")  # noqa: TRY004
+            raise ValueError(f"chain {name}: limits must be {CHAIN_KEYS['limits']}, got {overrides!r}")
         try:
             limits = DEFAULT_LIMITS.replaced(overrides)
         except ValueError as exc:
@@ -281,15 +320,34 @@ def plan(config: dict) -> list[Chain]:
         if not set(cold) <= set(speeds):
             raise ValueError(f"chain {name}: cold must be {CHAIN_KEYS['cold']} ({speeds}), got {entry['cold']!r}")
         samples = entry.get("samples", list(DEFAULT_SAMPLES))
-        if not (isinstance(samples, list) and len(samples) == 2
-                and all(isinstance(n, int) and not isinstance(n, bool) and n >= 3 and n % 2 for n in samples)):
+        if not (
+            isinstance(samples, list)
+            and len(samples) == 2
+            and all(isinstance(n, int) and not isinstance(n, bool) and n >= 3 and n % 2 for n in samples)
+        ):
             raise ValueError(f"chain {name}: samples must be {CHAIN_KEYS['samples']}, got {samples!r}")
         max_iterations = entry.get("max_iterations", MAX_ITERATIONS)
         if isinstance(max_iterations, bool) or not (isinstance(max_iterations, int) and max_iterations >= 1):
-            raise ValueError(f"chain {name}: max_iterations must be {CHAIN_KEYS['max_iterations']}, "
-                             f"got {max_iterations!r}")
-        chains.append(Chain(name, arms, tuple(points), problem, float(refine), branch, limits, tuple(seeds),
-                            tuple(cold), tuple(samples), max_iterations, continuation, method))
+            raise ValueError(
+                f"chain {name}: max_iterations must be {CHAIN_KEYS['max_iterations']}, got {max_iterations!r}"
+            )
+        chains.append(
+            Chain(
+                name,
+                arms,
+                tuple(points),
+                problem,
+                float(refine),
+                branch,
+                limits,
+                tuple(seeds),
+                tuple(cold),
+                tuple(samples),
+                max_iterations,
+                continuation,
+                method,
+            )
+        )
     _check_seeds(chains)
     _check_continuation_start(chains)
     return chains
@@ -301,11 +359,16 @@ def _check_continuation_start(chains: list[Chain]) -> None:
     for chain in chains:
         if chain.continuation:
             first = chain.points[0]
-            if not any(abs(first[0] - v) <= 1e-9 and abs(first[1] - k) <= 1e-9
-                       for n in chain.seeds for v, k in by_name[n].points):
-                raise ValueError(f"chain {chain.name}: a continuation starts from its seeds' optimum at its first "
-                                 f"point (V = {first[0]:g} m/s, k = {first[1]:g} N m/rad); no seed "
-                                 f"({', '.join(chain.seeds)}) has that point")
+            if not any(
+                abs(first[0] - v) <= 1e-9 and abs(first[1] - k) <= 1e-9
+                for n in chain.seeds
+                for v, k in by_name[n].points
+            ):
+                raise ValueError(
+                    f"chain {chain.name}: a continuation starts from its seeds' optimum at its first "
+                    f"point (V = {first[0]:g} m/s, k = {first[1]:g} N m/rad); no seed "
+                    f"({', '.join(chain.seeds)}) has that point"
+                )
 
 
 def _check_seeds(chains: list[Chain]) -> None:
@@ -314,8 +377,10 @@ def _check_seeds(chains: list[Chain]) -> None:
     for chain in chains:
         unknown = [n for n in chain.seeds if n not in by_name]
         if unknown:
-            raise ValueError(f"chain {chain.name}: seeds name no chain of the study: {', '.join(unknown)} "
-                             f"(chains: {', '.join(by_name)})")
+            raise ValueError(
+                f"chain {chain.name}: seeds name no chain of the study: {', '.join(unknown)} "
+                f"(chains: {', '.join(by_name)})"
+            )
     done: set[str] = set()
     while len(done) < len(chains):
         ready = {c.name for c in chains if c.name not in done and set(c.seeds) <= done}
@@ -329,21 +394,32 @@ def config_hash(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
 
 
-
-
 def point_of(chain: Chain, index: int) -> dict:
     """What a row of a chain's point must hold to belong to it: chain, mode, speed, stiffness (the
     start of a free one), free_stiffness, problem and branch."""
     speed, k = chain.points[index]
-    return {"chain": chain.name, "mode": chain.mode, "speed": speed, "stiffness": k,
-            "free_stiffness": chain.arms.free, "problem": chain.problem, "branch": chain.branch or ""}
+    return {
+        "chain": chain.name,
+        "mode": chain.mode,
+        "speed": speed,
+        "stiffness": k,
+        "free_stiffness": chain.arms.free,
+        "problem": chain.problem,
+        "branch": chain.branch or "",
+    }
 
 
 def point_mismatch(chain: Chain, index: int, row: dict) -> str:
-    """"" if a stored row (or draft) is of the planned point, else what differs, as a few words."""
+    """ "" if a stored row (or draft) is of the planned point, else what differs, as a few words."""
     planned = point_of(chain, index)
     keys = [k for k in planned if not (k == "stiffness" and chain.arms.free)]  # a free k is the result
-    diff = [f"{k} {row.get(k)!r} (planned {planned[k]!r})" for k in keys
-            if (row.get(k) != planned[k] if not isinstance(planned[k], float)
-                else not (isinstance(row.get(k), (int, float)) and abs(row[k] - planned[k]) <= 1e-9))]
+    diff = [
+        f"{k} {row.get(k)!r} (planned {planned[k]!r})"
+        for k in keys
+        if (
+            row.get(k) != planned[k]
+            if not isinstance(planned[k], float)
+            else not (isinstance(row.get(k), (int, float)) and abs(row[k] - planned[k]) <= 1e-9)
+        )
+    ]
     return ", ".join(diff)

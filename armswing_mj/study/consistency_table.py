@@ -22,27 +22,50 @@ from armswing_mj.walk.consistency import ConsistencyThresholds, consistency
 #: forces' rms difference from the gait's ground reactions (m g), the open-loop end-state errors
 #: (rad, rad/s) and the first touch of a foot held off the floor (s, empty if none).
 PHASE_FIGURES = ("defect", "force_rms", "end_angle_error", "end_rate_error", "first_touch")
-COLUMNS = ("gait_file", "problem", "mode", "speed", "stiffness", "criterion", "consistent", "failed_checks",
-           *(f"{f}_{p}" for p in ("ds", "ss") for f in PHASE_FIGURES))
+COLUMNS = (
+    "gait_file",
+    "problem",
+    "mode",
+    "speed",
+    "stiffness",
+    "criterion",
+    "consistent",
+    "failed_checks",
+    *(f"{f}_{p}" for p in ("ds", "ss") for f in PHASE_FIGURES),
+)
 _PHASES = {"ds": "double_support", "ss": "single_support"}
 
 
 def _task(path: str) -> dict:
     gait = load_gait(path)
     report = consistency(gait)
-    row = {"gait_file": path, "problem": gait.meta.get("problem", ""), "mode": gait.mode, "speed": gait.speed,
-           "stiffness": gait.stiffness, "criterion": float(gait.meta["criterion"]), "consistent": report["passed"],
-           "failed_checks": " ".join(k for k, c in report["checks"].items() if not c["pass"])}
+    row = {
+        "gait_file": path,
+        "problem": gait.meta.get("problem", ""),
+        "mode": gait.mode,
+        "speed": gait.speed,
+        "stiffness": gait.stiffness,
+        "criterion": float(gait.meta["criterion"]),
+        "consistent": report["passed"],
+        "failed_checks": " ".join(k for k, c in report["checks"].items() if not c["pass"]),
+    }
     for short, name in _PHASES.items():
         f = report["phases"][name]
-        row.update({f"defect_{short}": f["relative_defect"], f"force_rms_{short}": f["force_rms"],
-                    f"end_angle_error_{short}": f["end_angle_error"], f"end_rate_error_{short}": f["end_rate_error"],
-                    f"first_touch_{short}": "" if f["first_touch"] is None else f["first_touch"]})
+        row.update(
+            {
+                f"defect_{short}": f["relative_defect"],
+                f"force_rms_{short}": f["force_rms"],
+                f"end_angle_error_{short}": f["end_angle_error"],
+                f"end_rate_error_{short}": f["end_rate_error"],
+                f"first_touch_{short}": "" if f["first_touch"] is None else f["first_touch"],
+            }
+        )
     return row
 
 
-def run_consistency(paths: Sequence[str | os.PathLike], *, workers: int = 1,
-                    progress: Callable[[int, int], None] | None = None) -> list[dict]:
+def run_consistency(
+    paths: Sequence[str | os.PathLike], *, workers: int = 1, progress: Callable[[int, int], None] | None = None
+) -> list[dict]:
     """Rows of :data:`COLUMNS`, one per gait file in the order of ``paths``; every file is read before
     any check runs; ``progress(done, total)`` after each gait."""
     if not (isinstance(workers, int) and workers >= 1):
@@ -81,35 +104,47 @@ def consistency_findings(rows: list[dict]) -> list[str]:
         for c in r["failed_checks"].split():
             failed[c] = failed.get(c, 0) + 1
     if failed:
-        out.append("Failed checks (gaits failing each): "
-                   + ", ".join(f"{c} {k}" for c, k in sorted(failed.items(), key=lambda x: -x[1])) + ".")
+        out.append(
+            "Failed checks (gaits failing each): "
+            + ", ".join(f"{c} {k}" for c, k in sorted(failed.items(), key=lambda x: -x[1]))
+            + "."
+        )
     for short, name in _PHASES.items():
         worst = {f: max(rows, key=lambda r, f=f: r[f"{f}_{short}"]) for f in PHASE_FIGURES[:4]}
         d = worst["defect"]
-        out.append(f"{name.replace('_', ' ').capitalize()}: largest defect {d[f'defect_{short}']:.4f} of the peak "
-                   f"acceleration (threshold {th.acceleration_defect:g}; {d['gait_file']}), largest force rms "
-                   f"{worst['force_rms'][f'force_rms_{short}']:.2g} m g (threshold {th.force_rms:g}), largest "
-                   f"open-loop end error {worst['end_angle_error'][f'end_angle_error_{short}']:.3g} rad and "
-                   f"{worst['end_rate_error'][f'end_rate_error_{short}']:.3g} rad/s (reported, not judged).")
+        out.append(
+            f"{name.replace('_', ' ').capitalize()}: largest defect {d[f'defect_{short}']:.4f} of the peak "
+            f"acceleration (threshold {th.acceleration_defect:g}; {d['gait_file']}), largest force rms "
+            f"{worst['force_rms'][f'force_rms_{short}']:.2g} m g (threshold {th.force_rms:g}), largest "
+            f"open-loop end error {worst['end_angle_error'][f'end_angle_error_{short}']:.3g} rad and "
+            f"{worst['end_rate_error'][f'end_rate_error_{short}']:.3g} rad/s (reported, not judged)."
+        )
     return out
 
 
-def write_consistency_report(out: str | os.PathLike, rows: list[dict], *, wall_seconds: float,
-                             command: str = "armswing consistency") -> pathlib.Path:
+def write_consistency_report(
+    out: str | os.PathLike, rows: list[dict], *, wall_seconds: float, command: str = "armswing consistency"
+) -> pathlib.Path:
     """``report.md``: how it was run, the findings, and every gait's figures."""
-    how = (f"Produced by `{command}` ({len(rows)} gaits, {wall_seconds:.0f} s wall). Per phase, MuJoCo's "
-           "forward dynamics with the phase's contacts as equality constraints, driven open loop by the "
-           "file's torques (armswing_mj/walk/consistency.py); no controller, no gains.")
+    how = (
+        f"Produced by `{command}` ({len(rows)} gaits, {wall_seconds:.0f} s wall). Per phase, MuJoCo's "
+        "forward dynamics with the phase's contacts as equality constraints, driven open loop by the "
+        "file's torques (armswing_mj/walk/consistency.py); no controller, no gains."
+    )
     lines = ["# Consistency of the committed gaits", "", how, "", "## Findings", ""]
     lines += [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in consistency_findings(rows)]
-    header = ("| gait | problem | consistent | defect ds | defect ss | force ds m g | force ss m g "
-              "| end ds rad | end ss rad | end ds rad/s | end ss rad/s | failed |")
+    header = (
+        "| gait | problem | consistent | defect ds | defect ss | force ds m g | force ss m g "
+        "| end ds rad | end ss rad | end ds rad/s | end ss rad/s | failed |"
+    )
     lines += ["", "## Every gait", "", header, "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['gait_file']} | {r['problem']} | {'yes' if r['consistent'] else 'no'} | "
-                     f"{r['defect_ds']:.2g} | {r['defect_ss']:.2g} | {r['force_rms_ds']:.2g} | "
-                     f"{r['force_rms_ss']:.2g} | {r['end_angle_error_ds']:.2g} | {r['end_angle_error_ss']:.2g} | "
-                     f"{r['end_rate_error_ds']:.2g} | {r['end_rate_error_ss']:.2g} | {r['failed_checks']} |")
+        lines.append(
+            f"| {r['gait_file']} | {r['problem']} | {'yes' if r['consistent'] else 'no'} | "
+            f"{r['defect_ds']:.2g} | {r['defect_ss']:.2g} | {r['force_rms_ds']:.2g} | "
+            f"{r['force_rms_ss']:.2g} | {r['end_angle_error_ds']:.2g} | {r['end_angle_error_ss']:.2g} | "
+            f"{r['end_rate_error_ds']:.2g} | {r['end_rate_error_ss']:.2g} | {r['failed_checks']} |"
+        )
     path = pathlib.Path(out) / "report.md"
     with atomic_path(path) as tmp:
         pathlib.Path(tmp).write_text("\n".join(lines) + "\n")

@@ -33,8 +33,9 @@ def gait_files(paths: Sequence[str | os.PathLike]) -> list[pathlib.Path]:
     for given in paths:
         path = pathlib.Path(given)
         if path.is_dir():
-            found = sorted(p for p in path.rglob("*.npz")
-                           if not any(part.startswith(".") for part in p.relative_to(path).parts))
+            found = sorted(
+                p for p in path.rglob("*.npz") if not any(part.startswith(".") for part in p.relative_to(path).parts)
+            )
             if not found:
                 raise ValueError(f"{path}: expected gait files (.npz) in this folder, found none")
             out += found
@@ -52,12 +53,19 @@ def sha256(path: str | os.PathLike) -> str:
 def _task(path: str) -> dict:
     result = audit(load_gait(path))
     worst = {name: c.value for name, c in result.checks.items() if isinstance(c.value, float)}
-    return {"gait_file": path, "sha256": sha256(path), "passed": result.passed, "failed": result.failed(),
-            "criterion": result.criterion, "figures": worst}
+    return {
+        "gait_file": path,
+        "sha256": sha256(path),
+        "passed": result.passed,
+        "failed": result.failed(),
+        "criterion": result.criterion,
+        "figures": worst,
+    }
 
 
-def check_gaits(paths: Sequence[str | os.PathLike], *, workers: int = 1,
-                progress: Callable[[int, int], None] | None = None) -> list[dict]:
+def check_gaits(
+    paths: Sequence[str | os.PathLike], *, workers: int = 1, progress: Callable[[int, int], None] | None = None
+) -> list[dict]:
     """One row per gait file of :func:`gait_files` (``paths``): gait_file, sha256, passed, failed (the failed
     checks' names), criterion (N^2 m s) and figures (each numeric check's value). Every file is read before
     any audit runs (a bad file is a ValueError first); ``progress(done, total)`` after each gait."""
@@ -90,15 +98,24 @@ def findings(rows: list[dict]) -> list[str]:
     return out
 
 
-def write_manifest(path: str | os.PathLike, rows: list[dict], *, command: str,
-                   root: str | os.PathLike = ".") -> pathlib.Path:
+def write_manifest(
+    path: str | os.PathLike, rows: list[dict], *, command: str, root: str | os.PathLike = "."
+) -> pathlib.Path:
     """The manifest (JSON, atomically): the ``command`` that audited, and per gait file, relative to ``root``
     and sorted, its sha256, verdict and failed checks."""
-    gaits = {pathlib.Path(os.path.relpath(r["gait_file"], root)).as_posix():
-             {"sha256": r["sha256"], "passed": r["passed"], "failed": r["failed"]} for r in rows}
+    gaits = {
+        pathlib.Path(os.path.relpath(r["gait_file"], root)).as_posix(): {
+            "sha256": r["sha256"],
+            "passed": r["passed"],
+            "failed": r["failed"],
+        }
+        for r in rows
+    }
     path = pathlib.Path(path)
     with atomic_path(path) as tmp:
-        pathlib.Path(tmp).write_text(json.dumps({"command": command, "gaits": dict(sorted(gaits.items()))}, indent=1) + "\n")
+        pathlib.Path(tmp).write_text(
+            json.dumps({"command": command, "gaits": dict(sorted(gaits.items()))}, indent=1) + "\n"
+        )
     return path
 
 

@@ -78,8 +78,14 @@ def neighbours(chain: Chain) -> list[list[int]]:
 
 def _options(chain: Chain) -> dict:
     """The keyword options of every ``optimize`` call of a chain's points."""
-    return {"problem": chain.problem, "branch": chain.branch, "limits": chain.limits, "samples": chain.samples,
-            "max_iterations": chain.max_iterations, "method": chain.method}
+    return {
+        "problem": chain.problem,
+        "branch": chain.branch,
+        "limits": chain.limits,
+        "samples": chain.samples,
+        "max_iterations": chain.max_iterations,
+        "method": chain.method,
+    }
 
 
 def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait], *, last: bool):
@@ -117,7 +123,9 @@ def _on_branch(chain: Chain, problem, result) -> bool:
     """The result's arms swing on the chain's branch (always true without one)."""
     from armswing_mj.optim.passive_arms import arm_swing
 
-    return chain.branch is None or arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1] == chain.branch
+    return (
+        chain.branch is None or arm_swing(result.evaluation.motion.qpos[:, problem.biped.arm_dofs])[1] == chain.branch
+    )
 
 
 def _seed_optima(chain: Chain, out: pathlib.Path) -> list[dict]:
@@ -169,9 +177,16 @@ def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -
     ks = [k for _, k in chain.points]
     branch = chain.branch
     for _ in range(REFINE_ROUNDS if chain.refine > 0 else 0):
-        extra = [k for k in refinement(rows, resolution=chain.refine, peaks=REFINE_PEAKS,
-                                       resonance_k=lambda t: branch_resonances(branch, t, max(ks)))
-                 if min(ks) <= k <= max(ks) and k not in {p[1] for p in chain.points}]
+        extra = [
+            k
+            for k in refinement(
+                rows,
+                resolution=chain.refine,
+                peaks=REFINE_PEAKS,
+                resonance_k=lambda t: branch_resonances(branch, t, max(ks)),
+            )
+            if min(ks) <= k <= max(ks) and k not in {p[1] for p in chain.points}
+        ]
         if not extra:
             break
         chain = dataclasses.replace(chain, points=chain.points + tuple((chain.points[0][0], k) for k in extra))
@@ -179,8 +194,9 @@ def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -
     return rows
 
 
-def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
-                seeded: dict[float, list[Gait]]) -> list[dict]:
+def _run_points(
+    chain: Chain, out_dir: str, replay_steps: int, digest: str, seeded: dict[float, list[Gait]]
+) -> list[dict]:
     """Solve a chain's missing points, writing each row as it completes.
 
     Continuation from both sides: the first pass solves the points in the chain's order, each
@@ -222,9 +238,16 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
             gait_file = str(write_gait(out / "gaits" / name, gait).relative_to(out))  # relative: the folder may move
             gaits[i] = gait
         row = result_row(problem, result, gait_file)
-        row.update(chain=chain.name, index=i, free_stiffness=chain.arms.free, problem=chain.problem,
-                   branch=chain.branch or "", continuation=chain.continuation, config_hash=digest,
-                   warm_from=sorted(warm_from))
+        row.update(
+            chain=chain.name,
+            index=i,
+            free_stiffness=chain.arms.free,
+            problem=chain.problem,
+            branch=chain.branch or "",
+            continuation=chain.continuation,
+            config_hash=digest,
+            warm_from=sorted(warm_from),
+        )
         return row
 
     def finish(i: int, row: dict, began: float) -> None:
@@ -233,10 +256,16 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
         if i in gaits and row["gait_file"]:
             _, report = replay(gaits[i], replay_steps)
             verdict = "pass" if report["passed"] else "fail"
-            failed = " ".join([f"consistency_{name}" for name, c in report["consistency"]["checks"].items()
-                               if not c["pass"]] + [name for name, c in report["checks"].items() if not c["pass"]])
-        rows[i] = dict(row, replay=verdict, replay_failed=failed,
-                       work_seconds=round(row.get("work_seconds", 0.0) + time.perf_counter() - began, 3))
+            failed = " ".join(
+                [f"consistency_{name}" for name, c in report["consistency"]["checks"].items() if not c["pass"]]
+                + [name for name, c in report["checks"].items() if not c["pass"]]
+            )
+        rows[i] = dict(
+            row,
+            replay=verdict,
+            replay_failed=failed,
+            work_seconds=round(row.get("work_seconds", 0.0) + time.perf_counter() - began, 3),
+        )
         write_row(row_path(out, chain, i), rows[i])
         draft_path(out, chain, i).unlink(missing_ok=True)
 
@@ -248,21 +277,31 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
             began = time.perf_counter()
             sources = [j for j in near[i] if j in gaits]
             seeds = seeded.get(round(speed, 9), [])
-            problem, result, multistart = _solve_point(chain, speed, k, [gaits[j] for j in sources], seeds,
-                                                       last=i == last)
-            drafts[i] = dict(row_of(i, problem, result, sources), multistart=multistart,
-                             work_seconds=round(time.perf_counter() - began, 3))
+            problem, result, multistart = _solve_point(
+                chain, speed, k, [gaits[j] for j in sources], seeds, last=i == last
+            )
+            drafts[i] = dict(
+                row_of(i, problem, result, sources),
+                multistart=multistart,
+                work_seconds=round(time.perf_counter() - began, 3),
+            )
             write_row(draft_path(out, chain, i), drafts[i])
     improved: set[int] = set()
 
     def kept(i: int, row: dict, problem, result, tried: list[int]) -> dict:
         """Point i's row after a second-pass solve started from ``tried``: the result's if it converged on
         the branch below the row's C (or the row has not), else the row (marked improved if replaced)."""
-        if result.converged and _on_branch(chain, problem, result) and (
-                not _settled(chain, row) or result.criterion < row["criterion"]):
+        if (
+            result.converged
+            and _on_branch(chain, problem, result)
+            and (not _settled(chain, row) or result.criterion < row["criterion"])
+        ):
             improved.add(i)
-            return dict(row_of(i, problem, result, tried), multistart=row.get("multistart", True),
-                        work_seconds=row.get("work_seconds", 0.0))
+            return dict(
+                row_of(i, problem, result, tried),
+                multistart=row.get("multistart", True),
+                work_seconds=row.get("work_seconds", 0.0),
+            )
         return dict(row, warm_from=tried)
 
     for i in scan_order(chain):
@@ -273,12 +312,17 @@ def _run_points(chain: Chain, out_dir: str, replay_steps: int, digest: str,
         row = drafts[i]
         fresh = [j for j in near[i] if j in gaits and (j not in row["warm_from"] or j in improved)]
         if fresh:
-            row = kept(i, row, *optimize(chain.arms_at(k), speed, starts=0, warm=[gaits[j] for j in fresh],
-                                         **_options(chain)), sorted(set(row["warm_from"]) | set(fresh)))
+            row = kept(
+                i,
+                row,
+                *optimize(chain.arms_at(k), speed, starts=0, warm=[gaits[j] for j in fresh], **_options(chain)),
+                sorted(set(row["warm_from"]) | set(fresh)),
+            )
         # (a draft without the flag is of an earlier version, which ran the multi-start in the first pass)
         if not row.get("multistart", True) and not _settled(chain, row):
-            row = dict(kept(i, row, *optimize(chain.arms_at(k), speed, **_options(chain)), row["warm_from"]),
-                       multistart=True)
+            row = dict(
+                kept(i, row, *optimize(chain.arms_at(k), speed, **_options(chain)), row["warm_from"]), multistart=True
+            )
         finish(i, row, began)
     for folder in (draft_path(out, chain, 0).parent, out / "drafts"):
         if folder.is_dir() and not any(folder.iterdir()):
@@ -305,10 +349,14 @@ def _continue(chain: Chain, rows: dict[int, dict], gaits: dict[int, Gait], start
         speed, k = chain.points[i]
         before = [j for j in order[:n] if j in gaits]
         warm = [gaits[before[-1]]] if before else [start] if start is not None else []
-        problem, result = optimize(chain.arms_at(k), speed, starts=0 if warm else DEFAULT_STARTS, warm=warm,
-                                   **_options(chain))
-        row = dict(row_of(i, problem, result, before[-1:]), multistart=not warm,
-                   work_seconds=round(time.perf_counter() - began, 3))
+        problem, result = optimize(
+            chain.arms_at(k), speed, starts=0 if warm else DEFAULT_STARTS, warm=warm, **_options(chain)
+        )
+        row = dict(
+            row_of(i, problem, result, before[-1:]),
+            multistart=not warm,
+            work_seconds=round(time.perf_counter() - began, 3),
+        )
         finish(i, row, time.perf_counter())
 
 
@@ -330,8 +378,9 @@ def _executor(kind: str, workers: int, scheduler: str | None):
         if scheduler:
             client = Client(scheduler)
         else:
-            client = Client(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=None))
+            client = Client(
+                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            )
         return client, client
     raise ValueError(f"executor must be local or dask, got {kind!r}")
 
@@ -341,8 +390,10 @@ class StudyFailed(Exception):
 
     def __init__(self, failures: dict[str, str], kept: int, total: int):
         chains = "; ".join(f"{name}: {error}" for name, error in failures.items())
-        super().__init__(f"{len(failures)} chain{'s' * (len(failures) > 1)} failed ({chains}); {kept} of {total} "
-                         "rows kept; re-running the same command resumes")
+        super().__init__(
+            f"{len(failures)} chain{'s' * (len(failures) > 1)} failed ({chains}); {kept} of {total} "
+            "rows kept; re-running the same command resumes"
+        )
         self.failures, self.kept, self.total = failures, kept, total
 
 
@@ -365,16 +416,20 @@ def _lock(out: pathlib.Path):
         fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
     except OSError as exc:
         if exc.errno == errno.ELOOP:
-            raise ValueError(f"{path} is a symbolic link: expected the study's own lock file; remove the link "
-                             "or choose another --out") from None
+            raise ValueError(
+                f"{path} is a symbolic link: expected the study's own lock file; remove the link "
+                "or choose another --out"
+            ) from None
         raise
     handle = os.fdopen(fd, "r+")
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         handle.close()
-        raise ValueError(f"study folder {out} is in use by another run (its lock {path} is held); "
-                         "wait for that run to end or choose another --out") from None
+        raise ValueError(
+            f"study folder {out} is in use by another run (its lock {path} is held); "
+            "wait for that run to end or choose another --out"
+        ) from None
     return handle
 
 
@@ -388,11 +443,15 @@ def _inside(out: pathlib.Path, chains: list[Chain]) -> None:
     for name in ("rows", "drafts", "gaits"):
         for path in (out / name, *(out / name / c.name for c in chains)):
             if path.is_symlink():
-                raise ValueError(f"{path} is a symbolic link: a study writes only inside its folder; remove the "
-                                 "link or choose another --out")
+                raise ValueError(
+                    f"{path} is a symbolic link: a study writes only inside its folder; remove the "
+                    "link or choose another --out"
+                )
             if path.exists() and not path.is_dir():
-                raise ValueError(f"{path} is a file: expected the study's folder of {name} (or nothing); remove it "
-                                 "or choose another --out")
+                raise ValueError(
+                    f"{path} is a file: expected the study's folder of {name} (or nothing); remove it "
+                    "or choose another --out"
+                )
 
 
 def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool) -> None:
@@ -402,8 +461,10 @@ def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool
     _inside(out, chains)
     marked = (out / MARKER).is_file()
     if restart and not marked and any(p.name != ".lock" for p in out.iterdir()):
-        raise ValueError(f"--restart clears only a folder a study run made; {out} holds other files and no "
-                         f"{MARKER}: choose another --out, or empty the folder yourself")
+        raise ValueError(
+            f"--restart clears only a folder a study run made; {out} holds other files and no "
+            f"{MARKER}: choose another --out, or empty the folder yourself"
+        )
     if restart:
         for name in ("rows", "drafts", "gaits"):
             shutil.rmtree(out / name, ignore_errors=True)
@@ -416,10 +477,15 @@ def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool
         except json.JSONDecodeError:
             before = None
         if before is None or config_hash(before) != config_hash(config):
-            differs = ([k for k in sorted(set(before) | set(config)) if before.get(k) != config.get(k)]
-                       if isinstance(before, dict) else ["config.json"])
-            raise ValueError(f"study folder {out} holds a study of another configuration (differs in "
-                             f"{', '.join(differs)}); re-run with --restart to replace it, or choose another --out")
+            differs = (
+                [k for k in sorted(set(before) | set(config)) if before.get(k) != config.get(k)]
+                if isinstance(before, dict)
+                else ["config.json"]
+            )
+            raise ValueError(
+                f"study folder {out} holds a study of another configuration (differs in "
+                f"{', '.join(differs)}); re-run with --restart to replace it, or choose another --out"
+            )
     else:
         with atomic_path(stored) as tmp, open(tmp, "w") as f:
             json.dump(config, f, indent=2)
@@ -429,21 +495,32 @@ def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool
     for chain in (c for c in chains if not c.refine):  # a refined scan adds points as it goes
         for path in (out / "rows" / chain.name).glob("[0-9]*.json"):
             if not (path.stem.isdigit() and int(path.stem) < len(chain.points)):
-                raise ValueError(f"{path}: a row at an index chain {chain.name} does not plan (it has "
-                                 f"{len(chain.points)} points); re-run with --restart, or remove the file")
+                raise ValueError(
+                    f"{path}: a row at an index chain {chain.name} does not plan (it has "
+                    f"{len(chain.points)} points); re-run with --restart, or remove the file"
+                )
     for chain in chains:
         for i in range(len(chain.points)):
             for path in (row_path(out, chain, i), draft_path(out, chain, i)):
                 if path.is_file():
                     differs = point_mismatch(chain, i, read_row(path))
                     if differs:
-                        raise ValueError(f"{path}: a row of another point ({differs}); re-run with --restart "
-                                         "to replace the study, or choose another --out")
+                        raise ValueError(
+                            f"{path}: a row of another point ({differs}); re-run with --restart "
+                            "to replace the study, or choose another --out"
+                        )
 
 
-def run_study(config: dict, out_dir: str | os.PathLike, *, executor: str = "local", workers: int = 2,
-              scheduler: str | None = None, progress: Callable[[str], None] | None = None,
-              restart: bool = False) -> list[dict]:
+def run_study(
+    config: dict,
+    out_dir: str | os.PathLike,
+    *,
+    executor: str = "local",
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: Callable[[str], None] | None = None,
+    restart: bool = False,
+) -> list[dict]:
     """Run (or resume) a study; returns its rows. Progress lines go to ``progress``.
 
     The configuration is validated whole before anything is written; the folder is locked for the
@@ -492,8 +569,11 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
                 return
             if set(chain.seeds) <= finished_chains:
                 waiting.remove(chain)
-                future = (client.submit(run_chain, chain, str(out), steps, digest, pure=False) if client is not None
-                          else pool.submit(run_chain, chain, str(out), steps, digest))
+                future = (
+                    client.submit(run_chain, chain, str(out), steps, digest, pure=False)
+                    if client is not None
+                    else pool.submit(run_chain, chain, str(out), steps, digest)
+                )
                 running[future] = chain.name
 
     try:
@@ -504,8 +584,9 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
                 if not finished:
                     time.sleep(1.0)
             else:
-                finished, _ = concurrent.futures.wait(set(running), timeout=1.0,
-                                                      return_when=concurrent.futures.FIRST_COMPLETED)
+                finished, _ = concurrent.futures.wait(
+                    set(running), timeout=1.0, return_when=concurrent.futures.FIRST_COMPLETED
+                )
             for f in finished:
                 name = running.pop(f)
                 _chain_result(f, name, failures)
@@ -535,8 +616,17 @@ def _run(config, out, chains, names, executor, workers, scheduler, progress) -> 
         write_table(out, names)
         new_rows = len(collect(out, names)) - done_before
         if new_rows:
-            record_run(out, {"started": started, "wall_seconds": round(time.perf_counter() - start, 1),
-                              "executor": executor, "workers": workers, "rows": new_rows, "machine": machine()})
+            record_run(
+                out,
+                {
+                    "started": started,
+                    "wall_seconds": round(time.perf_counter() - start, 1),
+                    "executor": executor,
+                    "workers": workers,
+                    "rows": new_rows,
+                    "machine": machine(),
+                },
+            )
     if interrupted is not None:
         raise StudyInterrupted(len(collect(out, names)), total, getattr(interrupted, "exit_code", 130))
     if failures:
@@ -552,5 +642,3 @@ def _chain_result(future, name: str, failures: dict[str, str]) -> None:
     except Exception as exc:  # noqa: BLE001 (any error of a chain's solves: reported, the study goes on)
         failures[name] = f"{type(exc).__name__}: {exc}"
         log.error("study: chain %s failed (%s); the other chains go on", name, failures[name])
-
-

@@ -52,8 +52,12 @@ def machine() -> dict[str, str]:
     :data:`LIBRARIES`' versions, as strings ("" where unknown)."""
     path = pathlib.Path("/proc/cpuinfo")
     cpuinfo = path.read_text() if path.is_file() else ""
-    out = {"cpu": _cpu_model(cpuinfo), "vector": _vector_set(cpuinfo), "blas": _blas(),
-           "python": platform.python_version()}
+    out = {
+        "cpu": _cpu_model(cpuinfo),
+        "vector": _vector_set(cpuinfo),
+        "blas": _blas(),
+        "python": platform.python_version(),
+    }
     for name in LIBRARIES:
         try:
             out[name] = importlib.metadata.version(name)
@@ -67,6 +71,9 @@ def machine_text(record: dict[str, str]) -> str:
     3.11.7, numpy 2.4.6, scipy 1.17.1, casadi 3.8.2, mujoco 4.1.0"."""
     detail = "; ".join(v for v in (record.get("vector", ""), record.get("blas", "")) if v)
     cpu = f"{record.get('cpu', '') or 'an unknown CPU'}" + (f" ({detail})" if detail else "")
-    versions = [f"{'Python' if name == 'python' else name} {record[name]}" for name in ("python",) + LIBRARIES
-                if record.get(name)]
+    versions = [
+        f"{'Python' if name == 'python' else name} {record[name]}"
+        for name in ("python",) + LIBRARIES
+        if record.get(name)
+    ]
     return ", ".join([cpu] + versions)

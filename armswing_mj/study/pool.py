@@ -8,8 +8,9 @@ from collections.abc import Callable, Sequence
 from armswing_mj.robot.workers import pool_options, stop
 
 
-def map_tasks(task: Callable, arguments: Sequence[tuple], *, workers: int = 1,
-              progress: Callable[[int, int], None] | None = None) -> list:
+def map_tasks(
+    task: Callable, arguments: Sequence[tuple], *, workers: int = 1, progress: Callable[[int, int], None] | None = None
+) -> list:
     """``[task(*a) for a in arguments]``, in their order, on ``workers`` spawned processes (in this one if
     1); ``progress(done, total)`` after each task, in the order they finish."""
     if not (isinstance(workers, int) and workers >= 1):
@@ -34,4 +35,3 @@ def map_tasks(task: Callable, arguments: Sequence[tuple], *, workers: int = 1,
         raise
     pool.shutdown(wait=True)
     return results
-

@@ -24,8 +24,9 @@ class StudyProgress:
     elapsed: float
 
 
-def report_progress(out: pathlib.Path, total: int, before: int, start: float, sink, seen: dict,
-                    chains: list[str] | None = None) -> None:
+def report_progress(
+    out: pathlib.Path, total: int, before: int, start: float, sink, seen: dict, chains: list[str] | None = None
+) -> None:
     """Call ``sink`` with a :class:`StudyProgress` when the count of finished or one-sided points changes."""
     rows = collect(out, chains)
     done = len(rows)

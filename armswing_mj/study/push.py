@@ -22,8 +22,20 @@ from armswing_mj.study.storage import read_csv, write_csv
 from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.push import DIRECTIONS, MAX_IMPULSE, PHASES, PUSH_DURATION, RESOLUTION, STEPS_AFTER, robustness
 
-COLUMNS = ("gait_file", "mode", "speed", "stiffness", "arm_feedback", "phase", "direction", "max_impulse",
-           "min_failing", "recovery", "status", "walks")
+COLUMNS = (
+    "gait_file",
+    "mode",
+    "speed",
+    "stiffness",
+    "arm_feedback",
+    "phase",
+    "direction",
+    "max_impulse",
+    "min_failing",
+    "recovery",
+    "status",
+    "walks",
+)
 #: Relative differences of the mean largest impulse below this are called "no difference".
 SAME = 0.05
 
@@ -45,16 +57,34 @@ def _task(path: str, cases: list, arm_feedback: str) -> list[dict]:
     feedback = arm_feedback if gait.arms.actuated_shoulders else "-"
     rows = []
     for r in robustness(gait, cases, schedule=schedule):
-        rows.append({"gait_file": path, "mode": gait.mode, "speed": gait.speed, "stiffness": gait.stiffness,
-                     "arm_feedback": feedback, "phase": r.phase, "direction": r.direction,
-                     "max_impulse": r.max_impulse, "min_failing": r.min_failing, "recovery": r.recovery,
-                     "status": r.status, "walks": r.walks})
+        rows.append(
+            {
+                "gait_file": path,
+                "mode": gait.mode,
+                "speed": gait.speed,
+                "stiffness": gait.stiffness,
+                "arm_feedback": feedback,
+                "phase": r.phase,
+                "direction": r.direction,
+                "max_impulse": r.max_impulse,
+                "min_failing": r.min_failing,
+                "recovery": r.recovery,
+                "status": r.status,
+                "walks": r.walks,
+            }
+        )
     return rows
 
 
-def run_push_study(paths: Sequence[str | os.PathLike], *, phases: Sequence[str] = tuple(PHASES),
-                   directions: Sequence[str] = tuple(DIRECTIONS), arm_feedback: str = "on", workers: int = 1,
-                   progress: Callable[[int, int], None] | None = None) -> list[dict]:
+def run_push_study(
+    paths: Sequence[str | os.PathLike],
+    *,
+    phases: Sequence[str] = tuple(PHASES),
+    directions: Sequence[str] = tuple(DIRECTIONS),
+    arm_feedback: str = "on",
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict]:
     """Rows of :data:`COLUMNS`, one per gait file, phase and direction (and, for active arms with
     ``arm_feedback`` "both", per shoulder feedback on and off); ``progress(done, total)`` per task."""
     if arm_feedback not in ("on", "off", "both"):
@@ -63,11 +93,20 @@ def run_push_study(paths: Sequence[str | os.PathLike], *, phases: Sequence[str] 
         raise ValueError(f"workers must be a positive integer, got {workers!r}")  # before any file is read
     cases = [(ph, d) for ph in phases for d in directions]
     gaits = {str(p): load_gait(p) for p in paths}  # every file checked before any walk
-    tasks = [(p, fb) for p, g in gaits.items()
-             for fb in (("on", "off") if arm_feedback == "both" and g.arms.actuated_shoulders else
-                        (arm_feedback if g.arms.actuated_shoulders else "on",))]
-    return [r for rows in map_tasks(_task, [(p, cases, fb) for p, fb in tasks], workers=workers, progress=progress)
-            for r in rows]
+    tasks = [
+        (p, fb)
+        for p, g in gaits.items()
+        for fb in (
+            ("on", "off")
+            if arm_feedback == "both" and g.arms.actuated_shoulders
+            else (arm_feedback if g.arms.actuated_shoulders else "on",)
+        )
+    ]
+    return [
+        r
+        for rows in map_tasks(_task, [(p, cases, fb) for p, fb in tasks], workers=workers, progress=progress)
+        for r in rows
+    ]
 
 
 def write_push_table(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
@@ -111,40 +150,63 @@ def findings(rows: list[dict]) -> list[str]:
     lines = []
     for speed in sorted({s for s, _ in groups}):
         at = {role: g for (s, role), g in groups.items() if s == speed}
-        parts = [f"{_name(role, g)}: mean {_mean(g):.1f} N s, worst {min(r['max_impulse'] for r in g):g} N s"
-                 if _walks(g) else f"{_name(role, g)}: falls without a push" for role, g in at.items()]
+        parts = [
+            f"{_name(role, g)}: mean {_mean(g):.1f} N s, worst {min(r['max_impulse'] for r in g):g} N s"
+            if _walks(g)
+            else f"{_name(role, g)}: falls without a push"
+            for role, g in at.items()
+        ]
         lines.append(f"V = {speed:g} m/s: " + "; ".join(parts) + ".")
         bound = at.get("bound")
         for role, g in at.items():
             if bound is None or role in ("bound", ROLES[2]) or not (_walks(g) and _walks(bound)):
                 continue
             ratio = _mean(g) / _mean(bound)
-            verdict = ("no difference" if abs(ratio - 1) < SAME else "more robust" if ratio > 1 else "less robust")
-            lines.append(f"  {_name(role, g)} against bound arms: mean largest impulse x {ratio:.2f}: {verdict} "
-                         f"(a difference under {SAME:.0%} is called none).")
+            verdict = "no difference" if abs(ratio - 1) < SAME else "more robust" if ratio > 1 else "less robust"
+            lines.append(
+                f"  {_name(role, g)} against bound arms: mean largest impulse x {ratio:.2f}: {verdict} "
+                f"(a difference under {SAME:.0%} is called none)."
+            )
         on, off = at.get("active"), at.get(ROLES[2])
         if on and off and _walks(on) and not _walks(off):
-            lines.append("  the shoulders' own feedback (active arms, on against off): without it the gait falls "
-                         "unpushed: the arms' feedback is what lets it walk at all.")
+            lines.append(
+                "  the shoulders' own feedback (active arms, on against off): without it the gait falls "
+                "unpushed: the arms' feedback is what lets it walk at all."
+            )
         elif on and off and _walks(on):
             diff = _mean(on) - _mean(off)
-            verdict = ("it adds" if diff > SAME * _mean(off) else "it takes away" if diff < -SAME * _mean(off)
-                       else "no difference")
-            lines.append(f"  the shoulders' own feedback (active arms, on against off): {diff:+.1f} N s on the mean "
-                         f"largest impulse: {verdict}.")
+            verdict = (
+                "it adds"
+                if diff > SAME * _mean(off)
+                else "it takes away"
+                if diff < -SAME * _mean(off)
+                else "no difference"
+            )
+            lines.append(
+                f"  the shoulders' own feedback (active arms, on against off): {diff:+.1f} N s on the mean "
+                f"largest impulse: {verdict}."
+            )
     walking = [r for r in rows if r["status"] != "falls unpushed"]
     forward = [r["max_impulse"] for r in walking if r["direction"] == "forward"]
     backward = [r["max_impulse"] for r in walking if r["direction"] == "backward"]
     if forward and backward:
-        lines.append(f"Over every walking gait and phase: forward pushes {np.mean(forward):.1f} N s, backward "
-                     f"{np.mean(backward):.1f} N s on the mean largest impulse: "
-                     f"{'forward' if np.mean(forward) < np.mean(backward) else 'backward'} pushes are the harder.")
-    phase_means = {ph: np.mean([r["max_impulse"] for r in walking if r["phase"] == ph]) for ph in PHASES
-                   if any(r["phase"] == ph for r in walking)}
+        lines.append(
+            f"Over every walking gait and phase: forward pushes {np.mean(forward):.1f} N s, backward "
+            f"{np.mean(backward):.1f} N s on the mean largest impulse: "
+            f"{'forward' if np.mean(forward) < np.mean(backward) else 'backward'} pushes are the harder."
+        )
+    phase_means = {
+        ph: np.mean([r["max_impulse"] for r in walking if r["phase"] == ph])
+        for ph in PHASES
+        if any(r["phase"] == ph for r in walking)
+    }
     if phase_means:
         weakest = min(phase_means, key=phase_means.get)
-        lines.append(f"The most vulnerable instant: {weakest} ({phase_means[weakest]:.1f} N s on the mean; "
-                     + ", ".join(f"{ph} {v:.1f}" for ph, v in phase_means.items()) + ").")
+        lines.append(
+            f"The most vulnerable instant: {weakest} ({phase_means[weakest]:.1f} N s on the mean; "
+            + ", ".join(f"{ph} {v:.1f}" for ph, v in phase_means.items())
+            + ")."
+        )
     return lines
 
 
@@ -175,37 +237,58 @@ def plot_push(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
         ax.grid(axis="y", alpha=0.3)
         ax.legend(fontsize=7, loc="upper left", ncols=3)
     axes[-1, 0].set_xticks(np.arange(len(cases)), [f"{ph}\n{d}" for ph, d in cases], fontsize=7)
-    fig.suptitle(f"Push robustness: the largest torso impulse ({PUSH_DURATION * 1000:.0f} ms, at the CoM height) "
-                 f"after which the biped walks {STEPS_AFTER} more steps (bisection to {RESOLUTION:g} N s;\n"
-                 f"a triangle: still walking at {MAX_IMPULSE:g} N s; no bar: falls without a push, or 0)", fontsize=10)
+    fig.suptitle(
+        f"Push robustness: the largest torso impulse ({PUSH_DURATION * 1000:.0f} ms, at the CoM height) "
+        f"after which the biped walks {STEPS_AFTER} more steps (bisection to {RESOLUTION:g} N s;\n"
+        f"a triangle: still walking at {MAX_IMPULSE:g} N s; no bar: falls without a push, or 0)",
+        fontsize=10,
+    )
     return save_figure(fig, path)
 
 
-def write_push_report(out: str | os.PathLike, rows: list[dict], *, wall_seconds: float,
-                      command: str = "armswing push") -> pathlib.Path:
+def write_push_report(
+    out: str | os.PathLike, rows: list[dict], *, wall_seconds: float, command: str = "armswing push"
+) -> pathlib.Path:
     """``report.md`` of a push study: how it was run (``command``), the findings, and the table."""
     out = pathlib.Path(out)
-    lines = ["# Push robustness of the optimal gaits (beyond the paper)", "",
-             f"Produced by `{command}` ({len(rows)} cases, {wall_seconds:.0f} s wall).", "",
-             ("Each gait walks under "
-             "the phase-synchronised controller of `armswing_mj/walk/control.py` (feedforward plus joint PD, "
-             "the reference clock reset at the toe impact and the heel landing, 1 ms control period, the same "
-             "gains for every gait); a horizontal force on the torso at the height of the whole body's centre of "
-             f"mass, for {PUSH_DURATION * 1000:.0f} ms, in step 5 (after four steps of settling), at the middle of "
-             "double support or 20/50/80% into single support, forward or backward. The largest impulse after "
-             f"which the biped still walks {STEPS_AFTER} more steps without falling is found by bisection to "
-             f"{RESOLUTION:g} N s in [0, {MAX_IMPULSE:g}] (`armswing_mj/walk/push.py`); recovery is the steps "
-             "until the tracking error is back, for good, within 5% of the step before the push. Active arms are "
-             "also walked with their shoulders' feedback off (feedforward only)."), "", "## Findings", ""]
+    lines = [
+        "# Push robustness of the optimal gaits (beyond the paper)",
+        "",
+        f"Produced by `{command}` ({len(rows)} cases, {wall_seconds:.0f} s wall).",
+        "",
+        (
+            "Each gait walks under "
+            "the phase-synchronised controller of `armswing_mj/walk/control.py` (feedforward plus joint PD, "
+            "the reference clock reset at the toe impact and the heel landing, 1 ms control period, the same "
+            "gains for every gait); a horizontal force on the torso at the height of the whole body's centre of "
+            f"mass, for {PUSH_DURATION * 1000:.0f} ms, in step 5 (after four steps of settling), at the middle of "
+            "double support or 20/50/80% into single support, forward or backward. The largest impulse after "
+            f"which the biped still walks {STEPS_AFTER} more steps without falling is found by bisection to "
+            f"{RESOLUTION:g} N s in [0, {MAX_IMPULSE:g}] (`armswing_mj/walk/push.py`); recovery is the steps "
+            "until the tracking error is back, for good, within 5% of the step before the push. Active arms are "
+            "also walked with their shoulders' feedback off (feedforward only)."
+        ),
+        "",
+        "## Findings",
+        "",
+    ]
     lines += [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in findings(rows)]
-    lines += ["", "![push robustness](push.png)", "", "## Table", "",
-              "| gait | arm feedback | phase | direction | largest N s | smallest failing N s | recovery steps | status |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "![push robustness](push.png)",
+        "",
+        "## Table",
+        "",
+        "| gait | arm feedback | phase | direction | largest N s | smallest failing N s | recovery steps | status |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         failing = "" if r["min_failing"] is None else f"{r['min_failing']:g}"
         recovery = "" if r["recovery"] is None else r["recovery"]
-        lines.append(f"| {r['gait_file']} | {r['arm_feedback']} | {r['phase']} | {r['direction']} | "
-                     f"{r['max_impulse']:g} | {failing} | {recovery} | {r['status']} |")
+        lines.append(
+            f"| {r['gait_file']} | {r['arm_feedback']} | {r['phase']} | {r['direction']} | "
+            f"{r['max_impulse']:g} | {failing} | {recovery} | {r['status']} |"
+        )
     path = out / "report.md"
     with atomic_path(path) as tmp:
         pathlib.Path(tmp).write_text("\n".join(lines) + "\n")

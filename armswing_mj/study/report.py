@@ -51,8 +51,13 @@ def _failed_legend(ax, any_failed: bool) -> None:
     ax.legend(handles=handles, fontsize=8)
 
 
-def figure_criterion(path, chains, *, title: str = "Sthenic criterion of the optimal gaits (converged points)",
-                     dashed: frozenset[str] = frozenset()) -> pathlib.Path:
+def figure_criterion(
+    path,
+    chains,
+    *,
+    title: str = "Sthenic criterion of the optimal gaits (converged points)",
+    dashed: frozenset[str] = frozenset(),
+) -> pathlib.Path:
     """C versus V per speed chain of ``chains`` (paper Figs. 6, 13, 18); converged points whose replay
     failed drawn hollow; the chains named in ``dashed`` drawn dashed (a second problem variant)."""
     plt = _pyplot()
@@ -60,8 +65,9 @@ def figure_criterion(path, chains, *, title: str = "Sthenic criterion of the opt
     failed = False
     for name, rows in speed_chains(chains).items():
         ok = converged_rows(rows)
-        (line,) = ax.plot([r["speed"] for r in ok], [r["criterion"] for r in ok], "o--" if name in dashed else "o-",
-                          ms=3, label=name)
+        (line,) = ax.plot(
+            [r["speed"] for r in ok], [r["criterion"] for r in ok], "o--" if name in dashed else "o-", ms=3, label=name
+        )
         failed |= _mark_failed_replays(ax, ok, "criterion", line.get_color())
     ax.set_xlabel("V [m/s]")
     ax.set_ylabel("C [N$^2$ m s]")
@@ -83,8 +89,7 @@ def figure_free_stiffness(path, chains) -> pathlib.Path | None:
         failed |= _mark_failed_replays(ax, ok, "stiffness", line.get_color())
     ax.set_xlabel("V [m/s]")
     ax.set_ylabel("optimal k [N m/rad]")
-    ax.set_title("Optimal shoulder stiffness k of the free-stiffness gaits versus speed (converged points)",
-                 fontsize=9)
+    ax.set_title("Optimal shoulder stiffness k of the free-stiffness gaits versus speed (converged points)", fontsize=9)
     _failed_legend(ax, failed)
     return save_figure(fig, path)
 
@@ -125,11 +130,16 @@ def timing_line(out: pathlib.Path, rows: list[dict]) -> str:
     work = sum(r.get("work_seconds") or 0.0 for r in rows)
     workers = sorted({r["workers"] for r in runs})
     machines = list(dict.fromkeys(machine_text(r["machine"]) for r in runs if r.get("machine")))
-    return (f"Wall time {wall:.0f} s ({wall / 60:.1f} min) in {len(runs)} run{'s' * (len(runs) > 1)} on "
-            f"{'/'.join(map(str, workers))} worker{'s' * (workers != [1])}; the workers spent {work:.0f} s on the points, a core "
-            f"efficiency of {work / capacity:.0%}."
-            + (f" Computed on {'; and on '.join(machines)} (the optima depend on the machine: README, "
-               f"Reproducibility)." if machines else ""))
+    return (
+        f"Wall time {wall:.0f} s ({wall / 60:.1f} min) in {len(runs)} run{'s' * (len(runs) > 1)} on "
+        f"{'/'.join(map(str, workers))} worker{'s' * (workers != [1])}; the workers spent {work:.0f} s on the points, a core "
+        f"efficiency of {work / capacity:.0%}."
+        + (
+            f" Computed on {'; and on '.join(machines)} (the optima depend on the machine: README, Reproducibility)."
+            if machines
+            else ""
+        )
+    )
 
 
 def write_report(out_dir: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
@@ -145,49 +155,93 @@ def write_report(out_dir: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
     figures = []
     fixed = {n: rs for n, rs in speed.items() if not rs[0].get("free_stiffness")}
     if fixed:
-        figures.append(("C versus V, bound, active and passive arms (Fig. 6)",
-                        figure_criterion(out / "fig_criterion.png", fixed,
-                                         title=f"Sthenic criterion, {primary_name} problem (converged points)")))
+        figures.append(
+            (
+                "C versus V, bound, active and passive arms (Fig. 6)",
+                figure_criterion(
+                    out / "fig_criterion.png",
+                    fixed,
+                    title=f"Sthenic criterion, {primary_name} problem (converged points)",
+                ),
+            )
+        )
     springs = {n: rs for n, rs in speed.items() if rs[0]["mode"] != "bound"}
     if any(rs[0].get("free_stiffness") for rs in springs.values()):
-        figures.append(("C versus V, arms with and without a free spring (Fig. 13)",
-                        figure_criterion(out / "fig_springs.png", springs,
-                                         title=f"Swinging arms with and without a spring, {primary_name} problem")))
-        figures.append(("C versus V, every arm mode (Fig. 18)",
-                        figure_criterion(out / "fig_all_modes.png", speed,
-                                         title=f"Every arm mode, {primary_name} problem (converged points)")))
+        figures.append(
+            (
+                "C versus V, arms with and without a free spring (Fig. 13)",
+                figure_criterion(
+                    out / "fig_springs.png",
+                    springs,
+                    title=f"Swinging arms with and without a spring, {primary_name} problem",
+                ),
+            )
+        )
+        figures.append(
+            (
+                "C versus V, every arm mode (Fig. 18)",
+                figure_criterion(
+                    out / "fig_all_modes.png", speed, title=f"Every arm mode, {primary_name} problem (converged points)"
+                ),
+            )
+        )
     k_fig = figure_free_stiffness(out / "fig_optimal_k.png", chains)
     if k_fig:
         figures.append(("Optimal stiffness versus V (Fig. 14)", k_fig))
     for group in scan_groups(chains):
         if len(group) > 1:
-            figures.append((f"C and arm amplitude versus k, the lower C of {' and '.join(group)} (Fig. 12)",
-                            plot_stiffness_scan(out / "fig_passive_k.png", best_over_branches(group),
-                                                period=arm_period)))
+            figures.append(
+                (
+                    f"C and arm amplitude versus k, the lower C of {' and '.join(group)} (Fig. 12)",
+                    plot_stiffness_scan(out / "fig_passive_k.png", best_over_branches(group), period=arm_period),
+                )
+            )
         for name, rs in group.items():
-            figures.append((f"C and arm amplitude versus k, {name} (Fig. 12, one branch)",
-                            plot_stiffness_scan(out / f"fig_{name}.png", rs, period=arm_period)))
+            figures.append(
+                (
+                    f"C and arm amplitude versus k, {name} (Fig. 12, one branch)",
+                    plot_stiffness_scan(out / f"fig_{name}.png", rs, period=arm_period),
+                )
+            )
     pairs = variant_pairs(everything, plan_chains)
     if pairs:
         paired = {n: everything[n] for pair in pairs for n in pair}
-        figures.append(("C versus V on both problem variants (margins dashed)",
-                        figure_criterion(out / "fig_variants.png", paired, dashed=frozenset(o for _, o in pairs),
-                                         title="The paper problem (solid) against the margins (dashed)")))
+        figures.append(
+            (
+                "C versus V on both problem variants (margins dashed)",
+                figure_criterion(
+                    out / "fig_variants.png",
+                    paired,
+                    dashed=frozenset(o for _, o in pairs),
+                    title="The paper problem (solid) against the margins (dashed)",
+                ),
+            )
+        )
     active = [r for r in chains.get("active", []) if r["status"] == "converged" and abs(r["speed"] - 1.0) < 1e-9]
     if active:
-        figures.append(("Torques and angles at 1 m/s, active arms (Fig. 16/17)",
-                        figure_profiles(out / "fig_profiles_active_1.0.png", out / active[0]["gait_file"])))
+        figures.append(
+            (
+                "Torques and angles at 1 m/s, active arms (Fig. 16/17)",
+                figure_profiles(out / "fig_profiles_active_1.0.png", out / active[0]["gait_file"]),
+            )
+        )
     lines = ["# armswing-mj study report", ""]
     for name, group in variants.items():
         vrows = [r for rs in group.values() for r in rs]
         n, ok = len(vrows), sum(r["status"] == "converged" for r in vrows)
         passed = sum(r["replay"] == "pass" for r in vrows)
-        lines.append(f"- `{name}` problem: {n} runs, {ok} converged ({ok / max(n, 1):.0%}), {passed} of the converged "
-                     f"walk 10 steps and pass every replay check ({passed / max(ok, 1):.0%}).")
+        lines.append(
+            f"- `{name}` problem: {n} runs, {ok} converged ({ok / max(n, 1):.0%}), {passed} of the converged "
+            f"walk 10 steps and pass every replay check ({passed / max(ok, 1):.0%})."
+        )
     timing = timing_line(out, rows)
     lines += [""] + ([timing, ""] if timing else [])
-    lines += [f"## Findings of the paper, with ours (`{primary_name}` problem)", "",
-              "| finding | ours | verdict |", "|---|---|---|"]
+    lines += [
+        f"## Findings of the paper, with ours (`{primary_name}` problem)",
+        "",
+        "| finding | ours | verdict |",
+        "|---|---|---|",
+    ]
     lines += [f"| {a} | {b} | {v} |" for a, b, v in findings(chains)]
     resonances = resonance_lines(chains)
     if resonances:
@@ -197,15 +251,27 @@ def write_report(out_dir: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
         lines += sensitivity(chains, plan_chains) + resonance_sensitivity(chains, plan_chains)
     lines += ["", "## Figures", ""]
     lines += [f"### {title}\n\n![{title}]({pathlib.Path(p).name})\n" for title, p in figures]
-    lines += ["## Every run", "", ("| chain | problem | V m/s | k N m/rad | status | C N^2 m s | d m | T s | arm deg | "
-              "phase | violation | replay | failed checks |"), "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "## Every run",
+        "",
+        (
+            "| chain | problem | V m/s | k N m/rad | status | C N^2 m s | d m | T s | arm deg | "
+            "phase | violation | replay | failed checks |"
+        ),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in sorted(rows, key=lambda r: (r["chain"], r["speed"], r["stiffness"])):
-        amp = "" if r["arm_amplitude"] is None or (isinstance(r["arm_amplitude"], float) and math.isnan(r["arm_amplitude"])) \
+        amp = (
+            ""
+            if r["arm_amplitude"] is None or (isinstance(r["arm_amplitude"], float) and math.isnan(r["arm_amplitude"]))
             else f"{r['arm_amplitude']:.1f}"
-        lines.append(f"| {r['chain']} | {r.get('problem', '')} | {r['speed']:g} | {r['stiffness']:.3g} | {r['status']} | "
-                     f"{r['criterion']:.1f} | "
-                     f"{r['step_length']:.3f} | {r['step_time']:.3f} | {amp} | {r['arm_phase']} | "
-                     f"{r['max_violation']:.1e} | {r['replay']} | {r['replay_failed']} |")
+        )
+        lines.append(
+            f"| {r['chain']} | {r.get('problem', '')} | {r['speed']:g} | {r['stiffness']:.3g} | {r['status']} | "
+            f"{r['criterion']:.1f} | "
+            f"{r['step_length']:.3f} | {r['step_time']:.3f} | {amp} | {r['arm_phase']} | "
+            f"{r['max_violation']:.1e} | {r['replay']} | {r['replay_failed']} |"
+        )
     path = out / "report.md"
     with atomic_path(path) as tmp, open(tmp, "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -23,13 +23,28 @@ def result_row(problem: GaitProblem, result: SolveResult, gait_file: str) -> dic
     amplitude, phase = arm_swing(m.qpos[:, arms]) if arms.size else (math.nan, "")
     worst = "" if result.converged else max(result.violations, key=result.violations.get)
     feasible = [s["criterion"] for s in result.starts if s["status"] == "converged"]
-    return {"mode": problem.layout.mode, "speed": problem.speed, "stiffness": m.stiffness,
-            "status": result.status.value, "criterion": result.criterion, "step_length": m.step_length,
-            "step_time": m.step_time, "ds_ratio": m.ds_time / m.step_time, "arm_amplitude": amplitude,
-            "arm_phase": phase, "max_violation": result.max_violation, "worst_constraint": worst,
-            "iterations": result.iterations, "evaluations": result.evaluations, "seconds": round(result.seconds, 3),
-            "start": result.label, "starts": len(result.starts), "starts_converged": len(feasible),
-            "criterion_spread": (max(feasible) - min(feasible)) if feasible else math.nan, "gait_file": gait_file}
+    return {
+        "mode": problem.layout.mode,
+        "speed": problem.speed,
+        "stiffness": m.stiffness,
+        "status": result.status.value,
+        "criterion": result.criterion,
+        "step_length": m.step_length,
+        "step_time": m.step_time,
+        "ds_ratio": m.ds_time / m.step_time,
+        "arm_amplitude": amplitude,
+        "arm_phase": phase,
+        "max_violation": result.max_violation,
+        "worst_constraint": worst,
+        "iterations": result.iterations,
+        "evaluations": result.evaluations,
+        "seconds": round(result.seconds, 3),
+        "start": result.label,
+        "starts": len(result.starts),
+        "starts_converged": len(feasible),
+        "criterion_spread": (max(feasible) - min(feasible)) if feasible else math.nan,
+        "gait_file": gait_file,
+    }
 
 
 #: Degrees by which an amplitude peak rises above its neighbours on both sides: the amplitudes of
@@ -61,8 +76,8 @@ def amplitude_peaks(rows: list[dict], tolerance: float = 0.05, prominence: float
         j = i
         while j + 1 < len(ok) and abs(amp[j + 1] - amp[i]) <= tolerance:
             j += 1
-        if falls(amp[:i][::-1], amp[i]) and falls(amp[j + 1:], amp[i]):
-            peaks.append(min(ok[i:j + 1], key=lambda r: r["criterion"]))
+        if falls(amp[:i][::-1], amp[i]) and falls(amp[j + 1 :], amp[i]):
+            peaks.append(min(ok[i : j + 1], key=lambda r: r["criterion"]))
         i = j + 1
     return peaks
 

@@ -20,10 +20,38 @@ from collections.abc import Sequence
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.study.config import Chain
 
-COLUMNS = ("chain", "index", "mode", "speed", "stiffness", "free_stiffness", "problem", "status", "criterion", "step_length",
-           "step_time", "ds_ratio", "arm_amplitude", "arm_phase", "max_violation", "worst_constraint", "iterations",
-           "evaluations", "seconds", "start", "starts", "starts_converged", "criterion_spread", "replay",
-           "replay_failed", "gait_file", "branch", "continuation", "config_hash", "work_seconds")
+COLUMNS = (
+    "chain",
+    "index",
+    "mode",
+    "speed",
+    "stiffness",
+    "free_stiffness",
+    "problem",
+    "status",
+    "criterion",
+    "step_length",
+    "step_time",
+    "ds_ratio",
+    "arm_amplitude",
+    "arm_phase",
+    "max_violation",
+    "worst_constraint",
+    "iterations",
+    "evaluations",
+    "seconds",
+    "start",
+    "starts",
+    "starts_converged",
+    "criterion_spread",
+    "replay",
+    "replay_failed",
+    "gait_file",
+    "branch",
+    "continuation",
+    "config_hash",
+    "work_seconds",
+)
 
 
 #: The row files of a study folder (``row_path``: the index, at least 3 digits): a temporary of the atomic
@@ -41,14 +69,26 @@ def write_csv(path: str | os.PathLike, columns: tuple[str, ...], rows: list[dict
     return path
 
 
-def read_csv(path: str | os.PathLike, *, floats: Sequence[str] = (), ints: Sequence[str] = (),
-             flags: Sequence[str] = (), optional: Sequence[str] = ()) -> list[dict]:
+def read_csv(
+    path: str | os.PathLike,
+    *,
+    floats: Sequence[str] = (),
+    ints: Sequence[str] = (),
+    flags: Sequence[str] = (),
+    optional: Sequence[str] = (),
+) -> list[dict]:
     """The rows of a CSV table (:func:`write_csv`) typed by column: ``floats``, ``ints``, ``flags``
     ("True" or not); an empty cell of an ``optional`` column is None; every other column text."""
-    convert = {**dict.fromkeys(floats, float), **dict.fromkeys(ints, int), **dict.fromkeys(flags, lambda t: t == "True")}
+    convert = {
+        **dict.fromkeys(floats, float),
+        **dict.fromkeys(ints, int),
+        **dict.fromkeys(flags, lambda t: t == "True"),
+    }
     with open(path, newline="") as f:
-        return [{k: (None if k in optional and v == "" else convert[k](v) if k in convert else v) for k, v in r.items()}
-                for r in csv.DictReader(f)]
+        return [
+            {k: (None if k in optional and v == "" else convert[k](v) if k in convert else v) for k, v in r.items()}
+            for r in csv.DictReader(f)
+        ]
 
 
 def row_path(out: pathlib.Path, chain: Chain, index: int) -> pathlib.Path:
@@ -77,7 +117,7 @@ def row_gait_path(out: pathlib.Path, row: dict) -> pathlib.Path:
     it, or not a path, is a ValueError naming the row's file."""
     gait_file, where = row.get("gait_file"), out / "rows" / str(row.get("chain")) / f"{row.get('index', 0):03d}.json"
     if not isinstance(gait_file, str):
-        raise ValueError(f"{where}: gait_file must be a path in the study folder, got {gait_file!r}")  # noqa: TRY004 (bad input is a ValueError throughout)
+        raise ValueError(f"{where}: gait_file must be a path in the study folder, got {gait_file!r}")
     path = (out / gait_file).resolve()
     if not path.is_relative_to(out.resolve()):
         raise ValueError(f"{where}: gait_file {gait_file!r} lies outside the study folder {out}")
@@ -100,13 +140,45 @@ def _read_record(path: pathlib.Path, what: str) -> bytes:
 
 _NUMBER, _COUNT, _TEXT, _FLAG = "a number", "an integer", "a string", "a bool"
 #: The type of each value a row holds (a row need not hold them all: a draft's, a test's).
-ROW_TYPES = {**dict.fromkeys(("speed", "stiffness", "criterion", "step_length", "step_time", "ds_ratio", "arm_amplitude",
-                              "max_violation", "seconds", "criterion_spread", "work_seconds"), _NUMBER),
-             **dict.fromkeys(("index", "iterations", "evaluations", "starts", "starts_converged"), _COUNT),
-             **dict.fromkeys(("chain", "mode", "status", "arm_phase", "worst_constraint", "start", "gait_file", "problem",
-                              "branch", "continuation", "config_hash", "replay", "replay_failed"), _TEXT),
-             **dict.fromkeys(("free_stiffness", "multistart"), _FLAG),
-             "warm_from": "a list of integers"}
+ROW_TYPES = {
+    **dict.fromkeys(
+        (
+            "speed",
+            "stiffness",
+            "criterion",
+            "step_length",
+            "step_time",
+            "ds_ratio",
+            "arm_amplitude",
+            "max_violation",
+            "seconds",
+            "criterion_spread",
+            "work_seconds",
+        ),
+        _NUMBER,
+    ),
+    **dict.fromkeys(("index", "iterations", "evaluations", "starts", "starts_converged"), _COUNT),
+    **dict.fromkeys(
+        (
+            "chain",
+            "mode",
+            "status",
+            "arm_phase",
+            "worst_constraint",
+            "start",
+            "gait_file",
+            "problem",
+            "branch",
+            "continuation",
+            "config_hash",
+            "replay",
+            "replay_failed",
+        ),
+        _TEXT,
+    ),
+    **dict.fromkeys(("free_stiffness", "multistart"), _FLAG),
+    "warm_from": "a list of integers",
+}
 
 
 def _typed(value, kind: str) -> bool:
@@ -130,11 +202,15 @@ def read_row(path: pathlib.Path) -> dict:
     try:
         row = json.loads(_read_record(path, "row file").decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise ValueError(f"{path}: not a row file ({type(exc).__name__}: {exc}); remove it to solve its point again") \
-            from None
+        raise ValueError(
+            f"{path}: not a row file ({type(exc).__name__}: {exc}); remove it to solve its point again"
+        ) from None
     if not isinstance(row, dict) or row.get("chain") != path.parent.name or row.get("index") != int(path.stem):
-        got = (f"chain {row.get('chain')!r}, index {row.get('index')!r}" if isinstance(row, dict)
-               else f"a JSON {type(row).__name__}")
+        got = (
+            f"chain {row.get('chain')!r}, index {row.get('index')!r}"
+            if isinstance(row, dict)
+            else f"a JSON {type(row).__name__}"
+        )
         raise ValueError(f"{path}: expected the row of chain {path.parent.name!r}, index {int(path.stem)}; got {got}")
     for key, kind in ROW_TYPES.items():
         if key in row and not _typed(row[key], kind):
@@ -170,8 +246,21 @@ def write_table(out_dir: str | os.PathLike, chains: list[str] | None = None) -> 
 
 
 #: The text columns of results.csv; every other column is a number ("" for none: NaN), free_stiffness a bool.
-TEXT_COLUMNS = ("chain", "mode", "problem", "status", "arm_phase", "worst_constraint", "start", "replay",
-                "replay_failed", "gait_file", "branch", "continuation", "config_hash")
+TEXT_COLUMNS = (
+    "chain",
+    "mode",
+    "problem",
+    "status",
+    "arm_phase",
+    "worst_constraint",
+    "start",
+    "replay",
+    "replay_failed",
+    "gait_file",
+    "branch",
+    "continuation",
+    "config_hash",
+)
 
 
 def read_table(path: str | os.PathLike) -> list[dict]:
@@ -179,7 +268,11 @@ def read_table(path: str | os.PathLike) -> list[dict]:
     a blank NaN), free_stiffness a bool, the rest text; ValueError naming the file for a table of other columns."""
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
-        missing = [c for c in ("chain", "index", "speed", "stiffness", "status", "criterion") if c not in (reader.fieldnames or [])]
+        missing = [
+            c
+            for c in ("chain", "index", "speed", "stiffness", "status", "criterion")
+            if c not in (reader.fieldnames or [])
+        ]
         if missing:
             raise ValueError(f"{path}: expected a study results table, it lacks the columns {', '.join(missing)}")
         rows = []

@@ -22,8 +22,21 @@ from armswing_mj.walk.checks import validate
 from armswing_mj.walk.consistency import consistency
 from armswing_mj.walk.replay import CONTROLLERS, walkability_run
 
-COLUMNS = ("gait_file", "problem", "mode", "speed", "stiffness", "gain_scale", "consistent", "walkable", "steps",
-           "steps_completed", "failed_checks", "tracking_rms", "feedback_share")
+COLUMNS = (
+    "gait_file",
+    "problem",
+    "mode",
+    "speed",
+    "stiffness",
+    "gain_scale",
+    "consistent",
+    "walkable",
+    "steps",
+    "steps_completed",
+    "failed_checks",
+    "tracking_rms",
+    "feedback_share",
+)
 #: The issue's bars: walkable share of the gaits, and share whose verdict is the same at every gain scale.
 WALKABLE_BAR, AGREEMENT_BAR = 0.90, 0.95
 
@@ -35,19 +48,35 @@ def _task(path: str, steps: int, scales: Sequence[float], controller: str) -> li
     for scale in scales:
         report = validate(gait, walkability_run(gait, steps, gain_scale=scale, controller=controller), steps)
         checks = report["checks"]
-        rows.append({"gait_file": path, "problem": gait.meta.get("problem", ""), "mode": gait.mode,
-                     "speed": gait.speed, "stiffness": gait.stiffness, "gain_scale": scale,
-                     "consistent": consistent, "walkable": report["passed"], "steps": steps,
-                     "steps_completed": report["steps_completed"],
-                     "failed_checks": " ".join(k for k, c in checks.items() if not c["pass"]),
-                     "tracking_rms": checks["tracking_rms"]["value"],
-                     "feedback_share": checks["feedback_share"]["value"]})
+        rows.append(
+            {
+                "gait_file": path,
+                "problem": gait.meta.get("problem", ""),
+                "mode": gait.mode,
+                "speed": gait.speed,
+                "stiffness": gait.stiffness,
+                "gain_scale": scale,
+                "consistent": consistent,
+                "walkable": report["passed"],
+                "steps": steps,
+                "steps_completed": report["steps_completed"],
+                "failed_checks": " ".join(k for k, c in checks.items() if not c["pass"]),
+                "tracking_rms": checks["tracking_rms"]["value"],
+                "feedback_share": checks["feedback_share"]["value"],
+            }
+        )
     return rows
 
 
-def run_validation(paths: Sequence[str | os.PathLike], *, steps: int = 10, scales: Sequence[float] = (0.8, 1.0, 1.25),
-                   controller: str = "wholebody", workers: int = 1,
-                   progress: Callable[[int, int], None] | None = None) -> list[dict]:
+def run_validation(
+    paths: Sequence[str | os.PathLike],
+    *,
+    steps: int = 10,
+    scales: Sequence[float] = (0.8, 1.0, 1.25),
+    controller: str = "wholebody",
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict]:
     """Rows of :data:`COLUMNS`, one per gait file and gain scale, in the order of ``paths``, walked under
     ``controller`` (:data:`armswing_mj.walk.replay.CONTROLLERS`); ``progress(done, total)`` after each gait."""
     if controller not in CONTROLLERS:
@@ -70,8 +99,12 @@ def write_validation_table(path: str | os.PathLike, rows: list[dict]) -> pathlib
 
 def read_validation_table(path: str | os.PathLike) -> list[dict]:
     """The rows of a validation table, numbers and verdicts typed."""
-    return read_csv(path, floats=["speed", "stiffness", "gain_scale", "tracking_rms", "feedback_share"],
-                    ints=["steps", "steps_completed"], flags=["consistent", "walkable"])
+    return read_csv(
+        path,
+        floats=["speed", "stiffness", "gain_scale", "tracking_rms", "feedback_share"],
+        ints=["steps", "steps_completed"],
+        flags=["consistent", "walkable"],
+    )
 
 
 def _by_gait(rows: list[dict]) -> dict[str, dict[float, dict]]:
@@ -98,9 +131,11 @@ def findings(rows: list[dict]) -> list[str]:
     n = len(ones)
     walkable = sum(r["walkable"] for r in ones)
     share = walkable / n if n else float("nan")
-    out.append(f"Walkable for {ones[0]['steps'] if ones else 0} steps at gain scale 1: {walkable} of {n} "
-               f"gaits ({100 * share:.1f}%), {'at or above' if share >= WALKABLE_BAR else 'below'} the "
-               f"{100 * WALKABLE_BAR:.0f}% bar.")
+    out.append(
+        f"Walkable for {ones[0]['steps'] if ones else 0} steps at gain scale 1: {walkable} of {n} "
+        f"gaits ({100 * share:.1f}%), {'at or above' if share >= WALKABLE_BAR else 'below'} the "
+        f"{100 * WALKABLE_BAR:.0f}% bar."
+    )
     for problem in sorted({r["problem"] for r in ones}):
         sub = [r for r in ones if r["problem"] == problem]
         out.append(f"  {problem or 'unrecorded'} problem: {sum(r['walkable'] for r in sub)} of {len(sub)}.")
@@ -112,15 +147,20 @@ def findings(rows: list[dict]) -> list[str]:
         for c in r["failed_checks"].split():
             failed[c] = failed.get(c, 0) + 1
     if failed:
-        out.append("Failed checks at gain scale 1 (gaits failing each): "
-                   + ", ".join(f"{c} {k}" for c, k in sorted(failed.items(), key=lambda x: -x[1])) + ".")
+        out.append(
+            "Failed checks at gain scale 1 (gaits failing each): "
+            + ", ".join(f"{c} {k}" for c, k in sorted(failed.items(), key=lambda x: -x[1]))
+            + "."
+        )
     scales = sorted({r["gain_scale"] for r in rows})
     full = [g for g in gaits.values() if all(s in g for s in scales)]
     agree = sum(len({g[s]["walkable"] for s in scales}) == 1 for g in full)
     a_share = agree / len(full) if full else float("nan")
-    out.append(f"Verdict the same at gain scales {', '.join(f'{s:g}' for s in scales)}: {agree} of {len(full)} "
-               f"gaits ({100 * a_share:.1f}%), {'at or above' if a_share >= AGREEMENT_BAR else 'below'} the "
-               f"{100 * AGREEMENT_BAR:.0f}% bar.")
+    out.append(
+        f"Verdict the same at gain scales {', '.join(f'{s:g}' for s in scales)}: {agree} of {len(full)} "
+        f"gaits ({100 * a_share:.1f}%), {'at or above' if a_share >= AGREEMENT_BAR else 'below'} the "
+        f"{100 * AGREEMENT_BAR:.0f}% bar."
+    )
     for s in scales:
         sub = [g[s] for g in full]
         out.append(f"  gain scale {s:g}: {sum(r['walkable'] for r in sub)} of {len(sub)} walkable.")
@@ -129,24 +169,43 @@ def findings(rows: list[dict]) -> list[str]:
     return out
 
 
-def write_validation_report(out: str | os.PathLike, rows: list[dict], *, wall_seconds: float,
-                            controller: str = "wholebody", command: str = "armswing validate") -> pathlib.Path:
+def write_validation_report(
+    out: str | os.PathLike,
+    rows: list[dict],
+    *,
+    wall_seconds: float,
+    controller: str = "wholebody",
+    command: str = "armswing validate",
+) -> pathlib.Path:
     """``report.md``: how it was run, the controller, the findings, and every gait's verdicts."""
     out = pathlib.Path(out)
     gaits = _by_gait(rows)
     scales = sorted({r["gain_scale"] for r in rows})
-    lines = ["# The validator on the committed gaits", "",
-             f"Produced by `{command}` ({len(gaits)} gaits x {len(scales)} gain scales, {wall_seconds:.0f} s wall).",
-             "", f"Walkability controller: {controller}, {CONTROLLERS[controller]}.", "", "## Findings", ""]
+    lines = [
+        "# The validator on the committed gaits",
+        "",
+        f"Produced by `{command}` ({len(gaits)} gaits x {len(scales)} gain scales, {wall_seconds:.0f} s wall).",
+        "",
+        f"Walkability controller: {controller}, {CONTROLLERS[controller]}.",
+        "",
+        "## Findings",
+        "",
+    ]
     lines += [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in findings(rows)]
-    lines += ["", "## Every gait", "",
-              "| gait | problem | consistent | " + " | ".join(f"walkable x{s:g}" for s in scales)
-              + " | failed checks (x1) |", "|---|---|---|" + "---|" * len(scales) + "---|"]
+    lines += [
+        "",
+        "## Every gait",
+        "",
+        "| gait | problem | consistent | " + " | ".join(f"walkable x{s:g}" for s in scales) + " | failed checks (x1) |",
+        "|---|---|---|" + "---|" * len(scales) + "---|",
+    ]
     for path, g in gaits.items():
         one = g.get(1.0, next(iter(g.values())))
-        lines.append(f"| {path} | {one['problem']} | {'yes' if one['consistent'] else 'no'} | "
-                     + " | ".join(("yes" if g[s]["walkable"] else "no") if s in g else "" for s in scales)
-                     + f" | {one['failed_checks']} |")
+        lines.append(
+            f"| {path} | {one['problem']} | {'yes' if one['consistent'] else 'no'} | "
+            + " | ".join(("yes" if g[s]["walkable"] else "no") if s in g else "" for s in scales)
+            + f" | {one['failed_checks']} |"
+        )
     path = out / "report.md"
     with atomic_path(path) as tmp:
         pathlib.Path(tmp).write_text("\n".join(lines) + "\n")

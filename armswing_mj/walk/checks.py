@@ -83,8 +83,13 @@ class Check:
     passed: bool
 
     def as_dict(self) -> dict:
-        return {"pass": self.passed, "value": self.value, "threshold": self.threshold,
-                "direction": self.direction, "unit": self.unit}
+        return {
+            "pass": self.passed,
+            "value": self.value,
+            "threshold": self.threshold,
+            "direction": self.direction,
+            "unit": self.unit,
+        }
 
 
 def compare(value: float, direction: str, threshold: float, unit: str) -> Check:
@@ -123,8 +128,7 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     t_local = run.local[sel]
     phase = run.phase[sel]
     # away from the phase boundaries: the gait's impact is instantaneous, MuJoCo's lasts ms
-    calm = ~((np.abs(t_local - gait.ds_time) < th.grace) | (t_local < th.grace)
-             | (gait.step_time - t_local < th.grace))
+    calm = ~((np.abs(t_local - gait.ds_time) < th.grace) | (t_local < th.grace) | (gait.step_time - t_local < th.grace))
     tracked = calm.copy()
     settling = (t_local >= gait.ds_time) & (t_local < gait.ds_time + th.settle)
     width = max(1, round(th.force_window / (run.time[1] - run.time[0])))
@@ -143,8 +147,12 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     fb = np.sqrt(np.mean(np.sum(run.tau_fb[sel][tracked] ** 2, axis=1)))
     # foot forces, MuJoCo's sums per foot against the gait's grf
     grf_ref = np.column_stack([_interp_phase(gait, t_local, c) for c in grf_columns("fx_1", "fz_1", "fx_2", "fz_2")])
-    grf_sim = np.column_stack([run.force[lab["heel_1"]][sel] + run.force[lab["toe_1"]][sel],
-                               run.force[lab["heel_2"]][sel] + run.force[lab["toe_2"]][sel]])
+    grf_sim = np.column_stack(
+        [
+            run.force[lab["heel_1"]][sel] + run.force[lab["toe_1"]][sel],
+            run.force[lab["heel_2"]][sel] + run.force[lab["toe_2"]][sel],
+        ]
+    )
     grf_rms = float(np.sqrt(np.mean((grf_sim[calm] - grf_ref[calm]) ** 2)) / weight)
     ratio = []
     plate = uniform_filter1d(grf_sim, width, axis=0)
@@ -160,9 +168,11 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
         slip = max(slip, float(np.sum(np.abs(np.diff(sites[g][sel][:, 0]))[both])))
     # contacts of the wrong phase, away from the boundaries
     expected = {0: {lab["heel_1"], lab["toe_2"]}, 1: {lab["heel_1"], lab["toe_1"]}}
-    unexpected = sorted(g for g in CONTACTS
-                        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p]
-                               for p in (0, 1)))
+    unexpected = sorted(
+        g
+        for g in CONTACTS
+        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p] for p in (0, 1))
+    )
     # centre of pressure of the stance foot in single support, from MuJoCo's heel and toe forces
     ss = calm & (phase == 1)
     fz_h, fz_t = fz_heel[ss], fz_toe[ss]
@@ -170,11 +180,17 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     margin = float(np.min(np.minimum(cop, sole - cop))) if ss.any() else float("nan")
     foot_lift = float(np.max(lift[ss])) if ss.any() else float("nan")
     return {
-        "step": k, "tracking_rms": float(np.sqrt(np.mean(err**2))), "tracking_max": float(np.abs(err).max()),
+        "step": k,
+        "tracking_rms": float(np.sqrt(np.mean(err**2))),
+        "tracking_max": float(np.abs(err).max()),
         "tracking_rms_per_joint": dict(zip(physics.actuator_names, np.sqrt(np.mean(err**2, 0)).round(5).tolist())),
-        "feedback_share": float(fb / ff), "grf_rms": grf_rms,
+        "feedback_share": float(fb / ff),
+        "grf_rms": grf_rms,
         "friction_ratio": dict(zip(("foot_1", "foot_2"), ratio)),
-        "slip": slip, "unexpected_contacts": unexpected, "zmp_margin": margin, "foot_lift": foot_lift,
+        "slip": slip,
+        "unexpected_contacts": unexpected,
+        "zmp_margin": margin,
+        "foot_lift": foot_lift,
         "settle_time": settle_time,
     }
 
@@ -185,8 +201,9 @@ def _worst(steps: list[dict], key: str) -> float:
 
 def no_fall(steps: list[dict], n_steps: int, fell_at: float | None) -> Check:
     """Every requested step completed without a fall."""
-    return Check(f"{len(steps)} of {n_steps} steps", "all steps", "==", "steps",
-                 fell_at is None and len(steps) == n_steps)
+    return Check(
+        f"{len(steps)} of {n_steps} steps", "all steps", "==", "steps", fell_at is None and len(steps) == n_steps
+    )
 
 
 def friction_ratio(steps: list[dict], gait: Gait, th: Thresholds) -> Check:
@@ -218,15 +235,22 @@ def arm_deviations(physics: Physics, run: Run, gait: Gait, steps: list[dict]) ->
     angle = max(0.05, float(np.max(np.ptp(gait.qpos[:, arms], axis=0))) / 2)
     rate = max(0.5, float(np.max(np.abs(gait.qvel[:, arms]))))
     starts = [int(np.argmax(run.step == k)) for k in range(1, len(steps) + 1) if (run.step == k).any()]
-    return [float(max(np.abs(run.qpos[i, arms] - run.qpos_ref[i, arms]).max() / angle,
-                      np.abs(run.qvel[i, arms] - run.qvel_ref[i, arms]).max() / rate)) for i in starts]
+    return [
+        float(
+            max(
+                np.abs(run.qpos[i, arms] - run.qpos_ref[i, arms]).max() / angle,
+                np.abs(run.qvel[i, arms] - run.qvel_ref[i, arms]).max() / rate,
+            )
+        )
+        for i in starts
+    ]
 
 
 def arm_growth(deviations: list[float]) -> float:
     """The growth of the arm deviation per step: the geometric mean of the ratios of successive step
     starts over the second half of the run (> 1: a drifting arm motion; <= 1: a periodic one, reached
     or approached). NaN with fewer than three step starts."""
-    tail = np.maximum(np.asarray(deviations[len(deviations) // 2:]), 1e-12)
+    tail = np.maximum(np.asarray(deviations[len(deviations) // 2 :]), 1e-12)
     if len(deviations) < 3 or tail.size < 2:
         return float("nan")
     return float(np.exp(np.mean(np.diff(np.log(tail)))))
@@ -276,14 +300,22 @@ def validate(gait: Gait, run: Run, steps: int, thresholds: Thresholds = Threshol
     }
     if gait.arms.swinging_freely:
         deviations = arm_deviations(physics, run, gait, s)
-        for k, d in enumerate(deviations[:len(s) - 1], start=1):
+        for k, d in enumerate(deviations[: len(s) - 1], start=1):
             s[k]["arm_deviation"] = d
         checks["arm_periodicity"] = arm_periodicity(deviations, th)
         checks["arm_drift"] = arm_drift(deviations, th)
     verdicts = {k: c.as_dict() for k, c in checks.items()}
     return {
-        "gait": {"mode": gait.mode, "speed": gait.speed, "stiffness": gait.stiffness,
-                 "criterion": gait.meta["criterion"]},
-        "steps_requested": steps, "steps_completed": len(s), "fall_time": fell_at,
-        "checks": verdicts, "passed": all(v["pass"] for v in verdicts.values()), "per_step": s,
+        "gait": {
+            "mode": gait.mode,
+            "speed": gait.speed,
+            "stiffness": gait.stiffness,
+            "criterion": gait.meta["criterion"],
+        },
+        "steps_requested": steps,
+        "steps_completed": len(s),
+        "fall_time": fell_at,
+        "checks": verdicts,
+        "passed": all(v["pass"] for v in verdicts.values()),
+        "per_step": s,
     }

@@ -93,8 +93,13 @@ def _phase_model(arms: ArmConfig, phase: str, qpos0: tuple) -> mujoco.MjModel:
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
     for site in PHASES[phase]["pinned"]:
         spec.worldbody.add_site(name=f"anchor_{site}", pos=data.site_xpos[physics.model.site(site).id].copy())
-        eq = spec.add_equality(name=f"hold_{site}", type=mujoco.mjtEq.mjEQ_CONNECT, objtype=mujoco.mjtObj.mjOBJ_SITE,
-                               name1=site, name2=f"anchor_{site}")
+        eq = spec.add_equality(
+            name=f"hold_{site}",
+            type=mujoco.mjtEq.mjEQ_CONNECT,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            name1=site,
+            name2=f"anchor_{site}",
+        )
         eq.solref, eq.solimp = list(CONSTRAINT_SOLREF), list(CONSTRAINT_SOLIMP)
     return spec.compile()
 
@@ -170,8 +175,7 @@ def phase_consistency(gait: Gait, phase: str, *, scale: float = 1.0) -> dict:
     }
 
 
-def consistency(gait: Gait, thresholds: ConsistencyThresholds = ConsistencyThresholds(), *,
-                scale: float = 1.0) -> dict:
+def consistency(gait: Gait, thresholds: ConsistencyThresholds = ConsistencyThresholds(), *, scale: float = 1.0) -> dict:
     """The consistency report: per phase its figures, and the checks (value, direction, threshold,
     unit, verdict): the acceleration defect, the constraint forces, no touch of a foot held off."""
     th = thresholds
@@ -182,7 +186,8 @@ def consistency(gait: Gait, thresholds: ConsistencyThresholds = ConsistencyThres
         checks[f"defect_{short}"] = compare(f["relative_defect"], "<=", th.acceleration_defect, "of peak qdd")
         checks[f"force_{short}"] = compare(f["force_rms"], "<=", th.force_rms, "m g")
         touch = f["first_touch"]
-        checks[f"no_touch_{short}"] = Check("none" if touch is None else f"at {touch:.4f} s", "none", "==", "s",
-                                            touch is None)
+        checks[f"no_touch_{short}"] = Check(
+            "none" if touch is None else f"at {touch:.4f} s", "none", "==", "s", touch is None
+        )
     verdicts = {k: c.as_dict() for k, c in checks.items()}
     return {"phases": phases, "checks": verdicts, "passed": all(v["pass"] for v in verdicts.values())}

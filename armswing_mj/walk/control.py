@@ -38,8 +38,9 @@ class GainSchedule:
 
     def scaled(self, factor: float) -> GainSchedule:
         """Every gain times ``factor`` (the replay's ``--gain-scale``)."""
-        return GainSchedule(**{f.name: tuple(factor * g for g in getattr(self, f.name))
-                               for f in dataclasses.fields(self)})
+        return GainSchedule(
+            **{f.name: tuple(factor * g for g in getattr(self, f.name)) for f in dataclasses.fields(self)}
+        )
 
     def gains(self, actuator_names, phase: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd), (M, nu) each, for reference phases and step indices (M,)."""
@@ -83,8 +84,9 @@ class PhaseClock:
     Attributes: step (k), local (the time within the step, s), time (k T + local, s).
     """
 
-    def __init__(self, gait: Gait, *, min_double: float = 0.5, min_single: float = 0.5, wait: bool = True,
-                 toe_wait: float = 0.0):
+    def __init__(
+        self, gait: Gait, *, min_double: float = 0.5, min_single: float = 0.5, wait: bool = True, toe_wait: float = 0.0
+    ):
         self.step_time, self.ds_time = gait.step_time, gait.ds_time
         self.min_double, self.min_single, self.wait, self.toe_wait = min_double, min_single, wait, toe_wait
         self.waited = 0.0
@@ -117,8 +119,9 @@ class PhaseClock:
         return self.time
 
 
-def pd_feedback(kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray, q: np.ndarray, qd_ref: np.ndarray,
-                qd: np.ndarray) -> np.ndarray:
+def pd_feedback(
+    kp: np.ndarray, kd: np.ndarray, q_ref: np.ndarray, q: np.ndarray, qd_ref: np.ndarray, qd: np.ndarray
+) -> np.ndarray:
     """The feedback torque kp (q_ref - q) + kd (qd_ref - qd), N m, elementwise over (..., nu)."""
     return kp * (q_ref - q) + kd * (qd_ref - qd)
 
@@ -157,6 +160,8 @@ class ReferenceController:
             t_ref = t
         ref = self.reference.sample(np.array([t_ref]))
         kp, kd = self.schedule.gains(self.actuators, ref.phase, ref.step)
-        tau = (ref.tau + pd_feedback(kp, kd, ref.qpos[:, self.dofs], qpos[self.dofs], ref.qvel[:, self.dofs],
-                                     qvel[self.dofs]))[0]
+        tau = (
+            ref.tau
+            + pd_feedback(kp, kd, ref.qpos[:, self.dofs], qpos[self.dofs], ref.qvel[:, self.dofs], qvel[self.dofs])
+        )[0]
         return tau if self.limit is None else np.clip(tau, -self.limit, self.limit)

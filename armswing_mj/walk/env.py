@@ -40,8 +40,12 @@ RESET_OPTIONS = ("phase",)
 MAX_PUSH_IMPULSE = 10 * MAX_IMPULSE
 #: MuJoCo's warnings after which it resets the simulation (state and time): such a step ends the episode.
 #: A reset is seen by the time (cheap, every step); these name it (the episode's counts: a reset clears them).
-_UNSTABLE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-             mujoco.mjtWarning.mjWARN_BADCTRL)
+_UNSTABLE = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
 
 
 class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
@@ -208,33 +212,68 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
 
     metadata: ClassVar[dict] = {"render_modes": RENDER_MODES}
 
-    def __init__(self, xml_file: str | os.PathLike | None = None, frame_skip: int = 2,
-                 reference_gait: str | os.PathLike | Gait | None = None, arm_mode: str | None = None,
-                 shoulder_stiffness: float | None = None, target_speed: float | None = None,
-                 speed_reward_weight: float = 1.0, ctrl_cost_weight: float = 1e-4, healthy_reward: float = 1.0,
-                 tracking_reward_weight: float = 0.0, terminate_when_unhealthy: bool = True,
-                 healthy_z_range: tuple[float, float] = (0.6, 1.1),
-                 healthy_angle_range: tuple[float, float] = (-0.8, 0.8), reset_noise_scale: float = 5e-3,
-                 exclude_current_positions_from_observation: bool = True, normalize_actions: bool = True,
-                 residual: bool = False, reference_in_observation: bool = False, episode_duration: float = 20.0,
-                 render_mode: str | None = None, width: int = 480, height: int = 480, camera_name: str = "side",
-                 push_impulse: tuple[float, float] | None = None, push_interval: float = 1.0):
+    def __init__(
+        self,
+        xml_file: str | os.PathLike | None = None,
+        frame_skip: int = 2,
+        reference_gait: str | os.PathLike | Gait | None = None,
+        arm_mode: str | None = None,
+        shoulder_stiffness: float | None = None,
+        target_speed: float | None = None,
+        speed_reward_weight: float = 1.0,
+        ctrl_cost_weight: float = 1e-4,
+        healthy_reward: float = 1.0,
+        tracking_reward_weight: float = 0.0,
+        terminate_when_unhealthy: bool = True,
+        healthy_z_range: tuple[float, float] = (0.6, 1.1),
+        healthy_angle_range: tuple[float, float] = (-0.8, 0.8),
+        reset_noise_scale: float = 5e-3,
+        exclude_current_positions_from_observation: bool = True,
+        normalize_actions: bool = True,
+        residual: bool = False,
+        reference_in_observation: bool = False,
+        episode_duration: float = 20.0,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str = "side",
+        push_impulse: tuple[float, float] | None = None,
+        push_interval: float = 1.0,
+    ):
         utils.EzPickle.__init__(
-            self, xml_file=xml_file, frame_skip=frame_skip, reference_gait=reference_gait, arm_mode=arm_mode,
-            shoulder_stiffness=shoulder_stiffness, target_speed=target_speed, speed_reward_weight=speed_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight, healthy_reward=healthy_reward,
-            tracking_reward_weight=tracking_reward_weight, terminate_when_unhealthy=terminate_when_unhealthy,
-            healthy_z_range=healthy_z_range, healthy_angle_range=healthy_angle_range,
+            self,
+            xml_file=xml_file,
+            frame_skip=frame_skip,
+            reference_gait=reference_gait,
+            arm_mode=arm_mode,
+            shoulder_stiffness=shoulder_stiffness,
+            target_speed=target_speed,
+            speed_reward_weight=speed_reward_weight,
+            ctrl_cost_weight=ctrl_cost_weight,
+            healthy_reward=healthy_reward,
+            tracking_reward_weight=tracking_reward_weight,
+            terminate_when_unhealthy=terminate_when_unhealthy,
+            healthy_z_range=healthy_z_range,
+            healthy_angle_range=healthy_angle_range,
             reset_noise_scale=reset_noise_scale,
             exclude_current_positions_from_observation=exclude_current_positions_from_observation,
-            normalize_actions=normalize_actions, residual=residual, reference_in_observation=reference_in_observation,
-            episode_duration=episode_duration, render_mode=render_mode, width=width, height=height,
-            camera_name=camera_name, push_impulse=push_impulse, push_interval=push_interval)
+            normalize_actions=normalize_actions,
+            residual=residual,
+            reference_in_observation=reference_in_observation,
+            episode_duration=episode_duration,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_name=camera_name,
+            push_impulse=push_impulse,
+            push_interval=push_interval,
+        )
         if isinstance(reference_gait, (str, os.PathLike)):
             reference_gait = load_gait(reference_gait)
         elif reference_gait is not None and not isinstance(reference_gait, Gait):
-            raise ValueError(f"reference_gait must be a gait file path, a Gait or None; got "
-                             f"{type(reference_gait).__name__}")
+            raise ValueError(
+                f"reference_gait must be a gait file path, a Gait or None; got {type(reference_gait).__name__}"
+            )
         self.gait = reference_gait
         self.arms = _arms(arm_mode, shoulder_stiffness, self.gait)  # the one parse of the env's arms
         self.arm_mode, self.shoulder_stiffness = self.arms.mode, self.arms.stiffness
@@ -242,10 +281,14 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             target_speed = self.gait.speed if self.gait is not None else 1.0
         self.target_speed = check_number(target_speed, name="target_speed", unit="m/s")
         self.episode_duration = check_number(episode_duration, name="episode_duration", unit="s", strict=True)
-        self.push_impulse = None if push_impulse is None else _interval(push_impulse, "push_impulse", "N s", minimum=0.0,
-                                                                         maximum=MAX_PUSH_IMPULSE)
-        self.push_interval = check_number(push_interval, name="push_interval", unit="s", minimum=PUSH_DURATION,
-                                          strict=True)
+        self.push_impulse = (
+            None
+            if push_impulse is None
+            else _interval(push_impulse, "push_impulse", "N s", minimum=0.0, maximum=MAX_PUSH_IMPULSE)
+        )
+        self.push_interval = check_number(
+            push_interval, name="push_interval", unit="s", minimum=PUSH_DURATION, strict=True
+        )
         self.push_schedule = np.zeros((0, 3))
         if isinstance(frame_skip, bool) or not isinstance(frame_skip, numbers.Integral) or frame_skip < 1:
             raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
@@ -257,29 +300,40 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         self.healthy_angle_range = _interval(healthy_angle_range, "healthy_angle_range", "rad (torso pitch)")
         self.reset_noise_scale = check_number(reset_noise_scale, name="reset_noise_scale", unit="m, rad, m/s, rad/s")
         self.terminate_when_unhealthy = _flag(terminate_when_unhealthy, "terminate_when_unhealthy")
-        self.exclude_current_positions_from_observation = _flag(exclude_current_positions_from_observation,
-                                                                "exclude_current_positions_from_observation")
+        self.exclude_current_positions_from_observation = _flag(
+            exclude_current_positions_from_observation, "exclude_current_positions_from_observation"
+        )
         self.normalize_actions = _flag(normalize_actions, "normalize_actions")
         self.residual = _flag(residual, "residual")
         self.reference_in_observation = _flag(reference_in_observation, "reference_in_observation")
         for name, wanted in (("residual", self.residual), ("reference_in_observation", self.reference_in_observation)):
             if wanted and self.gait is None:
-                raise ValueError(f"{name}=True needs a reference gait: expected reference_gait=PATH or a Gait, "
-                                 f"got reference_gait=None")
+                raise ValueError(
+                    f"{name}=True needs a reference gait: expected reference_gait=PATH or a Gait, "
+                    f"got reference_gait=None"
+                )
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {render_mode!r}")
         for name, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
                 raise ValueError(f"{name} must be a positive integer (pixels), got {value!r}")
         if not isinstance(camera_name, str):
-            raise ValueError(f"camera_name must be the name of a camera of the model, got {camera_name!r}")  # noqa: TRY004
+            raise ValueError(f"camera_name must be the name of a camera of the model, got {camera_name!r}")
         self.xml_file = (model_path() if xml_file is None else pathlib.Path(xml_file).expanduser()).resolve()
         if not self.xml_file.is_file():
             raise ValueError(f"xml_file must be an existing MJCF file, got {str(xml_file)!r}")
 
         self._unstable = ""  # MuJoCo's warnings of an unstable step, until the next reset
-        MujocoEnv.__init__(self, str(self.xml_file), int(frame_skip), observation_space=None,
-                           render_mode=render_mode, width=int(width), height=int(height), camera_name=camera_name)
+        MujocoEnv.__init__(
+            self,
+            str(self.xml_file),
+            int(frame_skip),
+            observation_space=None,
+            render_mode=render_mode,
+            width=int(width),
+            height=int(height),
+            camera_name=camera_name,
+        )
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": min(MAX_RENDER_FPS, int(np.round(1.0 / self.dt)))}
         m = self.model
         self.physics = Physics(m)
@@ -315,23 +369,28 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         skipped = int(self.exclude_current_positions_from_observation)
         position_high = np.full(m.nq, POSITION_BOUND)
         position_high[self._root_x] = x_bound
-        parts = {"qpos": np.delete(position_high, self._root_x) if skipped else position_high,
-                 "qvel": np.full(m.nv, RATE_BOUND), "contact": np.ones(len(CONTACTS)),
-                 "phase": np.ones(2 if self.reference is not None else 0),
-                 "q_ref": np.full(nj if self.reference_in_observation else 0, POSITION_BOUND),
-                 "qd_ref": np.full(nj if self.reference_in_observation else 0, RATE_BOUND)}
+        parts = {
+            "qpos": np.delete(position_high, self._root_x) if skipped else position_high,
+            "qvel": np.full(m.nv, RATE_BOUND),
+            "contact": np.ones(len(CONTACTS)),
+            "phase": np.ones(2 if self.reference is not None else 0),
+            "q_ref": np.full(nj if self.reference_in_observation else 0, POSITION_BOUND),
+            "qd_ref": np.full(nj if self.reference_in_observation else 0, RATE_BOUND),
+        }
         high = np.concatenate(list(parts.values()))
         low = -high
         start = len(parts["qpos"]) + len(parts["qvel"])
-        low[start:start + len(CONTACTS)] = 0.0
+        low[start : start + len(CONTACTS)] = 0.0
         structure = {"skipped_qpos": skipped, **{name: len(v) for name, v in parts.items()}}
         return spaces.Box(low, high, dtype=np.float64), structure
 
     def _set_action_space(self):
         low, high = self.model.actuator_ctrlrange.T
         if not np.array_equal(low, -high) or not np.all(high > 0):
-            raise ValueError(f"actuator ctrlrange must be symmetric about 0 (torque bounds), got "
-                             f"{self.model.actuator_ctrlrange.tolist()}")
+            raise ValueError(
+                f"actuator ctrlrange must be symmetric about 0 (torque bounds), got "
+                f"{self.model.actuator_ctrlrange.tolist()}"
+            )
         self._torque_bound = high.copy()
         if self.normalize_actions:
             self.action_space = spaces.Box(-1.0, 1.0, (self.model.nu,), np.float32)
@@ -375,8 +434,10 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         """The reference controller's torques (nu,) in N m at the present state and reference time:
         the gait's feedforward plus the PD on its reference, clipped to ``ctrlrange``."""
         if self.controller is None:
-            raise ValueError("reference_torque() needs a reference gait: expected an env made with "
-                             "reference_gait=PATH or a Gait, got reference_gait=None")
+            raise ValueError(
+                "reference_torque() needs a reference gait: expected an env made with "
+                "reference_gait=PATH or a Gait, got reference_gait=None"
+            )
         return self.controller(self.clock.time, self.data.qpos, self.data.qvel)
 
     # named read-outs
@@ -455,7 +516,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         push_force = self._push_force(time_before)
         self.do_simulation(np.clip(tau, -self._torque_bound, self._torque_bound), self.frame_skip)
         if float(self.data.time) < time_before + 0.5 * self.dt:  # MuJoCo reset the state (and the time) mid-step
-            raised = [w.name[len("mjWARN_"):] for w in _UNSTABLE if self.data.warning[w].number > 0]
+            raised = [w.name[len("mjWARN_") :] for w in _UNSTABLE if self.data.warning[w].number > 0]
             self._unstable = ", ".join(raised) or "reset"
             self.data.time = time_before + self.dt  # the episode's clock runs on
         x_after = self.x_position
@@ -479,13 +540,20 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         }
         if ref is not None and self.tracking_reward_weight > 0:
             err = self.data.qpos[self._joints] - ref.qpos[0, self._joints]
-            terms["reward_tracking"] = self.tracking_reward_weight * float(np.exp(-np.sum(err**2)
-                                                                                  / TRACKING_REWARD_WIDTH))
+            terms["reward_tracking"] = self.tracking_reward_weight * float(
+                np.exp(-np.sum(err**2) / TRACKING_REWARD_WIDTH)
+            )
         reward = terms["reward_speed"] + terms["reward_ctrl"] + terms["reward_survive"] + terms["reward_tracking"]
         terminated = (not healthy) and self.terminate_when_unhealthy
-        info = {"x_position": x_after, "z_distance_from_origin": self.z_distance_from_origin,
-                "x_velocity": (x_after - x_before) / self.dt, **terms, "com_velocity": velocity, "push_force": push_force,
-                **self._state_info()}
+        info = {
+            "x_position": x_after,
+            "z_distance_from_origin": self.z_distance_from_origin,
+            "x_velocity": (x_after - x_before) / self.dt,
+            **terms,
+            "com_velocity": velocity,
+            "push_force": push_force,
+            **self._state_info(),
+        }
         if self.render_mode == "human":
             self.render()
         if self._unstable:
@@ -511,8 +579,9 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         if options is None:
             return 0.0
         if not isinstance(options, dict):
-            raise ValueError(f"reset options must be a dict with keys among {list(RESET_OPTIONS)}, "  # noqa: TRY004
-                             f"got {type(options).__name__}")
+            raise ValueError(
+                f"reset options must be a dict with keys among {list(RESET_OPTIONS)}, got {type(options).__name__}"
+            )
         unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
         if unknown:
             raise ValueError(f"reset options must have keys among {list(RESET_OPTIONS)}, got {unknown}")
@@ -520,11 +589,15 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             return 0.0
         p = options["phase"]
         if self.reference is None:
-            raise ValueError(f"reset option 'phase' needs a reference gait: expected an env made with "
-                             f"reference_gait=PATH or a Gait, got phase {p!r} in an env without one")
+            raise ValueError(
+                f"reset option 'phase' needs a reference gait: expected an env made with "
+                f"reference_gait=PATH or a Gait, got phase {p!r} in an env without one"
+            )
         if isinstance(p, bool) or not isinstance(p, numbers.Real) or not (np.isfinite(p) and 0.0 <= p < 1.0):
-            raise ValueError(f"reset option 'phase' must be a number in [0, 1) (the fraction of the reference's "
-                             f"stride of two steps), got {p!r}")
+            raise ValueError(
+                f"reset option 'phase' must be a number in [0, 1) (the fraction of the reference's "
+                f"stride of two steps), got {p!r}"
+            )
         return float(p)
 
     def reset_model(self) -> np.ndarray:
@@ -553,8 +626,9 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         if self.push_impulse is None:
             return np.zeros((0, 3))
         n = math.ceil(self.episode_duration / self.push_interval)
-        start = (np.arange(n) + self.np_random.uniform(0.0, 1.0, n) * (1 - PUSH_DURATION / self.push_interval)) \
-            * self.push_interval
+        start = (
+            np.arange(n) + self.np_random.uniform(0.0, 1.0, n) * (1 - PUSH_DURATION / self.push_interval)
+        ) * self.push_interval
         impulse = self.np_random.uniform(*self.push_impulse, n)
         direction = self.np_random.choice([-1.0, 1.0], n)
         return np.column_stack([start, impulse, direction])
@@ -571,30 +645,38 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         return float(force)
 
     def _get_reset_info(self):
-        return {"x_position": self.x_position, "z_distance_from_origin": self.z_distance_from_origin,
-                **self._state_info()}
+        return {
+            "x_position": self.x_position,
+            "z_distance_from_origin": self.z_distance_from_origin,
+            **self._state_info(),
+        }
 
 
 def _arms(arm_mode, shoulder_stiffness, gait: Gait | None) -> ArmConfig:
     """The env's arms: the gait's with a reference (``arm_mode``, ``shoulder_stiffness`` None or the
     gait's), else the keywords' (default active, k = 0)."""
     if gait is None:
-        return ArmConfig("active" if arm_mode is None else arm_mode,
-                         0.0 if shoulder_stiffness is None else shoulder_stiffness)
+        return ArmConfig(
+            "active" if arm_mode is None else arm_mode, 0.0 if shoulder_stiffness is None else shoulder_stiffness
+        )
     arms = gait.arms
     if arm_mode is not None and arm_mode != arms.mode:
-        raise ValueError(f"arm_mode contradicts the reference gait: expected {arms.mode!r} (the gait's) or None, "
-                         f"got {arm_mode!r}")
+        raise ValueError(
+            f"arm_mode contradicts the reference gait: expected {arms.mode!r} (the gait's) or None, got {arm_mode!r}"
+        )
     if shoulder_stiffness is not None:
         k = check_number(shoulder_stiffness, name="shoulder_stiffness", unit="N m/rad")
         if abs(k - arms.stiffness) > 1e-9 * max(1.0, abs(arms.stiffness)):
-            raise ValueError(f"shoulder_stiffness contradicts the reference gait: expected {arms.stiffness:g} N m/rad "
-                             f"(the gait's) or None, got {shoulder_stiffness!r}")
+            raise ValueError(
+                f"shoulder_stiffness contradicts the reference gait: expected {arms.stiffness:g} N m/rad "
+                f"(the gait's) or None, got {shoulder_stiffness!r}"
+            )
     return arms
 
 
-def _interval(value, name: str, unit: str, *, minimum: float | None = None,
-              maximum: float | None = None) -> tuple[float, float]:
+def _interval(
+    value, name: str, unit: str, *, minimum: float | None = None, maximum: float | None = None
+) -> tuple[float, float]:
     """(low, high), two finite numbers low < high, else ValueError; with ``minimum``: minimum <= low <= high;
     with ``maximum``: high <= maximum."""
     try:
@@ -613,7 +695,7 @@ def _interval(value, name: str, unit: str, *, minimum: float | None = None,
 
 def _flag(value, name: str) -> bool:
     if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")  # noqa: TRY004
+        raise ValueError(f"{name} must be True or False, got {value!r}")
     return bool(value)
 
 

@@ -30,9 +30,13 @@ STICK_COLOURS = {"torso": "0.25", "leg_1": "#17397a", "arm_1": "#3d6fc4", "leg_2
 #: Line widths (points): arm 2, behind, wider than arm 1, so arms swinging in phase still show both.
 STICK_WIDTHS = {"arm_1": 1.7, "arm_2": 3.2, "torso": 2.2, "leg_1": 2.4, "leg_2": 2.4}
 #: The polylines of a stick figure, drawn in this order (side 2 behind, side 1 in front), by point name.
-STICK_LINES = {"leg_2": ("hip", "knee_2", "ankle_2", "heel_2", "toe_2", "ankle_2"), "arm_2": ("shoulder", "hand_2"),
-               "torso": ("hip", "shoulder", "head"),
-               "leg_1": ("hip", "knee_1", "ankle_1", "heel_1", "toe_1", "ankle_1"), "arm_1": ("shoulder", "hand_1")}
+STICK_LINES = {
+    "leg_2": ("hip", "knee_2", "ankle_2", "heel_2", "toe_2", "ankle_2"),
+    "arm_2": ("shoulder", "hand_2"),
+    "torso": ("hip", "shoulder", "head"),
+    "leg_1": ("hip", "knee_1", "ankle_1", "heel_1", "toe_1", "ankle_1"),
+    "arm_1": ("shoulder", "hand_1"),
+}
 #: Robust torque axes: the y-range spans these percentiles of the plotted torques, widened by the margin.
 TORQUE_PERCENTILES, TORQUE_MARGIN = (1.0, 99.0), 0.15
 
@@ -66,12 +70,13 @@ def joint_colour(name: str) -> str:
     try:
         return JOINT_COLOURS[base]
     except KeyError:
-        raise ValueError(f"no colour for joint {name!r}; expected one of {', '.join(JOINT_COLOURS)} "
-                         "with _1 or _2") from None
+        raise ValueError(
+            f"no colour for joint {name!r}; expected one of {', '.join(JOINT_COLOURS)} with _1 or _2"
+        ) from None
 
 
 def gait_label(gait: Gait) -> str:
-    """"active arms, V = 1 m/s, k = 0 N m/rad": how figures name a gait."""
+    """ "active arms, V = 1 m/s, k = 0 N m/rad": how figures name a gait."""
     return f"{gait.mode} arms, V = {gait.speed:g} m/s, k = {gait.stiffness:g} N m/rad"
 
 
@@ -137,14 +142,24 @@ def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2
     ax_tau.set_ylabel("torque [N m]" + ("\n(impact spikes clipped)" if clipped else ""))
     ax_tau.set_xlabel(f"t [s] (steps {first_step + 1} to {first_step + steps} of the replay; double support shaded)")
     handles = [Line2D([], [], color=joint_colour(j), lw=2, label=j) for j in joints]
-    handles += [Line2D([], [], color="k", lw=1.5, label="MuJoCo replay"),
-                Line2D([], [], color="k", lw=1, ls="--", label="optimal gait (reference)")]
-    fig.legend(handles=handles, loc="upper center", fontsize=8, ncol=len(handles), frameon=False,
-               bbox_to_anchor=(0.5, 0.96))
+    handles += [
+        Line2D([], [], color="k", lw=1.5, label="MuJoCo replay"),
+        Line2D([], [], color="k", lw=1, ls="--", label="optimal gait (reference)"),
+    ]
+    fig.legend(
+        handles=handles, loc="upper center", fontsize=8, ncol=len(handles), frameon=False, bbox_to_anchor=(0.5, 0.96)
+    )
     fig.suptitle(f"{gait_label(gait)}: MuJoCo replay (solid) vs optimal gait (dashed)", fontsize=10)
-    ax_tau.set_title("replay torque = feedforward + feedback"
-                     + (f"; axis: the reference's range and the replay's {TORQUE_PERCENTILES[0]:g}-"
-                        f"{TORQUE_PERCENTILES[1]:g}th percentile (spikes clipped)" if clipped else ""), fontsize=8)
+    ax_tau.set_title(
+        "replay torque = feedforward + feedback"
+        + (
+            f"; axis: the reference's range and the replay's {TORQUE_PERCENTILES[0]:g}-"
+            f"{TORQUE_PERCENTILES[1]:g}th percentile (spikes clipped)"
+            if clipped
+            else ""
+        ),
+        fontsize=8,
+    )
     fig.tight_layout(rect=(0, 0, 1, 0.945))
     return save_figure(fig, path)
 
@@ -168,13 +183,17 @@ def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathli
     ax_a = ax_c.twinx()
     ax_c.plot([r.stiffness for r in ok], [r.criterion for r in ok], "o-", color="C0", ms=3, label="C")
     ax_a.plot([r.stiffness for r in ok], [r.arm_amplitude for r in ok], "s-", color="C3", ms=3, label="max |arm angle|")
-    handles = [Line2D([], [], color="C0", marker="o", ms=3, label="C"),
-               Line2D([], [], color="C3", marker="s", ms=3, label="max |arm angle|")]
+    handles = [
+        Line2D([], [], color="C0", marker="o", ms=3, label="C"),
+        Line2D([], [], color="C3", marker="s", ms=3, label="max |arm angle|"),
+    ]
     if failed:
-        ax_c.plot([r.stiffness for r in failed], [r.criterion for r in failed], "o", ms=6, mfc="white", mec="C0",
-                  zorder=3)
-        ax_a.plot([r.stiffness for r in failed], [r.arm_amplitude for r in failed], "s", ms=6, mfc="white", mec="C3",
-                  zorder=3)
+        ax_c.plot(
+            [r.stiffness for r in failed], [r.criterion for r in failed], "o", ms=6, mfc="white", mec="C0", zorder=3
+        )
+        ax_a.plot(
+            [r.stiffness for r in failed], [r.arm_amplitude for r in failed], "s", ms=6, mfc="white", mec="C3", zorder=3
+        )
         handles.append(Line2D([], [], ls="", marker="o", ms=6, mfc="white", mec="0.3", label="replay failed"))
     if bad:
         ax_c.plot([r.stiffness for r in bad], [min((r.criterion for r in ok), default=0)] * len(bad), "kx")
@@ -187,19 +206,32 @@ def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathli
             cross = np.flatnonzero(np.diff(np.sign(ratio - j)))
             for c in cross:
                 ax_c.axvline(ks[c], color="0.6", lw=0.8, ls=":")
-                ax_c.text(ks[c], 1.005, f"j={j}", transform=ax_c.get_xaxis_transform(), fontsize=7,
-                          ha="center", va="bottom", color="0.35")
+                ax_c.text(
+                    ks[c],
+                    1.005,
+                    f"j={j}",
+                    transform=ax_c.get_xaxis_transform(),
+                    fontsize=7,
+                    ha="center",
+                    va="bottom",
+                    color="0.35",
+                )
     ax_c.set_xlabel("shoulder stiffness k [N m/rad]")
     ax_c.set_ylabel("C [N$^2$ m s]", color="C0")
     ax_a.set_ylabel("max |arm angle| [deg]", color="C3")
     ax_c.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
     speed = rows[0].speed if rows else float("nan")
-    ax_c.set_title(f"{rows[0].mode if rows else ''} arms at V = {speed} m/s: criterion and arm amplitude vs k "
-                   "(dotted: 2T = j To(k) at the first optimum's T)", fontsize=9, pad=14)
+    ax_c.set_title(
+        f"{rows[0].mode if rows else ''} arms at V = {speed} m/s: criterion and arm amplitude vs k "
+        "(dotted: 2T = j To(k) at the first optimum's T)",
+        fontsize=9,
+        pad=14,
+    )
     return save_figure(fig, path)
 
 
 # stick figures (paper Figs. 4, 5, 15)
+
 
 def stick_points_qpos(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray) -> dict[str, np.ndarray]:
     """The named (x, z) points of a stick figure of configuration ``qpos`` (nq,), by ``mj_kinematics``:
@@ -208,8 +240,11 @@ def stick_points_qpos(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarr
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
     xz = [0, 2]
-    out = {"hip": data.site("hip").xpos[xz].copy(), "shoulder": data.site("shoulder").xpos[xz].copy(),
-           "head": data.geom("head").xpos[xz].copy()}
+    out = {
+        "hip": data.site("hip").xpos[xz].copy(),
+        "shoulder": data.site("shoulder").xpos[xz].copy(),
+        "head": data.geom("head").xpos[xz].copy(),
+    }
     for i in (1, 2):
         out[f"knee_{i}"] = data.body(f"tibia_{i}").xpos[xz].copy()
         out[f"ankle_{i}"] = data.body(f"foot_{i}").xpos[xz].copy()
@@ -240,8 +275,9 @@ def strip_samples(gait: Gait, frames: int | Sequence[int]) -> list[int]:
     n = len(gait.t)
     if isinstance(frames, (int, np.integer)):
         if not 3 <= frames <= n:
-            raise ValueError(f"frames must be a count in [3, {n}] (the gait's samples) or a list of sample "
-                             f"indices, got {frames!r}")
+            raise ValueError(
+                f"frames must be a count in [3, {n}] (the gait's samples) or a list of sample indices, got {frames!r}"
+            )
         ss = np.flatnonzero(gait.phase == 1)[1:]  # the first SS sample is the impact again
         times = np.linspace(gait.t[ss[0]], gait.t[-1], frames - 2)
         picks = [int(ss[np.argmin(np.abs(gait.t[ss] - t))]) for t in times]
@@ -280,15 +316,28 @@ def _draw_strip_row(ax, row: int, gait: Gait, samples, points, spread: float, ex
         ds = gait.phase[s] == 0
         for name, line in stick_polylines(p).items():
             xy = line + dx
-            ax.plot(xy[:, 0], xy[:, 1], color=STICK_COLOURS[name], lw=STICK_WIDTHS.get(name, 2.2),
-                    solid_capstyle="round", gid=f"{row}/{s}/{name}", zorder=2 if name.endswith("_2") else 3)
+            ax.plot(
+                xy[:, 0],
+                xy[:, 1],
+                color=STICK_COLOURS[name],
+                lw=STICK_WIDTHS.get(name, 2.2),
+                solid_capstyle="round",
+                gid=f"{row}/{s}/{name}",
+                zorder=2 if name.endswith("_2") else 3,
+            )
         head = p["head"] + dx
         ax.add_patch(Circle(tuple(head), head_r, fc="white", ec=STICK_COLOURS["torso"], lw=1.6, zorder=3.5))
         label = "impact" if s == gait.n_ds - 1 else "DS" if ds else ""
         if times or label:
-            ax.text(head[0], head[1] + head_r + 0.03, (f"{gait.t[s]:.2f} s" if times else "")
-                    + ("\n" if times and label else "") + label, ha="center", va="bottom", fontsize=7,
-                    color="#b2182b" if ds else "0.3")
+            ax.text(
+                head[0],
+                head[1] + head_r + 0.03,
+                (f"{gait.t[s]:.2f} s" if times else "") + ("\n" if times and label else "") + label,
+                ha="center",
+                va="bottom",
+                fontsize=7,
+                color="#b2182b" if ds else "0.3",
+            )
         if ds:  # the two contacts of double support: heel 1 and toe 2
             contacts = np.array([p["heel_1"], p["toe_2"]]) + dx
             ax.plot(contacts[:, 0], contacts[:, 1], ls="", marker="^", ms=6, color="#b2182b", zorder=4)
@@ -302,8 +351,10 @@ def _draw_strip_row(ax, row: int, gait: Gait, samples, points, spread: float, ex
 def _strip_legend_handles():
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], color=STICK_COLOURS[n], lw=STICK_WIDTHS[n], label=n.replace("_", " ")) for n in
-               ("leg_1", "arm_1", "leg_2", "arm_2")]
+    handles = [
+        Line2D([], [], color=STICK_COLOURS[n], lw=STICK_WIDTHS[n], label=n.replace("_", " "))
+        for n in ("leg_1", "arm_1", "leg_2", "arm_2")
+    ]
     handles.append(Line2D([], [], ls="", marker="^", color="#b2182b", label="DS contacts (heel 1, toe 2)"))
     return handles
 
@@ -324,17 +375,22 @@ def step_strip_figure(gaits, *, frames: int | Sequence[int] = 8, spread: float =
     for row, (ax, (g, samples, pts)) in enumerate(zip(axes[:, 0], drawn)):
         _draw_strip_row(ax, row, g, samples, pts, spread, extent)
         ax.set_ylabel("z [m]", fontsize=8)
-        ax.set_title(f"{gait_label(g)}: one step, d = {g.step_length:.3f} m, T = {g.step_time:.3f} s, "
-                     f"DS {g.ds_time:.3f} s", fontsize=9, loc="left")
-    axes[-1, 0].set_xlabel("x [m] (world" + (f"; frame n drawn n x {spread:g} m further on" if spread else "") + ")",
-                           fontsize=8)
+        ax.set_title(
+            f"{gait_label(g)}: one step, d = {g.step_length:.3f} m, T = {g.step_time:.3f} s, DS {g.ds_time:.3f} s",
+            fontsize=9,
+            loc="left",
+        )
+    axes[-1, 0].set_xlabel(
+        "x [m] (world" + (f"; frame n drawn n x {spread:g} m further on" if spread else "") + ")", fontsize=8
+    )
     fig.legend(handles=_strip_legend_handles(), loc="lower center", ncol=5, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.35 / height, 1, 1))
     return fig
 
 
-def plot_step_strip(path: str | os.PathLike, gaits, *, frames: int | Sequence[int] = 8,
-                    spread: float = 0.35) -> pathlib.Path:
+def plot_step_strip(
+    path: str | os.PathLike, gaits, *, frames: int | Sequence[int] = 8, spread: float = 0.35
+) -> pathlib.Path:
     """Stick figures of one step per gait (a row per gait, labelled mode, speed and k), as the paper's
     Figs. 4, 5 and 15: the model's kinematics (``mj_kinematics`` of each drawn sample, :func:`stick_points`),
     leg and arm 1 dark, 2 light, the floor, the double-support frames and their contacts marked.
@@ -346,13 +402,16 @@ def plot_step_strip(path: str | os.PathLike, gaits, *, frames: int | Sequence[in
 
 # torques over a stride (paper Figs. 7, 16)
 
+
 def stride(gait: Gait) -> tuple[np.ndarray, np.ndarray]:
     """(t (2N,), tau (2N, nu)) of a stride: the gait's step, then the same step with the legs (and arms)
     relabelled by :attr:`Physics.actuator_swap`, as the multi-step reference walks it."""
     physics = Physics.of(gait.arms)
     physics.check_gait(gait)
-    return (np.concatenate([gait.t, gait.t + gait.step_time]),
-            np.concatenate([gait.tau, gait.tau[:, physics.actuator_swap]]))
+    return (
+        np.concatenate([gait.t, gait.t + gait.step_time]),
+        np.concatenate([gait.tau, gait.tau[:, physics.actuator_swap]]),
+    )
 
 
 def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
@@ -371,8 +430,9 @@ def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
     kinds = ["hip", "knee", "ankle"]
     if any("shoulder_1" in Physics.of(g.arms).actuator_names for g in gaits):
         kinds.append("shoulder")
-    fig, axes = plt.subplots(len(kinds), 2, figsize=(11, 2.3 * len(kinds) + 0.8), sharex=True, sharey="row",
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(kinds), 2, figsize=(11, 2.3 * len(kinds) + 0.8), sharex=True, sharey="row", squeeze=False
+    )
     t_end = max(2 * g.step_time for g in gaits)
     for n, g in enumerate(gaits):
         physics = Physics.of(g.arms)
@@ -382,8 +442,9 @@ def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
                 ax = axes[r, c]
                 name = f"{kind}_{side}"
                 if name in physics.actuator_names:
-                    ax.plot(t, tau[:, physics.actuator_index(name)], color=joint_colour(name), ls=GAIT_STYLES[n],
-                            lw=1.6)
+                    ax.plot(
+                        t, tau[:, physics.actuator_index(name)], color=joint_colour(name), ls=GAIT_STYLES[n], lw=1.6
+                    )
                 for k in range(2):
                     ax.axvspan(k * g.step_time, k * g.step_time + g.ds_time, color="0.5", alpha=0.12, lw=0)
     for r, kind in enumerate(kinds):
@@ -399,13 +460,28 @@ def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
     for c in range(2):
         ax = axes[0, c]
         for k, (stance, swing) in enumerate(((1, 2), (2, 1))):
-            ax.text(k * g0.step_time + g0.ds_time / 2, 0.97, "DS", transform=ax.get_xaxis_transform(), fontsize=7,
-                    ha="center", va="top", color="0.3")
-            ax.text((k + 0.55) * g0.step_time, 0.97, f"SS of foot {stance}", transform=ax.get_xaxis_transform(),
-                    fontsize=7, ha="center", va="top", color="0.3")
+            ax.text(
+                k * g0.step_time + g0.ds_time / 2,
+                0.97,
+                "DS",
+                transform=ax.get_xaxis_transform(),
+                fontsize=7,
+                ha="center",
+                va="top",
+                color="0.3",
+            )
+            ax.text(
+                (k + 0.55) * g0.step_time,
+                0.97,
+                f"SS of foot {stance}",
+                transform=ax.get_xaxis_transform(),
+                fontsize=7,
+                ha="center",
+                va="top",
+                color="0.3",
+            )
         axes[-1, c].set_xlabel("t [s] (a stride: step 1, then step 2 with the legs swapped)")
-    handles = [Line2D([], [], color="0.2", ls=GAIT_STYLES[n], lw=1.6, label=gait_label(g))
-               for n, g in enumerate(gaits)]
+    handles = [Line2D([], [], color="0.2", ls=GAIT_STYLES[n], lw=1.6, label=gait_label(g)) for n, g in enumerate(gaits)]
     handles.append(Line2D([], [], color="0.5", alpha=0.3, lw=8, label="double support"))
     fig.legend(handles=handles, loc="lower center", ncol=min(3, len(handles)), fontsize=8, frameon=False)
     fig.suptitle("Optimal joint torques over a stride (cf. the paper's Figs. 7 and 16)", fontsize=10)
@@ -415,13 +491,17 @@ def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
 
 # ground reactions and ZMP (docs/spec.md sections 3, 4 and 6)
 
+
 def contact_forces(gait: Gait) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Per contact, (t, fx, fz) over its phase, N on the foot (the gait file's ``grf``, docs/spec.md
     section 6): heel 1 and toe 2 in double support, foot 1 (flat) in single support."""
     ds, ss = gait.phase == 0, gait.phase == 1
     fx1, fz1, fx2, fz2 = (gait.grf[:, c] for c in grf_columns("fx_1", "fz_1", "fx_2", "fz_2"))
-    return {"heel 1 (DS)": (gait.t[ds], fx1[ds], fz1[ds]), "toe 2 (DS)": (gait.t[ds], fx2[ds], fz2[ds]),
-            "foot 1 (SS)": (gait.t[ss], fx1[ss], fz1[ss])}
+    return {
+        "heel 1 (DS)": (gait.t[ds], fx1[ds], fz1[ds]),
+        "toe 2 (DS)": (gait.t[ds], fx2[ds], fz2[ds]),
+        "foot 1 (SS)": (gait.t[ss], fx1[ss], fz1[ss]),
+    }
 
 
 def centre_of_pressure(gait: Gait) -> np.ndarray:
@@ -448,8 +528,9 @@ def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
     physics = Physics.of(gait.arms)
     model, data = physics.model, mujoco.MjData(physics.model)
     pts = [stick_points_qpos(model, data, q) for q in gait.qpos]
-    fig, (ax_f, ax_mu, ax_z) = plt.subplots(3, 1, figsize=(8, 8.2), sharex=True,
-                                            gridspec_kw={"height_ratios": [2.2, 1, 1.6]})
+    fig, (ax_f, ax_mu, ax_z) = plt.subplots(
+        3, 1, figsize=(8, 8.2), sharex=True, gridspec_kw={"height_ratios": [2.2, 1, 1.6]}
+    )
     colours = {"heel 1 (DS)": "#3d6fc4", "toe 2 (DS)": "#e08a3c", "foot 1 (SS)": "#17397a"}
     for name, (t, fx, fz) in contact_forces(gait).items():
         ax_f.plot(t, fz, color=colours[name], lw=1.8, marker=".", ms=4, label=f"{name}: normal fz")
@@ -471,13 +552,16 @@ def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
     ds = gait.phase == 0
     heel1, toe1, toe2 = (np.array([p[n][0] for p in pts]) for n in ("heel_1", "toe_1", "toe_2"))
     low, high = np.where(ds, toe2, heel1), np.where(ds, heel1, toe1)
-    ax_z.fill_between(gait.t, low, high, color="0.85", lw=0, step=None, label="support (DS: toe 2 to heel 1; "
-                      "SS: heel 1 to toe 1)")
+    ax_z.fill_between(
+        gait.t, low, high, color="0.85", lw=0, step=None, label="support (DS: toe 2 to heel 1; SS: heel 1 to toe 1)"
+    )
     ax_z.plot(gait.t, heel1, color="#17397a", lw=0.8, ls=":", label="heel 1 x, toe 1 x (SS)")
     ax_z.plot(gait.t[~ds], toe1[~ds], color="#17397a", lw=0.8, ls=":")
     ax_z.plot(gait.t[ds], toe2[ds], color="#e08a3c", lw=0.8, ls=":", label="toe 2 x (DS)")
     cop = centre_of_pressure(gait)
-    ax_z.plot(gait.t[ds], cop[ds], color="#7b3294", lw=1.6, ls="--", marker=".", ms=4, label="CoP of the 2 contacts (DS)")
+    ax_z.plot(
+        gait.t[ds], cop[ds], color="#7b3294", lw=1.6, ls="--", marker=".", ms=4, label="CoP of the 2 contacts (DS)"
+    )
     ax_z.plot(gait.t[~ds], cop[~ds], color="#7b3294", lw=1.8, marker=".", ms=4, label="ZMP (SS)")
     ax_z.set_ylabel("x [m] (world)")
     ax_z.set_xlabel("t [s] (one step)")
@@ -487,9 +571,16 @@ def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
     for ax in (ax_f, ax_mu, ax_z):
         ax.axvspan(0, gait.ds_time, color="0.5", alpha=0.1, lw=0)
         ax.axvline(gait.ds_time, color="#b2182b", lw=1.2)
-    ax_f.annotate(f"impact (toe 1 lands)\nI = ({ix:.2f}, {iz:.2f}) N s", xy=(gait.ds_time, 0.5),
-                  xycoords=ax_f.get_xaxis_transform(), xytext=(8, 0), textcoords="offset points", fontsize=7,
-                  color="#b2182b", va="center")
+    ax_f.annotate(
+        f"impact (toe 1 lands)\nI = ({ix:.2f}, {iz:.2f}) N s",
+        xy=(gait.ds_time, 0.5),
+        xycoords=ax_f.get_xaxis_transform(),
+        xytext=(8, 0),
+        textcoords="offset points",
+        fontsize=7,
+        color="#b2182b",
+        va="center",
+    )
     ax_f.set_title(f"{gait_label(gait)}: ground reactions of a step (DS shaded, impact: red line)", fontsize=9)
     ax_z.set_xlim(0, gait.step_time)
     return save_figure(fig, path)
@@ -497,8 +588,16 @@ def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
 
 # the README's picture
 
-def plot_readme(path: str | os.PathLike, gait, image: np.ndarray, *, frames: int | Sequence[int] = 7,
-                spread: float = 0.3, caption: str = "MuJoCo replay (green halo: the optimal gait)") -> pathlib.Path:
+
+def plot_readme(
+    path: str | os.PathLike,
+    gait,
+    image: np.ndarray,
+    *,
+    frames: int | Sequence[int] = 7,
+    spread: float = 0.3,
+    caption: str = "MuJoCo replay (green halo: the optimal gait)",
+) -> pathlib.Path:
     """A compact picture for the README: ``image`` (a rendered frame, (h, w, 3) uint8, e.g. of
     :func:`armswing_mj.walk.render.write_readme_figure`) beside the stick strip of one step of ``gait``
     (:func:`plot_step_strip`, the paper's Figs. 4 and 15)."""
@@ -522,9 +621,16 @@ def plot_readme(path: str | os.PathLike, gait, image: np.ndarray, *, frames: int
     _draw_strip_row(ax_s, 0, g, samples, pts, spread, extent, times=False)
     ax_s.set_axis_off()
     ax_s.set_title("one optimal step (stick figures from the model's kinematics; DS frames marked)", fontsize=8)
-    fig.legend(handles=_strip_legend_handles(), loc="lower right", ncol=5, fontsize=7, frameon=False,
-               bbox_to_anchor=(0.99, 0.0))
-    fig.suptitle(f"Planar 9-link biped of Kaddar, Aoustin and Chevallereau (2015) in MuJoCo: {gait_label(gait)}",
-                 fontsize=10)
+    fig.legend(
+        handles=_strip_legend_handles(),
+        loc="lower right",
+        ncol=5,
+        fontsize=7,
+        frameon=False,
+        bbox_to_anchor=(0.99, 0.0),
+    )
+    fig.suptitle(
+        f"Planar 9-link biped of Kaddar, Aoustin and Chevallereau (2015) in MuJoCo: {gait_label(gait)}", fontsize=10
+    )
     fig.subplots_adjust(left=0.01, right=0.99, bottom=0.1, top=0.84)
     return save_figure(fig, path, dpi=150, tight=False)

@@ -54,8 +54,12 @@ MAX_IMPULSE = 64.0
 RESOLUTION = 1.0
 #: Where in the step a push starts, as (fraction of double support, fraction of single support):
 #: the middle of double support, and 20%, 50%, 80% into single support.
-PHASES = {"double support": (0.5, 0.0), "early single support": (1.0, 0.2), "mid single support": (1.0, 0.5),
-          "late single support": (1.0, 0.8)}
+PHASES = {
+    "double support": (0.5, 0.0),
+    "early single support": (1.0, 0.2),
+    "mid single support": (1.0, 0.5),
+    "late single support": (1.0, 0.8),
+}
 DIRECTIONS = {"forward": 1.0, "backward": -1.0}
 
 
@@ -72,8 +76,9 @@ class Push:
             raise ValueError(f"push phase must be one of {', '.join(PHASES)}; got {self.phase!r}")
         if self.direction not in DIRECTIONS:
             raise ValueError(f"push direction must be forward or backward; got {self.direction!r}")
-        if isinstance(self.impulse, bool) or not (isinstance(self.impulse, int | float)
-                                                  and math.isfinite(self.impulse) and self.impulse >= 0):
+        if isinstance(self.impulse, bool) or not (
+            isinstance(self.impulse, int | float) and math.isfinite(self.impulse) and self.impulse >= 0
+        ):
             raise ValueError(f"push impulse must be a finite number >= 0 in N s; got {self.impulse!r}")
 
     def start(self, gait: Gait) -> float:
@@ -97,7 +102,7 @@ class Outcome:
         :data:`RECOVERY_TOLERANCE` of the step's before the push; None if not within the walk (or it fell)."""
         if not self.survived:
             return None
-        high = self.step_rms[PUSH_STEP + 1:] > RECOVERY_TOLERANCE * self.step_rms[PUSH_STEP - 1]
+        high = self.step_rms[PUSH_STEP + 1 :] > RECOVERY_TOLERANCE * self.step_rms[PUSH_STEP - 1]
         if high[-1]:
             return None
         return int(np.flatnonzero(high)[-1]) + 2 if high.any() else 1
@@ -190,8 +195,13 @@ class Robustness:
     walks: int
 
 
-def robustness(gait: Gait, cases: Sequence[tuple[str, str]], *, schedule: GainSchedule | None = None,
-               progress: Callable[[int, int], None] | None = None) -> list[Robustness]:
+def robustness(
+    gait: Gait,
+    cases: Sequence[tuple[str, str]],
+    *,
+    schedule: GainSchedule | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Robustness]:
     """:class:`Robustness` of ``gait`` for each (phase, direction), the bisections advanced together
     (a round's walks in lockstep); ``progress(round, open cases)`` after each round."""
     ends = walk_pushed(gait, [Push(ph, d, x) for ph, d in cases for x in (0.0, MAX_IMPULSE)], schedule=schedule)
@@ -221,6 +231,9 @@ def robustness(gait: Gait, cases: Sequence[tuple[str, str]], *, schedule: GainSc
         if not zero[i].survived:
             out.append(Robustness(ph, d, float("nan"), 0.0, None, "falls unpushed", walks[i]))
         else:
-            out.append(Robustness(ph, d, lo[i], hi[i], best[i].recovery(),
-                                  "beyond range" if hi[i] is None else "bounded", walks[i]))
+            out.append(
+                Robustness(
+                    ph, d, lo[i], hi[i], best[i].recovery(), "beyond range" if hi[i] is None else "bounded", walks[i]
+                )
+            )
     return out

@@ -31,8 +31,9 @@ class ReferenceSample:
 
     def rows(self, index) -> ReferenceSample:
         """The sample at the times ``index`` selects (a slice or an index array of its rows)."""
-        return ReferenceSample(*(None if (v := getattr(self, f.name)) is None else v[index]
-                                 for f in dataclasses.fields(self)))
+        return ReferenceSample(
+            *(None if (v := getattr(self, f.name)) is None else v[index] for f in dataclasses.fields(self))
+        )
 
 
 class Reference:
@@ -46,8 +47,9 @@ class Reference:
         self.root_x = self.physics.qpos_index("root_x")
         self.n_ds = gait.n_ds
         # the samples as they are, then with the labels swapped (odd steps): rows i and i + len(t)
-        self._qpos, self._qvel, self._qacc = (np.concatenate([a, a[:, self.joint_swap]])
-                                              for a in (gait.qpos, gait.qvel, gait.qacc))
+        self._qpos, self._qvel, self._qacc = (
+            np.concatenate([a, a[:, self.joint_swap]]) for a in (gait.qpos, gait.qvel, gait.qacc)
+        )
         self._tau = np.concatenate([gait.tau, gait.tau[:, self.actuator_swap]])
 
     def sample(self, t: np.ndarray, *, accelerations: bool = True) -> ReferenceSample:

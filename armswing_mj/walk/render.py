@@ -70,8 +70,10 @@ def _ffmpeg() -> str:
     if exe is None or not (os.path.isfile(exe) and os.access(exe, os.X_OK)):
         named = os.environ.get("IMAGEIO_FFMPEG_EXE")
         given = f" (IMAGEIO_FFMPEG_EXE={named!r})" if named else ""
-        raise RenderUnavailable(f"no ffmpeg binary to write videos with{given}: expected the imageio-ffmpeg wheel's "
-                                "(pip install imageio-ffmpeg) or IMAGEIO_FFMPEG_EXE naming an executable ffmpeg")
+        raise RenderUnavailable(
+            f"no ffmpeg binary to write videos with{given}: expected the imageio-ffmpeg wheel's "
+            "(pip install imageio-ffmpeg) or IMAGEIO_FFMPEG_EXE naming an executable ffmpeg"
+        )
     return exe
 
 
@@ -81,9 +83,11 @@ def _renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer
         return mujoco.Renderer(model, height=height, width=width)
     except Exception as exc:  # noqa: BLE001 (any backend's failure to make a GL context: one line)
         backend = os.environ.get("MUJOCO_GL", "(unset: a display's)")
-        raise RenderUnavailable(f"cannot render with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}); "
-                                "expected egl (off-screen: Debian's libegl1 and libegl-mesa0) or osmesa "
-                                "(libosmesa6), set before the command") from None
+        raise RenderUnavailable(
+            f"cannot render with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}); "
+            "expected egl (off-screen: Debian's libegl1 and libegl-mesa0) or osmesa "
+            "(libosmesa6), set before the command"
+        ) from None
 
 
 def check_rendering(*, video: bool = False) -> None:
@@ -101,8 +105,9 @@ class GaitRenderer:
     ``see_through``: the trunk translucent and the far side lighter (so both arms show); off, the MJCF's
     own colours."""
 
-    def __init__(self, gait: Gait, *, width: int = 640, height: int = 480, camera: str = "oblique",
-                 see_through: bool = True):
+    def __init__(
+        self, gait: Gait, *, width: int = 640, height: int = 480, camera: str = "oblique", see_through: bool = True
+    ):
         if width <= 0 or height <= 0:
             raise ValueError(f"image size must be positive, got {width}x{height}")
         self.model = load_model(gait.arms)
@@ -118,8 +123,10 @@ class GaitRenderer:
         elif camera in {self.model.camera(c).name for c in range(self.model.ncam)}:
             self.camera = camera
         else:
-            raise ValueError(f"camera must be 'oblique' or one of the model's cameras "
-                             f"({', '.join(self.model.camera(c).name for c in range(self.model.ncam))}), got {camera!r}")
+            raise ValueError(
+                f"camera must be 'oblique' or one of the model's cameras "
+                f"({', '.join(self.model.camera(c).name for c in range(self.model.ncam))}), got {camera!r}"
+            )
         self.see_through = see_through
         self.option = mujoco.MjvOption()
         self.perturb = mujoco.MjvPerturb()
@@ -192,8 +199,12 @@ def frame_times(duration: float, fps: float) -> np.ndarray:
 
 
 def _number_in(name: str, value, low: float, high: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(value) or not low <= value <= high:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not math.isfinite(value)
+        or not low <= value <= high
+    ):
         raise ValueError(f"{name} must be a number in [{low:g}, {high:g}], got {value!r}")
     return float(value)
 
@@ -205,8 +216,10 @@ def overlay_text(gait: Gait, t: float, *, steps: int | None = None, slow_motion:
     phase = "DS" if t - step * gait.step_time < gait.ds_time else "SS"
     of = f"/{steps}" if steps else ""
     slow = f"   x{1 / slow_motion:.3g} speed" if slow_motion != 1 else ""
-    return (f"{gait.mode} arms   V = {gait.speed:g} m/s   k = {gait.stiffness:g} N m/rad\n"
-            f"t = {t:6.3f} s   step {step + 1}{of}   {phase}{slow}")
+    return (
+        f"{gait.mode} arms   V = {gait.speed:g} m/s   k = {gait.stiffness:g} N m/rad\n"
+        f"t = {t:6.3f} s   step {step + 1}{of}   {phase}{slow}"
+    )
 
 
 @functools.lru_cache(maxsize=8)
@@ -242,9 +255,19 @@ def draw_overlay(image: np.ndarray, text: str, *, origin: tuple[int, int] = (6, 
     return out, (x0, y0, x1, y1)
 
 
-def write_video(path: str | os.PathLike, gait: Gait, time: np.ndarray, qpos: np.ndarray,
-                ghost: np.ndarray | None = None, *, fps: float = 30, slow_motion: float = 1.0, width: int = 640,
-                height: int = 480, overlay: bool = True) -> pathlib.Path:
+def write_video(
+    path: str | os.PathLike,
+    gait: Gait,
+    time: np.ndarray,
+    qpos: np.ndarray,
+    ghost: np.ndarray | None = None,
+    *,
+    fps: float = 30,
+    slow_motion: float = 1.0,
+    width: int = 640,
+    height: int = 480,
+    overlay: bool = True,
+) -> pathlib.Path:
     """Render the run (time (M,), qpos (M, nq); ghost (M, nq) or None) to an mp4 played at ``fps`` frames
     per second (in [1, 120]); ``slow_motion`` s of playback per simulated second (2: half speed, in
     [0.1, 20]), so a run of D s gives D fps slow_motion + 1 frames; ``overlay``: mode, speed, k, time,
@@ -265,16 +288,22 @@ def write_video(path: str | os.PathLike, gait: Gait, time: np.ndarray, qpos: np.
             for t, i in zip(sim_times, idx):
                 image = rend.frame(qpos[i], None if ghost is None else ghost[i])
                 if overlay:
-                    image = draw_overlay(image, overlay_text(gait, float(t), steps=steps,
-                                                             slow_motion=slow_motion))[0]
+                    image = draw_overlay(image, overlay_text(gait, float(t), steps=steps, slow_motion=slow_motion))[0]
                 writer.add_image(image)
     finally:
         rend.close()
     return path
 
 
-def write_still(path: str | os.PathLike, gait: Gait, qpos: np.ndarray, ghost: np.ndarray | None = None, *,
-                width: int = 640, height: int = 480) -> pathlib.Path:
+def write_still(
+    path: str | os.PathLike,
+    gait: Gait,
+    qpos: np.ndarray,
+    ghost: np.ndarray | None = None,
+    *,
+    width: int = 640,
+    height: int = 480,
+) -> pathlib.Path:
     """One side-view PNG of configuration qpos (nq,), the ghost (nq,) the reference at the same instant."""
     path = pathlib.Path(path)
     rend = GaitRenderer(gait, width=width, height=height)
@@ -302,7 +331,7 @@ def readme_image(gait: Gait, run=None, *, width: int = 560, height: int = 640) -
         image = rend.frame(qpos, ghost)
     finally:
         rend.close()
-    return image[int(0.12 * height):int(0.9 * height)]
+    return image[int(0.12 * height) : int(0.9 * height)]
 
 
 def write_readme_figure(path: str | os.PathLike, gait: Gait, run=None) -> pathlib.Path:

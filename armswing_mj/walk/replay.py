@@ -26,14 +26,16 @@ from armswing_mj.walk.wholebody import COP_MARGIN, LIFT_FADE, LIFT_RISE, SWING_L
 
 #: The walkability controllers: name -> what the report says of it.
 CONTROLLERS = {
-    "wholebody": (f"task-space inverse dynamics QP (friction cones, unilateral heel and toe forces, the stance "
-                  f"foot's centre of pressure {COP_MARGIN * 1000:g} mm inside the sole, torque limits) on the phase clock (toe impact and heel landing reset it; the heel counts after "
-                  f"{MIN_SINGLE:g} of single support, double support waits up to {TOE_WAIT * 1000:g} ms for the "
-                  f"toe), the reference moved along the floor to where the front heel landed; correction of bounded authority: the swing foot's reference raised by up to "
-                  f"{SWING_LIFT * 1000:g} mm (ramped over the first {LIFT_RISE:g} and last {LIFT_FADE:g} of "
-                  f"single support)"),
+    "wholebody": (
+        f"task-space inverse dynamics QP (friction cones, unilateral heel and toe forces, the stance "
+        f"foot's centre of pressure {COP_MARGIN * 1000:g} mm inside the sole, torque limits) on the phase clock (toe impact and heel landing reset it; the heel counts after "
+        f"{MIN_SINGLE:g} of single support, double support waits up to {TOE_WAIT * 1000:g} ms for the "
+        f"toe), the reference moved along the floor to where the front heel landed; correction of bounded authority: the swing foot's reference raised by up to "
+        f"{SWING_LIFT * 1000:g} mm (ramped over the first {LIFT_RISE:g} and last {LIFT_FADE:g} of "
+        f"single support)"
+    ),
     "joint-pd": "time-indexed reference, feedforward torques plus a joint PD scheduled by phase and stance role "
-                "(the first validator)",
+    "(the first validator)",
 }
 
 
@@ -74,8 +76,18 @@ def replay(gait: Gait, steps: int = 10, *, gain_scale: float = 1.0, controller: 
     return run, report
 
 
-def write_outputs(gait: Gait, run: Run, report: dict, *, report_path=None, plot=None, video=None, still=None,
-                  ghost: bool = True, video_options: dict | None = None) -> list:
+def write_outputs(
+    gait: Gait,
+    run: Run,
+    report: dict,
+    *,
+    report_path=None,
+    plot=None,
+    video=None,
+    still=None,
+    ghost: bool = True,
+    video_options: dict | None = None,
+) -> list:
     """Write the requested outputs of a replay (``video_options``: for
     :func:`armswing_mj.walk.render.write_video`); returns their paths."""
     written = []

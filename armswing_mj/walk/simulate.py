@@ -71,9 +71,15 @@ def add_contact_sensors(spec: mujoco.MjSpec) -> None:
     """A contact sensor per heel and toe sphere against the floor (found, force, point, frame), read
     back by :func:`contact_readings`."""
     for name in CONTACTS:
-        spec.add_sensor(name=f"contact_{name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
-                        objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=name, reftype=mujoco.mjtObj.mjOBJ_GEOM,
-                        refname="floor", intprm=[_CONTACT_DATA, 0, 1])
+        spec.add_sensor(
+            name=f"contact_{name}",
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM,
+            objname=name,
+            reftype=mujoco.mjtObj.mjOBJ_GEOM,
+            refname="floor",
+            intprm=[_CONTACT_DATA, 0, 1],
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,8 +120,9 @@ class ReplayPlan:
     kd: np.ndarray
 
 
-def replay_plan(gait: Gait, steps: int, schedule: GainSchedule | None = None,
-                model: mujoco.MjModel | None = None) -> ReplayPlan:
+def replay_plan(
+    gait: Gait, steps: int, schedule: GainSchedule | None = None, model: mujoco.MjModel | None = None
+) -> ReplayPlan:
     """The replay of ``steps`` steps as one rollout's input: the model, the state at t = 0 and the
     controls of every timestep (the gait's torques plus the PD's affine actuators, ``schedule``)."""
     schedule = schedule if schedule is not None else GainSchedule()
@@ -158,8 +165,9 @@ def _decode(plan: ReplayPlan, state: np.ndarray, sensors: np.ndarray) -> Run:
     tau_fb = np.clip(ref.tau + tau_fb, -limit, limit) - ref.tau
     touching, force, point = contact_readings(physics, sensors)
     local = times - ref.step * gait.step_time
-    return Run(times, qpos, qvel, ref.tau, tau_fb, ref.qpos, ref.qvel, ref.phase, ref.step, local, touching, force,
-               point)
+    return Run(
+        times, qpos, qvel, ref.tau, tau_fb, ref.qpos, ref.qvel, ref.phase, ref.step, local, touching, force, point
+    )
 
 
 def contact_readings(physics: Physics, sensors: np.ndarray) -> tuple[dict, dict, dict]:
@@ -169,7 +177,8 @@ def contact_readings(physics: Physics, sensors: np.ndarray) -> tuple[dict, dict,
     for name in CONTACTS:
         # one row per field component (the order of _CONTACT_FIELDS), each contiguous
         found, f0, f1, f2, x, _, _, n0, n1, n2, t0, t1, t2 = np.ascontiguousarray(
-            physics.sensor(sensors, f"contact_{name}").T)
+            physics.sensor(sensors, f"contact_{name}").T
+        )
         # the frame's third axis is normal x tangent; the sensor gives the force on geom2 (floor) in the
         # contact frame, the foot gets its opposite: its world x and z (the plane's components)
         fx = -(f0 * n0 + f1 * t0 + f2 * (n1 * t2 - n2 * t1))
@@ -180,8 +189,9 @@ def contact_readings(physics: Physics, sensors: np.ndarray) -> tuple[dict, dict,
     return touching, force, point
 
 
-def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = None,
-             model: mujoco.MjModel | None = None) -> Run:
+def simulate(
+    gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = None, model: mujoco.MjModel | None = None
+) -> Run:
     """Roll MuJoCo out for ``steps`` steps from the gait's initial state (one rollout call), under
     ``schedule`` (default :class:`GainSchedule`)."""
     plan = replay_plan(gait, steps, schedule, model)
@@ -190,8 +200,9 @@ def simulate(gait: Gait, steps: int = 10, *, schedule: GainSchedule | None = Non
     return _decode(plan, state[0], sensors[0])
 
 
-def simulate_many(gaits: list[Gait], steps: int = 10, *, schedule: GainSchedule | None = None,
-                  threads: int | None = None) -> list[Run]:
+def simulate_many(
+    gaits: list[Gait], steps: int = 10, *, schedule: GainSchedule | None = None, threads: int | None = None
+) -> list[Run]:
     """:func:`simulate` of many gaits on ``threads`` threads (default: one per core), each gait one
     task (plan, ``mujoco.rollout`` call, decoding) in a thread pool; with one thread, in this thread.
 

@@ -50,8 +50,9 @@ def walker_model(gait: Gait) -> mujoco.MjModel:
     return copy.deepcopy(_walker_model(gait.arms, gait.leg_torque_max))
 
 
-def walk(gait: Gait, steps: int = 10, *, gains: WholeBodyGains | None = None,
-         model: mujoco.MjModel | None = None) -> Run:
+def walk(
+    gait: Gait, steps: int = 10, *, gains: WholeBodyGains | None = None, model: mujoco.MjModel | None = None
+) -> Run:
     """The :class:`~armswing_mj.walk.simulate.Run` of ``steps`` steps from the gait's initial state,
     until the steps are done, the biped falls (:func:`~armswing_mj.walk.checks.fallen`) or the walk
     stalls (:data:`TIME_ALLOWANCE`)."""
@@ -94,5 +95,19 @@ def walk(gait: Gait, steps: int = 10, *, gains: WholeBodyGains | None = None,
     touching, force, point = contact_readings(physics, sensors[:n])
     time = (np.arange(n) + 1) * m.opt.timestep
     stats = {"qp_solves": controller.periods, "qp_failures": controller.failures}
-    return Run(time, qpos[:n], qvel[:n], tau_ff[:n], tau_fb[:n], qpos_ref[:n], qvel_ref[:n], phase[:n], step[:n],
-               local[:n], touching, force, point, stats)
+    return Run(
+        time,
+        qpos[:n],
+        qvel[:n],
+        tau_ff[:n],
+        tau_fb[:n],
+        qpos_ref[:n],
+        qvel_ref[:n],
+        phase[:n],
+        step[:n],
+        local[:n],
+        touching,
+        force,
+        point,
+        stats,
+    )

@@ -162,17 +162,28 @@ class WholeBodyController:
         self.nx = nv + 2 * len(POINTS)
         rows = len(self.unactuated) + 5 * len(POINTS) + 2 + nu
         with _quiet_stdout():
-            qp = casadi.conic("wholebody", "qpoases", {"h": casadi.Sparsity.dense(self.nx, self.nx),
-                                                       "a": casadi.Sparsity.dense(rows, self.nx)},
-                              {"printLevel": "none", "error_on_fail": False})
+            qp = casadi.conic(
+                "wholebody",
+                "qpoases",
+                {"h": casadi.Sparsity.dense(self.nx, self.nx), "a": casadi.Sparsity.dense(rows, self.nx)},
+                {"printLevel": "none", "error_on_fail": False},
+            )
             # called through a buffer bound to these arrays (no conversion per period): the dense
             # matrices column-major, so H and A are written transposed; the bounds on x are none
             # and the starts zero, the defaults of a call by keywords
             self._qp_buffer, self._qp_run = qp.buffer()
-        self._qp_in = {"h": np.zeros((self.nx, self.nx)), "g": np.zeros(self.nx), "a": np.zeros((self.nx, rows)),
-                       "lba": np.zeros(rows), "uba": np.zeros(rows), "lbx": np.full(self.nx, -np.inf),
-                       "ubx": np.full(self.nx, np.inf), "x0": np.zeros(self.nx), "lam_x0": np.zeros(self.nx),
-                       "lam_a0": np.zeros(rows)}
+        self._qp_in = {
+            "h": np.zeros((self.nx, self.nx)),
+            "g": np.zeros(self.nx),
+            "a": np.zeros((self.nx, rows)),
+            "lba": np.zeros(rows),
+            "uba": np.zeros(rows),
+            "lbx": np.full(self.nx, -np.inf),
+            "ubx": np.full(self.nx, np.inf),
+            "x0": np.zeros(self.nx),
+            "lam_x0": np.zeros(self.nx),
+            "lam_a0": np.zeros(rows),
+        }
         self._qp_x = np.zeros(self.nx)
         for name, array in self._qp_in.items():
             self._qp_buffer.set_arg(qp.index_in(name), memoryview(array))
@@ -205,8 +216,10 @@ class WholeBodyController:
         self._heel_start = float(self._scratch.site_xpos[model.site("heel_1").id][0])
         self._anchored_step, self.offset = 0, 0.0
         # the gait's (fx_1, fz_1, my_1, fx_2, fz_2) samples of each phase, and their times
-        self._grf = [(gait.t[sel], gait.grf[sel][:, grf_columns("fx_1", "fz_1", "my_1", "fx_2", "fz_2")].T.copy())
-                     for sel in (slice(0, gait.n_ds), slice(gait.n_ds, len(gait.t)))]
+        self._grf = [
+            (gait.t[sel], gait.grf[sel][:, grf_columns("fx_1", "fz_1", "my_1", "fx_2", "fz_2")].T.copy())
+            for sel in (slice(0, gait.n_ds), slice(gait.n_ds, len(gait.t)))
+        ]
         # the swing foot of each leg: its body, and the dofs and qpos entries of its hip, knee and ankle
         self._swing = {}
         for leg in "12":
@@ -295,15 +308,17 @@ class WholeBodyController:
         c_lower, c_upper = np.full(nf, -inf), np.full(nf, inf)
         f_lower, f_upper = np.zeros(3 * len(POINTS)), np.zeros(3 * len(POINTS))
         for i, point in enumerate(POINTS):
-            f_lower[3 * i:3 * i + 3] = -inf, -inf, 0.0  # mu fz -+ fx >= 0, fz >= 0
-            f_upper[3 * i:3 * i + 3] = (0.0, 0.0, inf) if point in support else (0.0, 0.0, 0.0)  # else no force
+            f_lower[3 * i : 3 * i + 3] = -inf, -inf, 0.0  # mu fz -+ fx >= 0, fz >= 0
+            f_upper[3 * i : 3 * i + 3] = (0.0, 0.0, inf) if point in support else (0.0, 0.0, 0.0)  # else no force
             if point not in support:
                 continue
             site = sites[point]
             mujoco.mj_jacSite(m, data, self._jac, None, site)
             mujoco.mj_jacDot(m, data, self._jac_dot, None, data.site_xpos[site], m.site_bodyid[site])
-            jc[2 * i:2 * i + 2] = self._jac[[0, 2]]
-            rhs[2 * i:2 * i + 2] = -self._jac_dot[[0, 2]] @ data.qvel - gains.contact_damping * (self._jac[[0, 2]] @ data.qvel)
+            jc[2 * i : 2 * i + 2] = self._jac[[0, 2]]
+            rhs[2 * i : 2 * i + 2] = -self._jac_dot[[0, 2]] @ data.qvel - gains.contact_damping * (
+                self._jac[[0, 2]] @ data.qvel
+            )
             c_lower[2 * i + 1] = c_upper[2 * i + 1] = rhs[2 * i + 1]
             # two supporting points of one rigid foot: the toe's x follows from the heel's and the foot's pitch
             if not (point.startswith("toe") and "heel" + point[3:] in support):
@@ -314,15 +329,17 @@ class WholeBodyController:
         torque0 = bias[self.actuated]
         hessian = np.diag(np.concatenate([self.weights, np.zeros(nf)])) + gains.torque_weight * torque.T @ torque
         hessian[nv:, nv:] += gains.force_weight * np.eye(nf)
-        gradient = -np.concatenate([self.weights * qdd_des, gains.force_weight * self.gait_forces(clock.local)]) \
-            + gains.torque_weight * torque.T @ (torque0 - tau_gait)
+        gradient = -np.concatenate(
+            [self.weights * qdd_des, gains.force_weight * self.gait_forces(clock.local)]
+        ) + gains.torque_weight * torque.T @ (torque0 - tau_gait)
         floating = np.concatenate([self._mass[self.unactuated], -jc[:, self.unactuated].T], axis=1)
         qp = self._qp_in
         qp["h"][:] = hessian.T
         qp["g"][:] = gradient
         qp["a"][:] = np.vstack([floating, contact, self._force_rows, torque]).T
-        qp["lba"][:] = np.concatenate([-bias[self.unactuated], c_lower, f_lower, [0.0 if single else -inf] * 2,
-                                       -self.limit - torque0])
+        qp["lba"][:] = np.concatenate(
+            [-bias[self.unactuated], c_lower, f_lower, [0.0 if single else -inf] * 2, -self.limit - torque0]
+        )
         qp["uba"][:] = np.concatenate([-bias[self.unactuated], c_upper, f_upper, [inf, inf], self.limit - torque0])
         with _quiet_stdout() if self.periods == 0 else contextlib.nullcontext():
             self._qp_run()
