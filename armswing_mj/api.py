@@ -1,6 +1,8 @@
-"""The Python face of armswing-mj: optimise a gait, replay and judge it, render it, walk it in the env.
+"""The Python face of armswing-mj: optimise a gait, replay and judge it, render it, walk it in the env,
+and the jobs over many gaits (audit, consistency, validation, pushes, figures) and studies.
 
-Each function is one call of a lower layer with the defaults of the ``armswing`` command::
+Each function is one call of a lower layer with the defaults of the ``armswing`` command, which calls
+nothing else (``armswing_mj/cli/``)::
 
     import armswing_mj as am
 
@@ -9,6 +11,7 @@ Each function is one call of a lower layer with the defaults of the ``armswing``
     print(report.passed, report.failed)
     am.render_video(gait, "out/active_1.0.mp4", report=report)
     env = am.make_env(gait=gait)                                      # gymnasium env walking that gait
+    rows = am.check(["gaits"], workers=2)                             # every law of every gait file
 
 The gait file is docs/spec.md section 6; the problem variants, section 4; the replay's checks, section 5.
 """
@@ -21,37 +24,171 @@ from collections.abc import Callable, Sequence
 
 import mujoco
 
+from armswing_mj.batches import (
+    Outputs,
+    check,
+    consistency,
+    figures,
+    gait_files,
+    load_study_config,
+    push,
+    scan_config,
+    study,
+    validate,
+    write_check_outputs,
+    write_consistency_outputs,
+    write_push_outputs,
+    write_scan_outputs,
+    write_study_report,
+    write_validation_outputs,
+)
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.pipeline import DEFAULT_STARTS
 from armswing_mj.optim.pipeline import optimize as _optimize
 from armswing_mj.optim.solver import DEFAULT_METHOD, MAX_ITERATIONS, SolveResult, TraceRow
-from armswing_mj.robot.arms import ArmConfig
-from armswing_mj.robot.gaitfile import Gait, load_gait, write_gait
+from armswing_mj.robot.arms import ARM_MODES, ArmConfig
+from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.model import load_model as _load_model
+from armswing_mj.robot.params import MAX_WALKING_SPEED, PROBLEMS, check_speed
+from armswing_mj.robot.workers import Terminated, sigterm_as_interrupt
+from armswing_mj.study.execute import StudyFailed, StudyInterrupted
+from armswing_mj.viz.render import FPS_RANGE, SLOW_MOTION_RANGE, VIDEO_FPS, check_rendering
+from armswing_mj.walk.push import DIRECTIONS as PUSH_DIRECTIONS
+from armswing_mj.walk.push import PHASES as PUSH_PHASES
+from armswing_mj.walk.replay import CONTROLLERS
 from armswing_mj.walk.report import Report
 
 __all__ = [
+    "ARM_MODES",
+    "CONTROLLERS",
+    "DEFAULT_METHOD",
+    "DEFAULT_STARTS",
+    "FPS_RANGE",
+    "MAX_ITERATIONS",
+    "MAX_WALKING_SPEED",
+    "PROBLEMS",
+    "PUSH_DIRECTIONS",
+    "PUSH_PHASES",
+    "SLOW_MOTION_RANGE",
+    "VIDEO_FPS",
+    "ArmConfig",
     "Gait",
     "NotConverged",
+    "Outputs",
     "Report",
+    "StudyFailed",
+    "StudyInterrupted",
+    "Terminated",
     "check",
+    "check_rendering",
+    "check_speed",
+    "consistency",
+    "describe",
+    "figures",
+    "gait_file_name",
     "gait_files",
     "load_gait",
     "load_model",
+    "load_study_config",
     "make_env",
     "optimize",
+    "parse_arms",
+    "push",
     "render_video",
     "replay",
+    "scan_config",
+    "sigterm_as_interrupt",
+    "study",
+    "validate",
+    "write_check_outputs",
+    "write_consistency_outputs",
     "write_gait",
+    "write_push_outputs",
+    "write_replay_outputs",
+    "write_scan_outputs",
+    "write_study_report",
+    "write_validation_outputs",
 ]
+
+
+def parse_arms(mode: str, stiffness: float | str = 0.0) -> ArmConfig:
+    """The arm configuration of a mode (``bound``, ``active``, ``passive``) and a shoulder spring (N m/rad,
+    or ``"free"`` to optimise it): the one parse of both; ValueError naming what was expected."""
+    return ArmConfig.parse(mode, stiffness)
+
+
+def _solution_lines(
+    solver: dict,
+    *,
+    criterion: float,
+    step_length: float,
+    step_time: float,
+    ds_time: float,
+    stiffness: float,
+    qpos,
+    arms: ArmConfig,
+) -> list[str]:
+    """A solve's record (``meta.solver``): its status, C and step, the arms' swing, every start, the totals."""
+    from armswing_mj.optim.passive_arms import arm_swing
+    from armswing_mj.robot.physics import Physics
+
+    starts = solver.get("starts", ())
+    lines = [
+        f"status {solver['status']}: {solver['message']} (best of {len(starts) or 1} starts: {solver['start']})",
+        f"  C = {criterion:.2f} N^2 m s   d = {step_length:.4f} m   T = {step_time:.4f} s   Tds/T = "
+        + f"{ds_time / step_time:.4f}",
+    ]
+    physics = Physics.of(arms)
+    if physics.arm_dofs.size:
+        amplitude, phase = arm_swing(physics.arm_coordinates(qpos))
+        lines.append(f"  arms: k = {stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
+    lines += [
+        f"  start {s['label']:34s} {s['status']:14s} C {s['criterion']:10.2f}  violation "
+        f"{s['max_violation']:.1e}  {s['iterations']:4d} it  {s['seconds']:6.1f} s"
+        for s in starts
+    ]
+    lines.append(
+        f"  max violation {solver['max_violation']:.2e}   iterations {solver['iterations']}   "
+        f"evaluations {solver['evaluations']}   {solver['seconds']:.1f} s of solves"
+    )
+    return lines
+
+
+def describe(gait: Gait) -> list[str]:
+    """The solver's record of a gait, as lines: status, C, step, the arms' swing, every start, the totals."""
+    m = gait.meta
+    return _solution_lines(
+        m["solver"],
+        criterion=m["criterion"],
+        step_length=m["step_length"],
+        step_time=m["step_time"],
+        ds_time=m["ds_time"],
+        stiffness=gait.stiffness,
+        qpos=gait.qpos,
+        arms=gait.arms,
+    )
 
 
 class NotConverged(RuntimeError):
     """No start of a multi-start converged; ``result`` is the best attempt's record (status, violation)."""
 
-    def __init__(self, message: str, result: SolveResult):
+    def __init__(self, message: str, result: SolveResult, arms: ArmConfig):
         super().__init__(message)
-        self.result = result
+        self.result, self.arms = result, arms
+
+    def describe(self) -> list[str]:
+        """The best attempt's record, as :func:`describe` gives a gait's."""
+        m = self.result.evaluation.motion
+        return _solution_lines(
+            self.result.summary(),
+            criterion=self.result.criterion,
+            step_length=m.step_length,
+            step_time=m.step_time,
+            ds_time=m.ds_time,
+            stiffness=m.stiffness,
+            qpos=m.qpos,
+            arms=self.arms,
+        )
 
 
 def load_model(mode: str = "active", stiffness: float = 0.0) -> mujoco.MjModel:
@@ -81,6 +218,7 @@ def optimize(
     warm: Sequence[Gait] = (),
     max_iterations: int = MAX_ITERATIONS,
     progress: Callable[[TraceRow], None] | None = None,
+    arms: ArmConfig | None = None,
 ) -> Gait:
     """The optimal gait of one arm mode at one speed: the multi-start of ``armswing optimize``.
 
@@ -91,12 +229,13 @@ def optimize(
       starts, seed: the default guess and its seeded perturbations. workers: processes.
       method: ``ipopt`` (default) or ``slsqp``. warm: neighbouring gaits to start from.
       progress: called with each iteration's :class:`TraceRow` (label, iteration, C, violation, s).
+      arms: the arm configuration, parsed already (:func:`parse_arms`), instead of ``mode`` and ``stiffness``.
 
     Returns the :class:`Gait`; ``gait.meta["solver"]`` is the solver's record (status, iterations,
     violation, and every start's). Raises :class:`NotConverged` when no start converges (no gait is
     returned as if optimal) and ValueError for bad input, before any solve.
     """
-    arms = ArmConfig.parse(mode, stiffness)
+    arms = arms if arms is not None else parse_arms(mode, stiffness)
     solved, result = _optimize(
         arms,
         speed,
@@ -115,6 +254,7 @@ def optimize(
             f"no converged {arms} gait at V = {speed} m/s: {result.status.value} (worst constraint "
             f"group {worst}, violation {result.max_violation:.2e})",
             result,
+            arms,
         )
     return gait_from_result(solved, result)
 
@@ -148,8 +288,8 @@ def render_video(
     """An mp4 of the gait walking in MuJoCo (off-screen, EGL), the reference drawn as a ghost.
 
     The run is ``report``'s if given, else a replay of ``steps`` steps. ``options`` go to
-    :func:`armswing_mj.walk.render.write_video` (fps, slow_motion, width, height, overlay)."""
-    from armswing_mj.walk.render import write_video
+    :func:`armswing_mj.viz.render.write_video` (fps, slow_motion, width, height, overlay)."""
+    from armswing_mj.viz.render import write_video
 
     gait = _gait(gait)
     run = report.run if report is not None else replay(gait, steps=steps).run
@@ -169,23 +309,29 @@ def make_env(gait: Gait | str | os.PathLike | None = None, **options):
     return gymnasium.make(ENV_ID, **options)
 
 
-def gait_files(paths: Sequence[str | os.PathLike]) -> list[pathlib.Path]:
-    """The gait files that ``paths`` name (a folder: every ``.npz`` under it, hidden ones skipped); ValueError
-    for a missing path or a folder without gaits."""
-    from armswing_mj.study.corpus import gait_files as _gait_files
+def write_replay_outputs(
+    gait: Gait,
+    report: Report,
+    stem: str | os.PathLike[str],
+    *,
+    video: bool = False,
+    ghost: bool = True,
+    video_options: dict | None = None,
+) -> Outputs:
+    """A replay's ``STEM_replay.json``, ``STEM_replay.png``, ``STEM_still.png`` and, with ``video``,
+    ``STEM.mp4`` (``video_options``: fps, slow_motion)."""
+    from armswing_mj.walk.replay import write_outputs
 
-    return _gait_files(paths)
-
-
-def check(
-    paths: Sequence[str | os.PathLike], *, workers: int = 1, progress: Callable[[int, int], None] | None = None
-) -> list[dict]:
-    """Audit gait files from their samples alone (:mod:`armswing_mj.walk.audit`: the solver's recorded
-    verdict, every law of :mod:`armswing_mj.robot.laws` with MuJoCo's read-outs, the criterion, the
-    derivatives, the consistency); a folder in ``paths`` stands for every ``.npz`` under it.
-
-    Returns one row per file (gait_file, sha256, passed, failed, criterion, figures), in order;
-    ``progress(done, total)`` after each gait. ValueError for a missing path or a bad file, before any audit."""
-    from armswing_mj.study.corpus import check_gaits
-
-    return check_gaits(paths, workers=workers, progress=progress)
+    stem = str(stem)
+    paths = write_outputs(
+        gait,
+        report.run,
+        report.data,
+        report_path=f"{stem}_replay.json",
+        plot=f"{stem}_replay.png",
+        still=f"{stem}_still.png",
+        video=f"{stem}.mp4" if video else None,
+        ghost=ghost,
+        video_options=video_options,
+    )
+    return Outputs([pathlib.Path(p) for p in paths], [])

@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from armswing_mj.robot.gaitfile import load_gait
-from armswing_mj.walk.render import GaitRenderer
+from armswing_mj.viz.render import GaitRenderer
 from armswing_mj.walk.simulate import replay_model, replay_plan, simulate, simulate_many
 from armswing_mj.walk.walker import walk, walker_model
 

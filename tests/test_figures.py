@@ -11,8 +11,8 @@ import pytest
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.kinematics import BipedKinematics
 from armswing_mj.robot.physics import Physics
-from armswing_mj.walk import plots
-from armswing_mj.walk.render import GaitRenderer, draw_overlay, frame_times, overlay_text, write_video
+from armswing_mj.viz import plots
+from armswing_mj.viz.render import GaitRenderer, draw_overlay, frame_times, overlay_text, write_video
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 

@@ -30,7 +30,7 @@ from armswing_mj.study.findings import (
 )
 from armswing_mj.study.machine import machine_text
 from armswing_mj.study.storage import read_timing
-from armswing_mj.walk.plots import _pyplot, joint_colour, plot_stiffness_scan, save_figure
+from armswing_mj.viz.plots import _pyplot, joint_colour, plot_stiffness_scan, save_figure
 from armswing_mj.walk.reference import Reference
 
 

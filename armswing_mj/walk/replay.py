@@ -89,17 +89,17 @@ def write_outputs(
     video_options: dict | None = None,
 ) -> list:
     """Write the requested outputs of a replay (``video_options``: for
-    :func:`armswing_mj.walk.render.write_video`); returns their paths."""
+    :func:`armswing_mj.viz.render.write_video`); returns their paths."""
     written = []
     steps = report["steps_requested"]
     if report_path:
         written.append(write_report(report_path, report))
     if plot:
-        from armswing_mj.walk.plots import plot_replay
+        from armswing_mj.viz.plots import plot_replay
 
         written.append(plot_replay(plot, gait, run, first_step=min(SHOWN_STEP, max(0, steps - 2)), steps=min(2, steps)))
     if video or still:
-        from armswing_mj.walk.render import write_still, write_video
+        from armswing_mj.viz.render import write_still, write_video
 
         ghost_q = run.qpos_ref if ghost else None
         if video:

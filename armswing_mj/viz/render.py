@@ -44,6 +44,8 @@ OBLIQUE_CAMERA = (60.0, -6.0, 3.0)
 #: Video frame rates (frames per second of playback) and slow-motion factors accepted.
 FPS_RANGE = (1.0, 120.0)
 SLOW_MOTION_RANGE = (0.1, 20.0)
+#: The default video frame rate, frames per second.
+VIDEO_FPS = 30
 
 
 def _mediapy():
@@ -262,7 +264,7 @@ def write_video(
     qpos: np.ndarray,
     ghost: np.ndarray | None = None,
     *,
-    fps: float = 30,
+    fps: float = VIDEO_FPS,
     slow_motion: float = 1.0,
     width: int = 640,
     height: int = 480,
@@ -335,8 +337,8 @@ def readme_image(gait: Gait, run=None, *, width: int = 560, height: int = 640) -
 
 
 def write_readme_figure(path: str | os.PathLike, gait: Gait, run=None) -> pathlib.Path:
-    """The README's picture (:func:`armswing_mj.walk.plots.plot_readme`): a frame of the replay ``run``
+    """The README's picture (:func:`armswing_mj.viz.plots.plot_readme`): a frame of the replay ``run``
     (:func:`readme_image`) beside the stick strip of one step of ``gait``."""
-    from armswing_mj.walk.plots import plot_readme
+    from armswing_mj.viz.plots import plot_readme
 
     return plot_readme(path, gait, readme_image(gait, run))

@@ -599,7 +599,7 @@ def plot_readme(
     caption: str = "MuJoCo replay (green halo: the optimal gait)",
 ) -> pathlib.Path:
     """A compact picture for the README: ``image`` (a rendered frame, (h, w, 3) uint8, e.g. of
-    :func:`armswing_mj.walk.render.write_readme_figure`) beside the stick strip of one step of ``gait``
+    :func:`armswing_mj.viz.render.write_readme_figure`) beside the stick strip of one step of ``gait``
     (:func:`plot_step_strip`, the paper's Figs. 4 and 15)."""
     plt = _pyplot()
     gait = _as_gait(gait)

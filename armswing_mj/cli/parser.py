@@ -1,0 +1,408 @@
+"""The ``armswing`` command line's parser: its commands, their arguments, types and examples.
+
+Every value is parsed here once, by the face's own checks (:mod:`armswing_mj.api`); the defaults are the
+face's. The command run is ``args.command`` (:data:`armswing_mj.cli.commands.COMMANDS`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import os
+
+from armswing_mj import api
+
+#: The push phases by their command-line names.
+PUSH_PHASES = {
+    "double": "double support",
+    "early": "early single support",
+    "mid": "mid single support",
+    "late": "late single support",
+}
+
+
+def _speed(text: str) -> float:
+    try:
+        return api.check_speed(float(text))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _integer(minimum: int):
+    """An argparse type: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            n = minimum - 1
+        if n < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
+        return n
+
+    return parse
+
+
+_count, _positive_int = _integer(0), _integer(1)
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage dump) and exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _verbosity(dest: str) -> argparse.ArgumentParser:
+    """-q/-v, before the command (``dest`` "top_level") or after it ("level": a subparser's own default
+    would otherwise overwrite the one given before the command)."""
+    common = argparse.ArgumentParser(add_help=False)
+    group = common.add_mutually_exclusive_group()
+    group.add_argument(
+        "-q", "--quiet", action="store_const", const=logging.ERROR, dest=dest, help="errors only: no progress"
+    )
+    group.add_argument(
+        "-v", "--verbose", action="store_const", const=logging.DEBUG, dest=dest, help="every solver iteration, as lines"
+    )
+    return common
+
+
+def _in_range(low: float, high: float, kind=float):
+    """An argparse type: a number of ``kind`` in [low, high]."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected a number in [{low:g}, {high:g}], got {text!r}")
+        return value
+
+    return parse
+
+
+def _video_flags(p: argparse.ArgumentParser) -> None:
+    FPS_RANGE, SLOW_MOTION_RANGE, fps = api.FPS_RANGE, api.SLOW_MOTION_RANGE, api.VIDEO_FPS
+    p.add_argument(
+        "--fps",
+        type=_in_range(*FPS_RANGE, kind=int),
+        default=fps,
+        help=f"video frame rate in [{FPS_RANGE[0]:g}, {FPS_RANGE[1]:g}] (default {fps})",
+    )
+    p.add_argument(
+        "--slow-motion",
+        type=_in_range(*SLOW_MOTION_RANGE),
+        default=1.0,
+        help="play the video this many times slower than real time (default 1: real time; 2: half speed)",
+    )
+
+
+EXAMPLES = {
+    "optimize": "armswing optimize --mode active --speed 1.0\n"
+    "  armswing optimize --mode passive --speed 1.0 --stiffness free --problem margins --out out/free",
+    "scan-stiffness": "armswing scan-stiffness --speed 1.0 --stiffness 0:24:2 --out out/scan\n"
+    "  armswing scan-stiffness --speed 0.8 --stiffness 0:250:50 --problem margins --out out/scan_0.8",
+    "study": "armswing study --quick\n  armswing study --config my_study.json --out out/my_study --workers 2",
+    "replay": "armswing replay gaits/active_1.0.npz --steps 10\n"
+    "  armswing replay gaits/passive_1.0.npz --video --slow-motion 2 --out out/passive",
+    "demo": "armswing demo\n  armswing demo --mode passive --speed 0.8",
+    "figures": "armswing figures gaits/bound_1.0.npz gaits/active_1.0.npz --out out/figures",
+    "push": "armswing push gaits/active_1.0.npz --phase mid --direction backward\n"
+    "  armswing push gaits/bound_1.0.npz gaits/active_1.0.npz --arm-feedback both --workers 2 --out out/push",
+    "validate": "armswing validate gaits/*.npz gaits/paper/*.npz --workers 2\n"
+    "  armswing validate docs/paper_speeds/gaits/*.npz --gain-scale 1 --out out/validation",
+    "check": "armswing check gaits/active_1.0.npz\n  armswing check gaits docs --workers 2 --manifest gaits/manifest.json",
+    "consistency": "armswing consistency gaits/*.npz gaits/paper/*.npz\n"
+    "  armswing consistency docs/*/gaits/*.npz --workers 2 --out out/consistency",
+}
+
+
+def _command(sub, name: str, summary: str, description: str, common) -> argparse.ArgumentParser:
+    return sub.add_parser(
+        name,
+        help=summary,
+        description=f"{summary[0].upper()}{summary[1:]}.\n\n{description}",
+        parents=[common],
+        epilog=f"example:\n  {EXAMPLES[name]}",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from armswing_mj import __version__
+
+    DEFAULT_STARTS, DEFAULT_METHOD, MAX_ITERATIONS = api.DEFAULT_STARTS, api.DEFAULT_METHOD, api.MAX_ITERATIONS
+    ARM_MODES, PROBLEMS, MAX_WALKING_SPEED = api.ARM_MODES, api.PROBLEMS, api.MAX_WALKING_SPEED
+
+    common = _verbosity("level")
+    parser = _Parser(
+        prog="armswing",
+        parents=[_verbosity("top_level")],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Arm swing in optimal planar biped walking (Kaddar, Aoustin, Chevallereau 2015), "
+        "on MuJoCo:\noptimise gaits, replay and judge them, scan the shoulder stiffness, "
+        "run the paper's study.",
+        epilog="Outputs go into --out folders (default under out/), named MODE_V[_kK].npz, "
+        "STEM_replay.json,\nSTEM_replay.png, STEM_still.png, STEM.mp4. "
+        "'armswing COMMAND --help' explains each command.\n\nexample:\n  armswing demo",
+    )
+    parser.add_argument("--version", action="version", version=f"armswing {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+
+    p = _command(
+        sub,
+        "optimize",
+        "optimal cyclic gait of one arm mode at one speed",
+        "A seeded multi-start of the paper's optimisation (criterion eq. 14, constraints of Sect. 3), every\n"
+        "result re-evaluated with MuJoCo; the gait file is written only if it converged.",
+        common,
+    )
+    p.add_argument("--mode", required=True, choices=ARM_MODES, help="arm mode")
+    p.add_argument("--speed", required=True, type=_speed, help=f"walking speed V, m/s (0 < V <= {MAX_WALKING_SPEED})")
+    p.add_argument(
+        "--stiffness", default="0", help="shoulder spring k, N m/rad (default 0), or 'free' to optimise it in [0, 250]"
+    )
+    p.add_argument(
+        "--problem",
+        choices=tuple(PROBLEMS),
+        default="paper",
+        help="problem variant: the paper's constraints, or with the replay margins (default paper)",
+    )
+    p.add_argument("--out", default="out", help="output folder (default out/): MODE_V[_kK].npz")
+    p.add_argument(
+        "--warm-start",
+        action="append",
+        default=None,
+        help="gait file of a neighbouring solution to start from (repeatable)",
+    )
+    p.add_argument(
+        "--starts",
+        type=_count,
+        default=DEFAULT_STARTS,
+        help=f"cold starts: the default guess's arm seeds, then seeded Sobol points about them (default {DEFAULT_STARTS})",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the perturbed starts (default 0)")
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="processes for the starts (default: the number of cores)",
+    )
+    p.add_argument(
+        "--method",
+        choices=("ipopt", "slsqp"),
+        default=DEFAULT_METHOD.value,
+        help=f"local solver (default {DEFAULT_METHOD.value}: IPOPT, exact Hessian; slsqp: SLSQP, "
+        "the earlier default, to compare)",
+    )
+    p.add_argument(
+        "--max-iterations",
+        type=_positive_int,
+        default=MAX_ITERATIONS,
+        help=f"iteration cap of each solve (default {MAX_ITERATIONS})",
+    )
+
+    p = _command(
+        sub,
+        "scan-stiffness",
+        "optimal gaits over a range of shoulder stiffness (paper Fig. 12)",
+        "A one-chain study over k at one speed: results.csv, scan.png, the gait files and the amplitude\n"
+        "peaks with 2T/To(k) and j; re-running resumes.",
+        common,
+    )
+    p.add_argument("--speed", required=True, type=_speed, help="walking speed V, m/s")
+    p.add_argument(
+        "--stiffness",
+        required=True,
+        help="shoulder stiffness values START:STOP:STEP (N m/rad, STOP included) or a list a,b,c",
+    )
+    p.add_argument("--mode", choices=("passive", "active"), default="passive", help="arm mode (default passive)")
+    p.add_argument(
+        "--problem",
+        choices=tuple(PROBLEMS),
+        default="paper",
+        help="problem variant: the paper's constraints, or with the replay margins (default paper)",
+    )
+    p.add_argument("--out", default="out/scan", help="output folder (default out/scan/)")
+    p.add_argument("--replay-steps", type=_positive_int, default=10, help="replay steps of each gait (default 10)")
+    p.add_argument("--restart", action="store_true", help="clear the folder's earlier scan and start afresh")
+
+    p = _command(
+        sub,
+        "study",
+        "the paper's study: speed and stiffness sweeps, replayed, with a report",
+        "Chains of warm-started solves (README, 'Commands'), every gait replayed; resumable; results.csv,\n"
+        "report.md and figures in the folder.",
+        common,
+    )
+    p.add_argument("--config", default=None, help="study configuration (JSON; default: the paper's study)")
+    p.add_argument("--quick", action="store_true", help="a small study: 3 speeds, bound and active arms")
+    p.add_argument("--out", default="out/study", help="output folder (default out/study/); re-running resumes it")
+    p.add_argument("--executor", choices=("local", "dask"), default="local", help="process pool or dask.distributed")
+    p.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
+    p.add_argument("--workers", type=_positive_int, default=2, help="parallel workers (default 2)")
+    p.add_argument(
+        "--restart",
+        action="store_true",
+        help="clear the folder's earlier study (of any configuration) and start afresh",
+    )
+
+    p = _command(
+        sub,
+        "replay",
+        "replay a gait file in MuJoCo and validate it",
+        "Two questions answered apart: consistency (open loop, the phase's contacts as equality\n"
+        "constraints, no gains) and walkability (N steps in MuJoCo's soft contacts under a whole-body QP\n"
+        "controller on a phase clock, or --controller joint-pd, the first validator's time-indexed joint\n"
+        "PD). Writes STEM_replay.json, STEM_replay.png, STEM_still.png (and STEM.mp4 with --video);\n"
+        "exit 1 if a check fails.",
+        common,
+    )
+    p.add_argument("file", help="gait file (.npz)")
+    p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
+    p.add_argument(
+        "--gain-scale",
+        type=_positive,
+        default=1.0,
+        help="multiply every feedback gain of the walking replay (default 1)",
+    )
+    p.add_argument(
+        "--controller",
+        choices=tuple(api.CONTROLLERS),
+        default="wholebody",
+        help="walkability controller (default wholebody)",
+    )
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--video", action="store_true", help="also render STEM.mp4 (off-screen, MUJOCO_GL=egl)")
+    _video_flags(p)
+    p.add_argument("--no-ghost", action="store_true", help="do not draw the reference as a ghost")
+
+    p = _command(
+        sub,
+        "demo",
+        "optimise one gait, replay it, write report, plot, still and video",
+        "The README's main job (margins problem: its replay needs them). It exits 0 once its outputs are\n"
+        "written and prints the replay's verdict; 'armswing replay' exits 1 when a check fails.",
+        common,
+    )
+    p.add_argument("--mode", choices=ARM_MODES, default="active", help="arm mode (default active)")
+    p.add_argument("--speed", type=_speed, default=1.0, help="walking speed, m/s (default 1.0)")
+    p.add_argument("--steps", type=_positive_int, default=10, help="replay steps (default 10)")
+    p.add_argument("--out", default="out", help="output folder (default out/, ignored by git)")
+    _video_flags(p)
+
+    p = _command(
+        sub,
+        "figures",
+        "figures of gait files to set beside the paper's",
+        "A stick-figure strip of one step per gait (Figs. 4, 5, 15), their torques over a stride (Figs. 7,\n"
+        "16), and each gait's ground reactions and ZMP over a step: step_strip_STEMS.png, torques_STEMS.png,\n"
+        "ground_reactions_STEM.png.",
+        common,
+    )
+    p.add_argument("files", nargs="+", help="gait files (.npz), at most 4")
+    p.add_argument("--frames", type=_in_range(3, 40, kind=int), default=8, help="stick figures per step (default 8)")
+    p.add_argument("--out", default="out/figures", help="output folder (default out/figures/)")
+
+    p = _command(
+        sub,
+        "push",
+        "push robustness of gait files (beyond the paper)",
+        "Horizontal 50 ms impulses on the torso at the centre of mass height while each gait walks under\n"
+        "the phase-synchronised controller; the largest impulse after which it walks 10 more steps, by\n"
+        "bisection to 1 N s, and the steps to recover: push.csv, push.png and report.md.",
+        common,
+    )
+    _batch_arguments(p, "out/push")
+    p.add_argument(
+        "--phase",
+        action="append",
+        choices=tuple(PUSH_PHASES),
+        help="when in the step (repeatable; default all): mid double support, 20/50/80%% into single",
+    )
+    p.add_argument(
+        "--direction",
+        action="append",
+        choices=("forward", "backward"),
+        help="push direction (repeatable; default both)",
+    )
+    p.add_argument(
+        "--arm-feedback",
+        choices=("on", "off", "both"),
+        default="on",
+        help="the shoulders' PD for active arms: on, off (feedforward only) or both (default on)",
+    )
+
+    p = _command(
+        sub,
+        "validate",
+        "replay many gait files at several gain scales (the validator's own test)",
+        "Consistency once and walkability (whole-body controller) once per gain scale for each gait file;\n"
+        "validation.csv and report.md with the walkable share, the failures by check and the share whose\n"
+        "verdict is the same at every gain scale.",
+        common,
+    )
+    _batch_arguments(p, "out/validation")
+    p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
+    p.add_argument(
+        "--gain-scale",
+        type=_positive,
+        action="append",
+        help="feedback gain scale (repeatable; default 0.8, 1 and 1.25)",
+    )
+    p.add_argument(
+        "--controller",
+        choices=tuple(api.CONTROLLERS),
+        default="wholebody",
+        help="walkability controller (default wholebody)",
+    )
+
+    p = _command(
+        sub,
+        "consistency",
+        "check many gait files' consistency (open loop, no controller, no gains)",
+        "Per gait file and phase, MuJoCo's forward dynamics with the phase's contacts as equality\n"
+        "constraints, driven by the file's torques; consistency.csv and report.md with the verdicts,\n"
+        "the failures by check and every gait's figures; exit 1 if a gait fails.",
+        common,
+    )
+    _batch_arguments(p, "out/consistency")
+
+    p = _command(
+        sub,
+        "check",
+        "audit gait files against the laws, from their samples alone",
+        "Per gait file: the solver's recorded verdict, every equality law (contacts, landing, periodicity,\n"
+        "impact, eq. 1) and inequality row with MuJoCo's read-outs, the criterion, the derivatives and the\n"
+        "consistency; a folder stands for every .npz under it. Exit 1 if a gait fails a check.",
+        common,
+    )
+    p.add_argument("paths", nargs="+", help="gait files (.npz) or folders of them")
+    p.add_argument(
+        "--workers", type=_positive_int, default=os.cpu_count() or 1, help="processes (default: the number of cores)"
+    )
+    p.add_argument(
+        "--manifest",
+        default=None,
+        help="also write this manifest: every file's sha256 and verdict (gaits/manifest.json for the corpus)",
+    )
+    return parser
+
+
+def _batch_arguments(p: argparse.ArgumentParser, out: str) -> None:
+    """The arguments of a command over many gait files: the files, its process pool and its output folder."""
+    p.add_argument("files", nargs="+", help="gait files (.npz)")
+    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
+    p.add_argument("--out", default=out, help=f"output folder (default {out}/)")
