@@ -76,7 +76,7 @@ def key(family: Family) -> str:
     for source in [package / "optim" / name for name in FORMULATION] + sorted((package / "robot").glob("*.py")):
         h.update(source.name.encode())
         h.update(source.read_bytes())
-    h.update(ca.__version__.encode())
+    h.update(ca.__version__.encode())  # type: ignore[attr-defined]
     h.update(importlib.metadata.version("armswing-mj").encode())
     return h.hexdigest()[:32]
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import Any, cast
 
 import casadi as ca
 import numpy as np
@@ -34,7 +35,7 @@ class Family:
     @classmethod
     def of(cls, problem: GaitProblem) -> Family:
         lim = dataclasses.replace(problem.biped.limits, clearance=0.0, zmp_margin=0.0, normal_force_min=0.0)
-        arms = dataclasses.replace(problem.layout.arms, stiffness=0.0)
+        arms = dataclasses.replace(cast(ArmConfig, problem.layout.arms), stiffness=0.0)
         return cls(arms, problem.n_ds, problem.n_ss, lim)
 
 
@@ -95,12 +96,14 @@ class ExactDerivatives:
         self._eval_values = self._bind(self.compiled.values, self._values)
         self._eval_jac = self._bind(self.compiled.jacobian, self._jac)
 
-    def _bind(self, function: ca.Function, outputs: tuple[np.ndarray, ...]):
+    def _bind(self, function: ca.Function, outputs: tuple[np.ndarray, ...]) -> tuple[ca.FunctionBuffer, Any]:
         buffer, run = function.buffer()
-        buffer.set_arg(0, memoryview(self._x))
-        buffer.set_arg(1, memoryview(self._p))
+        # CasADi's stubs ask for a size its typemap reads off the buffer; numpy's give ndarray the buffer
+        # protocol (__buffer__) only from Python 3.12
+        buffer.set_arg(0, memoryview(self._x))  # type: ignore[call-arg, arg-type]
+        buffer.set_arg(1, memoryview(self._p))  # type: ignore[call-arg, arg-type]
         for i, out in enumerate(outputs):
-            buffer.set_res(i, memoryview(out))
+            buffer.set_res(i, memoryview(out))  # type: ignore[call-arg, arg-type]
         return buffer, run
 
     def values(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:

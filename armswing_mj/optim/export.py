@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import importlib.metadata
+from typing import Any, cast
 
 from armswing_mj.optim.evaluation import Evaluation
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.solver import SolveResult
+from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import SCHEMA, Gait
-from armswing_mj.robot.params import OPEN_LIMITS, problem_of
+from armswing_mj.robot.params import OPEN_LIMITS, GaitLimits, problem_of
 
 
-def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: dict) -> Gait:
+def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: dict[str, Any]) -> Gait:
     """The :class:`Gait` of an evaluated variable vector, with ``solver`` as meta.solver."""
     m, b = evaluation.motion, problem.biped
     meta = {
@@ -32,7 +34,7 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         "variables": evaluation.x.tolist(),
         "variable_names": list(problem.layout.names),
         "samples": [problem.n_ds, problem.n_ss],
-        "free_stiffness": problem.layout.arms.free,
+        "free_stiffness": cast(ArmConfig, problem.layout.arms).free,
         "limits": _open_limits(b.limits),
         "units": {
             "t": "s",
@@ -59,7 +61,7 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
     )
 
 
-def _open_limits(limits) -> dict:
+def _open_limits(limits: GaitLimits) -> dict[str, Any]:
     """The open limits of :data:`armswing_mj.robot.params.OPEN_LIMITS` as JSON values (ranges [lower, upper];
     leg_torque_max None: the MJCF's)."""
     out = {}

@@ -15,9 +15,12 @@ T, so the template's own start is never used.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from armswing_mj.optim.variables import GaitLayout
+from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.biped import Biped
 from armswing_mj.robot.kinematics import direction, rotate, two_link
 
@@ -53,9 +56,9 @@ def leg_angles(biped: Biped, hip: np.ndarray, ankle: np.ndarray, foot_pitch: flo
     return np.array(best)
 
 
-def _ankle_from(point: np.ndarray, site_offset: np.ndarray, foot_pitch: float) -> np.ndarray:
+def _ankle_from(point: np.ndarray | list[float], site_offset: np.ndarray, foot_pitch: float) -> np.ndarray:
     """Ankle position of a foot whose sole point ``site_offset`` (ankle frame) is at ``point``."""
-    return np.asarray(point) - rotate(np.array([foot_pitch]), site_offset)[0]
+    return cast(np.ndarray, np.asarray(point) - rotate(np.array([foot_pitch]), site_offset)[0])
 
 
 def initial_guess(biped: Biped, layout: GaitLayout, speed: float) -> np.ndarray:
@@ -114,6 +117,7 @@ def initial_guess(biped: Biped, layout: GaitLayout, speed: float) -> np.ndarray:
             x[layout.slice(group)] = [now[n] for n in names]
     x[layout.slice("step_length")] = d
     x[layout.slice("ds_ratio")] = DS_RATIO
+    assert isinstance(layout.arms, ArmConfig)  # GaitLayout makes it one
     if layout.arms.swinging_freely:
         x[layout.slice("arm_0")] = 0.0  # arms hanging still: eq. 10 closes them in the solve
     if layout.arms.free:

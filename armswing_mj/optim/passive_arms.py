@@ -14,10 +14,15 @@ the steps and their midpoints.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 
-def rk4_steps(acceleration, h, q, v, steps: int) -> tuple[list, list]:
+def rk4_steps(
+    acceleration: Callable[[int, Any], Any], h: Any, q: Any, v: Any, steps: int
+) -> tuple[list[Any], list[Any]]:
     """Classical RK4 of q'' = acceleration(j, q), the forcing sampled at index j: 2n at the start of
     step n, 2n + 1 at its midpoint, 2n + 2 at its end. Returns the positions and rates at the step
     points, lists of steps + 1. Works on any number type (CasADi symbols in the transcription)."""

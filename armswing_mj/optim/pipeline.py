@@ -42,6 +42,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 from collections.abc import Callable, Sequence
+from typing import Any, cast
 
 import numpy as np
 import scipy.stats
@@ -85,6 +86,7 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     if not names:
         raise ValueError("warm start needs a gait file with its optimisation variables (meta.variable_names)")
     lay = problem.layout
+    assert isinstance(lay.arms, ArmConfig)  # GaitLayout makes it one
     values = dict(zip(names, gait.meta["variables"]))
     values.setdefault("stiffness", gait.stiffness)
     missing = [n for n in lay.names if "shoulder" not in n and n != "stiffness" and n not in values]
@@ -103,7 +105,7 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     if lay.arms.swinging_freely:
         x[lay.slice("arm_0")][2:] *= ratio
     lo, hi = lay.bounds()
-    return np.clip(x, lo, hi)
+    return cast(np.ndarray, np.clip(x, lo, hi))
 
 
 def warm_starts(
@@ -118,7 +120,7 @@ def warm_starts(
     label = label or f"warm {gait.meta['speed']:g} m/s, k {gait.stiffness:g}"
     x = warm_start(gait, problem)
     starts = [Start(label, x, False)]
-    if problem.layout.arms.has_shoulders:
+    if cast(ArmConfig, problem.layout.arms).has_shoulders:
         amplitude, phase = ARM_SEED_AMPLITUDE, "still"
         if gait.arms.has_shoulders:
             degrees, phase = arm_swing(Physics.of(gait.arms).arm_coordinates(gait.qpos))
@@ -174,6 +176,7 @@ def arm_seed(problem: GaitProblem, x: np.ndarray, branch: str, amplitude: float 
     and the rates at Tds and T; passive arms their state at 0.
     """
     lay = problem.layout
+    assert isinstance(lay.arms, ArmConfig)  # GaitLayout makes it one
     x = x.copy()
     d, ratio = x[lay.slice("step_length")][0], x[lay.slice("ds_ratio")][0]
     step_time = d / problem.speed
@@ -182,7 +185,7 @@ def arm_seed(problem: GaitProblem, x: np.ndarray, branch: str, amplitude: float 
     if branch not in ("opposite", "in phase"):
         raise ValueError(f"arm branch must be 'opposite' or 'in phase'; got {branch!r}")
 
-    def state(t):
+    def state(t: float) -> tuple[np.ndarray, np.ndarray]:
         return sign * amplitude * np.cos(omega * t), -sign * amplitude * omega * np.sin(omega * t)
 
     if lay.arms.actuated_shoulders:
@@ -197,7 +200,7 @@ def arm_seed(problem: GaitProblem, x: np.ndarray, branch: str, amplitude: float 
         angle, rate = state(0.0)
         x[lay.slice("arm_0")] = np.concatenate([angle, rate])
     lo, hi = lay.bounds()
-    return np.clip(x, lo, hi)
+    return cast(np.ndarray, np.clip(x, lo, hi))
 
 
 def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str | None = None) -> list[Start]:
@@ -212,6 +215,7 @@ def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str
     integer arithmetic on a seeded PCG64 scrambling, and the filter could differ only for a point whose
     loops close to within rounding."""
     lay = problem.layout
+    assert isinstance(lay.arms, ArmConfig)  # GaitLayout makes it one
     x0 = initial_guess(problem.biped, lay, problem.speed)
     if lay.arms.free:
         x0[lay.slice("stiffness")] = lay.arms.stiffness
@@ -267,7 +271,7 @@ def solve_start(
     *,
     stages: Sequence[float] = STAGES,
     progress: Callable[[TraceRow], None] | None = None,
-    **solver_options,
+    **solver_options: Any,
 ) -> SolveResult:
     """One start: solved at once with the full limits; a start marked ``continuation`` that does not
     converge so is solved again by continuation over ``stages`` (the margins scaled by each
@@ -278,6 +282,7 @@ def solve_start(
     done = 0  # iterations of the earlier stages: the progress counter runs on over the stages
 
     def counted(row: TraceRow) -> None:
+        assert progress is not None  # counted is passed on only with a progress
         progress(dataclasses.replace(row, iteration=row.iteration + done))
 
     staged = None if progress is None else counted
@@ -317,8 +322,8 @@ def best_of(
     with the records of all of them. With ``branch``, converged results whose arms swing on it
     come first (``arm_dofs``: the shoulder dofs)."""
     converged = [r for r in results if r.converged]
-    if branch is not None and any(_phase(r, arm_dofs) == branch for r in converged):
-        converged = [r for r in converged if _phase(r, arm_dofs) == branch]
+    if branch is not None and any(_phase(r, cast(np.ndarray, arm_dofs)) == branch for r in converged):
+        converged = [r for r in converged if _phase(r, cast(np.ndarray, arm_dofs)) == branch]
     if converged:
         best = min(converged, key=lambda r: r.criterion)
     else:
@@ -336,7 +341,13 @@ def _phase(result: SolveResult, arm_dofs: np.ndarray) -> str:
     return arm_swing(result.evaluation.motion.qpos[:, arm_dofs])[1]
 
 
-def _run(spec: ProblemSpec, starts: Sequence[Start], workers: int, progress, solver_options) -> list[SolveResult]:
+def _run(
+    spec: ProblemSpec,
+    starts: Sequence[Start],
+    workers: int,
+    progress: Callable[[TraceRow], None] | None,
+    solver_options: dict[str, Any],
+) -> list[SolveResult]:
     if workers <= 1 or len(starts) <= 1:
         return [solve_start(spec, s, progress=progress, **solver_options) for s in starts]
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(starts)), **pool_options())
@@ -373,7 +384,7 @@ def optimize(
     branch: str | None = None,
     samples: tuple[int, int] = DEFAULT_SAMPLES,
     progress: Callable[[TraceRow], None] | None = None,
-    **solver_options,
+    **solver_options: Any,
 ) -> tuple[GaitProblem, SolveResult]:
     """The best gait of ``arms`` at ``speed`` (m/s) over the starts of the module docstring.
 
@@ -399,9 +410,9 @@ def optimize(
     if problem is not None:
         limits = problem_limits(problem, limits)
     arms = as_arms(arms)
-    spec = ProblemSpec(arms, float(speed), limits, tuple(samples))
+    spec = ProblemSpec(arms, float(speed), limits, cast("tuple[int, int]", tuple(samples)))
     problem = spec.build()
-    options = dict(solver_options, method=method)
+    options: dict[str, Any] = dict(solver_options, method=method)
     if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
         raise ValueError(f"branch must be 'opposite' or 'in phase' for arm modes, or None; got {branch!r} ({arms})")
     todo = guess_starts(problem, starts, seed=seed, branch=branch) if starts else []
@@ -475,7 +486,11 @@ def optimize(
 
 
 def _stationary(
-    spec: ProblemSpec, best: SolveResult, stationary_tol: float | None, progress, options: dict
+    spec: ProblemSpec,
+    best: SolveResult,
+    stationary_tol: float | None,
+    progress: Callable[[TraceRow], None] | None,
+    options: dict[str, Any],
 ) -> SolveResult:
     """A multi-start's best, solved on from itself until a fresh-Hessian restart gains at most
     ``stationary_tol`` of C (:func:`armswing_mj.optim.solver.solve`): the starts are compared as SLSQP

@@ -35,6 +35,8 @@ ends included, so the impact instant appears twice (last DS, first SS sample).
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from armswing_mj.optim.variables import GaitLayout
@@ -77,7 +79,7 @@ class GaitProblem:
             raise ValueError(f"sample counts must be odd and >= 3 (Simpson's rule); got n_ds={n_ds}, n_ss={n_ss}")
         self.biped = b = biped if biped is not None else Biped(arms, limits=limits)
         self.layout = GaitLayout(b.arm_config, limits=b.limits)
-        if self.layout.arms.mode != b.mode:
+        if cast(ArmConfig, self.layout.arms).mode != b.mode:
             raise ValueError(f"layout mode {self.layout.mode!r} does not match the model's {b.mode!r}")
         self.n_ds, self.n_ss, self.arm_substeps = n_ds, n_ss, arm_substeps
         self.weight = b.weight

@@ -38,7 +38,7 @@ import enum
 import functools
 import time
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol, cast
 
 import casadi as ca
 import numpy as np
@@ -84,7 +84,7 @@ _IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 _SLSQP_ITERATION_LIMIT = 9
 
 
-class _CasadiOpenBLAS(threadpoolctl.OpenBLASController):
+class _CasadiOpenBLAS(threadpoolctl.OpenBLASController):  # type: ignore[misc]
     """The OpenBLAS bundled in CasADi's wheel (under MUMPS, IPOPT's linear solver): left alone, its
     threads spin in sched_yield between calls, measured at 2.5 s of system time in a 7 s solve, a
     core's worth where starts run in parallel on 2 cores."""
@@ -152,7 +152,7 @@ class SolveResult:
     trace: tuple[TraceRow, ...]
     method: Method = Method.SLSQP
     label: str = ""
-    starts: tuple[dict, ...] = ()
+    starts: tuple[dict[str, Any], ...] = ()
     split_gap: float | None = None
     laws: LawReport | None = None
     compiled: bool = False
@@ -165,7 +165,7 @@ class SolveResult:
     def criterion(self) -> float:
         return self.evaluation.criterion
 
-    def record(self) -> dict:
+    def record(self) -> dict[str, Any]:
         """This solve as one JSON-ready start record."""
         return {
             "label": self.label,
@@ -176,9 +176,9 @@ class SolveResult:
             "seconds": round(self.seconds, 3),
         }
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         """JSON-ready solver record (the gait file's ``meta.solver``), with the spread of the starts."""
-        out = {
+        out: dict[str, Any] = {
             "status": self.status.value,
             "message": self.message,
             "iterations": self.iterations,
@@ -219,6 +219,11 @@ class Derivatives(Protocol):
 class _Memo:
     """The last values and Jacobian of F(x) = [C / c_scale, g, h], shared by SLSQP's callbacks."""
 
+    _x: np.ndarray | None
+    _f: np.ndarray | None
+    _jx: np.ndarray | None
+    _j: np.ndarray | None
+
     def __init__(self, derivatives: Derivatives, c_scale: float):
         self.derivatives, self.c_scale = derivatives, c_scale
         self.count = 0
@@ -229,13 +234,13 @@ class _Memo:
             c, g, h = self.derivatives.values(x)
             self.count += 1
             self._x, self._f = np.array(x), np.concatenate([[c / self.c_scale], g, h])
-        return self._f
+        return cast(np.ndarray, self._f)  # set with _x
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         if self._jx is None or not np.array_equal(x, self._jx):
             dc, dg, dh = self.derivatives.jacobian(x)
             self._jx, self._j = np.array(x), np.vstack([dc[None] / self.c_scale, dg, dh])
-        return self._j
+        return cast(np.ndarray, self._j)  # set with _jx
 
 
 def solve(
@@ -418,7 +423,7 @@ def _solve_slsqp(
     ftol: float,
     feasibility_tol: float,
     label: str,
-    progress,
+    progress: Callable[[TraceRow], None] | None,
     first_iteration: int = 1,
     clock: float | None = None,
 ) -> SolveResult:
@@ -499,7 +504,7 @@ class _Ipopt:
 def _ipopt(family: Family, max_iterations: int, tol: float, warm: bool) -> _Ipopt:
     tr = free_split(family)
     nlp, ubg = tr.nlp()
-    options = {
+    options: dict[str, Any] = {
         "ipopt.print_level": 0,
         "print_time": False,
         "ipopt.sb": "yes",
@@ -530,7 +535,7 @@ def _solve_ipopt(
     warm: bool,
     feasibility_tol: float,
     label: str,
-    progress,
+    progress: Callable[[TraceRow], None] | None,
 ) -> SolveResult:
     """IPOPT with the exact Hessian on the free-split problem (x and r2x at each double-support
     sample), started with Appendix A's r2x at x0; the verdict re-evaluates x alone (with Appendix A's

@@ -34,16 +34,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any, cast
 
 import casadi as ca
 import numpy as np
 
 from armswing_mj.optim.passive_arms import rk4_steps
 from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.cubic import cubic
 from armswing_mj.robot.dynamics import friction_cone_rows, zmp_rows
 from armswing_mj.robot.kinematics import STRAIGHT, direction
 from armswing_mj.robot.params import HEIGHT_SCALE, PERIODICITY_SCALE
+
+if TYPE_CHECKING:
+    from armswing_mj.robot.physics import ArmPendulum
 
 #: Entries of the parameter vector p: what changes between problems of one mode and layout, so that
 #: one transcription serves a whole speed or stiffness chain and every continuation stage.
@@ -54,15 +60,23 @@ def parameter_values(problem: GaitProblem) -> np.ndarray:
     """The p vector of a problem: speed (m/s), fixed stiffness (N m/rad), clearance (m), ZMP margin (m),
     least double-support normal force (fraction of the weight)."""
     lim = problem.biped.limits
-    return np.array([problem.speed, problem.layout.arms.stiffness, lim.clearance, lim.zmp_margin, lim.normal_force_min])
+    return np.array(
+        [
+            problem.speed,
+            cast(ArmConfig, problem.layout.arms).stiffness,
+            lim.clearance,
+            lim.zmp_margin,
+            lim.normal_force_min,
+        ]
+    )
 
 
 #: CasADi's elementary functions by the numpy names the formulas use
 _SIN, _COS, _ATAN2 = ca.sin, ca.cos, ca.atan2
 
 
-def _vec(items) -> ca.SX:
-    return ca.vertcat(*items)
+def _vec(items: Iterable[Any]) -> ca.SX:
+    return cast(ca.SX, ca.vertcat(*items))
 
 
 class SymbolicBiped:
@@ -92,13 +106,13 @@ class SymbolicBiped:
         self.compile()
 
     # ---- kinematics -------------------------------------------------------------------------------------
-    def frames(self, q: ca.SX) -> tuple[list, list, list, list]:
+    def frames(self, q: ca.SX) -> tuple[list[Any], list[Any], list[Any], list[Any]]:
         """Body origins (x, z) and pitch cos/sin of configuration q (nq,): lists over bodies."""
         kin = self.kin
         angle, cos, sin, pos = [0.0], [1.0], [0.0], [(0.0, 0.0)]
         for body in range(1, kin.nbody):
             row = kin.pitch_jacobian[body]
-            a = sum(float(row[i]) * q[i] for i in np.flatnonzero(row)) if np.any(row) else 0.0
+            a = sum(float(row[i]) * q[i] for i in np.flatnonzero(row)) if np.any(row) else 0.0  # type: ignore[index, misc]
             angle.append(a)
             cos.append(_COS(a) if np.any(row) else 1.0)
             sin.append(_SIN(a) if np.any(row) else 0.0)
@@ -115,17 +129,19 @@ class SymbolicBiped:
         return pos, angle, cos, sin
 
     @staticmethod
-    def point(frames, body: int, offset) -> ca.SX:
+    def point(
+        frames: tuple[list[Any], list[Any], list[Any], list[Any]], body: int, offset: np.ndarray | tuple[float, float]
+    ) -> ca.SX:
         pos, _, cos, sin = frames
         ox, oz = float(offset[0]), float(offset[1])
         return _vec([pos[body][0] + cos[body] * ox + sin[body] * oz, pos[body][1] + cos[body] * oz - sin[body] * ox])
 
-    def site(self, frames, name: str) -> ca.SX:
+    def site(self, frames: tuple[list[Any], list[Any], list[Any], list[Any]], name: str) -> ca.SX:
         c = self.kin.sites[name]
         return self.point(frames, c.body, c.offset)
 
     def pitch_row(self, body: int) -> np.ndarray:
-        return self.kin.pitch_jacobian[body]
+        return cast(np.ndarray, self.kin.pitch_jacobian[body])
 
     # ---- functions of one sample, differentiated with respect to their own symbols ------------------------
     def compile(self) -> None:
@@ -166,11 +182,11 @@ class SymbolicBiped:
             self.shoulder_acc_fn = ca.Function("shoulder_acc", [q, qd, qdd], [jac @ qdd + ca.jtimes(jac @ qd, q, qd)])
 
 
-def _wrap(angle):
+def _wrap(angle: ca.SX) -> ca.SX:
     return angle - 2 * math.pi * ca.floor((angle + math.pi) / (2 * math.pi))
 
 
-def _interval(rows_a: list, rows_b: list):
+def _interval(rows_a: list[Any], rows_b: list[Any]) -> tuple[Any, Any]:
     """(lower, upper) of r where every a + b r >= 0; lower = inf when a row
     with b = 0 fails."""
     lower, upper = -ca.inf, ca.inf
@@ -185,10 +201,10 @@ def _interval(rows_a: list, rows_b: list):
 
 def _simpson_weights(n: int) -> np.ndarray:
     """Composite Simpson's rule's weights of n (odd) samples spaced 1 apart."""
-    return np.array([1.0] + [4.0 if i % 2 else 2.0 for i in range(1, n - 1)] + [1.0]) / 3
+    return cast(np.ndarray, np.array([1.0] + [4.0 if i % 2 else 2.0 for i in range(1, n - 1)] + [1.0]) / 3)
 
 
-def _entries(v: ca.SX) -> list:
+def _entries(v: ca.SX) -> list[ca.SX]:
     """The entries of an SX vector, as the list the per-sample methods take."""
     return [v[i] for i in range(v.numel())]
 
@@ -223,7 +239,7 @@ class Transcription:
     appendix_a: ca.MX
     pairs: tuple[tuple[int, np.ndarray], ...] = ()
     groups: tuple[tuple[str, slice], ...] = ()
-    samples: dict = dataclasses.field(default_factory=dict)
+    samples: dict[str, ca.MX] = dataclasses.field(default_factory=dict)
 
     @property
     def variables(self) -> ca.MX:
@@ -250,7 +266,7 @@ class Transcription:
         rows = np.flatnonzero(keep)
         return self.inequalities[rows.tolist()], upper[rows]
 
-    def nlp(self) -> tuple[dict, np.ndarray]:
+    def nlp(self) -> tuple[dict[str, ca.MX], np.ndarray]:
         """IPOPT's problem: ({x: the variables, p, f: C / 1000, g: the ranged rows then the equalities},
         the rows' upper bounds (their lower bounds are 0))."""
         rows, upper = self.ranged()
@@ -319,7 +335,7 @@ class ProblemTranscriber:
         self.perm = [int(i) for i in b.joint_swap]
 
     # ---- configurations ---------------------------------------------------------------------------------
-    def _place_on_heel_1(self, q: list) -> list:
+    def _place_on_heel_1(self, q: list[Any]) -> list[Any]:
         """root_x, root_z so that heel_1 is at (0, 0); q a list of SX scalars (root entries 0)."""
         q = list(q)
         q[self.kin.root_x] = 0.0
@@ -329,14 +345,14 @@ class ProblemTranscriber:
         q[self.kin.root_z] = -heel[1]
         return q
 
-    def _place_single_support(self, q: list) -> list:
+    def _place_single_support(self, q: list[Any]) -> list[Any]:
         q = list(q)
         q[self.kin.root_pitch] = 0.0
         row = self.sym.pitch_row(self.kin.foot[1])
         q[self.kin.root_pitch] = -sum(float(row[i]) * q[i] for i in np.flatnonzero(row))
         return self._place_on_heel_1(q)
 
-    def _close_leg_2(self, q: list, site: str, target_x) -> tuple[list, ca.SX]:
+    def _close_leg_2(self, q: list[Any], site: str, target_x: Any) -> tuple[list[Any], ca.SX]:
         """knee_2, ankle_2 putting ``site`` at (target_x, 0): the two-link branch nearer flat."""
         kin, sym = self.kin, self.sym
         knee, femur_angle = sym.knee_2_fn(_vec(q))
@@ -367,7 +383,7 @@ class ProblemTranscriber:
     def _rows(self, q: ca.SX, *, flat: bool, site_2: str | None) -> ca.SX:
         """Velocity constraint rows A (m, nv) of a contact situation: heel_1 fixed (2), foot 1 not rotating
         (1, if ``flat``), ``site_2`` of foot 2 fixed (2, if given)."""
-        rows = [self.sym.site_jac_fn["heel_1"](q)]
+        rows: list[ca.SX | ca.DM] = [self.sym.site_jac_fn["heel_1"](q)]
         if flat:
             rows.append(self.sym.foot_1_row)
         if site_2 is not None:
@@ -383,7 +399,7 @@ class ProblemTranscriber:
             rows.append(self.sym.site_bias_fn[site_2](q, qd))
         return ca.vertcat(*rows)
 
-    def _complete(self, rows: ca.SX, values: list, dependent: list, rhs=None) -> list:
+    def _complete(self, rows: ca.SX, values: list[Any], dependent: list[int], rhs: ca.SX | None = None) -> list[Any]:
         """Solve rows @ v = rhs for the dependent entries, the others from ``values``."""
         independent = [i for i in range(self.sym.nv) if i not in dependent]
         v_ind = _vec([values[i] for i in independent])
@@ -396,36 +412,48 @@ class ProblemTranscriber:
             out[i] = sol[k]
         return out
 
-    def _dependent(self, *, flat: bool, site_2: str | None) -> list:
+    def _dependent(self, *, flat: bool, site_2: str | None) -> list[int]:
         return [int(i) for i in self.kin.dependent_dofs(flat_foot_1=flat, site_2=site_2)]
 
-    def _velocities(self, q: list, v: list, *, flat: bool, site_2: str | None) -> list:
+    def _velocities(self, q: list[Any], v: list[Any], *, flat: bool, site_2: str | None) -> list[Any]:
         return self._complete(
             self._rows(_vec(q), flat=flat, site_2=site_2), v, self._dependent(flat=flat, site_2=site_2)
         )
 
-    def _accelerations(self, q: list, v: list, a: list, *, flat: bool, site_2: str | None) -> list:
+    def _accelerations(self, q: list[Any], v: list[Any], a: list[Any], *, flat: bool, site_2: str | None) -> list[Any]:
         qs, vs = _vec(q), _vec(v)
         rows = self._rows(qs, flat=flat, site_2=site_2)
         bias = self._bias(qs, vs, flat=flat, site_2=site_2)
         return self._complete(rows, a, self._dependent(flat=flat, site_2=site_2), rhs=-bias)
 
     # ---- one step ---------------------------------------------------------------------------------------
-    def _boundary(self, x, group_q, group_v, site_2, target_x, flat):
+    def _boundary(
+        self, x: ca.SX, group_q: str, group_v: str, site_2: str, target_x: Any, flat: bool
+    ) -> tuple[list[Any], list[Any], ca.SX]:
         lay = self.layout
-        q = [0.0] * self.sym.nq
+        q: list[Any] = [0.0] * self.sym.nq
         for k, i in enumerate(self.free):
             q[i] = x[lay.slice(group_q)][k]
         q = self._place_single_support(q)
         q, margin = self._close_leg_2(q, site_2, target_x)
-        v = [0.0] * self.sym.nv
+        v: list[Any] = [0.0] * self.sym.nv
         vv = x[lay.slice(group_v)]
         for k, i in enumerate(self.free if flat else self.ds_interp):
             v[i] = vv[k]
         v = self._velocities(q, v, flat=flat, site_2=site_2)
         return q, v, margin
 
-    def _phase_point(self, s, h, start, end, idx, *, double, toe_2_x=None):
+    def _phase_point(
+        self,
+        s: ca.SX,
+        h: ca.SX,
+        start: tuple[list[Any], list[Any]],
+        end: tuple[list[Any], list[Any]],
+        idx: list[int],
+        *,
+        double: bool,
+        toe_2_x: ca.SX | None = None,
+    ) -> tuple[list[Any], list[Any], list[Any], ca.SX | None]:
         """qpos, qvel, qacc (lists) at phase fraction s; loop margin (DS) or None."""
         nq = self.sym.nq
         p0 = _vec([start[0][i] for i in idx])
@@ -448,21 +476,21 @@ class ProblemTranscriber:
         qdd = self._accelerations(q, qd, qdd, flat=flat, site_2=site_2)
         return q, qd, qdd, margin
 
-    def _arm_inputs(self, q, qd, qdd):
+    def _arm_inputs(self, q: list[Any], qd: list[Any], qdd: list[Any]) -> tuple[Any, Any, ca.SX]:
         """Torso pitch, its acceleration and the shoulder acceleration (a_x, a_z) of one sample."""
         acc = self.sym.shoulder_acc_fn(_vec(q), _vec(qd), _vec(qdd))
         pitch = self.kin.root_pitch
         return q[pitch], qdd[pitch], acc
 
-    def _arm_acceleration(self, s, pitch, pitch_acc, shoulder_acc, k):
-        pend = self.pendulum
+    def _arm_acceleration(self, s: Any, pitch: Any, pitch_acc: Any, shoulder_acc: tuple[Any, Any], k: Any) -> Any:
+        pend = cast("ArmPendulum", self.pendulum)  # set for passive arms, the only caller's
         phi = pitch + s
         phi_dd = (
             -pend.mass * pend.com * ((pend.gravity + shoulder_acc[1]) * _SIN(phi) - shoulder_acc[0] * _COS(phi)) - k * s
         ) / pend.inertia
         return phi_dd - pitch_acc
 
-    def _split_ss(self, q, lhs):
+    def _split_ss(self, q: list[Any], lhs: ca.SX) -> tuple[ca.SX, ca.SX]:
         qs = _vec(q)
         jac = ca.vertcat(self.sym.site_jac_fn["heel_1"](qs), self.sym.foot_1_row)
         wrench = ca.solve(jac[:, self.base].T, lhs[self.base])
@@ -470,7 +498,9 @@ class ProblemTranscriber:
         tau = _vec([rest[dof] / self.sym.gear[a] for a, dof in enumerate(self.sym.actuated)])
         return tau, wrench
 
-    def _split_ds(self, q, lhs, mu: float, r2x=None):
+    def _split_ds(
+        self, q: list[Any], lhs: ca.SX, mu: float, r2x: ca.SX | None = None
+    ) -> tuple[ca.SX, list[Any], list[Any], ca.SX]:
         """(tau, r1 (fx, fz) at heel_1, r2 at toe_2, Appendix A's r2x) of a double-support sample: the
         torques and forces are affine in r2x, the free one if given, else Appendix A's."""
         qs = _vec(q)
@@ -484,19 +514,21 @@ class ProblemTranscriber:
         act, gear = self.sym.actuated, self.sym.gear
         f1 = _vec([(lhs[dof] - contact0[dof]) / gear[a] for a, dof in enumerate(act)])
         f2 = _vec([-contact1[dof] / gear[a] for a, dof in enumerate(act)])
-        c0 = [sol[0, 0], sol[1, 0], 0.0, sol[2, 0]]
-        c1 = [sol[0, 1], sol[1, 1], 1.0, sol[2, 1]]
+        c0: list[Any] = [sol[0, 0], sol[1, 0], 0.0, sol[2, 0]]
+        c1: list[Any] = [sol[0, 1], sol[1, 1], 1.0, sol[2, 1]]
         appendix_a = self._appendix_a_r2x(f1, f2, c0, c1, mu)
         r2x = appendix_a if r2x is None else r2x
         forces = [c0[i] + c1[i] * r2x for i in range(4)]
         return f1 + f2 * r2x, forces[:2], forces[2:], appendix_a
 
     @staticmethod
-    def _appendix_a_r2x(f1, f2, c0, c1, mu: float):
+    def _appendix_a_r2x(f1: ca.SX, f2: ca.SX, c0: list[Any], c1: list[Any], mu: float) -> ca.SX:
         """Appendix A's r2x: the least torque norm |f1 + f2 r2x| inside both friction cones (forces
         c0 + c1 r2x), clamped; with no admissible r2x, the one nearest that of least norm among those of
         largest smallest cone margin."""
         r2x_opt = -ca.dot(f1, f2) / ca.dot(f2, f2)
+        rows_a: list[Any]
+        rows_b: list[Any]
         rows_a, rows_b = [], []
         for fx, fz in ((0, 1), (2, 3)):
             rows_a += friction_cone_rows(c0[fx], c0[fz], mu)
@@ -544,7 +576,7 @@ class ProblemTranscriber:
         passive = bool(self.arms)
         for name, interp, double in (("ds", self.ds_interp, True), ("ss", self.ss_interp, False)):
             q, qd, qdd, margin = self._phase_point(s, h, *ends, interp, double=double, toe_2_x=toe)
-            outs = [_vec(q), _vec(qd), _vec(qdd), margin if double else ca.SX(0, 1)]
+            outs = [_vec(q), _vec(qd), _vec(qdd), cast(ca.SX, margin) if double else ca.SX(0, 1)]
             if passive:
                 pitch, pitch_acc, acc = self._arm_inputs(q, qd, qdd)
                 outs.append(ca.vertcat(pitch, pitch_acc, acc))
@@ -579,7 +611,7 @@ class ProblemTranscriber:
         q_start = [q_end[i] for i in self.perm]
         v_start = [v_end[i] for i in self.perm]
         q_start[kin.root_x] = q_start[kin.root_x] - d
-        stiffness = x[lay.slice("stiffness")][0] if lay.arms.free else params["stiffness"]
+        stiffness = x[lay.slice("stiffness")][0] if cast(ArmConfig, lay.arms).free else params["stiffness"]
         self.fn["boundary"] = ca.Function(
             "boundary",
             [x, p],
@@ -601,7 +633,7 @@ class ProblemTranscriber:
         if passive:  # one RK4 step of both arms, the forcing at its start, midpoint and end; the arms' s''
             state, ends, hh = sx("state", 4), sx("forcing", 4, 3), sx("h")
 
-            def acceleration(j, angle):
+            def acceleration(j: int, angle: Any) -> Any:
                 return self._arm_acceleration(angle, ends[0, j], ends[1, j], (ends[2, j], ends[3, j]), k)
 
             runs = [rk4_steps(acceleration, hh, state[arm], state[2 + arm], 1) for arm in range(2)]
@@ -623,7 +655,17 @@ class ProblemTranscriber:
             out[dof] = arm_rows[arm, :]
         return ca.vertcat(*out)
 
-    def _phase(self, name: str, n: int, start, end, h, toe, k, x0_arms=None):
+    def _phase(
+        self,
+        name: str,
+        n: int,
+        start: tuple[ca.MX, ca.MX],
+        end: tuple[ca.MX, ca.MX],
+        h: ca.MX,
+        toe: ca.MX,
+        k: ca.MX,
+        x0_arms: tuple[ca.MX, ca.MX] | None = None,
+    ) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
         """q, qd, qdd (nv, n) of a phase's samples and its loop margins (DS), from the phase's kinematics
         mapped over its points (passive arms: the RK4 points, then the arms integrated)."""
         passive = bool(self.arms)
@@ -633,6 +675,7 @@ class ProblemTranscriber:
         at = list(range(0, n_eval, 2 * sub if passive else 1))
         q, qd, qdd, margin = (o[:, at] if o.numel() else o for o in out[:4])
         if passive:  # RK4 of both arms (eq. 9) over the phase's steps, one step function accumulated
+            assert x0_arms is not None  # given for passive arms
             steps = (n_eval - 1) // 2
             forcing = out[4]
             ends = [forcing[:, 2 * i : 2 * i + 3] for i in range(steps)]
@@ -656,7 +699,7 @@ class ProblemTranscriber:
         problem, b = self.problem, self.problem.biped
         lim, lay = b.limits, self.layout
         n_ds, n_ss = problem.n_ds, problem.n_ss
-        self.fn = {}
+        self.fn: dict[str, ca.Function] = {}
         self._functions()
         x = ca.MX.sym("x", lay.size)
         p = ca.MX.sym("p", len(PARAMETERS))
@@ -664,7 +707,14 @@ class ProblemTranscriber:
         q_0, v_0, q_ds, v_minus, q_end, v_end, m_ends, d, step_time, ds_time, k, toe = self.fn["boundary"](x, p)
         arm_0 = x[lay.slice("arm_0")] if self.arms else None
         q, qd, qdd, m_loop = self._phase(
-            "ds", n_ds, (q_0, v_0), (q_ds, v_minus), ds_time, toe, k, (arm_0[0:2], arm_0[2:4]) if self.arms else None
+            "ds",
+            n_ds,
+            (q_0, v_0),
+            (q_ds, v_minus),
+            ds_time,
+            toe,
+            k,
+            (cast(ca.MX, arm_0)[0:2], cast(ca.MX, arm_0)[2:4]) if self.arms else None,
         )
         q_ds, v_minus = q[:, -1], qd[:, -1]  # with the arms as integrated
         tau_ds, r1, r2 = self.fn["ds_dyn"].map(n_ds)(
@@ -697,11 +747,11 @@ class ProblemTranscriber:
         reach = ca.vertcat(m_ends, m_loop.T)
         groups: list[tuple[str, ca.MX]] = [("reach", reach / HEIGHT_SCALE)]
 
-        def cone(fx, fz, fz_min=0.0):
-            return ca.vertcat(*friction_cone_rows(fx, fz, mu, fz_min)) / w
+        def cone(fx: ca.MX, fz: ca.MX, fz_min: Any = 0.0) -> ca.MX:
+            return cast(ca.MX, ca.vertcat(*friction_cone_rows(fx, fz, mu, fz_min)) / w)
 
-        def zmp_inside(fz, my):
-            return ca.vertcat(*zmp_rows(fz, my, lp, p[PARAMETERS.index("zmp_margin")]))
+        def zmp_inside(fz: ca.MX, my: ca.MX) -> ca.MX:
+            return cast(ca.MX, ca.vertcat(*zmp_rows(fz, my, lp, p[PARAMETERS.index("zmp_margin")])))
 
         fz_min = p[PARAMETERS.index("normal_force_min")] * w
         groups.append(
@@ -732,7 +782,7 @@ class ProblemTranscriber:
         n = n_ds + n_ss
         pairs = []
 
-        def paired(name: str, lower_rows: ca.MX, upper_rows: ca.MX, widths) -> None:
+        def paired(name: str, lower_rows: ca.MX, upper_rows: ca.MX, widths: np.ndarray) -> None:
             pairs.append((sum(int(rows.numel()) for _, rows in groups), np.asarray(widths, float)))
             groups.append((name, ca.vertcat(ca.vec(lower_rows), ca.vec(upper_rows))))
 
@@ -751,6 +801,7 @@ class ProblemTranscriber:
         )
         periodicity = ca.MX(0, 1)
         if arms:  # eq. 10: the arms at T, swapped, are the arms at 0
+            assert arm_0 is not None  # set for passive arms
             s_end, sd_end = q_s[arms, -1], qd_s[arms, -1]
             periodicity = ca.vertcat(
                 s_end[1] - arm_0[0], s_end[0] - arm_0[1], sd_end[1] - arm_0[2], sd_end[0] - arm_0[3]

@@ -28,6 +28,7 @@ shoulder stiffness adds ``stiffness`` (N m/rad).
 from __future__ import annotations
 
 import dataclasses
+from typing import cast
 
 import numpy as np
 
@@ -56,13 +57,13 @@ class GaitLayout:
 
     @property
     def mode(self) -> str:
-        return self.arms.mode
+        return cast(ArmConfig, self.arms).mode
 
     @property
     def joints_free(self) -> tuple[str, ...]:
         """Joints whose angle at Tds and T and rate at T are variables (active arms follow cubic
         polynomials too; passive arms follow eq. 9)."""
-        return LEG_FREE + (ARM_JOINTS if self.arms.actuated_shoulders else ())
+        return LEG_FREE + (ARM_JOINTS if cast(ArmConfig, self.arms).actuated_shoulders else ())
 
     @property
     def groups(self) -> tuple[tuple[str, tuple[str, ...]], ...]:
@@ -74,9 +75,9 @@ class GaitLayout:
             ("step_length", ("",)),
             ("ds_ratio", ("",)),
         ]
-        if self.arms.swinging_freely:
+        if cast(ArmConfig, self.arms).swinging_freely:
             groups.append(("arm_0", ("shoulder_1", "shoulder_2", "shoulder_1_rate", "shoulder_2_rate")))
-        if self.arms.free:
+        if cast(ArmConfig, self.arms).free:
             groups.append(("stiffness", ("",)))
         return tuple(groups)
 

@@ -19,7 +19,7 @@ PARTIAL = ".partial"
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[str]:
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[str]:
     """Yield a temporary path next to ``path`` (same suffix) to write; on success it replaces
     ``path`` with the usual permissions, on any error it is removed and ``path`` is untouched."""
     path = pathlib.Path(path)
@@ -37,7 +37,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
             os.unlink(tmp)
 
 
-def remove_partials(folder: str | os.PathLike) -> int:
+def remove_partials(folder: str | os.PathLike[str]) -> int:
     """Remove the temporaries a killed writer left anywhere under ``folder``; returns how many."""
     stale = [p for p in pathlib.Path(folder).rglob(f".*{PARTIAL}.*") if p.is_file()]
     for p in stale:

@@ -3,6 +3,8 @@ kinematics, actuation matrix and the limits of the optimal gait."""
 
 from __future__ import annotations
 
+from typing import cast
+
 import mujoco
 import numpy as np
 
@@ -87,4 +89,4 @@ class Biped(Physics):
         d.qpos[:] = self.check_batch("qpos", qpos, self.nq)[0]
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
-        return d.subtree_com[self.model.body("torso").id][[0, 2]].copy()
+        return cast(np.ndarray, d.subtree_com[self.model.body("torso").id][[0, 2]].copy())

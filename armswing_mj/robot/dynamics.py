@@ -13,6 +13,8 @@ double support point forces at heel_1 and toe_2.
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
@@ -42,20 +44,20 @@ def inverse_dynamics(biped: Biped, qpos: np.ndarray, qvel: np.ndarray, qacc: np.
     return out
 
 
-def friction_cone_rows(fx, fz, mu: float, fz_min=0.0) -> tuple:
+def friction_cone_rows(fx: Any, fz: Any, mu: float, fz_min: Any = 0.0) -> tuple[Any, Any, Any]:
     """The friction cone of a contact force as three rows >= 0: fz - fz_min, mu fz - fx, mu fz + fx
     (eq. 14-15). Plain arithmetic, so it takes arrays or CasADi symbols alike: the optimiser's
     transcription, Appendix A's r2x interval and MuJoCo's laws share it."""
     return fz - fz_min, mu * fz - fx, mu * fz + fx
 
 
-def zmp_rows(fz, my, sole_length: float, margin=0.0) -> tuple:
+def zmp_rows(fz: Any, my: Any, sole_length: float, margin: Any = 0.0) -> tuple[Any, Any]:
     """The ZMP of a foot wrench inside its sole as two rows >= 0 (eq. 16): the ZMP behind the heel,
     -my / fz, in [margin, Lp - margin], multiplied through by fz > 0: -my - margin fz and
     (Lp - margin) fz + my. Arrays or CasADi symbols alike."""
     return -my - margin * fz, (sole_length - margin) * fz + my
 
 
-def centre_of_pressure(fz, my):
+def centre_of_pressure(fz: Any, my: Any) -> Any:
     """The ZMP of a foot wrench (fz N, my N m about the heel) as its distance ahead of the heel, m."""
     return -my / fz

@@ -19,6 +19,7 @@ import math
 import os
 import pathlib
 import zipfile
+from typing import Any, cast
 
 import numpy as np
 
@@ -92,11 +93,11 @@ class Gait:
     grf: np.ndarray
     zmp: np.ndarray
     impulse: np.ndarray
-    meta: dict
+    meta: dict[str, Any]
 
     @property
     def mode(self) -> str:
-        return self.meta["mode"]
+        return cast(str, self.meta["mode"])
 
     @property
     def stiffness(self) -> float:
@@ -143,7 +144,7 @@ class Gait:
         return int(np.count_nonzero(self.phase == 0))
 
 
-def write_gait(path: str | os.PathLike, gait: Gait) -> pathlib.Path:
+def write_gait(path: str | os.PathLike[str], gait: Gait) -> pathlib.Path:
     """Write ``gait`` to ``path`` atomically (temporary file in the same folder, then rename)."""
     path = pathlib.Path(path)
     _validate(gait, str(path))
@@ -152,7 +153,7 @@ def write_gait(path: str | os.PathLike, gait: Gait) -> pathlib.Path:
     return path
 
 
-def load_gait(path: str | os.PathLike) -> Gait:
+def load_gait(path: str | os.PathLike[str]) -> Gait:
     """Read and validate a gait file; :class:`GaitFileError` (a ValueError) says what is wrong."""
     path = pathlib.Path(path)
     if not path.is_file():
@@ -306,7 +307,7 @@ META_TYPES = {
 }
 
 
-def _check_meta_types(meta: dict, where: str) -> None:
+def _check_meta_types(meta: dict[str, Any], where: str) -> None:
     """Each meta value of :data:`META_TYPES` of its type, and the variables finite numbers, one per name."""
     for key, kind in META_TYPES.items():
         if key in meta and not isinstance(meta[key], kind):
@@ -324,7 +325,7 @@ def _check_meta_types(meta: dict, where: str) -> None:
         )
 
 
-def _names(where: str, meta: dict, key: str) -> int:
+def _names(where: str, meta: dict[str, Any], key: str) -> int:
     """The count of a list of distinct names in meta (joint or actuator names), else GaitFileError."""
     names = meta[key]
     if not (

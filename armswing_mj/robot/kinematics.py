@@ -13,6 +13,7 @@ Rotation about +y by theta maps (x, z) to (x cos + z sin, -x sin + z cos).
 from __future__ import annotations
 
 import dataclasses
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -123,7 +124,7 @@ class PlanarKinematics:
 
     def point(self, frames: Frames, body: int, offset: np.ndarray) -> np.ndarray:
         """World (x, z) of a point fixed in ``body`` at ``offset`` (x, z) in its frame; (N, 2)."""
-        return frames.pos[:, body] + frames.rotate(body, np.asarray(offset, float))
+        return cast(np.ndarray, frames.pos[:, body] + frames.rotate(body, np.asarray(offset, float)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,7 +171,7 @@ class BipedKinematics(PlanarKinematics):
 
 def direction(v: np.ndarray) -> np.ndarray:
     """Angle phi with v = |v| R_y(phi) (1, 0), for v (..., 2)."""
-    return np.arctan2(-v[..., 1], v[..., 0])
+    return cast(np.ndarray, np.arctan2(-v[..., 1], v[..., 0]))
 
 
 #: |cos| of the largest knee angle of :func:`two_link`: just short of a straight chain, where

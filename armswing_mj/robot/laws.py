@@ -28,7 +28,7 @@ the ZMP margin), ``impulse``, ``takeoff``, ``clearance``, ``torque``, ``speed``,
 from __future__ import annotations
 
 import dataclasses
-from typing import Protocol
+from typing import Protocol, cast
 
 import mujoco
 import numpy as np
@@ -39,7 +39,7 @@ from armswing_mj.robot.params import HEIGHT_SCALE, GaitLimits
 from armswing_mj.robot.physics import ROOT_JOINTS, swap_permutation
 
 #: Tolerances of the equality laws: (position or first, rate or second), in the units of the table above.
-TOLERANCES = {
+TOLERANCES: dict[str, float | tuple[float, float]] = {
     "contact_ds": 1e-6,
     "contact_ss": 1e-6,
     "landing": 1e-6,
@@ -55,14 +55,29 @@ class Step(Protocol):
     qpos (N, nq); qvel, qacc (N, nv); tau (N, nu) N m; grf (N, 6) as the gait file; impulse (3,) N s;
     step_length d (m); step_time T, ds_time Tds (s); n_ds the double-support samples."""
 
-    t: np.ndarray
-    phase: np.ndarray
-    qpos: np.ndarray
-    qvel: np.ndarray
-    qacc: np.ndarray
-    tau: np.ndarray
-    grf: np.ndarray
-    impulse: np.ndarray
+    @property
+    def t(self) -> np.ndarray: ...
+
+    @property
+    def phase(self) -> np.ndarray: ...
+
+    @property
+    def qpos(self) -> np.ndarray: ...
+
+    @property
+    def qvel(self) -> np.ndarray: ...
+
+    @property
+    def qacc(self) -> np.ndarray: ...
+
+    @property
+    def tau(self) -> np.ndarray: ...
+
+    @property
+    def grf(self) -> np.ndarray: ...
+
+    @property
+    def impulse(self) -> np.ndarray: ...
 
     @property
     def step_length(self) -> float: ...
@@ -103,7 +118,7 @@ class LawReport:
         """Largest scaled violation of the inequalities."""
         return max(self.violations.values(), default=0.0)
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, dict[str, float]]:
         """JSON-ready: the residuals and violations."""
         return {"residuals": dict(self.residuals), "violations": dict(self.violations)}
 
@@ -138,20 +153,20 @@ class Judge:
         self.range_joints = [j for j, n in enumerate(names) if n not in ("root_x", "root_z")]
         self.speed_joints = [j for j, n in enumerate(names) if n not in ROOT_JOINTS]
 
-    def _at(self, qpos, qvel, qacc):
+    def _at(self, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> mujoco.MjData:
         d = self.data
         d.qpos[:], d.qvel[:], d.qacc[:] = qpos, qvel, qacc
         mujoco.mj_inverse(self.model, d)
         return d
 
-    def _site(self, name: str):
+    def _site(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(position (2,), Jacobian (2, nv)) of a site at the present data."""
         jac = np.zeros((3, self.model.nv))
         sid = self.sites[name]
         mujoco.mj_jacSite(self.model, self.data, jac, None, sid)
         return self.data.site_xpos[sid][[0, 2]].copy(), jac[[0, 2]]
 
-    def _foot_1(self):
+    def _foot_1(self) -> tuple[float, np.ndarray]:
         """(pitch (rad), rotation row (nv,)) of foot 1 at the present data."""
         jac = np.zeros((3, self.model.nv))
         mujoco.mj_jacBody(self.model, self.data, None, jac, self.foot_1)
@@ -184,7 +199,7 @@ class Judge:
             key = "contact_ds" if s.phase[i] == 0 else "contact_ss"
             contact[key] = float(max(contact[key], worst, extra))
             lhs = d.qfrc_inverse
-            eq_1 = max(eq_1, float(np.linalg.norm(lhs - rhs) / max(np.linalg.norm(lhs), 1e-12)))
+            eq_1 = max(eq_1, float(np.linalg.norm(lhs - rhs) / max(float(np.linalg.norm(lhs)), 1e-12)))
         self._at(s.qpos[-1], s.qvel[-1], s.qacc[-1])
         heel, jac = self._site("heel_2")
         landing = max(np.abs(heel - (d_len, 0.0)).max(), np.abs(jac @ s.qvel[-1]).max())
@@ -222,16 +237,16 @@ class Judge:
         takeoff = np.array([self._site(name)[1][1] @ s.qvel[n_ds] for name in ("heel_2", "toe_2")])
         return float(residual), takeoff
 
-    def _rows(self, s: Step, z: dict, takeoff: np.ndarray) -> dict[str, np.ndarray]:
+    def _rows(self, s: Step, z: dict[str, np.ndarray], takeoff: np.ndarray) -> dict[str, np.ndarray]:
         """The inequality rows, scaled as the optimiser's."""
         lim, lp, w = self.limits, self.sole_length, self.weight
         ds, ss, n_ds = s.phase == 0, s.phase == 1, s.n_ds
         mu, fz_min = lim.mu, lim.normal_force_min * w
 
-        def cone(fx, fz, least=0.0):
-            return np.concatenate(friction_cone_rows(fx, fz, mu, least)) / w
+        def cone(fx: np.ndarray, fz: np.ndarray, least: float = 0.0) -> np.ndarray:
+            return cast(np.ndarray, np.concatenate(friction_cone_rows(fx, fz, mu, least)) / w)
 
-        def zmp_inside(fz, my):
+        def zmp_inside(fz: np.ndarray, my: np.ndarray) -> np.ndarray:
             return np.concatenate(zmp_rows(fz, my, lp, lim.zmp_margin))
 
         g, imp, mom = s.grf, np.asarray(s.impulse, float), w * s.step_time

@@ -19,7 +19,10 @@ def model_path() -> pathlib.Path:
 
 
 def build_spec(
-    arms: ArmConfig | str = "active", *, leg_torque_max: float | None = None, xml_path: str | os.PathLike | None = None
+    arms: ArmConfig | str = "active",
+    *,
+    leg_torque_max: float | None = None,
+    xml_path: str | os.PathLike[str] | None = None,
 ) -> mujoco.MjSpec:
     """The :class:`mujoco.MjSpec` of an arm configuration (a mode name: its arms without a spring).
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any, cast
 
 
 def check_number(
@@ -127,10 +128,10 @@ class GaitLimits:
             if isinstance(value, bool) or not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"GaitLimits.{name} must be a positive finite number, got {value!r}")
 
-    def replaced(self, overrides: dict) -> GaitLimits:
+    def replaced(self, overrides: dict[str, Any]) -> GaitLimits:
         """These limits with ``overrides`` (a study chain's ``limits``: the keys of :data:`OPEN_LIMITS`,
         numbers, ranges as [lower, upper], ``"none"`` for no joint rate limit); ValueError for another key."""
-        changes = {}
+        changes: dict[str, Any] = {}
         for key, value in overrides.items():
             if key not in OPEN_LIMITS:
                 raise ValueError(f"unknown limit {key!r}; the open limits are {', '.join(OPEN_LIMITS)}")
@@ -154,7 +155,7 @@ class GaitLimits:
             return self.pitch
         if kind not in ("hip", "knee", "ankle", "shoulder"):
             raise ValueError(f"no range for joint {joint!r}: expected a hip, knee, ankle, shoulder or root_pitch joint")
-        return getattr(self, kind)
+        return cast(Bound, getattr(self, kind))
 
 
 DEFAULT_LIMITS = GaitLimits()
@@ -186,12 +187,12 @@ def check_problem(name: object) -> str:
     """Return ``name`` if it is a problem variant, else raise ValueError."""
     if name not in PROBLEMS:
         raise ValueError(f"problem variant must be one of {', '.join(PROBLEMS)}; got {name!r}")
-    return name  # type: ignore[return-value]
+    return name
 
 
 def problem_limits(name: str, limits: GaitLimits = DEFAULT_LIMITS) -> GaitLimits:
     """``limits`` with the margins of problem variant ``name``."""
-    return dataclasses.replace(limits, **PROBLEMS[check_problem(name)])
+    return dataclasses.replace(limits, **cast("dict[str, Any]", PROBLEMS[check_problem(name)]))
 
 
 def problem_of(limits: GaitLimits) -> str:

@@ -11,12 +11,17 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, cast
 
 import mujoco
 import numpy as np
 
 from armswing_mj.robot.arms import ARM_JOINTS, ArmConfig, as_arms
 from armswing_mj.robot.model import load_model
+
+if TYPE_CHECKING:
+    from armswing_mj.robot.gaitfile import Gait
 
 ROOT_JOINTS = ("root_x", "root_z", "root_pitch")
 #: The sole's contact spheres (and sites of the same names), foot 1 then foot 2.
@@ -76,7 +81,7 @@ class ArmPendulum:
         phi_dd = (
             -self.mass * self.com * ((self.gravity + az) * np.sin(phi) - ax * np.cos(phi)) - stiffness * s
         ) / self.inertia
-        return phi_dd - np.asarray(pitch_acc)[..., None]
+        return cast(np.ndarray, phi_dd - np.asarray(pitch_acc)[..., None])
 
 
 class Physics:
@@ -106,7 +111,7 @@ class Physics:
         """The read-out of an arm configuration's model (shared, do not edit its model)."""
         return _physics(as_arms(arms).fixed())
 
-    def check_gait(self, gait) -> None:
+    def check_gait(self, gait: Gait) -> None:
         """ValueError unless a gait's joint and actuator names are this model's, in its order."""
         for key, names in (("joint_names", self.joint_names), ("actuator_names", self.actuator_names)):
             if tuple(gait.meta[key]) != names:
@@ -148,7 +153,7 @@ class Physics:
                 f"no actuator {actuator!r} in the model; actuators are {', '.join(self.actuator_names)}"
             ) from None
 
-    def dofs(self, joints) -> np.ndarray:
+    def dofs(self, joints: Iterable[str]) -> np.ndarray:
         """qvel addresses of joints, (len(joints),)."""
         return np.array([self.dof(j) for j in joints], dtype=int)
 
@@ -187,7 +192,7 @@ class Physics:
     @functools.cached_property
     def torque_limit(self) -> np.ndarray:
         """|Gamma| bound of each actuator, (nu,) N m: the MJCF's ``ctrlrange``."""
-        return self.model.actuator_ctrlrange[:, 1].copy()
+        return cast(np.ndarray, self.model.actuator_ctrlrange[:, 1].copy())
 
     @functools.cached_property
     def arm(self) -> ArmPendulum:
@@ -206,7 +211,7 @@ class Physics:
 
     def hip_height(self, qpos: np.ndarray) -> np.ndarray:
         """Height of the hip above the floor, m, for qpos (..., nq)."""
-        return self.joint(qpos, "root_z") + self.hip_offset
+        return cast(np.ndarray, self.joint(qpos, "root_z") + self.hip_offset)
 
     def torso_pitch(self, qpos: np.ndarray) -> np.ndarray:
         """root_pitch, rad (positive: leaning forward), for qpos (..., nq)."""

@@ -22,6 +22,9 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Iterator
+from types import FrameType
+from typing import Any
 
 #: prctl's option for the signal a process gets when its parent exits (linux/prctl.h)
 _PR_SET_PDEATHSIG = 1
@@ -53,7 +56,7 @@ def _watch(parent: int) -> None:
     os._exit(1)
 
 
-def pool_options() -> dict:
+def pool_options() -> dict[str, Any]:
     """The keyword arguments that give a ``ProcessPoolExecutor`` such workers (spawned, not forked)."""
     import multiprocessing
 
@@ -73,13 +76,13 @@ def stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
 
 
 @contextlib.contextmanager
-def sigterm_as_interrupt():
+def sigterm_as_interrupt() -> Iterator[None]:
     """While inside (in the main thread): SIGTERM raises :class:`Terminated` where the program is."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: FrameType | None) -> None:
         raise Terminated()
 
     previous = signal.signal(signal.SIGTERM, handler)

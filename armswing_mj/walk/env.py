@@ -20,6 +20,7 @@ from armswing_mj.robot.model import build_spec, load_model, model_path
 from armswing_mj.robot.params import check_number
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
+from armswing_mj.walk.loop import ClosedLoop, control_frames
 from armswing_mj.walk.push import MAX_IMPULSE, PUSH_DURATION, torso_wrench
 from armswing_mj.walk.reference import Reference
 
@@ -28,6 +29,8 @@ SPEED_REWARD_WIDTH = 0.2
 TRACKING_REWARD_WIDTH = 0.1
 #: Frames per second of the env's renders at most.
 MAX_RENDER_FPS = 60
+#: The default physics steps per ``step()``: the closed loop's control period in the MJCF's timesteps (2).
+DEFAULT_FRAME_SKIP = control_frames(load_model("bound"))
 POSITION_BOUND = 10.0  # m or rad, observation bound of qpos entries (root_x: see _x_bound)
 RATE_BOUND = 50.0  # m/s or rad/s, observation bound of qvel entries
 RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
@@ -215,7 +218,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     def __init__(
         self,
         xml_file: str | os.PathLike | None = None,
-        frame_skip: int = 2,
+        frame_skip: int = DEFAULT_FRAME_SKIP,
         reference_gait: str | os.PathLike | Gait | None = None,
         arm_mode: str | None = None,
         shoulder_stiffness: float | None = None,
@@ -343,6 +346,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             self.physics.check_gait(self.gait)
             self.reference = Reference(self.gait)
             self.controller = ReferenceController(self.gait, torque_limit=self._torque_bound.copy())
+        self.loop = ClosedLoop(m, self.data, self.physics, None, frame_skip=self.frame_skip)
         self.clock = PhaseClock(self.gait) if self.gait is not None else None
         self._clock_last, self._start_phase = 0.0, 0.0
         self._root_x, self._root_z = self.physics.qpos_index("root_x"), self.physics.qpos_index("root_z")
@@ -514,7 +518,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         x_before = self.x_position
         time_before = float(self.data.time)
         push_force = self._push_force(time_before)
-        self.do_simulation(np.clip(tau, -self._torque_bound, self._torque_bound), self.frame_skip)
+        self.loop.hold(np.clip(tau, -self._torque_bound, self._torque_bound))
+        mujoco.mj_rnePostConstraint(self.model, self.data)  # as MujocoEnv.do_simulation: cfrc_ext for the user
         if float(self.data.time) < time_before + 0.5 * self.dt:  # MuJoCo reset the state (and the time) mid-step
             raised = [w.name[len("mjWARN_") :] for w in _UNSTABLE if self.data.warning[w].number > 0]
             self._unstable = ", ".join(raised) or "reset"
@@ -525,7 +530,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         if self.reference is not None:
             t = float(self.data.time)
             if t > self._clock_last:  # as ReferenceController.__call__ with contact flags
-                self.clock.advance(t - self._clock_last, dict(zip(CONTACTS, flags > 0)))
+                self.loop.clock = self.clock
+                self.loop.advance_clock(t - self._clock_last)
                 self._clock_last = t
             if self.reference_in_observation or self.tracking_reward_weight > 0:
                 ref = self._reference_sample()

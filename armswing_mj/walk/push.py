@@ -1,7 +1,8 @@
 """Push robustness, beyond the paper: the largest horizontal impulse on the torso after which a gait,
 walking under the phase-synchronised controller of :mod:`armswing_mj.walk.control` (the
 :class:`~armswing_mj.walk.control.ReferenceController` law of the gym env: feedforward plus joint PD,
-its reference clock reset at the toe impact and the heel landing, a 1 ms control period), still
+its reference clock reset at the toe impact and the heel landing, :class:`~armswing_mj.walk.loop.ClosedLoop`'s
+1 ms control period), still
 completes its steps.
 
 The controller is the phase-synchronised one, not the replay's time-indexed one: under a time-indexed
@@ -31,9 +32,10 @@ import numpy as np
 
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.model import load_model
-from armswing_mj.robot.physics import CONTACTS, Physics
-from armswing_mj.walk.checks import Thresholds, fallen
+from armswing_mj.robot.physics import Physics
+from armswing_mj.walk.checks import Thresholds
 from armswing_mj.walk.control import GainSchedule, PhaseClock, pd_feedback
+from armswing_mj.walk.loop import ClosedLoop
 from armswing_mj.walk.reference import Reference
 
 #: Duration of a push, s.
@@ -47,8 +49,6 @@ STEPS_AFTER = 10
 RECOVERY_TOLERANCE = 1.05
 #: The steps must be done within this many times their nominal duration (else the biped stalled).
 TIME_ALLOWANCE = 1.5
-#: Control period of the controller, s (the env's default).
-CONTROL_PERIOD = 0.001
 #: The bisection's upper end and resolution, N s (45 kg at 1 m/s carry about 45 N s).
 MAX_IMPULSE = 64.0
 RESOLUTION = 1.0
@@ -118,13 +118,13 @@ def walk_pushed(gait: Gait, pushes: Sequence[Push], *, schedule: GainSchedule | 
     physics, reference = Physics(model), Reference(gait)
     physics.check_gait(gait)
     dofs, limit = physics.actuated, physics.torque_limit
-    frame_skip = round(CONTROL_PERIOD / model.opt.timestep)
     steps = PUSH_STEP + 1 + STEPS_AFTER
     deadline = TIME_ALLOWANCE * steps * gait.step_time
     th = Thresholds()
     torso = model.body("torso").id
     n = len(pushes)
-    datas, clocks = [mujoco.MjData(model) for _ in range(n)], [PhaseClock(gait) for _ in range(n)]
+    loops = [ClosedLoop(model, mujoco.MjData(model), physics, PhaseClock(gait)) for _ in range(n)]
+    datas, clocks = [lp.data for lp in loops], [lp.clock for lp in loops]
     for d in datas:
         d.qpos[:], d.qvel[:] = gait.qpos[0], gait.qvel[0]
         mujoco.mj_forward(model, d)
@@ -150,10 +150,8 @@ def walk_pushed(gait: Gait, pushes: Sequence[Push], *, schedule: GainSchedule | 
             if not pushing[i] and clock.time >= starts[i]:
                 pushing[i], pushed_at[i] = True, d.time  # from here on the push keeps to simulated time
             d.xfrc_applied[torso] = wrench[i] if pushing[i] and d.time < pushed_at[i] + PUSH_DURATION else 0.0
-            d.ctrl[:] = tau[j]
-            mujoco.mj_step(model, d, frame_skip)
-            clock.advance(CONTROL_PERIOD, dict(zip(CONTACTS, physics.touching(d) > 0)))
-            if not np.all(np.isfinite(d.qpos)) or fallen(physics, d.qpos, th) or d.time > deadline:
+            loops[i].tick(tau[j])
+            if loops[i].down(th) or d.time > deadline:
                 end[i] = float(d.time)
             elif clock.step < steps:
                 still.append(i)

@@ -6,7 +6,8 @@ events: the front toe's impact starts single support, the swing heel's landing s
 (a heel touch counts as the landing after :data:`MIN_SINGLE` of single support; earlier ones are
 scuffs, which the checks report). A heel that has not landed by the step's end does not stop the
 clock: the reference goes on into the next double support, so it keeps the gait's pace. The
-controller runs every :data:`CONTROL_PERIOD` s; the run records every MuJoCo timestep.
+controller runs every :data:`~armswing_mj.walk.loop.CONTROL_PERIOD` s (:class:`~armswing_mj.walk.loop.ClosedLoop`);
+the run records every MuJoCo timestep.
 """
 
 from __future__ import annotations
@@ -21,14 +22,14 @@ import numpy as np
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.model import build_spec
-from armswing_mj.robot.physics import CONTACTS, Physics
-from armswing_mj.walk.checks import Thresholds, fallen
+from armswing_mj.robot.physics import Physics
+from armswing_mj.walk.checks import Thresholds
 from armswing_mj.walk.control import PhaseClock
+from armswing_mj.walk.loop import ClosedLoop
+from armswing_mj.walk.reference import ReferenceSample
 from armswing_mj.walk.simulate import Run, add_contact_sensors, contact_readings
 from armswing_mj.walk.wholebody import WholeBodyController, WholeBodyGains
 
-#: The controller's period, s (two MuJoCo timesteps of 0.5 ms).
-CONTROL_PERIOD = 0.001
 #: A swing heel's touch is its landing after this fraction of single support.
 MIN_SINGLE = 0.8
 #: Double support waits at most this long for a late toe impact, s.
@@ -61,13 +62,13 @@ def walk(
     m = model if model is not None else walker_model(gait)
     physics = Physics(m)
     controller = WholeBodyController(gait, m, gains)
-    clock = PhaseClock(gait, min_single=MIN_SINGLE, wait=False, toe_wait=TOE_WAIT)
-    frame_skip = round(CONTROL_PERIOD / m.opt.timestep)
-    n_max = frame_skip * math.ceil(TIME_ALLOWANCE * steps * gait.step_time / CONTROL_PERIOD)
-    th = Thresholds()
     d = mujoco.MjData(m)
     d.qpos[:], d.qvel[:] = gait.qpos[0], gait.qvel[0]
     mujoco.mj_forward(m, d)
+    loop = ClosedLoop(m, d, physics, PhaseClock(gait, min_single=MIN_SINGLE, wait=False, toe_wait=TOE_WAIT))
+    clock = loop.clock
+    n_max = loop.frame_skip * math.ceil(TIME_ALLOWANCE * steps * gait.step_time / loop.period)
+    th = Thresholds()
     nu = m.nu
     qpos, qvel = np.empty((n_max, m.nq)), np.empty((n_max, m.nv))
     sensors = np.empty((n_max, m.nsensordata))
@@ -76,21 +77,18 @@ def walk(
     phase, step, local = np.empty(n_max, int), np.empty(n_max, int), np.empty(n_max)
     n = 0
     while clock.step < steps and n < n_max:
-        mujoco.mj_step1(m, d)
-        tau, ref = controller(d, clock)
-        d.ctrl[:] = tau
-        for sub in range(frame_skip):
-            if sub == 0:
-                mujoco.mj_step2(m, d)
-            else:
-                mujoco.mj_step(m, d)
+        tau, ref = controller(loop.prepare(), clock)
+
+        def record(_: int, ref: ReferenceSample = ref) -> None:
+            nonlocal n
             qpos[n], qvel[n], sensors[n] = d.qpos, d.qvel, d.sensordata
             tau_ff[n], tau_fb[n] = ref.tau[0], d.actuator_force - ref.tau[0]
             qpos_ref[n], qvel_ref[n] = ref.qpos[0], ref.qvel[0]
             phase[n], step[n], local[n] = ref.phase[0], clock.step, clock.local
             n += 1
-        clock.advance(CONTROL_PERIOD, dict(zip(CONTACTS, physics.touching(d) > 0)))
-        if not np.all(np.isfinite(d.qpos)) or fallen(physics, d.qpos, th):
+
+        loop.tick(tau, record)
+        if loop.down(th):
             break
     touching, force, point = contact_readings(physics, sensors[:n])
     time = (np.arange(n) + 1) * m.opt.timestep
