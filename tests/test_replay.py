@@ -12,11 +12,11 @@ from armswing_mj.cli import main
 from armswing_mj.robot.gaitfile import load_gait, write_gait
 from armswing_mj.robot.kinematics import BipedKinematics
 from armswing_mj.robot.physics import Physics
+from armswing_mj.viz.render import frame_times, write_video
 from armswing_mj.walk.checks import Thresholds, validate
 from armswing_mj.walk.consistency import consistency
 from armswing_mj.walk.control import PhaseClock, step_labels
 from armswing_mj.walk.reference import Reference
-from armswing_mj.viz.render import frame_times, write_video
 from armswing_mj.walk.replay import replay
 from armswing_mj.walk.simulate import replay_model, simulate, simulate_many
 from armswing_mj.walk.walker import walk, walker_model
