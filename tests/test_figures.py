@@ -14,6 +14,8 @@ from armswing_mj.robot.physics import Physics
 from armswing_mj.viz import plots
 from armswing_mj.viz.render import GaitRenderer, draw_overlay, frame_times, overlay_text, write_video
 
+#: One xdist worker runs this file (``--dist loadgroup``): its module fixtures draw once.
+pytestmark = pytest.mark.xdist_group("figures")
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
 
 

@@ -21,6 +21,8 @@ from armswing_mj.robot.model import build_spec
 from armswing_mj.study.corpus import CORPUS, gait_files
 from armswing_mj.walk.consistency import consistency
 
+#: One xdist worker runs this file (``--dist loadgroup``): its module fixture reads each sampled gait once.
+pytestmark = pytest.mark.xdist_group("gaits")
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GAITS = ROOT / "gaits"
 SPEEDS = ("0.8", "1.0", "1.2")

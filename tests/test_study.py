@@ -69,7 +69,8 @@ def test_a_chains_iteration_cap_reaches_every_solve_of_its_points(tmp_path, monk
 def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(tmp_path, monkeypatch):
     """Bound arms at 2.1 m/s lie beyond their speed limit: started from the 2.0 m/s optimum in the first
     pass it fails, and only the second pass (its other neighbour having nothing to offer) runs the default
-    multi-start there, once; the row says so."""
+    multi-start there, once; the row says so. (The chain's solves are capped at 300 iterations, IPOPT's
+    converged ones take under 100 here: the failing starts end sooner.)"""
     from armswing_mj.optim import pipeline
 
     calls = []
@@ -80,7 +81,7 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
         return real(arms, speed, **kwargs)
 
     monkeypatch.setattr(pipeline, "optimize", spy)
-    (chain,) = plan({"speeds": "2.0:2.1:0.1", "chains": [{"name": "b", "mode": "bound"}]})
+    (chain,) = plan({"speeds": "2.0:2.1:0.1", "chains": [{"name": "b", "mode": "bound", "max_iterations": 300}]})
     rows = {r["speed"]: r for r in run_chain(chain, str(tmp_path), replay_steps=1)}
     assert rows[2.0]["status"] == "converged" and rows[2.1]["status"] != "converged"
     default = pipeline.DEFAULT_STARTS

@@ -17,6 +17,8 @@ from armswing_mj.study.execute import run_study
 from armswing_mj.study.machine import machine
 from armswing_mj.study.storage import ROW_FILES, collect, read_timing
 
+#: One xdist worker runs this file (``--dist loadgroup``): its module fixture runs the quick study once.
+pytestmark = pytest.mark.xdist_group("study_runs")
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -172,13 +174,16 @@ def test_a_run_records_the_machine_its_optima_depend_on(tmp_path):
 
 @pytest.mark.slow
 def test_dask_executor_gives_the_same_rows(resumed_quick_study, tmp_path):
+    """The quick study's bound-arm chain (its chains are independent: no seeds) on dask.distributed gives the
+    resumed local study's rows of that chain (the active chain would take as long again and test nothing more)."""
     pytest.importorskip("dask.distributed")
     _, _, local = resumed_quick_study
-    dask_rows = run_study(QUICK_CONFIG, tmp_path, executor="dask", workers=2)
-    a, b = _rows_by_key(local), _rows_by_key(dask_rows)
-    assert a.keys() == b.keys()
+    config = {**QUICK_CONFIG, "chains": [c for c in QUICK_CONFIG["chains"] if c["name"] == "bound"]}
+    dask_rows = run_study(config, tmp_path, executor="dask", workers=2)
+    a, b = _rows_by_key([r for r in local if r["chain"] == "bound"]), _rows_by_key(dask_rows)
+    assert a and a.keys() == b.keys()
     for key in a:
         for field in ("status", "speed", "stiffness", "criterion", "step_length", "iterations", "replay"):
             assert a[key][field] == b[key][field], (key, field)
-    assert json.loads((tmp_path / "config.json").read_text()) == QUICK_CONFIG
+    assert json.loads((tmp_path / "config.json").read_text()) == config
     assert len(collect(tmp_path)) == len(a)
