@@ -43,7 +43,7 @@ from armswing_mj.batches import (
     write_validation_outputs,
 )
 from armswing_mj.optim.export import gait_from_result
-from armswing_mj.optim.pipeline import DEFAULT_STARTS
+from armswing_mj.optim.pipeline import DEFAULT_STARTS, Multistart
 from armswing_mj.optim.pipeline import optimize as _optimize
 from armswing_mj.optim.solver import DEFAULT_METHOD, MAX_ITERATIONS, SolveResult, TraceRow
 from armswing_mj.robot.arms import ARM_MODES, ArmConfig
@@ -236,18 +236,18 @@ def optimize(
     returned as if optimal) and ValueError for bad input, before any solve.
     """
     arms = arms if arms is not None else parse_arms(mode, stiffness)
-    solved, result = _optimize(
-        arms,
-        speed,
+    spec = Multistart(
+        arms=arms,
+        speed=speed,
         problem=problem,
         starts=starts,
         seed=seed,
         workers=workers,
         method=method,
-        warm=list(warm),
-        max_iterations=max_iterations,
-        progress=progress,
+        warm=tuple(warm),
+        solver_options={"max_iterations": max_iterations},
     )
+    solved, result = _optimize(spec, progress=progress)
     if not result.converged:
         worst = max(result.violations, key=result.violations.get)
         raise NotConverged(

@@ -41,7 +41,7 @@ from armswing_mj.optim.derivatives import ExactDerivatives, Family, compiled
 from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
-from armswing_mj.optim.pipeline import ProblemSpec, Start, guess_starts, optimize, solve_start
+from armswing_mj.optim.pipeline import Multistart, ProblemSpec, Start, guess_starts, optimize, solve_start
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.params import problem_limits
@@ -125,12 +125,17 @@ def main() -> None:
         guess = guess_starts(spec.build(), 1)[0]
         cold = report(f"cold, one start ({guess.label!r}), SLSQP", solve_start(spec, guess, method="slsqp"))
         ipopt = report("cold, the same start, IPOPT", solve_start(spec, guess, method="ipopt"))
-        multi = report("cold, default multi-start (1 worker, IPOPT)", optimize("active", 1.0, problem=variant)[1])
-        p09, r09 = optimize("active", 0.9, problem=variant)
+        multi = report(
+            "cold, default multi-start (1 worker, IPOPT)",
+            optimize(Multistart(arms="active", speed=1.0, problem=variant))[1],
+        )
+        p09, r09 = optimize(Multistart(arms="active", speed=0.9, problem=variant))
         report("0.9 m/s, default multi-start", r09)
         warm = report(
             "warm from the 0.9 m/s optimum",
-            optimize("active", 1.0, problem=variant, starts=0, warm=[gait_from_result(p09, r09)])[1],
+            optimize(
+                Multistart(arms="active", speed=1.0, problem=variant, starts=0, warm=[gait_from_result(p09, r09)])
+            )[1],
         )
         for s in warm.starts:
             print(f"    start {s['label']:36s} C {s['criterion']:8.2f}  {s['iterations']:4d} it  {s['seconds']:5.2f} s")

@@ -14,7 +14,7 @@ from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
-from armswing_mj.optim.pipeline import optimize, warm_start
+from armswing_mj.optim.pipeline import Multistart, optimize, warm_start
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.solver import STATIONARY_TOL, Status, solve
 from armswing_mj.optim.variables import GaitLayout
@@ -109,7 +109,7 @@ def test_a_converged_solve_is_stationary_under_a_fresh_hessian():
     assert unchecked.converged and checked.converged
     assert checked.criterion <= unchecked.criterion
     assert checked.iterations > unchecked.iterations and checked.label == unchecked.label == ""
-    problem, best = optimize("bound", 0.7, method="slsqp")
+    problem, best = optimize(Multistart(arms="bound", speed=0.7, method="slsqp"))
     assert best.converged and best.criterion == min(s["criterion"] for s in best.starts if s["status"] == "converged")
 
 
@@ -160,7 +160,7 @@ def test_warm_start_from_a_neighbouring_speed():
 
 
 def test_unconverged_result_is_never_saved_as_optimal():
-    problem, result = optimize("bound", 1.0, max_iterations=3, starts=1)
+    problem, result = optimize(Multistart(arms="bound", speed=1.0, starts=1, solver_options={"max_iterations": 3}))
     assert result.status is not Status.CONVERGED
     assert result.iterations <= 4 * 3  # the direct solve, then three continuation stages, 3 iterations each
     with pytest.raises(ValueError, match="only a converged optimum is saved"):
@@ -231,13 +231,17 @@ def test_cli_bad_input_is_one_line_and_exit_2(argv, message, capsys):
 @pytest.mark.parametrize("speed", [0.9, 1.0, 1.1])
 def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
     """Nesting: the free-k problem contains the k = 0 problem, and is started from its optimum."""
-    _, fixed = optimize("active", speed, starts=1)
-    free_problem, free = optimize(ArmConfig("active", free=True), speed, starts=1)
+    _, fixed = optimize(Multistart(arms="active", speed=speed, starts=1))
+    free_problem, free = optimize(Multistart(arms=ArmConfig("active", free=True), speed=speed, starts=1))
     assert fixed.converged and free.converged
     assert free.criterion <= fixed.criterion * (1 + 1e-9)
     assert any(s["label"].startswith("fixed-k optimum") for s in free.starts)
     if speed == 1.0:  # a chain's next point: warm from the free optimum alone (its nesting was done)
-        _, warm = optimize(ArmConfig("active", free=True), 1.1, starts=0, warm=[gait_from_result(free_problem, free)])
+        _, warm = optimize(
+            Multistart(
+                arms=ArmConfig("active", free=True), speed=1.1, starts=0, warm=[gait_from_result(free_problem, free)]
+            )
+        )
         assert warm.converged and not any(s["label"].startswith("fixed-k optimum") for s in warm.starts)
 
 
@@ -308,7 +312,7 @@ def test_a_branch_solve_starts_and_ends_on_its_arm_branch():
     """1 m/s, margins: asked for the opposite-phase branch, the optimiser starts only from seeds on
     it and returns its optimum (C 1190.5, below the in-phase local optimum 1199.6). IPOPT takes both
     opposite seeds to the in-phase optimum; the second round re-seeds that on the opposite branch."""
-    problem, result = optimize("active", 1.0, problem="margins", starts=2, branch="opposite")
+    problem, result = optimize(Multistart(arms="active", speed=1.0, problem="margins", starts=2, branch="opposite"))
     labels = [s["label"] for s in result.starts]
     assert labels[:2] == ["guess, arms opposite", "sobol 1, arms opposite"]
     assert len(labels) == 3 and labels[2].startswith("best start") and labels[2].endswith("arms opposite")
@@ -341,6 +345,6 @@ def test_a_seed_is_one_start_as_it_is_and_a_fixed_k_seed_is_nested_without_a_sol
 
     monkeypatch.setattr(pipeline, "_run", record)
     with pytest.raises(StopIteration):
-        optimize(ArmConfig("active", 0.0, True), 1.0, starts=0, seeds=[gait])
+        optimize(Multistart(arms=ArmConfig("active", 0.0, True), speed=1.0, starts=0, seeds=[gait]))
     assert [s.label for s in solved] == ["seed 1 m/s, k 0", "fixed-k optimum (k = 0)"]
     assert np.allclose(solved[1].x0, solved[0].x0)

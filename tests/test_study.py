@@ -52,9 +52,9 @@ def test_a_chains_iteration_cap_reaches_every_solve_of_its_points(tmp_path, monk
     caps = []
     real = pipeline.optimize
 
-    def spy(*args, **kwargs):
-        caps.append(kwargs.get("max_iterations"))
-        return real(*args, **kwargs)
+    def spy(spec, **kwargs):
+        caps.append(spec.solver_options.get("max_iterations"))
+        return real(spec, **kwargs)
 
     monkeypatch.setattr(pipeline, "optimize", spy)
     (chain,) = plan({"speeds": "1.0:1.1:0.1", "chains": [{"name": "b", "mode": "bound", "max_iterations": 2}]})
@@ -76,9 +76,9 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
     calls = []
     real = pipeline.optimize
 
-    def spy(arms, speed, **kwargs):
-        calls.append((round(speed, 9), kwargs.get("starts", pipeline.DEFAULT_STARTS), len(kwargs.get("warm", ()))))
-        return real(arms, speed, **kwargs)
+    def spy(spec, **kwargs):
+        calls.append((round(spec.speed, 9), spec.starts, len(spec.warm)))
+        return real(spec, **kwargs)
 
     monkeypatch.setattr(pipeline, "optimize", spy)
     (chain,) = plan({"speeds": "2.0:2.1:0.1", "chains": [{"name": "b", "mode": "bound", "max_iterations": 300}]})
@@ -796,15 +796,9 @@ def test_a_continuation_starts_each_point_from_the_one_before_it_only(tmp_path, 
     calls = []
     real = pipeline.optimize
 
-    def spy(arms, speed, **kwargs):
-        calls.append(
-            (
-                arms.stiffness,
-                kwargs.get("starts", pipeline.DEFAULT_STARTS),
-                [g.stiffness for g in kwargs.get("warm", ())],
-            )
-        )
-        return real(arms, speed, **kwargs)
+    def spy(spec, **kwargs):
+        calls.append((spec.arms.stiffness, spec.starts, [g.stiffness for g in spec.warm]))
+        return real(spec, **kwargs)
 
     monkeypatch.setattr(pipeline, "optimize", spy)
     rows = run_chain(chain, str(tmp_path), replay_steps=1)

@@ -140,12 +140,14 @@ def scaled_limits(limits: GaitLimits, fraction: float) -> GaitLimits:
 
 @dataclasses.dataclass(frozen=True)
 class Start:
-    """One start of a multi-start: a label, the variables, and whether a failed solve is tried
-    again by continuation of the margins."""
+    """One start of a multi-start: a label, the variables, whether a failed solve is tried again by
+    continuation of the margins, and the arms of a guess start (``opposite``, ``in phase``, ``still``;
+    empty for bound arms and for starts from other optima)."""
 
     label: str
     x0: np.ndarray
     continuation: bool
+    arms: str = ""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -229,13 +231,14 @@ def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str
     starts = []
     if lay.arms.has_shoulders:
         starts += [
-            Start(f"guess, arms {b}", arm_seed(problem, x0, b), True)
+            Start(f"guess, arms {b}", arm_seed(problem, x0, b), True, b)
             for b in ("opposite", "in phase")
             if branch in (None, b)
         ]
     if branch in (None, "in phase"):
-        starts.append(Start("guess" + (", arms still" if lay.arms.has_shoulders else ""), x0, True))
-    centres = [s.label.removeprefix("guess").removeprefix(", arms ") for s in starts]  # "" for bound arms
+        still = "still" if lay.arms.has_shoulders else ""
+        starts.append(Start("guess" + (f", arms {still}" if still else ""), x0, True, still))
+    centres = [s.arms for s in starts]
     reach = min(0.0, float(evaluate(problem, x0).motion.reach.min()))  # no worse than the guess's own loops
     sobol = scipy.stats.qmc.Sobol(lay.size + 1, scramble=True, seed=np.random.default_rng([seed, 2029]))
     drawn = 0
@@ -253,7 +256,7 @@ def guess_starts(problem: GaitProblem, count: int, *, seed: int = 0, branch: str
             centre = arm_seed(problem, x0, arms, amplitude) if arms in ("opposite", "in phase") else x0
             x = np.clip(centre + half * (2 * u[:-1] - 1), lo, hi)
             if evaluate(problem, x).motion.reach.min() >= reach:
-                starts.append(Start(f"sobol {drawn}" + (f", arms {arms}" if arms else ""), x, True))
+                starts.append(Start(f"sobol {drawn}" + (f", arms {arms}" if arms else ""), x, True, arms))
                 if len(starts) == count:
                     break
     return starts[:count]
@@ -368,25 +371,9 @@ def _run(
     return results
 
 
-def optimize(
-    arms: ArmConfig | str,
-    speed: float,
-    *,
-    problem: str | None = None,
-    limits: GaitLimits = DEFAULT_LIMITS,
-    starts: int = DEFAULT_STARTS,
-    warm: Sequence[Gait] = (),
-    seeds: Sequence[Gait] = (),
-    x0: np.ndarray | None = None,
-    seed: int = 0,
-    workers: int = 1,
-    method: Method | str = DEFAULT_METHOD,
-    branch: str | None = None,
-    samples: tuple[int, int] = DEFAULT_SAMPLES,
-    progress: Callable[[TraceRow], None] | None = None,
-    **solver_options: Any,
-) -> tuple[GaitProblem, SolveResult]:
-    """The best gait of ``arms`` at ``speed`` (m/s) over the starts of the module docstring.
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Multistart:
+    """What a multi-start solves and how: every option of :func:`optimize`, declared once.
 
     Args:
       arms: the :class:`ArmConfig` (a mode name: its arms without a spring); a free stiffness is
@@ -398,20 +385,47 @@ def optimize(
       seeds: optima of other problems (a study chain's ``seeds``), each one start as it is; a seed of
         the fixed-k problem a free k contains is nested like a warm start. x0: one more start.
       seed: of the perturbations. workers: processes for the starts (1: in this process,
-        with a progress line per iteration). method, solver_options: for :func:`solve`.
+        with a progress line per iteration). method, solver_options (e.g. max_iterations): for :func:`solve`.
       branch: ``opposite`` or ``in phase``: follow one arm branch (paper Sect. 4.3): only starts
         seeded on it, and the best result among those whose arms end on it.
       samples: (n_ds, n_ss), the samples of double and single support (odd, >= 3).
 
+    """
+
+    arms: ArmConfig | str
+    speed: float
+    problem: str | None = None
+    limits: GaitLimits = DEFAULT_LIMITS
+    starts: int = DEFAULT_STARTS
+    warm: Sequence[Gait] = ()
+    seeds: Sequence[Gait] = ()
+    x0: np.ndarray | None = None
+    seed: int = 0
+    workers: int = 1
+    method: Method | str = DEFAULT_METHOD
+    branch: str | None = None
+    samples: tuple[int, int] = DEFAULT_SAMPLES
+    solver_options: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+def optimize(
+    spec: Multistart, *, progress: Callable[[TraceRow], None] | None = None
+) -> tuple[GaitProblem, SolveResult]:
+    """The best gait of ``spec.arms`` at ``spec.speed`` (m/s) over the starts of the module docstring
+    (:class:`Multistart`); ``progress`` is called with each iteration's :class:`TraceRow`.
+
     Returns (problem, result); result.starts holds every start's record.
     """
+    arms, speed, starts, limits = spec.arms, spec.speed, spec.starts, spec.limits
+    warm, seeds, x0, seed, workers = list(spec.warm), list(spec.seeds), spec.x0, spec.seed, spec.workers
+    method, branch, samples, solver_options = spec.method, spec.branch, spec.samples, spec.solver_options
     if not (isinstance(starts, int) and starts >= 0):
         raise ValueError(f"starts must be an integer >= 0; got {starts!r}")
-    if problem is not None:
-        limits = problem_limits(problem, limits)
+    if spec.problem is not None:
+        limits = problem_limits(spec.problem, limits)
     arms = as_arms(arms)
-    spec = ProblemSpec(arms, float(speed), limits, cast("tuple[int, int]", tuple(samples)))
-    problem = spec.build()
+    built = ProblemSpec(arms, float(speed), limits, cast("tuple[int, int]", tuple(samples)))
+    problem = built.build()
     options: dict[str, Any] = dict(solver_options, method=method)
     if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
         raise ValueError(f"branch must be 'opposite' or 'in phase' for arm modes, or None; got {branch!r} ({arms})")
@@ -426,18 +440,10 @@ def optimize(
         todo.append(Start("given", problem.layout.check(x0), False))
     results = []
     if arms.swinging_freely and starts and not arms.free:
-        bound_problem, bound = optimize(
-            "bound",
-            speed,
-            limits=limits,
-            starts=starts,
-            seed=seed,
-            workers=workers,
-            samples=samples,
-            method=method,
-            progress=progress,
-            **solver_options,
+        bound_spec = dataclasses.replace(
+            spec, arms="bound", problem=None, limits=limits, warm=(), seeds=(), x0=None, branch=None
         )
+        bound_problem, bound = optimize(bound_spec, progress=progress)
         if bound.converged:
             todo += warm_starts(
                 problem, gait_from_result(bound_problem, bound), label="bound-arm optimum", branch=branch
@@ -451,19 +457,17 @@ def optimize(
     if arms.free and own:  # an optimum of the very fixed-k problem, a multi-start's result: nested as it is
         todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", warm_start(own[0], problem), False))
     elif arms.free and (starts or nested_warm):
-        fixed_problem, fixed = optimize(
-            arms.fixed(),
-            speed,
+        fixed_spec = dataclasses.replace(
+            spec,
+            arms=arms.fixed(),
+            problem=None,
             limits=limits,
-            starts=starts,
-            warm=nested_warm,
-            seed=seed,
-            samples=samples,
-            workers=workers,
-            method=method,
-            progress=progress,
-            **solver_options,
+            warm=tuple(nested_warm),
+            seeds=(),
+            x0=None,
+            branch=None,
         )
+        fixed_problem, fixed = optimize(fixed_spec, progress=progress)
         if fixed.converged:
             values = dict(zip(fixed_problem.layout.names, fixed.x))
             x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])
@@ -471,7 +475,7 @@ def optimize(
     if not todo:
         raise ValueError("no start: give starts >= 1, a warm start, a seed or x0")
     stationary_tol = options.pop("stationary_tol", STATIONARY_TOL)
-    results += _run(spec, todo, workers, progress, dict(options, stationary_tol=None))
+    results += _run(built, todo, workers, progress, dict(options, stationary_tol=None))
     best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
     if arms.has_shoulders and starts and best.converged:  # the best with its arms on the other branch
         label = f"best start ({best.label})"
@@ -480,9 +484,9 @@ def optimize(
             for s in warm_starts(problem, gait_from_result(problem, best), label=label, branch=branch)
             if s.label != label
         ]
-        results += _run(spec, swapped, workers, progress, dict(options, stationary_tol=None))
+        results += _run(built, swapped, workers, progress, dict(options, stationary_tol=None))
         best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
-    return problem, _stationary(spec, best, stationary_tol, progress, options)
+    return problem, _stationary(built, best, stationary_tol, progress, options)
 
 
 def _stationary(

@@ -31,7 +31,9 @@ import pathlib
 import shutil
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
+from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.atomic import atomic_path, remove_partials
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.physics import Physics, resonance_phase
@@ -51,6 +53,9 @@ from armswing_mj.study.storage import (
     write_row,
     write_table,
 )
+
+if TYPE_CHECKING:  # the optimiser is imported where a point is solved: a study's plan and rows need none of it
+    from armswing_mj.optim.pipeline import Multistart
 
 log = logging.getLogger("armswing")
 
@@ -76,16 +81,22 @@ def neighbours(chain: Chain) -> list[list[int]]:
     return [sorted(n) for n in out]
 
 
-def _options(chain: Chain) -> dict:
-    """The keyword options of every ``optimize`` call of a chain's points."""
-    return {
-        "problem": chain.problem,
-        "branch": chain.branch,
-        "limits": chain.limits,
-        "samples": chain.samples,
-        "max_iterations": chain.max_iterations,
-        "method": chain.method,
-    }
+def _multistart(chain: Chain, arms: ArmConfig, speed: float, **options: Any) -> Multistart:
+    """The multi-start of one of a chain's points: the chain's problem, branch, limits, samples, method and
+    iteration cap, with ``options`` (starts, warm, seeds)."""
+    from armswing_mj.optim.pipeline import Multistart
+
+    return Multistart(
+        arms=arms,
+        speed=speed,
+        problem=chain.problem,
+        branch=chain.branch,
+        limits=chain.limits,
+        samples=chain.samples,
+        method=chain.method,
+        solver_options={"max_iterations": chain.max_iterations},
+        **options,
+    )
 
 
 def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: list[Gait], *, last: bool):
@@ -106,12 +117,12 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: 
     arms = chain.arms_at(k)
     if warm or seeds:
         starts = DEFAULT_STARTS if any(abs(speed - v) <= 1e-9 for v in chain.cold) else 0
-        problem, result = optimize(arms, speed, starts=starts, warm=warm, seeds=seeds, **_options(chain))
+        problem, result = optimize(_multistart(chain, arms, speed, starts=starts, warm=tuple(warm), seeds=tuple(seeds)))
         if starts or last or (result.converged and _on_branch(chain, problem, result)):
             return problem, result, bool(starts)
-        problem, cold = optimize(arms, speed, **_options(chain))
+        problem, cold = optimize(_multistart(chain, arms, speed))
         return problem, best_of([result, cold], branch=chain.branch, arm_dofs=problem.biped.arm_dofs), True
-    return (*optimize(arms, speed, **_options(chain)), True)
+    return (*optimize(_multistart(chain, arms, speed)), True)
 
 
 def _settled(chain: Chain, row: dict) -> bool:
@@ -315,13 +326,13 @@ def _run_points(
             row = kept(
                 i,
                 row,
-                *optimize(chain.arms_at(k), speed, starts=0, warm=[gaits[j] for j in fresh], **_options(chain)),
+                *optimize(_multistart(chain, chain.arms_at(k), speed, starts=0, warm=tuple(gaits[j] for j in fresh))),
                 sorted(set(row["warm_from"]) | set(fresh)),
             )
         # (a draft without the flag is of an earlier version, which ran the multi-start in the first pass)
         if not row.get("multistart", True) and not _settled(chain, row):
             row = dict(
-                kept(i, row, *optimize(chain.arms_at(k), speed, **_options(chain)), row["warm_from"]), multistart=True
+                kept(i, row, *optimize(_multistart(chain, chain.arms_at(k), speed)), row["warm_from"]), multistart=True
             )
         finish(i, row, began)
     for folder in (draft_path(out, chain, 0).parent, out / "drafts"):
@@ -350,7 +361,7 @@ def _continue(chain: Chain, rows: dict[int, dict], gaits: dict[int, Gait], start
         before = [j for j in order[:n] if j in gaits]
         warm = [gaits[before[-1]]] if before else [start] if start is not None else []
         problem, result = optimize(
-            chain.arms_at(k), speed, starts=0 if warm else DEFAULT_STARTS, warm=warm, **_options(chain)
+            _multistart(chain, chain.arms_at(k), speed, starts=0 if warm else DEFAULT_STARTS, warm=tuple(warm))
         )
         row = dict(
             row_of(i, problem, result, before[-1:]),
