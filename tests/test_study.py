@@ -241,7 +241,7 @@ def test_a_chain_sets_the_open_limits_and_the_sensitivity_table_reads_them():
     """A chain's ``limits`` reach its plan (and the optimiser's Biped); the report's sensitivity table gives
     each setting's C at 1 m/s and highest converged speed, and its verdict against 1.65 / 2.1 m/s."""
     from armswing_mj.robot.biped import Biped
-    from armswing_mj.study.findings import sensitivity
+    from armswing_mj.study.sensitivity import sensitivity
 
     config = {
         "problem": "paper",
@@ -373,7 +373,8 @@ def test_a_scan_jumps_over_a_resonance_only_where_its_step_changes_branch_and_me
 def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
     """Speed chains of the same arms on both variants are paired and compared at their common speeds: C, d, T
     and Tds/T of each and the ratio of C; a chain of other arms or limits has no pair."""
-    from armswing_mj.study.findings import by_problem, variant_lines, variant_pairs
+    from armswing_mj.study.findings import by_problem
+    from armswing_mj.study.sensitivity import variant_lines, variant_pairs
 
     config = {
         "speeds": "1.0,1.2",
@@ -513,7 +514,7 @@ def test_the_first_resonance_per_setting_is_tabled_with_its_order():
     """One stiffness scan of passive arms per setting of the open limits: each row gives the first amplitude
     peak's k, T, 2T/To(k) and its order j (eq. 23), the arm phase, amplitude and C, and the scan's lowest C."""
     from armswing_mj.robot.physics import Physics
-    from armswing_mj.study.findings import resonance_sensitivity
+    from armswing_mj.study.sensitivity import resonance_sensitivity
 
     config = {
         "speeds": "1.0",
@@ -556,8 +557,9 @@ def _assert_readme_quotes(text: str, opening: str, *, at_least: int) -> None:
 def test_the_readme_quotes_the_computed_study_findings():
     """Every decimal number the README's default-study paragraph quotes is one the report computes from
     docs/study/results.csv (its findings, resonances and the margins' cost), and the table's gait files exist."""
-    from armswing_mj.study.findings import by_chain, by_problem, findings, resonance_lines, variant_lines
+    from armswing_mj.study.findings import by_chain, by_problem, findings, resonance_lines
     from armswing_mj.study.report import timing_line
+    from armswing_mj.study.sensitivity import variant_lines
 
     folder = ROOT / "docs" / "study"
     rows = read_table(folder / "results.csv")
@@ -703,8 +705,9 @@ def test_tenths_of_a_degree_between_local_optima_are_no_peak():
 def test_the_readme_quotes_the_computed_first_resonance_per_setting():
     """Every decimal number the README's first-resonance-per-setting paragraph quotes is one the report's
     table computes from docs/sensitivity_resonance/results.csv (or its wall time, or its configuration's)."""
-    from armswing_mj.study.findings import by_chain, resonance_sensitivity
+    from armswing_mj.study.findings import by_chain
     from armswing_mj.study.report import timing_line
+    from armswing_mj.study.sensitivity import resonance_sensitivity
 
     folder = ROOT / "docs" / "sensitivity_resonance"
     rows = read_table(folder / "results.csv")

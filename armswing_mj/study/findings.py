@@ -1,16 +1,17 @@
-"""The study's findings, computed from its rows: the paper's findings with our numbers and a verdict,
-the passive-arm resonances (eq. 23), the problem variants side by side and the sensitivity to the
-open limits (docs/spec.md section 5). Text only; :mod:`armswing_mj.study.report` draws and writes."""
+"""The study's findings, computed from its rows: the paper's findings with our numbers and a verdict
+(:class:`Finding`), and the passive-arm resonances (eq. 23) (docs/spec.md section 5); the sensitivity to
+the open limits and the problem variants: :mod:`armswing_mj.study.sensitivity`. Text only;
+:mod:`armswing_mj.study.report` draws and writes."""
 
 from __future__ import annotations
 
 import itertools
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from armswing_mj.optim.passive_arms import resonance_order
-from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT
 from armswing_mj.robot.physics import Physics, resonance_phase
 from armswing_mj.study.rows import STEP_TIME_JUMP, amplitude_peaks
 
@@ -24,6 +25,22 @@ RESONANCE_TOLERANCE = 0.10
 #: A free-stiffness optimum counts as at or below the fixed k = 0 one within this relative C (the
 #: solver's tolerance; a free k nests the k = 0 problem, so above it is a local optimum).
 NESTING_TOLERANCE = 1e-6
+
+#: The verdicts of a finding.
+REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
+
+
+class Finding(NamedTuple):
+    """One of the paper's findings (with its figure) beside our figures, and the verdict computed from them."""
+
+    claim: str
+    figures: str
+    verdict: str
+
+
+def verdict(every: bool, some: bool) -> str:
+    """:data:`REPRODUCED` if every check of a finding holds, :data:`PARTLY` if some do, else :data:`NOT_REPRODUCED`."""
+    return REPRODUCED if every else PARTLY if some else NOT_REPRODUCED
 
 
 def by_chain(rows: list[dict]) -> dict[str, list[dict]]:
@@ -212,7 +229,7 @@ def _jump_clause(a: dict, b: dict, orders: list[int], met: bool) -> str:
     )
 
 
-def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] | None = None) -> tuple[str, str, str]:
+def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] | None = None) -> Finding:
     """The Fig. 12 finding of one stiffness scan's converged rows: the first amplitude peak obeys
     2T = j To(k) within 10%, its amplitude is at least twice that at the smallest k, odd-j peaks
     swing in opposite phase and even-j in phase (at least one of each), and C at the first peak
@@ -226,7 +243,7 @@ def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] |
     )
     peaks = amplitude_peaks(ok)
     if not peaks and not others:
-        return title, "no amplitude peak in the scan", "not reproduced"
+        return Finding(title, "no amplitude peak in the scan", NOT_REPRODUCED)
     ok = sorted(ok, key=lambda r: r["stiffness"])
     text, parity_ok, orders = [] if peaks else ["no amplitude peak on this curve"], True, set()
     for r in peaks:
@@ -265,7 +282,7 @@ def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] |
                         f"(j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}{here}"
                     )
     if not peaks:  # the first peak's checks need one on this curve
-        return title, "; ".join(text), "partly" if orders else "not reproduced"
+        return Finding(title, "; ".join(text), verdict(False, bool(orders)))
     first, base = peaks[0], ok[0]
     j = resonance_order(2 * first["step_time"], arm_period(first["stiffness"]))
     ratio_ok = abs(stride_ratio(first) / j - 1) <= RESONANCE_TOLERANCE
@@ -277,11 +294,10 @@ def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] |
         f"C {'lower' if lower else 'higher'}"
     )
     checks = [ratio_ok, amplitude_ok, parity_ok, orders == {"opposite", "in phase"}, lower]
-    verdict = "reproduced" if all(checks) else "partly" if any(checks) else "not reproduced"
-    return title, "; ".join(text), verdict
+    return Finding(title, "; ".join(text), verdict(all(checks), any(checks)))
 
 
-def branch_finding(scans: dict[str, list[dict]]) -> tuple[str, str, str] | None:
+def branch_finding(scans: dict[str, list[dict]]) -> Finding | None:
     """Over two or more stiffness scans of one mode, speed and problem (e.g. one per arm branch):
     the lowest C over k and scans against the lowest C at the smallest k; the paper (Fig. 12):
     the first resonance, j = 1 with the arms in opposite phase, gives the lowest C."""
@@ -308,25 +324,25 @@ def branch_finding(scans: dict[str, list[dict]]) -> tuple[str, str, str] | None:
     title = (
         "The lowest C over stiffness and arm branches is the first resonance: j = 1, arms in opposite phase (Fig. 12)"
     )
-    return title, text, "reproduced" if all(ok) else "partly" if any(ok) else "not reproduced"
+    return Finding(title, text, verdict(all(ok), any(ok)))
 
 
-def step_time_finding(chains) -> tuple[str, str, str] | None:
+def step_time_finding(chains) -> Finding | None:
     """Step time at 1 m/s of each speed chain against the paper's 0.43-0.5 s (Fig. 12, 16)."""
     at_1 = {n: r for n, rs in speed_chains(chains).items() for r in converged_rows(rs) if abs(r["speed"] - 1.0) < 1e-9}
     if not at_1:
         return None
     inside = [n for n, r in at_1.items() if 0.43 <= r["step_time"] <= 0.5]
     text = ", ".join(f"{n}: {r['step_time']:.3f} s" for n, r in sorted(at_1.items()))
-    return (
+    return Finding(
         "Step time at 1 m/s 0.43-0.5 s (Fig. 16: a stride of two steps within 1 s)",
         text,
-        "reproduced" if len(inside) == len(at_1) else "partly" if inside else "not reproduced",
+        verdict(len(inside) == len(at_1), bool(inside)),
     )
 
 
-def findings(chains) -> list[tuple[str, str, str]]:
-    """(paper's finding, our figures, verdict) rows."""
+def findings(chains) -> list[Finding]:
+    """The paper's findings beside ours (:class:`Finding`: claim, figures, verdict), in the report's order."""
     out = []
     sc = speed_chains(chains)
     c = {n: {r["speed"]: r["criterion"] for r in converged_rows(rs)} for n, rs in sc.items()}
@@ -334,14 +350,16 @@ def findings(chains) -> list[tuple[str, str, str]]:
         both = sorted(set(c["bound"]) & set(c["active"]))
         lower = [v for v in both if c["active"][v] < c["bound"][v]]
         ratios = ", ".join(f"{v:g}: {c['active'][v] / c['bound'][v]:.3f}" for v in both)
-        verdict = "reproduced" if both and len(lower) == len(both) else "partly" if lower else "not reproduced"
+        judged = verdict(bool(both) and len(lower) == len(both), bool(lower))
         out.append(
-            ("Active arms below bound arms at every speed (Fig. 6)", f"C(active)/C(bound) at V = {ratios}", verdict)
+            Finding(
+                "Active arms below bound arms at every speed (Fig. 6)", f"C(active)/C(bound) at V = {ratios}", judged
+            )
         )
     limits = []
     for mode, paper in PAPER_SPEED_LIMITS.items():
         if mode in sc:
-            top, why = _speed_limit(sc[mode])
+            top, why = speed_limit(sc[mode])
             limits.append(
                 (
                     mode,
@@ -356,10 +374,10 @@ def findings(chains) -> list[tuple[str, str, str]]:
         text = "; ".join(f"{m}: highest converged {v:g} m/s (paper {p}), {w}" for m, v, p, w in limits)
         close = all(abs(v - p) <= 0.15 for _, v, p, _ in limits)
         out.append(
-            (
+            Finding(
                 "Bound-arm optima stop near 1.65 m/s, active ones reach about 2.1 m/s",
                 text,
-                "reproduced" if close else "partly",
+                verdict(close, True),
             )
         )
     if "passive" in c and "bound" in c:
@@ -367,13 +385,13 @@ def findings(chains) -> list[tuple[str, str, str]]:
         diff = [abs(c["passive"][v] / c["bound"][v] - 1) for v in both]
         amp = [r["arm_amplitude"] for r in converged_rows(sc["passive"])]
         out.append(
-            (
+            Finding(
                 "Passive arms without spring: small amplitude, C close to bound arms",
                 f"C(passive) within {max(diff):.1%} of C(bound) at {len(both)} speeds; amplitudes "
                 f"{min(amp):.1f} to {max(amp):.1f} deg"
                 if both
                 else "no common speeds",
-                "reproduced" if both and max(diff) < 0.05 and max(amp) < 30 else "partly",
+                verdict(bool(both) and max(diff) < 0.05 and max(amp) < 30, True),
             )
         )
     groups = scan_groups(chains)
@@ -402,7 +420,7 @@ def findings(chains) -> list[tuple[str, str, str]]:
             above = [v for v in both if c[free][v] > c[mode][v] * (1 + NESTING_TOLERANCE)]
             text = ", ".join(f"{v:g}: {c[free][v] / c[mode][v]:.3f}" for v in both)
             out.append(
-                (
+                Finding(
                     (
                         f"{mode.capitalize()} arms with a free spring at or below {mode} arms without, at every speed "
                         "(the free-k problem contains k = 0; Fig. 13)"
@@ -411,11 +429,7 @@ def findings(chains) -> list[tuple[str, str, str]]:
                     + (f"; above at {', '.join(f'{v:g}' for v in above)}" if above else "")
                     if both
                     else "no common speeds",
-                    "reproduced"
-                    if both and not above
-                    else "partly"
-                    if both and len(above) < len(both)
-                    else "not reproduced",
+                    verdict(bool(both) and not above, bool(both) and len(above) < len(both)),
                 )
             )
     scans = [scan for group in groups if (scan := [r for rs in group.values() for r in converged_rows(rs)])]
@@ -427,7 +441,7 @@ def findings(chains) -> list[tuple[str, str, str]]:
                 free, best = at[0], min(scan, key=lambda r: r["criterion"])
                 below = free["criterion"] <= best["criterion"] * (1 + NESTING_TOLERANCE)
                 out.append(
-                    (
+                    Finding(
                         (
                             f"The optimal spring of {free['mode']} arms at {free['speed']:g} m/s is the first resonance "
                             "(Fig. 14 against Fig. 12): the free-k optimum at or below every k of the scan"
@@ -435,7 +449,7 @@ def findings(chains) -> list[tuple[str, str, str]]:
                         f"{name}: k = {free['stiffness']:.2f}, arms {free['arm_phase']}, C = {free['criterion']:.1f}; "
                         f"the scan's lowest C {best['criterion']:.1f} at k = {best['stiffness']:g} (arms "
                         f"{best['arm_phase']})" + ("" if below else ": the free-k optimum is a local one"),
-                        "reproduced" if below else "not reproduced",
+                        verdict(below, False),
                     )
                 )
     springs = [n for n in sc if sc[n][0].get("free_stiffness")]
@@ -443,27 +457,21 @@ def findings(chains) -> list[tuple[str, str, str]]:
         speeds = sorted(set.intersection(*[set(c[n]) for n in c]))
         winners = [min(c, key=lambda n: c[n][v]) for v in speeds]
         text = ", ".join(f"{v:g}: {w}" for v, w in zip(speeds, winners))
-        verdict = (
-            "reproduced"
-            if winners and all(w == "active_free_k" for w in winners)
-            else "partly"
-            if winners and all(w.startswith("active") for w in winners)
-            else "not reproduced"
+        judged = verdict(
+            bool(winners) and all(w == "active_free_k" for w in winners),
+            bool(winners) and all(w.startswith("active") for w in winners),
         )
-        out.append(("Active arms with spring lowest of all (Fig. 13, 18)", f"lowest C per speed: {text}", verdict))
+        out.append(
+            Finding("Active arms with spring lowest of all (Fig. 13, 18)", f"lowest C per speed: {text}", judged)
+        )
     return out
-
-
-#: A relative difference of C beyond which a relaxed problem's higher optimum (or a tighter one's lower
-#: optimum) is called a local optimum (the multi-start's agreement on one optimum is about 1e-6).
-LOCAL_OPTIMUM_GAP = 1e-3
 
 
 #: A setting reproduces the paper's speed limits when both are within this of the paper's, m/s.
 SPEED_LIMIT_TOLERANCE = 0.1
 
 
-def _speed_limit(rows: list[dict]) -> tuple[float, str]:
+def speed_limit(rows: list[dict]) -> tuple[float, str]:
     """The highest converged speed of a speed chain (m/s), and the worst constraint group of the first
     failure above it ("" if none failed above; "n/a" if none converged)."""
     ok = [r["speed"] for r in converged_rows(rows)]
@@ -471,232 +479,3 @@ def _speed_limit(rows: list[dict]) -> tuple[float, str]:
         return math.nan, "n/a"
     above = [r for r in rows if r["status"] != "converged" and r["speed"] > max(ok)]
     return max(ok), (above[0]["worst_constraint"] or above[0]["status"]) if above else ""
-
-
-def sensitivity(chains: dict[str, list[dict]], plan) -> list[str]:
-    """Markdown lines of a sensitivity study: per setting of the open limits (the chains' ``limits``,
-    :class:`~armswing_mj.study.config.Chain`), for bound and active arms, C at 1 m/s and the highest
-    converged speed with the constraint that stops it, and whether the setting brings both speed
-    limits within SPEED_LIMIT_TOLERANCE of the paper's (1.65 / 2.1 m/s). Empty unless the plan's
-    speed chains hold more than one setting of the limits."""
-    settings: dict = {}
-    for c in plan:
-        if c.name in chains and len(c.points) > 1 and len({k for _, k in c.points}) == 1 and not c.arms.free:
-            settings.setdefault(c.limits, {})[c.mode] = chains[c.name]
-    if len(settings) < 2:
-        return []
-    default = DEFAULT_LIMITS
-    base = settings.get(default, {})
-    base_c = {
-        mode: [r["criterion"] for r in converged_rows(base.get(mode, [])) if abs(r["speed"] - 1.0) < 1e-9]
-        for mode in ("bound", "active")
-    }
-    notes = []
-    lines = [
-        "## Sensitivity to the limits the paper leaves open",
-        "",
-        (
-            "Each setting changes the open limits of the default (mu 0.7, joint rate 10 rad/s, leg torque "
-            "150 N m, ankle +-0.9 rad) as shown; every chain solved on the same speed grid."
-        ),
-        "",
-        (
-            "| setting | C bound at 1 m/s | C active at 1 m/s | bound: highest V (stopped by) | "
-            "active: highest V (stopped by) | paper's limits 1.65 / 2.1 |"
-        ),
-        "|---|---|---|---|---|---|",
-    ]
-    for limits, modes in settings.items():
-        changed = _changes(limits, default)
-        cells, reached = [], []
-        relaxed, tightened = _compare_limits(limits, default)
-        for mode in ("bound", "active"):
-            at_1 = [r["criterion"] for r in converged_rows(modes.get(mode, [])) if abs(r["speed"] - 1.0) < 1e-9]
-            cells.append(f"{at_1[0]:.1f}" if at_1 else "-")
-            if at_1 and base_c[mode] and changed:
-                if relaxed and at_1[0] > base_c[mode][0] * (1 + LOCAL_OPTIMUM_GAP):
-                    notes.append(
-                        f"{', '.join(changed)}, {mode} arms: C {at_1[0]:.1f} above the default's "
-                        f"{base_c[mode][0]:.1f} although the relaxed problem contains the default's: a local optimum"
-                    )
-                if tightened and at_1[0] < base_c[mode][0] * (1 - LOCAL_OPTIMUM_GAP):
-                    notes.append(
-                        f"{', '.join(changed)}, {mode} arms: C {at_1[0]:.1f} below the default's "
-                        f"{base_c[mode][0]:.1f} although the tighter problem is contained in the default's: "
-                        "the default's is a local optimum"
-                    )
-        for mode in ("bound", "active"):
-            top, why = _speed_limit(modes.get(mode, []))
-            base_top = _speed_limit(base.get(mode, []))[0]
-            if changed and relaxed and top < base_top:
-                notes.append(
-                    f"{', '.join(changed)}, {mode} arms: highest speed {top:g} below the default's "
-                    f"{base_top:g} m/s although the default's optima are feasible here: a start not found"
-                )
-            grid_top = max((r["speed"] for r in modes.get(mode, [])), default=math.nan)
-            cells.append(f"{top:g} ({why or f'the grid ends at {grid_top:g}'})")
-            reached.append(abs(top - PAPER_SPEED_LIMITS[mode]) <= SPEED_LIMIT_TOLERANCE)
-        verdict = (
-            "both within 0.1 m/s"
-            if all(reached)
-            else ("bound within 0.1 m/s" if reached[0] else "active within 0.1 m/s" if reached[1] else "neither")
-        )
-        lines.append(f"| {', '.join(changed) or 'default'} | " + " | ".join(cells) + f" | {verdict} |")
-    if notes:
-        lines += [
-            "",
-            "Local optima (a relaxed limit can only lower the global optimum, a tighter one only raise it):",
-            "",
-        ]
-        lines += [f"- {n}." for n in notes]
-    return lines + [""]
-
-
-def _changes(limits, default) -> list[str]:
-    """The open limits a setting changes from ``default``, as words ("mu 1.0", "ankle [-1.2, 1.2]")."""
-    changed = [
-        f"{k} {'none' if k == 'joint_speed_max' and getattr(limits, k) >= NO_RATE_LIMIT else getattr(limits, k)}"
-        for k in ("mu", "joint_speed_max", "leg_torque_max")
-        if getattr(limits, k) != getattr(default, k)
-    ]
-    return changed + [
-        f"{k} [{getattr(limits, k).lower:g}, {getattr(limits, k).upper:g}]"
-        for k in ("ankle", "knee", "hip", "step_length")
-        if getattr(limits, k) != getattr(default, k)
-    ]
-
-
-def resonance_sensitivity(chains: dict[str, list[dict]], plan) -> list[str]:
-    """Markdown lines: per setting of the open limits, the first resonance of passive arms from a stiffness
-    scan at one speed (one chain per setting): its first amplitude peak with k, T, 2T/To(k), the order j
-    (eq. 23), the arm phase, amplitude and C; the scan's lowest C and its k; C at the scan's smallest k.
-    Empty unless the plan holds such scans for more than one setting."""
-    scans = {
-        c.limits: chains[c.name]
-        for c in plan
-        if c.name in chains and c.mode == "passive" and len({k for _, k in c.points}) > 1
-    }
-    if len(scans) < 2:
-        return []
-    lines = [
-        "## The first resonance of passive arms, per setting of the open limits",
-        "",
-        (
-            "| setting | first peak k N m/rad | T s | 2T/To | j | arms | amplitude deg | C at the peak | "
-            "lowest C (k) | C at k = 0 |"
-        ),
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for limits, rows in scans.items():
-        label = ", ".join(_changes(limits, DEFAULT_LIMITS)) or "default"
-        ok = sorted(converged_rows(rows), key=lambda r: r["stiffness"])
-        peaks = amplitude_peaks(ok)
-        if not ok:
-            lines.append(f"| {label} | none of {len(rows)} converged | | | | | | | | |")
-            continue
-        best = min(ok, key=lambda r: r["criterion"])
-        if not peaks:
-            lines.append(
-                f"| {label} | no peak in k = {ok[0]['stiffness']:g}-{ok[-1]['stiffness']:g} ({len(ok)} of {len(rows)} "
-                f"converged) | | | | | | | {best['criterion']:.1f} ({best['stiffness']:g}) | {ok[0]['criterion']:.1f} |"
-            )
-            continue
-        r = peaks[0]
-        period = arm_period(r["stiffness"])
-        lines.append(
-            f"| {label} | {r['stiffness']:g} | {r['step_time']:.3f} | {2 * r['step_time'] / period:.2f} | "
-            f"{resonance_order(2 * r['step_time'], period)} | {r['arm_phase']} | {r['arm_amplitude']:.1f} | "
-            f"{r['criterion']:.1f} | {best['criterion']:.1f} ({best['stiffness']:g}) | {ok[0]['criterion']:.1f} |"
-        )
-    return lines + [""]
-
-
-def _compare_limits(limits, default) -> tuple[bool, bool]:
-    """(every change relaxes the default, every change tightens it): larger mu, rate and torque limits
-    and wider ranges relax (leg_torque_max None is the MJCF's 150 N m)."""
-    torque = {None: 150.0}
-    signs = []
-    for k in ("mu", "joint_speed_max"):
-        signs.append(np.sign(getattr(limits, k) - getattr(default, k)))
-    signs.append(
-        np.sign(
-            torque.get(limits.leg_torque_max, limits.leg_torque_max or 150.0)
-            - torque.get(default.leg_torque_max, default.leg_torque_max or 150.0)
-        )
-    )
-    for k in ("ankle", "knee", "hip"):
-        a, b = getattr(limits, k), getattr(default, k)
-        wider, narrower = a.lower <= b.lower and a.upper >= b.upper, a.lower >= b.lower and a.upper <= b.upper
-        signs.append(0 if wider and narrower else 1 if wider else -1 if narrower else np.nan)
-    signs = [x for x in signs if x != 0]
-    return bool(signs) and all(x > 0 for x in signs), bool(signs) and all(x < 0 for x in signs)
-
-
-def variant_pairs(chains: dict[str, list[dict]], plan_chains) -> list[tuple[str, str]]:
-    """(paper chain, other-variant chain) pairs of chains at one stiffness (speed chains, or a single
-    point) of the same arms (mode and free k), branch and open limits (from the study's plan), in the
-    plan's order."""
-    speed = [c for c in plan_chains if c.name in chains and len({k for _, k in c.points}) == 1]
-    paper = {(c.mode, c.arms.free, c.branch, c.limits): c.name for c in speed if c.problem == "paper"}
-    return [
-        (paper[key], c.name)
-        for c in speed
-        if c.problem != "paper" and (key := (c.mode, c.arms.free, c.branch, c.limits)) in paper
-    ]
-
-
-def _span(values: list[float], form: str) -> str:
-    """``form`` of the smallest and largest value, "LOW to HIGH" (one value where they print alike)."""
-    low, high = form.format(min(values)), form.format(max(values))
-    return low if low == high else f"{low} to {high}"
-
-
-def variant_lines(chains: dict[str, list[dict]], plan_chains) -> list[str]:
-    """Markdown: what the margins cost, for each pair of :func:`variant_pairs` at every speed where both
-    converge: C, step length d, step time T and Tds/T of each variant and C's ratio; then the range of
-    that ratio per pair. Empty without pairs."""
-    pairs = variant_pairs(chains, plan_chains)
-    rows = []
-    for paper, other in pairs:
-        a = {r["speed"]: r for r in converged_rows(chains[paper])}
-        b = {r["speed"]: r for r in converged_rows(chains[other])}
-        rows += [(paper, other, v, a[v], b[v]) for v in sorted(set(a) & set(b))]
-    if not rows:
-        return []
-    problem = rows[0][4].get("problem", "")
-    lines = [
-        f"## The `paper` problem against `{problem}`",
-        "",
-        (
-            f"The same arms, solved on both problem variants; `{problem}` adds the project's robustness margins "
-            "(docs/spec.md section 4). Converged on both at:"
-        ),
-        "",
-        "| chains | V m/s | C paper | C "
-        + problem
-        + " | ratio | d paper m | d "
-        + problem
-        + " m | T paper s | T "
-        + problem
-        + " s | Tds/T paper | Tds/T "
-        + problem
-        + " |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for paper, other, v, x, y in rows:
-        lines.append(
-            f"| {paper} / {other} | {v:g} | {x['criterion']:.1f} | {y['criterion']:.1f} | "
-            f"{y['criterion'] / x['criterion']:.2f} | {x['step_length']:.3f} | {y['step_length']:.3f} | "
-            f"{x['step_time']:.3f} | {y['step_time']:.3f} | {x['ds_ratio']:.3f} | {y['ds_ratio']:.3f} |"
-        )
-    lines.append("")
-    for paper, other in pairs:
-        ratios = [y["criterion"] / x["criterion"] for p, o, _, x, y in rows if (p, o) == (paper, other)]
-        times = [(x["step_time"], y["step_time"]) for p, o, _, x, y in rows if (p, o) == (paper, other)]
-        if ratios:
-            lines.append(
-                f"- {other}: C {_span(ratios, 'x{:.2f}')} of {paper}'s at {len(ratios)} "
-                f"speed{'s' * (len(ratios) > 1)}; T {_span([t for t, _ in times], '{:.3f}')} s becomes "
-                f"{_span([t for _, t in times], '{:.3f}')} s."
-            )
-    return lines + [""]

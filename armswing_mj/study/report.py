@@ -21,14 +21,11 @@ from armswing_mj.study.findings import (
     converged_rows,
     findings,
     resonance_lines,
-    resonance_sensitivity,
     scan_groups,
-    sensitivity,
     speed_chains,
-    variant_lines,
-    variant_pairs,
 )
 from armswing_mj.study.machine import machine_text
+from armswing_mj.study.sensitivity import resonance_sensitivity, sensitivity, variant_lines, variant_pairs
 from armswing_mj.study.storage import read_timing
 from armswing_mj.viz.plots import _pyplot, joint_colour, plot_stiffness_scan, save_figure
 from armswing_mj.walk.reference import Reference
