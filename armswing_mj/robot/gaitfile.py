@@ -26,6 +26,7 @@ import numpy as np
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, problem_limits
+from armswing_mj.robot.phases import Phase
 
 SCHEMA = "armswing-gait/1"
 ARRAYS = ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
@@ -141,7 +142,7 @@ class Gait:
     @property
     def n_ds(self) -> int:
         """Samples of double support (the impact is the last of them)."""
-        return int(np.count_nonzero(self.phase == 0))
+        return int(np.count_nonzero(self.phase == Phase.DOUBLE))
 
 
 def write_gait(path: str | os.PathLike[str], gait: Gait) -> pathlib.Path:
@@ -277,7 +278,7 @@ def _validate(gait: Gait, where: str) -> None:
         array = getattr(gait, name)
         if name != "phase" and not np.issubdtype(array.dtype, np.floating):
             raise GaitFileError(f"{where}: array {name} must hold floats, got {array.dtype}")
-    ds, ss = gait.t[gait.phase == 0], gait.t[gait.phase == 1]
+    ds, ss = gait.t[gait.phase == Phase.DOUBLE], gait.t[gait.phase == Phase.SINGLE]
     tol = 1e-9 * max(1.0, meta["step_time"])
     if not (
         abs(ds[0]) <= tol

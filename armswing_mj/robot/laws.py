@@ -36,6 +36,7 @@ import scipy.integrate
 
 from armswing_mj.robot.dynamics import friction_cone_rows, zmp_rows
 from armswing_mj.robot.params import HEIGHT_SCALE, GaitLimits
+from armswing_mj.robot.phases import Phase
 from armswing_mj.robot.physics import ROOT_JOINTS, swap_permutation
 
 #: Tolerances of the equality laws: (position or first, rate or second), in the units of the table above.
@@ -184,7 +185,7 @@ class Judge:
             for name, heights in z.items():
                 heights[i] = sites[name][0][1]
             rhs = self.B @ s.tau[i]
-            if s.phase[i] == 0:
+            if s.phase[i] == Phase.DOUBLE:
                 targets = {"heel_1": (0.0, 0.0), "toe_2": (-(d_len - lp), 0.0)}
                 rhs = rhs + sites["heel_1"][1].T @ s.grf[i, 0:2] + sites["toe_2"][1].T @ s.grf[i, 3:5]
                 extra = 0.0
@@ -196,7 +197,7 @@ class Judge:
             worst = max(
                 max(np.abs(sites[k][0] - t).max(), np.abs(sites[k][1] @ s.qvel[i]).max()) for k, t in targets.items()
             )
-            key = "contact_ds" if s.phase[i] == 0 else "contact_ss"
+            key = f"contact_{Phase(s.phase[i]).short}"
             contact[key] = float(max(contact[key], worst, extra))
             lhs = d.qfrc_inverse
             eq_1 = max(eq_1, float(np.linalg.norm(lhs - rhs) / max(float(np.linalg.norm(lhs)), 1e-12)))
@@ -216,7 +217,7 @@ class Judge:
         }
         rows = self._rows(s, z, takeoff)
         power = np.sum(s.tau**2, axis=1)
-        criterion = sum(float(scipy.integrate.simpson(power[s.phase == p], x=s.t[s.phase == p])) for p in (0, 1))
+        criterion = sum(float(scipy.integrate.simpson(power[s.phase == p], x=s.t[s.phase == p])) for p in Phase)
         violations = {k: float(max(0.0, -r.min())) if r.size else 0.0 for k, r in rows.items()}
         return LawReport(residuals=residuals, violations=violations, criterion=criterion / d_len)
 
@@ -240,7 +241,7 @@ class Judge:
     def _rows(self, s: Step, z: dict[str, np.ndarray], takeoff: np.ndarray) -> dict[str, np.ndarray]:
         """The inequality rows, scaled as the optimiser's."""
         lim, lp, w = self.limits, self.sole_length, self.weight
-        ds, ss, n_ds = s.phase == 0, s.phase == 1, s.n_ds
+        ds, ss, n_ds = s.phase == Phase.DOUBLE, s.phase == Phase.SINGLE, s.n_ds
         mu, fz_min = lim.mu, lim.normal_force_min * w
 
         def cone(fx: np.ndarray, fz: np.ndarray, least: float = 0.0) -> np.ndarray:

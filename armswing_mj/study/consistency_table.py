@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.robot.phases import Phase
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
 from armswing_mj.walk.consistency import ConsistencyThresholds, consistency
@@ -31,9 +32,9 @@ COLUMNS = (
     "criterion",
     "consistent",
     "failed_checks",
-    *(f"{f}_{p}" for p in ("ds", "ss") for f in PHASE_FIGURES),
+    *(f"{f}_{p.short}" for p in Phase for f in PHASE_FIGURES),
 )
-_PHASES = {"ds": "double_support", "ss": "single_support"}
+_PHASES = {p.short: p.key for p in Phase}
 
 
 def _task(path: str) -> dict:

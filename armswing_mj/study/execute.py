@@ -226,6 +226,7 @@ def _run_points(
     from armswing_mj.optim.export import gait_from_result
     from armswing_mj.optim.pipeline import optimize
     from armswing_mj.walk.replay import replay
+    from armswing_mj.walk.report import Report
 
     out = pathlib.Path(out_dir)
     gaits: dict[int, Gait] = {}
@@ -265,12 +266,10 @@ def _run_points(
         """Replay point i's gait (if it has one) and write its final row."""
         verdict, failed = "skipped", ""
         if i in gaits and row["gait_file"]:
-            _, report = replay(gaits[i], replay_steps)
-            verdict = "pass" if report["passed"] else "fail"
-            failed = " ".join(
-                [f"consistency_{name}" for name, c in report["consistency"]["checks"].items() if not c["pass"]]
-                + [name for name, c in report["checks"].items() if not c["pass"]]
-            )
+            run, data = replay(gaits[i], replay_steps)
+            report = Report(data, run)
+            verdict = "pass" if report.passed else "fail"
+            failed = " ".join(report.failed)
         rows[i] = dict(
             row,
             replay=verdict,

@@ -19,6 +19,7 @@ import numpy as np
 
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import Gait, grf_columns, load_gait
+from armswing_mj.robot.phases import Phase
 from armswing_mj.robot.physics import Physics
 
 #: One colour per joint (both legs, both arms) in every figure of the project.
@@ -278,7 +279,7 @@ def strip_samples(gait: Gait, frames: int | Sequence[int]) -> list[int]:
             raise ValueError(
                 f"frames must be a count in [3, {n}] (the gait's samples) or a list of sample indices, got {frames!r}"
             )
-        ss = np.flatnonzero(gait.phase == 1)[1:]  # the first SS sample is the impact again
+        ss = np.flatnonzero(gait.phase == Phase.SINGLE)[1:]  # the first SS sample is the impact again
         times = np.linspace(gait.t[ss[0]], gait.t[-1], frames - 2)
         picks = [int(ss[np.argmin(np.abs(gait.t[ss] - t))]) for t in times]
         return [0, gait.n_ds - 1] + sorted(set(picks), key=picks.index)
@@ -482,7 +483,7 @@ def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
             )
         axes[-1, c].set_xlabel("t [s] (a stride: step 1, then step 2 with the legs swapped)")
     handles = [Line2D([], [], color="0.2", ls=GAIT_STYLES[n], lw=1.6, label=gait_label(g)) for n, g in enumerate(gaits)]
-    handles.append(Line2D([], [], color="0.5", alpha=0.3, lw=8, label="double support"))
+    handles.append(Line2D([], [], color="0.5", alpha=0.3, lw=8, label=Phase.DOUBLE.label))
     fig.legend(handles=handles, loc="lower center", ncol=min(3, len(handles)), fontsize=8, frameon=False)
     fig.suptitle("Optimal joint torques over a stride (cf. the paper's Figs. 7 and 16)", fontsize=10)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
@@ -495,7 +496,7 @@ def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
 def contact_forces(gait: Gait) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Per contact, (t, fx, fz) over its phase, N on the foot (the gait file's ``grf``, docs/spec.md
     section 6): heel 1 and toe 2 in double support, foot 1 (flat) in single support."""
-    ds, ss = gait.phase == 0, gait.phase == 1
+    ds, ss = gait.phase == Phase.DOUBLE, gait.phase == Phase.SINGLE
     fx1, fz1, fx2, fz2 = (gait.grf[:, c] for c in grf_columns("fx_1", "fz_1", "fx_2", "fz_2"))
     return {
         "heel 1 (DS)": (gait.t[ds], fx1[ds], fz1[ds]),
@@ -511,7 +512,7 @@ def centre_of_pressure(gait: Gait) -> np.ndarray:
     data = mujoco.MjData(model)
     cop = np.array(gait.zmp, float)
     fz1, fz2 = (gait.grf[:, c] for c in grf_columns("fz_1", "fz_2"))
-    for i in np.flatnonzero(gait.phase == 0):
+    for i in np.flatnonzero(gait.phase == Phase.DOUBLE):
         p = stick_points_qpos(model, data, gait.qpos[i])
         total = fz1[i] + fz2[i]
         cop[i] = (fz1[i] * p["heel_1"][0] + fz2[i] * p["toe_2"][0]) / total if total > 0 else np.nan
@@ -549,7 +550,7 @@ def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
     ax_mu.set_ylim(0, max(1.0, 1.15 * mu))
     ax_mu.set_ylabel("|fx| / fz")
     ax_mu.legend(fontsize=7, ncol=3, loc="upper right")
-    ds = gait.phase == 0
+    ds = gait.phase == Phase.DOUBLE
     heel1, toe1, toe2 = (np.array([p[n][0] for p in pts]) for n in ("heel_1", "toe_1", "toe_2"))
     low, high = np.where(ds, toe2, heel1), np.where(ds, heel1, toe1)
     ax_z.fill_between(

@@ -25,6 +25,7 @@ import numpy as np
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.model import load_model
+from armswing_mj.robot.phases import Phase
 
 #: The reference's ghost: one colour, translucent, every size grown by GHOST_PAD (m) so that it shows
 #: as a halo around a replay that tracks it; GHOST_BEHIND (m): how far behind the biped it is drawn.
@@ -215,7 +216,7 @@ def overlay_text(gait: Gait, t: float, *, steps: int | None = None, slow_motion:
     """The overlay of a video frame at simulated time ``t`` s: mode, speed and k of the gait; time, step
     (counted from 1, of ``steps`` if given) and phase; the slow-motion factor when it is not 1."""
     step = int(np.floor(t / gait.step_time + 1e-9))
-    phase = "DS" if t - step * gait.step_time < gait.ds_time else "SS"
+    phase = (Phase.DOUBLE if t - step * gait.step_time < gait.ds_time else Phase.SINGLE).short.upper()
     of = f"/{steps}" if steps else ""
     slow = f"   x{1 / slow_motion:.3g} speed" if slow_motion != 1 else ""
     return (

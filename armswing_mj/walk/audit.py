@@ -33,6 +33,7 @@ import scipy.integrate
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.laws import TOLERANCES, Judge
 from armswing_mj.robot.model import build_spec
+from armswing_mj.robot.phases import Phase
 from armswing_mj.walk.checks import Check, compare
 from armswing_mj.walk.consistency import consistency
 
@@ -74,7 +75,7 @@ def _law_tolerance(name: str) -> float:
 
 def _per_phase(gait: Gait, values: np.ndarray, rule) -> np.ndarray:
     """(phases, ...) the integral of ``values`` (N, ...) over each phase's samples by ``rule``."""
-    return np.array([rule(values[gait.phase == p], gait.t[gait.phase == p]) for p in (0, 1)])
+    return np.array([rule(values[gait.phase == p], gait.t[gait.phase == p]) for p in Phase])
 
 
 def audit(gait: Gait) -> Audit:
@@ -94,7 +95,7 @@ def audit(gait: Gait) -> Audit:
     trapezoid = _per_phase(gait, power, np.trapezoid).sum() / gait.step_length
     checks["criterion_recorded"] = compare(abs(laws.criterion / c_file - 1), "<=", 1e-9, "relative")
     checks["criterion_resolved"] = compare(abs(trapezoid / c_file - 1), "<=", RESOLUTION, "relative")
-    ss = gait.phase == 1
+    ss = gait.phase == Phase.SINGLE
     zmp = -gait.grf[ss, 2] / gait.grf[ss, 1]
     zmp_error = float(np.abs(gait.zmp[ss] - zmp).max()) if np.all(np.isnan(gait.zmp[~ss])) else np.inf
     checks["zmp_column"] = compare(zmp_error, "<=", 1e-12, "m")
@@ -103,7 +104,7 @@ def audit(gait: Gait) -> Audit:
         return scipy.integrate.simpson(y, x=x, axis=0)
 
     def change(values):
-        return np.array([values[gait.phase == p][-1] - values[gait.phase == p][0] for p in (0, 1)])
+        return np.array([values[gait.phase == p][-1] - values[gait.phase == p][0] for p in Phase])
 
     dv = np.abs(_per_phase(gait, gait.qacc, simpson) - change(gait.qvel)).max()
     dq = np.abs(_per_phase(gait, gait.qvel, simpson) - change(gait.qpos)).max()

@@ -14,6 +14,7 @@ from scipy.ndimage import uniform_filter1d
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import Gait, grf_columns
 from armswing_mj.robot.kinematics import BipedKinematics
+from armswing_mj.robot.phases import Phase
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import step_labels
 from armswing_mj.walk.simulate import Run
@@ -171,10 +172,10 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     unexpected = sorted(
         g
         for g in CONTACTS
-        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p] for p in (0, 1))
+        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p] for p in Phase)
     )
     # centre of pressure of the stance foot in single support, from MuJoCo's heel and toe forces
-    ss = calm & (phase == 1)
+    ss = calm & (phase == Phase.SINGLE)
     fz_h, fz_t = fz_heel[ss], fz_toe[ss]
     cop = fz_t * sole / np.maximum(fz_h + fz_t, 1e-9)  # from the heel, along the sole
     margin = float(np.min(np.minimum(cop, sole - cop))) if ss.any() else float("nan")
@@ -220,7 +221,7 @@ def unexpected_contacts(steps: list[dict]) -> Check:
 
 def zmp_reference(gait: Gait, sole_length: float) -> Check:
     """The gait's own ZMP stays on the sole in single support (1 um of rounding allowed)."""
-    ss = gait.phase == 1
+    ss = gait.phase == Phase.SINGLE
     zmp = centre_of_pressure(gait.grf[ss, grf_columns("fz_1")[0]], gait.grf[ss, grf_columns("my_1")[0]])
     margin = float(np.min(np.minimum(zmp, sole_length - zmp)))
     return Check(margin, 0.0, ">=", "m", margin >= -1e-6)

@@ -35,6 +35,7 @@ from scipy.interpolate import CubicSpline
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait, grf_columns
 from armswing_mj.robot.model import build_spec
+from armswing_mj.robot.phases import Phase
 from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.checks import Check, compare
 
@@ -46,8 +47,8 @@ CONSTRAINT_SOLREF = (0.001, 1.0)
 CONSTRAINT_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 #: The sole points each phase pins to the floor and the points it holds off.
 PHASES = {
-    "double_support": {"pinned": ("heel_1", "toe_2"), "off": ("toe_1", "heel_2")},
-    "single_support": {"pinned": ("heel_1", "toe_1"), "off": ("heel_2", "toe_2")},
+    Phase.DOUBLE.key: {"pinned": ("heel_1", "toe_2"), "off": ("toe_1", "heel_2")},
+    Phase.SINGLE.key: {"pinned": ("heel_1", "toe_1"), "off": ("heel_2", "toe_2")},
 }
 #: A point held off the floor touches it below this height, m.
 TOUCH_DEPTH = 1e-4
@@ -69,7 +70,7 @@ class ConsistencyThresholds:
 
 
 def _phase_samples(gait: Gait, phase: str) -> np.ndarray:
-    return np.flatnonzero(gait.phase == (0 if phase == "double_support" else 1))
+    return np.flatnonzero(gait.phase == (Phase.DOUBLE if phase == Phase.DOUBLE.key else Phase.SINGLE))
 
 
 def phase_model(gait: Gait, phase: str) -> mujoco.MjModel:
@@ -182,7 +183,7 @@ def consistency(gait: Gait, thresholds: ConsistencyThresholds = ConsistencyThres
     phases = {name: phase_consistency(gait, name, scale=scale) for name in PHASES}
     checks: dict[str, Check] = {}
     for name, f in phases.items():
-        short = "ds" if name == "double_support" else "ss"
+        short = (Phase.DOUBLE if name == Phase.DOUBLE.key else Phase.SINGLE).short
         checks[f"defect_{short}"] = compare(f["relative_defect"], "<=", th.acceleration_defect, "of peak qdd")
         checks[f"force_{short}"] = compare(f["force_rms"], "<=", th.force_rms, "m g")
         touch = f["first_touch"]

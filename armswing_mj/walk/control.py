@@ -15,6 +15,7 @@ import dataclasses
 import numpy as np
 
 from armswing_mj.robot.gaitfile import Gait
+from armswing_mj.robot.phases import Phase
 from armswing_mj.robot.physics import CONTACTS
 from armswing_mj.walk.reference import Reference
 
@@ -50,7 +51,7 @@ class GainSchedule:
             if name.startswith("ankle"):
                 # the joint's label in step k: odd steps swap legs, so ankle_2 is the stance ankle there
                 label_1 = (name.endswith("_1")) == (step % 2 == 0)
-                stance = (phase == 1) & label_1
+                stance = (phase == Phase.SINGLE) & label_1
                 kp[:, a] = np.where(stance, self.stance_ankle[0], self.free_ankle[0])
                 kd[:, a] = np.where(stance, self.stance_ankle[1], self.free_ankle[1])
             else:

@@ -14,6 +14,7 @@ import numpy as np
 
 from armswing_mj.robot.cubic import cubic_position, cubic_velocity, cubic_weights
 from armswing_mj.robot.gaitfile import Gait
+from armswing_mj.robot.phases import Phase
 from armswing_mj.robot.physics import Physics
 
 
@@ -95,7 +96,7 @@ class Reference:
         step = int(np.floor(t / g.step_time + 1e-12))
         local = min(max(t - step * g.step_time, 0.0), g.step_time)
         phase = int(local >= g.ds_time)
-        first, last = (0, self.n_ds) if phase == 0 else (self.n_ds, len(g.t))
+        first, last = (0, self.n_ds) if phase == Phase.DOUBLE else (self.n_ds, len(g.t))
         ts = g.t[first:last]
         k = min(max(int(np.searchsorted(ts, local, side="right")) - 1, 0), len(ts) - 2)
         h = ts[k + 1] - ts[k]

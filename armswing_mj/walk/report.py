@@ -84,7 +84,7 @@ class Report:
     """A replay's verdicts and figures (the dict of :func:`armswing_mj.walk.replay.replay`), and its run.
 
     ``passed`` is ``consistent and walkable``; ``failed`` names every failed check (consistency checks
-    prefixed ``consistency``); ``str(report)`` is the printed table; ``data`` the JSON-able dict.
+    prefixed ``consistency_``); ``str(report)`` is the printed table; ``data`` the JSON-able dict.
     """
 
     data: dict
@@ -109,7 +109,9 @@ class Report:
 
     @property
     def failed(self) -> list[str]:
-        names = [f"consistency {k}" for k, c in self.data["consistency"]["checks"].items() if not c["pass"]]
+        """The failed checks' names: ``consistency_<check>`` for consistency's, the walkability's as they are
+        (the spelling of a study row's ``replay_failed`` and of ``armswing check``)."""
+        names = [f"consistency_{k}" for k, c in self.data["consistency"]["checks"].items() if not c["pass"]]
         return names + [k for k, c in self.data["checks"].items() if not c["pass"]]
 
     def write(self, path: str | os.PathLike) -> pathlib.Path:
