@@ -204,7 +204,8 @@ def write_push_outputs(out: PathLike, rows: list[dict], *, wall_seconds: float, 
 def figures(gaits: Sequence[Gait], out: PathLike, *, stems: Sequence[str], frames: int = 8) -> Outputs:
     """For at most 4 gaits (``stems`` their names): ``step_strip_STEMS.png`` (one step each as stick
     figures), ``torques_STEMS.png`` (torques over a stride) and ``ground_reactions_STEM.png`` per gait."""
-    from armswing_mj.viz.plots import plot_ground_reactions, plot_step_strip, plot_torque_comparison
+    from armswing_mj.viz.plots import plot_ground_reactions, plot_torque_comparison
+    from armswing_mj.viz.sticks import plot_step_strip
 
     if not 1 <= len(gaits) <= 4 or len(stems) != len(gaits):
         raise ValueError(

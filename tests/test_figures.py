@@ -11,7 +11,7 @@ import pytest
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.kinematics import BipedKinematics
 from armswing_mj.robot.physics import Physics
-from armswing_mj.viz import plots
+from armswing_mj.viz import figure, plots, sticks
 from armswing_mj.viz.render import GaitRenderer, draw_overlay, frame_times, overlay_text, write_video
 
 #: One xdist worker runs this file (``--dist loadgroup``): its module fixtures draw once.
@@ -37,11 +37,11 @@ def _png(path, min_side=300):
 
 
 def test_new_figures_write_decodable_pngs(tmp_path, active, bound):
-    _png(plots.plot_step_strip(tmp_path / "strip.png", [bound, active], frames=4))
+    _png(sticks.plot_step_strip(tmp_path / "strip.png", [bound, active], frames=4))
     _png(plots.plot_torque_comparison(tmp_path / "tau.png", [bound, active]))
     _png(plots.plot_ground_reactions(tmp_path / "grf.png", GAITS / "active_1.0.npz"))
     with pytest.raises(ValueError, match="frames must be"):
-        plots.plot_step_strip(tmp_path / "bad.png", [active], frames=2)
+        sticks.plot_step_strip(tmp_path / "bad.png", [active], frames=2)
 
 
 def test_stick_points_are_the_models_kinematics(active):
@@ -51,7 +51,7 @@ def test_stick_points_are_the_models_kinematics(active):
     kin = BipedKinematics(m)
     data = mujoco.MjData(m)
     for sample in (0, active.n_ds - 1, 25):
-        points = plots.stick_points(active, sample)
+        points = sticks.stick_points(active, sample)
         frames = kin.frames(active.qpos[sample][None])
         expected = {name: kin.site(frames, name)[0] for name in ("heel_1", "toe_1", "heel_2", "toe_2")}
         for i in (1, 2):
@@ -71,15 +71,15 @@ def test_stick_points_are_the_models_kinematics(active):
 
 def test_the_strip_draws_the_stick_points(active):
     """The drawn polylines are the stick points of their samples, shifted by frame x spread."""
-    fig = plots.step_strip_figure([active], frames=[3, 20], spread=0.35)
+    fig = sticks.step_strip_figure([active], frames=[3, 20], spread=0.35)
     try:
         lines = {ln.get_gid(): ln for ax in fig.axes for ln in ax.get_lines() if ln.get_gid()}
         for k, sample in enumerate((3, 20)):
-            for name, xz in plots.stick_polylines(plots.stick_points(active, sample)).items():
+            for name, xz in sticks.stick_polylines(sticks.stick_points(active, sample)).items():
                 np.testing.assert_allclose(lines[f"0/{sample}/{name}"].get_xydata(), xz + [k * 0.35, 0.0], atol=1e-12)
-        assert len(lines) == 2 * len(plots.STICK_LINES)
+        assert len(lines) == 2 * len(sticks.STICK_LINES)
     finally:
-        plots._pyplot().close(fig)
+        figure._pyplot().close(fig)
 
 
 def test_stride_swaps_the_legs(active):
@@ -96,21 +96,21 @@ def test_centre_of_pressure_stays_in_the_support(active):
     ss = active.phase == 1
     np.testing.assert_array_equal(cop[ss], active.zmp[ss])
     for i in np.flatnonzero(~ss):
-        p = plots.stick_points(active, int(i))
+        p = sticks.stick_points(active, int(i))
         assert p["toe_2"][0] - 1e-9 <= cop[i] <= p["heel_1"][0] + 1e-9
 
 
 def test_joint_colours_are_one_map():
-    assert plots.joint_colour("hip_1") == plots.joint_colour("hip_2") == plots.JOINT_COLOURS["hip"]
-    assert len(set(plots.JOINT_COLOURS.values())) == len(plots.JOINT_COLOURS)
+    assert figure.joint_colour("hip_1") == figure.joint_colour("hip_2") == figure.JOINT_COLOURS["hip"]
+    assert len(set(figure.JOINT_COLOURS.values())) == len(figure.JOINT_COLOURS)
     with pytest.raises(ValueError, match="no colour"):
-        plots.joint_colour("elbow_1")
+        figure.joint_colour("elbow_1")
 
 
 def test_robust_limits_clip_a_spike():
     tau = np.sin(np.linspace(0, 6, 1000)) * 40
     tau[500] = 900.0
-    lo, hi, clipped = plots.robust_limits(tau)
+    lo, hi, clipped = figure.robust_limits(tau)
     assert clipped and hi < 100 and lo > -100 and hi > 39
 
 

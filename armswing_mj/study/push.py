@@ -212,7 +212,7 @@ def findings(rows: list[dict]) -> list[str]:
 
 def plot_push(path: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
     """Largest surviving impulse per phase and direction, one bar per arm configuration, a panel per speed."""
-    from armswing_mj.viz.plots import _pyplot, save_figure
+    from armswing_mj.viz.figure import _pyplot, save_figure
 
     plt = _pyplot()
     groups = _groups(rows)

@@ -27,7 +27,8 @@ from armswing_mj.study.findings import (
 from armswing_mj.study.machine import machine_text
 from armswing_mj.study.sensitivity import resonance_sensitivity, sensitivity, variant_lines, variant_pairs
 from armswing_mj.study.storage import read_timing
-from armswing_mj.viz.plots import _pyplot, joint_colour, plot_stiffness_scan, save_figure
+from armswing_mj.viz.figure import _pyplot, joint_colour, save_figure
+from armswing_mj.viz.plots import plot_stiffness_scan
 from armswing_mj.walk.reference import Reference
 
 

@@ -340,6 +340,6 @@ def readme_image(gait: Gait, run=None, *, width: int = 560, height: int = 640) -
 def write_readme_figure(path: str | os.PathLike, gait: Gait, run=None) -> pathlib.Path:
     """The README's picture (:func:`armswing_mj.viz.plots.plot_readme`): a frame of the replay ``run``
     (:func:`readme_image`) beside the stick strip of one step of ``gait``."""
-    from armswing_mj.viz.plots import plot_readme
+    from armswing_mj.viz.sticks import plot_readme
 
     return plot_readme(path, gait, readme_image(gait, run))
