@@ -12,8 +12,9 @@ import pytest
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.params import Bound
+from armswing_mj.study.chain import neighbours, run_chain
 from armswing_mj.study.config import DEFAULT_CONFIG, load_config, plan
-from armswing_mj.study.execute import neighbours, run_chain, run_study
+from armswing_mj.study.execute import run_study
 from armswing_mj.study.findings import arm_period
 from armswing_mj.study.rows import amplitude_peaks, refinement
 from armswing_mj.study.storage import collect, read_table, table_gait_path
@@ -194,7 +195,7 @@ def test_refinement_halves_the_spacing_around_peaks_and_adds_predicted_resonance
 def test_a_branch_is_refined_at_the_resonances_of_its_parity():
     """eq. 23: odd j swing in opposite phase, even j in phase; without a branch, every j."""
     from armswing_mj.robot.physics import Physics
-    from armswing_mj.study.execute import branch_resonances
+    from armswing_mj.study.chain import branch_resonances
 
     every = Physics.of("passive").arm.resonance_stiffness(0.4, 200.0)
     assert len(every) >= 4
@@ -442,7 +443,7 @@ def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
 def test_seed_gaits_take_each_seed_chains_least_criterion_at_each_speed(tmp_path):
     import shutil
 
-    from armswing_mj.study.execute import seed_gaits
+    from armswing_mj.study.chain import seed_gaits
     from armswing_mj.study.storage import write_row
 
     gaits = ROOT / "docs" / "study" / "gaits"
@@ -754,7 +755,7 @@ def test_a_continuation_starts_each_point_from_the_one_before_it_only(tmp_path, 
     import shutil
 
     from armswing_mj.optim import pipeline
-    from armswing_mj.study.execute import continuation_start
+    from armswing_mj.study.chain import continuation_start
     from armswing_mj.study.storage import write_row
 
     gaits = ROOT / "docs" / "study" / "gaits"
