@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
-import os
-import pathlib
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import gymnasium
 import mujoco
@@ -14,14 +12,12 @@ import numpy as np
 from gymnasium import spaces, utils
 from gymnasium.envs.mujoco import MujocoEnv
 
-from armswing_mj.robot.arms import ArmConfig
-from armswing_mj.robot.gaitfile import Gait, load_gait
 from armswing_mj.robot.model import build_spec, load_model, model_path
-from armswing_mj.robot.params import check_number
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
-from armswing_mj.walk.loop import ClosedLoop, control_frames
-from armswing_mj.walk.push import MAX_IMPULSE, PUSH_DURATION, torso_wrench
+from armswing_mj.walk.env_options import RENDER_MODES, EnvOptions
+from armswing_mj.walk.loop import ClosedLoop
+from armswing_mj.walk.push import PUSH_DURATION, torso_wrench
 from armswing_mj.walk.reference import Reference
 
 #: Width of the speed reward's bell, m/s, and of the tracking reward's, rad^2.
@@ -29,18 +25,10 @@ SPEED_REWARD_WIDTH = 0.2
 TRACKING_REWARD_WIDTH = 0.1
 #: Frames per second of the env's renders at most.
 MAX_RENDER_FPS = 60
-#: The default physics steps per ``step()``: the closed loop's control period in the MJCF's timesteps (2).
-DEFAULT_FRAME_SKIP = control_frames(load_model("bound"))
 POSITION_BOUND = 10.0  # m or rad, observation bound of qpos entries (root_x: see _x_bound)
 RATE_BOUND = 50.0  # m/s or rad/s, observation bound of qvel entries
-RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
 #: The keys ``reset(options=...)`` accepts.
 RESET_OPTIONS = ("phase",)
-#: The largest push impulse, N s: ten times the push study's range (:data:`armswing_mj.walk.push.MAX_IMPULSE`,
-#: beyond which no committed gait stays up), a 14 m/s change of the 45 kg biped's velocity. Measured on the
-#: active 1 m/s gait: pushes of 1000 N s leave MuJoCo integrating (the biped flails, |qvel| up to 1.4e3),
-#: 1e4 N s and more blow it up (bad QACC) within the push.
-MAX_PUSH_IMPULSE = 10 * MAX_IMPULSE
 #: MuJoCo's warnings after which it resets the simulation (state and time): such a step ends the episode.
 #: A reset is seen by the time (cheap, every step); these name it (the episode's counts: a reset clears them).
 _UNSTABLE = (
@@ -215,127 +203,27 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
 
     metadata: ClassVar[dict] = {"render_modes": RENDER_MODES}
 
-    def __init__(
-        self,
-        xml_file: str | os.PathLike | None = None,
-        frame_skip: int = DEFAULT_FRAME_SKIP,
-        reference_gait: str | os.PathLike | Gait | None = None,
-        arm_mode: str | None = None,
-        shoulder_stiffness: float | None = None,
-        target_speed: float | None = None,
-        speed_reward_weight: float = 1.0,
-        ctrl_cost_weight: float = 1e-4,
-        healthy_reward: float = 1.0,
-        tracking_reward_weight: float = 0.0,
-        terminate_when_unhealthy: bool = True,
-        healthy_z_range: tuple[float, float] = (0.6, 1.1),
-        healthy_angle_range: tuple[float, float] = (-0.8, 0.8),
-        reset_noise_scale: float = 5e-3,
-        exclude_current_positions_from_observation: bool = True,
-        normalize_actions: bool = True,
-        residual: bool = False,
-        reference_in_observation: bool = False,
-        episode_duration: float = 20.0,
-        render_mode: str | None = None,
-        width: int = 480,
-        height: int = 480,
-        camera_name: str = "side",
-        push_impulse: tuple[float, float] | None = None,
-        push_interval: float = 1.0,
-    ):
-        utils.EzPickle.__init__(
-            self,
-            xml_file=xml_file,
-            frame_skip=frame_skip,
-            reference_gait=reference_gait,
-            arm_mode=arm_mode,
-            shoulder_stiffness=shoulder_stiffness,
-            target_speed=target_speed,
-            speed_reward_weight=speed_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight,
-            healthy_reward=healthy_reward,
-            tracking_reward_weight=tracking_reward_weight,
-            terminate_when_unhealthy=terminate_when_unhealthy,
-            healthy_z_range=healthy_z_range,
-            healthy_angle_range=healthy_angle_range,
-            reset_noise_scale=reset_noise_scale,
-            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
-            normalize_actions=normalize_actions,
-            residual=residual,
-            reference_in_observation=reference_in_observation,
-            episode_duration=episode_duration,
-            render_mode=render_mode,
-            width=width,
-            height=height,
-            camera_name=camera_name,
-            push_impulse=push_impulse,
-            push_interval=push_interval,
-        )
-        if isinstance(reference_gait, (str, os.PathLike)):
-            reference_gait = load_gait(reference_gait)
-        elif reference_gait is not None and not isinstance(reference_gait, Gait):
-            raise ValueError(
-                f"reference_gait must be a gait file path, a Gait or None; got {type(reference_gait).__name__}"
-            )
-        self.gait = reference_gait
-        self.arms = _arms(arm_mode, shoulder_stiffness, self.gait)  # the one parse of the env's arms
+    def __init__(self, **options: Any):
+        """``options``: the keyword options of the table above (:class:`~armswing_mj.walk.env_options.EnvOptions`
+        declares each with its default and validates it)."""
+        utils.EzPickle.__init__(self, **options)
+        options = EnvOptions.of(options)
+        self.options, self.gait = options, options.gait
+        for name in EnvOptions.ATTRIBUTES:
+            setattr(self, name, getattr(options, name))
         self.arm_mode, self.shoulder_stiffness = self.arms.mode, self.arms.stiffness
-        if target_speed is None:
-            target_speed = self.gait.speed if self.gait is not None else 1.0
-        self.target_speed = check_number(target_speed, name="target_speed", unit="m/s")
-        self.episode_duration = check_number(episode_duration, name="episode_duration", unit="s", strict=True)
-        self.push_impulse = (
-            None
-            if push_impulse is None
-            else _interval(push_impulse, "push_impulse", "N s", minimum=0.0, maximum=MAX_PUSH_IMPULSE)
-        )
-        self.push_interval = check_number(
-            push_interval, name="push_interval", unit="s", minimum=PUSH_DURATION, strict=True
-        )
+        self._healthy_reward = options.healthy_reward
         self.push_schedule = np.zeros((0, 3))
-        if isinstance(frame_skip, bool) or not isinstance(frame_skip, numbers.Integral) or frame_skip < 1:
-            raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
-        self.speed_reward_weight = check_number(speed_reward_weight, name="speed_reward_weight", unit="1")
-        self.ctrl_cost_weight = check_number(ctrl_cost_weight, name="ctrl_cost_weight", unit="1/(N^2 m^2)")
-        self._healthy_reward = check_number(healthy_reward, name="healthy_reward", unit="1")
-        self.tracking_reward_weight = check_number(tracking_reward_weight, name="tracking_reward_weight", unit="1")
-        self.healthy_z_range = _interval(healthy_z_range, "healthy_z_range", "m (hip height)")
-        self.healthy_angle_range = _interval(healthy_angle_range, "healthy_angle_range", "rad (torso pitch)")
-        self.reset_noise_scale = check_number(reset_noise_scale, name="reset_noise_scale", unit="m, rad, m/s, rad/s")
-        self.terminate_when_unhealthy = _flag(terminate_when_unhealthy, "terminate_when_unhealthy")
-        self.exclude_current_positions_from_observation = _flag(
-            exclude_current_positions_from_observation, "exclude_current_positions_from_observation"
-        )
-        self.normalize_actions = _flag(normalize_actions, "normalize_actions")
-        self.residual = _flag(residual, "residual")
-        self.reference_in_observation = _flag(reference_in_observation, "reference_in_observation")
-        for name, wanted in (("residual", self.residual), ("reference_in_observation", self.reference_in_observation)):
-            if wanted and self.gait is None:
-                raise ValueError(
-                    f"{name}=True needs a reference gait: expected reference_gait=PATH or a Gait, "
-                    f"got reference_gait=None"
-                )
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ValueError(f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {render_mode!r}")
-        for name, value in (("width", width), ("height", height)):
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-                raise ValueError(f"{name} must be a positive integer (pixels), got {value!r}")
-        if not isinstance(camera_name, str):
-            raise ValueError(f"camera_name must be the name of a camera of the model, got {camera_name!r}")
-        self.xml_file = (model_path() if xml_file is None else pathlib.Path(xml_file).expanduser()).resolve()
-        if not self.xml_file.is_file():
-            raise ValueError(f"xml_file must be an existing MJCF file, got {str(xml_file)!r}")
-
         self._unstable = ""  # MuJoCo's warnings of an unstable step, until the next reset
         MujocoEnv.__init__(
             self,
             str(self.xml_file),
-            int(frame_skip),
+            int(options.frame_skip),
             observation_space=None,
-            render_mode=render_mode,
-            width=int(width),
-            height=int(height),
-            camera_name=camera_name,
+            render_mode=options.render_mode,
+            width=int(options.width),
+            height=int(options.height),
+            camera_name=options.camera_name,
         )
         self.metadata = {"render_modes": RENDER_MODES, "render_fps": min(MAX_RENDER_FPS, int(np.round(1.0 / self.dt)))}
         m = self.model
@@ -656,53 +544,6 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             "z_distance_from_origin": self.z_distance_from_origin,
             **self._state_info(),
         }
-
-
-def _arms(arm_mode, shoulder_stiffness, gait: Gait | None) -> ArmConfig:
-    """The env's arms: the gait's with a reference (``arm_mode``, ``shoulder_stiffness`` None or the
-    gait's), else the keywords' (default active, k = 0)."""
-    if gait is None:
-        return ArmConfig(
-            "active" if arm_mode is None else arm_mode, 0.0 if shoulder_stiffness is None else shoulder_stiffness
-        )
-    arms = gait.arms
-    if arm_mode is not None and arm_mode != arms.mode:
-        raise ValueError(
-            f"arm_mode contradicts the reference gait: expected {arms.mode!r} (the gait's) or None, got {arm_mode!r}"
-        )
-    if shoulder_stiffness is not None:
-        k = check_number(shoulder_stiffness, name="shoulder_stiffness", unit="N m/rad")
-        if abs(k - arms.stiffness) > 1e-9 * max(1.0, abs(arms.stiffness)):
-            raise ValueError(
-                f"shoulder_stiffness contradicts the reference gait: expected {arms.stiffness:g} N m/rad "
-                f"(the gait's) or None, got {shoulder_stiffness!r}"
-            )
-    return arms
-
-
-def _interval(
-    value, name: str, unit: str, *, minimum: float | None = None, maximum: float | None = None
-) -> tuple[float, float]:
-    """(low, high), two finite numbers low < high, else ValueError; with ``minimum``: minimum <= low <= high;
-    with ``maximum``: high <= maximum."""
-    try:
-        low, high = (float(v) for v in value)
-        ok = all(not isinstance(v, bool) for v in value) and np.isfinite(low) and np.isfinite(high)
-        ok = ok and (low < high if minimum is None else minimum <= low <= high)
-        ok = ok and (maximum is None or high <= maximum)
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        order = "low < high" if minimum is None else f"{minimum:g} <= low <= high"
-        order += "" if maximum is None else f" <= {maximum:g}"
-        raise ValueError(f"{name} must be (low, high), finite numbers {order} in {unit}; got {value!r}")
-    return low, high
-
-
-def _flag(value, name: str) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
 
 
 #: The env's id. Importing this module registers it (gymnasium >= 1.0 loads no plugin entry points), so

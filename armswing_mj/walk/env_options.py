@@ -1,0 +1,237 @@
+"""The options of the gymnasium env (:class:`armswing_mj.walk.env.ArmSwingWalkerEnv`): each declared once,
+with its default, and validated once, where it is given (the env's docstring tables their units and
+meaning). Bad values raise ValueError saying what was expected and what came."""
+
+from __future__ import annotations
+
+import dataclasses
+import numbers
+import os
+import pathlib
+from typing import ClassVar
+
+import numpy as np
+
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.gaitfile import Gait, load_gait
+from armswing_mj.robot.model import load_model, model_path
+from armswing_mj.robot.params import check_number
+from armswing_mj.walk.loop import control_frames
+from armswing_mj.walk.push import MAX_IMPULSE, PUSH_DURATION
+
+#: Render modes of the env (gymnasium's MuJoCo envs').
+RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
+#: The largest push impulse an episode may draw, N s (ten times the push study's bisection range).
+MAX_PUSH_IMPULSE = 10 * MAX_IMPULSE
+#: The default physics steps per ``step()``: the closed loop's control period in the MJCF's timesteps (2).
+DEFAULT_FRAME_SKIP = control_frames(load_model("bound"))
+
+
+def _set(options: EnvOptions, name: str, value: object) -> None:
+    object.__setattr__(options, name, value)
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvOptions:
+    """The env's keyword options, validated and normalised: ``reference_gait`` loaded (a :class:`Gait` or
+    None), ``arms`` the one parse of ``arm_mode`` and ``shoulder_stiffness`` (the gait's with a reference),
+    ``target_speed`` resolved (the gait's speed, else 1 m/s), ranges as (low, high) floats, ``xml_file``
+    an absolute path."""
+
+    xml_file: str | os.PathLike[str] | pathlib.Path | None = None
+    frame_skip: int = DEFAULT_FRAME_SKIP
+    reference_gait: str | os.PathLike[str] | Gait | None = None
+    arm_mode: str | None = None
+    shoulder_stiffness: float | None = None
+    target_speed: float | None = None
+    speed_reward_weight: float = 1.0
+    ctrl_cost_weight: float = 1e-4
+    healthy_reward: float = 1.0
+    tracking_reward_weight: float = 0.0
+    terminate_when_unhealthy: bool = True
+    healthy_z_range: tuple[float, float] = (0.6, 1.1)
+    healthy_angle_range: tuple[float, float] = (-0.8, 0.8)
+    reset_noise_scale: float = 5e-3
+    exclude_current_positions_from_observation: bool = True
+    normalize_actions: bool = True
+    residual: bool = False
+    reference_in_observation: bool = False
+    episode_duration: float = 20.0
+    render_mode: str | None = None
+    width: int = 480
+    height: int = 480
+    camera_name: str = "side"
+    push_impulse: tuple[float, float] | None = None
+    push_interval: float = 1.0
+    arms: ArmConfig = dataclasses.field(init=False)
+
+    #: The keyword options (the env's ``__init__`` arguments).
+    FIELDS: ClassVar[tuple[str, ...]] = ()
+    #: The options the env keeps as attributes of its own name.
+    ATTRIBUTES: ClassVar[tuple[str, ...]] = (
+        "arms",
+        "target_speed",
+        "episode_duration",
+        "push_impulse",
+        "push_interval",
+        "speed_reward_weight",
+        "ctrl_cost_weight",
+        "tracking_reward_weight",
+        "healthy_z_range",
+        "healthy_angle_range",
+        "reset_noise_scale",
+        "terminate_when_unhealthy",
+        "exclude_current_positions_from_observation",
+        "normalize_actions",
+        "residual",
+        "reference_in_observation",
+        "xml_file",
+    )
+
+    def __post_init__(self) -> None:
+        if isinstance(self.reference_gait, (str, os.PathLike)):
+            _set(self, "reference_gait", load_gait(self.reference_gait))
+        elif self.reference_gait is not None and not isinstance(self.reference_gait, Gait):
+            raise ValueError(
+                f"reference_gait must be a gait file path, a Gait or None; got {type(self.reference_gait).__name__}"
+            )
+        _set(
+            self, "arms", _arms(self.arm_mode, self.shoulder_stiffness, self.reference_gait)
+        )  # the one parse of the env's arms
+        target_speed = self.target_speed
+        if target_speed is None:
+            target_speed = self.reference_gait.speed if self.reference_gait is not None else 1.0
+        _set(self, "target_speed", check_number(target_speed, name="target_speed", unit="m/s"))
+        _set(
+            self,
+            "episode_duration",
+            check_number(self.episode_duration, name="episode_duration", unit="s", strict=True),
+        )
+        _set(
+            self,
+            "push_impulse",
+            (
+                None
+                if self.push_impulse is None
+                else _interval(self.push_impulse, "push_impulse", "N s", minimum=0.0, maximum=MAX_PUSH_IMPULSE)
+            ),
+        )
+        _set(
+            self,
+            "push_interval",
+            check_number(self.push_interval, name="push_interval", unit="s", minimum=PUSH_DURATION, strict=True),
+        )
+        if (
+            isinstance(self.frame_skip, bool)
+            or not isinstance(self.frame_skip, numbers.Integral)
+            or self.frame_skip < 1
+        ):
+            raise ValueError(f"frame_skip must be a positive integer, got {self.frame_skip!r}")
+        _set(self, "speed_reward_weight", check_number(self.speed_reward_weight, name="speed_reward_weight", unit="1"))
+        _set(self, "ctrl_cost_weight", check_number(self.ctrl_cost_weight, name="ctrl_cost_weight", unit="1/(N^2 m^2)"))
+        _set(self, "healthy_reward", check_number(self.healthy_reward, name="healthy_reward", unit="1"))
+        _set(
+            self,
+            "tracking_reward_weight",
+            check_number(self.tracking_reward_weight, name="tracking_reward_weight", unit="1"),
+        )
+        _set(self, "healthy_z_range", _interval(self.healthy_z_range, "healthy_z_range", "m (hip height)"))
+        _set(
+            self, "healthy_angle_range", _interval(self.healthy_angle_range, "healthy_angle_range", "rad (torso pitch)")
+        )
+        _set(
+            self,
+            "reset_noise_scale",
+            check_number(self.reset_noise_scale, name="reset_noise_scale", unit="m, rad, m/s, rad/s"),
+        )
+        _set(self, "terminate_when_unhealthy", _flag(self.terminate_when_unhealthy, "terminate_when_unhealthy"))
+        _set(
+            self,
+            "exclude_current_positions_from_observation",
+            _flag(self.exclude_current_positions_from_observation, "exclude_current_positions_from_observation"),
+        )
+        _set(self, "normalize_actions", _flag(self.normalize_actions, "normalize_actions"))
+        _set(self, "residual", _flag(self.residual, "residual"))
+        _set(self, "reference_in_observation", _flag(self.reference_in_observation, "reference_in_observation"))
+        for name, wanted in (("residual", self.residual), ("reference_in_observation", self.reference_in_observation)):
+            if wanted and self.reference_gait is None:
+                raise ValueError(
+                    f"{name}=True needs a reference gait: expected reference_gait=PATH or a Gait, "
+                    f"got reference_gait=None"
+                )
+        if self.render_mode is not None and self.render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {self.render_mode!r}")
+        for name, value in (("width", self.width), ("height", self.height)):
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+                raise ValueError(f"{name} must be a positive integer (pixels), got {value!r}")
+        if not isinstance(self.camera_name, str):
+            raise ValueError(f"camera_name must be the name of a camera of the model, got {self.camera_name!r}")
+        given = self.xml_file
+        _set(self, "xml_file", (model_path() if given is None else pathlib.Path(given).expanduser()).resolve())
+        if not self.xml_file.is_file():
+            raise ValueError(f"xml_file must be an existing MJCF file, got {str(given)!r}")
+
+    @classmethod
+    def of(cls, options: dict) -> EnvOptions:
+        """The options of a keyword dict; ValueError naming an unknown key and the known ones."""
+        unknown = sorted(set(options) - set(cls.FIELDS))
+        if unknown:
+            raise ValueError(
+                f"unknown env option {', '.join(map(repr, unknown))}; expected among {', '.join(cls.FIELDS)}"
+            )
+        return cls(**options)
+
+    @property
+    def gait(self) -> Gait | None:
+        """The reference gait (None: none)."""
+        return self.reference_gait if isinstance(self.reference_gait, Gait) else None
+
+
+EnvOptions.FIELDS = tuple(f.name for f in dataclasses.fields(EnvOptions) if f.init)
+
+
+def _arms(arm_mode, shoulder_stiffness, gait: Gait | None) -> ArmConfig:
+    """The env's arms: the gait's with a reference (``arm_mode``, ``shoulder_stiffness`` None or the
+    gait's), else the keywords' (default active, k = 0)."""
+    if gait is None:
+        return ArmConfig(
+            "active" if arm_mode is None else arm_mode, 0.0 if shoulder_stiffness is None else shoulder_stiffness
+        )
+    arms = gait.arms
+    if arm_mode is not None and arm_mode != arms.mode:
+        raise ValueError(
+            f"arm_mode contradicts the reference gait: expected {arms.mode!r} (the gait's) or None, got {arm_mode!r}"
+        )
+    if shoulder_stiffness is not None:
+        k = check_number(shoulder_stiffness, name="shoulder_stiffness", unit="N m/rad")
+        if abs(k - arms.stiffness) > 1e-9 * max(1.0, abs(arms.stiffness)):
+            raise ValueError(
+                f"shoulder_stiffness contradicts the reference gait: expected {arms.stiffness:g} N m/rad "
+                f"(the gait's) or None, got {shoulder_stiffness!r}"
+            )
+    return arms
+
+
+def _interval(
+    value, name: str, unit: str, *, minimum: float | None = None, maximum: float | None = None
+) -> tuple[float, float]:
+    """(low, high), two finite numbers low < high, else ValueError; with ``minimum``: minimum <= low <= high;
+    with ``maximum``: high <= maximum."""
+    try:
+        low, high = (float(v) for v in value)
+        ok = all(not isinstance(v, bool) for v in value) and np.isfinite(low) and np.isfinite(high)
+        ok = ok and (low < high if minimum is None else minimum <= low <= high)
+        ok = ok and (maximum is None or high <= maximum)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        order = "low < high" if minimum is None else f"{minimum:g} <= low <= high"
+        order += "" if maximum is None else f" <= {maximum:g}"
+        raise ValueError(f"{name} must be (low, high), finite numbers {order} in {unit}; got {value!r}")
+    return low, high
+
+
+def _flag(value, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
