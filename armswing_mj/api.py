@@ -45,7 +45,8 @@ from armswing_mj.batches import (
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.pipeline import DEFAULT_STARTS, Multistart
 from armswing_mj.optim.pipeline import optimize as _optimize
-from armswing_mj.optim.solver import DEFAULT_METHOD, MAX_ITERATIONS, SolveResult, TraceRow
+from armswing_mj.optim.result import DEFAULT_METHOD, SolveResult, TraceRow
+from armswing_mj.optim.solver import MAX_ITERATIONS
 from armswing_mj.robot.arms import ARM_MODES, ArmConfig
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.model import load_model as _load_model

@@ -16,7 +16,8 @@ from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
 from armswing_mj.optim.pipeline import Multistart, optimize, warm_start
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.solver import STATIONARY_TOL, Status, solve
+from armswing_mj.optim.result import Status
+from armswing_mj.optim.solver import STATIONARY_TOL, solve
 from armswing_mj.optim.variables import GaitLayout
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import load_gait

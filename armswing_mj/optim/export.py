@@ -7,7 +7,7 @@ from typing import Any, cast
 
 from armswing_mj.optim.evaluation import Evaluation
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.solver import SolveResult
+from armswing_mj.optim.result import SolveResult
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import SCHEMA, Gait
 from armswing_mj.robot.params import OPEN_LIMITS, GaitLimits, problem_of

@@ -52,7 +52,8 @@ from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.solver import DEFAULT_METHOD, STATIONARY_TOL, Method, SolveResult, TraceRow, solve
+from armswing_mj.optim.result import DEFAULT_METHOD, Method, SolveResult, TraceRow
+from armswing_mj.optim.solver import STATIONARY_TOL, solve
 from armswing_mj.robot.arms import ArmConfig, as_arms
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, problem_limits

@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 
-from armswing_mj.optim.solver import DEFAULT_METHOD, Method
+from armswing_mj.optim.result import DEFAULT_METHOD, Method
 from armswing_mj.robot.arms import FREE, ArmConfig
 from armswing_mj.robot.params import (
     DEFAULT_LIMITS,
@@ -84,7 +84,7 @@ QUICK_CONFIG = {
     "chains": [{"name": "bound", "mode": "bound"}, {"name": "active", "mode": "active"}],
 }
 
-#: The local solvers a configuration may name (:class:`armswing_mj.optim.solver.Method`).
+#: The local solvers a configuration may name (:class:`armswing_mj.optim.result.Method`).
 METHODS = tuple(m.value for m in Method)
 #: Values a range may hold at most (a study of more points is a mistake, not a plan).
 MAX_RANGE_VALUES = 1000

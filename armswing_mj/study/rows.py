@@ -7,7 +7,7 @@ import math
 
 from armswing_mj.optim.passive_arms import arm_swing
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.solver import SolveResult
+from armswing_mj.optim.result import SolveResult
 
 
 def result_row(problem: GaitProblem, result: SolveResult, gait_file: str) -> dict:
