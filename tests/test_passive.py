@@ -123,7 +123,8 @@ def test_stiffness_findings_at_1_m_per_s():
 def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
     """docs/passive_paper/ (paper problem, 1 m/s, one scan per arm branch): the finding is computed
     from the table, and the table is its gait files."""
-    from armswing_mj.study.findings import by_chain, findings
+    from armswing_mj.study.findings import findings
+    from armswing_mj.study.grouping import by_chain
 
     folder = pathlib.Path(__file__).resolve().parents[1] / "docs" / "passive_paper"
     rows = read_table(folder / "results.csv")

@@ -337,7 +337,7 @@ def _scan_row(chain, k, c, amplitude, phase, step_time=0.4, problem="paper"):
 def test_fig_12_takes_the_lower_branch_at_each_k():
     """The curve of Fig. 12 from two branch scans: at each k the lower C; a point refined on one branch only
     is kept where that branch lies below the other's C interpolated between its neighbours."""
-    from armswing_mj.study.findings import best_over_branches
+    from armswing_mj.study.grouping import best_over_branches
 
     in_phase = [_scan_row("ip", k, c, 10.0, "in phase") for k, c in ((0, 659), (6, 658), (12, 661))]
     opposite = [_scan_row("op", k, c, 60.0, "opposite") for k, c in ((0, 792), (1, 740), (5, 650), (6, 647), (12, 662))]
@@ -374,7 +374,7 @@ def test_a_scan_jumps_over_a_resonance_only_where_its_step_changes_branch_and_me
 def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
     """Speed chains of the same arms on both variants are paired and compared at their common speeds: C, d, T
     and Tds/T of each and the ratio of C; a chain of other arms or limits has no pair."""
-    from armswing_mj.study.findings import by_problem
+    from armswing_mj.study.grouping import by_problem
     from armswing_mj.study.sensitivity import variant_lines, variant_pairs
 
     config = {
@@ -558,7 +558,8 @@ def _assert_readme_quotes(text: str, opening: str, *, at_least: int) -> None:
 def test_the_readme_quotes_the_computed_study_findings():
     """Every decimal number the README's default-study paragraph quotes is one the report computes from
     docs/study/results.csv (its findings, resonances and the margins' cost), and the table's gait files exist."""
-    from armswing_mj.study.findings import by_chain, by_problem, findings, resonance_lines
+    from armswing_mj.study.findings import findings, resonance_lines
+    from armswing_mj.study.grouping import by_chain, by_problem
     from armswing_mj.study.report import timing_line
     from armswing_mj.study.sensitivity import variant_lines
 
@@ -579,7 +580,8 @@ def test_the_readme_quotes_the_computed_study_findings():
 def _scan_folder(folder: pathlib.Path) -> tuple[list[dict], dict, str]:
     """A committed scan's rows, its config, and the text its report computes (findings, resonances,
     timing, the report itself, the config and the scanned k): what a README paragraph on it may quote."""
-    from armswing_mj.study.findings import by_chain, findings, resonance_lines
+    from armswing_mj.study.findings import findings, resonance_lines
+    from armswing_mj.study.grouping import by_chain
     from armswing_mj.study.report import timing_line
 
     rows = read_table(folder / "results.csv")
@@ -706,7 +708,7 @@ def test_tenths_of_a_degree_between_local_optima_are_no_peak():
 def test_the_readme_quotes_the_computed_first_resonance_per_setting():
     """Every decimal number the README's first-resonance-per-setting paragraph quotes is one the report's
     table computes from docs/sensitivity_resonance/results.csv (or its wall time, or its configuration's)."""
-    from armswing_mj.study.findings import by_chain
+    from armswing_mj.study.grouping import by_chain
     from armswing_mj.study.report import timing_line
     from armswing_mj.study.sensitivity import resonance_sensitivity
 
@@ -821,7 +823,8 @@ def test_a_continuations_peak_gives_the_fig_12_finding_the_parity_its_scans_lack
     2T/To(k) = 2.1: the Fig. 12 finding of the scans' lower C counts the continuation's even-j peak, with its
     C against the curve's at its k; the continuation is not judged again alone, and it stands apart from
     the branch scans' group (its own resonance line)."""
-    from armswing_mj.study.findings import findings, resonance_lines, scan_groups
+    from armswing_mj.study.findings import findings, resonance_lines
+    from armswing_mj.study.grouping import scan_groups
 
     def at_ratio(k, ratio):
         return ratio * arm_period(k) / 2

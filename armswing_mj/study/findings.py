@@ -13,6 +13,15 @@ import numpy as np
 
 from armswing_mj.optim.passive_arms import resonance_order
 from armswing_mj.robot.physics import Physics, resonance_phase
+from armswing_mj.study.grouping import (
+    best_over_branches,
+    continuations,
+    continued,
+    converged_rows,
+    scan_groups,
+    scan_label,
+    speed_chains,
+)
 from armswing_mj.study.rows import STEP_TIME_JUMP, amplitude_peaks
 
 PAPER_SPEED_LIMITS = {"bound": 1.65, "active": 2.1}
@@ -43,23 +52,6 @@ def verdict(every: bool, some: bool) -> str:
     return REPRODUCED if every else PARTLY if some else NOT_REPRODUCED
 
 
-def by_chain(rows: list[dict]) -> dict[str, list[dict]]:
-    chains: dict[str, list[dict]] = {}
-    for r in rows:
-        chains.setdefault(r["chain"], []).append(r)
-    for rs in chains.values():
-        rs.sort(key=lambda r: (r["speed"], r["stiffness"]))
-    return chains
-
-
-def converged_rows(rows):
-    return [r for r in rows if r["status"] == "converged"]
-
-
-def speed_chains(chains):
-    return {n: rs for n, rs in chains.items() if len({r["speed"] for r in rs}) > 1}
-
-
 def arm_period(stiffness: float) -> float:
     """To(k) of the model's arm, s (eq. 22)."""
     return Physics.of("passive").arm.period(stiffness)
@@ -81,89 +73,6 @@ def peak_lines(rows: list[dict]) -> list[str]:
             f"(j = {resonance_order(2 * r['step_time'], period)}), arms {r['arm_phase']}, C = {r['criterion']:.1f}"
         )
     return lines
-
-
-def by_problem(chains: dict[str, list[dict]]) -> dict[str, dict[str, list[dict]]]:
-    """The chains grouped by their rows' problem variant, the paper's first."""
-    groups: dict[str, dict[str, list[dict]]] = {}
-    for name, rs in chains.items():
-        groups.setdefault(rs[0].get("problem") or "paper", {})[name] = rs
-    return dict(sorted(groups.items(), key=lambda item: item[0] != "paper"))
-
-
-def _stiffness_scans(chains) -> dict[str, list[dict]]:
-    return {
-        n: rs
-        for n, rs in chains.items()
-        if len({r["stiffness"] for r in rs}) > 1 and len({r["speed"] for r in rs}) == 1
-    }
-
-
-def _scan_key(rows: list[dict]) -> tuple:
-    return rows[0]["speed"], rows[0]["mode"], rows[0].get("problem")
-
-
-def continued(rows: list[dict]) -> str:
-    """A scan's continuation direction ("down", "up"; "" for a two-pass scan or a table without the column)."""
-    return rows[0].get("continuation") or ""
-
-
-def scan_groups(chains) -> list[dict[str, list[dict]]]:
-    """The stiffness scans of ``chains`` grouped as the arm branches of one scan: the same speed, mode and
-    problem, each along another branch (rows of a table without a branch column: each chain its own).
-    Scans that share a branch (a sensitivity's settings) and continuations (one branch followed in k,
-    :func:`continuations`) stand alone."""
-    groups: dict[tuple, dict[str, list[dict]]] = {}
-    alone = []
-    for name, rs in _stiffness_scans(chains).items():
-        if continued(rs):
-            alone.append({name: rs})
-        else:
-            groups.setdefault(_scan_key(rs), {})[name] = rs
-    out = []
-    for group in groups.values():
-        branches = [rs[0].get("branch", name) for name, rs in group.items()]  # a table without the column: by name
-        out += [group] if len(set(branches)) == len(branches) else [{n: rs} for n, rs in group.items()]
-    return out + alone
-
-
-def continuations(chains, group: dict[str, list[dict]]) -> dict[str, list[dict]]:
-    """The continuations of ``chains`` (stiffness scans that follow one branch from an optimum, each
-    point only from its neighbour before it) at the speed, mode and problem of the scans ``group``."""
-    key = _scan_key(next(iter(group.values())))
-    return {
-        n: rs for n, rs in _stiffness_scans(chains).items() if continued(rs) and n not in group and _scan_key(rs) == key
-    }
-
-
-def scan_label(name: str, rows: list[dict]) -> str:
-    """A scan's name, with the direction and first k of a continuation."""
-    direction = continued(rows)
-    if not direction:
-        return name
-    first = (max if direction == "down" else min)(r["stiffness"] for r in rows)
-    return f"{name} (one branch continued {direction} from k = {first:g})"
-
-
-def best_over_branches(scans: dict[str, list[dict]]) -> list[dict]:
-    """Fig. 12 as the paper draws it, one optimum per k, from stiffness scans of one mode and speed
-    along different arm branches: each converged row whose C is at most every other scan's C at its
-    k (linearly interpolated between that scan's converged neighbours, where its k lies inside that
-    scan), the lowest at each k, in increasing k. A point refined on one branch only is kept only
-    where that branch is the lower one."""
-    curves = {n: sorted(converged_rows(rs), key=lambda r: r["stiffness"]) for n, rs in scans.items()}
-    best: dict[float, dict] = {}
-    for name, ok in curves.items():
-        for r in ok:
-            k = r["stiffness"]
-            others = [
-                float(np.interp(k, [o["stiffness"] for o in rs], [o["criterion"] for o in rs]))
-                for other, rs in curves.items()
-                if other != name and rs and rs[0]["stiffness"] <= k <= rs[-1]["stiffness"]
-            ]
-            if all(r["criterion"] <= c for c in others) and (k not in best or r["criterion"] < best[k]["criterion"]):
-                best[k] = r
-    return [best[k] for k in sorted(best)]
 
 
 def resonance_lines(chains) -> list[str]:

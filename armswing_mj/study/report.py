@@ -13,14 +13,12 @@ import numpy as np
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.config import plan
-from armswing_mj.study.findings import (
-    arm_period,
+from armswing_mj.study.findings import arm_period, findings, resonance_lines
+from armswing_mj.study.grouping import (
     best_over_branches,
     by_chain,
     by_problem,
     converged_rows,
-    findings,
-    resonance_lines,
     scan_groups,
     speed_chains,
 )

@@ -9,13 +9,8 @@ import numpy as np
 
 from armswing_mj.optim.passive_arms import resonance_order
 from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT
-from armswing_mj.study.findings import (
-    PAPER_SPEED_LIMITS,
-    SPEED_LIMIT_TOLERANCE,
-    arm_period,
-    converged_rows,
-    speed_limit,
-)
+from armswing_mj.study.findings import PAPER_SPEED_LIMITS, SPEED_LIMIT_TOLERANCE, arm_period, speed_limit
+from armswing_mj.study.grouping import converged_rows
 from armswing_mj.study.rows import amplitude_peaks
 
 #: A relative difference of C beyond which a relaxed problem's higher optimum (or a tighter one's lower
