@@ -41,8 +41,9 @@ from armswing_mj.optim.derivatives import ExactDerivatives, Family, compiled
 from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
-from armswing_mj.optim.pipeline import Multistart, ProblemSpec, Start, guess_starts, optimize, solve_start
+from armswing_mj.optim.pipeline import Multistart, ProblemSpec, optimize, solve_start
 from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.optim.starts import Start, guess_starts
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.params import problem_limits
 

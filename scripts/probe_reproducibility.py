@@ -105,7 +105,8 @@ def solve_point(point: dict, method: str) -> dict:
     import numpy as np
 
     from armswing_mj.optim.passive_arms import arm_swing
-    from armswing_mj.optim.pipeline import DEFAULT_STARTS, ProblemSpec, guess_starts, solve_start, warm_starts
+    from armswing_mj.optim.pipeline import DEFAULT_STARTS, ProblemSpec, solve_start
+    from armswing_mj.optim.starts import guess_starts, warm_starts
     from armswing_mj.robot.arms import ArmConfig
     from armswing_mj.robot.params import problem_limits
 

@@ -14,10 +14,11 @@ from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
 from armswing_mj.optim.passive_arms import arm_swing
-from armswing_mj.optim.pipeline import Multistart, optimize, warm_start
+from armswing_mj.optim.pipeline import Multistart, optimize
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.result import Status
 from armswing_mj.optim.solver import STATIONARY_TOL, solve
+from armswing_mj.optim.starts import warm_start
 from armswing_mj.optim.variables import GaitLayout
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import load_gait
@@ -325,17 +326,17 @@ def test_a_seed_is_one_start_as_it_is_and_a_fixed_k_seed_is_nested_without_a_sol
     """A neighbour is a start as it is and re-seeded on the other arm branch; a seed (another chain's
     optimum) only as it is. A free k given the optimum of its own fixed-k problem (same k, speed, arms)
     nests it as it is: no fixed-k multi-start is solved again."""
-    from armswing_mj.optim import pipeline
+    from armswing_mj.optim import pipeline, starts
 
     root = pathlib.Path(__file__).resolve().parents[1]
     gait = load_gait(root / "docs" / "study" / "gaits" / "active_1.0.npz")
     problem = GaitProblem("active", 1.0)
-    assert [s.label for s in pipeline.warm_starts(problem, gait)] == [
+    assert [s.label for s in starts.warm_starts(problem, gait)] == [
         "warm 1 m/s, k 0",
         "warm 1 m/s, k 0, arms in phase",
     ]
-    assert [s.label for s in pipeline.warm_starts(problem, gait, label="seed", reseed=False)] == ["seed"]
-    assert [s.label for s in pipeline.warm_starts(problem, gait, label="seed", branch="in phase", reseed=False)] == [
+    assert [s.label for s in starts.warm_starts(problem, gait, label="seed", reseed=False)] == ["seed"]
+    assert [s.label for s in starts.warm_starts(problem, gait, label="seed", branch="in phase", reseed=False)] == [
         "seed, arms in phase"
     ]
     solved = []
