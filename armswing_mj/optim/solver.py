@@ -37,17 +37,17 @@ import dataclasses
 import functools
 import time
 from collections.abc import Callable
-from typing import Any, Protocol, cast
+from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy.optimize
 import threadpoolctl
 
 from armswing_mj.optim import compiled
 from armswing_mj.optim.derivatives import ExactDerivatives, Family, free_split
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.result import DEFAULT_METHOD, Method, SolveResult, Status, TraceRow, verdict
+from armswing_mj.optim.slsqp import Derivatives, solve_slsqp
 from armswing_mj.optim.transcription import parameter_values
 from armswing_mj.robot.params import MAX_ITERATIONS
 
@@ -78,8 +78,6 @@ IPOPT_WARM = {
 }
 #: IPOPT's return statuses of a point it accepts as optimal
 _IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-#: scipy's SLSQP exit code for "iteration limit reached"
-_SLSQP_ITERATION_LIMIT = 9
 
 
 class _CasadiOpenBLAS(threadpoolctl.OpenBLASController):  # type: ignore[misc]
@@ -91,44 +89,6 @@ class _CasadiOpenBLAS(threadpoolctl.OpenBLASController):  # type: ignore[misc]
 
 
 threadpoolctl.register(_CasadiOpenBLAS)
-
-
-class Derivatives(Protocol):
-    """What a solve needs of a problem: values and Jacobians at x (see :class:`ExactDerivatives`)."""
-
-    n_ineq: int
-    n_eq: int
-
-    def values(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]: ...
-
-    def jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
-
-
-class _Memo:
-    """The last values and Jacobian of F(x) = [C / c_scale, g, h], shared by SLSQP's callbacks."""
-
-    _x: np.ndarray | None
-    _f: np.ndarray | None
-    _jx: np.ndarray | None
-    _j: np.ndarray | None
-
-    def __init__(self, derivatives: Derivatives, c_scale: float):
-        self.derivatives, self.c_scale = derivatives, c_scale
-        self.count = 0
-        self._x = self._f = self._jx = self._j = None
-
-    def vector(self, x: np.ndarray) -> np.ndarray:
-        if self._x is None or not np.array_equal(x, self._x):
-            c, g, h = self.derivatives.values(x)
-            self.count += 1
-            self._x, self._f = np.array(x), np.concatenate([[c / self.c_scale], g, h])
-        return cast(np.ndarray, self._f)  # set with _x
-
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
-        if self._jx is None or not np.array_equal(x, self._jx):
-            dc, dg, dh = self.derivatives.jacobian(x)
-            self._jx, self._j = np.array(x), np.vstack([dc[None] / self.c_scale, dg, dh])
-        return cast(np.ndarray, self._j)  # set with _jx
 
 
 def solve(
@@ -194,7 +154,7 @@ def solve(
                 return result
             # IPOPT's optimum of the free split, refused by the verdict (Appendix A's r2x breaks a limit
             # the free one kept): SLSQP on the problem itself, from there
-            polish = _solve_slsqp(
+            polish = solve_slsqp(
                 problem,
                 ExactDerivatives(problem),
                 result.x,
@@ -218,7 +178,7 @@ def solve(
                 split_gap=result.split_gap,
             )
         derivatives = derivatives if derivatives is not None else ExactDerivatives(problem)
-        result = _solve_slsqp(
+        result = solve_slsqp(
             problem,
             derivatives,
             x0,
@@ -232,7 +192,7 @@ def solve(
             left = max_iterations - result.iterations
             if result.converged or result.status is Status.MAX_ITERATIONS or left <= 0:
                 break
-            again = _solve_slsqp(
+            again = solve_slsqp(
                 problem,
                 derivatives,
                 result.x,
@@ -246,7 +206,7 @@ def solve(
             )
             result = _merged(again, result, again, f"{again.message} (after a restart)")
         while stationary_tol is not None and result.converged and result.iterations < max_iterations:
-            again = _solve_slsqp(
+            again = solve_slsqp(
                 problem,
                 derivatives,
                 result.x,
@@ -279,80 +239,6 @@ def _merged(kept: SolveResult, first: SolveResult, then: SolveResult, message: s
         seconds=first.seconds + then.seconds,
         trace=first.trace + then.trace,
         message=message,
-    )
-
-
-def _solve_slsqp(
-    problem: GaitProblem,
-    derivatives: Derivatives,
-    x0: np.ndarray,
-    *,
-    max_iterations: int,
-    ftol: float,
-    feasibility_tol: float,
-    label: str,
-    progress: Callable[[TraceRow], None] | None,
-    first_iteration: int = 1,
-    clock: float | None = None,
-) -> SolveResult:
-    lo, hi = problem.layout.bounds()
-    x0 = np.clip(x0, lo, hi)
-    start = time.perf_counter()
-    clock = start if clock is None else clock
-    c0, g0, h0 = derivatives.values(x0)
-    if not (np.isfinite(c0) and np.all(np.isfinite(g0)) and np.all(np.isfinite(h0))):
-        raise ValueError(
-            "the initial guess gives a non-finite criterion or constraint; expected a finite starting point"
-        )
-    memo = _Memo(derivatives, max(c0, 1.0))
-    m = derivatives.n_ineq
-    constraints = [
-        {"type": "ineq", "fun": lambda x: memo.vector(x)[1 : 1 + m], "jac": lambda x: memo.jacobian(x)[1 : 1 + m]}
-    ]
-    if derivatives.n_eq:
-        constraints.append(
-            {"type": "eq", "fun": lambda x: memo.vector(x)[1 + m :], "jac": lambda x: memo.jacobian(x)[1 + m :]}
-        )
-    trace: list[TraceRow] = []
-
-    def callback(xk: np.ndarray) -> None:
-        f = memo.vector(xk)
-        viol = max(0.0, -f[1 : 1 + m].min(), float(np.abs(f[1 + m :]).max()) if f.size > 1 + m else 0.0)
-        row = TraceRow(
-            label, first_iteration + len(trace), f[0] * memo.c_scale, float(viol), time.perf_counter() - clock
-        )
-        trace.append(row)
-        if progress is not None:
-            progress(row)
-
-    res = scipy.optimize.minimize(
-        lambda x: memo.vector(x)[0],
-        x0,
-        jac=lambda x: memo.jacobian(x)[0],
-        method="SLSQP",
-        bounds=scipy.optimize.Bounds(lo, hi),
-        constraints=constraints,
-        options={"maxiter": max_iterations, "ftol": ftol},
-        callback=callback,
-    )
-    x = np.clip(res.x, lo, hi)
-    final, violation, status, laws, message = verdict(
-        problem, x, bool(res.success), res.status == _SLSQP_ITERATION_LIMIT, feasibility_tol, str(res.message)
-    )
-    return SolveResult(
-        status=status,
-        message=message,
-        x=x,
-        evaluation=final,
-        iterations=int(res.nit),
-        evaluations=memo.count,
-        max_violation=violation,
-        violations=final.violations_by_group(),
-        seconds=time.perf_counter() - start,
-        trace=tuple(trace),
-        method=Method.SLSQP,
-        label=label,
-        laws=laws,
     )
 
 
