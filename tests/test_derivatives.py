@@ -12,7 +12,8 @@ import pytest
 from armswing_mj.optim.derivatives import ExactDerivatives, Family, free_split
 from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.problem import GaitProblem
-from armswing_mj.optim.transcription import SymbolicBiped, parameter_values
+from armswing_mj.optim.symbolic import SymbolicBiped
+from armswing_mj.optim.transcription import parameter_values
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.biped import Biped
 from armswing_mj.robot.gaitfile import load_gait

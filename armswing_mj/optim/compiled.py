@@ -53,7 +53,15 @@ from armswing_mj.robot.params import DEFAULT_LIMITS
 OPTIMIZATION = "-O1"
 #: The optimiser's modules that define the problem (with every module of ``armswing_mj/robot``, where the
 #: model's numbers and the limits live): a change to any of them changes every library's key.
-FORMULATION = ("transcription.py", "problem.py", "variables.py", "passive_arms.py", "derivatives.py")
+FORMULATION = (
+    "transcription.py",
+    "samples.py",
+    "symbolic.py",
+    "problem.py",
+    "variables.py",
+    "passive_arms.py",
+    "derivatives.py",
+)
 #: The C function name prefix of the generated library (CasADi's codegen: a C identifier).
 _NAME = "gait_nlp"
 

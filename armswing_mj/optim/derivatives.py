@@ -3,7 +3,7 @@
 One transcription is built per problem *family* (arm mode, free or fixed
 stiffness, sample counts, and the limits that are not parameters) and kept for
 the life of the process: the speed, a fixed stiffness and the three margins are
-entries of the parameter vector p (:data:`armswing_mj.optim.transcription.PARAMETERS`), so a
+entries of the parameter vector p (:data:`armswing_mj.optim.samples.PARAMETERS`), so a
 speed chain, a stiffness scan and every continuation stage reuse the same
 compiled functions.
 """

@@ -1,0 +1,389 @@
+"""The step's per-sample functions (:mod:`armswing_mj.optim.transcription` maps them over the samples):
+configurations placed on the stance contacts, the double-support loop closed, velocities and accelerations
+from the differentiated closure, the phases' cubic points, the passive arms' forcing, the split of the
+inverse dynamics into torques and ground reactions (Appendix A's r2x), as SX functions of one sample."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any, cast
+
+import casadi as ca
+import numpy as np
+
+from armswing_mj.optim.passive_arms import rk4_steps
+from armswing_mj.optim.problem import GaitProblem
+from armswing_mj.robot.arms import ArmConfig
+from armswing_mj.robot.cubic import cubic
+from armswing_mj.robot.dynamics import friction_cone_rows
+from armswing_mj.robot.kinematics import STRAIGHT, direction
+
+if TYPE_CHECKING:
+    from armswing_mj.robot.physics import ArmPendulum
+from armswing_mj.optim.symbolic import _ATAN2, _COS, _SIN, SymbolicBiped, _vec
+
+#: Entries of the parameter vector p: what changes between problems of one mode and layout, so that
+#: one transcription serves a whole speed or stiffness chain and every continuation stage.
+PARAMETERS = ("speed", "stiffness", "clearance", "zmp_margin", "normal_force_min")
+
+
+def _wrap(angle: ca.SX) -> ca.SX:
+    return angle - 2 * math.pi * ca.floor((angle + math.pi) / (2 * math.pi))
+
+
+def _interval(rows_a: list[Any], rows_b: list[Any]) -> tuple[Any, Any]:
+    """(lower, upper) of r where every a + b r >= 0; lower = inf when a row
+    with b = 0 fails."""
+    lower, upper = -ca.inf, ca.inf
+    never = 0
+    for a, bb in zip(rows_a, rows_b):
+        root = -a / ca.if_else(bb == 0, 1.0, bb)
+        lower = ca.if_else(bb > 0, ca.fmax(lower, root), lower)
+        upper = ca.if_else(bb < 0, ca.fmin(upper, root), upper)
+        never = ca.logic_or(never, ca.logic_and(bb == 0, a < 0))
+    return ca.if_else(never, ca.inf, lower), ca.if_else(never, -ca.inf, upper)
+
+
+def _entries(v: ca.SX) -> list[ca.SX]:
+    """The entries of an SX vector, as the list the per-sample methods take."""
+    return [v[i] for i in range(v.numel())]
+
+
+class SampleFunctions:
+    """The per-sample SX functions of a problem (``fn``, built by :meth:`_functions`) and the helpers they are
+    written with; :class:`armswing_mj.optim.transcription.ProblemTranscriber` assembles the step from them."""
+
+    def __init__(self, problem: GaitProblem, *, free_split: bool = False, linear_solver: str = "symbolicqr"):
+        self.problem = problem
+        self.free_split = free_split
+        self.linear_solver = linear_solver
+        self.sym = SymbolicBiped(problem)
+        b = problem.biped
+        kin = b.kin
+        self.kin = kin
+        self.free = list(problem.free)
+        self.ds_interp = list(problem.ds_interp)
+        self.ss_interp = list(problem.ss_interp)
+        self.arms = list(problem.arms)
+        self.pendulum = b.arm if self.arms else None
+        self.base = list(b.base)
+        lay = problem.layout
+        self.layout = lay
+        self.shank = kin.offset[kin.foot[2]]
+        self.sole_length = b.sole_length
+        self.perm = [int(i) for i in b.joint_swap]
+        self.fn: dict[str, ca.Function] = {}  # the per-sample functions, by name (:meth:`_functions`)
+
+    # ---- configurations ---------------------------------------------------------------------------------
+    def _place_on_heel_1(self, q: list[Any]) -> list[Any]:
+        """root_x, root_z so that heel_1 is at (0, 0); q a list of SX scalars (root entries 0)."""
+        q = list(q)
+        q[self.kin.root_x] = 0.0
+        q[self.kin.root_z] = 0.0
+        heel = self.sym.site_fn["heel_1"](_vec(q))
+        q[self.kin.root_x] = -heel[0]
+        q[self.kin.root_z] = -heel[1]
+        return q
+
+    def _place_single_support(self, q: list[Any]) -> list[Any]:
+        q = list(q)
+        q[self.kin.root_pitch] = 0.0
+        row = self.sym.pitch_row(self.kin.foot[1])
+        q[self.kin.root_pitch] = -sum(float(row[i]) * q[i] for i in np.flatnonzero(row))
+        return self._place_on_heel_1(q)
+
+    def _close_leg_2(self, q: list[Any], site: str, target_x: Any) -> tuple[list[Any], ca.SX]:
+        """knee_2, ankle_2 putting ``site`` at (target_x, 0): the two-link branch nearer flat."""
+        kin, sym = self.kin, self.sym
+        knee, femur_angle = sym.knee_2_fn(_vec(q))
+        u = (target_x - knee[0], -knee[1])
+        a = float(np.linalg.norm(self.shank))
+        sole = kin.sites[site].offset
+        bl = float(np.linalg.norm(sole))
+        r = ca.sqrt(u[0] ** 2 + u[1] ** 2)
+        cos_delta = ca.fmin(ca.fmax((a * a + r * r - bl * bl) / (2 * a * ca.fmax(r, 1e-12)), -STRAIGHT), STRAIGHT)
+        dir_u = _ATAN2(-u[1], u[0])
+        branches = []
+        for elbow in (1.0, -1.0):
+            phi1 = dir_u + elbow * ca.acos(cos_delta)
+            w = (u[0] - a * _COS(phi1), u[1] + a * _SIN(phi1))
+            phi2 = _ATAN2(-w[1], w[0])
+            shank_angle = phi1 - float(direction(self.shank))
+            foot_angle = _wrap(phi2 - float(direction(sole)))
+            branches.append((shank_angle, foot_angle))
+        margin = ca.fmin((a + bl) - r, r - abs(a - bl))
+        take = ca.fabs(branches[1][1]) < ca.fabs(branches[0][1])
+        shank_angle = ca.if_else(take, branches[1][0], branches[0][0])
+        foot_angle = ca.if_else(take, branches[1][1], branches[0][1])
+        q = list(q)
+        q[kin.knee_2] = shank_angle - femur_angle
+        q[kin.ankle_2] = foot_angle - shank_angle
+        return q, margin
+
+    def _rows(self, q: ca.SX, *, flat: bool, site_2: str | None) -> ca.SX:
+        """Velocity constraint rows A (m, nv) of a contact situation: heel_1 fixed (2), foot 1 not rotating
+        (1, if ``flat``), ``site_2`` of foot 2 fixed (2, if given)."""
+        rows: list[ca.SX | ca.DM] = [self.sym.site_jac_fn["heel_1"](q)]
+        if flat:
+            rows.append(self.sym.foot_1_row)
+        if site_2 is not None:
+            rows.append(self.sym.site_jac_fn[site_2](q))
+        return ca.vertcat(*rows)
+
+    def _bias(self, q: ca.SX, qd: ca.SX, *, flat: bool, site_2: str | None) -> ca.SX:
+        """Adot qd of :meth:`_rows`."""
+        rows = [self.sym.site_bias_fn["heel_1"](q, qd)]
+        if flat:
+            rows.append(ca.SX.zeros(1))
+        if site_2 is not None:
+            rows.append(self.sym.site_bias_fn[site_2](q, qd))
+        return ca.vertcat(*rows)
+
+    def _complete(self, rows: ca.SX, values: list[Any], dependent: list[int], rhs: ca.SX | None = None) -> list[Any]:
+        """Solve rows @ v = rhs for the dependent entries, the others from ``values``."""
+        independent = [i for i in range(self.sym.nv) if i not in dependent]
+        v_ind = _vec([values[i] for i in independent])
+        b = -(rows[:, independent] @ v_ind)
+        if rhs is not None:
+            b = b + rhs
+        sol = ca.solve(rows[:, dependent], b)
+        out = list(values)
+        for k, i in enumerate(dependent):
+            out[i] = sol[k]
+        return out
+
+    def _dependent(self, *, flat: bool, site_2: str | None) -> list[int]:
+        return [int(i) for i in self.kin.dependent_dofs(flat_foot_1=flat, site_2=site_2)]
+
+    def _velocities(self, q: list[Any], v: list[Any], *, flat: bool, site_2: str | None) -> list[Any]:
+        return self._complete(
+            self._rows(_vec(q), flat=flat, site_2=site_2), v, self._dependent(flat=flat, site_2=site_2)
+        )
+
+    def _accelerations(self, q: list[Any], v: list[Any], a: list[Any], *, flat: bool, site_2: str | None) -> list[Any]:
+        qs, vs = _vec(q), _vec(v)
+        rows = self._rows(qs, flat=flat, site_2=site_2)
+        bias = self._bias(qs, vs, flat=flat, site_2=site_2)
+        return self._complete(rows, a, self._dependent(flat=flat, site_2=site_2), rhs=-bias)
+
+    # ---- one step ---------------------------------------------------------------------------------------
+    def _boundary(
+        self, x: ca.SX, group_q: str, group_v: str, site_2: str, target_x: Any, flat: bool
+    ) -> tuple[list[Any], list[Any], ca.SX]:
+        lay = self.layout
+        q: list[Any] = [0.0] * self.sym.nq
+        for k, i in enumerate(self.free):
+            q[i] = x[lay.slice(group_q)][k]
+        q = self._place_single_support(q)
+        q, margin = self._close_leg_2(q, site_2, target_x)
+        v: list[Any] = [0.0] * self.sym.nv
+        vv = x[lay.slice(group_v)]
+        for k, i in enumerate(self.free if flat else self.ds_interp):
+            v[i] = vv[k]
+        v = self._velocities(q, v, flat=flat, site_2=site_2)
+        return q, v, margin
+
+    def _phase_point(
+        self,
+        s: ca.SX,
+        h: ca.SX,
+        start: tuple[list[Any], list[Any]],
+        end: tuple[list[Any], list[Any]],
+        idx: list[int],
+        *,
+        double: bool,
+        toe_2_x: ca.SX | None = None,
+    ) -> tuple[list[Any], list[Any], list[Any], ca.SX | None]:
+        """qpos, qvel, qacc (lists) at phase fraction s; loop margin (DS) or None."""
+        nq = self.sym.nq
+        p0 = _vec([start[0][i] for i in idx])
+        v0 = _vec([start[1][i] for i in idx])
+        p1 = _vec([end[0][i] for i in idx])
+        v1 = _vec([end[1][i] for i in idx])
+        p, v, a = cubic(s, h, p0, v0, p1, v1)
+        q, qd, qdd = [0.0] * nq, [0.0] * nq, [0.0] * nq
+        for k, i in enumerate(idx):
+            q[i], qd[i], qdd[i] = p[k], v[k], a[k]
+        margin = None
+        if double:
+            q = self._place_on_heel_1(q)
+            q, margin = self._close_leg_2(q, "toe_2", toe_2_x)
+            flat, site_2 = False, "toe_2"
+        else:
+            q = self._place_single_support(q)
+            flat, site_2 = True, None
+        qd = self._velocities(q, qd, flat=flat, site_2=site_2)
+        qdd = self._accelerations(q, qd, qdd, flat=flat, site_2=site_2)
+        return q, qd, qdd, margin
+
+    def _arm_inputs(self, q: list[Any], qd: list[Any], qdd: list[Any]) -> tuple[Any, Any, ca.SX]:
+        """Torso pitch, its acceleration and the shoulder acceleration (a_x, a_z) of one sample."""
+        acc = self.sym.shoulder_acc_fn(_vec(q), _vec(qd), _vec(qdd))
+        pitch = self.kin.root_pitch
+        return q[pitch], qdd[pitch], acc
+
+    def _arm_acceleration(self, s: Any, pitch: Any, pitch_acc: Any, shoulder_acc: tuple[Any, Any], k: Any) -> Any:
+        pend = cast("ArmPendulum", self.pendulum)  # set for passive arms, the only caller's
+        phi = pitch + s
+        phi_dd = (
+            -pend.mass * pend.com * ((pend.gravity + shoulder_acc[1]) * _SIN(phi) - shoulder_acc[0] * _COS(phi)) - k * s
+        ) / pend.inertia
+        return phi_dd - pitch_acc
+
+    def _split_ss(self, q: list[Any], lhs: ca.SX) -> tuple[ca.SX, ca.SX]:
+        qs = _vec(q)
+        jac = ca.vertcat(self.sym.site_jac_fn["heel_1"](qs), self.sym.foot_1_row)
+        wrench = ca.solve(jac[:, self.base].T, lhs[self.base])
+        rest = lhs - jac.T @ wrench
+        tau = _vec([rest[dof] / self.sym.gear[a] for a, dof in enumerate(self.sym.actuated)])
+        return tau, wrench
+
+    def _split_ds(
+        self, q: list[Any], lhs: ca.SX, mu: float, r2x: ca.SX | None = None
+    ) -> tuple[ca.SX, list[Any], list[Any], ca.SX]:
+        """(tau, r1 (fx, fz) at heel_1, r2 at toe_2, Appendix A's r2x) of a double-support sample: the
+        torques and forces are affine in r2x, the free one if given, else Appendix A's."""
+        qs = _vec(q)
+        jh = self.sym.site_jac_fn["heel_1"](qs)
+        jt = self.sym.site_jac_fn["toe_2"](qs)
+        base = self.base
+        g = ca.horzcat(jh[0, base].T, jh[1, base].T, jt[1, base].T)
+        sol = ca.solve(g, ca.horzcat(lhs[base], -jt[0, base].T))  # (3, 2)
+        contact0 = jh[0, :].T * sol[0, 0] + jh[1, :].T * sol[1, 0] + jt[1, :].T * sol[2, 0]
+        contact1 = jh[0, :].T * sol[0, 1] + jh[1, :].T * sol[1, 1] + jt[1, :].T * sol[2, 1] + jt[0, :].T
+        act, gear = self.sym.actuated, self.sym.gear
+        f1 = _vec([(lhs[dof] - contact0[dof]) / gear[a] for a, dof in enumerate(act)])
+        f2 = _vec([-contact1[dof] / gear[a] for a, dof in enumerate(act)])
+        c0: list[Any] = [sol[0, 0], sol[1, 0], 0.0, sol[2, 0]]
+        c1: list[Any] = [sol[0, 1], sol[1, 1], 1.0, sol[2, 1]]
+        appendix_a = self._appendix_a_r2x(f1, f2, c0, c1, mu)
+        r2x = appendix_a if r2x is None else r2x
+        forces = [c0[i] + c1[i] * r2x for i in range(4)]
+        return f1 + f2 * r2x, forces[:2], forces[2:], appendix_a
+
+    @staticmethod
+    def _appendix_a_r2x(f1: ca.SX, f2: ca.SX, c0: list[Any], c1: list[Any], mu: float) -> ca.SX:
+        """Appendix A's r2x: the least torque norm |f1 + f2 r2x| inside both friction cones (forces
+        c0 + c1 r2x), clamped; with no admissible r2x, the one nearest that of least norm among those of
+        largest smallest cone margin."""
+        r2x_opt = -ca.dot(f1, f2) / ca.dot(f2, f2)
+        rows_a: list[Any]
+        rows_b: list[Any]
+        rows_a, rows_b = [], []
+        for fx, fz in ((0, 1), (2, 3)):
+            rows_a += friction_cone_rows(c0[fx], c0[fz], mu)
+            rows_b += friction_cone_rows(c1[fx], c1[fz], mu)
+        rows_b = [
+            ca.if_else(ca.fabs(bb) < 1e-9, 0.0, bb) if isinstance(bb, ca.SX) else (0.0 if abs(bb) < 1e-9 else bb)
+            for bb in rows_b
+        ]
+        lower, upper = _interval(rows_a, rows_b)
+        feasible = lower <= upper
+        clamped = ca.fmin(ca.fmax(r2x_opt, lower), ca.fmax(lower, upper))
+        # the largest margin over r2x_opt and the pairwise crossings
+        cands = [r2x_opt]
+        for i in range(6):
+            for j in range(i + 1, 6):
+                den = rows_b[i] - rows_b[j]
+                ok = den != 0
+                cands.append(ca.if_else(ok, -(rows_a[i] - rows_a[j]) / ca.if_else(ok, den, 1.0), r2x_opt))
+        best_margin = None
+        for c in cands:
+            margin = rows_a[0] + rows_b[0] * c
+            for a, bb in zip(rows_a[1:], rows_b[1:]):
+                margin = ca.fmin(margin, a + bb * c)
+            best_margin = margin if best_margin is None else ca.fmax(best_margin, margin)
+        low_m, up_m = _interval([a - best_margin for a in rows_a], rows_b)
+        best = ca.fmin(ca.fmax(r2x_opt, low_m), ca.fmax(low_m, up_m))
+        return ca.if_else(feasible, clamped, best)
+
+    # ---- per-sample functions ---------------------------------------------------------------------------
+    def _functions(self) -> None:
+        """The SX functions the step is assembled from, each of one sample or one instant:
+        ``boundary`` (x, p) -> the states at 0, Tds- and T and the times; ``ds_kin``, ``ss_kin`` (the
+        phase's end states, its duration, toe_2's x, the phase fraction) -> q, qd, qdd (and the loop
+        margin in DS; the arms' forcing for passive arms); ``ds_dyn`` (q, qd, qdd, k, r2x) -> tau, r1, r2
+        (the free r2x, or Appendix A's); ``ds_appendix`` -> Appendix A's r2x; ``ss_dyn`` -> tau and
+        foot 1's wrench; ``heights`` q -> heel_2, toe_2, toe_1 z; ``impact_kkt`` -> eq. 5's matrix and
+        right-hand side; ``takeoff`` -> the rear foot's vertical velocities; passive arms: ``arm_step``, one
+        RK4 step of both arms (eq. 9; accumulated over a phase's steps), and ``arm_acceleration``."""
+        sym, kin, lay = self.sym, self.kin, self.layout
+        nq, nv = sym.nq, sym.nv
+        sx = ca.SX.sym
+        q0, v0, q1, v1 = sx("q0", nq), sx("v0", nv), sx("q1", nq), sx("v1", nv)
+        h, toe, s, k, r2x = sx("h"), sx("toe_2_x"), sx("s"), sx("k"), sx("r2x")
+        ends = ((_entries(q0), _entries(v0)), (_entries(q1), _entries(v1)))
+        passive = bool(self.arms)
+        for name, interp, double in (("ds", self.ds_interp, True), ("ss", self.ss_interp, False)):
+            q, qd, qdd, margin = self._phase_point(s, h, *ends, interp, double=double, toe_2_x=toe)
+            outs = [_vec(q), _vec(qd), _vec(qdd), cast(ca.SX, margin) if double else ca.SX(0, 1)]
+            if passive:
+                pitch, pitch_acc, acc = self._arm_inputs(q, qd, qdd)
+                outs.append(ca.vertcat(pitch, pitch_acc, acc))
+            self.fn[f"{name}_kin"] = ca.Function(f"{name}_kin", [q0, v0, q1, v1, h, toe, s], outs)
+        qs, qds, qdds = sx("q", nq), sx("qd", nv), sx("qdd", nv)
+        lhs = sym.lhs_fn(qs, qds, qdds, k)
+        mu = self.problem.biped.limits.mu
+        tau, r1, r2, appendix_a = self._split_ds(_entries(qs), lhs, mu, r2x if self.free_split else None)
+        self.fn["ds_dyn"] = ca.Function("ds_dyn", [qs, qds, qdds, k, r2x], [tau, _vec(r1), _vec(r2)])
+        self.fn["ds_appendix"] = ca.Function("ds_appendix", [qs, qds, qdds, k], [appendix_a])
+        self.fn["ss_dyn"] = ca.Function("ss_dyn", [qs, qds, qdds, k], list(self._split_ss(_entries(qs), lhs)))
+        self.fn["heights"] = ca.Function(
+            "heights", [qs], [_vec([sym.site_fn[n](qs)[1] for n in ("heel_2", "toe_2", "toe_1")])]
+        )
+        big_d = sym.mass_fn(qs)
+        j1 = ca.vertcat(sym.site_jac_fn["heel_1"](qs), sym.foot_1_row)
+        self.fn["impact_kkt"] = ca.Function(
+            "impact_kkt",
+            [qs, qds],
+            [ca.blockcat([[big_d, -j1.T], [j1, ca.SX.zeros(3, 3)]]), ca.vertcat(big_d @ qds, ca.SX.zeros(3))],
+        )
+        self.fn["takeoff"] = ca.Function(
+            "takeoff", [qs, qds], [_vec([(sym.site_jac_fn[n](qs) @ qds)[1] for n in ("heel_2", "toe_2")])]
+        )
+        x, p = sx("x", lay.size), sx("p", len(PARAMETERS))
+        params = {name: p[i] for i, name in enumerate(PARAMETERS)}
+        d = x[lay.slice("step_length")][0]
+        step_time = d / params["speed"]
+        toe_2_x = -(d - self.sole_length)
+        q_end, v_end, m_end = self._boundary(x, "q_end", "v_end", "heel_2", d, flat=True)
+        q_ds, v_minus, m_ds = self._boundary(x, "q_ds", "v_ds", "toe_2", toe_2_x, flat=False)
+        q_start = [q_end[i] for i in self.perm]
+        v_start = [v_end[i] for i in self.perm]
+        q_start[kin.root_x] = q_start[kin.root_x] - d
+        stiffness = x[lay.slice("stiffness")][0] if cast(ArmConfig, lay.arms).free else params["stiffness"]
+        self.fn["boundary"] = ca.Function(
+            "boundary",
+            [x, p],
+            [
+                _vec(q_start),
+                _vec(v_start),
+                _vec(q_ds),
+                _vec(v_minus),
+                _vec(q_end),
+                _vec(v_end),
+                ca.vertcat(m_end, m_ds),
+                d,
+                step_time,
+                x[lay.slice("ds_ratio")][0] * step_time,
+                stiffness,
+                toe_2_x,
+            ],
+        )
+        if passive:  # one RK4 step of both arms, the forcing at its start, midpoint and end; the arms' s''
+            state, ends, hh = sx("state", 4), sx("forcing", 4, 3), sx("h")
+
+            def acceleration(j: int, angle: Any) -> Any:
+                return self._arm_acceleration(angle, ends[0, j], ends[1, j], (ends[2, j], ends[3, j]), k)
+
+            runs = [rk4_steps(acceleration, hh, state[arm], state[2 + arm], 1) for arm in range(2)]
+            self.fn["arm_step"] = ca.Function(
+                "arm_step",
+                [state, ends, hh, k],
+                [ca.vertcat(runs[0][0][1], runs[1][0][1], runs[0][1][1], runs[1][1][1])],
+            )
+            self.fn["arm_acceleration"] = ca.Function(
+                "arm_acceleration",
+                [state, ends[:, 0], k],
+                [ca.vertcat(*[acceleration(0, state[arm]) for arm in range(2)])],
+            )
