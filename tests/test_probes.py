@@ -283,8 +283,14 @@ def test_ctrl_c_stops_the_workers_keeps_the_rows_and_exits_130(tmp_path):
     (The child takes SIGINT as from a terminal: a background job of a non-interactive shell, as CI
     may be, inherits SIGINT ignored, and Python then keeps ignoring it.)"""
     out = tmp_path / "study"
-    config = tmp_path / "two_points.json"  # bound arms at two speeds: the first row comes in seconds
-    config.write_text(json.dumps({"speeds": "1.0,1.1", "replay_steps": 2, "chains": [{"name": "b", "mode": "bound"}]}))
+    # bound arms at two speeds write their rows in seconds while active arms at three still solve: a
+    # study with work left when the signal comes (a study that has written every row is done)
+    config = tmp_path / "five_points.json"
+    chains = [
+        {"name": "b", "mode": "bound", "speeds": "1.0,1.1"},
+        {"name": "a", "mode": "active", "speeds": "0.9,1.0,1.1"},
+    ]
+    config.write_text(json.dumps({"replay_steps": 2, "chains": chains}))
     code = (
         "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
         "from armswing_mj.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -306,7 +312,7 @@ def test_ctrl_c_stops_the_workers_keeps_the_rows_and_exits_130(tmp_path):
     assert time.time() - sent < 20
     line = err.strip().splitlines()[-1]
     kept = len(list(out.glob(ROW_FILES)))
-    assert line == f"armswing: interrupted: {kept} of 2 rows kept; re-run the same command to resume"
+    assert kept < 5 and line == f"armswing: interrupted: {kept} of 5 rows kept; re-run the same command to resume"
 
 
 def _pool_workers(pid: int) -> list[int]:
