@@ -57,12 +57,11 @@ def study(
     )
 
 
-def write_study_report(out: PathLike) -> Outputs:
-    """``report.md`` and its figures from a study folder's rows."""
+def write_study_report(out: PathLike, rows: list[dict]) -> Outputs:
+    """``report.md`` and its figures from a study's rows (:func:`study`'s)."""
     from armswing_mj.study.report import write_report
-    from armswing_mj.study.storage import collect
 
-    return Outputs([write_report(out, collect(pathlib.Path(out)))], [])
+    return Outputs([write_report(out, rows)], [])
 
 
 def scan_config(*, mode: str, speed: float, stiffness: str, problem: str = "paper", replay_steps: int = 10) -> dict:

@@ -156,7 +156,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         restart=args.restart,
     )
     print(f"wrote {out / 'results.csv'} ({len(rows)} rows)")
-    _print(api.write_study_report(out))
+    _print(api.write_study_report(out, rows))
     return 0
 
 
@@ -308,8 +308,8 @@ def cmd_push(args: argparse.Namespace) -> int:
             f"--out {args.out}",
         ]
     )
-    outputs = api.write_push_outputs(out, rows, wall_seconds=seconds, command=command)
-    _print(api.Outputs(outputs.paths, []))
+    for path in api.write_push_outputs(out, rows, wall_seconds=seconds, command=command).paths:
+        print(f"wrote {path}")
     return 0
 
 

@@ -234,8 +234,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             self.physics.check_gait(self.gait)
             self.reference = Reference(self.gait)
             self.controller = ReferenceController(self.gait, torque_limit=self._torque_bound.copy())
-        self.loop = ClosedLoop(m, self.data, self.physics, None, frame_skip=self.frame_skip)
         self.clock = PhaseClock(self.gait) if self.gait is not None else None
+        self.loop = ClosedLoop(m, self.data, self.physics, self.clock, frame_skip=self.frame_skip)
         self._clock_last, self._start_phase = 0.0, 0.0
         self._root_x, self._root_z = self.physics.qpos_index("root_x"), self.physics.qpos_index("root_z")
         self._root_pitch, self._hip_offset = self.physics.qpos_index("root_pitch"), self.physics.hip_offset
@@ -418,7 +418,6 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         if self.reference is not None:
             t = float(self.data.time)
             if t > self._clock_last:  # as ReferenceController.__call__ with contact flags
-                self.loop.clock = self.clock
                 self.loop.advance_clock(t - self._clock_last)
                 self._clock_last = t
             if self.reference_in_observation or self.tracking_reward_weight > 0:
@@ -500,7 +499,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             t0 = 2.0 * self.gait.step_time * self._start_phase
             start = self.reference.sample(np.array([t0]))
             qpos, qvel = start.qpos[0].copy(), start.qvel[0].copy()
-            self.clock = PhaseClock(self.gait)
+            self.clock = self.loop.clock = PhaseClock(self.gait)
             self.clock.step = int(start.step[0])
             self.clock.local = max(0.0, t0 - self.clock.step * self.gait.step_time)
             self.controller.reset()
