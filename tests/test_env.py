@@ -461,6 +461,24 @@ def test_bad_options(kwargs, message):
         gymnasium.make(ENV_ID, **kwargs)
 
 
+def test_the_options_table_lists_every_option_at_its_declared_default():
+    """EnvOptions' docstring table is the env's argument reference: one row per option, at its default."""
+    import ast
+    import dataclasses
+
+    from armswing_mj.walk.env_options import EnvOptions
+
+    rows = {}
+    for line in EnvOptions.__doc__.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and cells[0].startswith("``"):
+            names = [n.strip().strip("`") for n in cells[0].split(",")]
+            values = ast.literal_eval(f"({cells[1].replace('``', '')},)")
+            rows.update(zip(names, values))
+    defaults = {f.name: f.default for f in dataclasses.fields(EnvOptions) if f.init}
+    assert rows == defaults
+
+
 def test_bad_actions_and_torques():
     u = make("bound").unwrapped
     u.reset(seed=0)

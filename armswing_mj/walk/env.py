@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-import numbers
 from typing import Any, ClassVar
 
 import gymnasium
@@ -13,22 +11,18 @@ from gymnasium import spaces, utils
 from gymnasium.envs.mujoco import MujocoEnv
 
 from armswing_mj.robot.model import build_spec, load_model, model_path
-from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
-from armswing_mj.walk.env_options import RENDER_MODES, EnvOptions
+from armswing_mj.walk.env_observation import Observation
+from armswing_mj.walk.env_options import RENDER_MODES, EnvOptions, reset_phase
+from armswing_mj.walk.env_pushes import draw_pushes, push_force
+from armswing_mj.walk.env_reward import RewardWeights, reward_terms
 from armswing_mj.walk.loop import ClosedLoop
-from armswing_mj.walk.push import PUSH_DURATION, torso_wrench
+from armswing_mj.walk.push import torso_wrench
 from armswing_mj.walk.reference import Reference
 
-#: Width of the speed reward's bell, m/s, and of the tracking reward's, rad^2.
-SPEED_REWARD_WIDTH = 0.2
-TRACKING_REWARD_WIDTH = 0.1
 #: Frames per second of the env's renders at most.
 MAX_RENDER_FPS = 60
-POSITION_BOUND = 10.0  # m or rad, observation bound of qpos entries (root_x: see _x_bound)
-RATE_BOUND = 50.0  # m/s or rad/s, observation bound of qvel entries
-#: The keys ``reset(options=...)`` accepts.
-RESET_OPTIONS = ("phase",)
 #: MuJoCo's warnings after which it resets the simulation (state and time): such a step ends the episode.
 #: A reset is seen by the time (cheap, every step); these name it (the episode's counts: a reset clears them).
 _UNSTABLE = (
@@ -162,32 +156,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     than real time by the ratio (16.7 x at the default 1 kHz).
 
     ## Arguments
-    | argument                                       | default     | meaning                                    |
-    |------------------------------------------------|-------------|--------------------------------------------|
-    | ``xml_file``                                   | None        | MJCF path; None: ``models/biped2d.xml``    |
-    | ``frame_skip``                                 | 2           | physics steps (0.5 ms) per ``step()``      |
-    | ``reference_gait``                             | None        | gait file path or Gait                     |
-    | ``arm_mode``                                   | None        | the gait's, else ``"active"``              |
-    | ``shoulder_stiffness``                         | None        | N m/rad; the gait's, else 0                |
-    | ``target_speed``                               | None        | m/s; the gait's speed, else 1.0            |
-    | ``speed_reward_weight``                        | 1.0         | weight of the speed bell                   |
-    | ``ctrl_cost_weight``                           | 1e-4        | 1/(N^2 m^2), weight of tau^T tau           |
-    | ``healthy_reward``                             | 1.0         | reward per healthy step                    |
-    | ``tracking_reward_weight``                     | 0.0         | weight of the tracking bell                |
-    | ``terminate_when_unhealthy``                   | True        | terminate when unhealthy                   |
-    | ``healthy_z_range``                            | (0.6, 1.1)  | m, hip height                              |
-    | ``healthy_angle_range``                        | (-0.8, 0.8) | rad, torso pitch                           |
-    | ``reset_noise_scale``                          | 5e-3        | m, rad, m/s, rad/s, uniform start noise    |
-    | ``exclude_current_positions_from_observation`` | True        | leave root_x out of the observation        |
-    | ``normalize_actions``                          | True        | actions in [-1, 1]; False: N m             |
-    | ``residual``                                   | False       | action added to the reference controller's |
-    | ``reference_in_observation``                   | False       | observe q_ref, qd_ref                      |
-    | ``episode_duration``                           | 20.0        | s of simulated time, then truncated        |
-    | ``render_mode``                                | None        | human, rgb_array, depth_array, rgbd_tuple  |
-    | ``width``, ``height``                          | 480, 480    | pixels of off-screen frames                |
-    | ``camera_name``                                | ``"side"``  | the model's camera to render from          |
-    | ``push_impulse``                               | None        | (low, high) N s, at most 640: random pushes (see below) |
-    | ``push_interval``                              | 1.0         | s, one push in each interval               |
+    The keyword options of :class:`~armswing_mj.walk.env_options.EnvOptions`, which tables each with its
+    default, unit and meaning (``help(EnvOptions)``).
 
     ## Pushes
     With ``push_impulse=(low, high)``, one push in each ``push_interval`` s of the episode, at a
@@ -212,7 +182,13 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         for name in EnvOptions.ATTRIBUTES:
             setattr(self, name, getattr(options, name))
         self.arm_mode, self.shoulder_stiffness = self.arms.mode, self.arms.stiffness
-        self._healthy_reward = options.healthy_reward
+        self.reward_weights = RewardWeights(
+            speed=options.speed_reward_weight,
+            ctrl=options.ctrl_cost_weight,
+            healthy=options.healthy_reward,
+            tracking=options.tracking_reward_weight,
+            target_speed=options.target_speed,
+        )
         self.push_schedule = np.zeros((0, 3))
         self._unstable = ""  # MuJoCo's warnings of an unstable step, until the next reset
         MujocoEnv.__init__(
@@ -239,12 +215,17 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         self._clock_last, self._start_phase = 0.0, 0.0
         self._root_x, self._root_z = self.physics.qpos_index("root_x"), self.physics.qpos_index("root_z")
         self._root_pitch, self._hip_offset = self.physics.qpos_index("root_pitch"), self.physics.hip_offset
-        observed = [i for i in range(m.nq) if i != self._root_x or not self.exclude_current_positions_from_observation]
-        self._observed_qpos = np.array(observed, dtype=int)
         self._joints = self.physics.joints
         self._torso = m.body("torso").id
-        self.observation_space, self.observation_structure = self._observation_space()
-        self._obs_low, self._obs_high = self.observation_space.low, self.observation_space.high
+        self.observe = Observation(
+            m,
+            self.physics,
+            exclude_root_x=self.exclude_current_positions_from_observation,
+            with_phase=self.reference is not None,
+            reference_in_observation=self.reference_in_observation,
+            episode_duration=self.episode_duration,
+        )
+        self.observation_space, self.observation_structure = self.observe.space, self.observe.structure
 
     def _initialize_simulation(self):
         if self.xml_file == model_path().resolve():
@@ -254,27 +235,6 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         return model, mujoco.MjData(model)
-
-    def _observation_space(self) -> tuple[spaces.Box, dict[str, int]]:
-        m, nj = self.model, len(self._joints)
-        x_bound = POSITION_BOUND + RATE_BOUND * self.episode_duration  # root_x at the rate bound all episode
-        skipped = int(self.exclude_current_positions_from_observation)
-        position_high = np.full(m.nq, POSITION_BOUND)
-        position_high[self._root_x] = x_bound
-        parts = {
-            "qpos": np.delete(position_high, self._root_x) if skipped else position_high,
-            "qvel": np.full(m.nv, RATE_BOUND),
-            "contact": np.ones(len(CONTACTS)),
-            "phase": np.ones(2 if self.reference is not None else 0),
-            "q_ref": np.full(nj if self.reference_in_observation else 0, POSITION_BOUND),
-            "qd_ref": np.full(nj if self.reference_in_observation else 0, RATE_BOUND),
-        }
-        high = np.concatenate(list(parts.values()))
-        low = -high
-        start = len(parts["qpos"]) + len(parts["qvel"])
-        low[start : start + len(CONTACTS)] = 0.0
-        structure = {"skipped_qpos": skipped, **{name: len(v) for name, v in parts.items()}}
-        return spaces.Box(low, high, dtype=np.float64), structure
 
     def _set_action_space(self):
         low, high = self.model.actuator_ctrlrange.T
@@ -361,6 +321,11 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         return float(self.data.subtree_linvel[self._torso][0])
 
     @property
+    def target_speed(self) -> float:
+        """V, m/s: the centre of the speed reward's bell (the gait's speed unless given)."""
+        return self.reward_weights.target_speed
+
+    @property
     def reference_time(self) -> float | None:
         """t_ref, s: the time of the reference clock (None without a reference gait)."""
         return self.clock.time if self.clock is not None else None
@@ -382,22 +347,16 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     @property
     def healthy_reward(self) -> float:
         """``healthy_reward`` (the option) while healthy, else 0."""
-        return self._healthy_reward if self.is_healthy else 0.0
+        return self.reward_weights.healthy if self.is_healthy else 0.0
 
     def _reference_sample(self):
         return self.reference.sample(np.array([self.clock.time]))
 
     def _get_obs(self, flags: np.ndarray | None = None, ref=None) -> np.ndarray:
-        d = self.data
-        parts = [d.qpos[self._observed_qpos], d.qvel, self.contact_flags() if flags is None else flags]
-        if self.reference is not None:
-            phase = np.pi * self.clock.time / self.gait.step_time  # 2 pi t_ref / (2 T)
-            parts.append(np.array([np.sin(phase), np.cos(phase)]))
-        if self.reference_in_observation:
-            ref = self._reference_sample() if ref is None else ref
-            parts += [ref.qpos[0, self._joints], ref.qvel[0, self._joints]]
-        obs = np.concatenate(parts).astype(np.float64)
-        return np.clip(obs, self._obs_low, self._obs_high)
+        phase = None if self.reference is None else np.pi * self.clock.time / self.gait.step_time  # 2 pi t / (2 T)
+        if self.reference_in_observation and ref is None:
+            ref = self._reference_sample()
+        return self.observe(self.data, self.contact_flags() if flags is None else flags, phase, ref)
 
     def step(self, action):
         tau = self.torque(action)
@@ -405,7 +364,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             tau = tau + self.reference_torque()
         x_before = self.x_position
         time_before = float(self.data.time)
-        push_force = self._push_force(time_before)
+        force = self._push(time_before)
         self.loop.hold(np.clip(tau, -self._torque_bound, self._torque_bound))
         mujoco.mj_rnePostConstraint(self.model, self.data)  # as MujocoEnv.do_simulation: cfrc_ext for the user
         if float(self.data.time) < time_before + 0.5 * self.dt:  # MuJoCo reset the state (and the time) mid-step
@@ -420,22 +379,18 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             if t > self._clock_last:  # as ReferenceController.__call__ with contact flags
                 self.loop.advance_clock(t - self._clock_last)
                 self._clock_last = t
-            if self.reference_in_observation or self.tracking_reward_weight > 0:
+            if self.reference_in_observation or self.reward_weights.tracking > 0:
                 ref = self._reference_sample()
         velocity = self.com_velocity
         healthy = self.is_healthy
-        terms = {
-            "reward_speed": self.speed_reward_weight
-            * float(np.exp(-(((velocity - self.target_speed) / SPEED_REWARD_WIDTH) ** 2))),
-            "reward_ctrl": -self.ctrl_cost_weight * float(np.sum(self.data.actuator_force**2)),
-            "reward_survive": self._healthy_reward if healthy else 0.0,
-            "reward_tracking": 0.0,
-        }
-        if ref is not None and self.tracking_reward_weight > 0:
-            err = self.data.qpos[self._joints] - ref.qpos[0, self._joints]
-            terms["reward_tracking"] = self.tracking_reward_weight * float(
-                np.exp(-np.sum(err**2) / TRACKING_REWARD_WIDTH)
-            )
+        error = None if ref is None else self.data.qpos[self._joints] - ref.qpos[0, self._joints]
+        terms = reward_terms(
+            self.reward_weights,
+            velocity=velocity,
+            actuator_force=self.data.actuator_force,
+            healthy=healthy,
+            tracking_error=error,
+        )
         reward = terms["reward_speed"] + terms["reward_ctrl"] + terms["reward_survive"] + terms["reward_tracking"]
         terminated = (not healthy) and self.terminate_when_unhealthy
         info = {
@@ -444,7 +399,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             "x_velocity": (x_after - x_before) / self.dt,
             **terms,
             "com_velocity": velocity,
-            "push_force": push_force,
+            "push_force": force,
             **self._state_info(),
         }
         if self.render_mode == "human":
@@ -465,33 +420,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Reset, seeded as gymnasium's envs; ``options={"phase": p}`` (with a reference gait) starts
         on the reference's state at p in [0, 1) of its stride (two steps, 2 T)."""
-        self._start_phase = self._phase_option(options)
+        self._start_phase = reset_phase(options, has_reference=self.reference is not None)
         return super().reset(seed=seed, options=options)
-
-    def _phase_option(self, options) -> float:
-        if options is None:
-            return 0.0
-        if not isinstance(options, dict):
-            raise ValueError(
-                f"reset options must be a dict with keys among {list(RESET_OPTIONS)}, got {type(options).__name__}"
-            )
-        unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
-        if unknown:
-            raise ValueError(f"reset options must have keys among {list(RESET_OPTIONS)}, got {unknown}")
-        if "phase" not in options:
-            return 0.0
-        p = options["phase"]
-        if self.reference is None:
-            raise ValueError(
-                f"reset option 'phase' needs a reference gait: expected an env made with "
-                f"reference_gait=PATH or a Gait, got phase {p!r} in an env without one"
-            )
-        if isinstance(p, bool) or not isinstance(p, numbers.Real) or not (np.isfinite(p) and 0.0 <= p < 1.0):
-            raise ValueError(
-                f"reset option 'phase' must be a number in [0, 1) (the fraction of the reference's "
-                f"stride of two steps), got {p!r}"
-            )
-        return float(p)
 
     def reset_model(self) -> np.ndarray:
         scale = self.reset_noise_scale
@@ -511,31 +441,16 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         self.set_state(qpos, qvel)
         self._unstable = ""
         self._clock_last = float(self.data.time)
-        self.push_schedule = self._draw_pushes()
+        self.push_schedule = draw_pushes(
+            self.np_random, duration=self.episode_duration, interval=self.push_interval, impulse=self.push_impulse
+        )
         return self._get_obs()
 
-    def _draw_pushes(self) -> np.ndarray:
-        """The episode's pushes, (n, 3): start time s, impulse N s, direction +-1 (none without push_impulse)."""
-        if self.push_impulse is None:
-            return np.zeros((0, 3))
-        n = math.ceil(self.episode_duration / self.push_interval)
-        start = (
-            np.arange(n) + self.np_random.uniform(0.0, 1.0, n) * (1 - PUSH_DURATION / self.push_interval)
-        ) * self.push_interval
-        impulse = self.np_random.uniform(*self.push_impulse, n)
-        direction = self.np_random.choice([-1.0, 1.0], n)
-        return np.column_stack([start, impulse, direction])
-
-    def _push_force(self, t: float) -> float:
+    def _push(self, t: float) -> float:
         """Set the torso's xfrc_applied for the push acting at time ``t`` (zero if none); its force, N."""
-        self.data.xfrc_applied[self._torso] = 0.0
-        on = (self.push_schedule[:, 0] <= t) & (t < self.push_schedule[:, 0] + PUSH_DURATION)
-        if not on.any():
-            return 0.0
-        _, impulse, direction = self.push_schedule[np.flatnonzero(on)[0]]
-        force = direction * impulse / PUSH_DURATION
-        self.data.xfrc_applied[self._torso] = torso_wrench(self.data, self._torso, force)
-        return float(force)
+        force = push_force(self.push_schedule, t)
+        self.data.xfrc_applied[self._torso] = torso_wrench(self.data, self._torso, force) if force else 0.0
+        return force
 
     def _get_reset_info(self):
         return {

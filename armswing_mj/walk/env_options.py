@@ -36,7 +36,35 @@ class EnvOptions:
     """The env's keyword options, validated and normalised: ``reference_gait`` loaded (a :class:`Gait` or
     None), ``arms`` the one parse of ``arm_mode`` and ``shoulder_stiffness`` (the gait's with a reference),
     ``target_speed`` resolved (the gait's speed, else 1 m/s), ranges as (low, high) floats, ``xml_file``
-    an absolute path."""
+    an absolute path.
+
+    | argument                                       | default     | meaning                                    |
+    |------------------------------------------------|-------------|--------------------------------------------|
+    | ``xml_file``                                   | None        | MJCF path; None: ``models/biped2d.xml``    |
+    | ``frame_skip``                                 | 2           | physics steps (0.5 ms) per ``step()``      |
+    | ``reference_gait``                             | None        | gait file path or Gait                     |
+    | ``arm_mode``                                   | None        | the gait's, else ``"active"``              |
+    | ``shoulder_stiffness``                         | None        | N m/rad; the gait's, else 0                |
+    | ``target_speed``                               | None        | m/s; the gait's speed, else 1.0            |
+    | ``speed_reward_weight``                        | 1.0         | weight of the speed bell                   |
+    | ``ctrl_cost_weight``                           | 1e-4        | 1/(N^2 m^2), weight of tau^T tau           |
+    | ``healthy_reward``                             | 1.0         | reward per healthy step                    |
+    | ``tracking_reward_weight``                     | 0.0         | weight of the tracking bell                |
+    | ``terminate_when_unhealthy``                   | True        | terminate when unhealthy                   |
+    | ``healthy_z_range``                            | (0.6, 1.1)  | m, hip height                              |
+    | ``healthy_angle_range``                        | (-0.8, 0.8) | rad, torso pitch                           |
+    | ``reset_noise_scale``                          | 5e-3        | m, rad, m/s, rad/s, uniform start noise    |
+    | ``exclude_current_positions_from_observation`` | True        | leave root_x out of the observation        |
+    | ``normalize_actions``                          | True        | actions in [-1, 1]; False: N m             |
+    | ``residual``                                   | False       | action added to the reference controller's |
+    | ``reference_in_observation``                   | False       | observe q_ref, qd_ref                      |
+    | ``episode_duration``                           | 20.0        | s of simulated time, then truncated        |
+    | ``render_mode``                                | None        | human, rgb_array, depth_array, rgbd_tuple  |
+    | ``width``, ``height``                          | 480, 480    | pixels of off-screen frames                |
+    | ``camera_name``                                | ``"side"``  | the model's camera to render from          |
+    | ``push_impulse``                               | None        | (low, high) N s, at most 640: random pushes (see below) |
+    | ``push_interval``                              | 1.0         | s, one push in each interval               |
+    """
 
     xml_file: str | os.PathLike[str] | pathlib.Path | None = None
     frame_skip: int = DEFAULT_FRAME_SKIP
@@ -70,13 +98,9 @@ class EnvOptions:
     #: The options the env keeps as attributes of its own name.
     ATTRIBUTES: ClassVar[tuple[str, ...]] = (
         "arms",
-        "target_speed",
         "episode_duration",
         "push_impulse",
         "push_interval",
-        "speed_reward_weight",
-        "ctrl_cost_weight",
-        "tracking_reward_weight",
         "healthy_z_range",
         "healthy_angle_range",
         "reset_noise_scale",
@@ -235,3 +259,35 @@ def _flag(value, name: str) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name} must be True or False, got {value!r}")
     return bool(value)
+
+
+#: The keys ``reset(options=...)`` accepts.
+RESET_OPTIONS = ("phase",)
+
+
+def reset_phase(options: object, *, has_reference: bool) -> float:
+    """The stride phase p in [0, 1) that ``reset(options=...)`` asks for (0 without options), else
+    ValueError: an unknown key, a phase out of range, or a phase without a reference gait."""
+    if options is None:
+        return 0.0
+    if not isinstance(options, dict):
+        raise ValueError(
+            f"reset options must be a dict with keys among {list(RESET_OPTIONS)}, got {type(options).__name__}"
+        )
+    unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+    if unknown:
+        raise ValueError(f"reset options must have keys among {list(RESET_OPTIONS)}, got {unknown}")
+    if "phase" not in options:
+        return 0.0
+    p = options["phase"]
+    if not has_reference:
+        raise ValueError(
+            f"reset option 'phase' needs a reference gait: expected an env made with "
+            f"reference_gait=PATH or a Gait, got phase {p!r} in an env without one"
+        )
+    if isinstance(p, bool) or not isinstance(p, numbers.Real) or not (np.isfinite(p) and 0.0 <= p < 1.0):
+        raise ValueError(
+            f"reset option 'phase' must be a number in [0, 1) (the fraction of the reference's "
+            f"stride of two steps), got {p!r}"
+        )
+    return float(p)
