@@ -159,11 +159,11 @@ def describe(gait: Gait) -> list[str]:
     """The solver's record of a gait, as lines: status, C, step, the arms' swing, every start, the totals."""
     m = gait.meta
     return _solution_lines(
-        m["solver"],
-        criterion=m["criterion"],
-        step_length=m["step_length"],
-        step_time=m["step_time"],
-        ds_time=m["ds_time"],
+        m.solver,
+        criterion=m.criterion,
+        step_length=m.step_length,
+        step_time=m.step_time,
+        ds_time=m.ds_time,
         stiffness=gait.stiffness,
         qpos=gait.qpos,
         arms=gait.arms,
@@ -232,7 +232,7 @@ def optimize(
       progress: called with each iteration's :class:`TraceRow` (label, iteration, C, violation, s).
       arms: the arm configuration, parsed already (:func:`parse_arms`), instead of ``mode`` and ``stiffness``.
 
-    Returns the :class:`Gait`; ``gait.meta["solver"]`` is the solver's record (status, iterations,
+    Returns the :class:`Gait`; ``gait.meta.solver`` is the solver's record (status, iterations,
     violation, and every start's). Raises :class:`NotConverged` when no start converges (no gait is
     returned as if optimal) and ValueError for bad input, before any solve.
     """

@@ -214,7 +214,7 @@ def cold_starts() -> None:
             gait = load_gait(pathlib.Path(out) / "active_1.0.npz")
         print(
             f"  armswing optimize --mode active --speed 1.0 {' '.join(extra):26s} ({name}): {walls[name]:.1f} s "
-            f"wall, {len(gait.meta['solver']['starts'])} starts, C {gait.meta['criterion']:.4f}"
+            f"wall, {len(gait.meta.solver['starts'])} starts, C {gait.meta.criterion:.4f}"
         )
     print(
         f"  the default against the previous default: {walls['previous default'] / walls['default']:.2f}x faster "

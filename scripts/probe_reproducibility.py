@@ -97,7 +97,7 @@ REBUILT_STARTS = ("guess", "sobol", "warm")
 
 def _first_guess(gait) -> dict:
     """The start record of a committed gait's first default-guess start (a cold point's first start)."""
-    return next(s for s in gait.meta["solver"]["starts"] if s["label"].startswith("guess"))
+    return next(s for s in gait.meta.solver["starts"] if s["label"].startswith("guess"))
 
 
 def solve_point(point: dict, method: str) -> dict:

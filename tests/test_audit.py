@@ -45,7 +45,7 @@ def test_a_committed_gait_passes_every_check():
 
 
 def _names(gait):
-    return gait.meta["joint_names"]
+    return gait.meta.joint_names
 
 
 SS = int(np.flatnonzero(PASSIVE.phase == 1)[5])
@@ -56,11 +56,11 @@ ROOT_X = _names(PASSIVE).index("root_x")
 BREAKS = {
     # law broken: (how, the check that must fail)
     "solver did not converge": (
-        lambda g: _broken(g, meta={**g.meta, "solver": {**g.meta["solver"], "status": "failed"}}),
+        lambda g: _broken(g, meta=g.meta.replace(solver={**g.meta.solver, "status": "failed"})),
         "recorded_status",
     ),
     "criterion misrecorded by 1%": (
-        lambda g: _broken(g, meta={**g.meta, "criterion": g.meta["criterion"] * 1.01}),
+        lambda g: _broken(g, meta=g.meta.replace(criterion=g.meta.criterion * 1.01)),
         "criterion_recorded",
     ),
     "stance foot slides 0.1 mm": (lambda g: _broken(g, qpos=_edit(g.qpos, (SS, ROOT_X), 1e-4)), "law_contact_ss"),
@@ -68,13 +68,13 @@ BREAKS = {
     "post-impact rate off by 1e-3": (lambda g: _broken(g, qvel=_edit(g.qvel, (N_DS, SHOULDER), 1e-3)), "law_impact"),
     "arm not periodic by 1e-3 rad": (lambda g: _broken(g, qpos=_edit(g.qpos, (-1, SHOULDER), 1e-3)), "law_periodicity"),
     "friction beyond the cone": (
-        lambda g: _broken(g, grf=_edit(g.grf, (SS, 0), 1.5 * g.meta["mu"] * g.grf[SS, 1] - g.grf[SS, 0])),
+        lambda g: _broken(g, grf=_edit(g.grf, (SS, 0), 1.5 * g.meta.mu * g.grf[SS, 1] - g.grf[SS, 0])),
         "rows_friction_ss",
     ),
     "ZMP column shifted 1 mm": (lambda g: _broken(g, zmp=_edit(g.zmp, SS, 1e-3)), "zmp_column"),
     "accelerations twice too large": (lambda g: _broken(g, qacc=2 * g.qacc), "derivative_rate"),
     "torques 5% too weak": (
-        lambda g: _broken(g, tau=0.95 * g.tau, meta={**g.meta, "criterion": g.meta["criterion"] * 0.95**2}),
+        lambda g: _broken(g, tau=0.95 * g.tau, meta=g.meta.replace(criterion=g.meta.criterion * 0.95**2)),
         "consistency_defect_ss",
     ),
 }

@@ -43,7 +43,7 @@ def test_the_compiled_solve_reaches_the_virtual_machines_optimum(tmp_path, monke
     family = Family.of(problem)
     built = compiled.build(family, optimization="-O0")
     assert compiled.library(family) == built.path and built.path.parent == tmp_path
-    x0 = np.array(load_gait(GAITS / "bound_1.0.npz").meta["variables"])  # 53 iterations on 5 + 9 samples
+    x0 = np.array(load_gait(GAITS / "bound_1.0.npz").meta.variables)  # 53 iterations on 5 + 9 samples
     results = {}
     for use in ("1", "0"):
         monkeypatch.setenv("ARMSWING_COMPILED", use)

@@ -29,7 +29,7 @@ def test_the_committed_table_is_of_every_committed_gait_as_it_is():
     makes the table stale)."""
     rows = read_consistency_table(TABLE)
     assert sorted(r["gait_file"] for r in rows) == committed_gaits()
-    stale = [r["gait_file"] for r in rows if r["criterion"] != load_gait(ROOT / r["gait_file"]).meta["criterion"]]
+    stale = [r["gait_file"] for r in rows if r["criterion"] != load_gait(ROOT / r["gait_file"]).meta.criterion]
     assert not stale
 
 

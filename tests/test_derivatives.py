@@ -37,8 +37,8 @@ def _problem(mode, k, free):
 
 
 def _anchor(problem, gait_name, rng):
-    names = load_gait(GAITS / f"{gait_name}.npz").meta
-    values = dict(zip(names["variable_names"], names["variables"]))
+    meta = load_gait(GAITS / f"{gait_name}.npz").meta
+    values = dict(zip(meta.variable_names, meta.variables))
     values["stiffness"] = 2.0 + 3.0 * rng.random()
     return np.array([values[n] for n in problem.layout.names])
 

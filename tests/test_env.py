@@ -284,7 +284,7 @@ def test_mode_stiffness_and_speed_come_from_the_gait(gait):
     u = make(gait=gait).unwrapped
     assert u.arms == g.arms and u.arm_mode == g.mode and u.shoulder_stiffness == g.stiffness
     assert u.target_speed == g.speed
-    assert u.model.nu == len(g.meta["actuator_names"])
+    assert u.model.nu == len(g.meta.actuator_names)
     if g.arms.has_shoulders:
         assert u.model.jnt_stiffness[u.model.joint("shoulder_1").id] == g.stiffness
     same = make(gait=gait, arm_mode=g.mode, shoulder_stiffness=g.stiffness).unwrapped

@@ -1,5 +1,6 @@
 """Gait files: round trip, atomic writes, and clear errors for bad files."""
 
+import dataclasses
 import json
 import pathlib
 
@@ -78,8 +79,35 @@ def _edited(tmp_path, **changes):
         ({"qpos": np.zeros((3, 11))}, r"array qpos must have shape \(42, 11\)"),
         ({"tau": np.full((42, 8), np.nan)}, "array tau has non-finite entries"),
         ({"speed": "fast"}, "meta.speed must be a finite number"),
+        ({"samples": [0, 30]}, r"meta.samples must be \[n_ds, n_ss\], two positive integers, got \[0, 30\]"),
+        ({"joint_names": ["a", "a"]}, "joint_names must be a non-empty list of distinct names"),
     ],
 )
 def test_malformed_files(tmp_path, changes, message):
     with pytest.raises(GaitFileError, match=message):
         load_gait(_edited(tmp_path, **changes))
+
+
+def test_the_meta_is_every_key_of_the_file_and_nothing_else(tmp_path):
+    """GaitMeta holds each key of the file's JSON (the committed file's object again, key for key);
+    a key it does not declare, or a required one missing, is one error naming it."""
+    with np.load(GAIT) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    raw = json.loads(str(arrays["meta"]))
+    assert load_gait(GAIT).meta.to_json() == raw
+    for edit, message in (
+        (dict(raw, wings=2), "meta has unknown keys wings"),
+        ({k: v for k, v in raw.items() if k != "mu"}, "meta lacks mu"),
+    ):
+        arrays["meta"] = np.array(json.dumps(edit))
+        np.savez(tmp_path / "edited.npz", **arrays)
+        with pytest.raises(GaitFileError, match=message):
+            load_gait(tmp_path / "edited.npz")
+
+
+def test_a_meta_that_breaks_its_rules_is_not_written(tmp_path):
+    gait = load_gait(GAIT)
+    broken = dataclasses.replace(gait, meta=gait.meta.replace(ds_time=2 * gait.step_time))
+    with pytest.raises(GaitFileError, match="meta.ds_time must be in"):
+        write_gait(tmp_path / "broken.npz", broken)
+    assert list(tmp_path.iterdir()) == []

@@ -34,8 +34,8 @@ def _stratified() -> list[str]:
     strata = collections.defaultdict(list)
     for path in gait_files([ROOT / c for c in CORPUS]):
         meta = load_gait(path).meta
-        key = (path.parent, meta["mode"], meta["problem"], meta.get("free_stiffness", False))
-        strata[key].append((meta["speed"], meta["stiffness"], str(path.relative_to(ROOT))))
+        key = (path.parent, meta.mode, meta.problem, meta.free_stiffness)
+        strata[key].append((meta.speed, meta.stiffness, str(path.relative_to(ROOT))))
     return sorted({name for group in strata.values() for _, _, name in (min(group), max(group))})
 
 
@@ -119,13 +119,13 @@ def test_heel_2_lands_at_d_with_zero_velocity(checked):
     assert np.allclose(heel, [gait.step_length, 0.0], atol=TOL_X)
     assert np.allclose(v_heel, 0.0, atol=TOL_V)
     assert gait.t[-1] == pytest.approx(gait.step_time) and gait.step_time == pytest.approx(
-        gait.step_length / gait.meta["speed"]
+        gait.step_length / gait.meta.speed
     )
 
 
 def test_state_at_T_swapped_and_shifted_is_the_state_at_0(checked):
     _, gait, _ = checked
-    names = gait.meta["joint_names"]
+    names = gait.meta.joint_names
     swap = [
         names.index(n[:-1] + ("2" if n.endswith("1") else "1")) if n[-2:] in ("_1", "_2") else names.index(n)
         for n in names
@@ -197,7 +197,7 @@ def test_qacc_and_qvel_are_the_derivatives_of_the_samples(checked):
 
 def test_friction_cones_zmp_and_impulse(checked):
     _, gait, _ = checked
-    mu, tol = gait.meta["mu"], 1e-6 * 45.052 * 9.81
+    mu, tol = gait.meta.mu, 1e-6 * 45.052 * 9.81
     assert mu == gait.limits.mu
     ds, ss = gait.phase == 0, gait.phase == 1
     for fx, fz in (
@@ -222,7 +222,7 @@ def test_swing_clearance_and_limits(checked):
         s = (gait.t[i] - gait.ds_time) / (gait.step_time - gait.ds_time)
         floor = gait.limits.clearance * 4 * s * (1 - s)  # the swing foot's clearance profile
         assert c.site(i, "heel_2")[0][1] >= floor - 1e-6 and c.site(i, "toe_2")[0][1] >= floor - 1e-6
-    names = gait.meta["joint_names"]
+    names = gait.meta.joint_names
     lim = gait.limits
     tmax = torque_limits_of(gait)
     assert np.all(np.abs(gait.tau) <= tmax + 1e-6)
@@ -242,7 +242,7 @@ def test_criterion_recomputed_from_tau_and_t(checked):
     _, gait, _ = checked
     power = np.sum(gait.tau**2, axis=1)
     trapezoid = sum(np.trapezoid(power[gait.phase == p], gait.t[gait.phase == p]) for p in (0, 1))
-    assert trapezoid / gait.step_length == pytest.approx(gait.meta["criterion"], rel=5e-2)
+    assert trapezoid / gait.step_length == pytest.approx(gait.meta.criterion, rel=5e-2)
 
 
 def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
@@ -279,7 +279,7 @@ def test_problem_variant_is_recorded():
             )
             or (name.startswith("docs/study/") and "_margins_" not in name)
         )
-        recorded = load_gait(path).meta["problem"]
+        recorded = load_gait(path).meta.problem
         if recorded != ("paper" if paper else "margins"):
             wrong[name] = recorded
     assert len(wrong) == 0, wrong
@@ -288,6 +288,6 @@ def test_problem_variant_is_recorded():
 @pytest.mark.parametrize("speed", SPEEDS)
 def test_active_arms_cost_less_than_bound_arms(speed):
     """The paper's first finding: C(active) < C(bound) at every speed."""
-    active = load_gait(GAITS / f"active_{speed}.npz").meta["criterion"]
-    bound = load_gait(GAITS / f"bound_{speed}.npz").meta["criterion"]
+    active = load_gait(GAITS / f"active_{speed}.npz").meta.criterion
+    bound = load_gait(GAITS / f"bound_{speed}.npz").meta.criterion
     assert active < bound

@@ -69,8 +69,8 @@ def test_fresh_solve_from_the_default_guess_converges(tmp_path):
     )
     out = tmp_path / "active_1.0.npz"
     fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
-    assert fresh.meta["solver"]["status"] == "converged"
-    assert fresh.meta["criterion"] == pytest.approx(committed.meta["criterion"], rel=STATIONARY_TOL)
+    assert fresh.meta.solver["status"] == "converged"
+    assert fresh.meta.criterion == pytest.approx(committed.meta.criterion, rel=STATIONARY_TOL)
 
 
 @pytest.mark.parametrize("name", ["bound_1.0", "active_1.0", "paper/active_1.0"])
@@ -78,11 +78,11 @@ def test_committed_gait_is_a_local_optimum(name):
     """Restarted from a committed gait with a fresh quasi-Newton Hessian, SLSQP stops at once without
     a point lower by more than STATIONARY_TOL of C."""
     gait = load_gait(GAITS / f"{name}.npz")
-    problem = GaitProblem(gait.mode, gait.meta["speed"], limits=problem_limits(gait.meta["problem"]))
-    result = solve(problem, np.array(gait.meta["variables"]), method="slsqp", stationary_tol=None)
+    problem = GaitProblem(gait.mode, gait.meta.speed, limits=problem_limits(gait.meta.problem))
+    result = solve(problem, np.array(gait.meta.variables), method="slsqp", stationary_tol=None)
     assert result.status is Status.CONVERGED
     assert result.iterations <= 10
-    assert result.criterion >= gait.meta["criterion"] * (1 - STATIONARY_TOL)
+    assert result.criterion >= gait.meta.criterion * (1 - STATIONARY_TOL)
 
 
 def test_a_restart_finds_nothing_much_lower_than_the_paper_bound_gait():
@@ -92,10 +92,10 @@ def test_a_restart_finds_nothing_much_lower_than_the_paper_bound_gait():
     more than 1e-4 of C."""
     gait = load_gait(GAITS / "paper" / "bound_1.0.npz")
     problem = GaitProblem("bound", 1.0, limits=problem_limits("paper"))
-    result = solve(problem, np.array(gait.meta["variables"]), method="slsqp", stationary_tol=None)
+    result = solve(problem, np.array(gait.meta.variables), method="slsqp", stationary_tol=None)
     assert result.trace[0].criterion > 750.0
     feasible = [row.criterion for row in result.trace if row.violation <= 1e-6]
-    assert feasible and min(feasible) >= gait.meta["criterion"] * (1 - 1e-4)
+    assert feasible and min(feasible) >= gait.meta.criterion * (1 - 1e-4)
 
 
 @pytest.mark.slow
@@ -123,10 +123,10 @@ def test_ipopt_from_a_committed_optimum_ends_no_higher_with_appendix_a_r2x(name)
     the free r2x ends on Appendix A's choice (within 0.01 N: the interior point stops 1e-9 inside the
     active cones), so the free split is a change of the path, not of the problem."""
     gait = load_gait(GAITS / f"{name}.npz")
-    problem = GaitProblem(gait.mode, gait.meta["speed"], limits=problem_limits(gait.meta["problem"]))
-    result = solve(problem, np.array(gait.meta["variables"]), method="ipopt", warm=True)
+    problem = GaitProblem(gait.mode, gait.meta.speed, limits=problem_limits(gait.meta.problem))
+    result = solve(problem, np.array(gait.meta.variables), method="ipopt", warm=True)
     assert result.status is Status.CONVERGED, result.message
-    assert result.criterion <= gait.meta["criterion"] * (1 + 1e-6)
+    assert result.criterion <= gait.meta.criterion * (1 + 1e-6)
     assert result.split_gap is not None and result.split_gap < 1e-2
     assert result.summary()["split_gap"] == result.split_gap
 
@@ -152,11 +152,11 @@ def test_warm_start_from_a_neighbouring_speed():
     problem = GaitProblem("bound", 1.1, limits=problem_limits("margins"))  # the committed gaits' variant
     result = solve(problem, warm_start(gait, problem), warm=True)
     assert result.status is Status.CONVERGED
-    c_10, c_12 = gait.meta["criterion"], load_gait(GAITS / "bound_1.2.npz").meta["criterion"]
+    c_10, c_12 = gait.meta.criterion, load_gait(GAITS / "bound_1.2.npz").meta.criterion
     assert c_10 < result.criterion < c_12  # C grows with speed
     passive = warm_start(gait, GaitProblem("passive", 1.1))  # a bound optimum starts passive arms at rest
     assert np.all(passive[GaitLayout("passive").slice("arm_0")] == 0.0)
-    broken = dataclasses.replace(gait, meta=dict(gait.meta, variable_names=gait.meta["variable_names"][:-1]))
+    broken = dataclasses.replace(gait, meta=gait.meta.replace(variable_names=gait.meta.variable_names[:-1]))
     with pytest.raises(ValueError, match="lacks ds_ratio"):
         warm_start(broken, GaitProblem("bound", 1.0))
 
@@ -275,7 +275,7 @@ def test_the_same_command_gives_the_same_optimum_with_1_and_2_blas_threads(tmp_p
             check=True,
             capture_output=True,
         )
-        variables.append(np.array(load_gait(out / "bound_1.0.npz").meta["variables"]))
+        variables.append(np.array(load_gait(out / "bound_1.0.npz").meta.variables))
     assert np.abs(variables[0] - variables[1]).max() <= 1e-9
 
 
@@ -301,7 +301,7 @@ def test_multistart_record_is_in_the_gait_file(tmp_path):
         )
         == 0
     )
-    solver = load_gait(out).meta["solver"]
+    solver = load_gait(out).meta.solver
     assert solver["derivatives"].startswith("exact")
     assert [s["label"] for s in solver["starts"]] == ["guess", "sobol 1"]
     assert solver["spread"]["starts"] == 2 and solver["spread"]["best"] == min(

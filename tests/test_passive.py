@@ -86,7 +86,7 @@ def test_passive_optimum_at_1_m_per_s():
     """k = 0: the arm rows of eq. 1 carry no torque, the arms are periodic after the swap (eq. 10),
     the swing is small, and the criterion is close to the bound-arm one (paper Sect. 4.2)."""
     gait = load_gait(GAITS / "passive_1.0.npz")
-    assert gait.meta["solver"]["status"] == "converged" and gait.stiffness == 0.0
+    assert gait.meta.solver["status"] == "converged" and gait.stiffness == 0.0
     biped = Biped("passive")
     lhs = dyn.inverse_dynamics(biped, gait.qpos, gait.qvel, gait.qacc)
     arms = biped.passive_arms
@@ -96,15 +96,15 @@ def test_passive_optimum_at_1_m_per_s():
     assert np.allclose(s[-1, ::-1], s[0], atol=1e-6) and np.allclose(sd[-1, ::-1], sd[0], atol=1e-6)
     amplitude, _ = arm_swing(s)
     assert 1.0 < amplitude < 30.0
-    bound = load_gait(GAITS / "bound_1.0.npz").meta["criterion"]
-    assert gait.meta["criterion"] == pytest.approx(bound, rel=0.05)
+    bound = load_gait(GAITS / "bound_1.0.npz").meta.criterion
+    assert gait.meta.criterion == pytest.approx(bound, rel=0.05)
 
 
 def test_stiffness_findings_at_1_m_per_s():
     """From the committed optima (the scan of docs/passive/ picks k = 250 as the best of 0:250:10):
     C(passive, best k) < C(passive, 0) and C(active) <= C(passive, best k)."""
     c = {
-        name: load_gait(GAITS / f"{name}.npz").meta["criterion"]
+        name: load_gait(GAITS / f"{name}.npz").meta.criterion
         for name in ("passive_1.0", "passive_1.0_k250", "active_1.0")
     }
     assert load_gait(GAITS / "passive_1.0_k250.npz").stiffness == 250.0
@@ -117,7 +117,7 @@ def test_stiffness_findings_at_1_m_per_s():
     best = min(rows, key=lambda r: float(r["criterion"]))
     assert float(best["stiffness"]) == 250.0
     assert float(best["criterion"]) == pytest.approx(c["passive_1.0_k250"], rel=1e-6)
-    assert load_gait(folder.parents[1] / best["gait_file"]).meta["criterion"] == float(best["criterion"])
+    assert load_gait(folder.parents[1] / best["gait_file"]).meta.criterion == float(best["criterion"])
 
 
 def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
@@ -131,7 +131,7 @@ def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
     for r in rows:
         if r["status"] == "converged":
             gait = load_gait(folder.parents[1] / r["gait_file"])
-            assert gait.meta["criterion"] == r["criterion"] and gait.meta["problem"] == "paper"
+            assert gait.meta.criterion == r["criterion"] and gait.meta.problem == "paper"
     verdicts = {title: (text, verdict) for title, text, verdict in findings(by_chain(rows))}
     text, verdict = next(v for t, v in verdicts.items() if t.startswith("The lowest C over stiffness"))
     assert verdict == "reproduced", text

@@ -31,8 +31,9 @@ GAIT = ROOT / "gaits" / "bound_1.0.npz"
 def _gait_file(tmp_path, **changes) -> str:
     """The committed bound gait with meta keys or arrays changed, as a new file."""
     gait = load_gait(GAIT)
-    meta = dict(gait.meta, **{k: v for k, v in changes.items() if k in gait.meta})
-    arrays = {k: v for k, v in changes.items() if k not in gait.meta}
+    raw = gait.meta.to_json()
+    meta = dict(raw, **{k: v for k, v in changes.items() if k in raw})
+    arrays = {k: v for k, v in changes.items() if k not in raw}
     path = tmp_path / "edited.npz"
     with np.load(GAIT) as npz:
         data = {k: npz[k] for k in npz.files}
@@ -272,7 +273,7 @@ def test_kill_inside_a_write_leaves_nothing_a_reader_sees(tmp_path, kind):
 
 def test_gait_files_bear_exactly_the_name_given(tmp_path):
     path = write_gait(tmp_path / "g.npz", dataclasses.replace(load_gait(GAIT)))
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.npz"] and load_gait(path).meta["speed"] == 1.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.npz"] and load_gait(path).meta.speed == 1.0
     with atomic_path(tmp_path / "x.json") as tmp:
         assert ".partial" in tmp and not list(tmp_path.glob(ROW_FILES))
 
@@ -667,7 +668,7 @@ def test_a_meta_value_of_the_wrong_type_is_one_line_naming_the_key(tmp_path, cap
     arrays = {
         name: getattr(gait, name) for name in ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
     }
-    np.savez(path, meta=np.array(json.dumps({**gait.meta, key: value})), **arrays)
+    np.savez(path, meta=np.array(json.dumps({**gait.meta.to_json(), key: value})), **arrays)
     assert main(["replay", str(path), "--steps", "1", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and "g.npz" in err[0], err

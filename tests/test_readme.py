@@ -26,7 +26,7 @@ def test_the_readme_python_example_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     namespace: dict = {}
     exec(compile(_python_example(), "README.md", "exec"), namespace)  # noqa: S102 (the README is the code under test)
-    assert namespace["gait"].meta["solver"]["status"] == "converged"
+    assert namespace["gait"].meta.solver["status"] == "converged"
     assert namespace["report"].passed
     assert (tmp_path / "out" / "bound_1.0.npz").is_file() and (tmp_path / "out" / "active_1.0.mp4").is_file()
     assert namespace["env"].observation_space.contains(namespace["obs"])
@@ -232,7 +232,7 @@ def test_the_reproducibility_probe_starts_from_the_committed_starts():
     cold = [p for p in todo if p["start"] == "guess"]
     assert [(p["mode"], p["speed"]) for p in cold] == list(probe.COLD)
     for p in cold:
-        starts = load_gait(ROOT / "docs" / "study" / "gaits" / f"{p['mode']}_{p['speed']}.npz").meta["solver"]["starts"]
+        starts = load_gait(ROOT / "docs" / "study" / "gaits" / f"{p['mode']}_{p['speed']}.npz").meta.solver["starts"]
         assert p["committed"] == next(s for s in starts if s["label"].startswith("guess"))["criterion"]
     for scan in probe.SCANS:
         mine = [p for p in todo if p.get("chain") == scan]

@@ -155,7 +155,7 @@ def test_friction_is_judged_against_the_gaits_own_mu():
     run = simulate(gait, 2)
     worst = validate(gait, run, 2)["checks"]["friction_ratio"]["value"]
     for mu, passed in ((worst * 1.01, True), (worst * 0.99, False)):
-        edited = dataclasses.replace(gait, meta=dict(gait.meta, mu=mu))
+        edited = dataclasses.replace(gait, meta=gait.meta.replace(mu=mu))
         check = validate(edited, run, 2)["checks"]["friction_ratio"]
         assert check["threshold"] == pytest.approx(mu) and check["pass"] is passed, (mu, check)
 
@@ -370,8 +370,8 @@ def test_a_gait_of_stronger_legs_is_walked_and_checked_with_its_own_motors():
     clamp its torques (those above 150 N m produce its motion; clamped at the MJCF's 150 N m, it failed)."""
     gait = load_gait(GAITS.parent / "docs" / "sensitivity" / "gaits" / "active_torque_300_2.2.npz")
     assert gait.leg_torque_max == 300.0 and np.abs(gait.tau).max() > 250.0
-    legs = [i for i, n in enumerate(gait.meta["actuator_names"]) if not n.startswith("shoulder")]
-    arms = [i for i in range(len(gait.meta["actuator_names"])) if i not in legs]
+    legs = [i for i, n in enumerate(gait.meta.actuator_names) if not n.startswith("shoulder")]
+    arms = [i for i in range(len(gait.meta.actuator_names)) if i not in legs]
     bounds = walker_model(gait).actuator_ctrlrange[:, 1]
     assert np.all(bounds[legs] == 300.0) and np.all(bounds[arms] == 60.0)
     replayed = replay_model(gait)

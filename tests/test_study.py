@@ -762,7 +762,7 @@ def test_a_continuation_starts_each_point_from_the_one_before_it_only(tmp_path, 
 
     gaits = ROOT / "docs" / "study" / "gaits"
     (tmp_path / "gaits").mkdir()
-    committed = {k: load_gait(gaits / f"passive_k_in_phase_1.0_k{k:g}.npz").meta["criterion"] for k in (48.0, 60.0)}
+    committed = {k: load_gait(gaits / f"passive_k_in_phase_1.0_k{k:g}.npz").meta.criterion for k in (48.0, 60.0)}
     for index, k, c, status in (
         (0, 48.0, committed[48.0], "converged"),
         (1, 60.0, committed[60.0], "converged"),
@@ -897,4 +897,4 @@ def test_the_readme_quotes_the_in_phase_continuation_as_its_report_computes_it()
     )
     assert all((r["replay"] == "pass") == (r["stiffness"] >= 8) for r in ok if r["stiffness"] > 0)
     # the two-pass scan here is the default study's as SLSQP solved it (the default before IPOPT)
-    assert all(load_gait(ROOT / r["gait_file"]).meta["solver"]["method"] == "slsqp" for r in two_pass)
+    assert all(load_gait(ROOT / r["gait_file"]).meta.solver["method"] == "slsqp" for r in two_pass)

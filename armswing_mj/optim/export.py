@@ -9,44 +9,35 @@ from armswing_mj.optim.evaluation import Evaluation
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.result import SolveResult
 from armswing_mj.robot.arms import ArmConfig
-from armswing_mj.robot.gaitfile import SCHEMA, Gait
+from armswing_mj.robot.gaitfile import SCHEMA, UNITS, Gait, GaitMeta
 from armswing_mj.robot.params import OPEN_LIMITS, GaitLimits, problem_of
 
 
 def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: dict[str, Any]) -> Gait:
     """The :class:`Gait` of an evaluated variable vector, with ``solver`` as meta.solver."""
     m, b = evaluation.motion, problem.biped
-    meta = {
-        "schema": SCHEMA,
-        "mode": b.mode,
-        "speed": problem.speed,
-        "stiffness": m.stiffness,
-        "step_length": m.step_length,
-        "step_time": m.step_time,
-        "ds_time": m.ds_time,
-        "mu": b.limits.mu,
-        "criterion": evaluation.criterion,
-        "solver": solver,
-        "problem": problem_of(b.limits),
-        "joint_names": list(b.joint_names),
-        "actuator_names": list(b.actuator_names),
-        "package_version": importlib.metadata.version("armswing-mj"),
-        "variables": evaluation.x.tolist(),
-        "variable_names": list(problem.layout.names),
-        "samples": [problem.n_ds, problem.n_ss],
-        "free_stiffness": cast(ArmConfig, problem.layout.arms).free,
-        "limits": _open_limits(b.limits),
-        "units": {
-            "t": "s",
-            "qpos": "m, rad",
-            "qvel": "m/s, rad/s",
-            "tau": "N m",
-            "grf": "N, N m",
-            "zmp": "m",
-            "impulse": "N s",
-            "criterion": "N^2 m s",
-        },
-    }
+    meta = GaitMeta(
+        schema=SCHEMA,
+        mode=b.mode,
+        speed=float(problem.speed),
+        stiffness=float(m.stiffness),
+        step_length=float(m.step_length),
+        step_time=float(m.step_time),
+        ds_time=float(m.ds_time),
+        mu=float(b.limits.mu),
+        criterion=float(evaluation.criterion),
+        solver=solver,
+        problem=problem_of(b.limits),
+        joint_names=tuple(b.joint_names),
+        actuator_names=tuple(b.actuator_names),
+        package_version=importlib.metadata.version("armswing-mj"),
+        variables=tuple(evaluation.x.tolist()),
+        variable_names=tuple(problem.layout.names),
+        samples=(problem.n_ds, problem.n_ss),
+        free_stiffness=cast(ArmConfig, problem.layout.arms).free,
+        limits=_open_limits(b.limits),
+        units=dict(UNITS),
+    )
     return Gait(
         t=m.t,
         phase=m.phase,

@@ -255,7 +255,7 @@ def optimize(
         todo += warm_starts(problem, g, branch=branch)
     for g in seeds:
         todo += warm_starts(
-            problem, g, label=f"seed {g.meta['speed']:g} m/s, k {g.stiffness:g}", branch=branch, reseed=False
+            problem, g, label=f"seed {g.meta.speed:g} m/s, k {g.stiffness:g}", branch=branch, reseed=False
         )
     if x0 is not None:
         todo.append(Start("given", problem.layout.check(x0), False))
@@ -269,11 +269,11 @@ def optimize(
             todo += warm_starts(
                 problem, gait_from_result(bound_problem, bound), label="bound-arm optimum", branch=branch
             )
-    nested_warm = [g for g in (*warm, *seeds) if not g.meta.get("free_stiffness")]
+    nested_warm = [g for g in (*warm, *seeds) if not g.meta.free_stiffness]
     own = [
         g
         for g in nested_warm
-        if g.stiffness == arms.stiffness and float(g.meta["speed"]) == float(speed) and g.mode == arms.mode
+        if g.stiffness == arms.stiffness and float(g.meta.speed) == float(speed) and g.mode == arms.mode
     ]
     if arms.free and own:  # an optimum of the very fixed-k problem, a multi-start's result: nested as it is
         todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", warm_start(own[0], problem), False))

@@ -39,12 +39,12 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     The joint rates are scaled by the ratio of the speeds (a gait at speed V sweeps the same
     angles in a time proportional to 1/V).
     """
-    names = list(gait.meta.get("variable_names") or [])
-    if not names:
+    names, recorded = list(gait.meta.variable_names or []), gait.meta.variables
+    if not names or recorded is None:
         raise ValueError("warm start needs a gait file with its optimisation variables (meta.variable_names)")
     lay = problem.layout
     assert isinstance(lay.arms, ArmConfig)  # GaitLayout makes it one
-    values = dict(zip(names, gait.meta["variables"]))
+    values = dict(zip(names, recorded))
     values.setdefault("stiffness", gait.stiffness)
     missing = [n for n in lay.names if "shoulder" not in n and n != "stiffness" and n not in values]
     if missing:
@@ -56,7 +56,7 @@ def warm_start(gait: Gait, problem: GaitProblem) -> np.ndarray:
     x = np.array([values.get(n, g) for n, g in zip(lay.names, guess)], float)
     if lay.arms.swinging_freely and "arm_0.shoulder_1" not in values:
         x[lay.slice("arm_0")] = 0.0
-    ratio = problem.speed / float(gait.meta["speed"])
+    ratio = problem.speed / float(gait.meta.speed)
     for group in ("v_ds", "v_end"):
         x[lay.slice(group)] *= ratio
     if lay.arms.swinging_freely:
@@ -74,7 +74,7 @@ def warm_starts(
     off ``branch``, re-seeded on it).
     Branches of a chain can cross: the opposite-phase optimum may be the lower one at one
     speed and the in-phase one at the next."""
-    label = label or f"warm {gait.meta['speed']:g} m/s, k {gait.stiffness:g}"
+    label = label or f"warm {gait.meta.speed:g} m/s, k {gait.stiffness:g}"
     x = warm_start(gait, problem)
     starts = [Start(label, x, False)]
     if cast(ArmConfig, problem.layout.arms).has_shoulders:

@@ -19,7 +19,7 @@ import math
 import os
 import pathlib
 import zipfile
-from typing import Any, cast
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -30,21 +30,17 @@ from armswing_mj.robot.phases import Phase
 
 SCHEMA = "armswing-gait/1"
 ARRAYS = ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
-META_KEYS = (
-    "schema",
-    "mode",
-    "speed",
-    "stiffness",
-    "step_length",
-    "step_time",
-    "ds_time",
-    "mu",
-    "criterion",
-    "solver",
-    "joint_names",
-    "actuator_names",
-    "package_version",
-)
+#: The arrays' units, as a gait file's meta.units records them.
+UNITS = {
+    "t": "s",
+    "qpos": "m, rad",
+    "qvel": "m/s, rad/s",
+    "tau": "N m",
+    "grf": "N, N m",
+    "zmp": "m",
+    "impulse": "N s",
+    "criterion": "N^2 m s",
+}
 #: The columns of ``grf``: foot 1 (fx, fz, my), then foot 2; forces in N on the foot, world axes; my in
 #: N m about +y at the heel; in double support the point forces at heel_1 and toe_2 (my = 0).
 GRF_FIELDS = ("fx_1", "fz_1", "my_1", "fx_2", "fz_2", "my_2")
@@ -82,6 +78,89 @@ class GaitFileError(ValueError):
 
 
 @dataclasses.dataclass(frozen=True)
+class GaitMeta:
+    """A gait file's meta (docs/spec.md section 6), every key with its unit: what the step is, under
+    which problem it was solved, and by which solver and package. Read and written as a JSON object,
+    validated at both (:meth:`from_json`); the fields from ``problem`` on may be absent from a file of
+    an older writer (None, or False for ``free_stiffness``)."""
+
+    schema: str  #: :data:`SCHEMA`
+    mode: str  #: arm mode: bound, active or passive
+    speed: float  #: V, m/s, in (0, MAX_SPEED]
+    stiffness: float  #: shoulder spring k, N m/rad (the optimum's with a free stiffness)
+    step_length: float  #: m, in (0, MAX_STEP_LENGTH]
+    step_time: float  #: T, s, in (0, MAX_STEP_TIME]
+    ds_time: float  #: double support's duration, s, in (0, T)
+    mu: float  #: the friction coefficient of the cone the step was optimised in
+    criterion: float  #: C, N^2 m s (eq. 7)
+    solver: dict[str, Any]  #: the solver's record: status, iterations, violation, every start
+    joint_names: tuple[str, ...]  #: the qpos columns' joints, distinct
+    actuator_names: tuple[str, ...]  #: the tau columns' actuators, distinct
+    package_version: str  #: the armswing-mj version that wrote the file
+    problem: str | None = None  #: the problem variant (robot.params.PROBLEMS): paper, margins
+    variables: tuple[float, ...] | None = None  #: the optimiser's vector (for warm starts)
+    variable_names: tuple[str, ...] | None = None  #: one name per variable
+    samples: tuple[int, int] | None = None  #: (n_ds, n_ss), samples per phase
+    free_stiffness: bool = False  #: k was a variable of the optimisation
+    limits: dict[str, Any] | None = None  #: the open limits the step was solved under (None: the defaults)
+    units: dict[str, str] | None = None  #: the arrays' units, for readers of the raw file
+
+    #: The keys every file holds.
+    REQUIRED: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def from_json(cls, raw: object, where: str) -> GaitMeta:
+        """The meta of a JSON object, else :class:`GaitFileError` naming ``where`` and the key."""
+        if not isinstance(raw, dict):
+            raise GaitFileError(f"{where}: meta must be a JSON object, got {type(raw).__name__}")
+        missing = [k for k in cls.REQUIRED if k not in raw]
+        if missing:
+            raise GaitFileError(f"{where}: meta lacks {', '.join(missing)}")
+        unknown = sorted(set(raw) - set(_META_FIELDS))
+        if unknown:
+            raise GaitFileError(
+                f"{where}: meta has unknown keys {', '.join(unknown)} (known: {', '.join(_META_FIELDS)})"
+            )
+        if raw["schema"] != SCHEMA:
+            raise GaitFileError(f"{where}: schema must be {SCHEMA!r}, got {raw['schema']!r}")
+        _check_meta_values(raw, where)
+        values = dict(raw)
+        for key in ("speed", "stiffness", "step_length", "step_time", "ds_time", "mu", "criterion"):
+            values[key] = float(raw[key])
+        for key in ("joint_names", "actuator_names", "variables", "variable_names", "samples"):
+            if raw.get(key) is not None:
+                values[key] = tuple(raw[key])
+        try:
+            ArmConfig(values["mode"], values["stiffness"])
+        except ValueError as exc:
+            raise GaitFileError(f"{where}: {exc}") from None
+        return cls(**values)
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of the file (the absent optional keys left out)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if value is None:
+                continue
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+        return out
+
+    def replace(self, **changes: Any) -> GaitMeta:
+        """A copy with ``changes`` (field names)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def arms(self) -> ArmConfig:
+        """The arm configuration the gait walks with: its mode and (fixed) shoulder spring."""
+        return ArmConfig(self.mode, self.stiffness)
+
+
+GaitMeta.REQUIRED = tuple(f.name for f in dataclasses.fields(GaitMeta) if f.default is dataclasses.MISSING)
+_META_FIELDS = tuple(f.name for f in dataclasses.fields(GaitMeta))
+
+
+@dataclasses.dataclass(frozen=True)
 class Gait:
     """One optimal step, as stored in a gait file (see the module docstring for shapes)."""
 
@@ -94,50 +173,56 @@ class Gait:
     grf: np.ndarray
     zmp: np.ndarray
     impulse: np.ndarray
-    meta: dict[str, Any]
+    meta: GaitMeta
 
     @property
     def mode(self) -> str:
-        return cast(str, self.meta["mode"])
+        return self.meta.mode
 
     @property
     def stiffness(self) -> float:
-        return float(self.meta["stiffness"])
+        """k, N m/rad."""
+        return self.meta.stiffness
 
     @property
     def arms(self) -> ArmConfig:
         """The arm configuration the gait walks with: its mode and (fixed) shoulder spring."""
-        return ArmConfig(self.meta["mode"], self.meta["stiffness"])
+        return self.meta.arms
 
     @property
     def leg_torque_max(self) -> float | None:
         """The hip, knee and ankle torque bound the gait was optimised under, N m (None: the MJCF's)."""
-        value = (self.meta.get("limits") or {}).get("leg_torque_max")
+        value = (self.meta.limits or {}).get("leg_torque_max")
         return None if value is None else float(value)
 
     @property
     def limits(self) -> GaitLimits:
         """The limits the gait was solved under: its problem variant's margins (meta.problem) on the open
         limits its meta records (a sensitivity study's; the defaults where it records none)."""
-        recorded = {k: v for k, v in (self.meta.get("limits") or {}).items() if v is not None}
-        return problem_limits(self.meta["problem"], DEFAULT_LIMITS.replaced(recorded))
+        if self.meta.problem is None:
+            raise ValueError("the gait's meta records no problem variant (meta.problem): its limits are unknown")
+        recorded = {k: v for k, v in (self.meta.limits or {}).items() if v is not None}
+        return problem_limits(self.meta.problem, DEFAULT_LIMITS.replaced(recorded))
 
     @property
     def speed(self) -> float:
         """V, m/s."""
-        return float(self.meta["speed"])
+        return self.meta.speed
 
     @property
     def step_length(self) -> float:
-        return float(self.meta["step_length"])
+        """m."""
+        return self.meta.step_length
 
     @property
     def step_time(self) -> float:
-        return float(self.meta["step_time"])
+        """T, s."""
+        return self.meta.step_time
 
     @property
     def ds_time(self) -> float:
-        return float(self.meta["ds_time"])
+        """s."""
+        return self.meta.ds_time
 
     @property
     def n_ds(self) -> int:
@@ -148,9 +233,10 @@ class Gait:
 def write_gait(path: str | os.PathLike[str], gait: Gait) -> pathlib.Path:
     """Write ``gait`` to ``path`` atomically (temporary file in the same folder, then rename)."""
     path = pathlib.Path(path)
-    _validate(gait, str(path))
+    meta = gait.meta.to_json()
+    _validate(dataclasses.replace(gait, meta=GaitMeta.from_json(meta, str(path))), str(path))
     with atomic_path(path) as tmp, open(tmp, "wb") as f:  # a handle: numpy adds no ".npz" to the name
-        np.savez(f, meta=np.array(json.dumps(gait.meta)), **{name: getattr(gait, name) for name in ARRAYS})
+        np.savez(f, meta=np.array(json.dumps(meta)), **{name: getattr(gait, name) for name in ARRAYS})
     return path
 
 
@@ -182,9 +268,7 @@ def load_gait(path: str | os.PathLike[str]) -> Gait:
         meta = json.loads(str(meta_raw))
     except json.JSONDecodeError as exc:
         raise GaitFileError(f"{path}: meta is not valid JSON ({exc})") from None
-    if not isinstance(meta, dict):
-        raise GaitFileError(f"{path}: meta must be a JSON object, got {type(meta).__name__}")
-    gait = Gait(meta=meta, **arrays)
+    gait = Gait(meta=GaitMeta.from_json(meta, str(path)), **arrays)
     _validate(gait, str(path))
     return gait
 
@@ -214,21 +298,14 @@ def _check_sizes(path: pathlib.Path) -> None:
 
 
 def _validate(gait: Gait, where: str) -> None:
-    meta = gait.meta
-    missing = [k for k in META_KEYS if k not in meta]
-    if missing:
-        raise GaitFileError(f"{where}: meta lacks {', '.join(missing)}")
-    if meta["schema"] != SCHEMA:
-        raise GaitFileError(f"{where}: schema must be {SCHEMA!r}, got {meta['schema']!r}")
-    try:
-        arms = gait.arms
-    except ValueError as exc:
-        raise GaitFileError(f"{where}: {exc}") from None
-    nq, nu = _names(where, meta, "joint_names"), _names(where, meta, "actuator_names")
-    if ("shoulder_1" in meta["joint_names"]) != arms.has_shoulders:
+    """The arrays against their meta (validated already): shapes from the names, finite floats, the phases
+    in order and the times from 0 to ds_time to step_time."""
+    meta, arms = gait.meta, gait.arms
+    nq, nu = len(meta.joint_names), len(meta.actuator_names)
+    if ("shoulder_1" in meta.joint_names) != arms.has_shoulders:
         raise GaitFileError(
             f"{where}: joint_names must {'' if arms.has_shoulders else 'not '}hold the shoulders "
-            f"for {arms}; got {meta['joint_names']}"
+            f"for {arms}; got {list(meta.joint_names)}"
         )
     n = gait.t.shape[0] if gait.t.ndim == 1 else -1
     expected = {
@@ -253,6 +330,53 @@ def _validate(gait: Gait, where: str) -> None:
         raise GaitFileError(f"{where}: phase must be 0 (DS) then 1 (SS); got values {np.unique(gait.phase).tolist()}")
     if np.any(np.diff(gait.t) < 0):
         raise GaitFileError(f"{where}: t must be non-decreasing")
+    if not np.issubdtype(gait.phase.dtype, np.integer) or set(np.unique(gait.phase)) != {0, 1}:
+        raise GaitFileError(
+            f"{where}: phase must hold both phases, integers 0 (DS) then 1 (SS); got "
+            f"{np.unique(gait.phase).tolist()} ({gait.phase.dtype})"
+        )
+    for name in ARRAYS:
+        array = getattr(gait, name)
+        if name != "phase" and not np.issubdtype(array.dtype, np.floating):
+            raise GaitFileError(f"{where}: array {name} must hold floats, got {array.dtype}")
+    _check_times(gait, where)
+
+
+def _check_times(gait: Gait, where: str) -> None:
+    ds, ss = gait.t[gait.phase == Phase.DOUBLE], gait.t[gait.phase == Phase.SINGLE]
+    tol = 1e-9 * max(1.0, gait.step_time)
+    if not (
+        abs(ds[0]) <= tol
+        and abs(ds[-1] - gait.ds_time) <= tol
+        and abs(ss[0] - gait.ds_time) <= tol
+        and abs(ss[-1] - gait.step_time) <= tol
+        and np.all(np.diff(ds) > 0)
+        and np.all(np.diff(ss) > 0)
+    ):
+        raise GaitFileError(
+            f"{where}: t must rise strictly from 0 to ds_time in DS and from ds_time to step_time "
+            f"in SS (the impact sample in both); got {gait.t[0]:g} ... {gait.t[-1]:g} s"
+        )
+
+
+#: Meta keys other than the numbers and names, by the JSON type they must hold when present.
+META_TYPES = {
+    "mode": str,
+    "solver": dict,
+    "package_version": str,
+    "problem": str,
+    "free_stiffness": bool,
+    "limits": dict,
+    "variable_names": list,
+    "variables": list,
+    "samples": list,
+    "units": dict,
+}
+
+
+def _check_meta_values(meta: dict[str, Any], where: str) -> None:
+    """The values of a meta object: the numbers finite and in range, the names distinct, each key of
+    :data:`META_TYPES` of its type, the variables finite numbers, one per name."""
     for key in ("speed", "stiffness", "step_length", "step_time", "ds_time", "mu", "criterion"):
         value = meta[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
@@ -264,55 +388,15 @@ def _validate(gait: Gait, where: str) -> None:
     ):
         if not low < meta[key] <= high:
             raise GaitFileError(f"{where}: meta.{key} must be in ({low:g}, {high:g}] {unit}, got {meta[key]!r}")
-    _check_meta_types(meta, where)
+    for key, kind in META_TYPES.items():
+        if meta.get(key) is not None and not isinstance(meta[key], kind):
+            raise GaitFileError(f"{where}: meta.{key} must be a JSON {kind.__name__}, got {meta[key]!r:.80}")
     if not 0 < meta["ds_time"] < meta["step_time"]:
         raise GaitFileError(
             f"{where}: meta.ds_time must be in (0, step_time = {meta['step_time']:g}) s, got {meta['ds_time']!r}"
         )
-    if not np.issubdtype(gait.phase.dtype, np.integer) or set(np.unique(gait.phase)) != {0, 1}:
-        raise GaitFileError(
-            f"{where}: phase must hold both phases, integers 0 (DS) then 1 (SS); got "
-            f"{np.unique(gait.phase).tolist()} ({gait.phase.dtype})"
-        )
-    for name in ARRAYS:
-        array = getattr(gait, name)
-        if name != "phase" and not np.issubdtype(array.dtype, np.floating):
-            raise GaitFileError(f"{where}: array {name} must hold floats, got {array.dtype}")
-    ds, ss = gait.t[gait.phase == Phase.DOUBLE], gait.t[gait.phase == Phase.SINGLE]
-    tol = 1e-9 * max(1.0, meta["step_time"])
-    if not (
-        abs(ds[0]) <= tol
-        and abs(ds[-1] - meta["ds_time"]) <= tol
-        and abs(ss[0] - meta["ds_time"]) <= tol
-        and abs(ss[-1] - meta["step_time"]) <= tol
-        and np.all(np.diff(ds) > 0)
-        and np.all(np.diff(ss) > 0)
-    ):
-        raise GaitFileError(
-            f"{where}: t must rise strictly from 0 to ds_time in DS and from ds_time to step_time "
-            f"in SS (the impact sample in both); got {gait.t[0]:g} ... {gait.t[-1]:g} s"
-        )
-
-
-#: Meta keys other than the numbers and names checked above, by the JSON type they must hold when present
-#: (the optional ones: a file of an older writer may lack them).
-META_TYPES = {
-    "mode": str,
-    "solver": dict,
-    "package_version": str,
-    "problem": str,
-    "free_stiffness": bool,
-    "limits": dict,
-    "variable_names": list,
-    "variables": list,
-}
-
-
-def _check_meta_types(meta: dict[str, Any], where: str) -> None:
-    """Each meta value of :data:`META_TYPES` of its type, and the variables finite numbers, one per name."""
-    for key, kind in META_TYPES.items():
-        if key in meta and not isinstance(meta[key], kind):
-            raise GaitFileError(f"{where}: meta.{key} must be a JSON {kind.__name__}, got {meta[key]!r:.80}")
+    _names(where, meta, "joint_names")
+    _names(where, meta, "actuator_names")
     names, values = meta.get("variable_names"), meta.get("variables")
     if names is not None and not all(isinstance(n, str) for n in names):
         raise GaitFileError(f"{where}: meta.variable_names must be a list of names, got {names!r:.80}")
@@ -324,6 +408,11 @@ def _check_meta_types(meta: dict[str, Any], where: str) -> None:
         raise GaitFileError(
             f"{where}: meta.variables must have one value per variable name ({len(names)} names), got {len(values)}"
         )
+    samples = meta.get("samples")
+    if samples is not None and not (
+        len(samples) == 2 and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in samples)
+    ):
+        raise GaitFileError(f"{where}: meta.samples must be [n_ds, n_ss], two positive integers, got {samples!r:.80}")
 
 
 def _names(where: str, meta: dict[str, Any], key: str) -> int:

@@ -114,8 +114,9 @@ class Physics:
     def check_gait(self, gait: Gait) -> None:
         """ValueError unless a gait's joint and actuator names are this model's, in its order."""
         for key, names in (("joint_names", self.joint_names), ("actuator_names", self.actuator_names)):
-            if tuple(gait.meta[key]) != names:
-                raise ValueError(f"gait {key} must be {list(names)} for {gait.arms}; got {gait.meta[key]}")
+            got = getattr(gait.meta, key)
+            if tuple(got) != names:
+                raise ValueError(f"gait {key} must be {list(names)} for {gait.arms}; got {list(got)}")
 
     def touching(self, data: mujoco.MjData) -> np.ndarray:
         """(4,) 1.0 where the contact geoms of :data:`CONTACTS` (heel_1, toe_1, heel_2, toe_2) touch the

@@ -42,11 +42,11 @@ def _task(path: str) -> dict:
     report = consistency(gait)
     row = {
         "gait_file": path,
-        "problem": gait.meta.get("problem", ""),
+        "problem": gait.meta.problem or "",
         "mode": gait.mode,
         "speed": gait.speed,
         "stiffness": gait.stiffness,
-        "criterion": float(gait.meta["criterion"]),
+        "criterion": float(gait.meta.criterion),
         "consistent": report["passed"],
         "failed_checks": " ".join(k for k, c in report["checks"].items() if not c["pass"]),
     }

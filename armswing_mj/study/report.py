@@ -111,7 +111,7 @@ def figure_profiles(path, gait_file: str) -> pathlib.Path:
     ax_q.set_ylabel("joint angle [deg]")
     ax_q.set_xlabel("t [s] (two steps; double support shaded)")
     ax_t.legend(fontsize=8, ncol=4)
-    ax_t.set_title(f"{gait.mode} arms at {gait.meta['speed']} m/s: optimal torques and angles", fontsize=9)
+    ax_t.set_title(f"{gait.mode} arms at {gait.meta.speed} m/s: optimal torques and angles", fontsize=9)
     return save_figure(fig, path)
 
 

@@ -51,7 +51,7 @@ def _task(path: str, steps: int, scales: Sequence[float], controller: str) -> li
         rows.append(
             {
                 "gait_file": path,
-                "problem": gait.meta.get("problem", ""),
+                "problem": gait.meta.problem or "",
                 "mode": gait.mode,
                 "speed": gait.speed,
                 "stiffness": gait.stiffness,

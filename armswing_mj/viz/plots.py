@@ -310,7 +310,7 @@ def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
     ax_f.set_ylabel("force on the foot [N]")
     ax_f.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, 1.0), framealpha=0.9)
     ax_f.set_ylim(top=ax_f.get_ylim()[1] * 1.25)
-    mu = float(gait.meta["mu"])
+    mu = float(gait.meta.mu)
     ax_mu.axhline(mu, color="#b2182b", lw=1, ls="--")
     ax_mu.text(gait.step_time, mu, f" μ = {mu:g}", va="center", ha="left", fontsize=7, color="#b2182b")
     ax_mu.set_ylim(0, max(1.0, 1.15 * mu))

@@ -80,8 +80,8 @@ def _per_phase(gait: Gait, values: np.ndarray, rule) -> np.ndarray:
 
 def audit(gait: Gait) -> Audit:
     """Every check of the module's table on ``gait``."""
-    solver = gait.meta.get("solver") or {}
-    c_file = float(gait.meta["criterion"])
+    solver = gait.meta.solver or {}
+    c_file = float(gait.meta.criterion)
     checks = {
         "recorded_status": Check(str(solver.get("status")), "converged", "==", "", solver.get("status") == "converged"),
         "recorded_violation": compare(float(solver.get("max_violation", np.inf)), "<=", VIOLATION, "scaled"),

@@ -210,7 +210,7 @@ def no_fall(steps: list[dict], n_steps: int, fell_at: float | None) -> Check:
 def friction_ratio(steps: list[dict], gait: Gait, th: Thresholds) -> Check:
     """The largest |fx| / fz of a loaded foot in any step, against ``th.friction_ratio`` (None: the gait's mu)."""
     worst = max((max(s["friction_ratio"].values()) for s in steps), default=float("nan"))
-    return compare(worst, "<=", float(gait.meta["mu"]) if th.friction_ratio is None else th.friction_ratio, "1")
+    return compare(worst, "<=", float(gait.meta.mu) if th.friction_ratio is None else th.friction_ratio, "1")
 
 
 def unexpected_contacts(steps: list[dict]) -> Check:
@@ -311,7 +311,7 @@ def validate(gait: Gait, run: Run, steps: int, thresholds: Thresholds = Threshol
             "mode": gait.mode,
             "speed": gait.speed,
             "stiffness": gait.stiffness,
-            "criterion": gait.meta["criterion"],
+            "criterion": gait.meta.criterion,
         },
         "steps_requested": steps,
         "steps_completed": len(s),
