@@ -898,3 +898,29 @@ def test_the_readme_quotes_the_in_phase_continuation_as_its_report_computes_it()
     assert all((r["replay"] == "pass") == (r["stiffness"] >= 8) for r in ok if r["stiffness"] > 0)
     # the two-pass scan here is the default study's as SLSQP solved it (the default before IPOPT)
     assert all(load_gait(ROOT / r["gait_file"]).meta.solver["method"] == "slsqp" for r in two_pass)
+
+
+@pytest.mark.parametrize("folder", sorted(p.parent.name for p in (ROOT / "docs").glob("*/results.csv")))
+def test_the_committed_tables_and_rows_hold_the_study_rows_declared_types(folder):
+    """StudyRow declares each key's type once: a results.csv's header is its columns in order (an older
+    writer's, a subsequence of them), and each cell read back, and each value of each row file, is of its
+    declared type (a blank number NaN)."""
+    import csv
+    import math
+
+    from armswing_mj.study.storage import COLUMNS, ROW_TYPES
+
+    kinds = {"a number": (int, float), "an integer": int, "a string": str, "a bool": bool}
+    out = ROOT / "docs" / folder
+    with open(out / "results.csv", newline="") as f:
+        header = tuple(next(csv.reader(f)))
+    assert header == tuple(c for c in COLUMNS if c in header)
+    table, rows = read_table(out / "results.csv"), collect(out)
+    assert table and (header == COLUMNS and len(rows) == len(table) if rows else True)
+    for row in table + rows:
+        for key, value in row.items():
+            kind = ROW_TYPES[key]
+            if kind == "a list of integers":
+                assert all(type(v) is int for v in value)
+            elif not (isinstance(value, float) and math.isnan(value)):
+                assert isinstance(value, kinds[kind]) and (kind == "a bool") == isinstance(value, bool), (key, value)

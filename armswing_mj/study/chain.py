@@ -20,7 +20,7 @@ from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_ga
 from armswing_mj.robot.physics import Physics, resonance_phase
 from armswing_mj.study.config import Chain
 from armswing_mj.study.rows import refinement, result_row
-from armswing_mj.study.storage import collect, draft_path, read_row, row_gait_path, row_path, write_row
+from armswing_mj.study.storage import StudyRow, collect, draft_path, read_row, row_gait_path, row_path, write_row
 
 if TYPE_CHECKING:  # the optimiser is imported where a point is solved: a chain's plan and rows need none of it
     from armswing_mj.optim.pipeline import Multistart
@@ -91,7 +91,7 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: 
     return (*optimize(_multistart(chain, arms, speed)), True)
 
 
-def _settled(chain: Chain, row: dict) -> bool:
+def _settled(chain: Chain, row: StudyRow) -> bool:
     """The row's gait converged on the chain's arm branch (any, without one)."""
     return row["status"] == "converged" and (chain.branch is None or row["arm_phase"] == chain.branch)
 
@@ -105,7 +105,7 @@ def _on_branch(chain: Chain, problem, result) -> bool:
     )
 
 
-def _seed_optima(chain: Chain, out: pathlib.Path) -> list[dict]:
+def _seed_optima(chain: Chain, out: pathlib.Path) -> list[StudyRow]:
     """The converged rows, with a gait file, of a chain's ``seeds``."""
     return [r for r in collect(out, list(chain.seeds)) if r["status"] == "converged" and r["gait_file"]]
 
@@ -175,7 +175,7 @@ class ChainRun:
                     if store[i].get("gait_file"):
                         self.gaits[i] = load_gait(row_gait_path(self.out, store[i]))
 
-    def run(self, seeded: dict) -> list[dict]:
+    def run(self, seeded: dict) -> list[StudyRow]:
         """Solve the missing points (``seeded``: the seed gaits by speed, or a continuation's ``start``)."""
         if self.chain.continuation:
             self.continuation(seeded["start"])
@@ -187,7 +187,7 @@ class ChainRun:
                     folder.rmdir()
         return [self.rows[i] for i in sorted(self.rows)]
 
-    def row_of(self, i: int, problem, result, warm_from: list[int]) -> dict:
+    def row_of(self, i: int, problem, result, warm_from: list[int]) -> StudyRow:
         """Point i's row of a solve started from ``warm_from``; its gait written (and kept) if it converged."""
         chain = self.chain
         speed, k = chain.points[i]
@@ -212,7 +212,7 @@ class ChainRun:
         )
         return row
 
-    def finish(self, i: int, row: dict, began: float) -> None:
+    def finish(self, i: int, row: StudyRow, began: float) -> None:
         """Replay point i's gait (if it has one) and write its final row."""
         from armswing_mj.walk.replay import replay
         from armswing_mj.walk.report import Report
@@ -250,7 +250,7 @@ class ChainRun:
                 )
                 write_row(draft_path(self.out, chain, i), self.drafts[i])
 
-    def kept(self, i: int, row: dict, problem, result, tried: list[int]) -> dict:
+    def kept(self, i: int, row: StudyRow, problem, result, tried: list[int]) -> StudyRow:
         """Point i's row after a second-pass solve started from ``tried``: the result's if it converged on
         the branch below the row's C (or the row has not), else the row (marked improved if replaced)."""
         chain = self.chain
@@ -319,7 +319,7 @@ class ChainRun:
             self.finish(i, row, time.perf_counter())
 
 
-def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -> list[dict]:
+def run_chain(chain: Chain, out_dir: str, replay_steps: int, digest: str = "") -> list[StudyRow]:
     """Solve a chain (in a worker), writing each row as it completes; a stiffness scan with
     ``refine`` > 0 then adds points around its amplitude peaks and predicted resonances
     (:func:`armswing_mj.study.rows.refinement`) until each of its first REFINE_PEAKS peaks is known to ``refine``

@@ -38,6 +38,7 @@ from armswing_mj.study.machine import machine
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.storage import (
     TIMING_FILE,
+    StudyRow,
     collect,
     draft_path,
     read_row,
@@ -208,7 +209,7 @@ def run_study(
     scheduler: str | None = None,
     progress: Callable[[str], None] | None = None,
     restart: bool = False,
-) -> list[dict]:
+) -> list[StudyRow]:
     """Run (or resume) a study; returns its rows. Progress lines go to ``progress``.
 
     The configuration is validated whole before anything is written; the folder is locked for the
@@ -232,7 +233,7 @@ def run_study(
         lock.close()
 
 
-def _run(config, out, chains, names, executor, workers, scheduler, progress) -> list[dict]:
+def _run(config, out, chains, names, executor, workers, scheduler, progress) -> list[StudyRow]:
     digest = config_hash(config)
     total = sum(len(c.points) for c in chains)
     steps = int(config.get("replay_steps", 10))

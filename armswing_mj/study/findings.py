@@ -23,6 +23,7 @@ from armswing_mj.study.grouping import (
     speed_chains,
 )
 from armswing_mj.study.rows import STEP_TIME_JUMP, amplitude_peaks
+from armswing_mj.study.storage import StudyRow
 
 PAPER_SPEED_LIMITS = {"bound": 1.65, "active": 2.1}
 
@@ -57,12 +58,12 @@ def arm_period(stiffness: float) -> float:
     return Physics.of("passive").arm.period(stiffness)
 
 
-def stride_ratio(row: dict) -> float:
+def stride_ratio(row: StudyRow) -> float:
     """2T / To(k) of a row (eq. 23: near an integer j at a resonance)."""
     return 2 * row["step_time"] / arm_period(row["stiffness"])
 
 
-def peak_lines(rows: list[dict]) -> list[str]:
+def peak_lines(rows: list[StudyRow]) -> list[str]:
     """One line per arm-amplitude peak of a stiffness scan: k, amplitude, T, To, 2T/To, j, phase, C."""
     lines = []
     for r in amplitude_peaks(rows):
@@ -110,7 +111,7 @@ def resonance_lines(chains) -> list[str]:
     return lines + [""]
 
 
-def jumped_resonances(ok: list[dict]) -> list[tuple[dict, dict, list[int], bool]]:
+def jumped_resonances(ok: list[StudyRow]) -> list[tuple[dict, dict, list[int], bool]]:
     """Where a stiffness scan's optimum jumps across resonances: neighbouring converged rows (in
     increasing k) whose step times differ by more than :data:`armswing_mj.study.rows.STEP_TIME_JUMP` (a
     change of branch, not the step following k) and whose 2T/To(k) straddle orders j of eq. 23, each with
@@ -138,7 +139,7 @@ def _jump_clause(a: dict, b: dict, orders: list[int], met: bool) -> str:
     )
 
 
-def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] | None = None) -> Finding:
+def resonance_finding(name: str, ok: list[StudyRow], others: dict[str, list[StudyRow]] | None = None) -> Finding:
     """The Fig. 12 finding of one stiffness scan's converged rows: the first amplitude peak obeys
     2T = j To(k) within 10%, its amplitude is at least twice that at the smallest k, odd-j peaks
     swing in opposite phase and even-j in phase (at least one of each), and C at the first peak
@@ -206,7 +207,7 @@ def resonance_finding(name: str, ok: list[dict], others: dict[str, list[dict]] |
     return Finding(title, "; ".join(text), verdict(all(checks), any(checks)))
 
 
-def branch_finding(scans: dict[str, list[dict]]) -> Finding | None:
+def branch_finding(scans: dict[str, list[StudyRow]]) -> Finding | None:
     """Over two or more stiffness scans of one mode, speed and problem (e.g. one per arm branch):
     the lowest C over k and scans against the lowest C at the smallest k; the paper (Fig. 12):
     the first resonance, j = 1 with the arms in opposite phase, gives the lowest C."""
@@ -380,7 +381,7 @@ def findings(chains) -> list[Finding]:
 SPEED_LIMIT_TOLERANCE = 0.1
 
 
-def speed_limit(rows: list[dict]) -> tuple[float, str]:
+def speed_limit(rows: list[StudyRow]) -> tuple[float, str]:
     """The highest converged speed of a speed chain (m/s), and the worst constraint group of the first
     failure above it ("" if none failed above; "n/a" if none converged)."""
     ok = [r["speed"] for r in converged_rows(rows)]

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from armswing_mj.study.storage import StudyRow
 
-def by_chain(rows: list[dict]) -> dict[str, list[dict]]:
-    chains: dict[str, list[dict]] = {}
+
+def by_chain(rows: list[StudyRow]) -> dict[str, list[StudyRow]]:
+    chains: dict[str, list[StudyRow]] = {}
     for r in rows:
         chains.setdefault(r["chain"], []).append(r)
     for rs in chains.values():
@@ -24,15 +26,15 @@ def speed_chains(chains):
     return {n: rs for n, rs in chains.items() if len({r["speed"] for r in rs}) > 1}
 
 
-def by_problem(chains: dict[str, list[dict]]) -> dict[str, dict[str, list[dict]]]:
+def by_problem(chains: dict[str, list[StudyRow]]) -> dict[str, dict[str, list[StudyRow]]]:
     """The chains grouped by their rows' problem variant, the paper's first."""
-    groups: dict[str, dict[str, list[dict]]] = {}
+    groups: dict[str, dict[str, list[StudyRow]]] = {}
     for name, rs in chains.items():
         groups.setdefault(rs[0].get("problem") or "paper", {})[name] = rs
     return dict(sorted(groups.items(), key=lambda item: item[0] != "paper"))
 
 
-def _stiffness_scans(chains) -> dict[str, list[dict]]:
+def _stiffness_scans(chains) -> dict[str, list[StudyRow]]:
     return {
         n: rs
         for n, rs in chains.items()
@@ -40,21 +42,21 @@ def _stiffness_scans(chains) -> dict[str, list[dict]]:
     }
 
 
-def _scan_key(rows: list[dict]) -> tuple:
+def _scan_key(rows: list[StudyRow]) -> tuple:
     return rows[0]["speed"], rows[0]["mode"], rows[0].get("problem")
 
 
-def continued(rows: list[dict]) -> str:
+def continued(rows: list[StudyRow]) -> str:
     """A scan's continuation direction ("down", "up"; "" for a two-pass scan or a table without the column)."""
     return rows[0].get("continuation") or ""
 
 
-def scan_groups(chains) -> list[dict[str, list[dict]]]:
+def scan_groups(chains) -> list[dict[str, list[StudyRow]]]:
     """The stiffness scans of ``chains`` grouped as the arm branches of one scan: the same speed, mode and
     problem, each along another branch (rows of a table without a branch column: each chain its own).
     Scans that share a branch (a sensitivity's settings) and continuations (one branch followed in k,
     :func:`continuations`) stand alone."""
-    groups: dict[tuple, dict[str, list[dict]]] = {}
+    groups: dict[tuple, dict[str, list[StudyRow]]] = {}
     alone = []
     for name, rs in _stiffness_scans(chains).items():
         if continued(rs):
@@ -68,7 +70,7 @@ def scan_groups(chains) -> list[dict[str, list[dict]]]:
     return out + alone
 
 
-def continuations(chains, group: dict[str, list[dict]]) -> dict[str, list[dict]]:
+def continuations(chains, group: dict[str, list[StudyRow]]) -> dict[str, list[StudyRow]]:
     """The continuations of ``chains`` (stiffness scans that follow one branch from an optimum, each
     point only from its neighbour before it) at the speed, mode and problem of the scans ``group``."""
     key = _scan_key(next(iter(group.values())))
@@ -77,7 +79,7 @@ def continuations(chains, group: dict[str, list[dict]]) -> dict[str, list[dict]]
     }
 
 
-def scan_label(name: str, rows: list[dict]) -> str:
+def scan_label(name: str, rows: list[StudyRow]) -> str:
     """A scan's name, with the direction and first k of a continuation."""
     direction = continued(rows)
     if not direction:
@@ -86,7 +88,7 @@ def scan_label(name: str, rows: list[dict]) -> str:
     return f"{name} (one branch continued {direction} from k = {first:g})"
 
 
-def best_over_branches(scans: dict[str, list[dict]]) -> list[dict]:
+def best_over_branches(scans: dict[str, list[StudyRow]]) -> list[StudyRow]:
     """Fig. 12 as the paper draws it, one optimum per k, from stiffness scans of one mode and speed
     along different arm branches: each converged row whose C is at most every other scan's C at its
     k (linearly interpolated between that scan's converged neighbours, where its k lies inside that

@@ -24,7 +24,7 @@ from armswing_mj.study.grouping import (
 )
 from armswing_mj.study.machine import machine_text
 from armswing_mj.study.sensitivity import resonance_sensitivity, sensitivity, variant_lines, variant_pairs
-from armswing_mj.study.storage import read_timing
+from armswing_mj.study.storage import StudyRow, read_timing
 from armswing_mj.viz.figure import _pyplot, joint_colour, save_figure
 from armswing_mj.viz.plots import plot_stiffness_scan
 from armswing_mj.walk.reference import Reference
@@ -115,7 +115,7 @@ def figure_profiles(path, gait_file: str) -> pathlib.Path:
     return save_figure(fig, path)
 
 
-def timing_line(out: pathlib.Path, rows: list[dict]) -> str:
+def timing_line(out: pathlib.Path, rows: list[StudyRow]) -> str:
     """The study's wall time over its recorded runs and its core efficiency: the workers' time on the
     points (``work_seconds``) over wall time x workers. "" without a record."""
     runs = read_timing(out)
@@ -138,7 +138,7 @@ def timing_line(out: pathlib.Path, rows: list[dict]) -> str:
     )
 
 
-def write_report(out_dir: str | os.PathLike, rows: list[dict]) -> pathlib.Path:
+def write_report(out_dir: str | os.PathLike, rows: list[StudyRow]) -> pathlib.Path:
     """Figures and DIR/report.md from the study's rows. The paper's findings are judged on the `paper`
     problem's chains (on the study's only variant if it has no `paper` chains); the other variant's
     chains are set beside them (:func:`variant_lines`)."""

@@ -8,9 +8,10 @@ import math
 from armswing_mj.optim.passive_arms import arm_swing
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.result import SolveResult
+from armswing_mj.study.storage import StudyRow
 
 
-def result_row(problem: GaitProblem, result: SolveResult, gait_file: str) -> dict:
+def result_row(problem: GaitProblem, result: SolveResult, gait_file: str) -> StudyRow:
     """The table entries of a solve. Units: m/s, N m/rad, N^2 m s, m, s, degrees.
 
     arm_amplitude: largest |shoulder angle| over the step (NaN for bound arms); arm_phase:
@@ -52,7 +53,9 @@ def result_row(problem: GaitProblem, result: SolveResult, gait_file: str) -> dic
 PEAK_PROMINENCE = 1.0
 
 
-def amplitude_peaks(rows: list[dict], tolerance: float = 0.05, prominence: float = PEAK_PROMINENCE) -> list[dict]:
+def amplitude_peaks(
+    rows: list[StudyRow], tolerance: float = 0.05, prominence: float = PEAK_PROMINENCE
+) -> list[StudyRow]:
     """Peaks of the arm amplitude of a stiffness scan's converged rows, in increasing k.
 
     A peak is a run of neighbouring points whose amplitudes agree to ``tolerance`` degrees (one
@@ -89,7 +92,7 @@ def amplitude_peaks(rows: list[dict], tolerance: float = 0.05, prominence: float
 STEP_TIME_JUMP = 0.1
 
 
-def refinement(rows: list[dict], *, resolution: float, peaks: int, resonance_k) -> list[float]:
+def refinement(rows: list[StudyRow], *, resolution: float, peaks: int, resonance_k) -> list[float]:
     """New stiffness values of a scan (N m/rad), rounded to 1e-6: the midpoints between each of the
     first ``peaks`` amplitude peaks and its neighbouring points while they lie more than
     ``resolution`` apart, and the stiffnesses where a predicted resonance k_j(T) (``resonance_k``:

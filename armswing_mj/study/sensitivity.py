@@ -12,13 +12,14 @@ from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT
 from armswing_mj.study.findings import PAPER_SPEED_LIMITS, SPEED_LIMIT_TOLERANCE, arm_period, speed_limit
 from armswing_mj.study.grouping import converged_rows
 from armswing_mj.study.rows import amplitude_peaks
+from armswing_mj.study.storage import StudyRow
 
 #: A relative difference of C beyond which a relaxed problem's higher optimum (or a tighter one's lower
 #: optimum) is called a local optimum (the multi-start's agreement on one optimum is about 1e-6).
 LOCAL_OPTIMUM_GAP = 1e-3
 
 
-def sensitivity(chains: dict[str, list[dict]], plan) -> list[str]:
+def sensitivity(chains: dict[str, list[StudyRow]], plan) -> list[str]:
     """Markdown lines of a sensitivity study: per setting of the open limits (the chains' ``limits``,
     :class:`~armswing_mj.study.config.Chain`), for bound and active arms, C at 1 m/s and the highest
     converged speed with the constraint that stops it, and whether the setting brings both speed
@@ -111,7 +112,7 @@ def _changes(limits, default) -> list[str]:
     ]
 
 
-def resonance_sensitivity(chains: dict[str, list[dict]], plan) -> list[str]:
+def resonance_sensitivity(chains: dict[str, list[StudyRow]], plan) -> list[str]:
     """Markdown lines: per setting of the open limits, the first resonance of passive arms from a stiffness
     scan at one speed (one chain per setting): its first amplitude peak with k, T, 2T/To(k), the order j
     (eq. 23), the arm phase, amplitude and C; the scan's lowest C and its k; C at the scan's smallest k.
@@ -177,7 +178,7 @@ def _compare_limits(limits, default) -> tuple[bool, bool]:
     return bool(signs) and all(x > 0 for x in signs), bool(signs) and all(x < 0 for x in signs)
 
 
-def variant_pairs(chains: dict[str, list[dict]], plan_chains) -> list[tuple[str, str]]:
+def variant_pairs(chains: dict[str, list[StudyRow]], plan_chains) -> list[tuple[str, str]]:
     """(paper chain, other-variant chain) pairs of chains at one stiffness (speed chains, or a single
     point) of the same arms (mode and free k), branch and open limits (from the study's plan), in the
     plan's order."""
@@ -196,7 +197,7 @@ def _span(values: list[float], form: str) -> str:
     return low if low == high else f"{low} to {high}"
 
 
-def variant_lines(chains: dict[str, list[dict]], plan_chains) -> list[str]:
+def variant_lines(chains: dict[str, list[StudyRow]], plan_chains) -> list[str]:
     """Markdown: what the margins cost, for each pair of :func:`variant_pairs` at every speed where both
     converge: C, step length d, step time T and Tds/T of each variant and C's ratio; then the range of
     that ratio per pair. Empty without pairs."""

@@ -16,42 +16,54 @@ import math
 import os
 import pathlib
 from collections.abc import Sequence
+from typing import TypedDict, cast, get_type_hints
 
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.study.config import Chain
 
-COLUMNS = (
-    "chain",
-    "index",
-    "mode",
-    "speed",
-    "stiffness",
-    "free_stiffness",
-    "problem",
-    "status",
-    "criterion",
-    "step_length",
-    "step_time",
-    "ds_ratio",
-    "arm_amplitude",
-    "arm_phase",
-    "max_violation",
-    "worst_constraint",
-    "iterations",
-    "evaluations",
-    "seconds",
-    "start",
-    "starts",
-    "starts_converged",
-    "criterion_spread",
-    "replay",
-    "replay_failed",
-    "gait_file",
-    "branch",
-    "continuation",
-    "config_hash",
-    "work_seconds",
-)
+
+class StudyRow(TypedDict, total=False):
+    """One point of a study: a row file's JSON object and a line of ``results.csv`` (each key's type and
+    unit declared here once; a draft, or a test's row, may hold only some)."""
+
+    chain: str  #: the chain's name
+    index: int  #: the point's index in the chain's solve order
+    mode: str  #: arm mode
+    speed: float  #: V, m/s
+    stiffness: float  #: k, N m/rad (the optimum's with a free stiffness)
+    free_stiffness: bool  #: k was a variable
+    problem: str  #: the problem variant
+    status: str  #: the solver's Status (converged, infeasible, ...)
+    criterion: float  #: C, N^2 m s
+    step_length: float  #: m
+    step_time: float  #: T, s
+    ds_ratio: float  #: double support's share of T
+    arm_amplitude: float  #: the largest |shoulder angle|, degrees (NaN for bound arms)
+    arm_phase: str  #: opposite, in phase, mixed, still ("" for bound arms)
+    max_violation: float  #: the worst constraint row, at the optimiser's scaling
+    worst_constraint: str  #: its group ("" when converged)
+    iterations: int  #: the solver's iterations, every start
+    evaluations: int  #: its evaluations, every start
+    seconds: float  #: the solves' time, s
+    start: str  #: the start the result came from
+    starts: int  #: starts run
+    starts_converged: int  #: of them converged
+    criterion_spread: float  #: max - min C of the converged starts, N^2 m s (NaN for none)
+    replay: str  #: pass, fail or skipped
+    replay_failed: str  #: the failed checks, space-separated
+    gait_file: str  #: the gait's file, relative to the study folder ("" for none)
+    branch: str  #: the arm branch the chain follows ("" for any)
+    continuation: str  #: down, up or ""
+    config_hash: str  #: the configuration's digest (config.config_hash)
+    work_seconds: float  #: the point's whole work (solves, writes, replay), s
+    warm_from: list[int]  #: the points whose optima started it (row files only)
+    multistart: bool  #: the second pass ran the default multi-start (row files only)
+
+
+#: The keys a row file holds that results.csv leaves out.
+ROW_ONLY = ("warm_from", "multistart")
+#: results.csv's columns, in order.
+COLUMNS = tuple(k for k in StudyRow.__annotations__ if k not in ROW_ONLY)
 
 
 #: The row files of a study folder (``row_path``: the index, at least 3 digits): a temporary of the atomic
@@ -99,13 +111,13 @@ def draft_path(out: pathlib.Path, chain: Chain, index: int) -> pathlib.Path:
     return out / "drafts" / chain.name / f"{index:03d}.json"
 
 
-def write_row(path: pathlib.Path, row: dict) -> None:
+def write_row(path: pathlib.Path, row: StudyRow) -> None:
     """A row as JSON, written atomically."""
     with atomic_path(path) as tmp, open(tmp, "w") as f:
         json.dump(row, f, default=float)
 
 
-def collect(out_dir: str | os.PathLike, chains: list[str] | None = None) -> list[dict]:
+def collect(out_dir: str | os.PathLike, chains: list[str] | None = None) -> list[StudyRow]:
     """The finished rows of a study folder (of ``chains`` only, if given), by chain and index."""
     paths = sorted(p for p in pathlib.Path(out_dir).glob(ROW_FILES) if p.stem.isdigit())
     rows = [read_row(p) for p in paths if chains is None or p.parent.name in chains]
@@ -139,46 +151,9 @@ def _read_record(path: pathlib.Path, what: str) -> bytes:
 
 
 _NUMBER, _COUNT, _TEXT, _FLAG = "a number", "an integer", "a string", "a bool"
-#: The type of each value a row holds (a row need not hold them all: a draft's, a test's).
-ROW_TYPES = {
-    **dict.fromkeys(
-        (
-            "speed",
-            "stiffness",
-            "criterion",
-            "step_length",
-            "step_time",
-            "ds_ratio",
-            "arm_amplitude",
-            "max_violation",
-            "seconds",
-            "criterion_spread",
-            "work_seconds",
-        ),
-        _NUMBER,
-    ),
-    **dict.fromkeys(("index", "iterations", "evaluations", "starts", "starts_converged"), _COUNT),
-    **dict.fromkeys(
-        (
-            "chain",
-            "mode",
-            "status",
-            "arm_phase",
-            "worst_constraint",
-            "start",
-            "gait_file",
-            "problem",
-            "branch",
-            "continuation",
-            "config_hash",
-            "replay",
-            "replay_failed",
-        ),
-        _TEXT,
-    ),
-    **dict.fromkeys(("free_stiffness", "multistart"), _FLAG),
-    "warm_from": "a list of integers",
-}
+_KINDS = {float: _NUMBER, int: _COUNT, str: _TEXT, bool: _FLAG, list[int]: "a list of integers"}
+#: The type each value of a row must have, from :class:`StudyRow`.
+ROW_TYPES = {key: _KINDS[kind] for key, kind in get_type_hints(StudyRow).items()}
 
 
 def _typed(value, kind: str) -> bool:
@@ -195,7 +170,7 @@ def _typed(value, kind: str) -> bool:
     return isinstance(value, list) and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
 
 
-def read_row(path: pathlib.Path) -> dict:
+def read_row(path: pathlib.Path) -> StudyRow:
     """A row file, held to where it lies: a JSON object whose chain is its folder's name and whose index
     is its file's (a row naming another chain, e.g. a path, is refused), each value it holds of its
     :data:`ROW_TYPES` type; ValueError naming the file (and the key)."""
@@ -215,7 +190,7 @@ def read_row(path: pathlib.Path) -> dict:
     for key, kind in ROW_TYPES.items():
         if key in row and not _typed(row[key], kind):
             raise ValueError(f"{path}: {key} must be {kind}; got {json.dumps(row[key])[:80]}")
-    return row
+    return cast(StudyRow, row)
 
 
 def table_gait_path(out_dir: str | os.PathLike, gait_file: str) -> str:
@@ -246,26 +221,13 @@ def write_table(out_dir: str | os.PathLike, chains: list[str] | None = None) -> 
 
 
 #: The text columns of results.csv; every other column is a number ("" for none: NaN), free_stiffness a bool.
-TEXT_COLUMNS = (
-    "chain",
-    "mode",
-    "problem",
-    "status",
-    "arm_phase",
-    "worst_constraint",
-    "start",
-    "replay",
-    "replay_failed",
-    "gait_file",
-    "branch",
-    "continuation",
-    "config_hash",
-)
+TEXT_COLUMNS = tuple(k for k in COLUMNS if ROW_TYPES[k] == _TEXT)
 
 
-def read_table(path: str | os.PathLike) -> list[dict]:
-    """The rows of a results table (:func:`write_table`) with their types: numbers as floats (index an int,
-    a blank NaN), free_stiffness a bool, the rest text; ValueError naming the file for a table of other columns."""
+def read_table(path: str | os.PathLike) -> list[StudyRow]:
+    """The rows of a results table (:func:`write_table`) typed by :class:`StudyRow`: numbers as floats (a
+    blank NaN), integers as ints, free_stiffness a bool, the rest text; ValueError naming the file for a
+    table of other columns."""
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
         missing = [
@@ -275,20 +237,19 @@ def read_table(path: str | os.PathLike) -> list[dict]:
         ]
         if missing:
             raise ValueError(f"{path}: expected a study results table, it lacks the columns {', '.join(missing)}")
-        rows = []
-        for raw in reader:
-            row: dict = {}
-            for key, text in raw.items():
-                if key in TEXT_COLUMNS or key not in COLUMNS:
-                    row[key] = text
-                elif key == "free_stiffness":
-                    row[key] = text == "True"
-                elif key == "index":
-                    row[key] = int(text)
-                else:
-                    row[key] = float(text) if text != "" else math.nan
-            rows.append(row)
-    return rows
+        return [cast(StudyRow, {key: _cell(key, text) for key, text in raw.items()}) for raw in reader]
+
+
+def _cell(key: str, text: str) -> object:
+    """A results.csv cell as its column's :data:`ROW_TYPES` type (a column not of the table: text)."""
+    kind = ROW_TYPES.get(key, _TEXT) if key in COLUMNS else _TEXT
+    if kind == _FLAG:
+        return text == "True"
+    if kind == _TEXT:
+        return text
+    if text == "":
+        return math.nan
+    return int(text) if kind == _COUNT else float(text)
 
 
 #: The study folder's record of its runs (a resumed study has several): one entry per run with its
