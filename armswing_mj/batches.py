@@ -14,8 +14,12 @@ import dataclasses
 import os
 import pathlib
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from armswing_mj.robot.gaitfile import Gait
+
+if TYPE_CHECKING:
+    from armswing_mj.study.config import StudyConfig
 
 PathLike = str | os.PathLike[str]
 GaitProgress = Callable[[int, int], None] | None
@@ -29,7 +33,7 @@ class Outputs:
     findings: list[str]
 
 
-def load_study_config(path: PathLike | None = None, *, quick: bool = False) -> dict:
+def load_study_config(path: PathLike | None = None, *, quick: bool = False) -> StudyConfig:
     """A study configuration (JSON, checked whole: a misspelt key names the file and the key), or the
     default (the paper's study) or the quick one."""
     from armswing_mj.study.config import load_config
@@ -38,7 +42,7 @@ def load_study_config(path: PathLike | None = None, *, quick: bool = False) -> d
 
 
 def study(
-    config: dict,
+    config: dict | StudyConfig,
     out: PathLike,
     *,
     executor: str = "local",
@@ -64,16 +68,15 @@ def write_study_report(out: PathLike, rows: list[dict]) -> Outputs:
     return Outputs([write_report(out, rows)], [])
 
 
-def scan_config(*, mode: str, speed: float, stiffness: str, problem: str = "paper", replay_steps: int = 10) -> dict:
+def scan_config(
+    *, mode: str, speed: float, stiffness: str, problem: str = "paper", replay_steps: int = 10
+) -> StudyConfig:
     """The one-chain study of a stiffness scan (paper Fig. 12): ``stiffness`` START:STOP:STEP or a,b,c in
-    N m/rad (>= 0). ValueError for a bad range, before anything runs."""
-    from armswing_mj.study.config import parse_range
+    N m/rad (>= 0), parsed once. ValueError for a bad range, before anything runs."""
+    from armswing_mj.study.config import StudyConfig
 
-    ks = parse_range(stiffness)
-    if (ks < 0).any():
-        raise ValueError(f"stiffness values must be >= 0 N m/rad, got {stiffness!r}")
     chain = {"name": f"{mode}_k_scan", "mode": mode, "speeds": str(speed), "stiffness": stiffness}
-    return {"replay_steps": replay_steps, "problem": problem, "chains": [chain]}
+    return StudyConfig.from_json({"replay_steps": replay_steps, "problem": problem, "chains": [chain]})
 
 
 def write_scan_outputs(out: PathLike, rows: list[dict], *, mode: str) -> Outputs:

@@ -924,3 +924,18 @@ def test_the_committed_tables_and_rows_hold_the_study_rows_declared_types(folder
                 assert all(type(v) is int for v in value)
             elif not (isinstance(value, float) and math.isnan(value)):
                 assert isinstance(value, kinds[kind]) and (kind == "a bool") == isinstance(value, bool), (key, value)
+
+
+def test_the_configuration_is_a_typed_record_that_keeps_its_json():
+    """StudyConfig: the study's keys typed, its chains planned, the JSON kept as given (the study folder's
+    config.json and its hash); a configuration read from a file names the file and the key."""
+    from armswing_mj.study.config import StudyConfig, config_hash
+
+    study = load_config()
+    assert isinstance(study, StudyConfig) and study.raw == DEFAULT_CONFIG
+    assert config_hash(study.raw) == config_hash(DEFAULT_CONFIG)
+    assert (study.replay_steps, study.problem, study.method) == (10, "paper", "ipopt")
+    assert [c.name for c in study.chains] == [c["name"] for c in DEFAULT_CONFIG["chains"]]
+    assert study.chains == tuple(plan(DEFAULT_CONFIG))
+    with pytest.raises(ValueError, match=r"^where: chain a: samples must be"):
+        StudyConfig.from_json({"chains": [{"name": "a", "mode": "active", "samples": 21}]}, "where")

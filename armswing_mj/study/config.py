@@ -144,37 +144,6 @@ def parse_range(text: str) -> np.ndarray:
         ) from None
 
 
-def validate_config(config: object, where: str = "study config") -> dict:
-    """``config`` if it is a whole valid configuration (every key known and of its kind, every chain
-    planned); else ValueError naming ``where`` and the key."""
-    if not isinstance(config, dict):
-        raise ValueError(f"{where}: must be a JSON object, got {type(config).__name__}")
-    for key in config:
-        if key not in CONFIG_KEYS:
-            raise ValueError(f"{where}: unknown key {key!r}; keys are {', '.join(CONFIG_KEYS)}")
-    chains = config.get("chains")
-    if not isinstance(chains, list) or not chains:
-        raise ValueError(f"{where}: 'chains' must be {CONFIG_KEYS['chains']}, got {chains!r}")
-    steps = config.get("replay_steps", 10)
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise ValueError(f"{where}: 'replay_steps' must be {CONFIG_KEYS['replay_steps']}, got {steps!r}")
-    for i, entry in enumerate(chains):
-        if not isinstance(entry, dict):
-            raise ValueError(f"{where}: chains[{i}] must be an object, got {entry!r}")
-        for key in entry:
-            if key not in CHAIN_KEYS:
-                raise ValueError(f"{where}: chains[{i}]: unknown key {key!r}; keys are {', '.join(CHAIN_KEYS)}")
-        for key in ("speeds", "stiffness"):
-            value = entry.get(key, config.get(key, "1.0") if key == "speeds" else 0.0)
-            if isinstance(value, bool) or not isinstance(value, (str, int, float)):
-                raise ValueError(f"{where}: chains[{i}].{key} must be {CHAIN_KEYS[key]}, got {value!r}")
-    try:
-        plan(config)
-    except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from None
-    return config
-
-
 @dataclasses.dataclass(frozen=True)
 class Chain:
     """(speed m/s, stiffness N m/rad) points of one mode in solve order, each solved from its
@@ -205,10 +174,10 @@ class Chain:
         return ArmConfig(self.arms.mode, stiffness, self.arms.free)
 
 
-def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -> dict:
-    """The study configuration: a JSON file, or the default (paper) or quick one."""
+def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -> StudyConfig:
+    """The study configuration, parsed: a JSON file, or the default (paper) or quick one."""
     if path is None:
-        return QUICK_CONFIG if quick else DEFAULT_CONFIG
+        return StudyConfig.from_json(QUICK_CONFIG if quick else DEFAULT_CONFIG)
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_CONFIG_BYTES + 1)  # bounded: /dev/zero or a huge file is refused, not read
@@ -224,7 +193,7 @@ def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -
         raise ValueError(f"study config {path} is not valid JSON: {exc}") from None
     except RecursionError:
         raise ValueError(f"study config {path} is nested too deeply: expected a configuration") from None
-    return validate_config(config, f"study config {path}")
+    return StudyConfig.from_json(config, f"study config {path}")
 
 
 #: The largest study configuration read, bytes (the default one is 2 kB).
@@ -235,122 +204,207 @@ MAX_CONFIG_BYTES = 1 << 20
 CHAIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
-def plan(config: dict) -> list[Chain]:
+@dataclasses.dataclass(frozen=True)
+class StudyConfig:
+    """A study configuration, typed: the study's own keys (:data:`CONFIG_KEYS`) and its chains, each
+    planned (:class:`Chain`: its keys of :data:`CHAIN_KEYS` parsed and checked once)."""
+
+    chains: tuple[Chain, ...]
+    replay_steps: int = 10  #: walkability steps of each point's replay
+    problem: str = "paper"  #: every chain's problem variant unless the chain names its own
+    method: str = DEFAULT_METHOD.value  #: the local solver of every start
+    speeds: str = "1.0"  #: every chain's speed range (m/s) unless the chain names its own
+    #: the JSON object as given: the study folder's config.json, and its :func:`config_hash`
+    raw: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+
+    @classmethod
+    def from_json(cls, raw: object, where: str | None = None) -> StudyConfig:
+        """The configuration of a JSON object; ValueError naming ``where`` (if given) and the key."""
+        try:
+            return cls._parse(raw)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}" if where else str(exc)) from None
+
+    @classmethod
+    def _parse(cls, raw: object) -> StudyConfig:
+        if not isinstance(raw, dict):
+            raise ValueError(f"must be a JSON object, got {type(raw).__name__}")
+        for key in raw:
+            if key not in CONFIG_KEYS:
+                raise ValueError(f"unknown key {key!r}; keys are {', '.join(CONFIG_KEYS)}")
+        entries = raw.get("chains")
+        if not isinstance(entries, list) or not entries:
+            raise ValueError(f"'chains' must be {CONFIG_KEYS['chains']}, got {entries!r}")
+        steps = raw.get("replay_steps", 10)
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise ValueError(f"'replay_steps' must be {CONFIG_KEYS['replay_steps']}, got {steps!r}")
+        method = raw.get("method", DEFAULT_METHOD.value)
+        if method not in METHODS:
+            raise ValueError(f"'method' must be {CONFIG_KEYS['method']}, got {method!r}")
+        for i, entry in enumerate(entries):
+            _check_entry(i, entry, raw)
+        study = {"speeds": str(raw.get("speeds", "1.0")), "problem": raw.get("problem", "paper")}
+        names: set[str] = set()
+        chains = []
+        for entry in entries:
+            chains.append(_chain(entry, names, method=method, **study))
+            names.add(chains[-1].name)
+        _check_seeds(chains)
+        _check_continuation_start(chains)
+        return cls(tuple(chains), steps, study["problem"], method, study["speeds"], raw)
+
+
+def plan(config: dict | StudyConfig) -> list[Chain]:
     """The chains of a configuration, points in solve order; ValueError for a bad entry."""
-    method = config.get("method", DEFAULT_METHOD.value)
-    if method not in METHODS:
-        raise ValueError(f"'method' must be {CONFIG_KEYS['method']}, got {method!r}")
-    chains = []
-    names = set()
-    for entry in config["chains"]:
-        name = entry.get("name")
-        if not isinstance(name, str) or not CHAIN_NAME.fullmatch(name) or name in names:
-            shown = name if not isinstance(name, str) or len(name) <= 80 else f"{name[:40]}... ({len(name)} characters)"
-            raise ValueError(
-                f"each chain needs a unique name of 1-64 ASCII letters, digits and _ (not a digit first), "
-                f"a folder name in the study; got {shown!r}"
-            )
-        names.add(name)
-        try:
-            speeds = sorted(set(parse_range(str(entry.get("speeds", config.get("speeds", "1.0")))).tolist()))
-        except ValueError as exc:
-            raise ValueError(f"chain {name}: speeds: {exc}") from None
-        if any(not (v > 0) for v in speeds):
-            raise ValueError(f"chain {name}: speeds must be > 0 m/s, got {speeds}")
-        try:
-            for v in speeds:
-                check_speed(v)
-        except ValueError as exc:
-            raise ValueError(f"chain {name}: {exc}") from None
-        stiffness = entry.get("stiffness", 0.0)
-        free = stiffness == FREE
-        try:
-            ks = [0.0] if free else sorted(set(parse_range(str(stiffness)).tolist()))
-        except ValueError as exc:
-            raise ValueError(f"chain {name}: stiffness: {exc}") from None
-        try:  # the one parse of a chain's arms: every k of the chain must make valid arms
-            arms = ArmConfig.parse(entry.get("mode"), stiffness if free else 0.0)
-            for k in ks:
-                ArmConfig(arms.mode, k, free)
-        except ValueError as exc:
-            raise ValueError(f"chain {name}: {exc}") from None
-        if len(ks) > 1 and len(speeds) > 1:
-            raise ValueError(f"chain {name}: scan either speeds or stiffness values, not both")
-        continuation = entry.get("continuation", "")
-        if continuation not in ("", "down", "up") or (continuation and (len(ks) < 2 or not entry.get("seeds"))):
-            raise ValueError(
-                f"chain {name}: continuation must be 'down' or 'up', on a stiffness scan with seeds; "
-                f"got {continuation!r} on {len(ks)} k value{'s' * (len(ks) != 1)} with seeds "
-                f"{entry.get('seeds', [])!r}"
-            )
-        if continuation and "cold" in entry:
-            raise ValueError(f"chain {name}: a continuation runs no multi-start; got cold {entry['cold']!r}")
-        if len(ks) > 1:  # stiffness scan: in increasing k (decreasing, continued down)
-            points = [(speeds[0], k) for k in (ks[::-1] if continuation == "down" else ks)]
-        else:  # speed chain: anchor nearest 1 m/s, up from it, then down from it
-            anchor = int(np.argmin(np.abs(np.array(speeds) - 1.0)))
-            order = list(range(anchor, len(speeds))) + list(range(anchor - 1, -1, -1))
-            points = [(speeds[i], ks[0]) for i in order]
-        try:
-            problem = check_problem(entry.get("problem", config.get("problem", "paper")))
-        except ValueError as exc:
-            raise ValueError(f"chain {name}: {exc}") from None
-        refine = entry.get("refine", 0.0)
-        if not (isinstance(refine, (int, float)) and not isinstance(refine, bool) and refine >= 0):
-            raise ValueError(f"chain {name}: refine must be a resolution >= 0 in N m/rad, got {refine!r}")
-        if refine and len(ks) < 2:
-            raise ValueError(f"chain {name}: refine applies to stiffness scans only")
-        branch = entry.get("branch")
-        if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
-            raise ValueError(f"chain {name}: branch must be 'opposite' or 'in phase' for arm modes; got {branch!r}")
-        overrides = entry.get("limits", {})
-        if not isinstance(overrides, dict):
-            raise ValueError(f"chain {name}: limits must be {CHAIN_KEYS['limits']}, got {overrides!r}")
-        try:
-            limits = DEFAULT_LIMITS.replaced(overrides)
-        except ValueError as exc:
-            raise ValueError(f"chain {name}: {exc}") from None
-        seeds = entry.get("seeds", [])
-        if not (isinstance(seeds, list) and all(isinstance(n, str) for n in seeds)) or name in seeds:
-            raise ValueError(f"chain {name}: seeds must be {CHAIN_KEYS['seeds']}, got {seeds!r}")
-        try:
-            cold = sorted(set(parse_range(str(entry["cold"])).tolist())) if "cold" in entry else []
-        except ValueError as exc:
-            raise ValueError(f"chain {name}: cold: {exc}") from None
-        if not set(cold) <= set(speeds):
-            raise ValueError(f"chain {name}: cold must be {CHAIN_KEYS['cold']} ({speeds}), got {entry['cold']!r}")
-        samples = entry.get("samples", list(DEFAULT_SAMPLES))
-        if not (
-            isinstance(samples, list)
-            and len(samples) == 2
-            and all(isinstance(n, int) and not isinstance(n, bool) and n >= 3 and n % 2 for n in samples)
-        ):
-            raise ValueError(f"chain {name}: samples must be {CHAIN_KEYS['samples']}, got {samples!r}")
-        max_iterations = entry.get("max_iterations", MAX_ITERATIONS)
-        if isinstance(max_iterations, bool) or not (isinstance(max_iterations, int) and max_iterations >= 1):
-            raise ValueError(
-                f"chain {name}: max_iterations must be {CHAIN_KEYS['max_iterations']}, got {max_iterations!r}"
-            )
-        chains.append(
-            Chain(
-                name,
-                arms,
-                tuple(points),
-                problem,
-                float(refine),
-                branch,
-                limits,
-                tuple(seeds),
-                tuple(cold),
-                tuple(samples),
-                max_iterations,
-                continuation,
-                method,
-            )
+    return list((config if isinstance(config, StudyConfig) else StudyConfig.from_json(config)).chains)
+
+
+def _check_entry(i: int, entry: object, config: dict) -> None:
+    """A chain entry's shape: an object of known keys, its speeds and stiffness texts or numbers."""
+    if not isinstance(entry, dict):
+        raise ValueError(f"chains[{i}] must be an object, got {entry!r}")
+    for key in entry:
+        if key not in CHAIN_KEYS:
+            raise ValueError(f"chains[{i}]: unknown key {key!r}; keys are {', '.join(CHAIN_KEYS)}")
+    for key in ("speeds", "stiffness"):
+        value = entry.get(key, config.get(key, "1.0") if key == "speeds" else 0.0)
+        if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+            raise ValueError(f"chains[{i}].{key} must be {CHAIN_KEYS[key]}, got {value!r}")
+
+
+def _chain(entry: dict, names: set[str], *, speeds: str, problem: str, method: str) -> Chain:
+    """One chain entry planned: each key parsed by its own rule, then the points in solve order."""
+    name = _name(entry.get("name"), names)
+    try:
+        return _chain_of(name, entry, speeds=speeds, problem=problem, method=method)
+    except ValueError as exc:
+        raise ValueError(f"chain {name}: {exc}") from None
+
+
+def _name(name: object, names: set[str]) -> str:
+    if not isinstance(name, str) or not CHAIN_NAME.fullmatch(name) or name in names:
+        shown = name if not isinstance(name, str) or len(name) <= 80 else f"{name[:40]}... ({len(name)} characters)"
+        raise ValueError(
+            f"each chain needs a unique name of 1-64 ASCII letters, digits and _ (not a digit first), "
+            f"a folder name in the study; got {shown!r}"
         )
-    _check_seeds(chains)
-    _check_continuation_start(chains)
-    return chains
+    return name
+
+
+def _chain_of(name: str, entry: dict, *, speeds: str, problem: str, method: str) -> Chain:
+    vs = _speeds(entry.get("speeds", speeds))
+    stiffness = entry.get("stiffness", 0.0)
+    arms, ks = _arms(entry.get("mode"), stiffness)
+    if len(ks) > 1 and len(vs) > 1:
+        raise ValueError("scan either speeds or stiffness values, not both")
+    continuation = _continuation(entry, ks)
+    refine = entry.get("refine", 0.0)
+    if not (isinstance(refine, (int, float)) and not isinstance(refine, bool) and refine >= 0):
+        raise ValueError(f"refine must be a resolution >= 0 in N m/rad, got {refine!r}")
+    if refine and len(ks) < 2:
+        raise ValueError("refine applies to stiffness scans only")
+    branch = entry.get("branch")
+    if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
+        raise ValueError(f"branch must be 'opposite' or 'in phase' for arm modes; got {branch!r}")
+    seeds = entry.get("seeds", [])
+    if not (isinstance(seeds, list) and all(isinstance(n, str) for n in seeds)) or name in seeds:
+        raise ValueError(f"seeds must be {CHAIN_KEYS['seeds']}, got {seeds!r}")
+    return Chain(
+        name,
+        arms,
+        _points(vs, ks, continuation),
+        check_problem(entry.get("problem", problem)),
+        float(refine),
+        branch,
+        _limits(entry.get("limits", {})),
+        tuple(seeds),
+        _cold(entry, vs),
+        _samples(entry.get("samples", list(DEFAULT_SAMPLES))),
+        _max_iterations(entry.get("max_iterations", MAX_ITERATIONS)),
+        continuation,
+        method,
+    )
+
+
+def _speeds(text: object) -> list[float]:
+    try:
+        speeds = sorted(set(parse_range(str(text)).tolist()))
+    except ValueError as exc:
+        raise ValueError(f"speeds: {exc}") from None
+    if any(not (v > 0) for v in speeds):
+        raise ValueError(f"speeds must be > 0 m/s, got {speeds}")
+    for v in speeds:
+        check_speed(v)
+    return speeds
+
+
+def _arms(mode: object, stiffness: object) -> tuple[ArmConfig, list[float]]:
+    """The one parse of a chain's arms, and its k values (N m/rad; [0] for a free k): every k must make
+    valid arms."""
+    free = stiffness == FREE
+    try:
+        ks = [0.0] if free else sorted(set(parse_range(str(stiffness)).tolist()))
+    except ValueError as exc:
+        raise ValueError(f"stiffness: {exc}") from None
+    arms = ArmConfig.parse(mode, stiffness if free else 0.0)
+    for k in ks:
+        ArmConfig(arms.mode, k, free)
+    return arms, ks
+
+
+def _continuation(entry: dict, ks: list[float]) -> str:
+    continuation = entry.get("continuation", "")
+    if continuation not in ("", "down", "up") or (continuation and (len(ks) < 2 or not entry.get("seeds"))):
+        raise ValueError(
+            f"continuation must be 'down' or 'up', on a stiffness scan with seeds; "
+            f"got {continuation!r} on {len(ks)} k value{'s' * (len(ks) != 1)} with seeds "
+            f"{entry.get('seeds', [])!r}"
+        )
+    if continuation and "cold" in entry:
+        raise ValueError(f"a continuation runs no multi-start; got cold {entry['cold']!r}")
+    return str(continuation)
+
+
+def _points(speeds: list[float], ks: list[float], continuation: str) -> tuple[tuple[float, float], ...]:
+    """The chain's (speed, k) points in solve order: a stiffness scan in increasing k (decreasing, continued
+    down); a speed chain from the speed nearest 1 m/s up, then down from it."""
+    if len(ks) > 1:
+        return tuple((speeds[0], k) for k in (ks[::-1] if continuation == "down" else ks))
+    anchor = int(np.argmin(np.abs(np.array(speeds) - 1.0)))
+    order = list(range(anchor, len(speeds))) + list(range(anchor - 1, -1, -1))
+    return tuple((speeds[i], ks[0]) for i in order)
+
+
+def _limits(overrides: object) -> GaitLimits:
+    if not isinstance(overrides, dict):
+        raise ValueError(f"limits must be {CHAIN_KEYS['limits']}, got {overrides!r}")
+    return DEFAULT_LIMITS.replaced(overrides)
+
+
+def _cold(entry: dict, speeds: list[float]) -> tuple[float, ...]:
+    try:
+        cold = sorted(set(parse_range(str(entry["cold"])).tolist())) if "cold" in entry else []
+    except ValueError as exc:
+        raise ValueError(f"cold: {exc}") from None
+    if not set(cold) <= set(speeds):
+        raise ValueError(f"cold must be {CHAIN_KEYS['cold']} ({speeds}), got {entry['cold']!r}")
+    return tuple(cold)
+
+
+def _samples(samples: object) -> tuple[int, int]:
+    if not (
+        isinstance(samples, list)
+        and len(samples) == 2
+        and all(isinstance(n, int) and not isinstance(n, bool) and n >= 3 and n % 2 for n in samples)
+    ):
+        raise ValueError(f"samples must be {CHAIN_KEYS['samples']}, got {samples!r}")
+    return samples[0], samples[1]
+
+
+def _max_iterations(value: object) -> int:
+    if isinstance(value, bool) or not (isinstance(value, int) and value >= 1):
+        raise ValueError(f"max_iterations must be {CHAIN_KEYS['max_iterations']}, got {value!r}")
+    return value
 
 
 def _check_continuation_start(chains: list[Chain]) -> None:

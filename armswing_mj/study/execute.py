@@ -33,7 +33,7 @@ from collections.abc import Callable
 from armswing_mj.robot.atomic import atomic_path, remove_partials
 from armswing_mj.robot.workers import Terminated, pool_options, stop
 from armswing_mj.study.chain import run_chain
-from armswing_mj.study.config import Chain, config_hash, plan, point_mismatch, validate_config
+from armswing_mj.study.config import Chain, StudyConfig, config_hash, point_mismatch
 from armswing_mj.study.machine import machine
 from armswing_mj.study.progress import report_progress
 from armswing_mj.study.storage import (
@@ -201,7 +201,7 @@ def _prepare(config: dict, out: pathlib.Path, chains: list[Chain], restart: bool
 
 
 def run_study(
-    config: dict,
+    config: dict | StudyConfig,
     out_dir: str | os.PathLike,
     *,
     executor: str = "local",
@@ -218,8 +218,8 @@ def run_study(
     that raises is logged at once and the others go on; :class:`StudyFailed` names it at the end."""
     if not (isinstance(workers, int) and workers >= 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    validate_config(config)
-    chains = plan(config)
+    study = config if isinstance(config, StudyConfig) else StudyConfig.from_json(config, "study config")
+    chains = list(study.chains)
     names = [c.name for c in chains]
     out = pathlib.Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -227,16 +227,15 @@ def run_study(
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock(out)
     try:
-        _prepare(config, out, chains, restart)
-        return _run(config, out, chains, names, executor, workers, scheduler, progress)
+        _prepare(study.raw, out, chains, restart)
+        return _run(study.raw, study.replay_steps, out, chains, names, executor, workers, scheduler, progress)
     finally:
         lock.close()
 
 
-def _run(config, out, chains, names, executor, workers, scheduler, progress) -> list[StudyRow]:
+def _run(config, steps, out, chains, names, executor, workers, scheduler, progress) -> list[StudyRow]:
     digest = config_hash(config)
     total = sum(len(c.points) for c in chains)
-    steps = int(config.get("replay_steps", 10))
     done_before = len(collect(out, names))
     saved = {k: os.environ.get(k) for k in WORKER_ENVIRONMENT}
     os.environ.update(WORKER_ENVIRONMENT)  # inherited by the workers spawned from here on
