@@ -159,6 +159,28 @@ class Transcription:
         )
 
 
+@dataclasses.dataclass(frozen=True)
+class _Step:
+    """A step's expressions at its samples (columns: the N = n_ds + n_ss samples, DS then SS)."""
+
+    qpos: ca.MX  #: (nq, N)
+    qvel: ca.MX  #: (nv, N)
+    qacc: ca.MX  #: (nv, N)
+    tau: ca.MX  #: (nu, N), N m
+    r1: ca.MX  #: (2, n_ds) heel_1's force (fx, fz), N
+    r2: ca.MX  #: (2, n_ds) toe_2's, N
+    wrench: ca.MX  #: (3, n_ss) foot 1's (fx, fz, my)
+    impulse: ca.MX  #: (3,) the toe impact's, N s
+    q_ds: ca.MX  #: (nq,) at the impact
+    v_plus: ca.MX  #: (nv,) just after it
+    reach: ca.MX  #: the loop and end margins, m
+    appendix_a: ca.MX  #: (n_ds,) Appendix A's r2x, N
+    d: ca.MX  #: step length, m
+    step_time: ca.MX  #: T, s
+    ds_time: ca.MX  #: s
+    k: ca.MX  #: shoulder stiffness, N m/rad
+
+
 class ProblemTranscriber(SampleFunctions):
     """Builds the :class:`Transcription` of a :class:`GaitProblem` (same rows, same order).
 
@@ -218,14 +240,53 @@ class ProblemTranscriber(SampleFunctions):
 
     # ---- the problem ------------------------------------------------------------------------------------
     def transcribe(self) -> Transcription:
-        problem, b = self.problem, self.problem.biped
-        lim, lay = b.limits, self.layout
-        n_ds, n_ss = problem.n_ds, problem.n_ss
         self.fn = {}
         self._functions()
-        x = ca.MX.sym("x", lay.size)
+        x = ca.MX.sym("x", self.layout.size)
         p = ca.MX.sym("p", len(PARAMETERS))
-        split = ca.MX.sym("r2x", n_ds) if self.free_split else ca.MX(0, 1)
+        split = ca.MX.sym("r2x", self.problem.n_ds) if self.free_split else ca.MX(0, 1)
+        s = self._step(x, p, split)
+        groups: list[tuple[str, ca.MX]] = []
+        self._contact_rows(s, p, groups)
+        pairs = self._limit_rows(s, groups)
+        periodicity = self._periodicity(s, x)
+        slices, start = [], 0
+        for name, rows in groups:
+            slices.append((name, slice(start, start + int(rows.numel()))))
+            start += int(rows.numel())
+        n_ds, n_ss = self.problem.n_ds, self.problem.n_ss
+        zeros = ca.MX.zeros(1, n_ds)
+        grf = ca.horzcat(ca.vertcat(s.r1, zeros, s.r2, zeros), ca.vertcat(s.wrench, ca.MX.zeros(3, n_ss)))
+        sampled = {
+            "qpos": s.qpos.T,
+            "qvel": s.qvel.T,
+            "qacc": s.qacc.T,
+            "tau": s.tau.T,
+            "grf": grf.T,
+            "impulse": s.impulse,
+            "reach": s.reach,
+            "step_length": s.d,
+            "step_time": s.step_time,
+            "ds_time": s.ds_time,
+            "stiffness": s.k,
+            "arm_periodicity": periodicity,
+        }
+        return Transcription(
+            x=x,
+            p=p,
+            criterion=self._criterion(s),
+            inequalities=ca.vertcat(*(r for _, r in groups)),
+            equalities=ca.DM(PERIODICITY_SCALE[: periodicity.numel()]) * periodicity if self.arms else periodicity,
+            split=split,
+            appendix_a=s.appendix_a,
+            pairs=tuple(pairs),
+            groups=tuple(slices),
+            samples=sampled,
+        )
+
+    def _step(self, x: ca.MX, p: ca.MX, split: ca.MX) -> _Step:
+        """The step at its samples: both phases' kinematics, the impact (eq. 5) and the inverse dynamics."""
+        lay, n_ds, n_ss = self.layout, self.problem.n_ds, self.problem.n_ss
         q_0, v_0, q_ds, v_minus, q_end, v_end, m_ends, d, step_time, ds_time, k, toe = self.fn["boundary"](x, p)
         arm_0 = x[lay.slice("arm_0")] if self.arms else None
         q, qd, qdd, m_loop = self._phase(
@@ -258,16 +319,41 @@ class ProblemTranscriber(SampleFunctions):
             (q_ds[arms], v_plus[arms]) if arms else None,
         )
         tau_ss, wrench = self.fn["ss_dyn"].map(n_ss)(q_s, qd_s, qdd_s, k)
-        qpos, qvel, qacc, tau = (ca.horzcat(a, b_) for a, b_ in ((q, q_s), (qd, qd_s), (qdd, qdd_s), (tau_ds, tau_ss)))
-        power = ca.sum1(tau**2)
-        criterion = (
-            ds_time / (n_ds - 1) * ca.dot(ca.DM(_simpson_weights(n_ds)), power[:n_ds].T)
-            + (step_time - ds_time) / (n_ss - 1) * ca.dot(ca.DM(_simpson_weights(n_ss)), power[n_ds:].T)
-        ) / d
+        qpos, qvel, qacc, tau = (ca.horzcat(a, b) for a, b in ((q, q_s), (qd, qd_s), (qdd, qdd_s), (tau_ds, tau_ss)))
+        return _Step(
+            qpos,
+            qvel,
+            qacc,
+            tau,
+            r1,
+            r2,
+            wrench,
+            impulse,
+            q_ds,
+            v_plus,
+            ca.vertcat(m_ends, m_loop.T),
+            appendix_a,
+            d,
+            step_time,
+            ds_time,
+            k,
+        )
 
-        mu, w, lp = lim.mu, problem.weight, self.sole_length
-        reach = ca.vertcat(m_ends, m_loop.T)
-        groups: list[tuple[str, ca.MX]] = [("reach", reach / HEIGHT_SCALE)]
+    def _criterion(self, s: _Step) -> ca.MX:
+        """C (eq. 7): Simpson's rule over each phase's squared torques, per unit of step length."""
+        n_ds, n_ss = self.problem.n_ds, self.problem.n_ss
+        power = ca.sum1(s.tau**2)
+        return (
+            s.ds_time / (n_ds - 1) * ca.dot(ca.DM(_simpson_weights(n_ds)), power[:n_ds].T)
+            + (s.step_time - s.ds_time) / (n_ss - 1) * ca.dot(ca.DM(_simpson_weights(n_ss)), power[n_ds:].T)
+        ) / s.d
+
+    def _contact_rows(self, s: _Step, p: ca.MX, groups: list[tuple[str, ca.MX]]) -> None:
+        """Append the reach, friction, ZMP, impulse, take-off and clearance rows to ``groups``, scaled."""
+        problem = self.problem
+        n_ds, n_ss = problem.n_ds, problem.n_ss
+        mu, w, lp = problem.biped.limits.mu, problem.weight, self.sole_length
+        groups.append(("reach", s.reach / HEIGHT_SCALE))
 
         def cone(fx: ca.MX, fz: ca.MX, fz_min: Any = 0.0) -> ca.MX:
             return cast(ca.MX, ca.vertcat(*friction_cone_rows(fx, fz, mu, fz_min)) / w)
@@ -275,21 +361,22 @@ class ProblemTranscriber(SampleFunctions):
         def zmp_inside(fz: ca.MX, my: ca.MX) -> ca.MX:
             return cast(ca.MX, ca.vertcat(*zmp_rows(fz, my, lp, p[PARAMETERS.index("zmp_margin")])))
 
+        r1, r2, wrench, impulse = s.r1, s.r2, s.wrench, s.impulse
         fz_min = p[PARAMETERS.index("normal_force_min")] * w
         groups.append(
             ("friction_ds", ca.vertcat(cone(r1[0, :].T, r1[1, :].T, fz_min), cone(r2[0, :].T, r2[1, :].T, fz_min)))
         )
         groups.append(("friction_ss", cone(wrench[0, :].T, wrench[1, :].T)))
         groups.append(("zmp_ss", zmp_inside(wrench[1, :].T, wrench[2, :].T) / (w * lp)))
-        mom = w * step_time  # impulse scale, N s
+        mom = w * s.step_time  # impulse scale, N s
         groups.append(
             (
                 "impulse",
                 ca.vertcat(cone(impulse[0], impulse[1]) * w / mom, zmp_inside(impulse[1], impulse[2]) / (mom * lp)),
             )
         )
-        groups.append(("takeoff", self.fn["takeoff"](q_ds, v_plus)))
-        z = self.fn["heights"].map(n_ds + n_ss)(qpos)  # heel_2, toe_2, toe_1
+        groups.append(("takeoff", self.fn["takeoff"](s.q_ds, s.v_plus)))
+        z = self.fn["heights"].map(n_ds + n_ss)(s.qpos)  # heel_2, toe_2, toe_1
         frac = np.linspace(0.0, 1.0, n_ss)
         clear = p[PARAMETERS.index("clearance")] * ca.DM(4 * frac * (1 - frac))
         groups.append(
@@ -301,7 +388,12 @@ class ProblemTranscriber(SampleFunctions):
                 / HEIGHT_SCALE,
             )
         )
-        n = n_ds + n_ss
+
+    def _limit_rows(self, s: _Step, groups: list[tuple[str, ca.MX]]) -> list[tuple[int, np.ndarray]]:
+        """Append the two-sided torque, joint-rate and joint-range rows to ``groups`` (lower, then upper);
+        the (first row, widths) of each pair, the ranged rows of IPOPT."""
+        problem, b = self.problem, self.problem.biped
+        n = problem.n_ds + problem.n_ss
         pairs = []
 
         def paired(name: str, lower_rows: ca.MX, upper_rows: ca.MX, widths: np.ndarray) -> None:
@@ -310,56 +402,27 @@ class ProblemTranscriber(SampleFunctions):
 
         tmax = ca.repmat(ca.DM(b.torque_max), 1, n)
         scale = float(b.torque_max.max())
-        paired("torque", (tmax - tau) / scale, (tmax + tau) / scale, np.tile(2 * b.torque_max / scale, n))
-        vmax = lim.joint_speed_max
-        rates = qvel[list(problem.speed_joints), :]
+        paired("torque", (tmax - s.tau) / scale, (tmax + s.tau) / scale, np.tile(2 * b.torque_max / scale, n))
+        vmax = b.limits.joint_speed_max
+        rates = s.qvel[list(problem.speed_joints), :]
         paired("speed", (vmax - rates) / vmax, (vmax + rates) / vmax, np.full(n * len(problem.speed_joints), 2.0))
-        angles = qpos[list(problem.range_joints), :]
+        angles = s.qpos[list(problem.range_joints), :]
         paired(
             "range",
             angles - ca.repmat(ca.DM(problem.range_lower), 1, n),
             ca.repmat(ca.DM(problem.range_upper), 1, n) - angles,
             np.tile(problem.range_upper - problem.range_lower, n),
         )
-        periodicity = ca.MX(0, 1)
-        if arms:  # eq. 10: the arms at T, swapped, are the arms at 0
-            assert arm_0 is not None  # set for passive arms
-            s_end, sd_end = q_s[arms, -1], qd_s[arms, -1]
-            periodicity = ca.vertcat(
-                s_end[1] - arm_0[0], s_end[0] - arm_0[1], sd_end[1] - arm_0[2], sd_end[0] - arm_0[3]
-            )
-        slices, start = [], 0
-        for name, rows in groups:
-            slices.append((name, slice(start, start + int(rows.numel()))))
-            start += int(rows.numel())
-        zeros = ca.MX.zeros(1, n_ds)
-        grf = ca.horzcat(ca.vertcat(r1, zeros, r2, zeros), ca.vertcat(wrench, ca.MX.zeros(3, n_ss)))
-        sampled = {
-            "qpos": qpos.T,
-            "qvel": qvel.T,
-            "qacc": qacc.T,
-            "tau": tau.T,
-            "grf": grf.T,
-            "impulse": impulse,
-            "reach": reach,
-            "step_length": d,
-            "step_time": step_time,
-            "ds_time": ds_time,
-            "stiffness": k,
-            "arm_periodicity": periodicity,
-        }
-        return Transcription(
-            x=x,
-            p=p,
-            criterion=criterion,
-            inequalities=ca.vertcat(*(r for _, r in groups)),
-            equalities=ca.DM(PERIODICITY_SCALE[: periodicity.numel()]) * periodicity if arms else periodicity,
-            split=split,
-            appendix_a=appendix_a,
-            pairs=tuple(pairs),
-            groups=tuple(slices),
-            samples=sampled,
-        )
+        return pairs
+
+    def _periodicity(self, s: _Step, x: ca.MX) -> ca.MX:
+        """Eq. 10 for passive arms: the arms at T, swapped, are the arms at 0 (empty otherwise)."""
+        arms = list(self.arms)
+        if not arms:
+            return ca.MX(0, 1)
+        arm_0 = x[self.layout.slice("arm_0")]
+        s_end, sd_end = s.qpos[arms, -1], s.qvel[arms, -1]
+        return ca.vertcat(s_end[1] - arm_0[0], s_end[0] - arm_0[1], sd_end[1] - arm_0[2], sd_end[0] - arm_0[3])
 
 
 def transcribe(problem: GaitProblem, *, free_split: bool = False, linear_solver: str = "symbolicqr") -> Transcription:
