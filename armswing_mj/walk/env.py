@@ -7,12 +7,13 @@ from typing import Any, ClassVar
 import gymnasium
 import mujoco
 import numpy as np
-from gymnasium import spaces, utils
+from gymnasium import utils
 from gymnasium.envs.mujoco import MujocoEnv
 
 from armswing_mj.robot.model import build_spec, load_model, model_path
 from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
+from armswing_mj.walk.env_actions import Actions
 from armswing_mj.walk.env_observation import Observation
 from armswing_mj.walk.env_options import RENDER_MODES, EnvOptions, reset_phase
 from armswing_mj.walk.env_pushes import draw_pushes, push_force
@@ -209,12 +210,11 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         if self.gait is not None:
             self.physics.check_gait(self.gait)
             self.reference = Reference(self.gait)
-            self.controller = ReferenceController(self.gait, torque_limit=self._torque_bound.copy())
+            self.controller = ReferenceController(self.gait, torque_limit=self.torque_bound)
         self.clock = PhaseClock(self.gait) if self.gait is not None else None
         self.loop = ClosedLoop(m, self.data, self.physics, self.clock, frame_skip=self.frame_skip)
         self._clock_last, self._start_phase = 0.0, 0.0
         self._root_x, self._root_z = self.physics.qpos_index("root_x"), self.physics.qpos_index("root_z")
-        self._root_pitch, self._hip_offset = self.physics.qpos_index("root_pitch"), self.physics.hip_offset
         self._joints = self.physics.joints
         self._torso = m.body("torso").id
         self.observe = Observation(
@@ -237,50 +237,28 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         return model, mujoco.MjData(model)
 
     def _set_action_space(self):
-        low, high = self.model.actuator_ctrlrange.T
-        if not np.array_equal(low, -high) or not np.all(high > 0):
-            raise ValueError(
-                f"actuator ctrlrange must be symmetric about 0 (torque bounds), got "
-                f"{self.model.actuator_ctrlrange.tolist()}"
-            )
-        self._torque_bound = high.copy()
-        if self.normalize_actions:
-            self.action_space = spaces.Box(-1.0, 1.0, (self.model.nu,), np.float32)
-        else:
-            self.action_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self.actions = Actions(self.model.actuator_ctrlrange, normalize=self.normalize_actions)
+        self.action_space = self.actions.space
         return self.action_space
 
     # actions
     @property
     def torque_bound(self) -> np.ndarray:
         """(nu,) |torque| bound of each actuator, N m: the MJCF's ``ctrlrange``."""
-        return self._torque_bound.copy()
-
-    def _vector(self, value, what: str) -> np.ndarray:
-        nu = self.model.nu
-        try:
-            vector = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            vector = None
-        if vector is None or vector.shape != (nu,) or not np.isfinite(vector).all():
-            got = vector.tolist() if vector is not None else value
-            raise ValueError(f"{what} must be {nu} finite numbers (shape ({nu},)), got {got!r}")
-        return vector
+        return self.actions.bound.copy()
 
     def torque(self, action) -> np.ndarray:
         """The torques (nu,) in N m an action commands (in residual mode: on top of the reference
         controller's), before the clip to ``ctrlrange``; ValueError for a non-finite action (MuJoCo
         would silently zero it and log a warning)."""
-        action = self._vector(action, "action")
-        return action * self._torque_bound if self.normalize_actions else action
+        return self.actions.torque(action)
 
     def action_from_torque(self, tau) -> np.ndarray:
         """The action (nu,) that commands the torques ``tau`` (nu,) in N m: tau / bound with
         normalised actions, tau itself with ``normalize_actions=False`` (in residual mode the
         torque added to the reference controller's). Torques beyond ``ctrlrange`` give actions
         beyond the action space; ``step()`` clips their torque."""
-        tau = self._vector(tau, "torque")
-        return tau / self._torque_bound if self.normalize_actions else tau
+        return self.actions.action(tau)
 
     def reference_torque(self) -> np.ndarray:
         """The reference controller's torques (nu,) in N m at the present state and reference time:
@@ -296,12 +274,12 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     @property
     def hip_height(self) -> float:
         """Height of the hip (torso frame) above the floor, m."""
-        return float(self.data.qpos[self._root_z] + self._hip_offset)
+        return float(self.physics.hip_height(self.data.qpos))
 
     @property
     def torso_pitch(self) -> float:
         """root_pitch, rad (positive: leaning forward)."""
-        return float(self.data.qpos[self._root_pitch])
+        return float(self.physics.torso_pitch(self.data.qpos))
 
     @property
     def x_position(self) -> float:
@@ -365,7 +343,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         x_before = self.x_position
         time_before = float(self.data.time)
         force = self._push(time_before)
-        self.loop.hold(np.clip(tau, -self._torque_bound, self._torque_bound))
+        self.loop.hold(self.actions.clip(tau))
         mujoco.mj_rnePostConstraint(self.model, self.data)  # as MujocoEnv.do_simulation: cfrc_ext for the user
         if float(self.data.time) < time_before + 0.5 * self.dt:  # MuJoCo reset the state (and the time) mid-step
             raised = [w.name[len("mjWARN_") :] for w in _UNSTABLE if self.data.warning[w].number > 0]
