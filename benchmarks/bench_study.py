@@ -10,7 +10,7 @@ import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from armswing_mj.study.config import QUICK_CONFIG
+from armswing_mj.study.defaults import QUICK_CONFIG
 from armswing_mj.study.execute import run_study
 
 

@@ -19,7 +19,7 @@ import pytest
 from armswing_mj.cli import main
 from armswing_mj.robot.atomic import atomic_path, remove_partials
 from armswing_mj.robot.gaitfile import load_gait, write_gait
-from armswing_mj.study.config import QUICK_CONFIG
+from armswing_mj.study.defaults import QUICK_CONFIG
 from armswing_mj.study.execute import run_study
 from armswing_mj.study.storage import ROW_FILES, collect, write_row
 from armswing_mj.walk.env import ENV_ID

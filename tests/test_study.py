@@ -13,7 +13,8 @@ from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.params import Bound
 from armswing_mj.study.chain import neighbours, run_chain
-from armswing_mj.study.config import DEFAULT_CONFIG, load_config, plan
+from armswing_mj.study.config import load_config, plan
+from armswing_mj.study.defaults import DEFAULT_CONFIG
 from armswing_mj.study.execute import run_study
 from armswing_mj.study.findings import arm_period
 from armswing_mj.study.rows import amplitude_peaks, refinement

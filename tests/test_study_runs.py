@@ -12,7 +12,8 @@ import time
 
 import pytest
 
-from armswing_mj.study.config import QUICK_CONFIG, plan
+from armswing_mj.study.config import plan
+from armswing_mj.study.defaults import QUICK_CONFIG
 from armswing_mj.study.execute import run_study
 from armswing_mj.study.machine import machine
 from armswing_mj.study.storage import ROW_FILES, collect, read_timing

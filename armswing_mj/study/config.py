@@ -1,5 +1,5 @@
-"""The study's configuration: its schema and defaults, the range syntax, and the plan of chains
-(docs/spec.md section 5)."""
+"""The study's configuration: its schema (:class:`StudyConfig`, each chain a :class:`Chain`), the range
+syntax, and the plan of chains (docs/spec.md section 5); the shipped configurations are in :mod:`armswing_mj.study.defaults`."""
 
 from __future__ import annotations
 
@@ -21,68 +21,7 @@ from armswing_mj.robot.params import (
     check_problem,
     check_speed,
 )
-
-#: The default study (docs/study/): the paper's problem first (its findings are judged on it) and the
-#: margins variant beside it (what the project's robustness margins cost). Bound and active arms on a
-#: 0.1 m/s grid to find the speed limits; passive arms and the free-stiffness chains on a 0.3 m/s grid
-#: over 0.7-1.9 m/s; the k scan at 1 m/s once per arm branch (the opposite one must be seeded), refined
-#: to 0.2 N m/rad around its amplitude peaks and the resonances k_j its branch can show (eq. 23); the
-#: margins variant of bound and active arms over 0.8-1.4 m/s and of passive arms at 1 m/s. A problem
-#: that contains another starts from that one's optima (``seeds``): passive arms at 1 m/s from the
-#: in-phase scan's (its k = 0 is the same problem), a free k from the fixed-k chains at the same speed.
-#: Bound and active arms also start cold at 0.7 m/s (``cold``): continued down from 1 m/s, active
-#: arms kept a wide swing that costs more than bound arms there (C 347 against 335), while the default
-#: guess finds C 317, and the second pass carries that optimum up the chain (1 m/s: 641.6 -> 618.8).
-#: The chains start in this order as workers and seeds allow; docs/study/timing.json has the wall time.
-DEFAULT_CONFIG = {
-    "problem": "paper",
-    "speeds": "0.7:2.2:0.1",
-    "replay_steps": 10,
-    "chains": [
-        {
-            "name": "passive_k_in_phase",
-            "mode": "passive",
-            "speeds": "1.0",
-            "stiffness": "0:60:12",
-            "branch": "in phase",
-            "refine": 0.2,
-        },
-        {
-            "name": "passive_k_opposite",
-            "mode": "passive",
-            "speeds": "1.0",
-            "stiffness": "0:10:2",
-            "branch": "opposite",
-            "refine": 0.2,
-        },
-        {
-            "name": "passive",
-            "mode": "passive",
-            "speeds": "0.7:1.9:0.3",
-            "seeds": ["passive_k_in_phase"],
-            "cold": "0.7:1.9:0.3",
-        },
-        {
-            "name": "passive_free_k",
-            "mode": "passive",
-            "stiffness": "free",
-            "speeds": "0.7:1.9:0.3",
-            "seeds": ["passive", "passive_k_opposite"],
-        },
-        {"name": "active", "mode": "active", "cold": "0.7:2.2:0.1"},
-        {"name": "bound", "mode": "bound", "cold": "0.7:2.2:0.1"},
-        {"name": "active_free_k", "mode": "active", "stiffness": "free", "speeds": "0.7:1.9:0.3", "seeds": ["active"]},
-        {"name": "passive_margins", "mode": "passive", "problem": "margins", "speeds": "1.0"},
-        {"name": "active_margins", "mode": "active", "problem": "margins", "speeds": "0.8:1.4:0.2"},
-        {"name": "bound_margins", "mode": "bound", "problem": "margins", "speeds": "0.8:1.4:0.2"},
-    ],
-}
-
-QUICK_CONFIG = {
-    "speeds": "0.9,1.0,1.1",
-    "replay_steps": 3,
-    "chains": [{"name": "bound", "mode": "bound"}, {"name": "active", "mode": "active"}],
-}
+from armswing_mj.study.defaults import DEFAULT_CONFIG, QUICK_CONFIG
 
 #: The local solvers a configuration may name (:class:`armswing_mj.optim.result.Method`).
 METHODS = tuple(m.value for m in Method)
