@@ -137,95 +137,103 @@ def solve(
     x0 = problem.layout.check(x0)
     if method is Method.IPOPT:
         _ipopt(Family.of(problem), max_iterations, ftol, warm)  # its plugins load CasADi's OpenBLAS, limited below
+    common: dict[str, Any] = {"ftol": ftol, "feasibility_tol": feasibility_tol, "progress": progress}
     with threadpoolctl.threadpool_limits(limits=1):
         if method is Method.IPOPT:
-            result = _solve_ipopt(
-                problem,
-                x0,
-                max_iterations=max_iterations,
-                tol=ftol,
-                warm=warm,
-                feasibility_tol=feasibility_tol,
-                label=label,
-                progress=progress,
-            )
-            left = max_iterations - result.iterations
-            if result.converged or not result.message.startswith(_IPOPT_SUCCESS) or left <= 0:
-                return result
-            # IPOPT's optimum of the free split, refused by the verdict (Appendix A's r2x breaks a limit
-            # the free one kept): SLSQP on the problem itself, from there
-            polish = solve_slsqp(
-                problem,
-                ExactDerivatives(problem),
-                result.x,
-                max_iterations=left,
-                ftol=ftol,
-                feasibility_tol=feasibility_tol,
-                label=f"{label}, SLSQP polish",
-                progress=progress,
-                first_iteration=result.iterations + 1,
-                clock=time.perf_counter() - result.seconds,
-            )
-            kept = polish if polish.converged else result
-            return dataclasses.replace(
-                _merged(
-                    kept,
-                    result,
-                    polish,
-                    f"{result.message}, r2x {result.split_gap:.2g} N off Appendix A's; SLSQP polish: {polish.message}",
-                ),
-                method=Method.IPOPT,
-                split_gap=result.split_gap,
-            )
+            return _ipopt_polished(problem, x0, max_iterations=max_iterations, warm=warm, label=label, **common)
         derivatives = derivatives if derivatives is not None else ExactDerivatives(problem)
-        result = solve_slsqp(
-            problem,
-            derivatives,
-            x0,
-            max_iterations=max_iterations,
-            ftol=ftol,
-            feasibility_tol=feasibility_tol,
-            label=label,
-            progress=progress,
+        result = solve_slsqp(problem, derivatives, x0, max_iterations=max_iterations, label=label, **common)
+        return _slsqp_restarted(
+            problem, derivatives, result, max_iterations, restarts, stationary_tol, label=label, **common
         )
-        for _ in range(restarts):
-            left = max_iterations - result.iterations
-            if result.converged or result.status is Status.MAX_ITERATIONS or left <= 0:
-                break
-            again = solve_slsqp(
-                problem,
-                derivatives,
-                result.x,
-                max_iterations=left,
-                ftol=ftol,
-                feasibility_tol=feasibility_tol,
-                label=f"{label}, restart",
-                progress=progress,
-                first_iteration=result.iterations + 1,
-                clock=time.perf_counter() - result.seconds,
-            )
-            result = _merged(again, result, again, f"{again.message} (after a restart)")
-        while stationary_tol is not None and result.converged and result.iterations < max_iterations:
-            again = solve_slsqp(
-                problem,
-                derivatives,
-                result.x,
-                max_iterations=max_iterations - result.iterations,
-                ftol=ftol,
-                feasibility_tol=feasibility_tol,
-                label=f"{label}, fresh Hessian",
-                progress=progress,
-                first_iteration=result.iterations + 1,
-                clock=time.perf_counter() - result.seconds,
-            )
-            gain = (result.criterion - again.criterion) / abs(result.criterion)
-            if not again.converged or gain <= 0:
-                result = _merged(result, result, again, result.message)
-                break
-            result = _merged(again, result, again, again.message)
-            if gain <= stationary_tol:
-                break
+
+
+def _ipopt_polished(
+    problem: GaitProblem,
+    x0: np.ndarray,
+    *,
+    max_iterations: int,
+    ftol: float,
+    feasibility_tol: float,
+    warm: bool,
+    label: str,
+    progress: Callable[[TraceRow], None] | None,
+) -> SolveResult:
+    """IPOPT from ``x0``; an optimum of the free split the verdict refuses (Appendix A's r2x breaks a limit
+    the free one kept) polished by SLSQP on the problem itself, from there, in the iterations left."""
+    result = _solve_ipopt(
+        problem,
+        x0,
+        max_iterations=max_iterations,
+        tol=ftol,
+        warm=warm,
+        feasibility_tol=feasibility_tol,
+        label=label,
+        progress=progress,
+    )
+    left = max_iterations - result.iterations
+    if result.converged or not result.message.startswith(_IPOPT_SUCCESS) or left <= 0:
         return result
+    polish = _resumed(
+        problem,
+        ExactDerivatives(problem),
+        result,
+        left,
+        f"{label}, SLSQP polish",
+        ftol=ftol,
+        feasibility_tol=feasibility_tol,
+        progress=progress,
+    )
+    kept = polish if polish.converged else result
+    message = f"{result.message}, r2x {result.split_gap:.2g} N off Appendix A's; SLSQP polish: {polish.message}"
+    return dataclasses.replace(_merged(kept, result, polish, message), method=Method.IPOPT, split_gap=result.split_gap)
+
+
+def _slsqp_restarted(
+    problem: GaitProblem,
+    derivatives: Derivatives,
+    result: SolveResult,
+    max_iterations: int,
+    restarts: int,
+    stationary_tol: float | None,
+    *,
+    label: str,
+    **common: Any,
+) -> SolveResult:
+    """SLSQP's ``result`` restarted where it stopped short (at most ``restarts`` times), then, converged,
+    solved again from itself with a fresh Hessian until C falls by at most ``stationary_tol``."""
+    for _ in range(restarts):
+        left = max_iterations - result.iterations
+        if result.converged or result.status is Status.MAX_ITERATIONS or left <= 0:
+            break
+        again = _resumed(problem, derivatives, result, left, f"{label}, restart", **common)
+        result = _merged(again, result, again, f"{again.message} (after a restart)")
+    while stationary_tol is not None and result.converged and result.iterations < max_iterations:
+        left = max_iterations - result.iterations
+        again = _resumed(problem, derivatives, result, left, f"{label}, fresh Hessian", **common)
+        gain = (result.criterion - again.criterion) / abs(result.criterion)
+        if not again.converged or gain <= 0:
+            return _merged(result, result, again, result.message)
+        result = _merged(again, result, again, again.message)
+        if gain <= stationary_tol:
+            break
+    return result
+
+
+def _resumed(
+    problem: GaitProblem, derivatives: Derivatives, result: SolveResult, left: int, label: str, **common: Any
+) -> SolveResult:
+    """SLSQP from where ``result`` ended, for at most ``left`` iterations, its trace and clock continued."""
+    return solve_slsqp(
+        problem,
+        derivatives,
+        result.x,
+        max_iterations=left,
+        label=label,
+        first_iteration=result.iterations + 1,
+        clock=time.perf_counter() - result.seconds,
+        **common,
+    )
 
 
 def _merged(kept: SolveResult, first: SolveResult, then: SolveResult, message: str) -> SolveResult:
