@@ -147,89 +147,8 @@ def write_report(out_dir: str | os.PathLike, rows: list[StudyRow]) -> pathlib.Pa
     variants = by_problem(everything)
     primary_name, chains = next(iter(variants.items()), ("paper", {}))
     plan_chains = plan(json.loads((out / "config.json").read_text())) if (out / "config.json").is_file() else []
-    speed = speed_chains(chains)
-    figures = []
-    fixed = {n: rs for n, rs in speed.items() if not rs[0].get("free_stiffness")}
-    if fixed:
-        figures.append(
-            (
-                "C versus V, bound, active and passive arms (Fig. 6)",
-                figure_criterion(
-                    out / "fig_criterion.png",
-                    fixed,
-                    title=f"Sthenic criterion, {primary_name} problem (converged points)",
-                ),
-            )
-        )
-    springs = {n: rs for n, rs in speed.items() if rs[0]["mode"] != "bound"}
-    if any(rs[0].get("free_stiffness") for rs in springs.values()):
-        figures.append(
-            (
-                "C versus V, arms with and without a free spring (Fig. 13)",
-                figure_criterion(
-                    out / "fig_springs.png",
-                    springs,
-                    title=f"Swinging arms with and without a spring, {primary_name} problem",
-                ),
-            )
-        )
-        figures.append(
-            (
-                "C versus V, every arm mode (Fig. 18)",
-                figure_criterion(
-                    out / "fig_all_modes.png", speed, title=f"Every arm mode, {primary_name} problem (converged points)"
-                ),
-            )
-        )
-    k_fig = figure_free_stiffness(out / "fig_optimal_k.png", chains)
-    if k_fig:
-        figures.append(("Optimal stiffness versus V (Fig. 14)", k_fig))
-    for group in scan_groups(chains):
-        if len(group) > 1:
-            figures.append(
-                (
-                    f"C and arm amplitude versus k, the lower C of {' and '.join(group)} (Fig. 12)",
-                    plot_stiffness_scan(out / "fig_passive_k.png", best_over_branches(group), period=arm_period),
-                )
-            )
-        for name, rs in group.items():
-            figures.append(
-                (
-                    f"C and arm amplitude versus k, {name} (Fig. 12, one branch)",
-                    plot_stiffness_scan(out / f"fig_{name}.png", rs, period=arm_period),
-                )
-            )
-    pairs = variant_pairs(everything, plan_chains)
-    if pairs:
-        paired = {n: everything[n] for pair in pairs for n in pair}
-        figures.append(
-            (
-                "C versus V on both problem variants (margins dashed)",
-                figure_criterion(
-                    out / "fig_variants.png",
-                    paired,
-                    dashed=frozenset(o for _, o in pairs),
-                    title="The paper problem (solid) against the margins (dashed)",
-                ),
-            )
-        )
-    active = [r for r in chains.get("active", []) if r["status"] == "converged" and abs(r["speed"] - 1.0) < 1e-9]
-    if active:
-        figures.append(
-            (
-                "Torques and angles at 1 m/s, active arms (Fig. 16/17)",
-                figure_profiles(out / "fig_profiles_active_1.0.png", out / active[0]["gait_file"]),
-            )
-        )
-    lines = ["# armswing-mj study report", ""]
-    for name, group in variants.items():
-        vrows = [r for rs in group.values() for r in rs]
-        n, ok = len(vrows), sum(r["status"] == "converged" for r in vrows)
-        passed = sum(r["replay"] == "pass" for r in vrows)
-        lines.append(
-            f"- `{name}` problem: {n} runs, {ok} converged ({ok / max(n, 1):.0%}), {passed} of the converged "
-            f"walk 10 steps and pass every replay check ({passed / max(ok, 1):.0%})."
-        )
+    figures = _speed_figures(out, chains, primary_name) + _other_figures(out, chains, everything, plan_chains)
+    lines = ["# armswing-mj study report", ""] + _variant_counts(variants)
     timing = timing_line(out, rows)
     lines += [""] + ([timing, ""] if timing else [])
     lines += [
@@ -247,7 +166,86 @@ def write_report(out_dir: str | os.PathLike, rows: list[StudyRow]) -> pathlib.Pa
         lines += sensitivity(chains, plan_chains) + resonance_sensitivity(chains, plan_chains)
     lines += ["", "## Figures", ""]
     lines += [f"### {title}\n\n![{title}]({pathlib.Path(p).name})\n" for title, p in figures]
-    lines += [
+    lines += _run_table(rows)
+    path = out / "report.md"
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return path
+
+
+Figures = list[tuple[str, "str | os.PathLike[str]"]]
+
+
+def _speed_figures(out: pathlib.Path, chains: dict[str, list[StudyRow]], primary_name: str) -> Figures:
+    """C against V: the fixed-k chains (Fig. 6), the arms with and without a free spring (Fig. 13) and every
+    arm mode (Fig. 18), each drawn if the study has its chains."""
+    speed = speed_chains(chains)
+    figures: Figures = []
+    fixed = {n: rs for n, rs in speed.items() if not rs[0].get("free_stiffness")}
+    if fixed:
+        title = f"Sthenic criterion, {primary_name} problem (converged points)"
+        path = figure_criterion(out / "fig_criterion.png", fixed, title=title)
+        figures.append(("C versus V, bound, active and passive arms (Fig. 6)", path))
+    springs = {n: rs for n, rs in speed.items() if rs[0]["mode"] != "bound"}
+    if any(rs[0].get("free_stiffness") for rs in springs.values()):
+        title = f"Swinging arms with and without a spring, {primary_name} problem"
+        path = figure_criterion(out / "fig_springs.png", springs, title=title)
+        figures.append(("C versus V, arms with and without a free spring (Fig. 13)", path))
+        title = f"Every arm mode, {primary_name} problem (converged points)"
+        figures.append(
+            ("C versus V, every arm mode (Fig. 18)", figure_criterion(out / "fig_all_modes.png", speed, title=title))
+        )
+    return figures
+
+
+def _other_figures(
+    out: pathlib.Path, chains: dict[str, list[StudyRow]], everything: dict[str, list[StudyRow]], plan_chains: list
+) -> Figures:
+    """The optimal k against V (Fig. 14), the k scans (Fig. 12, each branch and their lower C), both problem
+    variants, and the torques and angles of active arms at 1 m/s (Fig. 16/17), where the study has them."""
+    figures: Figures = []
+    k_fig = figure_free_stiffness(out / "fig_optimal_k.png", chains)
+    if k_fig:
+        figures.append(("Optimal stiffness versus V (Fig. 14)", k_fig))
+    for group in scan_groups(chains):
+        if len(group) > 1:
+            title = f"C and arm amplitude versus k, the lower C of {' and '.join(group)} (Fig. 12)"
+            figures.append(
+                (title, plot_stiffness_scan(out / "fig_passive_k.png", best_over_branches(group), period=arm_period))
+            )
+        for name, rs in group.items():
+            title = f"C and arm amplitude versus k, {name} (Fig. 12, one branch)"
+            figures.append((title, plot_stiffness_scan(out / f"fig_{name}.png", rs, period=arm_period)))
+    pairs = variant_pairs(everything, plan_chains)
+    if pairs:
+        paired = {n: everything[n] for pair in pairs for n in pair}
+        title = "The paper problem (solid) against the margins (dashed)"
+        path = figure_criterion(out / "fig_variants.png", paired, dashed=frozenset(o for _, o in pairs), title=title)
+        figures.append(("C versus V on both problem variants (margins dashed)", path))
+    active = [r for r in chains.get("active", []) if r["status"] == "converged" and abs(r["speed"] - 1.0) < 1e-9]
+    if active:
+        path = figure_profiles(out / "fig_profiles_active_1.0.png", out / active[0]["gait_file"])
+        figures.append(("Torques and angles at 1 m/s, active arms (Fig. 16/17)", path))
+    return figures
+
+
+def _variant_counts(variants: dict[str, dict[str, list[StudyRow]]]) -> list[str]:
+    """A line per problem variant: its runs, how many converged, how many of those walk."""
+    lines = []
+    for name, group in variants.items():
+        vrows = [r for rs in group.values() for r in rs]
+        n, ok = len(vrows), sum(r["status"] == "converged" for r in vrows)
+        passed = sum(r["replay"] == "pass" for r in vrows)
+        lines.append(
+            f"- `{name}` problem: {n} runs, {ok} converged ({ok / max(n, 1):.0%}), {passed} of the converged "
+            f"walk 10 steps and pass every replay check ({passed / max(ok, 1):.0%})."
+        )
+    return lines
+
+
+def _run_table(rows: list[StudyRow]) -> list[str]:
+    """The report's table of every run, by chain, speed and stiffness."""
+    lines = [
         "## Every run",
         "",
         (
@@ -268,7 +266,4 @@ def write_report(out_dir: str | os.PathLike, rows: list[StudyRow]) -> pathlib.Pa
             f"{r['step_length']:.3f} | {r['step_time']:.3f} | {amp} | {r['arm_phase']} | "
             f"{r['max_violation']:.1e} | {r['replay']} | {r['replay_failed']} |"
         )
-    path = out / "report.md"
-    with atomic_path(path) as tmp, open(tmp, "w") as f:
-        f.write("\n".join(lines) + "\n")
-    return path
+    return lines
