@@ -253,128 +253,144 @@ def step_time_finding(chains) -> Finding | None:
 
 def findings(chains) -> list[Finding]:
     """The paper's findings beside ours (:class:`Finding`: claim, figures, verdict), in the report's order."""
-    out = []
     sc = speed_chains(chains)
     c = {n: {r["speed"]: r["criterion"] for r in converged_rows(rs)} for n, rs in sc.items()}
-    if "bound" in c and "active" in c:
-        both = sorted(set(c["bound"]) & set(c["active"]))
-        lower = [v for v in both if c["active"][v] < c["bound"][v]]
-        ratios = ", ".join(f"{v:g}: {c['active'][v] / c['bound'][v]:.3f}" for v in both)
-        judged = verdict(bool(both) and len(lower) == len(both), bool(lower))
-        out.append(
-            Finding(
-                "Active arms below bound arms at every speed (Fig. 6)", f"C(active)/C(bound) at V = {ratios}", judged
-            )
-        )
+    groups = _judged_scan_groups(chains)
+    out = [f for f in (_active_below_bound(c), _speed_limits(sc), _passive_like_bound(c, sc)) if f]
+    out += _scan_findings(chains, groups)
+    timing = step_time_finding(chains)
+    if timing:
+        out.append(timing)
+    out += [f for mode in ("active", "passive") if (f := _free_spring_nesting(c, mode))]
+    out += _optimal_springs(sc, groups)
+    lowest = _lowest_of_all(sc, c)
+    return out + ([lowest] if lowest else [])
+
+
+def _active_below_bound(c: dict[str, dict[float, float]]) -> Finding | None:
+    if "bound" not in c or "active" not in c:
+        return None
+    both = sorted(set(c["bound"]) & set(c["active"]))
+    lower = [v for v in both if c["active"][v] < c["bound"][v]]
+    ratios = ", ".join(f"{v:g}: {c['active'][v] / c['bound'][v]:.3f}" for v in both)
+    judged = verdict(bool(both) and len(lower) == len(both), bool(lower))
+    return Finding(
+        "Active arms below bound arms at every speed (Fig. 6)", f"C(active)/C(bound) at V = {ratios}", judged
+    )
+
+
+def _speed_limits(sc: dict[str, list[StudyRow]]) -> Finding | None:
     limits = []
     for mode, paper in PAPER_SPEED_LIMITS.items():
         if mode in sc:
             top, why = speed_limit(sc[mode])
-            limits.append(
-                (
-                    mode,
-                    top,
-                    paper,
-                    f"first failure limited by {why}"
-                    if why
-                    else f"the grid ends at {max(r['speed'] for r in sc[mode]):g} m/s",
-                )
-            )
-    if limits:
-        text = "; ".join(f"{m}: highest converged {v:g} m/s (paper {p}), {w}" for m, v, p, w in limits)
-        close = all(abs(v - p) <= 0.15 for _, v, p, _ in limits)
-        out.append(
-            Finding(
-                "Bound-arm optima stop near 1.65 m/s, active ones reach about 2.1 m/s",
-                text,
-                verdict(close, True),
-            )
-        )
-    if "passive" in c and "bound" in c:
-        both = sorted(set(c["passive"]) & set(c["bound"]))
-        diff = [abs(c["passive"][v] / c["bound"][v] - 1) for v in both]
-        amp = [r["arm_amplitude"] for r in converged_rows(sc["passive"])]
-        out.append(
-            Finding(
-                "Passive arms without spring: small amplitude, C close to bound arms",
-                f"C(passive) within {max(diff):.1%} of C(bound) at {len(both)} speeds; amplitudes "
-                f"{min(amp):.1f} to {max(amp):.1f} deg"
-                if both
-                else "no common speeds",
-                verdict(bool(both) and max(diff) < 0.05 and max(amp) < 30, True),
-            )
-        )
+            ends = f"the grid ends at {max(r['speed'] for r in sc[mode]):g} m/s"
+            limits.append((mode, top, paper, f"first failure limited by {why}" if why else ends))
+    if not limits:
+        return None
+    text = "; ".join(f"{m}: highest converged {v:g} m/s (paper {p}), {w}" for m, v, p, w in limits)
+    close = all(abs(v - p) <= 0.15 for _, v, p, _ in limits)
+    return Finding("Bound-arm optima stop near 1.65 m/s, active ones reach about 2.1 m/s", text, verdict(close, True))
+
+
+def _passive_like_bound(c: dict[str, dict[float, float]], sc: dict[str, list[StudyRow]]) -> Finding | None:
+    if "passive" not in c or "bound" not in c:
+        return None
+    both = sorted(set(c["passive"]) & set(c["bound"]))
+    diff = [abs(c["passive"][v] / c["bound"][v] - 1) for v in both]
+    amp = [r["arm_amplitude"] for r in converged_rows(sc["passive"])]
+    return Finding(
+        "Passive arms without spring: small amplitude, C close to bound arms",
+        f"C(passive) within {max(diff):.1%} of C(bound) at {len(both)} speeds; amplitudes "
+        f"{min(amp):.1f} to {max(amp):.1f} deg"
+        if both
+        else "no common speeds",
+        verdict(bool(both) and max(diff) < 0.05 and max(amp) < 30, True),
+    )
+
+
+def _judged_scan_groups(chains) -> list[dict[str, list[StudyRow]]]:
+    """The stiffness scans' groups, a continuation judged with the scan it continues (not on its own)."""
     groups = scan_groups(chains)
     attached = {
         n for group in groups if not continued(next(iter(group.values()))) for n in continuations(chains, group)
     }
-    groups = [group for group in groups if not set(group) <= attached]  # judged with the scans they continue
+    return [group for group in groups if not set(group) <= attached]
+
+
+def _scan_findings(chains, groups: list[dict[str, list[StudyRow]]]) -> list[Finding]:
+    """Each scan group's first resonance (Fig. 12), and for a group of two branches which one is lower."""
+    out = []
     for group in groups:
         if len(group) == 1:
             ((name, rs),) = group.items()
             out.append(resonance_finding(scan_label(name, rs), converged_rows(rs), continuations(chains, group)))
         else:
-            out.append(
-                resonance_finding(
-                    "the lower C of " + " and ".join(group), best_over_branches(group), continuations(chains, group)
-                )
-            )
+            label = "the lower C of " + " and ".join(group)
+            out.append(resonance_finding(label, best_over_branches(group), continuations(chains, group)))
             out.append(branch_finding({n: converged_rows(rs) for n, rs in group.items()}))
-    timing = step_time_finding(chains)
-    if timing:
-        out.append(timing)
-    for mode in ("active", "passive"):
-        free = f"{mode}_free_k"
-        if mode in c and free in c:
-            both = sorted(set(c[mode]) & set(c[free]))
-            above = [v for v in both if c[free][v] > c[mode][v] * (1 + NESTING_TOLERANCE)]
-            text = ", ".join(f"{v:g}: {c[free][v] / c[mode][v]:.3f}" for v in both)
-            out.append(
-                Finding(
-                    (
-                        f"{mode.capitalize()} arms with a free spring at or below {mode} arms without, at every speed "
-                        "(the free-k problem contains k = 0; Fig. 13)"
-                    ),
-                    f"C({free})/C({mode}) at V = {text}"
-                    + (f"; above at {', '.join(f'{v:g}' for v in above)}" if above else "")
-                    if both
-                    else "no common speeds",
-                    verdict(bool(both) and not above, bool(both) and len(above) < len(both)),
-                )
-            )
+    return out
+
+
+def _free_spring_nesting(c: dict[str, dict[float, float]], mode: str) -> Finding | None:
+    """A free k contains k = 0: its optimum at or below the fixed-k one at every speed (Fig. 13)."""
+    free = f"{mode}_free_k"
+    if mode not in c or free not in c:
+        return None
+    both = sorted(set(c[mode]) & set(c[free]))
+    above = [v for v in both if c[free][v] > c[mode][v] * (1 + NESTING_TOLERANCE)]
+    text = ", ".join(f"{v:g}: {c[free][v] / c[mode][v]:.3f}" for v in both)
+    return Finding(
+        (
+            f"{mode.capitalize()} arms with a free spring at or below {mode} arms without, at every speed "
+            "(the free-k problem contains k = 0; Fig. 13)"
+        ),
+        f"C({free})/C({mode}) at V = {text}" + (f"; above at {', '.join(f'{v:g}' for v in above)}" if above else "")
+        if both
+        else "no common speeds",
+        verdict(bool(both) and not above, bool(both) and len(above) < len(both)),
+    )
+
+
+def _optimal_springs(sc: dict[str, list[StudyRow]], groups: list[dict[str, list[StudyRow]]]) -> list[Finding]:
+    """The free-k optimum at a scanned speed against the scan's every k (Fig. 14 against Fig. 12)."""
+    out = []
     scans = [scan for group in groups if (scan := [r for rs in group.values() for r in converged_rows(rs)])]
     for name, rows in sc.items():
         free_rows = [r for r in converged_rows(rows) if r.get("free_stiffness")]
         for scan in scans:
             at = [r for r in free_rows if r["mode"] == scan[0]["mode"] and abs(r["speed"] - scan[0]["speed"]) < 1e-9]
-            if at:
-                free, best = at[0], min(scan, key=lambda r: r["criterion"])
-                below = free["criterion"] <= best["criterion"] * (1 + NESTING_TOLERANCE)
-                out.append(
-                    Finding(
-                        (
-                            f"The optimal spring of {free['mode']} arms at {free['speed']:g} m/s is the first resonance "
-                            "(Fig. 14 against Fig. 12): the free-k optimum at or below every k of the scan"
-                        ),
-                        f"{name}: k = {free['stiffness']:.2f}, arms {free['arm_phase']}, C = {free['criterion']:.1f}; "
-                        f"the scan's lowest C {best['criterion']:.1f} at k = {best['stiffness']:g} (arms "
-                        f"{best['arm_phase']})" + ("" if below else ": the free-k optimum is a local one"),
-                        verdict(below, False),
-                    )
+            if not at:
+                continue
+            free, best = at[0], min(scan, key=lambda r: r["criterion"])
+            below = free["criterion"] <= best["criterion"] * (1 + NESTING_TOLERANCE)
+            out.append(
+                Finding(
+                    (
+                        f"The optimal spring of {free['mode']} arms at {free['speed']:g} m/s is the first resonance "
+                        "(Fig. 14 against Fig. 12): the free-k optimum at or below every k of the scan"
+                    ),
+                    f"{name}: k = {free['stiffness']:.2f}, arms {free['arm_phase']}, C = {free['criterion']:.1f}; "
+                    f"the scan's lowest C {best['criterion']:.1f} at k = {best['stiffness']:g} (arms "
+                    f"{best['arm_phase']})" + ("" if below else ": the free-k optimum is a local one"),
+                    verdict(below, False),
                 )
-    springs = [n for n in sc if sc[n][0].get("free_stiffness")]
-    if springs:
-        speeds = sorted(set.intersection(*[set(c[n]) for n in c]))
-        winners = [min(c, key=lambda n: c[n][v]) for v in speeds]
-        text = ", ".join(f"{v:g}: {w}" for v, w in zip(speeds, winners))
-        judged = verdict(
-            bool(winners) and all(w == "active_free_k" for w in winners),
-            bool(winners) and all(w.startswith("active") for w in winners),
-        )
-        out.append(
-            Finding("Active arms with spring lowest of all (Fig. 13, 18)", f"lowest C per speed: {text}", judged)
-        )
+            )
     return out
+
+
+def _lowest_of_all(sc: dict[str, list[StudyRow]], c: dict[str, dict[float, float]]) -> Finding | None:
+    """Which arm mode has the lowest C at each speed every chain reaches (Fig. 13, 18)."""
+    if not any(sc[n][0].get("free_stiffness") for n in sc):
+        return None
+    speeds = sorted(set.intersection(*[set(c[n]) for n in c]))
+    winners = [min(c, key=lambda n: c[n][v]) for v in speeds]
+    text = ", ".join(f"{v:g}: {w}" for v, w in zip(speeds, winners))
+    judged = verdict(
+        bool(winners) and all(w == "active_free_k" for w in winners),
+        bool(winners) and all(w.startswith("active") for w in winners),
+    )
+    return Finding("Active arms with spring lowest of all (Fig. 13, 18)", f"lowest C per speed: {text}", judged)
 
 
 #: A setting reproduces the paper's speed limits when both are within this of the paper's, m/s.
