@@ -119,81 +119,49 @@ class EnvOptions:
             raise ValueError(
                 f"reference_gait must be a gait file path, a Gait or None; got {type(self.reference_gait).__name__}"
             )
-        _set(
-            self, "arms", _arms(self.arm_mode, self.shoulder_stiffness, self.reference_gait)
-        )  # the one parse of the env's arms
-        target_speed = self.target_speed
-        if target_speed is None:
-            target_speed = self.reference_gait.speed if self.reference_gait is not None else 1.0
+        gait = self.reference_gait
+        _set(self, "arms", _arms(self.arm_mode, self.shoulder_stiffness, gait))  # the one parse of the env's arms
+        target_speed = self.target_speed if self.target_speed is not None else gait.speed if gait is not None else 1.0
         _set(self, "target_speed", check_number(target_speed, name="target_speed", unit="m/s"))
-        _set(
-            self,
-            "episode_duration",
-            check_number(self.episode_duration, name="episode_duration", unit="s", strict=True),
-        )
-        _set(
-            self,
-            "push_impulse",
-            (
-                None
-                if self.push_impulse is None
-                else _interval(self.push_impulse, "push_impulse", "N s", minimum=0.0, maximum=MAX_PUSH_IMPULSE)
-            ),
-        )
-        _set(
-            self,
-            "push_interval",
-            check_number(self.push_interval, name="push_interval", unit="s", minimum=PUSH_DURATION, strict=True),
-        )
-        if (
-            isinstance(self.frame_skip, bool)
-            or not isinstance(self.frame_skip, numbers.Integral)
-            or self.frame_skip < 1
-        ):
-            raise ValueError(f"frame_skip must be a positive integer, got {self.frame_skip!r}")
-        _set(self, "speed_reward_weight", check_number(self.speed_reward_weight, name="speed_reward_weight", unit="1"))
-        _set(self, "ctrl_cost_weight", check_number(self.ctrl_cost_weight, name="ctrl_cost_weight", unit="1/(N^2 m^2)"))
-        _set(self, "healthy_reward", check_number(self.healthy_reward, name="healthy_reward", unit="1"))
-        _set(
-            self,
-            "tracking_reward_weight",
-            check_number(self.tracking_reward_weight, name="tracking_reward_weight", unit="1"),
-        )
-        _set(self, "healthy_z_range", _interval(self.healthy_z_range, "healthy_z_range", "m (hip height)"))
-        _set(
-            self, "healthy_angle_range", _interval(self.healthy_angle_range, "healthy_angle_range", "rad (torso pitch)")
-        )
-        _set(
-            self,
-            "reset_noise_scale",
-            check_number(self.reset_noise_scale, name="reset_noise_scale", unit="m, rad, m/s, rad/s"),
-        )
-        _set(self, "terminate_when_unhealthy", _flag(self.terminate_when_unhealthy, "terminate_when_unhealthy"))
-        _set(
-            self,
-            "exclude_current_positions_from_observation",
-            _flag(self.exclude_current_positions_from_observation, "exclude_current_positions_from_observation"),
-        )
-        _set(self, "normalize_actions", _flag(self.normalize_actions, "normalize_actions"))
-        _set(self, "residual", _flag(self.residual, "residual"))
-        _set(self, "reference_in_observation", _flag(self.reference_in_observation, "reference_in_observation"))
+        for name, unit in _NUMBERS.items():
+            _set(self, name, check_number(getattr(self, name), name=name, unit=unit))
+        for name, unit in _RANGES.items():
+            _set(self, name, _interval(getattr(self, name), name, unit))
+        for name in _FLAGS:
+            _set(self, name, _flag(getattr(self, name), name))
+        self._check_episode()
+        self._check_rendering()
         for name, wanted in (("residual", self.residual), ("reference_in_observation", self.reference_in_observation)):
-            if wanted and self.reference_gait is None:
+            if wanted and gait is None:
                 raise ValueError(
                     f"{name}=True needs a reference gait: expected reference_gait=PATH or a Gait, "
                     f"got reference_gait=None"
                 )
-        if self.render_mode is not None and self.render_mode not in RENDER_MODES:
-            raise ValueError(f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {self.render_mode!r}")
-        for name, value in (("width", self.width), ("height", self.height)):
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-                raise ValueError(f"{name} must be a positive integer (pixels), got {value!r}")
-        if not isinstance(self.camera_name, str):
-            raise ValueError(f"camera_name must be the name of a camera of the model, got {self.camera_name!r}")
         given = self.xml_file
         _set(self, "xml_file", (model_path() if given is None else pathlib.Path(given).expanduser()).resolve())
         if not self.xml_file.is_file():
             raise ValueError(f"xml_file must be an existing MJCF file, got {str(given)!r}")
+
+    def _check_episode(self) -> None:
+        """The episode's duration, its pushes and the physics steps per env step."""
+        duration = check_number(self.episode_duration, name="episode_duration", unit="s", strict=True)
+        _set(self, "episode_duration", duration)
+        if self.push_impulse is not None:
+            impulse = _interval(self.push_impulse, "push_impulse", "N s", minimum=0.0, maximum=MAX_PUSH_IMPULSE)
+            _set(self, "push_impulse", impulse)
+        interval = check_number(self.push_interval, name="push_interval", unit="s", minimum=PUSH_DURATION, strict=True)
+        _set(self, "push_interval", interval)
+        if not _positive_integer(self.frame_skip):
+            raise ValueError(f"frame_skip must be a positive integer, got {self.frame_skip!r}")
+
+    def _check_rendering(self) -> None:
+        if self.render_mode is not None and self.render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {self.render_mode!r}")
+        for name, value in (("width", self.width), ("height", self.height)):
+            if not _positive_integer(value):
+                raise ValueError(f"{name} must be a positive integer (pixels), got {value!r}")
+        if not isinstance(self.camera_name, str):
+            raise ValueError(f"camera_name must be the name of a camera of the model, got {self.camera_name!r}")
 
     @classmethod
     def of(cls, options: dict) -> EnvOptions:
@@ -253,6 +221,28 @@ def _interval(
         order += "" if maximum is None else f" <= {maximum:g}"
         raise ValueError(f"{name} must be (low, high), finite numbers {order} in {unit}; got {value!r}")
     return low, high
+
+
+#: The options that are numbers >= 0, with their units; the (low, high) ranges, with theirs; the flags.
+_NUMBERS = {
+    "speed_reward_weight": "1",
+    "ctrl_cost_weight": "1/(N^2 m^2)",
+    "healthy_reward": "1",
+    "tracking_reward_weight": "1",
+    "reset_noise_scale": "m, rad, m/s, rad/s",
+}
+_RANGES = {"healthy_z_range": "m (hip height)", "healthy_angle_range": "rad (torso pitch)"}
+_FLAGS = (
+    "terminate_when_unhealthy",
+    "exclude_current_positions_from_observation",
+    "normalize_actions",
+    "residual",
+    "reference_in_observation",
+)
+
+
+def _positive_integer(value: object) -> bool:
+    return not isinstance(value, bool) and isinstance(value, numbers.Integral) and value >= 1
 
 
 def _flag(value, name: str) -> bool:
