@@ -143,8 +143,6 @@ class WholeBodyController:
     """
 
     def __init__(self, gait: Gait, model: mujoco.MjModel, gains: WholeBodyGains | None = None):
-        import casadi
-
         self.gait, self.model = gait, model
         self.gains = gains if gains is not None else WholeBodyGains()
         self.physics = physics = Physics(model)
@@ -160,48 +158,8 @@ class WholeBodyController:
         g = self.gains
         self.mu = g.friction if g.friction is not None else float(np.max(model.geom_friction[:, 0]))
         self.nx = nv + 2 * len(POINTS)
-        rows = len(self.unactuated) + 5 * len(POINTS) + 2 + nu
-        with _quiet_stdout():
-            qp = casadi.conic(
-                "wholebody",
-                "qpoases",
-                {"h": casadi.Sparsity.dense(self.nx, self.nx), "a": casadi.Sparsity.dense(rows, self.nx)},
-                {"printLevel": "none", "error_on_fail": False},
-            )
-            # called through a buffer bound to these arrays (no conversion per period): the dense
-            # matrices column-major, so H and A are written transposed; the bounds on x are none
-            # and the starts zero, the defaults of a call by keywords
-            self._qp_buffer, self._qp_run = qp.buffer()
-        self._qp_in = {
-            "h": np.zeros((self.nx, self.nx)),
-            "g": np.zeros(self.nx),
-            "a": np.zeros((self.nx, rows)),
-            "lba": np.zeros(rows),
-            "uba": np.zeros(rows),
-            "lbx": np.full(self.nx, -np.inf),
-            "ubx": np.full(self.nx, np.inf),
-            "x0": np.zeros(self.nx),
-            "lam_x0": np.zeros(self.nx),
-            "lam_a0": np.zeros(rows),
-        }
-        self._qp_x = np.zeros(self.nx)
-        for name, array in self._qp_in.items():
-            self._qp_buffer.set_arg(qp.index_in(name), memoryview(array))
-        self._qp_buffer.set_res(qp.index_out("x"), memoryview(self._qp_x))
-        # rows on the forces alone, the same every period: friction cones of each point, and the stance
-        # foot's centre of pressure at least COP_MARGIN inside its sole (each end carries r of its load)
-        cones = np.zeros((3 * len(POINTS), self.nx))
-        for i in range(len(POINTS)):
-            fx, fz = nv + 2 * i, nv + 2 * i + 1
-            cones[3 * i, [fx, fz]] = 1.0, -self.mu
-            cones[3 * i + 1, [fx, fz]] = -1.0, -self.mu
-            cones[3 * i + 2, fz] = 1.0
-        cop = np.zeros((2, self.nx))
-        r = COP_MARGIN / physics.sole_length
-        heel, toe = nv + 1, nv + 3  # fz of heel_1 and toe_1
-        cop[0, [heel, toe]] = 1.0 - r, -r
-        cop[1, [heel, toe]] = -r, 1.0 - r
-        self._force_rows = np.vstack([cones, cop])
+        self._build_qp(len(self.unactuated) + 5 * len(POINTS) + 2 + nu)
+        self._force_rows = self._constant_force_rows()
         self._scratch = mujoco.MjData(model)
         self._jacobians = np.zeros((6, nv))  # translation and rotation of a point, by mj_jacBody / mj_jacSite
         self._jac, self._jac_rot = self._jacobians[:3], self._jacobians[3:]
@@ -230,6 +188,56 @@ class WholeBodyController:
             self._swing[leg] = (model.body(f"foot_{leg}").id, gather, [physics.qpos_index(j) for j in joints])
         # the site of each contact point in even and odd steps (odd steps swap the legs)
         self._sites = [{p: model.site(step_labels(step)[p]).id for p in POINTS} for step in (0, 1)]
+
+    def _build_qp(self, rows: int) -> None:
+        """qpOASES on the dense QP of ``rows`` constraint rows over x = (qdd, the points' forces), called
+        through a buffer bound to its own arrays."""
+        import casadi
+
+        with _quiet_stdout():
+            qp = casadi.conic(
+                "wholebody",
+                "qpoases",
+                {"h": casadi.Sparsity.dense(self.nx, self.nx), "a": casadi.Sparsity.dense(rows, self.nx)},
+                {"printLevel": "none", "error_on_fail": False},
+            )
+            # called through a buffer bound to these arrays (no conversion per period): the dense
+            # matrices column-major, so H and A are written transposed; the bounds on x are none
+            # and the starts zero, the defaults of a call by keywords
+            self._qp_buffer, self._qp_run = qp.buffer()
+        self._qp_in = {
+            "h": np.zeros((self.nx, self.nx)),
+            "g": np.zeros(self.nx),
+            "a": np.zeros((self.nx, rows)),
+            "lba": np.zeros(rows),
+            "uba": np.zeros(rows),
+            "lbx": np.full(self.nx, -np.inf),
+            "ubx": np.full(self.nx, np.inf),
+            "x0": np.zeros(self.nx),
+            "lam_x0": np.zeros(self.nx),
+            "lam_a0": np.zeros(rows),
+        }
+        self._qp_x = np.zeros(self.nx)
+        for name, array in self._qp_in.items():
+            self._qp_buffer.set_arg(qp.index_in(name), memoryview(array))
+        self._qp_buffer.set_res(qp.index_out("x"), memoryview(self._qp_x))
+
+    def _constant_force_rows(self) -> np.ndarray:
+        """The QP's rows on the forces alone, the same every period: each point's friction cone, and the
+        stance foot's centre of pressure at least COP_MARGIN inside its sole (each end carries r of its load)."""
+        nv = self.model.nv
+        cones = np.zeros((3 * len(POINTS), self.nx))
+        for i in range(len(POINTS)):
+            fx, fz = nv + 2 * i, nv + 2 * i + 1
+            cones[3 * i, [fx, fz]] = 1.0, -self.mu
+            cones[3 * i + 1, [fx, fz]] = -1.0, -self.mu
+            cones[3 * i + 2, fz] = 1.0
+        cop = np.zeros((2, self.nx))
+        r = COP_MARGIN / self.physics.sole_length
+        heel, toe = nv + 1, nv + 3  # fz of heel_1 and toe_1
+        cop[0, [heel, toe]] = 1.0 - r, -r
+        cop[1, [heel, toe]] = -r, 1.0 - r
+        return np.vstack([cones, cop])
 
     def anchor(self, data: mujoco.MjData, step: int) -> float:
         """The reference's shift along the floor in step ``step``, m: where the front heel (label heel_1)
