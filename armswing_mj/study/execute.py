@@ -234,7 +234,6 @@ def run_study(
 
 
 def _run(config, steps, out, chains, names, executor, workers, scheduler, progress) -> list[StudyRow]:
-    digest = config_hash(config)
     total = sum(len(c.points) for c in chains)
     done_before = len(collect(out, names))
     saved = {k: os.environ.get(k) for k in WORKER_ENVIRONMENT}
@@ -245,42 +244,14 @@ def _run(config, steps, out, chains, names, executor, workers, scheduler, progre
     seen: dict = {}
     failures: dict[str, str] = {}
     interrupted: BaseException | None = None
-    waiting = list(chains)  # in the configuration's order, which is the order of priority
-    running: dict = {}
-    finished_chains: set[str] = set()
-
-    def submit_ready() -> None:
-        """Start the waiting chains whose seeds are finished, in order, while workers are free (a dask
-        cluster queues every ready chain)."""
-        for chain in list(waiting):
-            if client is None and len(running) >= workers:
-                return
-            if set(chain.seeds) <= finished_chains:
-                waiting.remove(chain)
-                future = (
-                    client.submit(run_chain, chain, str(out), steps, digest, pure=False)
-                    if client is not None
-                    else pool.submit(run_chain, chain, str(out), steps, digest)
-                )
-                running[future] = chain.name
-
+    schedule = _Schedule(chains, pool, client, workers, (str(out), steps, config_hash(config)))
     try:
-        submit_ready()
-        while running:
-            if client is not None:
-                finished = {f for f in running if f.done()}
-                if not finished:
-                    time.sleep(1.0)
-            else:
-                finished, _ = concurrent.futures.wait(
-                    set(running), timeout=1.0, return_when=concurrent.futures.FIRST_COMPLETED
-                )
-            for f in finished:
-                name = running.pop(f)
-                _chain_result(f, name, failures)
-                finished_chains.add(name)  # a failed seed's finished rows still seed its dependants
+        schedule.submit_ready()
+        while schedule.running:
+            for future, name in schedule.finished():
+                _chain_result(future, name, failures)
                 write_table(out, names)
-            submit_ready()
+            schedule.submit_ready()
             report_progress(out, total, done_before, start, progress, seen, names)
     except BaseException as exc:  # Ctrl-C, SIGTERM, or an error of this process: the workers stop at once
         interrupted = exc
@@ -289,37 +260,76 @@ def _run(config, steps, out, chains, names, executor, workers, scheduler, progre
         if not isinstance(exc, KeyboardInterrupt):
             raise
     finally:
-        if client is not None:
-            cluster = client.cluster
-            client.close()
-            if cluster is not None:
-                cluster.close()
-        elif pool is not None:
-            pool.shutdown(wait=not interrupted, cancel_futures=True)
-        for key, value in saved.items():
-            if value is None:
-                os.environ.pop(key, None)
-            else:
-                os.environ[key] = value
+        _close(pool, client, interrupted is not None)
+        _restore(saved)
         write_table(out, names)
         new_rows = len(collect(out, names)) - done_before
         if new_rows:
-            record_run(
-                out,
-                {
-                    "started": started,
-                    "wall_seconds": round(time.perf_counter() - start, 1),
-                    "executor": executor,
-                    "workers": workers,
-                    "rows": new_rows,
-                    "machine": machine(),
-                },
-            )
+            entry = {"started": started, "wall_seconds": round(time.perf_counter() - start, 1), "executor": executor}
+            record_run(out, {**entry, "workers": workers, "rows": new_rows, "machine": machine()})
     if interrupted is not None:
         raise StudyInterrupted(len(collect(out, names)), total, getattr(interrupted, "exit_code", 130))
     if failures:
         raise StudyFailed(failures, len(collect(out, names)), total)
     return collect(out, names)
+
+
+class _Schedule:
+    """The chains of one run: waiting (in the configuration's order, which is the order of priority),
+    running (by future) and finished; a chain starts when its seeds are finished and a worker is free (a
+    dask cluster queues every ready chain). ``task``: run_chain's arguments after the chain."""
+
+    def __init__(self, chains: list[Chain], pool, client, workers: int, task: tuple):
+        self.waiting, self.running, self.done = list(chains), {}, set()
+        self.pool, self.client, self.workers, self.task = pool, client, workers, task
+
+    def submit_ready(self) -> None:
+        for chain in list(self.waiting):
+            if self.client is None and len(self.running) >= self.workers:
+                return
+            if set(chain.seeds) <= self.done:
+                self.waiting.remove(chain)
+                future = (
+                    self.client.submit(run_chain, chain, *self.task, pure=False)
+                    if self.client is not None
+                    else self.pool.submit(run_chain, chain, *self.task)
+                )
+                self.running[future] = chain.name
+
+    def finished(self) -> list[tuple[object, str]]:
+        """The chains finished within about a second, each taken off the running ones (a failed seed's
+        finished rows still seed its dependants)."""
+        if self.client is not None:
+            ended = {f for f in self.running if f.done()}
+            if not ended:
+                time.sleep(1.0)
+        else:
+            ended, _ = concurrent.futures.wait(
+                set(self.running), timeout=1.0, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+        out = [(f, self.running.pop(f)) for f in ended]
+        self.done.update(name for _, name in out)
+        return out
+
+
+def _close(pool, client, interrupted: bool) -> None:
+    """Shut the executor down: a dask client and its cluster, or the pool (at once when interrupted)."""
+    if client is not None:
+        cluster = client.cluster
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    elif pool is not None:
+        pool.shutdown(wait=not interrupted, cancel_futures=True)
+
+
+def _restore(saved: dict[str, str | None]) -> None:
+    """The environment variables as they were before the run."""
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
 
 
 def _chain_result(future, name: str, failures: dict[str, str]) -> None:
