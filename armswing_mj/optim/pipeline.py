@@ -237,66 +237,21 @@ def optimize(
 
     Returns (problem, result); result.starts holds every start's record.
     """
-    arms, speed, starts, limits = spec.arms, spec.speed, spec.starts, spec.limits
-    warm, seeds, x0, seed, workers = list(spec.warm), list(spec.seeds), spec.x0, spec.seed, spec.workers
-    method, branch, samples, solver_options = spec.method, spec.branch, spec.samples, spec.solver_options
+    starts, branch = spec.starts, spec.branch
     if not (isinstance(starts, int) and starts >= 0):
         raise ValueError(f"starts must be an integer >= 0; got {starts!r}")
-    if spec.problem is not None:
-        limits = problem_limits(spec.problem, limits)
-    arms = as_arms(arms)
-    built = ProblemSpec(arms, float(speed), limits, cast("tuple[int, int]", tuple(samples)))
+    limits = problem_limits(spec.problem, spec.limits) if spec.problem is not None else spec.limits
+    arms = as_arms(spec.arms)
+    built = ProblemSpec(arms, float(spec.speed), limits, cast("tuple[int, int]", tuple(spec.samples)))
     problem = built.build()
-    options: dict[str, Any] = dict(solver_options, method=method)
+    options: dict[str, Any] = dict(spec.solver_options, method=spec.method)
     if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
         raise ValueError(f"branch must be 'opposite' or 'in phase' for arm modes, or None; got {branch!r} ({arms})")
-    todo = guess_starts(problem, starts, seed=seed, branch=branch) if starts else []
-    for g in warm:
-        todo += warm_starts(problem, g, branch=branch)
-    for g in seeds:
-        todo += warm_starts(
-            problem, g, label=f"seed {g.meta.speed:g} m/s, k {g.stiffness:g}", branch=branch, reseed=False
-        )
-    if x0 is not None:
-        todo.append(Start("given", problem.layout.check(x0), False))
-    results = []
-    if arms.swinging_freely and starts and not arms.free:
-        bound_spec = dataclasses.replace(
-            spec, arms="bound", problem=None, limits=limits, warm=(), seeds=(), x0=None, branch=None
-        )
-        bound_problem, bound = optimize(bound_spec, progress=progress)
-        if bound.converged:
-            todo += warm_starts(
-                problem, gait_from_result(bound_problem, bound), label="bound-arm optimum", branch=branch
-            )
-    nested_warm = [g for g in (*warm, *seeds) if not g.meta.free_stiffness]
-    own = [
-        g
-        for g in nested_warm
-        if g.stiffness == arms.stiffness and float(g.meta.speed) == float(speed) and g.mode == arms.mode
-    ]
-    if arms.free and own:  # an optimum of the very fixed-k problem, a multi-start's result: nested as it is
-        todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", warm_start(own[0], problem), False))
-    elif arms.free and (starts or nested_warm):
-        fixed_spec = dataclasses.replace(
-            spec,
-            arms=arms.fixed(),
-            problem=None,
-            limits=limits,
-            warm=tuple(nested_warm),
-            seeds=(),
-            x0=None,
-            branch=None,
-        )
-        fixed_problem, fixed = optimize(fixed_spec, progress=progress)
-        if fixed.converged:
-            values = dict(zip(fixed_problem.layout.names, fixed.x))
-            x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])
-            todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", x_nest, False))
+    todo = _starts(spec, problem, arms, limits, progress)
     if not todo:
         raise ValueError("no start: give starts >= 1, a warm start, a seed or x0")
     stationary_tol = options.pop("stationary_tol", STATIONARY_TOL)
-    results += _run(built, todo, workers, progress, dict(options, stationary_tol=None))
+    results = _run(built, todo, spec.workers, progress, dict(options, stationary_tol=None))
     best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
     if arms.has_shoulders and starts and best.converged:  # the best with its arms on the other branch
         label = f"best start ({best.label})"
@@ -305,9 +260,53 @@ def optimize(
             for s in warm_starts(problem, gait_from_result(problem, best), label=label, branch=branch)
             if s.label != label
         ]
-        results += _run(built, swapped, workers, progress, dict(options, stationary_tol=None))
+        results += _run(built, swapped, spec.workers, progress, dict(options, stationary_tol=None))
         best = best_of(results, branch=branch, arm_dofs=problem.biped.arm_dofs)
     return problem, _stationary(built, best, stationary_tol, progress, options)
+
+
+def _starts(
+    spec: Multistart,
+    problem: GaitProblem,
+    arms: ArmConfig,
+    limits: GaitLimits,
+    progress: Callable[[TraceRow], None] | None,
+) -> list[Start]:
+    """The first round's starts: the guesses (seeded branch guesses and Sobol points), each warm gait's and
+    seed's, ``x0``, and the nested optima (passive arms: the bound-arm one; a free k: the fixed-k one)."""
+    branch, warm, seeds = spec.branch, list(spec.warm), list(spec.seeds)
+    todo = guess_starts(problem, spec.starts, seed=spec.seed, branch=branch) if spec.starts else []
+    for g in warm:
+        todo += warm_starts(problem, g, branch=branch)
+    for g in seeds:
+        todo += warm_starts(
+            problem, g, label=f"seed {g.meta.speed:g} m/s, k {g.stiffness:g}", branch=branch, reseed=False
+        )
+    if spec.x0 is not None:
+        todo.append(Start("given", problem.layout.check(spec.x0), False))
+    nested: dict[str, Any] = {"problem": None, "limits": limits, "seeds": (), "x0": None, "branch": None}
+    if arms.swinging_freely and spec.starts and not arms.free:
+        bound_problem, bound = optimize(dataclasses.replace(spec, arms="bound", warm=(), **nested), progress=progress)
+        if bound.converged:
+            todo += warm_starts(
+                problem, gait_from_result(bound_problem, bound), label="bound-arm optimum", branch=branch
+            )
+    nested_warm = [g for g in (*warm, *seeds) if not g.meta.free_stiffness]
+    own = [
+        g
+        for g in nested_warm
+        if g.stiffness == arms.stiffness and float(g.meta.speed) == float(spec.speed) and g.mode == arms.mode
+    ]
+    if arms.free and own:  # an optimum of the very fixed-k problem, a multi-start's result: nested as it is
+        todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", warm_start(own[0], problem), False))
+    elif arms.free and (spec.starts or nested_warm):
+        fixed_spec = dataclasses.replace(spec, arms=arms.fixed(), warm=tuple(nested_warm), **nested)
+        fixed_problem, fixed = optimize(fixed_spec, progress=progress)
+        if fixed.converged:
+            values = dict(zip(fixed_problem.layout.names, fixed.x))
+            x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])
+            todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", x_nest, False))
+    return todo
 
 
 def _stationary(
