@@ -307,21 +307,31 @@ class SampleFunctions:
         foot 1's wrench; ``heights`` q -> heel_2, toe_2, toe_1 z; ``impact_kkt`` -> eq. 5's matrix and
         right-hand side; ``takeoff`` -> the rear foot's vertical velocities; passive arms: ``arm_step``, one
         RK4 step of both arms (eq. 9; accumulated over a phase's steps), and ``arm_acceleration``."""
-        sym, kin, lay = self.sym, self.kin, self.layout
-        nq, nv = sym.nq, sym.nv
-        sx = ca.SX.sym
-        q0, v0, q1, v1 = sx("q0", nq), sx("v0", nv), sx("q1", nq), sx("v1", nv)
-        h, toe, s, k, r2x = sx("h"), sx("toe_2_x"), sx("s"), sx("k"), sx("r2x")
+        self._kinematics_functions()
+        self._dynamics_functions()
+        self._boundary_function()
+        if self.arms:
+            self._arm_functions()
+
+    def _kinematics_functions(self) -> None:
+        """``ds_kin`` and ``ss_kin``: a phase's point from its end states, duration, toe_2's x and fraction."""
+        sym, sx = self.sym, ca.SX.sym
+        q0, v0, q1, v1 = sx("q0", sym.nq), sx("v0", sym.nv), sx("q1", sym.nq), sx("v1", sym.nv)
+        h, toe, s = sx("h"), sx("toe_2_x"), sx("s")
         ends = ((_entries(q0), _entries(v0)), (_entries(q1), _entries(v1)))
-        passive = bool(self.arms)
         for name, interp, double in (("ds", self.ds_interp, True), ("ss", self.ss_interp, False)):
             q, qd, qdd, margin = self._phase_point(s, h, *ends, interp, double=double, toe_2_x=toe)
             outs = [_vec(q), _vec(qd), _vec(qdd), cast(ca.SX, margin) if double else ca.SX(0, 1)]
-            if passive:
+            if self.arms:
                 pitch, pitch_acc, acc = self._arm_inputs(q, qd, qdd)
                 outs.append(ca.vertcat(pitch, pitch_acc, acc))
             self.fn[f"{name}_kin"] = ca.Function(f"{name}_kin", [q0, v0, q1, v1, h, toe, s], outs)
-        qs, qds, qdds = sx("q", nq), sx("qd", nv), sx("qdd", nv)
+
+    def _dynamics_functions(self) -> None:
+        """One sample's inverse dynamics with each phase's contacts, its heights, eq. 5's KKT system and
+        the take-off velocities."""
+        sym, sx = self.sym, ca.SX.sym
+        qs, qds, qdds, k, r2x = sx("q", sym.nq), sx("qd", sym.nv), sx("qdd", sym.nv), sx("k"), sx("r2x")
         lhs = sym.lhs_fn(qs, qds, qdds, k)
         mu = self.problem.biped.limits.mu
         tau, r1, r2, appendix_a = self._split_ds(_entries(qs), lhs, mu, r2x if self.free_split else None)
@@ -341,6 +351,10 @@ class SampleFunctions:
         self.fn["takeoff"] = ca.Function(
             "takeoff", [qs, qds], [_vec([(sym.site_jac_fn[n](qs) @ qds)[1] for n in ("heel_2", "toe_2")])]
         )
+
+    def _boundary_function(self) -> None:
+        """``boundary`` (x, p): the states at 0, Tds- and T, the end margins, d, T, Tds, k and toe_2's x."""
+        kin, lay, sx = self.kin, self.layout, ca.SX.sym
         x, p = sx("x", lay.size), sx("p", len(PARAMETERS))
         params = {name: p[i] for i, name in enumerate(PARAMETERS)}
         d = x[lay.slice("step_length")][0]
@@ -370,20 +384,24 @@ class SampleFunctions:
                 toe_2_x,
             ],
         )
-        if passive:  # one RK4 step of both arms, the forcing at its start, midpoint and end; the arms' s''
-            state, ends, hh = sx("state", 4), sx("forcing", 4, 3), sx("h")
 
-            def acceleration(j: int, angle: Any) -> Any:
-                return self._arm_acceleration(angle, ends[0, j], ends[1, j], (ends[2, j], ends[3, j]), k)
+    def _arm_functions(self) -> None:
+        """Passive arms: ``arm_step``, one RK4 step of both arms (eq. 9), the forcing at its start, midpoint
+        and end; ``arm_acceleration``, the arms' s''."""
+        sx = ca.SX.sym
+        state, ends, hh, k = sx("state", 4), sx("forcing", 4, 3), sx("h"), sx("k")
 
-            runs = [rk4_steps(acceleration, hh, state[arm], state[2 + arm], 1) for arm in range(2)]
-            self.fn["arm_step"] = ca.Function(
-                "arm_step",
-                [state, ends, hh, k],
-                [ca.vertcat(runs[0][0][1], runs[1][0][1], runs[0][1][1], runs[1][1][1])],
-            )
-            self.fn["arm_acceleration"] = ca.Function(
-                "arm_acceleration",
-                [state, ends[:, 0], k],
-                [ca.vertcat(*[acceleration(0, state[arm]) for arm in range(2)])],
-            )
+        def acceleration(j: int, angle: Any) -> Any:
+            return self._arm_acceleration(angle, ends[0, j], ends[1, j], (ends[2, j], ends[3, j]), k)
+
+        runs = [rk4_steps(acceleration, hh, state[arm], state[2 + arm], 1) for arm in range(2)]
+        self.fn["arm_step"] = ca.Function(
+            "arm_step",
+            [state, ends, hh, k],
+            [ca.vertcat(runs[0][0][1], runs[1][0][1], runs[0][1][1], runs[1][1][1])],
+        )
+        self.fn["arm_acceleration"] = ca.Function(
+            "arm_acceleration",
+            [state, ends[:, 0], k],
+            [ca.vertcat(*[acceleration(0, state[arm]) for arm in range(2)])],
+        )
