@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from armswing_mj.optim.passive_arms import resonance_order
-from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT
+from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT, GaitLimits
 from armswing_mj.study.findings import PAPER_SPEED_LIMITS, SPEED_LIMIT_TOLERANCE, arm_period, speed_limit
 from armswing_mj.study.grouping import converged_rows
 from armswing_mj.study.rows import amplitude_peaks
@@ -17,6 +17,55 @@ from armswing_mj.study.storage import StudyRow
 #: A relative difference of C beyond which a relaxed problem's higher optimum (or a tighter one's lower
 #: optimum) is called a local optimum (the multi-start's agreement on one optimum is about 1e-6).
 LOCAL_OPTIMUM_GAP = 1e-3
+
+
+def _setting_row(
+    limits: GaitLimits,
+    modes: dict[str, list[StudyRow]],
+    base: dict[str, list[StudyRow]],
+    base_c: dict[str, list[float]],
+    notes: list[str],
+) -> str:
+    """The table row of one setting of the open limits (its C at 1 m/s and highest speed per mode, and
+    whether it meets the paper's limits); ``notes`` gains each result that contradicts the nesting of the
+    setting's problem and the default's (a local optimum)."""
+    default = DEFAULT_LIMITS
+    changed = _changes(limits, default)
+    cells, reached = [], []
+    relaxed, tightened = _compare_limits(limits, default)
+    what = ", ".join(changed)
+    for mode in ("bound", "active"):
+        at_1 = [r["criterion"] for r in converged_rows(modes.get(mode, [])) if abs(r["speed"] - 1.0) < 1e-9]
+        cells.append(f"{at_1[0]:.1f}" if at_1 else "-")
+        if at_1 and base_c[mode] and changed:
+            if relaxed and at_1[0] > base_c[mode][0] * (1 + LOCAL_OPTIMUM_GAP):
+                notes.append(
+                    f"{what}, {mode} arms: C {at_1[0]:.1f} above the default's "
+                    f"{base_c[mode][0]:.1f} although the relaxed problem contains the default's: a local optimum"
+                )
+            if tightened and at_1[0] < base_c[mode][0] * (1 - LOCAL_OPTIMUM_GAP):
+                notes.append(
+                    f"{what}, {mode} arms: C {at_1[0]:.1f} below the default's "
+                    f"{base_c[mode][0]:.1f} although the tighter problem is contained in the default's: "
+                    "the default's is a local optimum"
+                )
+    for mode in ("bound", "active"):
+        top, why = speed_limit(modes.get(mode, []))
+        base_top = speed_limit(base.get(mode, []))[0]
+        if changed and relaxed and top < base_top:
+            notes.append(
+                f"{what}, {mode} arms: highest speed {top:g} below the default's "
+                f"{base_top:g} m/s although the default's optima are feasible here: a start not found"
+            )
+        grid_top = max((r["speed"] for r in modes.get(mode, [])), default=math.nan)
+        cells.append(f"{top:g} ({why or f'the grid ends at {grid_top:g}'})")
+        reached.append(abs(top - PAPER_SPEED_LIMITS[mode]) <= SPEED_LIMIT_TOLERANCE)
+    verdict = (
+        "both within 0.1 m/s"
+        if all(reached)
+        else ("bound within 0.1 m/s" if reached[0] else "active within 0.1 m/s" if reached[1] else "neither")
+    )
+    return f"| {what or 'default'} | " + " | ".join(cells) + f" | {verdict} |"
 
 
 def sensitivity(chains: dict[str, list[StudyRow]], plan) -> list[str]:
@@ -53,41 +102,7 @@ def sensitivity(chains: dict[str, list[StudyRow]], plan) -> list[str]:
         "|---|---|---|---|---|---|",
     ]
     for limits, modes in settings.items():
-        changed = _changes(limits, default)
-        cells, reached = [], []
-        relaxed, tightened = _compare_limits(limits, default)
-        for mode in ("bound", "active"):
-            at_1 = [r["criterion"] for r in converged_rows(modes.get(mode, [])) if abs(r["speed"] - 1.0) < 1e-9]
-            cells.append(f"{at_1[0]:.1f}" if at_1 else "-")
-            if at_1 and base_c[mode] and changed:
-                if relaxed and at_1[0] > base_c[mode][0] * (1 + LOCAL_OPTIMUM_GAP):
-                    notes.append(
-                        f"{', '.join(changed)}, {mode} arms: C {at_1[0]:.1f} above the default's "
-                        f"{base_c[mode][0]:.1f} although the relaxed problem contains the default's: a local optimum"
-                    )
-                if tightened and at_1[0] < base_c[mode][0] * (1 - LOCAL_OPTIMUM_GAP):
-                    notes.append(
-                        f"{', '.join(changed)}, {mode} arms: C {at_1[0]:.1f} below the default's "
-                        f"{base_c[mode][0]:.1f} although the tighter problem is contained in the default's: "
-                        "the default's is a local optimum"
-                    )
-        for mode in ("bound", "active"):
-            top, why = speed_limit(modes.get(mode, []))
-            base_top = speed_limit(base.get(mode, []))[0]
-            if changed and relaxed and top < base_top:
-                notes.append(
-                    f"{', '.join(changed)}, {mode} arms: highest speed {top:g} below the default's "
-                    f"{base_top:g} m/s although the default's optima are feasible here: a start not found"
-                )
-            grid_top = max((r["speed"] for r in modes.get(mode, [])), default=math.nan)
-            cells.append(f"{top:g} ({why or f'the grid ends at {grid_top:g}'})")
-            reached.append(abs(top - PAPER_SPEED_LIMITS[mode]) <= SPEED_LIMIT_TOLERANCE)
-        verdict = (
-            "both within 0.1 m/s"
-            if all(reached)
-            else ("bound within 0.1 m/s" if reached[0] else "active within 0.1 m/s" if reached[1] else "neither")
-        )
-        lines.append(f"| {', '.join(changed) or 'default'} | " + " | ".join(cells) + f" | {verdict} |")
+        lines.append(_setting_row(limits, modes, base, base_c, notes))
     if notes:
         lines += [
             "",
