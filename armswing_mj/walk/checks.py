@@ -121,6 +121,50 @@ def fall_time(physics: Physics, run: Run, th: Thresholds) -> float | None:
     return float(run.time[np.argmax(down)]) if down.any() else None
 
 
+def _foot_forces(
+    gait: Gait, run: Run, sel: np.ndarray, lab: dict, calm: np.ndarray, width: int, weight: float, th: Thresholds
+) -> tuple[float, list[float]]:
+    """MuJoCo's force sums per foot against the gait's grf (rms over the calm samples, per weight), and each
+    foot's largest |fx| / fz while loaded (the forces averaged over ``width`` samples)."""
+    grf_ref = np.column_stack(
+        [_interp_phase(gait, run.local[sel], c) for c in grf_columns("fx_1", "fz_1", "fx_2", "fz_2")]
+    )
+    grf_sim = np.column_stack(
+        [
+            run.force[lab["heel_1"]][sel] + run.force[lab["toe_1"]][sel],
+            run.force[lab["heel_2"]][sel] + run.force[lab["toe_2"]][sel],
+        ]
+    )
+    grf_rms = float(np.sqrt(np.mean((grf_sim[calm] - grf_ref[calm]) ** 2)) / weight)
+    ratio = []
+    plate = uniform_filter1d(grf_sim, width, axis=0)
+    for j in range(2):
+        fx, fz = plate[:, 2 * j], plate[:, 2 * j + 1]
+        loaded = calm & (fz > th.loaded * weight)
+        ratio.append(float(np.max(np.abs(fx[loaded]) / fz[loaded])) if loaded.any() else 0.0)
+    return grf_rms, ratio
+
+
+def _slip(run: Run, sel: np.ndarray, sites: dict) -> float:
+    """The largest horizontal travel of a contact point while it keeps touching, m."""
+    slip = 0.0
+    for g in CONTACTS:
+        touch = run.touching[g][sel]
+        both = touch[1:] & touch[:-1]
+        slip = max(slip, float(np.sum(np.abs(np.diff(sites[g][sel][:, 0]))[both])))
+    return slip
+
+
+def _unexpected_contacts(run: Run, sel: np.ndarray, lab: dict, calm: np.ndarray, phase: np.ndarray) -> list[str]:
+    """The contact points touching in a phase where the gait has them off, away from the boundaries."""
+    expected = {0: {lab["heel_1"], lab["toe_2"]}, 1: {lab["heel_1"], lab["toe_1"]}}
+    return sorted(
+        g
+        for g in CONTACTS
+        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p] for p in Phase)
+    )
+
+
 def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th: Thresholds) -> dict:
     """The figures of step ``k`` of a run (tracking, feedback, forces, friction, slip, contacts, ZMP, settling)."""
     sel = run.step == k
@@ -146,34 +190,8 @@ def step_figures(gait: Gait, run: Run, k: int, physics: Physics, sites: dict, th
     err = (run.qpos[sel][:, act] - run.qpos_ref[sel][:, act])[tracked]
     ff = np.sqrt(np.mean(np.sum(run.tau_ff[sel][tracked] ** 2, axis=1)))
     fb = np.sqrt(np.mean(np.sum(run.tau_fb[sel][tracked] ** 2, axis=1)))
-    # foot forces, MuJoCo's sums per foot against the gait's grf
-    grf_ref = np.column_stack([_interp_phase(gait, t_local, c) for c in grf_columns("fx_1", "fz_1", "fx_2", "fz_2")])
-    grf_sim = np.column_stack(
-        [
-            run.force[lab["heel_1"]][sel] + run.force[lab["toe_1"]][sel],
-            run.force[lab["heel_2"]][sel] + run.force[lab["toe_2"]][sel],
-        ]
-    )
-    grf_rms = float(np.sqrt(np.mean((grf_sim[calm] - grf_ref[calm]) ** 2)) / weight)
-    ratio = []
-    plate = uniform_filter1d(grf_sim, width, axis=0)
-    for j in range(2):
-        fx, fz = plate[:, 2 * j], plate[:, 2 * j + 1]
-        loaded = calm & (fz > th.loaded * weight)
-        ratio.append(float(np.max(np.abs(fx[loaded]) / fz[loaded])) if loaded.any() else 0.0)
-    # slip: horizontal travel of each contact point while it keeps touching
-    slip = 0.0
-    for g in CONTACTS:
-        touch = run.touching[g][sel]
-        both = touch[1:] & touch[:-1]
-        slip = max(slip, float(np.sum(np.abs(np.diff(sites[g][sel][:, 0]))[both])))
-    # contacts of the wrong phase, away from the boundaries
-    expected = {0: {lab["heel_1"], lab["toe_2"]}, 1: {lab["heel_1"], lab["toe_1"]}}
-    unexpected = sorted(
-        g
-        for g in CONTACTS
-        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p] for p in Phase)
-    )
+    grf_rms, ratio = _foot_forces(gait, run, sel, lab, calm, width, weight, th)
+    slip, unexpected = _slip(run, sel, sites), _unexpected_contacts(run, sel, lab, calm, phase)
     # centre of pressure of the stance foot in single support, from MuJoCo's heel and toe forces
     ss = calm & (phase == Phase.SINGLE)
     fz_h, fz_t = fz_heel[ss], fz_toe[ss]
