@@ -139,6 +139,32 @@ def _jump_clause(a: dict, b: dict, orders: list[int], met: bool) -> str:
     )
 
 
+def _peaks_elsewhere(
+    phase: str, parity: str, others: dict[str, list[StudyRow]], ok: list[StudyRow]
+) -> tuple[list[str], list[bool]]:
+    """The amplitude peaks of ``phase``'s parity on the continuations ``others``: a line each (with C against
+    the scan's ``ok`` rows at its k where they reach it), and whether each swings in that phase."""
+    lines, matches = [], []
+    for other, rs in others.items():
+        for r in amplitude_peaks(converged_rows(rs)):
+            j = resonance_order(2 * r["step_time"], arm_period(r["stiffness"]))
+            if resonance_phase(j) != phase:
+                continue
+            matches.append(r["arm_phase"] == phase)
+            here = (
+                f" against {float(np.interp(r['stiffness'], [o['stiffness'] for o in ok], [o['criterion'] for o in ok])):.1f} "
+                f"on this curve"
+                if ok and ok[0]["stiffness"] <= r["stiffness"] <= ok[-1]["stiffness"]
+                else ""
+            )
+            lines.append(
+                f"a peak {parity} on {scan_label(other, rs)}: k = {r['stiffness']:g}: "
+                f"{r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, 2T/To = {stride_ratio(r):.2f} "
+                f"(j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}{here}"
+            )
+    return lines, matches
+
+
 def resonance_finding(name: str, ok: list[StudyRow], others: dict[str, list[StudyRow]] | None = None) -> Finding:
     """The Fig. 12 finding of one stiffness scan's converged rows: the first amplitude peak obeys
     2T = j To(k) within 10%, its amplitude is at least twice that at the smallest k, odd-j peaks
@@ -174,23 +200,11 @@ def resonance_finding(name: str, ok: list[StudyRow], others: dict[str, list[Stud
                 + (" on this curve" if others else "")
                 + "".join(f"; {_jump_clause(*jump)}" for jump in jumps if jump[2])
             )
-        for other, rs in (others or {}).items():
-            for r in amplitude_peaks(converged_rows(rs)):
-                j = resonance_order(2 * r["step_time"], arm_period(r["stiffness"]))
-                if resonance_phase(j) == phase:
-                    orders.add(phase)
-                    parity_ok &= r["arm_phase"] == phase
-                    here = (
-                        f" against {float(np.interp(r['stiffness'], [o['stiffness'] for o in ok], [o['criterion'] for o in ok])):.1f} "
-                        f"on this curve"
-                        if ok and ok[0]["stiffness"] <= r["stiffness"] <= ok[-1]["stiffness"]
-                        else ""
-                    )
-                    text.append(
-                        f"a peak {parity} on {scan_label(other, rs)}: k = {r['stiffness']:g}: "
-                        f"{r['arm_amplitude']:.1f} deg, T = {r['step_time']:.3f} s, 2T/To = {stride_ratio(r):.2f} "
-                        f"(j = {j}), {r['arm_phase']}, C = {r['criterion']:.1f}{here}"
-                    )
+        lines, matches = _peaks_elsewhere(phase, parity, others or {}, ok)
+        text += lines
+        if matches:
+            orders.add(phase)
+            parity_ok &= all(matches)
     if not peaks:  # the first peak's checks need one on this curve
         return Finding(title, "; ".join(text), verdict(False, bool(orders)))
     first, base = peaks[0], ok[0]
