@@ -149,44 +149,51 @@ def findings(rows: list[dict]) -> list[str]:
     groups = _groups(rows)
     lines = []
     for speed in sorted({s for s, _ in groups}):
-        at = {role: g for (s, role), g in groups.items() if s == speed}
-        parts = [
-            f"{_name(role, g)}: mean {_mean(g):.1f} N s, worst {min(r['max_impulse'] for r in g):g} N s"
-            if _walks(g)
-            else f"{_name(role, g)}: falls without a push"
-            for role, g in at.items()
-        ]
-        lines.append(f"V = {speed:g} m/s: " + "; ".join(parts) + ".")
-        bound = at.get("bound")
-        for role, g in at.items():
-            if bound is None or role in ("bound", ROLES[2]) or not (_walks(g) and _walks(bound)):
-                continue
-            ratio = _mean(g) / _mean(bound)
-            verdict = "no difference" if abs(ratio - 1) < SAME else "more robust" if ratio > 1 else "less robust"
-            lines.append(
-                f"  {_name(role, g)} against bound arms: mean largest impulse x {ratio:.2f}: {verdict} "
-                f"(a difference under {SAME:.0%} is called none)."
-            )
-        on, off = at.get("active"), at.get(ROLES[2])
-        if on and off and _walks(on) and not _walks(off):
-            lines.append(
-                "  the shoulders' own feedback (active arms, on against off): without it the gait falls "
-                "unpushed: the arms' feedback is what lets it walk at all."
-            )
-        elif on and off and _walks(on):
-            diff = _mean(on) - _mean(off)
-            verdict = (
-                "it adds"
-                if diff > SAME * _mean(off)
-                else "it takes away"
-                if diff < -SAME * _mean(off)
-                else "no difference"
-            )
-            lines.append(
-                f"  the shoulders' own feedback (active arms, on against off): {diff:+.1f} N s on the mean "
-                f"largest impulse: {verdict}."
-            )
-    walking = [r for r in rows if r["status"] != "falls unpushed"]
+        lines += _speed_lines(speed, {role: g for (s, role), g in groups.items() if s == speed})
+    return lines + _overall_lines([r for r in rows if r["status"] != "falls unpushed"])
+
+
+def _speed_lines(speed: float, at: dict[str, list[dict]]) -> list[str]:
+    """One speed's lines: each configuration's mean and worst largest impulse, arm modes against bound
+    arms, and the shoulders' own feedback."""
+    parts = [
+        f"{_name(role, g)}: mean {_mean(g):.1f} N s, worst {min(r['max_impulse'] for r in g):g} N s"
+        if _walks(g)
+        else f"{_name(role, g)}: falls without a push"
+        for role, g in at.items()
+    ]
+    lines = [f"V = {speed:g} m/s: " + "; ".join(parts) + "."]
+    bound = at.get("bound")
+    for role, g in at.items():
+        if bound is None or role in ("bound", ROLES[2]) or not (_walks(g) and _walks(bound)):
+            continue
+        ratio = _mean(g) / _mean(bound)
+        verdict = "no difference" if abs(ratio - 1) < SAME else "more robust" if ratio > 1 else "less robust"
+        lines.append(
+            f"  {_name(role, g)} against bound arms: mean largest impulse x {ratio:.2f}: {verdict} "
+            f"(a difference under {SAME:.0%} is called none)."
+        )
+    on, off = at.get("active"), at.get(ROLES[2])
+    if on and off and _walks(on) and not _walks(off):
+        lines.append(
+            "  the shoulders' own feedback (active arms, on against off): without it the gait falls "
+            "unpushed: the arms' feedback is what lets it walk at all."
+        )
+    elif on and off and _walks(on):
+        diff = _mean(on) - _mean(off)
+        verdict = (
+            "it adds" if diff > SAME * _mean(off) else "it takes away" if diff < -SAME * _mean(off) else "no difference"
+        )
+        lines.append(
+            f"  the shoulders' own feedback (active arms, on against off): {diff:+.1f} N s on the mean "
+            f"largest impulse: {verdict}."
+        )
+    return lines
+
+
+def _overall_lines(walking: list[dict]) -> list[str]:
+    """Over every walking gait: the harder push direction and the most vulnerable instant."""
+    lines = []
     forward = [r["max_impulse"] for r in walking if r["direction"] == "forward"]
     backward = [r["max_impulse"] for r in walking if r["direction"] == "backward"]
     if forward and backward:
