@@ -31,6 +31,18 @@ from armswing_mj.viz.figure import (
 from armswing_mj.viz.sticks import stick_points_qpos
 
 
+def _torque_span(replayed: list[np.ndarray], reference: list[np.ndarray]) -> tuple[float, float, bool]:
+    """A replay plot's torque axis: the reference's range and the 1st-99th percentile of the replay's, plus
+    :data:`TORQUE_MARGIN`; and whether the replay's torques reach beyond it (clipped)."""
+    lo, hi, clipped = robust_limits(*replayed, margin=0.0) if replayed else (-1.0, 1.0, False)
+    if reference:
+        lo, hi = min(lo, min(r.min() for r in reference)), max(hi, max(r.max() for r in reference))
+        pad = TORQUE_MARGIN * (hi - lo)
+        lo, hi = lo - pad, hi + pad
+        clipped = any(r.min() < lo or r.max() > hi for r in replayed)
+    return lo, hi, clipped
+
+
 def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2, steps: int = 2) -> pathlib.Path:
     """Joint angles and torques of leg 1 (and shoulder 1) over ``steps`` steps from ``first_step``:
     MuJoCo's replay (solid) against the optimal gait (dashed), double support shaded (paper Figs. 16, 17).
@@ -62,12 +74,7 @@ def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2
             ax_tau.plot(t, ref, color=colour, ls="--", lw=1)
             replayed.append(total)
             reference.append(ref)
-    lo, hi, clipped = robust_limits(*replayed, margin=0.0) if replayed else (-1.0, 1.0, False)
-    if reference:
-        lo, hi = min(lo, min(r.min() for r in reference)), max(hi, max(r.max() for r in reference))
-        pad = TORQUE_MARGIN * (hi - lo)
-        lo, hi = lo - pad, hi + pad
-        clipped = any(r.min() < lo or r.max() > hi for r in replayed)
+    lo, hi, clipped = _torque_span(replayed, reference)
     ax_tau.set_ylim(lo, hi)
     for k in range(first_step, first_step + steps):
         for ax in (ax_q, ax_tau):
@@ -96,6 +103,25 @@ def plot_replay(path: str | os.PathLike, gait: Gait, run, *, first_step: int = 2
     )
     fig.tight_layout(rect=(0, 0, 1, 0.945))
     return save_figure(fig, path)
+
+
+def _mark_resonances(ax, stride: float, ks: list[float], period) -> None:
+    """Dotted lines where the stride ``stride`` (s) equals j To(k), j = 1..11, over the k range of ``ks``."""
+    grid = np.linspace(min(ks), max(ks), 2000)
+    ratio = stride / np.array([period(k) for k in grid])
+    for j in range(1, 12):
+        for c in np.flatnonzero(np.diff(np.sign(ratio - j))):
+            ax.axvline(grid[c], color="0.6", lw=0.8, ls=":")
+            ax.text(
+                grid[c],
+                1.005,
+                f"j={j}",
+                transform=ax.get_xaxis_transform(),
+                fontsize=7,
+                ha="center",
+                va="bottom",
+                color="0.35",
+            )
 
 
 def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathlib.Path:
@@ -133,23 +159,7 @@ def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathli
         ax_c.plot([r.stiffness for r in bad], [min((r.criterion for r in ok), default=0)] * len(bad), "kx")
         handles.append(Line2D([], [], ls="", marker="x", color="k", label="no converged gait"))
     if period is not None and ok:
-        stride = 2 * ok[0].step_time
-        ks = np.linspace(min(r.stiffness for r in rows), max(r.stiffness for r in rows), 2000)
-        ratio = stride / np.array([period(k) for k in ks])
-        for j in range(1, 12):
-            cross = np.flatnonzero(np.diff(np.sign(ratio - j)))
-            for c in cross:
-                ax_c.axvline(ks[c], color="0.6", lw=0.8, ls=":")
-                ax_c.text(
-                    ks[c],
-                    1.005,
-                    f"j={j}",
-                    transform=ax_c.get_xaxis_transform(),
-                    fontsize=7,
-                    ha="center",
-                    va="bottom",
-                    color="0.35",
-                )
+        _mark_resonances(ax_c, 2 * ok[0].step_time, [r.stiffness for r in rows], period)
     ax_c.set_xlabel("shoulder stiffness k [N m/rad]")
     ax_c.set_ylabel("C [N$^2$ m s]", color="C0")
     ax_a.set_ylabel("max |arm angle| [deg]", color="C3")
@@ -179,6 +189,35 @@ def stride(gait: Gait) -> tuple[np.ndarray, np.ndarray]:
         np.concatenate([gait.t, gait.t + gait.step_time]),
         np.concatenate([gait.tau, gait.tau[:, physics.actuator_swap]]),
     )
+
+
+def _format_torque_axes(axes, kinds: list[str], t_end: float) -> None:
+    """Each joint's panel of a torque comparison: its zero line, title, time span and torque label."""
+    for r, kind in enumerate(kinds):
+        for c, side in enumerate((1, 2)):
+            ax = axes[r, c]
+            ax.axhline(0, color="0.6", lw=0.6)
+            ax.set_title(f"{kind} {side}", fontsize=9, color=joint_colour(kind), loc="left", y=0.99)
+            ax.set_xlim(0, t_end)
+            ax.tick_params(labelsize=8)
+            if c == 0:
+                ax.set_ylabel("Γ [N m]")
+
+
+def _label_phases(axes, g0: Gait) -> None:
+    """The top panels' phase labels (DS, SS of the stance foot) over the stride of ``g0``, the bottom ones'
+    time axis."""
+    for c in range(2):
+        ax = axes[0, c]
+        for k, (stance, _) in enumerate(((1, 2), (2, 1))):
+            for x, text in (
+                (k * g0.step_time + g0.ds_time / 2, "DS"),
+                ((k + 0.55) * g0.step_time, f"SS of foot {stance}"),
+            ):
+                ax.text(
+                    x, 0.97, text, transform=ax.get_xaxis_transform(), fontsize=7, ha="center", va="top", color="0.3"
+                )
+        axes[-1, c].set_xlabel("t [s] (a stride: step 1, then step 2 with the legs swapped)")
 
 
 def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
@@ -214,40 +253,8 @@ def plot_torque_comparison(path: str | os.PathLike, gaits) -> pathlib.Path:
                     )
                 for k in range(2):
                     ax.axvspan(k * g.step_time, k * g.step_time + g.ds_time, color="0.5", alpha=0.12, lw=0)
-    for r, kind in enumerate(kinds):
-        for c, side in enumerate((1, 2)):
-            ax = axes[r, c]
-            ax.axhline(0, color="0.6", lw=0.6)
-            ax.set_title(f"{kind} {side}", fontsize=9, color=joint_colour(kind), loc="left", y=0.99)
-            ax.set_xlim(0, t_end)
-            ax.tick_params(labelsize=8)
-            if c == 0:
-                ax.set_ylabel("Γ [N m]")
-    g0 = gaits[0]
-    for c in range(2):
-        ax = axes[0, c]
-        for k, (stance, swing) in enumerate(((1, 2), (2, 1))):
-            ax.text(
-                k * g0.step_time + g0.ds_time / 2,
-                0.97,
-                "DS",
-                transform=ax.get_xaxis_transform(),
-                fontsize=7,
-                ha="center",
-                va="top",
-                color="0.3",
-            )
-            ax.text(
-                (k + 0.55) * g0.step_time,
-                0.97,
-                f"SS of foot {stance}",
-                transform=ax.get_xaxis_transform(),
-                fontsize=7,
-                ha="center",
-                va="top",
-                color="0.3",
-            )
-        axes[-1, c].set_xlabel("t [s] (a stride: step 1, then step 2 with the legs swapped)")
+    _format_torque_axes(axes, kinds, t_end)
+    _label_phases(axes, gaits[0])
     handles = [Line2D([], [], color="0.2", ls=GAIT_STYLES[n], lw=1.6, label=gait_label(g)) for n, g in enumerate(gaits)]
     handles.append(Line2D([], [], color="0.5", alpha=0.3, lw=8, label=Phase.DOUBLE.label))
     fig.legend(handles=handles, loc="lower center", ncol=min(3, len(handles)), fontsize=8, frameon=False)
@@ -285,6 +292,29 @@ def centre_of_pressure(gait: Gait) -> np.ndarray:
     return cop
 
 
+def _zmp_panel(ax_z, gait: Gait, pts: list[dict]) -> None:
+    """The ZMP (centre of pressure) against the support's extent: toe 2 to heel 1 in DS, heel 1 to toe 1
+    in SS (``pts``: each sample's stick points)."""
+    ds = gait.phase == Phase.DOUBLE
+    heel1, toe1, toe2 = (np.array([p[n][0] for p in pts]) for n in ("heel_1", "toe_1", "toe_2"))
+    low, high = np.where(ds, toe2, heel1), np.where(ds, heel1, toe1)
+    ax_z.fill_between(
+        gait.t, low, high, color="0.85", lw=0, step=None, label="support (DS: toe 2 to heel 1; SS: heel 1 to toe 1)"
+    )
+    ax_z.plot(gait.t, heel1, color="#17397a", lw=0.8, ls=":", label="heel 1 x, toe 1 x (SS)")
+    ax_z.plot(gait.t[~ds], toe1[~ds], color="#17397a", lw=0.8, ls=":")
+    ax_z.plot(gait.t[ds], toe2[ds], color="#e08a3c", lw=0.8, ls=":", label="toe 2 x (DS)")
+    cop = centre_of_pressure(gait)
+    ax_z.plot(
+        gait.t[ds], cop[ds], color="#7b3294", lw=1.6, ls="--", marker=".", ms=4, label="CoP of the 2 contacts (DS)"
+    )
+    ax_z.plot(gait.t[~ds], cop[~ds], color="#7b3294", lw=1.8, marker=".", ms=4, label="ZMP (SS)")
+    ax_z.set_ylabel("x [m] (world)")
+    ax_z.set_xlabel("t [s] (one step)")
+    ax_z.set_ylim(min(low.min(), np.nanmin(cop)) - 0.05, max(high.max(), np.nanmax(cop)) + 0.3)
+    ax_z.legend(fontsize=7, ncol=2, loc="upper right", framealpha=0.9)
+
+
 def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
     """Ground reactions of one step: normal and tangential force per contact (heel 1 and toe 2 in double
     support, foot 1 in single support), |fx|/fz against the friction coefficient, and the ZMP (centre of
@@ -316,24 +346,7 @@ def plot_ground_reactions(path: str | os.PathLike, gait) -> pathlib.Path:
     ax_mu.set_ylim(0, max(1.0, 1.15 * mu))
     ax_mu.set_ylabel("|fx| / fz")
     ax_mu.legend(fontsize=7, ncol=3, loc="upper right")
-    ds = gait.phase == Phase.DOUBLE
-    heel1, toe1, toe2 = (np.array([p[n][0] for p in pts]) for n in ("heel_1", "toe_1", "toe_2"))
-    low, high = np.where(ds, toe2, heel1), np.where(ds, heel1, toe1)
-    ax_z.fill_between(
-        gait.t, low, high, color="0.85", lw=0, step=None, label="support (DS: toe 2 to heel 1; SS: heel 1 to toe 1)"
-    )
-    ax_z.plot(gait.t, heel1, color="#17397a", lw=0.8, ls=":", label="heel 1 x, toe 1 x (SS)")
-    ax_z.plot(gait.t[~ds], toe1[~ds], color="#17397a", lw=0.8, ls=":")
-    ax_z.plot(gait.t[ds], toe2[ds], color="#e08a3c", lw=0.8, ls=":", label="toe 2 x (DS)")
-    cop = centre_of_pressure(gait)
-    ax_z.plot(
-        gait.t[ds], cop[ds], color="#7b3294", lw=1.6, ls="--", marker=".", ms=4, label="CoP of the 2 contacts (DS)"
-    )
-    ax_z.plot(gait.t[~ds], cop[~ds], color="#7b3294", lw=1.8, marker=".", ms=4, label="ZMP (SS)")
-    ax_z.set_ylabel("x [m] (world)")
-    ax_z.set_xlabel("t [s] (one step)")
-    ax_z.set_ylim(min(low.min(), np.nanmin(cop)) - 0.05, max(high.max(), np.nanmax(cop)) + 0.3)
-    ax_z.legend(fontsize=7, ncol=2, loc="upper right", framealpha=0.9)
+    _zmp_panel(ax_z, gait, pts)
     ix, iz = gait.impulse[:2]
     for ax in (ax_f, ax_mu, ax_z):
         ax.axvspan(0, gait.ds_time, color="0.5", alpha=0.1, lw=0)
