@@ -61,61 +61,72 @@ def _ankle_from(point: np.ndarray | list[float], site_offset: np.ndarray, foot_p
     return cast(np.ndarray, np.asarray(point) - rotate(np.array([foot_pitch]), site_offset)[0])
 
 
-def initial_guess(biped: Biped, layout: GaitLayout, speed: float) -> np.ndarray:
-    """The template's variable vector (layout.size,) for speed V in m/s."""
-    d = step_length_guess(speed)
-    step_time = d / speed
-    ds_time = DS_RATIO * step_time
-    heel = biped.kin.sites["heel_1"].offset
-    toe = biped.kin.sites["toe_1"].offset
-    toe_2_x = -(d - biped.sole_length)
-    x_end = -heel[0] + (1 - DS_RATIO) * d / 2  # hip x at T, symmetric stance about the ankle
-    w_ds = -FRONT_TOE_UP / ds_time  # front foot pitch rate in DS
-    leg = float(np.linalg.norm(biped.model.body("tibia_1").pos) + np.linalg.norm(biped.model.body("foot_1").pos))
+class _Template:
+    """The template step at speed V: the feet's placements and pitches, the hip's path, and the joint angles
+    between (:func:`leg_angles`), at the instants the initial guess samples."""
 
-    def feet(t: float, double: bool) -> tuple[tuple[np.ndarray, float], tuple[np.ndarray, float]]:
+    def __init__(self, biped: Biped, speed: float):
+        self.biped, self.speed = biped, speed
+        self.d = d = step_length_guess(speed)
+        self.step_time = d / speed
+        self.ds_time = DS_RATIO * self.step_time
+        self.heel = biped.kin.sites["heel_1"].offset
+        self.toe = biped.kin.sites["toe_1"].offset
+        self.toe_2_x = -(d - biped.sole_length)
+        self.x_end = -self.heel[0] + (1 - DS_RATIO) * d / 2  # hip x at T, symmetric stance about the ankle
+        self.w_ds = -FRONT_TOE_UP / self.ds_time  # front foot pitch rate in DS
+        leg = float(np.linalg.norm(biped.model.body("tibia_1").pos) + np.linalg.norm(biped.model.body("foot_1").pos))
+        # hip height: 2 cm below the lowest height where both legs reach at Tds and T
+        height = np.inf
+        for t, double in ((self.ds_time, True), (self.step_time, False)):
+            for ankle, _ in self.feet(t, double):
+                dx = abs(self.hip(t, 0.0)[0] - ankle[0])
+                height = min(height, ankle[1] + np.sqrt(max(leg**2 - dx**2, 0.0)))
+        self.height = height - 0.02
+
+    def feet(self, t: float, double: bool) -> tuple[tuple[np.ndarray, float], tuple[np.ndarray, float]]:
         """(ankle, pitch) of foot 1 and foot 2 at time t, in double support or near T."""
+        heel, toe = self.heel, self.toe
         if double:
-            p1 = FRONT_TOE_UP + w_ds * t
-            p2 = REAR_HEEL_UP * (t / ds_time) ** 2
-            return (_ankle_from([0.0, 0.0], heel, p1), p1), (_ankle_from([toe_2_x, 0.0], toe, p2), p2)
-        return (_ankle_from([0.0, 0.0], heel, 0.0), 0.0), (_ankle_from([d, 0.0], heel, FRONT_TOE_UP), FRONT_TOE_UP)
+            p1 = FRONT_TOE_UP + self.w_ds * t
+            p2 = REAR_HEEL_UP * (t / self.ds_time) ** 2
+            return (_ankle_from([0.0, 0.0], heel, p1), p1), (_ankle_from([self.toe_2_x, 0.0], toe, p2), p2)
+        return (_ankle_from([0.0, 0.0], heel, 0.0), 0.0), (
+            _ankle_from([self.d, 0.0], heel, FRONT_TOE_UP),
+            FRONT_TOE_UP,
+        )
 
-    def hip(t: float, height: float) -> np.ndarray:
-        return np.array([x_end - speed * (step_time - t), height])
+    def hip(self, t: float, height: float) -> np.ndarray:
+        return np.array([self.x_end - self.speed * (self.step_time - t), height])
 
-    # hip height: 2 cm below the lowest height where both legs reach at Tds and T
-    height = np.inf
-    for t, double in ((ds_time, True), (step_time, False)):
-        for ankle, _ in feet(t, double):
-            dx = abs(hip(t, 0.0)[0] - ankle[0])
-            height = min(height, ankle[1] + np.sqrt(max(leg**2 - dx**2, 0.0)))
-    height -= 0.02
-
-    def joints(t: float, double: bool) -> dict[str, float]:
-        (a1, p1), (a2, p2) = feet(t, double)
-        h = hip(t, height)
-        q = dict(zip(("hip_1", "knee_1", "ankle_1"), leg_angles(biped, h, a1, p1)))
-        q.update(zip(("hip_2", "knee_2", "ankle_2"), leg_angles(biped, h, a2, p2)))
+    def joints(self, t: float, double: bool) -> dict[str, float]:
+        (a1, p1), (a2, p2) = self.feet(t, double)
+        h = self.hip(t, self.height)
+        q = dict(zip(("hip_1", "knee_1", "ankle_1"), leg_angles(self.biped, h, a1, p1)))
+        q.update(zip(("hip_2", "knee_2", "ankle_2"), leg_angles(self.biped, h, a2, p2)))
         q.update(root_pitch=0.0, shoulder_1=0.0, shoulder_2=0.0)
         return q
 
-    eps = 1e-4 * step_time
+
+def initial_guess(biped: Biped, layout: GaitLayout, speed: float) -> np.ndarray:
+    """The template's variable vector (layout.size,) for speed V in m/s."""
+    tpl = _Template(biped, speed)
+    eps = 1e-4 * tpl.step_time
     x = np.zeros(layout.size)
     for group, t, double in (
-        ("q_ds", ds_time, True),
-        ("v_ds", ds_time, True),
-        ("q_end", step_time, False),
-        ("v_end", step_time, False),
+        ("q_ds", tpl.ds_time, True),
+        ("v_ds", tpl.ds_time, True),
+        ("q_end", tpl.step_time, False),
+        ("v_end", tpl.step_time, False),
     ):
         names = [j for g, js in layout.groups if g == group for j in js]
         if group.startswith("v"):
-            before, after = joints(t - eps, double), joints(t + eps, double)
+            before, after = tpl.joints(t - eps, double), tpl.joints(t + eps, double)
             x[layout.slice(group)] = [(after[n] - before[n]) / (2 * eps) for n in names]
         else:
-            now = joints(t, double)
+            now = tpl.joints(t, double)
             x[layout.slice(group)] = [now[n] for n in names]
-    x[layout.slice("step_length")] = d
+    x[layout.slice("step_length")] = tpl.d
     x[layout.slice("ds_ratio")] = DS_RATIO
     assert isinstance(layout.arms, ArmConfig)  # GaitLayout makes it one
     if layout.arms.swinging_freely:

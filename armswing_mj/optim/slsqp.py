@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Protocol, cast
+from typing import Any, Protocol, cast
 
 import numpy as np
 import scipy.optimize
@@ -56,6 +56,56 @@ class _Memo:
             self._jx, self._j = np.array(x), np.vstack([dc[None] / self.c_scale, dg, dh])
         return cast(np.ndarray, self._j)  # set with _jx
 
+    def constraints(self) -> list[dict[str, Any]]:
+        """SLSQP's constraints: g >= 0, and h = 0 if there are equalities."""
+        m = self.derivatives.n_ineq
+        out: list[dict[str, Any]] = [
+            {"type": "ineq", "fun": lambda x: self.vector(x)[1 : 1 + m], "jac": lambda x: self.jacobian(x)[1 : 1 + m]}
+        ]
+        if self.derivatives.n_eq:
+            out.append(
+                {"type": "eq", "fun": lambda x: self.vector(x)[1 + m :], "jac": lambda x: self.jacobian(x)[1 + m :]}
+            )
+        return out
+
+
+class _Trace:
+    """SLSQP's callback: a :class:`TraceRow` per iteration (C, the largest violation, the time since
+    ``clock``), each also handed to ``progress``."""
+
+    def __init__(
+        self,
+        memo: _Memo,
+        n_ineq: int,
+        label: str,
+        first_iteration: int,
+        clock: float,
+        progress: Callable[[TraceRow], None] | None,
+    ):
+        self.memo, self.m, self.label, self.first, self.clock, self.progress = (
+            memo,
+            n_ineq,
+            label,
+            first_iteration,
+            clock,
+            progress,
+        )
+        self.rows: list[TraceRow] = []
+
+    def __call__(self, xk: np.ndarray) -> None:
+        f, m = self.memo.vector(xk), self.m
+        viol = max(0.0, -f[1 : 1 + m].min(), float(np.abs(f[1 + m :]).max()) if f.size > 1 + m else 0.0)
+        row = TraceRow(
+            self.label,
+            self.first + len(self.rows),
+            f[0] * self.memo.c_scale,
+            float(viol),
+            time.perf_counter() - self.clock,
+        )
+        self.rows.append(row)
+        if self.progress is not None:
+            self.progress(row)
+
 
 def solve_slsqp(
     problem: GaitProblem,
@@ -80,35 +130,16 @@ def solve_slsqp(
             "the initial guess gives a non-finite criterion or constraint; expected a finite starting point"
         )
     memo = _Memo(derivatives, max(c0, 1.0))
-    m = derivatives.n_ineq
-    constraints = [
-        {"type": "ineq", "fun": lambda x: memo.vector(x)[1 : 1 + m], "jac": lambda x: memo.jacobian(x)[1 : 1 + m]}
-    ]
-    if derivatives.n_eq:
-        constraints.append(
-            {"type": "eq", "fun": lambda x: memo.vector(x)[1 + m :], "jac": lambda x: memo.jacobian(x)[1 + m :]}
-        )
-    trace: list[TraceRow] = []
-
-    def callback(xk: np.ndarray) -> None:
-        f = memo.vector(xk)
-        viol = max(0.0, -f[1 : 1 + m].min(), float(np.abs(f[1 + m :]).max()) if f.size > 1 + m else 0.0)
-        row = TraceRow(
-            label, first_iteration + len(trace), f[0] * memo.c_scale, float(viol), time.perf_counter() - clock
-        )
-        trace.append(row)
-        if progress is not None:
-            progress(row)
-
+    trace = _Trace(memo, derivatives.n_ineq, label, first_iteration, clock, progress)
     res = scipy.optimize.minimize(
         lambda x: memo.vector(x)[0],
         x0,
         jac=lambda x: memo.jacobian(x)[0],
         method="SLSQP",
         bounds=scipy.optimize.Bounds(lo, hi),
-        constraints=constraints,
+        constraints=memo.constraints(),
         options={"maxiter": max_iterations, "ftol": ftol},
-        callback=callback,
+        callback=trace,
     )
     x = np.clip(res.x, lo, hi)
     final, violation, status, laws, message = verdict(
@@ -124,7 +155,7 @@ def solve_slsqp(
         max_violation=violation,
         violations=final.violations_by_group(),
         seconds=time.perf_counter() - start,
-        trace=tuple(trace),
+        trace=tuple(trace.rows),
         method=Method.SLSQP,
         label=label,
         laws=laws,

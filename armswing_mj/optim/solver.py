@@ -288,6 +288,29 @@ def _ipopt(family: Family, max_iterations: int, tol: float, warm: bool) -> _Ipop
     )
 
 
+def _run_ipopt(nlp: _Ipopt, problem: GaitProblem, x0: np.ndarray) -> tuple[np.ndarray, float, dict[str, Any]]:
+    """IPOPT from x0 (clipped to the bounds) and Appendix A's r2x there: (its x, clipped; the largest gap of
+    its r2x from Appendix A's at x, N; IPOPT's stats)."""
+    lo, hi = problem.layout.bounds()
+    x0 = np.clip(x0, lo, hi)
+    p = parameter_values(problem)
+    r0 = np.array(nlp.appendix_a(x0, p)).ravel()
+    r0 = np.where(np.isfinite(r0), r0, 0.0)
+    free = np.full(r0.size, np.inf)
+    res = nlp.solver(
+        x0=np.concatenate([x0, r0]),
+        p=p,
+        lbx=np.concatenate([lo, -free]),
+        ubx=np.concatenate([hi, free]),
+        lbg=nlp.lbg,
+        ubg=nlp.ubg,
+    )
+    solution = np.array(res["x"]).ravel()
+    x = np.clip(solution[: problem.size], lo, hi)
+    gap = float(np.abs(solution[problem.size :] - np.array(nlp.appendix_a(x, p)).ravel()).max(initial=0.0))
+    return x, gap, nlp.solver.stats()
+
+
 def _solve_ipopt(
     problem: GaitProblem,
     x0: np.ndarray,
@@ -304,24 +327,7 @@ def _solve_ipopt(
     r2x), so an optimum whose r2x is not Appendix A's shows in its C and violation."""
     start = time.perf_counter()
     nlp = _ipopt(Family.of(problem), max_iterations, tol, warm)
-    lo, hi = problem.layout.bounds()
-    x0 = np.clip(x0, lo, hi)
-    p = parameter_values(problem)
-    r0 = np.array(nlp.appendix_a(x0, p)).ravel()
-    r0 = np.where(np.isfinite(r0), r0, 0.0)
-    free = np.full(r0.size, np.inf)
-    res = nlp.solver(
-        x0=np.concatenate([x0, r0]),
-        p=p,
-        lbx=np.concatenate([lo, -free]),
-        ubx=np.concatenate([hi, free]),
-        lbg=nlp.lbg,
-        ubg=nlp.ubg,
-    )
-    stats = nlp.solver.stats()
-    solution = np.array(res["x"]).ravel()
-    x = np.clip(solution[: problem.size], lo, hi)
-    gap = float(np.abs(solution[problem.size :] - np.array(nlp.appendix_a(x, p)).ravel()).max(initial=0.0))
+    x, gap, stats = _run_ipopt(nlp, problem, x0)
     final, violation, status, laws, message = verdict(
         problem,
         x,
