@@ -17,6 +17,7 @@ from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.phases import Phase
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
+from armswing_mj.study.tally import bullets, failed_checks, per_folder
 from armswing_mj.walk.consistency import ConsistencyThresholds, consistency
 
 #: Per phase (ds, ss): the relative acceleration defect (of the phase's peak qdd), the constraint
@@ -97,19 +98,7 @@ def consistency_findings(rows: list[dict]) -> list[str]:
     th = ConsistencyThresholds()
     n, ok = len(rows), sum(r["consistent"] for r in rows)
     out = [f"Consistency passes for {ok} of {n} gaits ({100 * ok / n:.1f}%)."]
-    for folder in dict.fromkeys(str(pathlib.PurePosixPath(r["gait_file"]).parent) for r in rows):
-        sub = [r for r in rows if str(pathlib.PurePosixPath(r["gait_file"]).parent) == folder]
-        out.append(f"  {folder}/: {sum(r['consistent'] for r in sub)} of {len(sub)}.")
-    failed: dict[str, int] = {}
-    for r in rows:
-        for c in r["failed_checks"].split():
-            failed[c] = failed.get(c, 0) + 1
-    if failed:
-        out.append(
-            "Failed checks (gaits failing each): "
-            + ", ".join(f"{c} {k}" for c, k in sorted(failed.items(), key=lambda x: -x[1]))
-            + "."
-        )
+    out += per_folder(rows, "consistent") + failed_checks(rows, "Failed checks (gaits failing each)")
     for short, name in _PHASES.items():
         worst = {f: max(rows, key=lambda r, f=f: r[f"{f}_{short}"]) for f in PHASE_FIGURES[:4]}
         d = worst["defect"]
@@ -133,7 +122,7 @@ def write_consistency_report(
         "file's torques (armswing_mj/walk/consistency.py); no controller, no gains."
     )
     lines = ["# Consistency of the committed gaits", "", how, "", "## Findings", ""]
-    lines += [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in consistency_findings(rows)]
+    lines += bullets(consistency_findings(rows))
     header = (
         "| gait | problem | consistent | defect ds | defect ss | force ds m g | force ss m g "
         "| end ds rad | end ss rad | end ds rad/s | end ss rad/s | failed |"

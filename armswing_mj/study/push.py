@@ -19,6 +19,7 @@ from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
+from armswing_mj.study.tally import bullets
 from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.push import DIRECTIONS, MAX_IMPULSE, PHASES, PUSH_DURATION, RESOLUTION, STEPS_AFTER, robustness
 
@@ -279,7 +280,7 @@ def write_push_report(
         "## Findings",
         "",
     ]
-    lines += [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in findings(rows)]
+    lines += bullets(findings(rows))
     lines += [
         "",
         "![push robustness](push.png)",

@@ -18,6 +18,7 @@ from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
+from armswing_mj.study.tally import bullets, failed_checks, per_folder
 from armswing_mj.walk.checks import validate
 from armswing_mj.walk.consistency import consistency
 from armswing_mj.walk.replay import CONTROLLERS, walkability_run
@@ -139,19 +140,9 @@ def findings(rows: list[dict]) -> list[str]:
     for problem in sorted({r["problem"] for r in ones}):
         sub = [r for r in ones if r["problem"] == problem]
         out.append(f"  {problem or 'unrecorded'} problem: {sum(r['walkable'] for r in sub)} of {len(sub)}.")
-    for folder in dict.fromkeys(_folder(r["gait_file"]) for r in ones):
-        sub = [r for r in ones if _folder(r["gait_file"]) == folder]
-        out.append(f"  {folder}/: {sum(r['walkable'] for r in sub)} of {len(sub)}.")
-    failed: dict[str, int] = {}
-    for r in ones:
-        for c in r["failed_checks"].split():
-            failed[c] = failed.get(c, 0) + 1
-    if failed:
-        out.append(
-            "Failed checks at gain scale 1 (gaits failing each): "
-            + ", ".join(f"{c} {k}" for c, k in sorted(failed.items(), key=lambda x: -x[1]))
-            + "."
-        )
+    out += per_folder(ones, "walkable", _folder) + failed_checks(
+        ones, "Failed checks at gain scale 1 (gaits failing each)"
+    )
     scales = sorted({r["gain_scale"] for r in rows})
     full = [g for g in gaits.values() if all(s in g for s in scales)]
     agree = sum(len({g[s]["walkable"] for s in scales}) == 1 for g in full)
@@ -191,7 +182,7 @@ def write_validation_report(
         "## Findings",
         "",
     ]
-    lines += [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in findings(rows)]
+    lines += bullets(findings(rows))
     lines += [
         "",
         "## Every gait",
