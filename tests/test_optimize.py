@@ -247,6 +247,22 @@ def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
         assert warm.converged and not any(s["label"].startswith("fixed-k optimum") for s in warm.starts)
 
 
+#: The command of a small multi-start (bound arms, 1 m/s, two starts, one worker), its --out to follow.
+BOUND_TWO_STARTS = [
+    "optimize",
+    "--mode",
+    "bound",
+    "--speed",
+    "1.0",
+    "--starts",
+    "2",
+    "--workers",
+    "1",
+    "--quiet",
+    "--out",
+]
+
+
 @pytest.mark.slow
 def test_the_same_command_gives_the_same_optimum_with_1_and_2_blas_threads(tmp_path):
     variables = []
@@ -254,23 +270,7 @@ def test_the_same_command_gives_the_same_optimum_with_1_and_2_blas_threads(tmp_p
         env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
         out = tmp_path / threads
         subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "armswing_mj.cli",
-                "optimize",
-                "--mode",
-                "bound",
-                "--speed",
-                "1.0",
-                "--starts",
-                "2",
-                "--workers",
-                "1",
-                "--quiet",
-                "--out",
-                str(out),
-            ],
+            [sys.executable, "-m", "armswing_mj.cli", *BOUND_TWO_STARTS, str(out)],
             env=env,
             check=True,
             capture_output=True,
@@ -282,25 +282,7 @@ def test_the_same_command_gives_the_same_optimum_with_1_and_2_blas_threads(tmp_p
 @pytest.mark.slow
 def test_multistart_record_is_in_the_gait_file(tmp_path):
     out = tmp_path / "bound_1.0.npz"
-    assert (
-        main(
-            [
-                "optimize",
-                "--mode",
-                "bound",
-                "--speed",
-                "1.0",
-                "--starts",
-                "2",
-                "--workers",
-                "1",
-                "--quiet",
-                "--out",
-                str(tmp_path),
-            ]
-        )
-        == 0
-    )
+    assert main([*BOUND_TWO_STARTS, str(tmp_path)]) == 0
     solver = load_gait(out).meta.solver
     assert solver["derivatives"].startswith("exact")
     assert [s["label"] for s in solver["starts"]] == ["guess", "sobol 1"]
