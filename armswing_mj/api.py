@@ -298,7 +298,7 @@ def render_video(
 
 
 def make_env(gait: Gait | str | os.PathLike | None = None, **options):
-    """The gymnasium env ``armswing_mj/ArmSwingWalker-v0`` (README, "The gymnasium environment"), walking
+    """The gymnasium env ``armswing_mj/ArmSwingWalker-v0`` (docs/env.md), walking
     ``gait`` as its reference (its arm mode and stiffness taken from the gait) if given; ``options`` are the
     env's keyword arguments."""
     import gymnasium

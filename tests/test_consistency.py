@@ -42,7 +42,7 @@ def test_every_committed_gait_is_consistent():
 
 
 def test_the_readme_quotes_the_computed_consistency_findings():
-    section = (ROOT / "README.md").read_text().split("## The validator", 1)[1].split("\n## ", 1)[0]
+    section = (ROOT / "docs" / "validator.md").read_text().split("## The validator", 1)[1].split("\n## ", 1)[0]
     paragraph = section.split("Consistency of every committed gait", 1)[1].split("\n\n", 1)[0]
     text = "\n".join(consistency_findings(read_consistency_table(TABLE)))
     quoted = re.findall(r"\d+ of \d+", paragraph) + re.findall(r"\d\.\d{4}", paragraph)

@@ -202,7 +202,12 @@ def test_the_readme_quotes_the_computed_push_findings():
     import re
 
     root = pathlib.Path(__file__).resolve().parents[1]
-    section = (root / "README.md").read_text().split("## Beyond the paper: does arm swing", 1)[1].split("\n## ", 1)[0]
+    section = (
+        (root / "docs" / "robustness.md")
+        .read_text()
+        .split("## Beyond the paper: does arm swing", 1)[1]
+        .split("\n## ", 1)[0]
+    )
     text = "\n".join(findings(read_push_table(root / "docs" / "push" / "push.csv")))
     ratios = re.findall(r"x (\d\.\d\d)((?:, \d\.\d\d)*)", section)
     quoted = [v for first, rest in ratios for v in [first, *re.findall(r"\d\.\d\d", rest)]]

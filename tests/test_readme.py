@@ -1,5 +1,6 @@
-"""The README's promises, run: its Python example, and the face of the ``armswing`` command."""
+"""The README's promises, run: its example script and recipes, its findings box, and the face of the ``armswing`` command."""
 
+import os
 import pathlib
 import re
 import subprocess
@@ -9,27 +10,74 @@ import pytest
 
 import armswing_mj
 from armswing_mj.cli import EXAMPLES, build_parser, main
+from armswing_mj.study.storage import read_table
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
+#: The README and the documentation site's pages: every command and example a user is shown.
+DOCUMENTS = "\n".join([README, *(p.read_text() for p in sorted((ROOT / "docs").glob("*.md")))])
+EXAMPLE = ROOT / "examples" / "python_api.py"
 
 
-def _python_example() -> str:
-    section = README.split("## Python API", 1)[1]
-    return re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+def _run_script(path: pathlib.Path, cwd: pathlib.Path) -> subprocess.CompletedProcess:
+    """A script run as a user runs it: a fresh interpreter, in ``cwd``, holding the committed gaits."""
+    (cwd / "gaits").symlink_to(ROOT / "gaits")
+    return subprocess.run(
+        [sys.executable, str(path)],
+        check=False,
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=dict(os.environ),
+    )
 
 
 @pytest.mark.slow
-def test_the_readme_python_example_runs(tmp_path, monkeypatch, capsys):
-    """The README's example, executed as written, in a fresh folder holding the committed gaits."""
-    (tmp_path / "gaits").symlink_to(ROOT / "gaits")
-    monkeypatch.chdir(tmp_path)
-    namespace: dict = {}
-    exec(compile(_python_example(), "README.md", "exec"), namespace)  # noqa: S102 (the README is the code under test)
-    assert namespace["gait"].meta.solver["status"] == "converged"
-    assert namespace["report"].passed
+def test_the_python_example_runs_as_a_script(tmp_path):
+    """examples/python_api.py, run as ``python examples/python_api.py`` (its workers are processes: the
+    script needs its ``__main__`` guard, which ``exec`` never showed)."""
+    done = _run_script(EXAMPLE, tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "converged" in done.stdout and "nq = 11, nu = 6" in done.stdout
     assert (tmp_path / "out" / "bound_1.0.npz").is_file() and (tmp_path / "out" / "active_1.0.mp4").is_file()
-    assert namespace["env"].observation_space.contains(namespace["obs"])
+
+
+def test_the_getting_started_page_shows_the_example_as_it_is():
+    page = (ROOT / "docs" / "getting-started.md").read_text().split("## Python API", 1)[1]
+    assert re.search(r"```python\n(.*?)```", page, re.DOTALL).group(1) == EXAMPLE.read_text()
+
+
+def test_the_readme_env_recipe_runs_as_a_script(tmp_path):
+    block = re.search(r"\*\*Walk the env\.\*\*.*?```python\n(.*?)```", README, re.DOTALL).group(1)
+    (tmp_path / "recipe.py").write_text(block)
+    done = _run_script(tmp_path / "recipe.py", tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_the_readme_is_a_front_door_whose_findings_are_the_study_reports():
+    """At most 150 lines; its findings box is the default study report's findings table (claim and verdict,
+    row for row), and each C it quotes is a 1 m/s row of that study's table."""
+    assert len(README.splitlines()) <= 150
+    report = (ROOT / "docs" / "study" / "report.md").read_text().split("## Findings of the paper", 1)[1]
+    computed = [
+        (cells[0], cells[2])
+        for line in report.split("\n## ", 1)[0].splitlines()
+        if line.startswith("| ") and not line.startswith("| finding")
+        for cells in [[c.strip() for c in line.strip().strip("|").split("|")]]
+    ]
+    box = README.split("## The findings", 1)[1].split("\n## ", 1)[0]
+    quoted = [
+        tuple(c.strip() for c in line.strip().strip("|").split("|"))
+        for line in box.splitlines()
+        if line.startswith("| ") and not line.startswith("| the paper's")
+    ]
+    assert quoted == computed and len(computed) >= 8
+    rows = read_table(ROOT / "docs" / "study" / "results.csv")
+    at_1 = {f"{r['criterion']:.1f}" for r in rows if abs(r["speed"] - 1.0) < 1e-9 and r["problem"] == "paper"}
+    sentence = box.split("At 1 m/s", 1)[1].split("\n\n", 1)[0]
+    cs = re.findall(r"\b\d+\.\d\b", sentence)
+    assert cs and set(cs) <= at_1
 
 
 def test_the_package_face_is_light_and_complete():
@@ -76,10 +124,11 @@ def test_quiet_and_verbose_on_every_command(flag, capsys):
 
 
 def test_every_readme_command_parses():
-    """Each ``armswing ...`` line of the README's shell blocks parses (no flag renamed under it)."""
+    """Each ``armswing ...`` line of the shell blocks of the README and the documentation pages parses (no
+    flag renamed under it)."""
     parser = build_parser()
     lines = [
-        line.strip() for block in re.findall(r"```bash\n(.*?)```", README, re.DOTALL) for line in block.splitlines()
+        line.strip() for block in re.findall(r"```bash\n(.*?)```", DOCUMENTS, re.DOTALL) for line in block.splitlines()
     ]
     commands = [part.strip() for line in lines for part in line.split("&&") if part.strip().startswith("armswing ")]
     assert commands, "the README shows no armswing command"

@@ -1,4 +1,4 @@
-"""The study runner: planning, chains, seeds, refinement, limits, the findings and the README's quotes of them
+"""The study runner: planning, chains, seeds, refinement, limits, the findings and the documentation's quotes of them
 (the whole runs: tests/test_study_runs.py)."""
 
 import itertools
@@ -547,9 +547,9 @@ def test_the_first_resonance_per_setting_is_tabled_with_its_order():
 
 
 def _assert_readme_quotes(text: str, opening: str, *, at_least: int) -> None:
-    """Every decimal number of the README paragraph that begins with ``opening`` is in ``text`` (what
+    """Every decimal number of the docs/results.md paragraph that begins with ``opening`` is in ``text`` (what
     the code computed), and the paragraph quotes at least ``at_least`` of them."""
-    section = (ROOT / "README.md").read_text().split(opening, 1)[1].split("\n\n", 1)[0]
+    section = (ROOT / "docs" / "results.md").read_text().split(opening, 1)[1].split("\n\n", 1)[0]
     quoted = re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", section)
     assert len(quoted) >= at_least
     for value in quoted:
@@ -720,7 +720,9 @@ def test_the_readme_quotes_the_computed_first_resonance_per_setting():
         resonance_sensitivity(by_chain(rows), plan(json.loads(config))) + [timing_line(folder, rows), config]
     )
     section = (
-        (ROOT / "README.md").read_text().split("The first resonance per setting (`docs/sensitivity_resonance/`", 1)[1]
+        (ROOT / "docs" / "results.md")
+        .read_text()
+        .split("The first resonance per setting (`docs/sensitivity_resonance/`", 1)[1]
     )
     section = section.split("\n\n", 1)[0]
     quoted = re.findall(r"(?<![\w.+-])\d+\.\d+(?![\w.])", section)

@@ -89,7 +89,7 @@ def test_the_readme_quotes_the_computed_validation_findings():
     """Every count and share the README's validator section quotes is one the findings compute (of the
     whole-body table, the joint-PD one, the whole-body table of docs/study/'s gaits, or the consistency
     table of every committed gait)."""
-    section = (ROOT / "README.md").read_text().split("## The validator", 1)[1].split("\n## ", 1)[0]
+    section = (ROOT / "docs" / "validator.md").read_text().split("## The validator", 1)[1].split("\n## ", 1)[0]
     text = "\n".join(
         findings(read_validation_table(TABLE))
         + findings(read_validation_table(PD_TABLE))

@@ -243,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
         sub,
         "study",
         "the paper's study: speed and stiffness sweeps, replayed, with a report",
-        "Chains of warm-started solves (README, 'Commands'), every gait replayed; resumable; results.csv,\n"
+        "Chains of warm-started solves (docs/cli.md), every gait replayed; resumable; results.csv,\n"
         "report.md and figures in the folder.",
         common,
     )

@@ -1,6 +1,6 @@
 """The machine and libraries a study ran on: what its local optima depend on besides its code.
 
-The optimiser is chaotic (docs/spec.md, README "Reproducibility"): the same code and configuration
+The optimiser is chaotic (docs/spec.md, docs/reproducibility.md): the same code and configuration
 reach other local optima where the floating point of a reduction differs in its last bit, as it does
 between CPUs (their BLAS kernels and numpy's vector loops are chosen by the instruction set) and
 between releases of CasADi (measured, not traced). A study records this once per run

@@ -42,7 +42,7 @@ SAME = 0.05
 
 
 #: The arm configurations compared, in the figure's order: a passive gait with a spring is the study's
-#: passive gait at the best k of its speed's scan (README, "Beyond the paper").
+#: passive gait at the best k of its speed's scan (docs/robustness.md).
 ROLES = ("bound", "active", "active, arm feedback off", "passive, k = 0", "passive, best k of the scan")
 
 

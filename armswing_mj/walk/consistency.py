@@ -61,7 +61,7 @@ class ConsistencyThresholds:
       at most 0.0055 outside the held-step scan (the first double-support interval of a 2.3 m/s
       gait, where the torques change by 100 N m between the first two samples and the spline cannot
       follow), 0.012-0.028 for that scan's optima at k = 44.25-51, whose double support 11 samples
-      do not resolve (README); the same gaits with their torques 5% off: at least 0.023.
+      do not resolve (docs/validator.md); the same gaits with their torques 5% off: at least 0.023.
     force_rms: rms difference of MuJoCo's constraint forces and the gait's ground reactions, m g
       (committed gaits: at most 3e-4)."""
 
