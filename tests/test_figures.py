@@ -140,6 +140,8 @@ def test_overlay_changes_only_its_box(active):
         rend.close()
     text = overlay_text(active, 1.234, steps=10, slow_motion=2)
     assert "active arms" in text and "V = 1 m/s" in text and "t =  1.234 s" in text and "step 2/10" in text
+    # the video's last frame, at the end of the last step, is that step's: "step 10/10", not "11/10"
+    assert "step 10/10   SS" in overlay_text(active, 10 * active.step_time, steps=10)
     out, (x0, y0, x1, y1) = draw_overlay(image, text)
     assert out.shape == image.shape and 0 <= x0 < x1 <= 160 and 0 <= y0 < y1 <= 120
     changed = np.any(out != image, axis=2)

@@ -942,3 +942,18 @@ def test_the_configuration_is_a_typed_record_that_keeps_its_json():
     assert study.chains == tuple(plan(DEFAULT_CONFIG))
     with pytest.raises(ValueError, match=r"^where: chain a: samples must be"):
         StudyConfig.from_json({"chains": [{"name": "a", "mode": "active", "samples": 21}]}, "where")
+
+
+def test_the_report_counts_the_walks_of_the_study_s_own_replay(tmp_path):
+    """The report's summary names the replay's steps as the study ran them (the quick study replays 3)."""
+    import shutil
+
+    from armswing_mj.study.report import write_report
+
+    out = tmp_path / "study"
+    shutil.copytree(ROOT / "docs" / "study", out)
+    config = json.loads((out / "config.json").read_text())
+    (out / "config.json").write_text(json.dumps(dict(config, replay_steps=3)))
+    text = write_report(out, collect(out)).read_text()
+    assert "walk 3 steps and pass every replay check" in text and "walk 10 steps" not in text
+    assert "walk 10 steps and pass every replay check" in (ROOT / "docs" / "study" / "report.md").read_text()

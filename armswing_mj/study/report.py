@@ -146,9 +146,11 @@ def write_report(out_dir: str | os.PathLike, rows: list[StudyRow]) -> pathlib.Pa
     everything = by_chain(rows)
     variants = by_problem(everything)
     primary_name, chains = next(iter(variants.items()), ("paper", {}))
-    plan_chains = plan(json.loads((out / "config.json").read_text())) if (out / "config.json").is_file() else []
+    config = json.loads((out / "config.json").read_text()) if (out / "config.json").is_file() else None
+    plan_chains = plan(config) if config is not None else []
     figures = _speed_figures(out, chains, primary_name) + _other_figures(out, chains, everything, plan_chains)
-    lines = ["# armswing-mj study report", ""] + _variant_counts(variants)
+    steps = config.get("replay_steps", 10) if config is not None else 10  # the study's replay, steps
+    lines = ["# armswing-mj study report", ""] + _variant_counts(variants, steps)
     timing = timing_line(out, rows)
     lines += [""] + ([timing, ""] if timing else [])
     lines += [
@@ -229,8 +231,9 @@ def _other_figures(
     return figures
 
 
-def _variant_counts(variants: dict[str, dict[str, list[StudyRow]]]) -> list[str]:
-    """A line per problem variant: its runs, how many converged, how many of those walk."""
+def _variant_counts(variants: dict[str, dict[str, list[StudyRow]]], steps: int) -> list[str]:
+    """A line per problem variant: its runs, how many converged, how many of those walk ``steps`` steps (the
+    study's replay)."""
     lines = []
     for name, group in variants.items():
         vrows = [r for rs in group.values() for r in rs]
@@ -238,7 +241,7 @@ def _variant_counts(variants: dict[str, dict[str, list[StudyRow]]]) -> list[str]
         passed = sum(r["replay"] == "pass" for r in vrows)
         lines.append(
             f"- `{name}` problem: {n} runs, {ok} converged ({ok / max(n, 1):.0%}), {passed} of the converged "
-            f"walk 10 steps and pass every replay check ({passed / max(ok, 1):.0%})."
+            f"walk {steps} steps and pass every replay check ({passed / max(ok, 1):.0%})."
         )
     return lines
 

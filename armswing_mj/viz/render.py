@@ -216,6 +216,8 @@ def overlay_text(gait: Gait, t: float, *, steps: int | None = None, slow_motion:
     """The overlay of a video frame at simulated time ``t`` s: mode, speed and k of the gait; time, step
     (counted from 1, of ``steps`` if given) and phase; the slow-motion factor when it is not 1."""
     step = int(np.floor(t / gait.step_time + 1e-9))
+    if steps:  # the end of the last step (t = steps T, the video's last frame) is still that step
+        step = min(step, steps - 1)
     phase = (Phase.DOUBLE if t - step * gait.step_time < gait.ds_time else Phase.SINGLE).short.upper()
     of = f"/{steps}" if steps else ""
     slow = f"   x{1 / slow_motion:.3g} speed" if slow_motion != 1 else ""
