@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from armswing_mj.cli import main
+from armswing_mj.cli import build_parser, main
 from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.guess import initial_guess
@@ -205,6 +205,26 @@ def test_a_speed_beyond_walking_is_refused_before_any_solve(tmp_path, capsys):
     captured = capsys.readouterr()
     assert exc.value.code == 2 and not captured.out
     assert captured.err.count("\n") == 1 and "speed must be at most 2.88 m/s" in captured.err
+
+
+@pytest.mark.parametrize("command", ["optimize", "demo"])
+def test_an_existing_gait_file_is_not_replaced_without_force(command, tmp_path, capsys):
+    """A solve that would write over a gait file (another problem's optimum has the same name: the demo's
+    margins gait and the plain optimize's paper one) is refused before any work, in one line naming what
+    the file holds; nothing is written."""
+    import shutil
+
+    target = tmp_path / "bound_1.0.npz"
+    shutil.copy(GAITS / "bound_1.0.npz", target)
+    before = target.read_bytes()
+    argv = [command, "--mode", "bound", "--speed", "1.0", "--out", str(tmp_path)]
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(main(argv))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1
+    assert f"{target} exists (the margins problem's bound arms gait, C " in err[0] and "--force" in err[0]
+    assert target.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["bound_1.0.npz"]
+    assert build_parser().parse_args([*argv, "--force"]).force
 
 
 @pytest.mark.parametrize(

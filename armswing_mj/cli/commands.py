@@ -39,6 +39,19 @@ def _writable(path: str | os.PathLike[str]) -> pathlib.Path:
     return path
 
 
+def _new_gait_file(path: pathlib.Path, force: bool) -> pathlib.Path:
+    """``path``, the gait file a solve will write, unless it exists and ``force`` is not given: then CliError
+    before any work, naming what the file holds (a solve of another problem writes the same name)."""
+    if path.exists() and not force:
+        try:
+            gait = api.load_gait(path)
+            held = f"the {gait.meta.problem or 'unrecorded'} problem's {gait.arms} gait, C {gait.meta.criterion:.2f}"
+        except ValueError:
+            held = "not a gait file"
+        raise CliError(f"{path} exists ({held}): pass --force to replace it, or --out another folder")
+    return path
+
+
 def _plural(n: int) -> str:
     return "s" if n != 1 else ""
 
@@ -70,6 +83,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         raise CliError(f"--mode {args.mode} --stiffness {args.stiffness}: {exc}") from None
     warm = [api.load_gait(path) for path in args.warm_start or ()]
     out = _writable(args.out)
+    target = _new_gait_file(out / api.gait_file_name(arms, args.speed), args.force)
     log.info(
         "optimizing %s at V = %s m/s (%s problem): %d guess starts%s, %s, %d worker%s",
         arms,
@@ -92,7 +106,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         method=args.method,
         max_iterations=args.max_iterations,
     )
-    print(f"wrote {api.write_gait(out / api.gait_file_name(arms, args.speed), gait)}")
+    print(f"wrote {api.write_gait(target, gait)}")
     return 0
 
 
@@ -220,13 +234,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
     arms = api.parse_arms(args.mode)
     api.check_rendering(video=True)  # the still and the video: before the solve, not after it
     out = _writable(args.out)
+    target = _new_gait_file(out / api.gait_file_name(arms, args.speed), args.force)
     log.info(
         "demo: optimizing the %s gait at %s m/s, margins problem (its replay needs them), about a minute",
         arms,
         args.speed,
     )
     gait = _solve(arms, args.speed, workers=os.cpu_count() or 1, problem="margins")
-    path = api.write_gait(out / api.gait_file_name(arms, args.speed), gait)
+    path = api.write_gait(target, gait)
     print(f"wrote {path}")
     report = _replay(gait, path, out, args, video=True)
     verdict = "all replay checks pass" if report.passed else "some replay checks FAIL: " + ", ".join(report.failed)

@@ -181,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="problem variant: the paper's constraints, or with the replay margins (default paper)",
     )
     p.add_argument("--out", default="out", help="output folder (default out/): MODE_V[_kK].npz")
+    p.add_argument("--force", action="store_true", help="replace the gait file if it exists (else refused)")
     p.add_argument(
         "--warm-start",
         action="append",
@@ -301,6 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=_speed, default=1.0, help="walking speed, m/s (default 1.0)")
     p.add_argument("--steps", type=_positive_int, default=10, help="replay steps (default 10)")
     p.add_argument("--out", default="out", help="output folder (default out/, ignored by git)")
+    p.add_argument("--force", action="store_true", help="replace the demo's gait file if it exists (else refused)")
     _video_flags(p)
 
     p = _command(
