@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 import pathlib
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import mujoco
 
@@ -50,7 +51,7 @@ from armswing_mj.optim.solver import MAX_ITERATIONS
 from armswing_mj.robot.arms import ARM_MODES, ArmConfig
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.model import load_model as _load_model
-from armswing_mj.robot.params import MAX_WALKING_SPEED, PROBLEMS, check_speed
+from armswing_mj.robot.params import MAX_WALKING_SPEED, OPEN_LIMITS, PROBLEMS, check_speed, parse_limit, solve_limits
 from armswing_mj.robot.workers import Terminated, sigterm_as_interrupt
 from armswing_mj.study.execute import StudyFailed, StudyInterrupted
 from armswing_mj.viz.render import FPS_RANGE, SLOW_MOTION_RANGE, VIDEO_FPS, check_rendering
@@ -67,6 +68,7 @@ __all__ = [
     "FPS_RANGE",
     "MAX_ITERATIONS",
     "MAX_WALKING_SPEED",
+    "OPEN_LIMITS",
     "PROBLEMS",
     "PUSH_DIRECTIONS",
     "PUSH_PHASES",
@@ -94,6 +96,7 @@ __all__ = [
     "make_env",
     "optimize",
     "parse_arms",
+    "parse_limit",
     "push",
     "render_video",
     "replay",
@@ -220,6 +223,7 @@ def optimize(
     max_iterations: int = MAX_ITERATIONS,
     progress: Callable[[TraceRow], None] | None = None,
     arms: ArmConfig | None = None,
+    limits: dict[str, Any] | None = None,
 ) -> Gait:
     """The optimal gait of one arm mode at one speed: the multi-start of ``armswing optimize``.
 
@@ -231,6 +235,8 @@ def optimize(
       method: ``ipopt`` (default) or ``slsqp``. warm: neighbouring gaits to start from.
       progress: called with each iteration's :class:`TraceRow` (label, iteration, C, violation, s).
       arms: the arm configuration, parsed already (:func:`parse_arms`), instead of ``mode`` and ``stiffness``.
+      limits: limits set on top of the problem's (the keys of :data:`OPEN_LIMITS` with their units, e.g.
+        ``{"mu": 0.5}``; a margin of its own makes the problem ``custom``); the gait file records every limit.
 
     Returns the :class:`Gait`; ``gait.meta.solver`` is the solver's record (status, iterations,
     violation, and every start's). Raises :class:`NotConverged` when no start converges (no gait is
@@ -240,7 +246,7 @@ def optimize(
     spec = Multistart(
         arms=arms,
         speed=speed,
-        problem=problem,
+        limits=solve_limits(problem, limits),
         starts=starts,
         seed=seed,
         workers=workers,

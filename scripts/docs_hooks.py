@@ -2,6 +2,7 @@
 
 - ``<!-- armswing-cli -->`` in a page: every ``armswing`` command's ``--help``, from the argparse parser.
 - ``<!-- data-folders -->``: a table of the committed data folders under docs/ (gaits, tables, report).
+- ``<!-- limits-table -->``: every settable limit with its unit, its default and each problem variant's value.
 """
 
 from __future__ import annotations
@@ -37,10 +38,31 @@ def _data_folders() -> str:
     return "\n".join(rows) + "\n"
 
 
+def _limits_table() -> str:
+    from armswing_mj.robot.params import DEFAULT_LIMITS, OPEN_LIMITS, PROBLEMS, problem_limits
+
+    def shown(value) -> str:
+        if value is None:
+            return "the MJCF's"
+        return f"[{value.lower:g}, {value.upper:g}]" if hasattr(value, "lower") else f"{value:g}"
+
+    variants = list(PROBLEMS)
+    rows = [
+        "| key (`--limit KEY=VALUE`) | unit | " + " | ".join(f"`{v}`" for v in variants) + " |",
+        "|---|---|" + "---|" * len(variants),
+    ]
+    for key, unit in OPEN_LIMITS.items():
+        values = " | ".join(shown(getattr(problem_limits(v, DEFAULT_LIMITS), key)) for v in variants)
+        rows.append(f"| `{key}` | {unit} | {values} |")
+    return "\n".join(rows) + "\n"
+
+
 def on_page_markdown(markdown: str, page, config, files) -> str:
     if "<!-- armswing-cli -->" in markdown:
         with contextlib.redirect_stdout(io.StringIO()):
             markdown = markdown.replace("<!-- armswing-cli -->", _cli_reference())
+    if "<!-- limits-table -->" in markdown:
+        markdown = markdown.replace("<!-- limits-table -->", _limits_table())
     if "<!-- data-folders -->" in markdown:
         markdown = markdown.replace("<!-- data-folders -->", _data_folders())
     return markdown

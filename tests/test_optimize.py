@@ -352,3 +352,27 @@ def test_a_seed_is_one_start_as_it_is_and_a_fixed_k_seed_is_nested_without_a_sol
         optimize(Multistart(arms=ArmConfig("active", 0.0, True), speed=1.0, starts=0, seeds=[gait]))
     assert [s.label for s in solved] == ["seed 1 m/s, k 0", "fixed-k optimum (k = 0)"]
     assert np.allclose(solved[1].x0, solved[0].x0)
+
+
+@pytest.mark.slow
+def test_a_limit_set_on_the_command_line_is_solved_recorded_and_judged(tmp_path):
+    """--limit KEY=VALUE: the solve's limits (mu 0.5; a clearance of its own makes the problem custom), the
+    gait file records every limit and the problem's name, and MuJoCo's judges read the gait's own limits:
+    the audit's laws and the replay's friction threshold (the gait's mu)."""
+    from armswing_mj.walk.audit import audit
+    from armswing_mj.walk.replay import replay
+    from armswing_mj.walk.report import Report
+
+    argv = ["optimize", "--mode", "bound", "--speed", "1.0", "--starts", "1", "--quiet"]
+    assert main([*argv, "--limit", "mu=0.5", "--out", str(tmp_path / "mu")]) == 0
+    assert main([*argv, "--limit", "clearance=0.01", "--limit", "ankle=-1.0:1.0", "--out", str(tmp_path / "c")]) == 0
+    mu, custom = load_gait(tmp_path / "mu" / "bound_1.0.npz"), load_gait(tmp_path / "c" / "bound_1.0.npz")
+    assert (mu.meta.mu, mu.meta.limits["mu"], mu.meta.problem, mu.limits.mu) == (0.5, 0.5, "paper", 0.5)
+    assert custom.meta.problem == "custom" and custom.meta.limits["clearance"] == 0.01
+    assert (custom.limits.clearance, custom.limits.ankle.lower, custom.limits.ankle.upper) == (0.01, -1.0, 1.0)
+    assert custom.limits.zmp_margin == 0.0 and custom.limits.mu == 0.7  # the paper's problem beneath
+    for gait in (mu, custom):
+        assert audit(gait).passed, audit(gait).failed()
+    run, data = replay(mu, 2)
+    friction = Report(data, run).checks["friction_ratio"]
+    assert friction["threshold"] == 0.5

@@ -299,7 +299,7 @@ def test_a_chain_sets_the_open_limits_and_the_sensitivity_table_reads_them():
         ({"ankle": 1.2}, "limit ankle must be \\[lower, upper\\]"),
         ({"mu": -1}, "GaitLimits.mu must be a positive finite number"),
         ({"step_length": 0.4}, "limit step_length must be \\[lower, upper\\] in m"),
-        ({"step_length": [0.5, 0.4]}, "Bound needs lower <= upper"),
+        ({"step_length": [0.5, 0.4]}, r"limit step_length must be \[lower, upper\] in m, got \[0.5, 0.4\]"),
     ],
 )
 def test_bad_chain_limits_are_refused(limits, message):
@@ -957,3 +957,18 @@ def test_the_report_counts_the_walks_of_the_study_s_own_replay(tmp_path):
     text = write_report(out, collect(out)).read_text()
     assert "walk 3 steps and pass every replay check" in text and "walk 10 steps" not in text
     assert "walk 10 steps and pass every replay check" in (ROOT / "docs" / "study" / "report.md").read_text()
+
+
+def test_a_limit_from_the_command_line_is_set_on_every_chain_of_the_study():
+    """``armswing study --limit mu=0.5``: each chain solves under it, over its own limits, and the stored
+    configuration holds it (a study of other limits is another study: its hash differs)."""
+    from armswing_mj.api import load_study_config
+    from armswing_mj.cli import build_parser
+    from armswing_mj.study.config import config_hash
+
+    args = build_parser().parse_args(["study", "--quick", "--limit", "mu=0.5", "--limit", "clearance=0.01"])
+    study = load_study_config(quick=True, limits=dict(args.limit))
+    assert all(c.solved_limits.mu == 0.5 and c.solved_limits.clearance == 0.01 for c in study.chains)
+    assert all(c.limits.mu == 0.5 for c in study.chains)
+    assert config_hash(study.raw) != config_hash(load_study_config(quick=True).raw)
+    assert [c.solved_limits.mu for c in load_study_config(quick=True).chains] == [0.7, 0.7]

@@ -105,6 +105,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         workers=args.workers,
         method=args.method,
         max_iterations=args.max_iterations,
+        limits=dict(args.limit or ()),
     )
     print(f"wrote {api.write_gait(target, gait)}")
     return 0
@@ -150,7 +151,7 @@ def cmd_scan_stiffness(args: argparse.Namespace) -> int:
 
 def cmd_study(args: argparse.Namespace) -> int:
     """The paper's study: chains of warm-started solves, replayed, resumable, with a report."""
-    config = api.load_study_config(args.config, quick=args.quick)
+    config = api.load_study_config(args.config, quick=args.quick, limits=dict(args.limit or ()))
     out = _writable(args.out)
     log.info(
         "study into %s/ with the %s executor, %d worker%s (%s configuration)",

@@ -22,6 +22,25 @@ PUSH_PHASES = {
 }
 
 
+def _limit(text: str) -> tuple[str, object]:
+    try:
+        return api.parse_limit(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _limit_option(p: argparse.ArgumentParser, what: str) -> None:
+    """``--limit KEY=VALUE``, repeatable: a limit set on top of the problem's, for ``what``."""
+    keys = "; ".join(f"{k}: {unit}" for k, unit in api.OPEN_LIMITS.items())
+    p.add_argument(
+        "--limit",
+        action="append",
+        type=_limit,
+        metavar="KEY=VALUE",
+        help=f"set a limit of {what} on top of the problem's (repeatable; a range as LOWER:UPPER): {keys}",
+    )
+
+
 def _speed(text: str) -> float:
     try:
         return api.check_speed(float(text))
@@ -182,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="out", help="output folder (default out/): MODE_V[_kK].npz")
     p.add_argument("--force", action="store_true", help="replace the gait file if it exists (else refused)")
+    _limit_option(p, "the solve")
     p.add_argument(
         "--warm-start",
         action="append",
@@ -251,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", default=None, help="study configuration (JSON; default: the paper's study)")
     p.add_argument("--quick", action="store_true", help="a small study: 3 speeds, bound and active arms")
     p.add_argument("--out", default="out/study", help="output folder (default out/study/); re-running resumes it")
+    _limit_option(p, "every chain")
     p.add_argument("--executor", choices=("local", "dask"), default="local", help="process pool or dask.distributed")
     p.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
     p.add_argument("--workers", type=_positive_int, default=2, help="parallel workers (default 2)")

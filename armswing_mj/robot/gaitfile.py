@@ -97,7 +97,8 @@ class GaitMeta:
     joint_names: tuple[str, ...]  #: the qpos columns' joints, distinct
     actuator_names: tuple[str, ...]  #: the tau columns' actuators, distinct
     package_version: str  #: the armswing-mj version that wrote the file
-    problem: str | None = None  #: the problem variant (robot.params.PROBLEMS): paper, margins
+    problem: str | None = None  #: the problem variant (robot.params.PROBLEMS): paper, margins, or custom
+    #: (margins of its own, in ``limits``)
     variables: tuple[float, ...] | None = None  #: the optimiser's vector (for warm starts)
     variable_names: tuple[str, ...] | None = None  #: one name per variable
     samples: tuple[int, int] | None = None  #: (n_ds, n_ss), samples per phase
@@ -201,8 +202,8 @@ class Gait:
         limits its meta records (a sensitivity study's; the defaults where it records none)."""
         if self.meta.problem is None:
             raise ValueError("the gait's meta records no problem variant (meta.problem): its limits are unknown")
-        recorded = {k: v for k, v in (self.meta.limits or {}).items() if v is not None}
-        return problem_limits(self.meta.problem, DEFAULT_LIMITS.replaced(recorded))
+        recorded = DEFAULT_LIMITS.replaced({k: v for k, v in (self.meta.limits or {}).items() if v is not None})
+        return recorded if self.meta.problem == "custom" else problem_limits(self.meta.problem, recorded)
 
     @property
     def speed(self) -> float:

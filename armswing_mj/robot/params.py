@@ -129,22 +129,27 @@ class GaitLimits:
                 raise ValueError(f"GaitLimits.{name} must be a positive finite number, got {value!r}")
 
     def replaced(self, overrides: dict[str, Any]) -> GaitLimits:
-        """These limits with ``overrides`` (a study chain's ``limits``: the keys of :data:`OPEN_LIMITS`,
-        numbers, ranges as [lower, upper], ``"none"`` for no joint rate limit); ValueError for another key."""
+        """These limits with ``overrides`` (the keys of :data:`OPEN_LIMITS`: numbers, ranges as [lower,
+        upper], ``"none"`` for no joint rate limit); ValueError naming the key for another key or value."""
         changes: dict[str, Any] = {}
         for key, value in overrides.items():
             if key not in OPEN_LIMITS:
-                raise ValueError(f"unknown limit {key!r}; the open limits are {', '.join(OPEN_LIMITS)}")
+                raise ValueError(f"unknown limit {key!r}; the limits are {', '.join(OPEN_LIMITS)}")
             if key == "joint_speed_max" and value == "none":
                 value = NO_RATE_LIMIT
-            if isinstance(getattr(self, key), Bound):
+            current = getattr(self, key)
+            if isinstance(current, Bound):
                 if not (
                     isinstance(value, list | tuple)
                     and len(value) == 2
                     and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+                    and all(math.isfinite(v) for v in value)
+                    and value[0] <= value[1]
                 ):
-                    raise ValueError(f"limit {key} must be [lower, upper] in {getattr(self, key).unit}, got {value!r}")
-                value = Bound(float(value[0]), float(value[1]), getattr(self, key).unit)
+                    raise ValueError(f"limit {key} must be [lower, upper] in {current.unit}, got {value!r}")
+                value = Bound(float(value[0]), float(value[1]), current.unit)
+            elif key in _MARGINS:
+                value = check_number(value, name=f"limit {key}", unit=OPEN_LIMITS[key])
             changes[key] = value
         return dataclasses.replace(self, **changes)
 
@@ -162,16 +167,46 @@ DEFAULT_LIMITS = GaitLimits()
 #: A joint rate limit that no walking gait reaches, rad/s: what "no rate limit" means to the optimiser
 #: (its constraints are scaled by the limit, so it stays finite).
 NO_RATE_LIMIT = 1000.0
-#: The limits a study chain may change (``"limits"`` in its configuration), with what each holds.
+#: Every limit a solve may set (``--limit KEY=VALUE``, ``limits=`` of :func:`armswing_mj.api.optimize`, a
+#: study chain's ``"limits"``), with its unit: set on top of the problem variant's margins (a margin set so
+#: makes the problem ``custom``). The defaults are :data:`DEFAULT_LIMITS`' (the paper's problem).
 OPEN_LIMITS = {
-    "mu": "friction coefficient",
-    "joint_speed_max": "rad/s or 'none'",
-    "leg_torque_max": "N m",
-    "ankle": "[lower, upper] rad",
-    "knee": "[lower, upper] rad",
+    "mu": "friction coefficient (1)",
+    "joint_speed_max": "rad/s, or 'none'",
+    "leg_torque_max": "N m (hip, knee, ankle)",
+    "clearance": "m, peak of the swing foot's height floor",
+    "zmp_margin": "m, inside each end of the sole",
+    "normal_force_min": "fraction of the weight, each DS contact",
     "hip": "[lower, upper] rad",
+    "knee": "[lower, upper] rad",
+    "ankle": "[lower, upper] rad",
+    "shoulder": "[lower, upper] rad",
+    "pitch": "[lower, upper] rad (root_pitch)",
     "step_length": "[lower, upper] m",
+    "ds_ratio": "[lower, upper] of T",
 }
+#: The limits the problem variants set (their margins).
+_MARGINS = ("clearance", "zmp_margin", "normal_force_min")
+
+
+def parse_limit(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` of the command line as (key, value): a number, ``none`` (joint_speed_max), or a range
+    ``LOWER:UPPER``; ValueError naming what was expected (the value checked by :meth:`GaitLimits.replaced`)."""
+    key, sep, raw = str(text).partition("=")
+    key = key.strip()
+    if not sep or key not in OPEN_LIMITS:
+        raise ValueError(f"expected KEY=VALUE with KEY one of {', '.join(OPEN_LIMITS)}; got {text!r}")
+    try:
+        if isinstance(getattr(DEFAULT_LIMITS, key), Bound):
+            lower, upper = raw.split(":")
+            value: Any = [float(lower), float(upper)]
+        else:
+            value = "none" if raw.strip() == "none" and key == "joint_speed_max" else float(raw)
+    except ValueError:
+        raise ValueError(f"limit {key} must be {OPEN_LIMITS[key]}; got {raw!r}") from None
+    DEFAULT_LIMITS.replaced({key: value})  # the value's own rules (a positive mu, lower <= upper, ...)
+    return key, value
+
 
 #: Problem variants: the margins each one sets on top of the other limits. ``paper`` is the
 #: paper's problem (Sect. 3, eq. 12-18; swing clearance > 0 with a 1 mm epsilon); ``margins`` adds
@@ -193,6 +228,11 @@ def check_problem(name: object) -> str:
 def problem_limits(name: str, limits: GaitLimits = DEFAULT_LIMITS) -> GaitLimits:
     """``limits`` with the margins of problem variant ``name``."""
     return dataclasses.replace(limits, **cast("dict[str, Any]", PROBLEMS[check_problem(name)]))
+
+
+def solve_limits(problem: str, overrides: dict[str, Any] | None = None) -> GaitLimits:
+    """The limits of a solve: problem variant ``problem``'s, then ``overrides`` (:data:`OPEN_LIMITS`) on top."""
+    return problem_limits(problem).replaced(overrides or {})
 
 
 def problem_of(limits: GaitLimits) -> str:

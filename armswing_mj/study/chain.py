@@ -55,9 +55,8 @@ def _multistart(chain: Chain, arms: ArmConfig, speed: float, **options: Any) -> 
     return Multistart(
         arms=arms,
         speed=speed,
-        problem=chain.problem,
         branch=chain.branch,
-        limits=chain.limits,
+        limits=chain.solved_limits,
         samples=chain.samples,
         method=chain.method,
         solver_options={"max_iterations": chain.max_iterations},

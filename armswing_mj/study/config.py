@@ -8,6 +8,7 @@ import hashlib
 import json
 import os
 import re
+from typing import Any
 
 import numpy as np
 
@@ -17,9 +18,11 @@ from armswing_mj.robot.params import (
     DEFAULT_LIMITS,
     DEFAULT_SAMPLES,
     MAX_ITERATIONS,
+    OPEN_LIMITS,
     GaitLimits,
     check_problem,
     check_speed,
+    problem_limits,
 )
 from armswing_mj.study.defaults import DEFAULT_CONFIG, QUICK_CONFIG
 
@@ -43,7 +46,7 @@ CHAIN_KEYS = {
     "problem": "a problem variant",
     "refine": "a resolution >= 0 in N m/rad",
     "branch": "'opposite' or 'in phase'",
-    "limits": "an object of open limits (mu, joint_speed_max, leg_torque_max, ankle, knee, hip, step_length)",
+    "limits": f"an object of limits ({', '.join(OPEN_LIMITS)}), set on top of the problem's margins",
     "seeds": "a list of other chains' names (solved first; their least-C gait at a point's speed "
     "is one more start of the point)",
     "cold": "a range of the chain's speeds whose points also run the default multi-start besides their warm starts",
@@ -103,10 +106,17 @@ class Chain:
         ""  # stiffness scans: "down" or "up", one branch followed from the seeds' optimum at the first k
     )
     method: str = DEFAULT_METHOD.value  # the local solver of every start (the configuration's "method")
+    #: the chain's ``limits`` as given, (key, value) pairs: set on top of the problem's margins when it solves
+    overrides: tuple[tuple[str, Any], ...] = ()
 
     @property
     def mode(self) -> str:
         return self.arms.mode
+
+    @property
+    def solved_limits(self) -> GaitLimits:
+        """The limits its points are solved under: the problem variant's, then the chain's ``limits`` on top."""
+        return problem_limits(self.problem).replaced(dict(self.overrides))
 
     def arms_at(self, stiffness: float) -> ArmConfig:
         """The arms of the point of stiffness ``stiffness`` (N m/rad; a free k's start value)."""
@@ -262,6 +272,7 @@ def _chain_of(name: str, entry: dict, *, speeds: str, problem: str, method: str)
         _max_iterations(entry.get("max_iterations", MAX_ITERATIONS)),
         continuation,
         method,
+        tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in entry.get("limits", {}).items()),
     )
 
 
