@@ -954,7 +954,11 @@ def test_the_report_counts_the_walks_of_the_study_s_own_replay(tmp_path):
     shutil.copytree(ROOT / "docs" / "study", out)
     config = json.loads((out / "config.json").read_text())
     (out / "config.json").write_text(json.dumps(dict(config, replay_steps=3)))
-    text = write_report(out, collect(out)).read_text()
+    rows = [  # the table's rows (the row files are not committed), their gaits where the table names them
+        dict(r, gait_file=str(ROOT / r["gait_file"]) if r["gait_file"] else "")
+        for r in read_table(ROOT / "docs" / "study" / "results.csv")
+    ]
+    text = write_report(out, rows).read_text()
     assert "walk 3 steps and pass every replay check" in text and "walk 10 steps" not in text
     assert "walk 10 steps and pass every replay check" in (ROOT / "docs" / "study" / "report.md").read_text()
 

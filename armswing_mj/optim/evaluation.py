@@ -15,32 +15,23 @@ from armswing_mj.optim.derivatives import Family, compiled
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.transcription import parameter_values
 from armswing_mj.robot.dynamics import centre_of_pressure
+from armswing_mj.robot.gaitfile import StepSamples
 from armswing_mj.robot.laws import Judge, LawReport
 
 
 @dataclasses.dataclass(frozen=True)
-class Motion:
-    """Sampled motion of one step.
-
-    t (N,) s; phase (N,) 0 = double, 1 = single support; qpos (N, nq), qvel, qacc (N, nv); tau (N, nu)
-    N m; grf (N, 6) foot 1 (fx, fz, my), foot 2 (fx, fz, my); zmp (N,) world x, NaN in DS; n_ds: DS
-    sample count (pre-impact velocity qvel[n_ds - 1], post qvel[n_ds]); impulse (3,) of the toe
-    impact, N s; reach: (2 + n_ds,) loop-closure margins in m (>= 0 when every loop closes: state at
-    T, at Tds, DS samples); step_length d (m), step_time T (s), ds_time Tds (s); stiffness: shoulder
-    spring (N m/rad); arm_periodicity: (4,) eq. 10 residual of passive arms, swapped arm angles (rad)
-    and rates (rad/s) at T minus those at 0 (empty for other modes).
+class Motion(StepSamples):
+    """Sampled motion of one step: the samples of a gait file (:class:`StepSamples`: t (N,) s; phase
+    (N,) 0 = double, 1 = single support; qpos (N, nq), qvel, qacc (N, nv); tau (N, nu) N m; grf (N, 6)
+    foot 1 (fx, fz, my), foot 2 (fx, fz, my); zmp (N,) world x, NaN in DS; impulse (3,) of the toe
+    impact, N s) and what the optimiser knows besides: n_ds, the DS sample count (pre-impact velocity
+    qvel[n_ds - 1], post qvel[n_ds]); reach: (2 + n_ds,) loop-closure margins in m (>= 0 when every
+    loop closes: state at T, at Tds, DS samples); step_length d (m), step_time T (s), ds_time Tds (s);
+    stiffness: shoulder spring (N m/rad); arm_periodicity: (4,) eq. 10 residual of passive arms,
+    swapped arm angles (rad) and rates (rad/s) at T minus those at 0 (empty for other modes).
     """
 
-    t: np.ndarray
-    phase: np.ndarray
-    qpos: np.ndarray
-    qvel: np.ndarray
-    qacc: np.ndarray
-    tau: np.ndarray
-    grf: np.ndarray
-    zmp: np.ndarray
     n_ds: int
-    impulse: np.ndarray
     reach: np.ndarray
     step_length: float
     step_time: float

@@ -162,8 +162,9 @@ _META_FIELDS = tuple(f.name for f in dataclasses.fields(GaitMeta))
 
 
 @dataclasses.dataclass(frozen=True)
-class Gait:
-    """One optimal step, as stored in a gait file (see the module docstring for shapes)."""
+class StepSamples:
+    """One step at its N samples, what a gait file and the optimiser's motion both hold (the module
+    docstring's shapes and units)."""
 
     t: np.ndarray
     phase: np.ndarray
@@ -174,6 +175,12 @@ class Gait:
     grf: np.ndarray
     zmp: np.ndarray
     impulse: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class Gait(StepSamples):
+    """One optimal step, as stored in a gait file: its samples and its meta."""
+
     meta: GaitMeta
 
     @property
