@@ -181,3 +181,39 @@ def test_ghost_is_seen_even_when_tracked(active):
     halo = np.any(tracked != plain, axis=2).sum()
     assert 30 < halo < 0.1 * plain.shape[0] * plain.shape[1]
     assert np.any(departed != plain, axis=2).sum() > 2 * halo
+
+
+def test_each_arm_mode_has_one_colour_in_every_criterion_figure(monkeypatch, tmp_path):
+    """fig_criterion (fixed k) and fig_all_modes (every chain) draw an arm mode in the same colour
+    (matplotlib's cycle gave the same mode two colours, by plotting order); a free spring has squares."""
+    from matplotlib.colors import to_hex
+
+    from armswing_mj.study import report
+    from armswing_mj.study.grouping import by_chain
+    from armswing_mj.study.storage import read_table
+    from armswing_mj.viz.figure import ARM_COLOURS
+
+    drawn = {}
+
+    def keep(fig, path, **_):
+        drawn[pathlib.Path(path).name] = {
+            line.get_label(): (to_hex(line.get_color()), line.get_marker())
+            for ax in fig.axes
+            for line in ax.get_lines()
+            if not line.get_label().startswith("_")
+        }
+        return pathlib.Path(path)
+
+    monkeypatch.setattr(report, "save_figure", keep)
+    rows = [r for r in read_table(GAITS.parent / "docs" / "study" / "results.csv") if r["problem"] == "paper"]
+    chains = by_chain(rows)
+    report.figure_criterion(tmp_path / "fixed.png", {n: rs for n, rs in chains.items() if not rs[0]["free_stiffness"]})
+    report.figure_criterion(tmp_path / "all.png", chains)
+    report.figure_ratio(tmp_path / "ratio.png", chains, title="ratio")
+    for lines in drawn.values():
+        for label, (colour, marker) in lines.items():
+            mode = label.split("_")[0].split(" ")[0]
+            assert colour == ARM_COLOURS[mode], (label, colour)
+            if label != "bound arms":  # the ratio figure's reference line
+                assert marker == ("s" if "free_k" in label else "o"), (label, marker)
+    assert drawn["fixed.png"]["active"] == drawn["all.png"]["active"] == drawn["ratio.png"]["active"]

@@ -25,7 +25,7 @@ from armswing_mj.study.grouping import (
 from armswing_mj.study.machine import machine_text
 from armswing_mj.study.sensitivity import resonance_sensitivity, sensitivity, variant_lines, variant_pairs
 from armswing_mj.study.storage import StudyRow, read_timing
-from armswing_mj.viz.figure import _pyplot, joint_colour, save_figure
+from armswing_mj.viz.figure import _pyplot, arm_style, joint_colour, save_figure
 from armswing_mj.viz.plots import plot_stiffness_scan
 from armswing_mj.walk.reference import Reference
 
@@ -61,14 +61,37 @@ def figure_criterion(
     failed = False
     for name, rows in speed_chains(chains).items():
         ok = converged_rows(rows)
-        (line,) = ax.plot(
-            [r["speed"] for r in ok], [r["criterion"] for r in ok], "o--" if name in dashed else "o-", ms=3, label=name
-        )
-        failed |= _mark_failed_replays(ax, ok, "criterion", line.get_color())
+        style = arm_style(rows[0]["mode"], bool(rows[0].get("free_stiffness")))
+        ls = "--" if name in dashed else "-"
+        ax.plot([r["speed"] for r in ok], [r["criterion"] for r in ok], ls=ls, ms=3, label=name, **style)
+        failed |= _mark_failed_replays(ax, ok, "criterion", style["color"])
     ax.set_xlabel("V [m/s]")
     ax.set_ylabel("C [N$^2$ m s]")
     ax.set_title(title, fontsize=9)
     _failed_legend(ax, failed)
+    return save_figure(fig, path)
+
+
+def figure_ratio(path, chains, *, title: str) -> pathlib.Path | None:
+    """C of each arm chain over C of bound arms at the same speed, against V: the few per cent the paper's
+    headline is about, which the absolute C axis (to several thousand) hides. None without a bound chain."""
+    speed = speed_chains(chains)
+    bound = {r["speed"]: r["criterion"] for r in converged_rows(speed.get("bound", []))}
+    if not bound:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.axhline(1.0, label="bound arms", **{k: v for k, v in arm_style("bound").items() if k == "color"}, lw=1)
+    for name, rows in speed.items():
+        ok = [r for r in converged_rows(rows) if r["speed"] in bound]
+        if rows[0]["mode"] == "bound" or not ok:
+            continue
+        style = arm_style(rows[0]["mode"], bool(rows[0].get("free_stiffness")))
+        ax.plot([r["speed"] for r in ok], [r["criterion"] / bound[r["speed"]] for r in ok], ms=3, label=name, **style)
+    ax.set_xlabel("V [m/s]")
+    ax.set_ylabel("C / C(bound arms) at the same V")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
     return save_figure(fig, path)
 
 
@@ -81,7 +104,8 @@ def figure_free_stiffness(path, chains) -> pathlib.Path | None:
     fig, ax = plt.subplots(figsize=(7, 4))
     failed = False
     for name, ok in free.items():
-        (line,) = ax.plot([r["speed"] for r in ok], [r["stiffness"] for r in ok], "o-", ms=3, label=name)
+        style = arm_style(ok[0]["mode"], True) if ok else {}
+        (line,) = ax.plot([r["speed"] for r in ok], [r["stiffness"] for r in ok], "-", ms=3, label=name, **style)
         failed |= _mark_failed_replays(ax, ok, "stiffness", line.get_color())
     ax.set_xlabel("V [m/s]")
     ax.set_ylabel("optimal k [N m/rad]")
@@ -188,6 +212,10 @@ def _speed_figures(out: pathlib.Path, chains: dict[str, list[StudyRow]], primary
         title = f"Sthenic criterion, {primary_name} problem (converged points)"
         path = figure_criterion(out / "fig_criterion.png", fixed, title=title)
         figures.append(("C versus V, bound, active and passive arms (Fig. 6)", path))
+    title = f"C relative to bound arms at the same speed, {primary_name} problem (converged points)"
+    ratio = figure_ratio(out / "fig_ratio.png", chains, title=title)
+    if ratio:
+        figures.append(("C / C(bound) versus V: the gain of swinging the arms (Fig. 6, relative)", ratio))
     springs = {n: rs for n, rs in speed.items() if rs[0]["mode"] != "bound"}
     if any(rs[0].get("free_stiffness") for rs in springs.values()):
         title = f"Swinging arms with and without a spring, {primary_name} problem"

@@ -1,6 +1,6 @@
 """What every figure of the project shares: matplotlib without a display, one colour per joint
-(:data:`JOINT_COLOURS`), one line style per gait (:data:`GAIT_STYLES`), robust torque axes, and atomic
-writing."""
+(:data:`JOINT_COLOURS`) and per arm mode (:data:`ARM_COLOURS`), one line style per gait
+(:data:`GAIT_STYLES`), robust torque axes, and atomic writing."""
 
 from __future__ import annotations
 
@@ -14,6 +14,18 @@ from armswing_mj.robot.gaitfile import Gait, load_gait
 
 #: One colour per joint (both legs, both arms) in every figure of the project.
 JOINT_COLOURS = {"hip": "#1f77b4", "knee": "#ff7f0e", "ankle": "#2ca02c", "shoulder": "#d62728"}
+
+
+#: One colour per arm mode in every figure that compares them (a free spring: the same colour, square marks).
+ARM_COLOURS = {"bound": "#4d4d4d", "active": "#d62728", "passive": "#1f77b4"}
+
+
+def arm_style(mode: str, free_stiffness: bool = False) -> dict[str, str]:
+    """The matplotlib style of a chain of an arm mode: its :data:`ARM_COLOURS` colour, squares for a free
+    spring, circles otherwise."""
+    if mode not in ARM_COLOURS:
+        raise ValueError(f"no colour for arm mode {mode!r}; expected one of {', '.join(ARM_COLOURS)}")
+    return {"color": ARM_COLOURS[mode], "marker": "s" if free_stiffness else "o"}
 
 
 #: Line styles of the gaits compared in one figure, in the order given.
