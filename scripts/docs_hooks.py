@@ -15,12 +15,15 @@ DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
 
 
 def _cli_reference() -> str:
-    from armswing_mj.cli.parser import build_parser
+    from armswing_mj.cli.parser import ALIASES, build_parser
 
     parser = build_parser()
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
     blocks = [f"## armswing\n\n```text\n{parser.format_help()}```\n"]
+    aliases = {alias for spellings in ALIASES.values() for alias in spellings}
     for name, command in sub.choices.items():
+        if name in aliases:
+            continue
         blocks.append(f"## armswing {name}\n\n```text\n{command.format_help()}```\n")
     return "\n".join(blocks)
 

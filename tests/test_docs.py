@@ -89,7 +89,7 @@ def test_the_cli_page_holds_every_command_s_help(site):
 
     text = (site / "cli" / "index.html").read_text()
     sub = next(a for a in build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
-    assert all(f"usage: armswing {name}" in text for name in sub.choices)
+    assert all(f"usage: armswing {name}" in text for name in sub.choices if name != "optimise")
 
 
 def test_the_data_index_lists_every_committed_data_folder(site):

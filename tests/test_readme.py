@@ -10,6 +10,7 @@ import pytest
 
 import armswing_mj
 from armswing_mj.cli import EXAMPLES, build_parser, main
+from armswing_mj.cli.parser import ALIASES
 from armswing_mj.study.storage import read_table
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -97,9 +98,14 @@ def test_version_and_every_command_help_has_a_description_and_an_example(capsys)
     with pytest.raises(SystemExit) as exc:
         main(["--version"])
     assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"armswing {armswing_mj.__version__}"
-    commands = build_parser()._subparsers._group_actions[0].choices
-    assert set(commands) == set(EXAMPLES)
-    for name in commands:
+    choices = build_parser()._subparsers._group_actions[0].choices
+    aliases = {alias: name for name, spellings in ALIASES.items() for alias in spellings}
+    assert set(choices) == set(EXAMPLES) | set(aliases)
+    assert all(choices[alias] is choices[name] for alias, name in aliases.items())  # the same command
+    with pytest.raises(SystemExit) as refused:  # parsed as optimize: its speed check
+        main(["optimise", "--mode", "bound", "--speed", "9"])
+    assert refused.value.code == 2 and "speed must be at most 2.88 m/s" in capsys.readouterr().err
+    for name in EXAMPLES:
         with pytest.raises(SystemExit):
             main([name, "--help"])
         text = capsys.readouterr().out

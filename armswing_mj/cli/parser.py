@@ -148,15 +148,22 @@ EXAMPLES = {
 }
 
 
+#: Other spellings a command answers to (British English, as the docs write it too).
+ALIASES = {"optimize": ["optimise"]}
+
+
 def _command(sub, name: str, summary: str, description: str, common) -> argparse.ArgumentParser:
-    return sub.add_parser(
+    p = sub.add_parser(
         name,
+        aliases=ALIASES.get(name, []),
         help=summary,
         description=f"{summary[0].upper()}{summary[1:]}.\n\n{description}",
         parents=[common],
         epilog=f"example:\n  {EXAMPLES[name]}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    p.set_defaults(command=name)  # the command's own name, whichever spelling was typed
+    return p
 
 
 def build_parser() -> argparse.ArgumentParser:
