@@ -102,6 +102,7 @@ __all__ = [
     "replay",
     "scan_config",
     "sigterm_as_interrupt",
+    "solve_limits",
     "study",
     "validate",
     "write_check_outputs",

@@ -111,3 +111,26 @@ def test_a_meta_that_breaks_its_rules_is_not_written(tmp_path):
     with pytest.raises(GaitFileError, match="meta.ds_time must be in"):
         write_gait(tmp_path / "broken.npz", broken)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_gait_file_name_says_the_problem_it_was_solved_under():
+    """The paper's problem keeps the plain name; the margins variant and any other limits are tagged, the
+    latter by a hash of the limits, so two problems' optima never share a name."""
+    from armswing_mj.robot.arms import ArmConfig
+    from armswing_mj.robot.params import solve_limits
+
+    arms = ArmConfig("active")
+    names = {
+        key: gaitfile.gait_file_name(arms, 1.0, limits=solve_limits(problem, limits))
+        for key, (problem, limits) in {
+            "paper": ("paper", None),
+            "margins": ("margins", None),
+            "mu": ("paper", {"mu": 0.5}),
+            "mu again": ("paper", {"mu": 0.5}),
+            "clearance": ("paper", {"clearance": 0.01}),
+        }.items()
+    }
+    assert names["paper"] == "active_1.0.npz" and names["margins"] == "active_1.0_margins.npz"
+    assert names["mu"] == names["mu again"] != names["clearance"]
+    assert names["mu"].startswith("active_1.0_paper-") and names["clearance"].startswith("active_1.0_custom-")
+    assert gaitfile.gait_file_name(arms, 1.0) == "active_1.0.npz"  # a study's chain names carry no tag

@@ -3,6 +3,7 @@
 import dataclasses
 import os
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -214,7 +215,7 @@ def test_an_existing_gait_file_is_not_replaced_without_force(command, tmp_path, 
     the file holds; nothing is written."""
     import shutil
 
-    target = tmp_path / "bound_1.0.npz"
+    target = tmp_path / ("bound_1.0.npz" if command == "optimize" else "bound_1.0_margins.npz")
     shutil.copy(GAITS / "bound_1.0.npz", target)
     before = target.read_bytes()
     argv = [command, "--mode", "bound", "--speed", "1.0", "--out", str(tmp_path)]
@@ -223,7 +224,7 @@ def test_an_existing_gait_file_is_not_replaced_without_force(command, tmp_path, 
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1
     assert f"{target} exists (the margins problem's bound arms gait, C " in err[0] and "--force" in err[0]
-    assert target.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["bound_1.0.npz"]
+    assert target.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == [target.name]
     assert build_parser().parse_args([*argv, "--force"]).force
 
 
@@ -366,7 +367,10 @@ def test_a_limit_set_on_the_command_line_is_solved_recorded_and_judged(tmp_path)
     argv = ["optimize", "--mode", "bound", "--speed", "1.0", "--starts", "1", "--quiet"]
     assert main([*argv, "--limit", "mu=0.5", "--out", str(tmp_path / "mu")]) == 0
     assert main([*argv, "--limit", "clearance=0.01", "--limit", "ankle=-1.0:1.0", "--out", str(tmp_path / "c")]) == 0
-    mu, custom = load_gait(tmp_path / "mu" / "bound_1.0.npz"), load_gait(tmp_path / "c" / "bound_1.0.npz")
+    (mu_file,), (custom_file,) = (tmp_path / "mu").glob("*.npz"), (tmp_path / "c").glob("*.npz")
+    assert re.fullmatch(r"bound_1\.0_paper-[0-9a-f]{8}\.npz", mu_file.name)  # another problem, another name
+    assert re.fullmatch(r"bound_1\.0_custom-[0-9a-f]{8}\.npz", custom_file.name)
+    mu, custom = load_gait(mu_file), load_gait(custom_file)
     assert (mu.meta.mu, mu.meta.limits["mu"], mu.meta.problem, mu.limits.mu) == (0.5, 0.5, "paper", 0.5)
     assert custom.meta.problem == "custom" and custom.meta.limits["clearance"] == 0.01
     assert (custom.limits.clearance, custom.limits.ankle.lower, custom.limits.ankle.upper) == (0.01, -1.0, 1.0)

@@ -83,7 +83,9 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         raise CliError(f"--mode {args.mode} --stiffness {args.stiffness}: {exc}") from None
     warm = [api.load_gait(path) for path in args.warm_start or ()]
     out = _writable(args.out)
-    target = _new_gait_file(out / api.gait_file_name(arms, args.speed), args.force)
+    limits = dict(args.limit or ())
+    name = api.gait_file_name(arms, args.speed, limits=api.solve_limits(args.problem, limits))
+    target = _new_gait_file(out / name, args.force)
     log.info(
         "optimizing %s at V = %s m/s (%s problem): %d guess starts%s, %s, %d worker%s",
         arms,
@@ -105,7 +107,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         workers=args.workers,
         method=args.method,
         max_iterations=args.max_iterations,
-        limits=dict(args.limit or ()),
+        limits=limits,
     )
     print(f"wrote {api.write_gait(target, gait)}")
     return 0
@@ -235,7 +237,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     arms = api.parse_arms(args.mode)
     api.check_rendering(video=True)  # the still and the video: before the solve, not after it
     out = _writable(args.out)
-    target = _new_gait_file(out / api.gait_file_name(arms, args.speed), args.force)
+    name = api.gait_file_name(arms, args.speed, limits=api.solve_limits("margins"))
+    target = _new_gait_file(out / name, args.force)
     log.info(
         "demo: optimizing the %s gait at %s m/s, margins problem (its replay needs them), about a minute",
         arms,

@@ -180,7 +180,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Arm swing in optimal planar biped walking (Kaddar, Aoustin, Chevallereau 2015), "
         "on MuJoCo:\noptimise gaits, replay and judge them, scan the shoulder stiffness, "
         "run the paper's study.",
-        epilog="Outputs go into --out folders (default under out/), named MODE_V[_kK].npz, "
+        epilog="Outputs go into --out folders (default under out/), named MODE_V[_kK][_TAG].npz (TAG: the "
+        "problem, none for the paper's), "
         "STEM_replay.json,\nSTEM_replay.png, STEM_still.png, STEM.mp4. "
         "'armswing COMMAND --help' explains each command.\n\nexample:\n  armswing demo",
     )
@@ -206,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="paper",
         help="problem variant: the paper's constraints, or with the replay margins (default paper)",
     )
-    p.add_argument("--out", default="out", help="output folder (default out/): MODE_V[_kK].npz")
+    p.add_argument("--out", default="out", help="output folder (default out/): MODE_V[_kK][_TAG].npz")
     p.add_argument("--force", action="store_true", help="replace the gait file if it exists (else refused)")
     _limit_option(p, "the solve")
     p.add_argument(

@@ -10,7 +10,7 @@ from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.result import SolveResult
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import SCHEMA, UNITS, Gait, GaitMeta
-from armswing_mj.robot.params import OPEN_LIMITS, GaitLimits, problem_of
+from armswing_mj.robot.params import limits_record, problem_of
 
 
 def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: dict[str, Any]) -> Gait:
@@ -35,7 +35,7 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         variable_names=tuple(problem.layout.names),
         samples=(problem.n_ds, problem.n_ss),
         free_stiffness=cast(ArmConfig, problem.layout.arms).free,
-        limits=_open_limits(b.limits),
+        limits=limits_record(b.limits),
         units=dict(UNITS),
     )
     return Gait(
@@ -50,16 +50,6 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         impulse=m.impulse,
         meta=meta,
     )
-
-
-def _open_limits(limits: GaitLimits) -> dict[str, Any]:
-    """The open limits of :data:`armswing_mj.robot.params.OPEN_LIMITS` as JSON values (ranges [lower, upper];
-    leg_torque_max None: the MJCF's)."""
-    out = {}
-    for key in OPEN_LIMITS:
-        value = getattr(limits, key)
-        out[key] = [value.lower, value.upper] if hasattr(value, "lower") else value
-    return out
 
 
 def gait_from_result(problem: GaitProblem, result: SolveResult) -> Gait:

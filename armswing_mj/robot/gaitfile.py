@@ -25,7 +25,7 @@ import numpy as np
 
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.atomic import atomic_path
-from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, problem_limits
+from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, limits_tag, problem_limits
 from armswing_mj.robot.phases import Phase
 
 SCHEMA = "armswing-gait/1"
@@ -66,11 +66,16 @@ def speed_tag(speed: float) -> str:
 MAX_SPEED, MAX_STEP_LENGTH, MAX_STEP_TIME = 10.0, 5.0, 10.0
 
 
-def gait_file_name(arms: ArmConfig, speed: float, *, prefix: str | None = None) -> str:
-    """The one naming scheme of gait files: ``PREFIX_V.npz``, ``PREFIX_V_kK.npz`` with a spring (PREFIX
-    the arm mode unless given, V as :func:`speed_tag`, K in N m/rad, ``free`` for a free stiffness)."""
+def gait_file_name(
+    arms: ArmConfig, speed: float, *, prefix: str | None = None, limits: GaitLimits | None = None
+) -> str:
+    """The one naming scheme of gait files: ``PREFIX_V[_kK][TAG].npz`` (PREFIX the arm mode unless given, V
+    as :func:`speed_tag`, K in N m/rad, ``free`` for a free stiffness; TAG the problem of ``limits``,
+    :func:`~armswing_mj.robot.params.limits_tag`: none for the paper's, ``_margins``, or
+    ``_custom-HASH``; a study's chain names say their problem, so its files take no tag)."""
     spring = f"_k{arms.stiffness_text}" if arms.free or arms.stiffness else ""
-    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}.npz"
+    tag = limits_tag(limits) if limits is not None else ""
+    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}{tag}.npz"
 
 
 class GaitFileError(ValueError):

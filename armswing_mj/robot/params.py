@@ -235,6 +235,30 @@ def solve_limits(problem: str, overrides: dict[str, Any] | None = None) -> GaitL
     return problem_limits(problem).replaced(overrides or {})
 
 
+def limits_record(limits: GaitLimits) -> dict[str, Any]:
+    """The limits of :data:`OPEN_LIMITS` as JSON values (ranges [lower, upper]; leg_torque_max None: the
+    MJCF's): what a gait file's ``meta.limits`` records."""
+    out = {}
+    for key in OPEN_LIMITS:
+        value = getattr(limits, key)
+        out[key] = [value.lower, value.upper] if isinstance(value, Bound) else value
+    return out
+
+
+def limits_tag(limits: GaitLimits) -> str:
+    """The file-name tag of a solve's limits: "" for the paper's problem, "_margins" for the margins
+    variant, else "_PROBLEM-HASH" (problem_of, and the first 8 hex digits of the SHA-256 of
+    :func:`limits_record`), so that optima of two problems never share a file name."""
+    import hashlib
+    import json
+
+    for name in PROBLEMS:
+        if limits == problem_limits(name):
+            return "" if name == "paper" else f"_{name}"
+    digest = hashlib.sha256(json.dumps(limits_record(limits), sort_keys=True).encode()).hexdigest()[:8]
+    return f"_{problem_of(limits)}-{digest}"
+
+
 def problem_of(limits: GaitLimits) -> str:
     """The name of the variant whose margins ``limits`` have, or "custom"."""
     for name, margins in PROBLEMS.items():
