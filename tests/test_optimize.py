@@ -68,7 +68,7 @@ def test_fresh_solve_from_the_default_guess_converges(tmp_path):
         )
         == 0
     )
-    out = tmp_path / "active_1.0.npz"
+    out = tmp_path / "active_1.0_margins.npz"  # the margins problem's file says so (the committed one predates it)
     fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
     assert fresh.meta.solver["status"] == "converged"
     assert fresh.meta.criterion == pytest.approx(committed.meta.criterion, rel=STATIONARY_TOL)
