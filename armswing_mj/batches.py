@@ -37,13 +37,9 @@ def load_study_config(path: PathLike | None = None, *, quick: bool = False, limi
     """A study configuration (JSON, checked whole: a misspelt key names the file and the key), or the
     default (the paper's study) or the quick one; ``limits`` (the keys of ``OPEN_LIMITS``) set on every
     chain, over its own."""
-    from armswing_mj.study.config import StudyConfig, load_config
+    from armswing_mj.study.config import load_config
 
-    config = load_config(path, quick=quick)
-    if not limits:
-        return config
-    chains = [{**c, "limits": {**c.get("limits", {}), **limits}} for c in config.raw["chains"]]
-    return StudyConfig.from_json({**config.raw, "chains": chains}, "study config with --limit")
+    return load_config(path, quick=quick, limits=limits)
 
 
 def study(

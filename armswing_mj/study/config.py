@@ -97,7 +97,6 @@ class Chain:
     problem: str = "paper"
     refine: float = 0.0  # stiffness scans: resolution of the peaks' k, N m/rad (0: the grid only)
     branch: str | None = None  # arm modes: follow the "opposite" or the "in phase" arm branch only
-    limits: GaitLimits = DEFAULT_LIMITS  # the open limits (a sensitivity's changes), the problem's margins apart
     seeds: tuple[str, ...] = ()  # chains solved before this one: their least-C gait at a point's speed starts it
     cold: tuple[float, ...] = ()  # speeds (m/s) whose points run the default multi-start besides their warm starts
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss) of the chain's problems
@@ -108,6 +107,12 @@ class Chain:
     method: str = DEFAULT_METHOD.value  # the local solver of every start (the configuration's "method")
     #: the chain's ``limits`` as given, (key, value) pairs: set on top of the problem's margins when it solves
     overrides: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def limits(self) -> GaitLimits:
+        """The chain's setting of the limits on the default ones, the problem's margins apart (what tells a
+        sensitivity study's settings apart)."""
+        return DEFAULT_LIMITS.replaced(dict(self.overrides))
 
     @property
     def mode(self) -> str:
@@ -123,10 +128,13 @@ class Chain:
         return ArmConfig(self.arms.mode, stiffness, self.arms.free)
 
 
-def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -> StudyConfig:
-    """The study configuration, parsed: a JSON file, or the default (paper) or quick one."""
+def load_config(
+    path: str | os.PathLike | None = None, *, quick: bool = False, limits: dict[str, Any] | None = None
+) -> StudyConfig:
+    """The study configuration, parsed: a JSON file, or the default (paper) or quick one; ``limits`` (the
+    keys of ``OPEN_LIMITS``, the command line's ``--limit``) set on every chain, over its own."""
     if path is None:
-        return StudyConfig.from_json(QUICK_CONFIG if quick else DEFAULT_CONFIG)
+        return StudyConfig.from_json(_with_limits(QUICK_CONFIG if quick else DEFAULT_CONFIG, limits))
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_CONFIG_BYTES + 1)  # bounded: /dev/zero or a huge file is refused, not read
@@ -142,7 +150,17 @@ def load_config(path: str | os.PathLike | None = None, *, quick: bool = False) -
         raise ValueError(f"study config {path} is not valid JSON: {exc}") from None
     except RecursionError:
         raise ValueError(f"study config {path} is nested too deeply: expected a configuration") from None
-    return StudyConfig.from_json(config, f"study config {path}")
+    return StudyConfig.from_json(_with_limits(config, limits), f"study config {path}")
+
+
+def _with_limits(config: object, limits: dict[str, Any] | None) -> object:
+    """``config`` with ``limits`` merged into every chain's (as given: a bad config is the parser's to name)."""
+    if not limits or not isinstance(config, dict) or not isinstance(config.get("chains"), list):
+        return config
+    chains = [
+        {**c, "limits": {**c.get("limits", {}), **limits}} if isinstance(c, dict) else c for c in config["chains"]
+    ]
+    return {**config, "chains": chains}
 
 
 #: The largest study configuration read, bytes (the default one is 2 kB).
@@ -262,17 +280,16 @@ def _chain_of(name: str, entry: dict, *, speeds: str, problem: str, method: str)
         name,
         arms,
         _points(vs, ks, continuation),
-        check_problem(entry.get("problem", problem)),
-        float(refine),
-        branch,
-        _limits(entry.get("limits", {})),
-        tuple(seeds),
-        _cold(entry, vs),
-        _samples(entry.get("samples", list(DEFAULT_SAMPLES))),
-        _max_iterations(entry.get("max_iterations", MAX_ITERATIONS)),
-        continuation,
-        method,
-        tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in entry.get("limits", {}).items()),
+        problem=check_problem(entry.get("problem", problem)),
+        refine=float(refine),
+        branch=branch,
+        overrides=_overrides(entry.get("limits", {})),
+        seeds=tuple(seeds),
+        cold=_cold(entry, vs),
+        samples=_samples(entry.get("samples", list(DEFAULT_SAMPLES))),
+        max_iterations=_max_iterations(entry.get("max_iterations", MAX_ITERATIONS)),
+        continuation=continuation,
+        method=method,
     )
 
 
@@ -325,10 +342,12 @@ def _points(speeds: list[float], ks: list[float], continuation: str) -> tuple[tu
     return tuple((speeds[i], ks[0]) for i in order)
 
 
-def _limits(overrides: object) -> GaitLimits:
+def _overrides(overrides: object) -> tuple[tuple[str, Any], ...]:
+    """A chain's ``limits`` as checked (key, value) pairs, ranges as tuples (a Chain is hashable)."""
     if not isinstance(overrides, dict):
         raise ValueError(f"limits must be {CHAIN_KEYS['limits']}, got {overrides!r}")
-    return DEFAULT_LIMITS.replaced(overrides)
+    DEFAULT_LIMITS.replaced(overrides)
+    return tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in overrides.items())
 
 
 def _cold(entry: dict, speeds: list[float]) -> tuple[float, ...]:
