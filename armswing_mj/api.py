@@ -43,6 +43,7 @@ from armswing_mj.batches import (
     write_study_report,
     write_validation_outputs,
 )
+from armswing_mj.optim.evaluation import Motion
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.pipeline import DEFAULT_STARTS, Multistart
 from armswing_mj.optim.pipeline import optimize as _optimize
@@ -122,17 +123,7 @@ def parse_arms(mode: str, stiffness: float | str = 0.0) -> ArmConfig:
     return ArmConfig.parse(mode, stiffness)
 
 
-def _solution_lines(
-    solver: dict,
-    *,
-    criterion: float,
-    step_length: float,
-    step_time: float,
-    ds_time: float,
-    stiffness: float,
-    qpos,
-    arms: ArmConfig,
-) -> list[str]:
+def _solution_lines(solver: dict, criterion: float, step: Gait | Motion, arms: ArmConfig) -> list[str]:
     """A solve's record (``meta.solver``): its status, C and step, the arms' swing, every start, the totals."""
     from armswing_mj.optim.passive_arms import arm_swing
     from armswing_mj.robot.physics import Physics
@@ -140,13 +131,13 @@ def _solution_lines(
     starts = solver.get("starts", ())
     lines = [
         f"status {solver['status']}: {solver['message']} (best of {len(starts) or 1} starts: {solver['start']})",
-        f"  C = {criterion:.2f} N^2 m s   d = {step_length:.4f} m   T = {step_time:.4f} s   Tds/T = "
-        + f"{ds_time / step_time:.4f}",
+        f"  C = {criterion:.2f} N^2 m s   d = {step.step_length:.4f} m   T = {step.step_time:.4f} s   Tds/T = "
+        + f"{step.ds_time / step.step_time:.4f}",
     ]
     physics = Physics.of(arms)
     if physics.arm_dofs.size:
-        amplitude, phase = arm_swing(physics.arm_coordinates(qpos))
-        lines.append(f"  arms: k = {stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
+        amplitude, phase = arm_swing(physics.arm_coordinates(step.qpos))
+        lines.append(f"  arms: k = {step.stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
     lines += [
         f"  start {s['label']:34s} {s['status']:14s} C {s['criterion']:10.2f}  violation "
         f"{s['max_violation']:.1e}  {s['iterations']:4d} it  {s['seconds']:6.1f} s"
@@ -161,17 +152,7 @@ def _solution_lines(
 
 def describe(gait: Gait) -> list[str]:
     """The solver's record of a gait, as lines: status, C, step, the arms' swing, every start, the totals."""
-    m = gait.meta
-    return _solution_lines(
-        m.solver,
-        criterion=m.criterion,
-        step_length=m.step_length,
-        step_time=m.step_time,
-        ds_time=m.ds_time,
-        stiffness=gait.stiffness,
-        qpos=gait.qpos,
-        arms=gait.arms,
-    )
+    return _solution_lines(gait.meta.solver, gait.meta.criterion, gait, gait.arms)
 
 
 class NotConverged(RuntimeError):
@@ -183,17 +164,7 @@ class NotConverged(RuntimeError):
 
     def describe(self) -> list[str]:
         """The best attempt's record, as :func:`describe` gives a gait's."""
-        m = self.result.evaluation.motion
-        return _solution_lines(
-            self.result.summary(),
-            criterion=self.result.criterion,
-            step_length=m.step_length,
-            step_time=m.step_time,
-            ds_time=m.ds_time,
-            stiffness=m.stiffness,
-            qpos=m.qpos,
-            arms=self.arms,
-        )
+        return _solution_lines(self.result.summary(), self.result.criterion, self.result.evaluation.motion, self.arms)
 
 
 def load_model(mode: str = "active", stiffness: float = 0.0) -> mujoco.MjModel:

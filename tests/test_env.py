@@ -329,16 +329,8 @@ def test_reference_in_observation_is_the_reference_at_the_reference_time():
     u = env.unwrapped
     ref = Reference(g)
     joints = u.physics.joints
-    assert list(np.array(u.physics.joint_names)[joints]) == [
-        "hip_1",
-        "knee_1",
-        "ankle_1",
-        "hip_2",
-        "knee_2",
-        "ankle_2",
-        "shoulder_1",
-        "shoulder_2",
-    ]
+    actuated = ["hip_1", "knee_1", "ankle_1", "hip_2", "knee_2", "ankle_2", "shoulder_1", "shoulder_2"]
+    assert list(np.array(u.physics.joint_names)[joints]) == actuated
     obs, info = env.reset(seed=0, options={"phase": 0.6})
     assert obs.shape == (25 + 2 + 16,)
     for k in range(400):

@@ -77,19 +77,8 @@ def test_counts_per_mode(mode, counts):
 def test_names_actuators_and_ranges():
     m = load_model("active")
     names = [m.joint(j).name for j in range(m.njnt)]
-    assert names == [
-        "root_x",
-        "root_z",
-        "root_pitch",
-        "hip_1",
-        "knee_1",
-        "ankle_1",
-        "hip_2",
-        "knee_2",
-        "ankle_2",
-        "shoulder_1",
-        "shoulder_2",
-    ]
+    legs = ["hip_1", "knee_1", "ankle_1", "hip_2", "knee_2", "ankle_2"]
+    assert names == ["root_x", "root_z", "root_pitch", *legs, "shoulder_1", "shoulder_2"]
     for a in range(m.nu):
         act = m.actuator(a)
         joint = m.joint(act.trnid[0]).name

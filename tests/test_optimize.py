@@ -4,6 +4,7 @@ import dataclasses
 import os
 import pathlib
 import re
+import shlex
 import subprocess
 import sys
 
@@ -172,27 +173,8 @@ def test_unconverged_result_is_never_saved_as_optimal():
 
 def test_unconverged_solve_exits_nonzero_and_writes_nothing(tmp_path, capsys):
     """A solve stopped at 2 iterations is reported with its status and no gait file."""
-    assert (
-        main(
-            [
-                "optimize",
-                "--mode",
-                "bound",
-                "--speed",
-                "1.0",
-                "--starts",
-                "1",
-                "--max-iterations",
-                "2",
-                "--workers",
-                "1",
-                "--out",
-                str(tmp_path),
-                "--quiet",
-            ]
-        )
-        == 1
-    )
+    command = shlex.split("optimize --mode bound --speed 1.0 --starts 1 --max-iterations 2 --workers 1 --quiet --out")
+    assert main([*command, str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("armswing: error: no converged bound arms gait at V = 1.0 m/s")
     assert "no gait file written" in err[-1]
@@ -269,19 +251,7 @@ def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
 
 
 #: The command of a small multi-start (bound arms, 1 m/s, two starts, one worker), its --out to follow.
-BOUND_TWO_STARTS = [
-    "optimize",
-    "--mode",
-    "bound",
-    "--speed",
-    "1.0",
-    "--starts",
-    "2",
-    "--workers",
-    "1",
-    "--quiet",
-    "--out",
-]
+BOUND_TWO_STARTS = shlex.split("optimize --mode bound --speed 1.0 --starts 2 --workers 1 --quiet --out")
 
 
 @pytest.mark.slow

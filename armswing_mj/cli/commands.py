@@ -11,6 +11,8 @@ import argparse
 import os
 import pathlib
 import tempfile
+from collections.abc import Callable
+from typing import Any
 
 from armswing_mj import api
 from armswing_mj.cli.parser import PUSH_PHASES
@@ -292,6 +294,19 @@ def _batch(args: argparse.Namespace, what: str) -> pathlib.Path:
     return out
 
 
+def _per_gait(args: argparse.Namespace, label: str, job: Callable[..., list[dict]], **options: Any) -> tuple:
+    """``job(args.files, workers=args.workers, progress=..., **options)`` under a bar counting gait files:
+    (its rows, wall s)."""
+    return per_gait(label, lambda progress: job(args.files, workers=args.workers, progress=progress, **options))
+
+
+def _batch_command(name: str, args: argparse.Namespace, *options: str) -> str:
+    """The command line of a batch over gait files, as a report quotes it: the files as typed
+    (:func:`_file_patterns`), ``options``, the workers and the output folder."""
+    files = _file_patterns(args.files)
+    return " ".join([f"armswing {name}", *files, *options, f"--workers {args.workers}", f"--out {args.out}"])
+
+
 def cmd_push(args: argparse.Namespace) -> int:
     """Push robustness of gait files (beyond the paper): table, figure and report."""
     phases = [PUSH_PHASES[p] for p in dict.fromkeys(args.phase or PUSH_PHASES)]
@@ -299,16 +314,8 @@ def cmd_push(args: argparse.Namespace) -> int:
     out = _batch(
         args, f"pushing ({len(phases)} phases x {len(directions)} directions, arm feedback {args.arm_feedback})"
     )
-    rows, seconds = per_gait(
-        "push",
-        lambda progress: api.push(
-            args.files,
-            phases=phases,
-            directions=directions,
-            arm_feedback=args.arm_feedback,
-            workers=args.workers,
-            progress=progress,
-        ),
+    rows, seconds = _per_gait(
+        args, "push", api.push, phases=phases, directions=directions, arm_feedback=args.arm_feedback
     )
     for r in rows:
         recovery = r["recovery"] if r["recovery"] is not None else "-"
@@ -316,16 +323,12 @@ def cmd_push(args: argparse.Namespace) -> int:
             f"  {r['gait_file']:36s} {r['arm_feedback']:3s} {r['phase']:22s} {r['direction']:8s} largest "
             f"{r['max_impulse']:5g} N s  recovery {recovery}  {r['status']}"
         )
-    command = " ".join(
-        [
-            "armswing push",
-            *args.files,
-            *(f"--phase {p}" for p in args.phase or ()),
-            *(f"--direction {d}" for d in args.direction or ()),
-            f"--arm-feedback {args.arm_feedback}",
-            f"--workers {args.workers}",
-            f"--out {args.out}",
-        ]
+    command = _batch_command(
+        "push",
+        args,
+        *(f"--phase {p}" for p in args.phase or ()),
+        *(f"--direction {d}" for d in args.direction or ()),
+        f"--arm-feedback {args.arm_feedback}",
     )
     for path in api.write_push_outputs(out, rows, wall_seconds=seconds, command=command).paths:
         print(f"wrote {path}")
@@ -338,27 +341,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
     out = _batch(
         args, f"validating at gain scales {', '.join(f'{s:g}' for s in scales)}, {args.controller} controller,"
     )
-    rows, seconds = per_gait(
-        "validate",
-        lambda progress: api.validate(
-            args.files,
-            steps=args.steps,
-            scales=scales,
-            controller=args.controller,
-            workers=args.workers,
-            progress=progress,
-        ),
+    rows, seconds = _per_gait(
+        args, "validate", api.validate, steps=args.steps, scales=scales, controller=args.controller
     )
-    command = " ".join(
-        [
-            "armswing validate",
-            *_file_patterns(args.files),
-            f"--steps {args.steps}",
-            *(f"--gain-scale {s:g}" for s in scales),
-            f"--controller {args.controller}",
-            f"--workers {args.workers}",
-            f"--out {args.out}",
-        ]
+    command = _batch_command(
+        "validate",
+        args,
+        f"--steps {args.steps}",
+        *(f"--gain-scale {s:g}" for s in scales),
+        f"--controller {args.controller}",
     )
     outputs = api.write_validation_outputs(out, rows, wall_seconds=seconds, controller=args.controller, command=command)
     print(f"wrote {outputs.paths[0]}")
@@ -371,12 +362,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_consistency(args: argparse.Namespace) -> int:
     """The consistency check of many gait files: table and report."""
     out = _batch(args, "checking the consistency of")
-    rows, seconds = per_gait(
-        "consistency", lambda progress: api.consistency(args.files, workers=args.workers, progress=progress)
-    )
-    command = " ".join(
-        ["armswing consistency", *_file_patterns(args.files), f"--workers {args.workers}", f"--out {args.out}"]
-    )
+    rows, seconds = _per_gait(args, "consistency", api.consistency)
+    command = _batch_command("consistency", args)
     outputs = api.write_consistency_outputs(out, rows, wall_seconds=seconds, command=command)
     print(f"wrote {outputs.paths[0]}")
     for line in outputs.findings:

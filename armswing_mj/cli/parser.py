@@ -41,6 +41,26 @@ def _limit_option(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def _problem_option(p: argparse.ArgumentParser) -> None:
+    """``--problem``: the problem variant of a solve (``paper`` by default)."""
+    p.add_argument(
+        "--problem",
+        choices=tuple(api.PROBLEMS),
+        default="paper",
+        help="problem variant: the paper's constraints, or with the replay margins (default paper)",
+    )
+
+
+def _controller_option(p: argparse.ArgumentParser) -> None:
+    """``--controller``: the walkability controller of a replay (the whole-body one by default)."""
+    p.add_argument(
+        "--controller",
+        choices=tuple(api.CONTROLLERS),
+        default="wholebody",
+        help="walkability controller (default wholebody)",
+    )
+
+
 def _speed(text: str) -> float:
     try:
         return api.check_speed(float(text))
@@ -152,7 +172,91 @@ EXAMPLES = {
 ALIASES = {"optimize": ["optimise"]}
 
 
-def _command(sub, name: str, summary: str, description: str, common) -> argparse.ArgumentParser:
+#: Each command's one-line summary (its --help line) and the paragraph under it.
+COMMANDS = {
+    "optimize": (
+        "optimal cyclic gait of one arm mode at one speed",
+        (
+            "A seeded multi-start of the paper's optimisation (criterion eq. 14, constraints of Sect. 3), every\n"
+            "result re-evaluated with MuJoCo; the gait file is written only if it converged."
+        ),
+    ),
+    "scan-stiffness": (
+        "optimal gaits over a range of shoulder stiffness (paper Fig. 12)",
+        (
+            "A one-chain study over k at one speed: results.csv, scan.png, the gait files and the amplitude\n"
+            "peaks with 2T/To(k) and j; re-running resumes."
+        ),
+    ),
+    "study": (
+        "the paper's study: speed and stiffness sweeps, replayed, with a report",
+        (
+            "Chains of warm-started solves (docs/cli.md), every gait replayed; resumable; results.csv,\n"
+            "report.md and figures in the folder."
+        ),
+    ),
+    "replay": (
+        "replay a gait file in MuJoCo and validate it",
+        (
+            "Two questions answered apart: consistency (open loop, the phase's contacts as equality\n"
+            "constraints, no gains) and walkability (N steps in MuJoCo's soft contacts under a whole-body QP\n"
+            "controller on a phase clock, or --controller joint-pd, the first validator's time-indexed joint\n"
+            "PD). Writes STEM_replay.json, STEM_replay.png, STEM_still.png (and STEM.mp4 with --video);\n"
+            "exit 1 if a check fails."
+        ),
+    ),
+    "demo": (
+        "optimise one gait, replay it, write report, plot, still and video",
+        (
+            "The README's main job (margins problem: its replay needs them). It exits 0 once its outputs are\n"
+            "written and prints the replay's verdict; 'armswing replay' exits 1 when a check fails."
+        ),
+    ),
+    "figures": (
+        "figures of gait files to set beside the paper's",
+        (
+            "A stick-figure strip of one step per gait (Figs. 4, 5, 15), their torques over a stride (Figs. 7,\n"
+            "16), and each gait's ground reactions and ZMP over a step: step_strip_STEMS.png, torques_STEMS.png,\n"
+            "ground_reactions_STEM.png."
+        ),
+    ),
+    "push": (
+        "push robustness of gait files (beyond the paper)",
+        (
+            "Horizontal 50 ms impulses on the torso at the centre of mass height while each gait walks under\n"
+            "the phase-synchronised controller; the largest impulse after which it walks 10 more steps, by\n"
+            "bisection to 1 N s, and the steps to recover: push.csv, push.png and report.md."
+        ),
+    ),
+    "validate": (
+        "replay many gait files at several gain scales (the validator's own test)",
+        (
+            "Consistency once and walkability (whole-body controller) once per gain scale for each gait file;\n"
+            "validation.csv and report.md with the walkable share, the failures by check and the share whose\n"
+            "verdict is the same at every gain scale."
+        ),
+    ),
+    "consistency": (
+        "check many gait files' consistency (open loop, no controller, no gains)",
+        (
+            "Per gait file and phase, MuJoCo's forward dynamics with the phase's contacts as equality\n"
+            "constraints, driven by the file's torques; consistency.csv and report.md with the verdicts,\n"
+            "the failures by check and every gait's figures; exit 1 if a gait fails."
+        ),
+    ),
+    "check": (
+        "audit gait files against the laws, from their samples alone",
+        (
+            "Per gait file: the solver's recorded verdict, every equality law (contacts, landing, periodicity,\n"
+            "impact, eq. 1) and inequality row with MuJoCo's read-outs, the criterion, the derivatives and the\n"
+            "consistency; a folder stands for every .npz under it. Exit 1 if a gait fails a check."
+        ),
+    ),
+}
+
+
+def _command(sub, name: str, common) -> argparse.ArgumentParser:
+    summary, description = COMMANDS[name]
     p = sub.add_parser(
         name,
         aliases=ALIASES.get(name, []),
@@ -170,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     from armswing_mj import __version__
 
     DEFAULT_STARTS, DEFAULT_METHOD, MAX_ITERATIONS = api.DEFAULT_STARTS, api.DEFAULT_METHOD, api.MAX_ITERATIONS
-    ARM_MODES, PROBLEMS, MAX_WALKING_SPEED = api.ARM_MODES, api.PROBLEMS, api.MAX_WALKING_SPEED
+    ARM_MODES, MAX_WALKING_SPEED = api.ARM_MODES, api.MAX_WALKING_SPEED
 
     common = _verbosity("level")
     parser = _Parser(
@@ -188,25 +292,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"armswing {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
-    p = _command(
-        sub,
-        "optimize",
-        "optimal cyclic gait of one arm mode at one speed",
-        "A seeded multi-start of the paper's optimisation (criterion eq. 14, constraints of Sect. 3), every\n"
-        "result re-evaluated with MuJoCo; the gait file is written only if it converged.",
-        common,
-    )
+    p = _command(sub, "optimize", common)
     p.add_argument("--mode", required=True, choices=ARM_MODES, help="arm mode")
     p.add_argument("--speed", required=True, type=_speed, help=f"walking speed V, m/s (0 < V <= {MAX_WALKING_SPEED})")
     p.add_argument(
         "--stiffness", default="0", help="shoulder spring k, N m/rad (default 0), or 'free' to optimise it in [0, 250]"
     )
-    p.add_argument(
-        "--problem",
-        choices=tuple(PROBLEMS),
-        default="paper",
-        help="problem variant: the paper's constraints, or with the replay margins (default paper)",
-    )
+    _problem_option(p)
     p.add_argument("--out", default="out", help="output folder (default out/): MODE_V[_kK][_TAG].npz")
     p.add_argument("--force", action="store_true", help="replace the gait file if it exists (else refused)")
     _limit_option(p, "the solve")
@@ -243,14 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"iteration cap of each solve (default {MAX_ITERATIONS})",
     )
 
-    p = _command(
-        sub,
-        "scan-stiffness",
-        "optimal gaits over a range of shoulder stiffness (paper Fig. 12)",
-        "A one-chain study over k at one speed: results.csv, scan.png, the gait files and the amplitude\n"
-        "peaks with 2T/To(k) and j; re-running resumes.",
-        common,
-    )
+    p = _command(sub, "scan-stiffness", common)
     p.add_argument("--speed", required=True, type=_speed, help="walking speed V, m/s")
     p.add_argument(
         "--stiffness",
@@ -258,24 +343,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="shoulder stiffness values START:STOP:STEP (N m/rad, STOP included) or a list a,b,c",
     )
     p.add_argument("--mode", choices=("passive", "active"), default="passive", help="arm mode (default passive)")
-    p.add_argument(
-        "--problem",
-        choices=tuple(PROBLEMS),
-        default="paper",
-        help="problem variant: the paper's constraints, or with the replay margins (default paper)",
-    )
+    _problem_option(p)
     p.add_argument("--out", default="out/scan", help="output folder (default out/scan/)")
     p.add_argument("--replay-steps", type=_positive_int, default=10, help="replay steps of each gait (default 10)")
     p.add_argument("--restart", action="store_true", help="clear the folder's earlier scan and start afresh")
 
-    p = _command(
-        sub,
-        "study",
-        "the paper's study: speed and stiffness sweeps, replayed, with a report",
-        "Chains of warm-started solves (docs/cli.md), every gait replayed; resumable; results.csv,\n"
-        "report.md and figures in the folder.",
-        common,
-    )
+    p = _command(sub, "study", common)
     p.add_argument("--config", default=None, help="study configuration (JSON; default: the paper's study)")
     p.add_argument("--quick", action="store_true", help="a small study: 3 speeds, bound and active arms")
     p.add_argument("--out", default="out/study", help="output folder (default out/study/); re-running resumes it")
@@ -289,17 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="clear the folder's earlier study (of any configuration) and start afresh",
     )
 
-    p = _command(
-        sub,
-        "replay",
-        "replay a gait file in MuJoCo and validate it",
-        "Two questions answered apart: consistency (open loop, the phase's contacts as equality\n"
-        "constraints, no gains) and walkability (N steps in MuJoCo's soft contacts under a whole-body QP\n"
-        "controller on a phase clock, or --controller joint-pd, the first validator's time-indexed joint\n"
-        "PD). Writes STEM_replay.json, STEM_replay.png, STEM_still.png (and STEM.mp4 with --video);\n"
-        "exit 1 if a check fails.",
-        common,
-    )
+    p = _command(sub, "replay", common)
     p.add_argument("file", help="gait file (.npz)")
     p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
     p.add_argument(
@@ -308,25 +371,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=1.0,
         help="multiply every feedback gain of the walking replay (default 1)",
     )
-    p.add_argument(
-        "--controller",
-        choices=tuple(api.CONTROLLERS),
-        default="wholebody",
-        help="walkability controller (default wholebody)",
-    )
+    _controller_option(p)
     p.add_argument("--out", default="out", help="output folder (default out/)")
     p.add_argument("--video", action="store_true", help="also render STEM.mp4 (off-screen, MUJOCO_GL=egl)")
     _video_flags(p)
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference as a ghost")
 
-    p = _command(
-        sub,
-        "demo",
-        "optimise one gait, replay it, write report, plot, still and video",
-        "The README's main job (margins problem: its replay needs them). It exits 0 once its outputs are\n"
-        "written and prints the replay's verdict; 'armswing replay' exits 1 when a check fails.",
-        common,
-    )
+    p = _command(sub, "demo", common)
     p.add_argument("--mode", choices=ARM_MODES, default="active", help="arm mode (default active)")
     p.add_argument("--speed", type=_speed, default=1.0, help="walking speed, m/s (default 1.0)")
     p.add_argument("--steps", type=_positive_int, default=10, help="replay steps (default 10)")
@@ -334,28 +385,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace the demo's gait file if it exists (else refused)")
     _video_flags(p)
 
-    p = _command(
-        sub,
-        "figures",
-        "figures of gait files to set beside the paper's",
-        "A stick-figure strip of one step per gait (Figs. 4, 5, 15), their torques over a stride (Figs. 7,\n"
-        "16), and each gait's ground reactions and ZMP over a step: step_strip_STEMS.png, torques_STEMS.png,\n"
-        "ground_reactions_STEM.png.",
-        common,
-    )
+    p = _command(sub, "figures", common)
     p.add_argument("files", nargs="+", help="gait files (.npz), at most 4")
     p.add_argument("--frames", type=_in_range(3, 40, kind=int), default=8, help="stick figures per step (default 8)")
     p.add_argument("--out", default="out/figures", help="output folder (default out/figures/)")
 
-    p = _command(
-        sub,
-        "push",
-        "push robustness of gait files (beyond the paper)",
-        "Horizontal 50 ms impulses on the torso at the centre of mass height while each gait walks under\n"
-        "the phase-synchronised controller; the largest impulse after which it walks 10 more steps, by\n"
-        "bisection to 1 N s, and the steps to recover: push.csv, push.png and report.md.",
-        common,
-    )
+    p = _command(sub, "push", common)
     _batch_arguments(p, "out/push")
     p.add_argument(
         "--phase",
@@ -376,15 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the shoulders' PD for active arms: on, off (feedforward only) or both (default on)",
     )
 
-    p = _command(
-        sub,
-        "validate",
-        "replay many gait files at several gain scales (the validator's own test)",
-        "Consistency once and walkability (whole-body controller) once per gain scale for each gait file;\n"
-        "validation.csv and report.md with the walkable share, the failures by check and the share whose\n"
-        "verdict is the same at every gain scale.",
-        common,
-    )
+    p = _command(sub, "validate", common)
     _batch_arguments(p, "out/validation")
     p.add_argument("--steps", type=_positive_int, default=10, help="steps to walk (default 10)")
     p.add_argument(
@@ -393,33 +420,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         help="feedback gain scale (repeatable; default 0.8, 1 and 1.25)",
     )
-    p.add_argument(
-        "--controller",
-        choices=tuple(api.CONTROLLERS),
-        default="wholebody",
-        help="walkability controller (default wholebody)",
-    )
+    _controller_option(p)
 
-    p = _command(
-        sub,
-        "consistency",
-        "check many gait files' consistency (open loop, no controller, no gains)",
-        "Per gait file and phase, MuJoCo's forward dynamics with the phase's contacts as equality\n"
-        "constraints, driven by the file's torques; consistency.csv and report.md with the verdicts,\n"
-        "the failures by check and every gait's figures; exit 1 if a gait fails.",
-        common,
-    )
+    p = _command(sub, "consistency", common)
     _batch_arguments(p, "out/consistency")
 
-    p = _command(
-        sub,
-        "check",
-        "audit gait files against the laws, from their samples alone",
-        "Per gait file: the solver's recorded verdict, every equality law (contacts, landing, periodicity,\n"
-        "impact, eq. 1) and inequality row with MuJoCo's read-outs, the criterion, the derivatives and the\n"
-        "consistency; a folder stands for every .npz under it. Exit 1 if a gait fails a check.",
-        common,
-    )
+    p = _command(sub, "check", common)
     p.add_argument("paths", nargs="+", help="gait files (.npz) or folders of them")
     p.add_argument(
         "--workers", type=_positive_int, default=os.cpu_count() or 1, help="processes (default: the number of cores)"

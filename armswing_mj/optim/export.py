@@ -38,18 +38,7 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         limits=limits_record(b.limits),
         units=dict(UNITS),
     )
-    return Gait(
-        t=m.t,
-        phase=m.phase,
-        qpos=m.qpos,
-        qvel=m.qvel,
-        qacc=m.qacc,
-        tau=m.tau,
-        grf=m.grf,
-        zmp=m.zmp,
-        impulse=m.impulse,
-        meta=meta,
-    )
+    return Gait(**m.step_samples(), meta=meta)
 
 
 def gait_from_result(problem: GaitProblem, result: SolveResult) -> Gait:

@@ -181,6 +181,10 @@ class StepSamples:
     zmp: np.ndarray
     impulse: np.ndarray
 
+    def step_samples(self) -> dict[str, np.ndarray]:
+        """The samples alone, by field name (what a :class:`Gait` is built from besides its meta)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(StepSamples)}
+
 
 @dataclasses.dataclass(frozen=True)
 class Gait(StepSamples):

@@ -17,7 +17,7 @@ from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.phases import Phase
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
-from armswing_mj.study.tally import bullets, failed_checks, per_folder
+from armswing_mj.study.tally import GAIT_COLUMNS, failed_checks, findings_section, per_folder
 from armswing_mj.walk.consistency import ConsistencyThresholds, consistency
 
 #: Per phase (ds, ss): the relative acceleration defect (of the phase's peak qdd), the constraint
@@ -25,11 +25,7 @@ from armswing_mj.walk.consistency import ConsistencyThresholds, consistency
 #: (rad, rad/s) and the first touch of a foot held off the floor (s, empty if none).
 PHASE_FIGURES = ("defect", "force_rms", "end_angle_error", "end_rate_error", "first_touch")
 COLUMNS = (
-    "gait_file",
-    "problem",
-    "mode",
-    "speed",
-    "stiffness",
+    *GAIT_COLUMNS,
     "criterion",
     "consistent",
     "failed_checks",
@@ -121,8 +117,7 @@ def write_consistency_report(
         "forward dynamics with the phase's contacts as equality constraints, driven open loop by the "
         "file's torques (armswing_mj/walk/consistency.py); no controller, no gains."
     )
-    lines = ["# Consistency of the committed gaits", "", how, "", "## Findings", ""]
-    lines += bullets(consistency_findings(rows))
+    lines = ["# Consistency of the committed gaits", "", how, "", *findings_section(consistency_findings(rows))]
     header = (
         "| gait | problem | consistent | defect ds | defect ss | force ds m g | force ss m g "
         "| end ds rad | end ss rad | end ds rad/s | end ss rad/s | failed |"

@@ -19,7 +19,7 @@ from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
-from armswing_mj.study.tally import bullets
+from armswing_mj.study.tally import findings_section
 from armswing_mj.walk.control import GainSchedule
 from armswing_mj.walk.push import DIRECTIONS, MAX_IMPULSE, PHASES, PUSH_DURATION, RESOLUTION, STEPS_AFTER, robustness
 
@@ -277,10 +277,8 @@ def write_push_report(
             "also walked with their shoulders' feedback off (feedforward only)."
         ),
         "",
-        "## Findings",
-        "",
+        *findings_section(findings(rows)),
     ]
-    lines += bullets(findings(rows))
     lines += [
         "",
         "![push robustness](push.png)",

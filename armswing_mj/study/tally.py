@@ -6,6 +6,9 @@ from __future__ import annotations
 import pathlib
 from collections.abc import Callable, Sequence
 
+#: The columns that name a table's gait file and its problem, first in the consistency and validation tables.
+GAIT_COLUMNS = ("gait_file", "problem", "mode", "speed", "stiffness")
+
 
 def folder_of(gait_file: str) -> str:
     """The folder of a table's gait file (its path as the table writes it, with /)."""
@@ -37,3 +40,8 @@ def failed_checks(rows: Sequence[dict], title: str) -> list[str]:
 def bullets(findings: Sequence[str]) -> list[str]:
     """Findings as markdown bullets, a line indented by two spaces as a sub-bullet."""
     return [f"- {f}" if not f.startswith("  ") else f"  - {f.strip()}" for f in findings]
+
+
+def findings_section(findings: Sequence[str]) -> list[str]:
+    """A report's findings section: its heading and the findings as bullets."""
+    return ["## Findings", "", *bullets(findings)]

@@ -18,17 +18,13 @@ from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
-from armswing_mj.study.tally import bullets, failed_checks, per_folder
+from armswing_mj.study.tally import GAIT_COLUMNS, failed_checks, findings_section, per_folder
 from armswing_mj.walk.checks import validate
 from armswing_mj.walk.consistency import consistency
 from armswing_mj.walk.replay import CONTROLLERS, walkability_run
 
 COLUMNS = (
-    "gait_file",
-    "problem",
-    "mode",
-    "speed",
-    "stiffness",
+    *GAIT_COLUMNS,
     "gain_scale",
     "consistent",
     "walkable",
@@ -179,10 +175,8 @@ def write_validation_report(
         "",
         f"Walkability controller: {controller}, {CONTROLLERS[controller]}.",
         "",
-        "## Findings",
-        "",
+        *findings_section(findings(rows)),
     ]
-    lines += bullets(findings(rows))
     lines += [
         "",
         "## Every gait",
