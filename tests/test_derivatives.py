@@ -48,6 +48,15 @@ def _perturb(problem, x, rng, scale):
     return np.clip(x + scale * rng.normal(size=x.size) * np.maximum(0.05, 0.1 * np.abs(x)), lo, hi)
 
 
+#: A projection needs feasibility, not the nearest point: rows held to 1e-9 (the equalities to the rows'
+#: 1e-6 and far inside INTERIOR), optimality loose; and at most 80 iterations (the max_iter above): the
+#: projections that converge take 20-55, one that does not took 300 in 55 s (passive arms, restoration).
+PROJECTION_TOLERANCES = {
+    "ipopt.tol": 1e-2,
+    "ipopt.constr_viol_tol": 1e-9,
+    "ipopt.dual_inf_tol": 1e3,
+    "ipopt.compl_inf_tol": 1e-2,
+}
 #: Projections tried for the 10 feasible points at most.
 MAX_PROJECTIONS = 100
 
@@ -73,8 +82,9 @@ def _projection(exact):
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
-            "ipopt.max_iter": 300,
+            "ipopt.max_iter": 80,
             "ipopt.hessian_approximation": "limited-memory",
+            **PROJECTION_TOLERANCES,
         },
     )
     lo, hi = exact.problem.layout.bounds()

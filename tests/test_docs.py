@@ -1,12 +1,14 @@
 """The documentation site (mkdocs.yml): it builds strictly, and its home and env pages render with a title,
-the navigation and their tables. (A headless browser's screenshot is not taken: no browser installs here.)"""
+the navigation and their tables, as HTML and in a headless browser (scripts/site_screenshots.py)."""
 
 import html.parser
+import importlib.util
 import os
 import pathlib
 import subprocess
 import sys
 
+import imageio.v3
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -96,3 +98,26 @@ def test_the_data_index_lists_every_committed_data_folder(site):
     text = (site / "data" / "index.html").read_text()
     folders = [p for p in (ROOT / "docs").iterdir() if p.is_dir() and (p / "report.md").is_file()]
     assert folders and all(f"docs/{p.name}/" in text for p in folders)
+
+
+def test_a_headless_browser_renders_home_and_env_with_navigation_and_tables(site, tmp_path):
+    """Chromium (playwright) shows each page with its title, its navigation and a table, in a picture that
+    is not blank. Skipped where no browser is at hand (.ci/run provides one: ARMSWING_BROWSER)."""
+    pytest.importorskip("playwright.sync_api")
+    spec = importlib.util.spec_from_file_location("site_screenshots", ROOT / "scripts" / "site_screenshots.py")
+    shots_module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = shots_module  # its dataclass looks its module up there
+    spec.loader.exec_module(shots_module)
+    browser = shots_module.browser_path()
+    if browser is None:
+        pytest.skip("no headless Chromium (set ARMSWING_BROWSER, or run 'playwright install chromium')")
+    shots = shots_module.screenshots(site, tmp_path, browser)
+    assert shots["home"].title == "armswing-mj"
+    assert shots["env"].title.startswith("The gymnasium environment")
+    for name, shot in shots.items():
+        assert shot.nav_links >= 13 and shot.tables >= 1, (name, shot)
+        picture = imageio.v3.imread(shot.path)
+        assert picture.shape[:2] == (900, 1280), (name, picture.shape)
+        # a page drawn: the header's colour, the text's dark and the background's white all present
+        grey = picture[..., :3].mean(axis=2)
+        assert (grey < 80).mean() > 0.005 and (grey > 240).mean() > 0.3 and grey.std() > 20, name

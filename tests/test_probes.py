@@ -62,6 +62,12 @@ PROBES = [
         2,
     ),
     (
+        "out a gait file's name for a folder",
+        lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", str(d / "mine.npz")],
+        "expected a folder (the command names its files), got a .npz file name",
+        2,
+    ),
+    (
         "out where nothing can be written",
         lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", "/proc/none"],
         "cannot write there",
@@ -288,8 +294,8 @@ def test_ctrl_c_stops_the_workers_keeps_the_rows_and_exits_130(tmp_path):
     # study with work left when the signal comes (a study that has written every row is done)
     config = tmp_path / "five_points.json"
     chains = [
-        {"name": "b", "mode": "bound", "speeds": "1.0,1.1"},
-        {"name": "a", "mode": "active", "speeds": "0.9,1.0,1.1"},
+        {"name": "b", "mode": "bound", "speeds": "1.0,1.1", "starts": 2},
+        {"name": "a", "mode": "active", "speeds": "0.9,1.0,1.1", "starts": 2},
     ]
     config.write_text(json.dumps({"replay_steps": 2, "chains": chains}))
     code = (

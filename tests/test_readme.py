@@ -142,6 +142,21 @@ def test_every_readme_command_parses():
         parser.parse_args(command.split()[1:])
 
 
+def test_ci_installs_and_tests_as_the_readme_s_two_commands_say():
+    """README's two commands (install and demo; the test extra and the suite), each part of them a command of
+    .ci/run in their order (the demo there --quiet); the first is lean: the package alone, no extra."""
+    blocks = [b.strip() for b in re.findall(r"```bash\n(.*?)```", README, re.DOTALL)]
+    install = next(b for b in blocks if "armswing demo" in b)
+    test = next(b for b in blocks if "pytest" in b)
+    assert "\n" not in install and "\n" not in test
+    assert "pip install -e . " in install + " " and "[" not in install  # no extra: torch comes with rl alone
+    ci = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
+    parts = [p.strip() for block in (install, test) for p in block.split("&&")][2:]  # after venv and activate
+    wanted = [p if p != "armswing demo" else "armswing demo --quiet" for p in parts]
+    at = [ci.index(p) for p in wanted]
+    assert at == sorted(at), (wanted, at)
+
+
 def test_install_and_demo_outputs_are_ignored_by_git():
     """What ``pip install -e .`` and ``armswing demo`` write is ignored, and nothing of it is tracked."""
     if not (ROOT / ".git").exists():

@@ -72,7 +72,7 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
     """Bound arms at 2.1 m/s lie beyond their speed limit: started from the 2.0 m/s optimum in the first
     pass it fails, and only the second pass (its other neighbour having nothing to offer) runs the default
     multi-start there, once; the row says so. (The chain's solves are capped at 300 iterations, IPOPT's
-    converged ones take under 100 here: the failing starts end sooner.)"""
+    converged ones take under 100 here: the failing starts end sooner; its multi-start is 2 starts.)"""
     from armswing_mj.optim import pipeline
 
     calls = []
@@ -83,11 +83,11 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
         return real(spec, **kwargs)
 
     monkeypatch.setattr(pipeline, "optimize", spy)
-    (chain,) = plan({"speeds": "2.0:2.1:0.1", "chains": [{"name": "b", "mode": "bound", "max_iterations": 300}]})
+    bound = {"name": "b", "mode": "bound", "max_iterations": 300, "starts": 2}
+    (chain,) = plan({"speeds": "2.0:2.1:0.1", "chains": [bound]})
     rows = {r["speed"]: r for r in run_chain(chain, str(tmp_path), replay_steps=1)}
     assert rows[2.0]["status"] == "converged" and rows[2.1]["status"] != "converged"
-    default = pipeline.DEFAULT_STARTS
-    assert calls == [(2.0, default, 0), (2.1, 0, 1), (2.1, default, 0)]
+    assert calls == [(2.0, 2, 0), (2.1, 0, 1), (2.1, 2, 0)]  # the chain's default multi-start: its 2 starts
     final = json.loads(next((tmp_path / "rows").glob("b/001.json")).read_text())
     assert final["multistart"] is True and final["warm_from"] == [0]
 
@@ -105,6 +105,8 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
             "unique name of 1-64 ASCII letters",
         ),
         ({"chains": [{"name": "a", "mode": "active", "speeds": "1:0:1"}]}, "START:STOP:STEP"),
+        ({"chains": [{"name": "a", "mode": "active", "starts": 0}]}, "starts must be an integer >= 1"),
+        ({"chains": [{"name": "a", "mode": "active", "starts": True}]}, "starts must be an integer >= 1"),
         ({"chains": [{"name": "a", "mode": "active", "seeds": ["b"]}]}, "seeds name no chain of the study: b"),
         ({"chains": [{"name": "a", "mode": "active", "seeds": "bound"}]}, "seeds must be a list of other chains"),
         ({"chains": [{"name": "a", "mode": "active", "seeds": ["a"]}]}, "seeds must be a list of other chains"),

@@ -1,4 +1,4 @@
-"""The study runner run whole: the quick study killed and resumed, the same rows from both executors,
+"""The study runner run whole: a study killed and resumed, the same rows from both executors,
 Ctrl-C, and the machine a run records (apart from tests/test_study.py so that xdist runs them beside it)."""
 
 import csv
@@ -18,9 +18,14 @@ from armswing_mj.study.execute import run_study
 from armswing_mj.study.machine import machine
 from armswing_mj.study.storage import ROW_FILES, collect, read_timing
 
-#: One xdist worker runs this file (``--dist loadgroup``): its module fixture runs the quick study once.
+#: One xdist worker runs this file (``--dist loadgroup``): its module fixture runs the killed and resumed study once.
 pytestmark = pytest.mark.xdist_group("study_runs")
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+#: The killed and resumed study, and the dask run beside it: the quick study's bound chain, its cold point's
+#: multi-start 2 starts (what is tested is the runner, not the optima).
+RUN_CONFIG = {**QUICK_CONFIG, "chains": [{"name": "bound", "mode": "bound", "starts": 2}]}
 
 
 def _rows_by_key(rows):
@@ -73,12 +78,14 @@ def test_ctrl_c_stops_a_study_and_its_worker_at_once(tmp_path):
 
 @pytest.fixture(scope="module")
 def resumed_quick_study(tmp_path_factory):
-    """The quick study's main process killed (SIGKILL, it alone, as ``kill -9 PID`` would) once its first
+    """The study's (:data:`RUN_CONFIG`) main process killed (SIGKILL, it alone, as ``kill -9 PID`` would) once its first
     point is written: its workers die with it within 10 s (the parent-death signal), nothing is written
     after; then re-run to the end (``test_dask_executor_gives_the_same_rows`` holds the resumed rows to a
     clean run's). The killed run's duration (s) is written to ``out/../killed_seconds``."""
     out = tmp_path_factory.mktemp("quick_local")
-    cmd = [sys.executable, "-m", "armswing_mj.cli", "study", "--quick", "--out", str(out)]
+    config = out.parent / "run_config.json"
+    config.write_text(json.dumps(RUN_CONFIG))
+    cmd = [sys.executable, "-m", "armswing_mj.cli", "study", "--config", str(config), "--out", str(out)]
     started = time.time()
     proc = subprocess.Popen(cmd, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 600
@@ -110,14 +117,14 @@ def resumed_quick_study(tmp_path_factory):
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == files, "a write after the kill"
     before = {p: p.read_text() for p in out.glob(ROW_FILES)}
     assert before, "the study wrote no row before it was killed"
-    rows = run_study(QUICK_CONFIG, out, executor="local", workers=2)
+    rows = run_study(RUN_CONFIG, out, executor="local", workers=2)
     return out, before, rows
 
 
 @pytest.mark.slow
 def test_killed_study_resumes_and_has_every_row_once(resumed_quick_study):
     out, before, rows = resumed_quick_study
-    total = sum(len(c.points) for c in plan(QUICK_CONFIG))
+    total = sum(len(c.points) for c in plan(RUN_CONFIG))
     keys = [(r["chain"], r["index"]) for r in rows]
     assert len(keys) == total == len(set(keys))
     for path, text in before.items():  # finished rows were kept, not solved again
@@ -175,13 +182,12 @@ def test_a_run_records_the_machine_its_optima_depend_on(tmp_path):
 
 @pytest.mark.slow
 def test_dask_executor_gives_the_same_rows(resumed_quick_study, tmp_path):
-    """The quick study's bound-arm chain (its chains are independent: no seeds) on dask.distributed gives the
-    resumed local study's rows of that chain (the active chain would take as long again and test nothing more)."""
+    """The same study on dask.distributed gives the resumed local study's rows."""
     pytest.importorskip("dask.distributed")
     _, _, local = resumed_quick_study
-    config = {**QUICK_CONFIG, "chains": [c for c in QUICK_CONFIG["chains"] if c["name"] == "bound"]}
+    config = RUN_CONFIG
     dask_rows = run_study(config, tmp_path, executor="dask", workers=2)
-    a, b = _rows_by_key([r for r in local if r["chain"] == "bound"]), _rows_by_key(dask_rows)
+    a, b = _rows_by_key(local), _rows_by_key(dask_rows)
     assert a and a.keys() == b.keys()
     for key in a:
         for field in ("status", "speed", "stiffness", "criterion", "step_length", "iterations", "replay"):

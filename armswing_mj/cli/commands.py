@@ -27,11 +27,17 @@ class CliError(Exception):
         self.code = code
 
 
+#: Suffixes of the files the commands write: an --out ending so is a file name typed for a folder.
+FILE_SUFFIXES = (".npz", ".csv", ".json", ".md", ".png", ".mp4")
+
+
 def _writable(path: str | os.PathLike[str]) -> pathlib.Path:
     """The output folder ``path``, made and probed (a file created in it) before any work; else CliError."""
     path = pathlib.Path(path)
     if path.exists() and not path.is_dir():
         raise CliError(f"--out {path}: expected a folder, got an existing file")
+    if not path.exists() and path.suffix.lower() in FILE_SUFFIXES:
+        raise CliError(f"--out {path}: expected a folder (the command names its files), got a {path.suffix} file name")
     try:  # a real probe (permission bits say nothing to root)
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path):

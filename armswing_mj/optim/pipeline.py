@@ -54,11 +54,9 @@ from armswing_mj.optim.solver import STATIONARY_TOL, solve
 from armswing_mj.optim.starts import Start, guess_starts, warm_start, warm_starts
 from armswing_mj.robot.arms import ArmConfig, as_arms
 from armswing_mj.robot.gaitfile import Gait
-from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, problem_limits
+from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, DEFAULT_STARTS, GaitLimits, problem_limits
 from armswing_mj.robot.workers import pool_options, stop
 
-#: Starts of a cold point: the seeded guesses (three for arm modes, one for bound arms), then Sobol starts.
-DEFAULT_STARTS = 8
 #: Limits that the continuation from a guess relaxes (scaled by each stage's fraction).
 CONTINUED_LIMITS = ("clearance", "zmp_margin", "normal_force_min")
 #: Fractions of CONTINUED_LIMITS of the continuation stages; the last must be 1.

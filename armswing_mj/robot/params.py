@@ -37,6 +37,9 @@ DEFAULT_SAMPLES = (11, 31)
 #: optima of the paper's problem before it meets its tolerance (on 21 samples of double support,
 #: over a thousand: docs/resonance_held_T/).
 MAX_ITERATIONS = 1000
+#: Starts of a cold point's multi-start: the seeded guesses (three for arm modes, one for bound arms), then
+#: Sobol starts (armswing_mj/optim/pipeline.py).
+DEFAULT_STARTS = 8
 #: Heights and loop-reach margins enter the gait's constraint rows in this unit, m (1 cm): order one.
 HEIGHT_SCALE = 0.01
 #: Scale of the passive-arm periodicity residuals (eq. 10) in the constraint rows: the two arm angles

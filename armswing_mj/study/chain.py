@@ -60,7 +60,7 @@ def _multistart(chain: Chain, arms: ArmConfig, speed: float, **options: Any) -> 
         samples=chain.samples,
         method=chain.method,
         solver_options={"max_iterations": chain.max_iterations},
-        **options,
+        **{"starts": chain.starts, **options},
     )
 
 
@@ -77,11 +77,11 @@ def _solve_point(chain: Chain, speed: float, k: float, warm: list[Gait], seeds: 
     at once (112 s of it, measured alone), 42 s waiting (its row the same). Waiting at an inner point
     costs its lower neighbour, which the second pass solves first, the start from it: at k = 2 of the
     opposite-phase scan that left k = 0 on the other branch."""
-    from armswing_mj.optim.pipeline import DEFAULT_STARTS, best_of, optimize
+    from armswing_mj.optim.pipeline import best_of, optimize
 
     arms = chain.arms_at(k)
     if warm or seeds:
-        starts = DEFAULT_STARTS if any(abs(speed - v) <= 1e-9 for v in chain.cold) else 0
+        starts = chain.starts if any(abs(speed - v) <= 1e-9 for v in chain.cold) else 0
         problem, result = optimize(_multistart(chain, arms, speed, starts=starts, warm=tuple(warm), seeds=tuple(seeds)))
         if starts or last or (result.converged and _on_branch(chain, problem, result)):
             return problem, result, bool(starts)
@@ -295,7 +295,7 @@ class ChainRun:
         as the paper scans k "starting from optimal variables corresponding to an optimal solution"
         (Sect. 4.3). A point where the branch ends keeps its failed row; the next starts from the last
         converged one. No second pass and no multi-start: a lower optimum elsewhere is not this branch's."""
-        from armswing_mj.optim.pipeline import DEFAULT_STARTS, optimize
+        from armswing_mj.optim.pipeline import optimize
 
         chain = self.chain
         sign = -1 if chain.continuation == "down" else 1
@@ -308,7 +308,7 @@ class ChainRun:
             before = [j for j in order[:n] if j in self.gaits]
             warm = [self.gaits[before[-1]]] if before else [start] if start is not None else []
             problem, result = optimize(
-                _multistart(chain, chain.arms_at(k), speed, starts=0 if warm else DEFAULT_STARTS, warm=tuple(warm))
+                _multistart(chain, chain.arms_at(k), speed, starts=0 if warm else chain.starts, warm=tuple(warm))
             )
             row = dict(
                 self.row_of(i, problem, result, before[-1:]),

@@ -17,6 +17,7 @@ from armswing_mj.robot.arms import FREE, ArmConfig
 from armswing_mj.robot.params import (
     DEFAULT_LIMITS,
     DEFAULT_SAMPLES,
+    DEFAULT_STARTS,
     MAX_ITERATIONS,
     OPEN_LIMITS,
     GaitLimits,
@@ -53,6 +54,7 @@ CHAIN_KEYS = {
     "samples": "[n_ds, n_ss]: odd sample counts >= 3 of double and single support (default [11, 31])",
     "max_iterations": f"an integer >= 1: the solver's iterations per start, its restarts included "
     f"(default {MAX_ITERATIONS})",
+    "starts": f"an integer >= 1: the starts of the default multi-start where a point runs one (default {DEFAULT_STARTS})",
     "continuation": "'down' or 'up': a stiffness scan that follows one branch in that direction from the "
     "seeds' optimum at its first k, each point started only from the nearest converged "
     "one before it (no multi-start, no second pass)",
@@ -101,6 +103,7 @@ class Chain:
     cold: tuple[float, ...] = ()  # speeds (m/s) whose points run the default multi-start besides their warm starts
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss) of the chain's problems
     max_iterations: int = MAX_ITERATIONS  # the solver's iterations per start (finer samples need more)
+    starts: int = DEFAULT_STARTS  # the default multi-start's starts (the guesses, then Sobol points)
     continuation: str = (
         ""  # stiffness scans: "down" or "up", one branch followed from the seeds' optimum at the first k
     )
@@ -287,7 +290,8 @@ def _chain_of(name: str, entry: dict, *, speeds: str, problem: str, method: str)
         seeds=tuple(seeds),
         cold=_cold(entry, vs),
         samples=_samples(entry.get("samples", list(DEFAULT_SAMPLES))),
-        max_iterations=_max_iterations(entry.get("max_iterations", MAX_ITERATIONS)),
+        max_iterations=_count(entry.get("max_iterations", MAX_ITERATIONS), "max_iterations"),
+        starts=_count(entry.get("starts", DEFAULT_STARTS), "starts"),
         continuation=continuation,
         method=method,
     )
@@ -370,9 +374,10 @@ def _samples(samples: object) -> tuple[int, int]:
     return samples[0], samples[1]
 
 
-def _max_iterations(value: object) -> int:
+def _count(value: object, key: str) -> int:
+    """A chain's integer key >= 1; ValueError naming the key otherwise."""
     if isinstance(value, bool) or not (isinstance(value, int) and value >= 1):
-        raise ValueError(f"max_iterations must be {CHAIN_KEYS['max_iterations']}, got {value!r}")
+        raise ValueError(f"{key} must be {CHAIN_KEYS[key]}, got {value!r}")
     return value
 
 
