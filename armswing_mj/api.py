@@ -136,8 +136,11 @@ def _solution_lines(solver: dict, criterion: float, step: Gait | Motion, arms: A
     ]
     physics = Physics.of(arms)
     if physics.arm_dofs.size:
-        amplitude, phase = arm_swing(physics.arm_coordinates(step.qpos))
-        lines.append(f"  arms: k = {step.stiffness:.3f} N m/rad, max amplitude {amplitude:.2f} deg, {phase}")
+        angles = physics.arm_coordinates(step.qpos)
+        amplitude, phase = arm_swing(angles)
+        lines.append(
+            f"  arms: k = {step.stiffness:.3f} N m/rad, {phase}, {_arm_range(angles)} (max |angle| {amplitude:.2f} deg)"
+        )
     lines += [
         f"  start {s['label']:34s} {s['status']:14s} C {s['criterion']:10.2f}  violation "
         f"{s['max_violation']:.1e}  {s['iterations']:4d} it  {s['seconds']:6.1f} s"
@@ -148,6 +151,17 @@ def _solution_lines(solver: dict, criterion: float, step: Gait | Motion, arms: A
         f"evaluations {solver['evaluations']}   {solver['seconds']:.1f} s of solves"
     )
     return lines
+
+
+def _arm_range(angles) -> str:
+    """The arms' angles (N, 2) rad over a step, as a reader pictures them: their range, each arm's swing
+    (half its range) and where it swings about (deg; a shoulder angle < 0 is the arm forward)."""
+    import numpy as np
+
+    deg = np.degrees(angles)
+    low, high = deg.min(axis=0), deg.max(axis=0)
+    swing, centre = float((high - low).max() / 2), float((high + low).mean() / 2)
+    return f"angles {deg.min():.1f} to {deg.max():.1f} deg, swing +-{swing:.1f} deg about {centre:.1f}"
 
 
 def describe(gait: Gait) -> list[str]:

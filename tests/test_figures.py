@@ -217,3 +217,13 @@ def test_each_arm_mode_has_one_colour_in_every_criterion_figure(monkeypatch, tmp
             if label != "bound arms":  # the ratio figure's reference line
                 assert marker == ("s" if "free_k" in label else "o"), (label, marker)
     assert drawn["fixed.png"]["active"] == drawn["all.png"]["active"] == drawn["ratio.png"]["active"]
+
+
+def test_a_figure_names_a_gait_s_problem_unless_it_is_the_paper_s():
+    """gait_label, the name every figure gives a gait: a margins gait says so, the paper's problem's does not."""
+    from armswing_mj.viz.figure import gait_label
+
+    margins, paper = load_gait(GAITS / "active_1.0.npz"), load_gait(GAITS / "paper" / "active_1.0.npz")
+    assert (margins.meta.problem, paper.meta.problem) == ("margins", "paper")
+    assert gait_label(margins) == "active arms, V = 1 m/s, k = 0 N m/rad, margins problem"
+    assert gait_label(paper) == "active arms, V = 1 m/s, k = 0 N m/rad"

@@ -345,3 +345,45 @@ def test_the_reproducibility_probe_solves_a_cold_point_from_its_committed_start(
     record = probe.solve_point(point, "ipopt")
     assert record["status"] == "converged" and record["branch"] == "-" and record["iterations"] > 0
     assert record["criterion"] == pytest.approx(334.495, rel=1e-4)
+
+
+def test_a_solve_s_record_says_where_the_arms_swing_not_only_their_largest_angle():
+    """The arms' line of ``armswing optimize`` (api.describe): the angles' range, each arm's swing (half its
+    range) and its centre, read from the gait's shoulder angles, besides the largest |angle| (arms held
+    forward at -15 to 4 deg swing 9 deg, though their largest |angle| is 15)."""
+    import numpy as np
+
+    from armswing_mj import api
+
+    gait = api.load_gait(ROOT / "gaits" / "passive_1.0.npz")
+    shoulders = [gait.meta.joint_names.index(n) for n in ("shoulder_1", "shoulder_2")]
+    deg = np.degrees(gait.qpos[:, shoulders])
+    (line,) = [line for line in api.describe(gait) if line.strip().startswith("arms:")]
+    swing = (deg.max(axis=0) - deg.min(axis=0)).max() / 2
+    centre = (deg.max(axis=0) + deg.min(axis=0)).mean() / 2
+    assert f"angles {deg.min():.1f} to {deg.max():.1f} deg, swing +-{swing:.1f} deg about {centre:.1f}" in line
+    assert f"max |angle| {np.abs(deg).max():.2f} deg" in line and swing < np.abs(deg).max() / 1.5
+
+
+def test_quiet_keeps_the_results_and_drops_progress_and_log_lines(tmp_path, capsys):
+    """-q, as its help says: stderr holds errors only (none here: no banner, no progress), stdout the
+    replay's verdict and report, as without it."""
+    argv = ["replay", str(ROOT / "gaits" / "bound_1.0.npz"), "--steps", "1", "--out", str(tmp_path)]
+    assert main(["-q", *argv]) in (0, 1)
+    quiet = capsys.readouterr()
+    assert quiet.err == "" and quiet.out.startswith("replay of bound gait at 1.0 m/s: ")
+    main(argv)
+    loud = capsys.readouterr()
+    assert loud.err and loud.out.splitlines()[0] == quiet.out.splitlines()[0]
+
+
+def test_every_command_s_workers_default_to_the_number_of_cores():
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    defaults = {
+        name: next(a.default for a in command._actions if a.dest == "workers")
+        for name, command in sub.choices.items()
+        if any(a.dest == "workers" for a in command._actions)
+    }
+    assert {"optimize", "study", "push", "validate", "consistency", "check"} <= set(defaults)
+    assert set(defaults.values()) == {os.cpu_count() or 1}, defaults

@@ -4,8 +4,8 @@ It stands on the Python face alone (:mod:`armswing_mj.api`): ``parser`` parses e
 ``commands`` calls the face and prints, ``progress`` draws bars and lines. Every command writes into a
 folder (``--out``, default under ``out/``, which git ignores), its files named by one scheme:
 ``MODE_V[_kK].npz`` for a gait, then ``STEM_replay.json``, ``STEM_replay.png``, ``STEM_still.png`` and
-``STEM.mp4`` for its replay. Results go to stdout; progress and errors to stderr (``-q``: errors only;
-``-v``: every solver iteration).
+``STEM.mp4`` for its replay. Results go to stdout; progress and errors to stderr (``-q``: errors only there,
+the results still print; ``-v``: every solver iteration).
 """
 
 from __future__ import annotations

@@ -61,6 +61,16 @@ def _controller_option(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _workers_option(p: argparse.ArgumentParser, what: str) -> None:
+    """``--workers``: the command's processes, one per core by default (every command alike)."""
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help=f"processes{', ' + what if what else ''} (default: the number of cores)",
+    )
+
+
 def _speed(text: str) -> float:
     try:
         return api.check_speed(float(text))
@@ -109,7 +119,12 @@ def _verbosity(dest: str) -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     group = common.add_mutually_exclusive_group()
     group.add_argument(
-        "-q", "--quiet", action="store_const", const=logging.ERROR, dest=dest, help="errors only: no progress"
+        "-q",
+        "--quiet",
+        action="store_const",
+        const=logging.ERROR,
+        dest=dest,
+        help="no progress or log lines on stderr, errors only there; the results still print",
     )
     group.add_argument(
         "-v", "--verbose", action="store_const", const=logging.DEBUG, dest=dest, help="every solver iteration, as lines"
@@ -315,12 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"cold starts: the default guess's arm seeds, then seeded Sobol points about them (default {DEFAULT_STARTS})",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbed starts (default 0)")
-    p.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help="processes for the starts (default: the number of cores)",
-    )
+    _workers_option(p, "for the starts")
     p.add_argument(
         "--method",
         choices=("ipopt", "slsqp"),
@@ -355,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     _limit_option(p, "every chain")
     p.add_argument("--executor", choices=("local", "dask"), default="local", help="process pool or dask.distributed")
     p.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
-    p.add_argument("--workers", type=_positive_int, default=2, help="parallel workers (default 2)")
+    _workers_option(p, "for the chains")
     p.add_argument(
         "--restart",
         action="store_true",
@@ -427,9 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "check", common)
     p.add_argument("paths", nargs="+", help="gait files (.npz) or folders of them")
-    p.add_argument(
-        "--workers", type=_positive_int, default=os.cpu_count() or 1, help="processes (default: the number of cores)"
-    )
+    _workers_option(p, "")
     p.add_argument(
         "--manifest",
         default=None,
@@ -441,5 +449,5 @@ def build_parser() -> argparse.ArgumentParser:
 def _batch_arguments(p: argparse.ArgumentParser, out: str) -> None:
     """The arguments of a command over many gait files: the files, its process pool and its output folder."""
     p.add_argument("files", nargs="+", help="gait files (.npz)")
-    p.add_argument("--workers", type=_positive_int, default=1, help="processes, one gait at a time each (default 1)")
+    _workers_option(p, "one gait at a time each")
     p.add_argument("--out", default=out, help=f"output folder (default {out}/)")

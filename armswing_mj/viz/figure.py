@@ -71,8 +71,11 @@ def joint_colour(name: str) -> str:
 
 
 def gait_label(gait: Gait) -> str:
-    """ "active arms, V = 1 m/s, k = 0 N m/rad": how figures name a gait."""
-    return f"{gait.mode} arms, V = {gait.speed:g} m/s, k = {gait.stiffness:g} N m/rad"
+    """ "active arms, V = 1 m/s, k = 0 N m/rad": how figures name a gait; a gait of another problem than the
+    paper's says which (", margins problem"), so that no figure passes it off as the paper's."""
+    problem = gait.meta.problem
+    other = f", {problem} problem" if problem and problem != "paper" else ""
+    return f"{gait.mode} arms, V = {gait.speed:g} m/s, k = {gait.stiffness:g} N m/rad{other}"
 
 
 def _as_gait(gait) -> Gait:

@@ -248,7 +248,7 @@ def plot_readme(
         bbox_to_anchor=(0.99, 0.0),
     )
     fig.suptitle(
-        f"Planar 9-link biped of Kaddar, Aoustin and Chevallereau (2015) in MuJoCo: {gait_label(gait)}", fontsize=10
+        f"Planar 9-link biped of Kaddar, Aoustin and Chevallereau (2015) in MuJoCo\n{gait_label(gait)}", fontsize=10
     )
-    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.1, top=0.84)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.1, top=0.8)
     return save_figure(fig, path, dpi=150, tight=False)
