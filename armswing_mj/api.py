@@ -52,7 +52,16 @@ from armswing_mj.optim.solver import MAX_ITERATIONS
 from armswing_mj.robot.arms import ARM_MODES, ArmConfig
 from armswing_mj.robot.gaitfile import Gait, gait_file_name, load_gait, write_gait
 from armswing_mj.robot.model import load_model as _load_model
-from armswing_mj.robot.params import MAX_WALKING_SPEED, OPEN_LIMITS, PROBLEMS, check_speed, parse_limit, solve_limits
+from armswing_mj.robot.params import (
+    DEFAULT_SAMPLES,
+    MAX_WALKING_SPEED,
+    OPEN_LIMITS,
+    PROBLEMS,
+    check_samples,
+    check_speed,
+    parse_limit,
+    solve_limits,
+)
 from armswing_mj.robot.workers import Terminated, sigterm_as_interrupt
 from armswing_mj.study.execute import StudyFailed, StudyInterrupted
 from armswing_mj.viz.render import FPS_RANGE, SLOW_MOTION_RANGE, VIDEO_FPS, check_rendering
@@ -65,6 +74,7 @@ __all__ = [
     "ARM_MODES",
     "CONTROLLERS",
     "DEFAULT_METHOD",
+    "DEFAULT_SAMPLES",
     "DEFAULT_STARTS",
     "FPS_RANGE",
     "MAX_ITERATIONS",
@@ -85,6 +95,7 @@ __all__ = [
     "Terminated",
     "check",
     "check_rendering",
+    "check_samples",
     "check_speed",
     "consistency",
     "describe",
@@ -210,6 +221,7 @@ def optimize(
     progress: Callable[[TraceRow], None] | None = None,
     arms: ArmConfig | None = None,
     limits: dict[str, Any] | None = None,
+    samples: tuple[int, int] = DEFAULT_SAMPLES,
 ) -> Gait:
     """The optimal gait of one arm mode at one speed: the multi-start of ``armswing optimize``.
 
@@ -223,6 +235,7 @@ def optimize(
       arms: the arm configuration, parsed already (:func:`parse_arms`), instead of ``mode`` and ``stiffness``.
       limits: limits set on top of the problem's (the keys of :data:`OPEN_LIMITS` with their units, e.g.
         ``{"mu": 0.5}``; a margin of its own makes the problem ``custom``); the gait file records every limit.
+      samples: (n_ds, n_ss), the samples of double and single support (odd, 3-101; default (11, 31)).
 
     Returns the :class:`Gait`; ``gait.meta.solver`` is the solver's record (status, iterations,
     violation, and every start's). Raises :class:`NotConverged` when no start converges (no gait is
@@ -233,6 +246,7 @@ def optimize(
         arms=arms,
         speed=speed,
         limits=solve_limits(problem, limits),
+        samples=check_samples(samples),
         starts=starts,
         seed=seed,
         workers=workers,

@@ -350,3 +350,15 @@ def test_a_limit_set_on_the_command_line_is_solved_recorded_and_judged(tmp_path)
     run, data = replay(mu, 2)
     friction = Report(data, run).checks["friction_ratio"]
     assert friction["threshold"] == 0.5
+
+
+@pytest.mark.slow
+def test_the_samples_are_a_named_option_in_the_file_s_name_and_meta(tmp_path):
+    """--samples N_DS,N_SS: the solve's samples per phase, recorded in meta.samples and in the file's name
+    (a file of the default samples keeps the plain name); its step holds N_DS + N_SS samples."""
+    argv = ["optimize", "--mode", "bound", "--speed", "1.0", "--starts", "1", "--quiet", "--samples", "7,21"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    (path,) = tmp_path.glob("*.npz")
+    assert path.name == "bound_1.0_s7-21.npz"
+    gait = load_gait(path)
+    assert tuple(gait.meta.samples) == (7, 21) and gait.t.size == 28 and gait.meta.solver["status"] == "converged"

@@ -68,6 +68,12 @@ PROBES = [
         2,
     ),
     (
+        "an even sample count",
+        lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--samples", "10,31", "--out", str(d)],
+        "samples must be [n_ds, n_ss]: odd sample counts 3-101",
+        2,
+    ),
+    (
         "out where nothing can be written",
         lambda d: ["optimize", "--mode", "bound", "--speed", "1", "--out", "/proc/none"],
         "cannot write there",

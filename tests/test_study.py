@@ -127,7 +127,7 @@ def test_a_point_no_start_solves_runs_the_default_multistart_in_the_second_pass(
         ({"chains": [{"name": "a", "mode": "active", "cold": "x"}]}, "cold: expected START:STOP:STEP"),
         (
             {"chains": [{"name": "a", "mode": "active", "samples": [10, 31]}]},
-            r"samples must be \[n_ds, n_ss\]: odd sample counts >= 3 .*, got \[10, 31\]",
+            r"samples must be \[n_ds, n_ss\]: odd sample counts 3-101 .*, got \[10, 31\]",
         ),
         ({"chains": [{"name": "a", "mode": "active", "samples": 21}]}, "samples must be"),
         (

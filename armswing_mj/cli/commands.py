@@ -92,7 +92,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     warm = [api.load_gait(path) for path in args.warm_start or ()]
     out = _writable(args.out)
     limits = dict(args.limit or ())
-    name = api.gait_file_name(arms, args.speed, limits=api.solve_limits(args.problem, limits))
+    name = api.gait_file_name(arms, args.speed, limits=api.solve_limits(args.problem, limits), samples=args.samples)
     target = _new_gait_file(out / name, args.force)
     log.info(
         "optimizing %s at V = %s m/s (%s problem): %d guess starts%s, %s, %d worker%s",
@@ -116,6 +116,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         method=args.method,
         max_iterations=args.max_iterations,
         limits=limits,
+        samples=args.samples,
     )
     print(f"wrote {api.write_gait(target, gait)}")
     return 0

@@ -71,6 +71,18 @@ def _workers_option(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def _samples(text: str) -> tuple[int, int]:
+    """``N_DS,N_SS``: the samples per phase of a solve (api.check_samples' rule)."""
+    try:
+        counts = [int(n) for n in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N_DS,N_SS (two odd integers), got {text!r}") from None
+    try:
+        return api.check_samples(counts)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _speed(text: str) -> float:
     try:
         return api.check_speed(float(text))
@@ -317,6 +329,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out", help="output folder (default out/): MODE_V[_kK][_TAG].npz")
     p.add_argument("--force", action="store_true", help="replace the gait file if it exists (else refused)")
     _limit_option(p, "the solve")
+    p.add_argument(
+        "--samples",
+        type=_samples,
+        default=api.DEFAULT_SAMPLES,
+        metavar="N_DS,N_SS",
+        help=f"samples of double and single support, odd, 3-101 (default {api.DEFAULT_SAMPLES[0]},"
+        f"{api.DEFAULT_SAMPLES[1]}; others are named in the file: _sN_DS-N_SS)",
+    )
     p.add_argument(
         "--warm-start",
         action="append",

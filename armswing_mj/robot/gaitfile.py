@@ -25,7 +25,7 @@ import numpy as np
 
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.atomic import atomic_path
-from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits, limits_tag, problem_limits
+from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, limits_tag, problem_limits
 from armswing_mj.robot.phases import Phase
 
 SCHEMA = "armswing-gait/1"
@@ -67,15 +67,22 @@ MAX_SPEED, MAX_STEP_LENGTH, MAX_STEP_TIME = 10.0, 5.0, 10.0
 
 
 def gait_file_name(
-    arms: ArmConfig, speed: float, *, prefix: str | None = None, limits: GaitLimits | None = None
+    arms: ArmConfig,
+    speed: float,
+    *,
+    prefix: str | None = None,
+    limits: GaitLimits | None = None,
+    samples: tuple[int, int] = DEFAULT_SAMPLES,
 ) -> str:
-    """The one naming scheme of gait files: ``PREFIX_V[_kK][TAG].npz`` (PREFIX the arm mode unless given, V
-    as :func:`speed_tag`, K in N m/rad, ``free`` for a free stiffness; TAG the problem of ``limits``,
-    :func:`~armswing_mj.robot.params.limits_tag`: none for the paper's, ``_margins``, or
-    ``_custom-HASH``; a study's chain names say their problem, so its files take no tag)."""
+    """The one naming scheme of gait files: ``PREFIX_V[_kK][_sNDS-NSS][TAG].npz`` (PREFIX the arm mode unless
+    given, V as :func:`speed_tag`, K in N m/rad, ``free`` for a free stiffness; the samples per phase when
+    they are not the default's; TAG the problem of ``limits``, :func:`~armswing_mj.robot.params.limits_tag`:
+    none for the paper's, ``_margins``, or ``_custom-HASH``; a study's chain names say their problem, so
+    its files take no tag)."""
     spring = f"_k{arms.stiffness_text}" if arms.free or arms.stiffness else ""
+    finer = f"_s{samples[0]}-{samples[1]}" if tuple(samples) != DEFAULT_SAMPLES else ""
     tag = limits_tag(limits) if limits is not None else ""
-    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}{tag}.npz"
+    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}{finer}{tag}.npz"
 
 
 class GaitFileError(ValueError):

@@ -33,6 +33,25 @@ def check_number(
 #: solve asks for others: a long double support whose front foot loads fast needs more
 #: (docs/resonance_held_T/: 21 in double support).
 DEFAULT_SAMPLES = (11, 31)
+#: The largest sample count of a phase a solve takes (its cost grows with the samples; 21 + 31 solve in minutes).
+MAX_SAMPLES = 101
+SAMPLES_RULE = (
+    f"[n_ds, n_ss]: odd sample counts 3-{MAX_SAMPLES} of double and single support "
+    f"(default [{DEFAULT_SAMPLES[0]}, {DEFAULT_SAMPLES[1]}])"
+)
+
+
+def check_samples(value: object) -> tuple[int, int]:
+    """(n_ds, n_ss) of a solve: two odd integers in [3, MAX_SAMPLES] (Simpson's rule); ValueError otherwise."""
+    if not (
+        isinstance(value, list | tuple)
+        and len(value) == 2
+        and all(isinstance(n, int) and not isinstance(n, bool) and 3 <= n <= MAX_SAMPLES and n % 2 for n in value)
+    ):
+        raise ValueError(f"samples must be {SAMPLES_RULE}, got {value!r}")
+    return value[0], value[1]
+
+
 #: Iteration cap of one solve: SLSQP crawls for several hundred iterations on some passive-arm
 #: optima of the paper's problem before it meets its tolerance (on 21 samples of double support,
 #: over a thousand: docs/resonance_held_T/).

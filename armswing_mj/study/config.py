@@ -20,8 +20,10 @@ from armswing_mj.robot.params import (
     DEFAULT_STARTS,
     MAX_ITERATIONS,
     OPEN_LIMITS,
+    SAMPLES_RULE,
     GaitLimits,
     check_problem,
+    check_samples,
     check_speed,
     problem_limits,
 )
@@ -51,7 +53,7 @@ CHAIN_KEYS = {
     "seeds": "a list of other chains' names (solved first; their least-C gait at a point's speed "
     "is one more start of the point)",
     "cold": "a range of the chain's speeds whose points also run the default multi-start besides their warm starts",
-    "samples": "[n_ds, n_ss]: odd sample counts >= 3 of double and single support (default [11, 31])",
+    "samples": SAMPLES_RULE,
     "max_iterations": f"an integer >= 1: the solver's iterations per start, its restarts included "
     f"(default {MAX_ITERATIONS})",
     "starts": f"an integer >= 1: the starts of the default multi-start where a point runs one (default {DEFAULT_STARTS})",
@@ -289,7 +291,7 @@ def _chain_of(name: str, entry: dict, *, speeds: str, problem: str, method: str)
         overrides=_overrides(entry.get("limits", {})),
         seeds=tuple(seeds),
         cold=_cold(entry, vs),
-        samples=_samples(entry.get("samples", list(DEFAULT_SAMPLES))),
+        samples=check_samples(entry.get("samples", list(DEFAULT_SAMPLES))),
         max_iterations=_count(entry.get("max_iterations", MAX_ITERATIONS), "max_iterations"),
         starts=_count(entry.get("starts", DEFAULT_STARTS), "starts"),
         continuation=continuation,
@@ -362,16 +364,6 @@ def _cold(entry: dict, speeds: list[float]) -> tuple[float, ...]:
     if not set(cold) <= set(speeds):
         raise ValueError(f"cold must be {CHAIN_KEYS['cold']} ({speeds}), got {entry['cold']!r}")
     return tuple(cold)
-
-
-def _samples(samples: object) -> tuple[int, int]:
-    if not (
-        isinstance(samples, list)
-        and len(samples) == 2
-        and all(isinstance(n, int) and not isinstance(n, bool) and n >= 3 and n % 2 for n in samples)
-    ):
-        raise ValueError(f"samples must be {CHAIN_KEYS['samples']}, got {samples!r}")
-    return samples[0], samples[1]
 
 
 def _count(value: object, key: str) -> int:
