@@ -44,6 +44,22 @@ def test_the_python_example_runs_as_a_script(tmp_path):
     assert (tmp_path / "out" / "bound_1.0.npz").is_file() and (tmp_path / "out" / "active_1.0.mp4").is_file()
 
 
+@pytest.mark.slow
+def test_the_limit_and_env_examples_run_as_scripts(tmp_path):
+    """examples/vary_a_limit.py (a limit varied, each optimum judged by MuJoCo against its own mu) and
+    examples/walk_the_env.py (the env under its reference controller), run as a user runs them."""
+    limit = _run_script(ROOT / "examples" / "vary_a_limit.py", tmp_path)
+    assert limit.returncode == 0, limit.stderr[-2000:]
+    lines = [line for line in limit.stdout.splitlines() if line.startswith("mu = ")]
+    assert [line.split(" ")[2] for line in lines] == ["0.7", "0.4"]
+    assert all(f"against {line.split(' ')[2]};" in line for line in lines)  # the replay reads the gait's mu
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.npz")) == ["bound_1.0_mu0.4.npz", "bound_1.0_mu0.7.npz"]
+    (tmp_path / "gaits").unlink()
+    walk = _run_script(ROOT / "examples" / "walk_the_env.py", tmp_path)
+    assert walk.returncode == 0, walk.stderr[-2000:]
+    assert "zero residual: return" in walk.stdout and "over 2000 steps" in walk.stdout.splitlines()[0]
+
+
 def test_the_getting_started_page_shows_the_example_as_it_is():
     page = (ROOT / "docs" / "getting-started.md").read_text().split("## Python API", 1)[1]
     assert re.search(r"```python\n(.*?)```", page, re.DOTALL).group(1) == EXAMPLE.read_text()
