@@ -6,6 +6,7 @@ import sys
 import warnings
 
 import gymnasium
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -145,7 +146,9 @@ def test_reward_is_the_sum_of_its_terms_over_a_random_rollout(mode):
         assert np.all(np.isfinite(obs)) and obs in env.observation_space
         assert reward == info["reward_speed"] + info["reward_ctrl"] + info["reward_survive"] + info["reward_tracking"]
         assert info["x_velocity"] * u.dt == pytest.approx(info["x_position"] - x_before, abs=1e-12)
-        assert info["reward_ctrl"] == pytest.approx(-1e-4 * np.sum(u.data.actuator_force**2), rel=1e-12)
+        applied = u.data.actuator_force / u.torque_bound
+        assert info["reward_ctrl"] == pytest.approx(-0.1 * np.sum(applied**2), rel=1e-12)
+        assert info["torque_squared"] == pytest.approx(np.sum(u.data.actuator_force**2), rel=1e-12)
         assert info["reward_survive"] == (1.0 if u.is_healthy else 0.0)
         if terminated or truncated:
             env.reset()
@@ -205,7 +208,8 @@ def test_residual_zero_action_applies_the_reference_controllers_torque(gait):
         residual = control.clock.step == 2 and rng.random() < 0.5  # a third step with some residual actions
         action = rng.uniform(-0.02, 0.02, size=u.model.nu) if residual else np.zeros(u.model.nu)
         *_, terminated, _, _ = env.step(action)
-        assert np.allclose(u.data.ctrl, np.clip(tau + action * bound, -bound, bound), rtol=0, atol=1e-12)
+        expected = np.clip(tau + action * u.residual_scale * bound, -bound, bound)  # 0.1 of the bound
+        assert np.allclose(u.data.ctrl, expected, rtol=0, atol=1e-12)
         assert not terminated
     assert u.x_position - x0 == pytest.approx(3 * g.step_length, rel=0.15)
 
@@ -399,15 +403,26 @@ def test_off_screen_render_modes_pass_the_render_checker(mode):
         env_render_passive_checker(env.unwrapped)  # what check_env's render check runs in each mode
 
 
-def test_human_render_mode_is_native():
+def test_human_render_mode_is_native(monkeypatch):
     """The human mode is declared: gymnasium.make keeps it (no HumanRendering wrapper over rgb_array). Its
-    window needs a display, so the env is not reset here."""
+    window needs a display (one is named here; the env is not reset, which would open it)."""
+    monkeypatch.setenv("DISPLAY", ":99")
     env = make("bound", render_mode="human")
     assert env.unwrapped.render_mode == "human" and "human" in env.unwrapped.metadata["render_modes"]
     wrapper = env
     while wrapper is not env.unwrapped:
         assert not isinstance(wrapper, gymnasium.wrappers.HumanRendering)
         wrapper = wrapper.env
+
+
+def test_human_render_mode_without_a_display_is_a_one_line_error(monkeypatch):
+    """Without a display a window cannot open (MuJoCo's GLFW would abort the process): refused at
+    construction, naming the off-screen mode."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(ValueError, match="render_mode 'human' opens a window: expected a display") as exc:
+        gymnasium.make(ENV_ID, arm_mode="bound", render_mode="human")
+    assert "\n" not in str(exc.value) and "rgb_array" in str(exc.value)
 
 
 def test_the_xml_file_holds_the_physics(tmp_path):
@@ -443,6 +458,8 @@ def test_vector_envs(mode):
         ({"healthy_z_range": 0.6}, r"healthy_z_range must be \(low, high\).*got 0.6"),
         ({"normalize_actions": "yes"}, "normalize_actions must be True or False, got 'yes'"),
         ({"ctrl_cost_weight": float("inf")}, "ctrl_cost_weight must be a finite number >= 0"),
+        ({"residual_scale": 0.0}, "residual_scale must be a finite number > 0"),
+        ({"residual_scale": 1.5}, r"residual_scale must be in \(0, 1\]"),
         ({"render_mode": "ascii"}, "render_mode must be None or one of human, rgb_array"),
         ({"xml_file": "no/such.xml"}, "xml_file must be an existing MJCF file, got 'no/such.xml'"),
     ],
@@ -508,3 +525,79 @@ def test_a_blown_up_simulation_ends_the_episode_and_pays_no_survival():
     assert info["reward_survive"] == 0.0 and not env.unwrapped.is_healthy
     env.reset(seed=1)
     assert env.unwrapped.is_healthy  # a reset clears it
+
+
+@pytest.mark.parametrize("mode, residual", [("bound", False), ("active", False), ("passive", False), ("active", True)])
+def test_no_action_in_the_box_costs_more_than_a_healthy_step_earns(mode, residual):
+    """The control cost of every corner of the action box (the largest torques: each at its bound, or the
+    reference's plus the residual's, clipped) stays below the healthy reward, so that staying up always
+    pays more than falling (0 after the fall); at the default weight at most 0.1 nu = 0.8."""
+    env = make(gait=f"{mode}_1.0", residual=True) if residual else make(mode)
+    u = env.unwrapped
+    nu = u.model.nu
+    corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * nu)).reshape(nu, -1).T
+    worst = 0.0
+    for corner in corners:
+        env.reset(seed=0)
+        *_, info = env.step(corner)
+        worst = max(worst, -info["reward_ctrl"])
+    assert 0 < worst <= 0.1 * nu + 1e-12 and worst < u.reward_weights.healthy
+
+
+def test_a_random_policy_s_healthy_steps_earn_more_than_falling():
+    """A uniformly random policy (active arms, torques anywhere in the box) falls, yet every healthy step's
+    reward is positive, above the 0 that termination leaves it: falling early never pays."""
+    env = make("active")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    healthy, falls = [], 0
+    for _ in range(3000):
+        *_, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        if info["reward_survive"] > 0:
+            healthy.append(reward)
+        if terminated or truncated:
+            falls += terminated
+            env.reset()
+    assert falls >= 1 and len(healthy) > 100
+    assert min(healthy) > 0 and np.mean(healthy) > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("frame_skip", [2, 10, 20])
+def test_the_zero_residual_walks_twenty_steps_at_any_policy_period(frame_skip):
+    """Residual mode with the zero action at a policy period of 1, 5 and 10 ms: the reference controller runs
+    at 1 ms inside each step (held over 5 ms it would ring and fall), so the biped walks 20 steps."""
+    g = load_gait(GAITS / "active_1.0.npz")
+    env = gymnasium.make(ENV_ID, reference_gait=g, residual=True, frame_skip=frame_skip, episode_duration=30.0)
+    env.reset(seed=1)
+    u = env.unwrapped
+    x0, zero = u.x_position, np.zeros(u.model.nu)
+    while u.clock.step < 20:
+        *_, terminated, truncated, _ = env.step(zero)
+        assert not terminated and not truncated, f"fell at t = {u.data.time:.3f} s, step {u.clock.step}"
+    assert u.x_position - x0 == pytest.approx(20 * g.step_length, rel=0.15)
+
+
+@pytest.mark.parametrize("phase", [0.0, 0.3, 0.6])
+def test_the_first_observation_s_contact_flags_are_the_feet_the_state_stands_on(phase):
+    """reset()'s observation is its state's (a zero-time forward gives the same but for the flags), and its
+    contact flags are the feet on the floor (within 10 um: the reset places them within 1 um), which MuJoCo
+    lists as contacts only once a step has pressed them in: the stance foot's heel and toe in single
+    support, the front heel and the rear toe in double support."""
+    env = make(gait="active_1.0", reset_noise_scale=0.0)
+    obs, _ = env.reset(seed=0, options={"phase": phase})
+    u = env.unwrapped
+    mujoco.mj_forward(u.model, u.data)
+    flags = u.physics.on_floor(u.data)
+    assert np.array_equal(obs, u._get_obs(flags))
+    single = (phase % 0.5) * 2 * u.gait.step_time > u.gait.ds_time
+    stance = 2 if phase >= 0.5 else 0  # foot 1 in the first step, foot 2 (the legs swapped) in the second
+    expected = np.zeros(4)
+    if single:
+        expected[stance : stance + 2] = 1.0
+        assert np.array_equal(flags, expected), flags
+    else:  # the front heel and the rear toe (at the landing the rear foot is still flat: its heel too)
+        expected[[0, 3] if phase < 0.5 else [2, 1]] = 1.0
+        assert np.array_equal(flags * expected, expected) and flags.sum() <= 3, flags
+    env.step(np.zeros(u.model.nu))
+    assert np.array_equal(u.contact_flags() * expected, expected)  # pressed in: MuJoCo's contacts agree

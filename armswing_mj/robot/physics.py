@@ -130,6 +130,17 @@ class Physics:
                     flags[geoms.index(other)] = 1.0
         return flags
 
+    def on_floor(self, data: mujoco.MjData, tolerance: float = 1e-5) -> np.ndarray:
+        """(4,) 1.0 where the contact geoms of :data:`CONTACTS` lie within ``tolerance`` (m) of the floor, by
+        ``mj_geomDistance`` at ``data``'s positions: the feet a placed state (a reset onto a gait) stands on,
+        which MuJoCo's contacts list only once a step has pressed them in (a geom resting at +1 um is none)."""
+        return np.array(
+            [
+                float(mujoco.mj_geomDistance(self.model, data, geom, self._floor, 1.0, None) <= tolerance)
+                for geom in self._contact_geoms
+            ]
+        )
+
     # indices by name
     def qpos_index(self, joint: str) -> int:
         """qpos address of a joint."""

@@ -18,7 +18,7 @@ from armswing_mj.walk.env_observation import Observation
 from armswing_mj.walk.env_options import RENDER_MODES, EnvOptions, reset_phase
 from armswing_mj.walk.env_pushes import draw_pushes, push_force
 from armswing_mj.walk.env_reward import RewardWeights, reward_terms
-from armswing_mj.walk.loop import ClosedLoop
+from armswing_mj.walk.loop import ClosedLoop, control_frames
 from armswing_mj.walk.push import torso_wrench
 from armswing_mj.walk.reference import Reference
 
@@ -59,10 +59,13 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     ``p 2 T`` on ``reset(options={"phase": p})`` (0 by default); ``info["reference_time"]``.
 
     ## Control period
-    ``frame_skip`` 2 by default: a 1 ms control period. The stance ankle holds the whole body
-    as an inverted pendulum and needs a servo stiffer than m g l (800 N m/rad); held over 2.5 ms
-    (``frame_skip`` 5) or 5 ms (10) that servo rings, and the reference controller falls within
-    4 steps, while at 1 ms it walks every committed gait for 20 steps (tests/test_env.py).
+    ``frame_skip`` 2 by default: a 1 ms control period; the policy acts once every ``frame_skip``
+    physics steps. Inside a step the reference controller (residual mode), the reference clock and
+    the pushes run at 1 ms (0.5 ms where ``frame_skip`` is odd), whatever the policy's period: the
+    stance ankle holds the whole body as an inverted pendulum and needs a servo stiffer than m g l
+    (800 N m/rad), which rings when held over 2.5 ms or more (a reference controller run at the
+    policy's period falls within 4 steps), while at 1 ms it walks every committed gait for 20 steps
+    (tests/test_env.py), and the zero residual walks at any ``frame_skip``.
 
     ## Action space
     ``Box(-1, 1, (nu,), float32)`` by default: the action is the joint torque divided by the
@@ -78,9 +81,11 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     | passive | same as bound (the shoulders swing freely, optional spring)          |
     | active  | same, then shoulder_1, shoulder_2                                    |
 
-    With ``residual=True`` (needs a reference gait) the action's torque is added to the reference
-    controller's, :meth:`reference_torque`, and the sum clipped to ``ctrlrange``: the zero action
-    walks the gait.
+    With ``residual=True`` (needs a reference gait) the action commands ``residual_scale`` (default
+    0.1) of the bound (``Box(-1, 1)`` normalised, else ``Box(-scale bound, scale bound)`` N m), added to
+    the reference controller's torque (:meth:`reference_torque`, recomputed every 1 ms inside the step)
+    and the sum clipped to ``ctrlrange``: the zero action walks the gait, and a policy's exploration
+    starts as a perturbation of it, not a replacement.
 
     ## Observation space
     ``Box(low, high, (n,), float64)``, each entry clipped to its bounds: 10 m or rad for
@@ -98,6 +103,9 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     | nj (``reference_in_observation``) | q_ref: the reference's joint angles at t_ref     | rad        |
     | nj (``reference_in_observation``) | qd_ref: the reference's joint rates at t_ref     | rad/s      |
 
+    The contact flags are MuJoCo's contacts; reset's are the feet within 10 um of the floor (a reset
+    places them within 1 um, and MuJoCo lists a contact only once a step has pressed it in).
+
     root_x is observed with ``exclude_current_positions_from_observation=False`` (excluded by
     default: the task is the same wherever the biped is), bounded by 10 m + 50 m/s x
     ``episode_duration`` (the distance at the rate bound).
@@ -114,8 +122,11 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
       of the centre of mass (m/s), V ``target_speed``: a bell around the target speed, not
       Walker2d's ``forward_reward_weight * x_velocity``, which grows with any speed (hence the
       name; faster than V earns less here).
-    - ``reward_ctrl``: ``-ctrl_cost_weight * tau^T tau``, tau the applied torques in N m (the
-      sthenic cost of the paper, N^2 m^2, per step), whatever the action mode.
+    - ``reward_ctrl``: ``-ctrl_cost_weight * sum((tau / bound)^2)``, tau the applied torques (the
+      mean over the step's 1 ms periods), each over its actuator's bound, whatever the action mode: at
+      most ``ctrl_cost_weight * nu`` (0.8 with active arms at the default 0.1), below
+      ``healthy_reward`` (1), so that a healthy step always earns more than the 0 of having fallen.
+      ``info["torque_squared"]`` is the step's mean tau^T tau, N^2 m^2 (the paper's sthenic integrand).
     - ``reward_survive``: ``healthy_reward`` while healthy (see Episode end), else 0.
     - ``reward_tracking`` (with a reference and ``tracking_reward_weight`` > 0, else 0):
       ``tracking_reward_weight * exp(-|q - q_ref(t_ref)|^2 / 0.1)`` over the joints (rad).
@@ -212,7 +223,9 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             self.reference = Reference(self.gait)
             self.controller = ReferenceController(self.gait, torque_limit=self.torque_bound)
         self.clock = PhaseClock(self.gait) if self.gait is not None else None
-        self.loop = ClosedLoop(m, self.data, self.physics, self.clock, frame_skip=self.frame_skip)
+        inner = control_frames(m)  # the reference's own period inside a policy period (its servo rings slower)
+        inner = inner if self.frame_skip % inner == 0 else 1
+        self.loop = ClosedLoop(m, self.data, self.physics, self.clock, frame_skip=inner)
         self._clock_last, self._start_phase = 0.0, 0.0
         self._root_x, self._root_z = self.physics.qpos_index("root_x"), self.physics.qpos_index("root_z")
         self._joints = self.physics.joints
@@ -237,7 +250,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         return model, mujoco.MjData(model)
 
     def _set_action_space(self):
-        self.actions = Actions(self.model.actuator_ctrlrange, normalize=self.normalize_actions)
+        scale = self.residual_scale if self.residual else 1.0
+        self.actions = Actions(self.model.actuator_ctrlrange, normalize=self.normalize_actions, scale=scale)
         self.action_space = self.actions.space
         return self.action_space
 
@@ -337,37 +351,41 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         return self.observe(self.data, self.contact_flags() if flags is None else flags, phase, ref)
 
     def step(self, action):
-        tau = self.torque(action)
-        if self.residual:
-            tau = tau + self.reference_torque()
+        """One policy period (``frame_skip`` physics steps) of ``action``: the action's torque held, and in
+        residual mode added to the reference controller's, which runs at its own period inside (1 ms, or
+        0.5 ms where ``frame_skip`` is odd), as do the reference clock and the pushes."""
+        residual = self.torque(action)
         x_before = self.x_position
-        time_before = float(self.data.time)
-        force = self._push(time_before)
-        self.loop.hold(self.actions.clip(tau))
+        effort = torque_squared = force = 0.0
+        periods = self.frame_skip // self.loop.frame_skip
+        for done in range(1, periods + 1):
+            time_before = float(self.data.time)
+            pushed = self._push(time_before)  # set (or cleared) every period
+            force = force or pushed
+            tau = self.actions.clip(residual + self.reference_torque() if self.residual else residual)
+            self.loop.hold(tau)
+            effort, torque_squared = effort + self.actions.effort(tau), torque_squared + float(tau @ tau)
+            if float(self.data.time) < time_before + 0.5 * self.loop.period:  # MuJoCo reset the state mid-step
+                raised = [w.name[len("mjWARN_") :] for w in _UNSTABLE if self.data.warning[w].number > 0]
+                self._unstable = ", ".join(raised) or "reset"
+                self.data.time = time_before + self.loop.period  # the episode's clock runs on
+            if self.reference is not None:  # as ReferenceController.__call__ with contact flags
+                self.loop.advance_clock(float(self.data.time) - self._clock_last)
+                self._clock_last = float(self.data.time)
+            if self._unstable:  # the step ends here, its clock at the period's end
+                self.data.time += (periods - done) * self.loop.period
+                break
         mujoco.mj_rnePostConstraint(self.model, self.data)  # as MujocoEnv.do_simulation: cfrc_ext for the user
-        if float(self.data.time) < time_before + 0.5 * self.dt:  # MuJoCo reset the state (and the time) mid-step
-            raised = [w.name[len("mjWARN_") :] for w in _UNSTABLE if self.data.warning[w].number > 0]
-            self._unstable = ", ".join(raised) or "reset"
-            self.data.time = time_before + self.dt  # the episode's clock runs on
         x_after = self.x_position
         flags = self.contact_flags()
         ref = None
-        if self.reference is not None:
-            t = float(self.data.time)
-            if t > self._clock_last:  # as ReferenceController.__call__ with contact flags
-                self.loop.advance_clock(t - self._clock_last)
-                self._clock_last = t
-            if self.reference_in_observation or self.reward_weights.tracking > 0:
-                ref = self._reference_sample()
+        if self.reference is not None and (self.reference_in_observation or self.reward_weights.tracking > 0):
+            ref = self._reference_sample()
         velocity = self.com_velocity
         healthy = self.is_healthy
         error = None if ref is None else self.data.qpos[self._joints] - ref.qpos[0, self._joints]
         terms = reward_terms(
-            self.reward_weights,
-            velocity=velocity,
-            actuator_force=self.data.actuator_force,
-            healthy=healthy,
-            tracking_error=error,
+            self.reward_weights, velocity=velocity, effort=effort / done, healthy=healthy, tracking_error=error
         )
         reward = terms["reward_speed"] + terms["reward_ctrl"] + terms["reward_survive"] + terms["reward_tracking"]
         terminated = (not healthy) and self.terminate_when_unhealthy
@@ -376,6 +394,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             "z_distance_from_origin": self.z_distance_from_origin,
             "x_velocity": (x_after - x_before) / self.dt,
             **terms,
+            "torque_squared": torque_squared / done,
             "com_velocity": velocity,
             "push_force": force,
             **self._state_info(),
@@ -422,7 +441,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         self.push_schedule = draw_pushes(
             self.np_random, duration=self.episode_duration, interval=self.push_interval, impulse=self.push_impulse
         )
-        return self._get_obs()
+        return self._get_obs(self.physics.on_floor(self.data))  # the feet the state stands on, none pressed in yet
 
     def _push(self, t: float) -> float:
         """Set the torso's xfrc_applied for the push acting at time ``t`` (zero if none); its force, N."""

@@ -47,7 +47,7 @@ class EnvOptions:
     | ``shoulder_stiffness``                         | None        | N m/rad; the gait's, else 0                |
     | ``target_speed``                               | None        | m/s; the gait's speed, else 1.0            |
     | ``speed_reward_weight``                        | 1.0         | weight of the speed bell                   |
-    | ``ctrl_cost_weight``                           | 1e-4        | 1/(N^2 m^2), weight of tau^T tau           |
+    | ``ctrl_cost_weight``                           | 0.1         | weight of sum (tau / bound)^2 (<= nu)      |
     | ``healthy_reward``                             | 1.0         | reward per healthy step                    |
     | ``tracking_reward_weight``                     | 0.0         | weight of the tracking bell                |
     | ``terminate_when_unhealthy``                   | True        | terminate when unhealthy                   |
@@ -57,6 +57,7 @@ class EnvOptions:
     | ``exclude_current_positions_from_observation`` | True        | leave root_x out of the observation        |
     | ``normalize_actions``                          | True        | actions in [-1, 1]; False: N m             |
     | ``residual``                                   | False       | action added to the reference controller's |
+    | ``residual_scale``                             | 0.1         | residual's share of the bound, (0, 1]      |
     | ``reference_in_observation``                   | False       | observe q_ref, qd_ref                      |
     | ``episode_duration``                           | 20.0        | s of simulated time, then truncated        |
     | ``render_mode``                                | None        | human, rgb_array, depth_array, rgbd_tuple  |
@@ -73,7 +74,7 @@ class EnvOptions:
     shoulder_stiffness: float | None = None
     target_speed: float | None = None
     speed_reward_weight: float = 1.0
-    ctrl_cost_weight: float = 1e-4
+    ctrl_cost_weight: float = 0.1
     healthy_reward: float = 1.0
     tracking_reward_weight: float = 0.0
     terminate_when_unhealthy: bool = True
@@ -83,6 +84,7 @@ class EnvOptions:
     exclude_current_positions_from_observation: bool = True
     normalize_actions: bool = True
     residual: bool = False
+    residual_scale: float = 0.1
     reference_in_observation: bool = False
     episode_duration: float = 20.0
     render_mode: str | None = None
@@ -108,6 +110,7 @@ class EnvOptions:
         "exclude_current_positions_from_observation",
         "normalize_actions",
         "residual",
+        "residual_scale",
         "reference_in_observation",
         "xml_file",
     )
@@ -153,10 +156,19 @@ class EnvOptions:
         _set(self, "push_interval", interval)
         if not _positive_integer(self.frame_skip):
             raise ValueError(f"frame_skip must be a positive integer, got {self.frame_skip!r}")
+        scale = check_number(self.residual_scale, name="residual_scale", unit="of the torque bound", strict=True)
+        if scale > 1.0:
+            raise ValueError(f"residual_scale must be in (0, 1] (a share of the torque bound), got {scale!r}")
+        _set(self, "residual_scale", scale)
 
     def _check_rendering(self) -> None:
         if self.render_mode is not None and self.render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {self.render_mode!r}")
+        if self.render_mode == "human" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ValueError(
+                "render_mode 'human' opens a window: expected a display (DISPLAY or WAYLAND_DISPLAY), got none; "
+                "render off-screen with render_mode='rgb_array'"
+            )
         for name, value in (("width", self.width), ("height", self.height)):
             if not _positive_integer(value):
                 raise ValueError(f"{name} must be a positive integer (pixels), got {value!r}")
@@ -226,7 +238,7 @@ def _interval(
 #: The options that are numbers >= 0, with their units; the (low, high) ranges, with theirs; the flags.
 _NUMBERS = {
     "speed_reward_weight": "1",
-    "ctrl_cost_weight": "1/(N^2 m^2)",
+    "ctrl_cost_weight": "1",
     "healthy_reward": "1",
     "tracking_reward_weight": "1",
     "reset_noise_scale": "m, rad, m/s, rad/s",

@@ -17,7 +17,7 @@ class RewardWeights:
     """The weights of the reward's terms, and the speed the speed term is a bell around."""
 
     speed: float  #: weight of the speed bell (1)
-    ctrl: float  #: 1/(N^2 m^2), weight of tau^T tau
+    ctrl: float  #: weight of |tau / bound|^2 (1): the largest control cost is ctrl nu
     healthy: float  #: reward per healthy step
     tracking: float  #: weight of the tracking bell (1)
     target_speed: float  #: V, m/s
@@ -27,18 +27,19 @@ def reward_terms(
     weights: RewardWeights,
     *,
     velocity: float,
-    actuator_force: np.ndarray,
+    effort: float,
     healthy: bool,
     tracking_error: np.ndarray | None,
 ) -> dict[str, float]:
     """The terms of one step's reward, by their ``info`` keys.
 
-    ``velocity``: the centre of mass's forward velocity, m/s; ``actuator_force`` (nu,): the applied
-    torques, N m; ``tracking_error`` (nj,): q - q_ref over the joints, rad, or None (no tracking term).
+    ``velocity``: the centre of mass's forward velocity, m/s; ``effort``: the step's mean |tau / bound|^2 of
+    the applied torques (1, at most nu); ``tracking_error`` (nj,): q - q_ref over the joints, rad, or None
+    (no tracking term).
     """
     terms = {
         "reward_speed": weights.speed * float(np.exp(-(((velocity - weights.target_speed) / SPEED_REWARD_WIDTH) ** 2))),
-        "reward_ctrl": -weights.ctrl * float(np.sum(actuator_force**2)),
+        "reward_ctrl": -weights.ctrl * effort,
         "reward_survive": weights.healthy if healthy else 0.0,
         "reward_tracking": 0.0,
     }
