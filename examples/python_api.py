@@ -12,9 +12,9 @@ def main() -> None:
     print(gait.meta.criterion, gait.meta.solver["status"])  # C in N^2 m s; "converged"
     am.write_gait("out/bound_1.0.npz", gait)
 
-    # a committed gait, judged in MuJoCo: consistency (open loop, no gains), walkability (10 steps)
+    # a committed gait, judged in MuJoCo: consistency (open loop, no gains), walkability (4 steps)
     active = am.load_gait("gaits/active_1.0.npz")
-    report = am.replay(active, steps=10)
+    report = am.replay(active, steps=4)
     print(report)  # every check: value, direction, threshold, unit
     print(report.passed, report.failed)
     am.render_video(active, "out/active_1.0.mp4", report=report, slow_motion=2)

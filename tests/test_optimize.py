@@ -233,21 +233,22 @@ def test_cli_bad_input_is_one_line_and_exit_2(argv, message, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed", [0.9, 1.0, 1.1])
-def test_free_stiffness_is_never_above_its_fixed_counterpart(speed):
-    """Nesting: the free-k problem contains the k = 0 problem, and is started from its optimum."""
+def test_free_stiffness_is_never_above_its_fixed_counterpart():
+    """Nesting: the free-k problem contains the k = 0 problem, and is started from its optimum (at 1 m/s;
+    tests/test_study.py holds the law over every speed of the committed study)."""
+    speed = 1.0
     _, fixed = optimize(Multistart(arms="active", speed=speed, starts=1))
     free_problem, free = optimize(Multistart(arms=ArmConfig("active", free=True), speed=speed, starts=1))
     assert fixed.converged and free.converged
     assert free.criterion <= fixed.criterion * (1 + 1e-9)
     assert any(s["label"].startswith("fixed-k optimum") for s in free.starts)
-    if speed == 1.0:  # a chain's next point: warm from the free optimum alone (its nesting was done)
-        _, warm = optimize(
-            Multistart(
-                arms=ArmConfig("active", free=True), speed=1.1, starts=0, warm=[gait_from_result(free_problem, free)]
-            )
+    # a chain's next point: warm from the free optimum alone (its nesting was done)
+    _, warm = optimize(
+        Multistart(
+            arms=ArmConfig("active", free=True), speed=1.1, starts=0, warm=[gait_from_result(free_problem, free)]
         )
-        assert warm.converged and not any(s["label"].startswith("fixed-k optimum") for s in warm.starts)
+    )
+    assert warm.converged and not any(s["label"].startswith("fixed-k optimum") for s in warm.starts)
 
 
 #: The command of a small multi-start (bound arms, 1 m/s, two starts, one worker), its --out to follow.

@@ -429,17 +429,16 @@ def test_a_seeded_chain_waits_for_its_seed_and_ends_at_or_below_it(tmp_path):
     ends at or below the seed's criterion, to IPOPT's tolerance (a warm solve from an optimum stops within
     its KKT tolerance of it: measured 6e-13 of C above, hence 1e-9 relative); where the warm solve does not
     converge, the second pass runs the default multi-start there, and the row is that multi-start's."""
-    from armswing_mj.optim.pipeline import DEFAULT_STARTS
-
+    seeded_chain = {"name": "seeded", "mode": "bound", "seeds": ["first"], "starts": 2}
     config = {
         "speeds": "1.0",
         "replay_steps": 1,
-        "chains": [{"name": "seeded", "mode": "bound", "seeds": ["first"]}, {"name": "first", "mode": "bound"}],
+        "chains": [seeded_chain, {"name": "first", "mode": "bound", "starts": 2}],
     }
     first, seeded = sorted(run_study(config, tmp_path, workers=2), key=lambda r: r["chain"])
     assert first["status"] == seeded["status"] == "converged"
-    assert first["starts"] == DEFAULT_STARTS
-    assert (seeded["starts"] == 1 and seeded["start"].startswith("seed 1 m/s")) or seeded["starts"] == DEFAULT_STARTS
+    assert first["starts"] == 2  # the chain's default multi-start
+    assert (seeded["starts"] == 1 and seeded["start"].startswith("seed 1 m/s")) or seeded["starts"] == 2
     assert seeded["criterion"] <= first["criterion"] * (1 + 1e-9)
 
 
@@ -978,3 +977,16 @@ def test_a_limit_from_the_command_line_is_set_on_every_chain_of_the_study():
     assert all(c.limits.mu == 0.5 for c in study.chains)
     assert config_hash(study.raw) != config_hash(load_study_config(quick=True).raw)
     assert [c.solved_limits.mu for c in load_study_config(quick=True).chains] == [0.7, 0.7]
+
+
+def test_the_committed_study_s_free_k_optima_are_never_above_their_fixed_k_ones():
+    """Nesting over the whole committed study (docs/study/results.csv): at every speed both chains converged,
+    the free-k optimum (a problem that contains k = 0, started from its optimum) is at most the k = 0 one,
+    up to the solver's tolerance (tests/test_optimize.py solves the law at 1 m/s)."""
+    rows = [r for r in read_table(ROOT / "docs" / "study" / "results.csv") if r["status"] == "converged"]
+    for mode in ("active", "passive"):
+        fixed = {r["speed"]: r["criterion"] for r in rows if r["chain"] == mode}
+        free = {r["speed"]: r["criterion"] for r in rows if r["chain"] == f"{mode}_free_k"}
+        both = sorted(set(fixed) & set(free))
+        assert len(both) >= 5, (mode, both)
+        assert all(free[v] <= fixed[v] * (1 + 1e-6) for v in both), [(v, free[v], fixed[v]) for v in both]
