@@ -16,6 +16,7 @@ from armswing_mj.walk.control import PhaseClock, ReferenceController
 from armswing_mj.walk.env_actions import Actions
 from armswing_mj.walk.env_observation import Observation
 from armswing_mj.walk.env_options import RENDER_MODES, EnvOptions, reset_phase
+from armswing_mj.walk.env_period import PolicyPeriods
 from armswing_mj.walk.env_pushes import draw_pushes, push_force
 from armswing_mj.walk.env_reward import RewardWeights, reward_terms
 from armswing_mj.walk.loop import ClosedLoop, control_frames
@@ -24,14 +25,6 @@ from armswing_mj.walk.reference import Reference
 
 #: Frames per second of the env's renders at most.
 MAX_RENDER_FPS = 60
-#: MuJoCo's warnings after which it resets the simulation (state and time): such a step ends the episode.
-#: A reset is seen by the time (cheap, every step); these name it (the episode's counts: a reset clears them).
-_UNSTABLE = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADCTRL,
-)
 
 
 class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
@@ -226,7 +219,15 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         inner = control_frames(m)  # the reference's own period inside a policy period (its servo rings slower)
         inner = inner if self.frame_skip % inner == 0 else 1
         self.loop = ClosedLoop(m, self.data, self.physics, self.clock, frame_skip=inner)
-        self._clock_last, self._start_phase = 0.0, 0.0
+        self.periods = PolicyPeriods(
+            self.loop,
+            self.actions,
+            self.frame_skip // inner,
+            reference=self.reference_torque if self.residual else None,
+            push=self._push,
+            clocked=self.reference is not None,
+        )
+        self._start_phase = 0.0
         self._root_x, self._root_z = self.physics.qpos_index("root_x"), self.physics.qpos_index("root_z")
         self._joints = self.physics.joints
         self._torso = m.body("torso").id
@@ -354,27 +355,10 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         """One policy period (``frame_skip`` physics steps) of ``action``: the action's torque held, and in
         residual mode added to the reference controller's, which runs at its own period inside (1 ms, or
         0.5 ms where ``frame_skip`` is odd), as do the reference clock and the pushes."""
-        residual = self.torque(action)
         x_before = self.x_position
-        effort = torque_squared = force = 0.0
-        periods = self.frame_skip // self.loop.frame_skip
-        for done in range(1, periods + 1):
-            time_before = float(self.data.time)
-            pushed = self._push(time_before)  # set (or cleared) every period
-            force = force or pushed
-            tau = self.actions.clip(residual + self.reference_torque() if self.residual else residual)
-            self.loop.hold(tau)
-            effort, torque_squared = effort + self.actions.effort(tau), torque_squared + float(tau @ tau)
-            if float(self.data.time) < time_before + 0.5 * self.loop.period:  # MuJoCo reset the state mid-step
-                raised = [w.name[len("mjWARN_") :] for w in _UNSTABLE if self.data.warning[w].number > 0]
-                self._unstable = ", ".join(raised) or "reset"
-                self.data.time = time_before + self.loop.period  # the episode's clock runs on
-            if self.reference is not None:  # as ReferenceController.__call__ with contact flags
-                self.loop.advance_clock(float(self.data.time) - self._clock_last)
-                self._clock_last = float(self.data.time)
-            if self._unstable:  # the step ends here, its clock at the period's end
-                self.data.time += (periods - done) * self.loop.period
-                break
+        period = self.periods.run(self.torque(action))
+        if period.unstable:
+            self._unstable = period.unstable
         mujoco.mj_rnePostConstraint(self.model, self.data)  # as MujocoEnv.do_simulation: cfrc_ext for the user
         x_after = self.x_position
         flags = self.contact_flags()
@@ -385,7 +369,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         healthy = self.is_healthy
         error = None if ref is None else self.data.qpos[self._joints] - ref.qpos[0, self._joints]
         terms = reward_terms(
-            self.reward_weights, velocity=velocity, effort=effort / done, healthy=healthy, tracking_error=error
+            self.reward_weights, velocity=velocity, effort=period.effort, healthy=healthy, tracking_error=error
         )
         reward = terms["reward_speed"] + terms["reward_ctrl"] + terms["reward_survive"] + terms["reward_tracking"]
         terminated = (not healthy) and self.terminate_when_unhealthy
@@ -394,9 +378,9 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             "z_distance_from_origin": self.z_distance_from_origin,
             "x_velocity": (x_after - x_before) / self.dt,
             **terms,
-            "torque_squared": torque_squared / done,
+            "torque_squared": period.torque_squared,
             "com_velocity": velocity,
-            "push_force": force,
+            "push_force": period.force,
             **self._state_info(),
         }
         if self.render_mode == "human":
@@ -437,7 +421,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         qvel = qvel + self.np_random.uniform(-scale, scale, size=self.model.nv)
         self.set_state(qpos, qvel)
         self._unstable = ""
-        self._clock_last = float(self.data.time)
+        self.periods.clock_last = float(self.data.time)
         self.push_schedule = draw_pushes(
             self.np_random, duration=self.episode_duration, interval=self.push_interval, impulse=self.push_impulse
         )

@@ -1,0 +1,78 @@
+"""One policy period of the env: the policy's torque held over ``frame_skip`` physics steps while the
+reference controller (residual mode), the reference clock and the pushes run at the closed loop's own
+period inside it (the Control period section of :class:`~armswing_mj.walk.env.ArmSwingWalkerEnv`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from armswing_mj.walk.env_actions import Actions
+from armswing_mj.walk.loop import ClosedLoop
+
+#: MuJoCo's warnings after which it resets the simulation (state and time): such a step ends the episode.
+#: A reset is seen by the time (cheap, every period); these name it (the episode's counts: a reset clears them).
+UNSTABLE = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Period:
+    """What one policy period applied: the mean sum (tau / bound)^2 of its torques (1), their mean tau^T tau
+    (N^2 m^2), the first push force met (N, 0 if none), and MuJoCo's warnings if it reset the simulation."""
+
+    effort: float
+    torque_squared: float
+    force: float
+    unstable: str
+
+
+class PolicyPeriods:
+    """Policy periods of ``periods`` closed-loop periods each on ``loop``: ``reference`` (None: no residual)
+    gives the reference controller's torque (N m) at the present state; ``push(t)`` sets the torso's push at
+    time t and returns its force; with ``clocked`` the loop's reference clock follows the contacts."""
+
+    def __init__(
+        self,
+        loop: ClosedLoop,
+        actions: Actions,
+        periods: int,
+        *,
+        reference: Callable[[], np.ndarray] | None,
+        push: Callable[[float], float],
+        clocked: bool,
+    ):
+        self.loop, self.actions, self.periods = loop, actions, periods
+        self.reference, self.push, self.clocked = reference, push, clocked
+        self.clock_last = 0.0  # the time the clock was last moved to (the reset's, then each period's end)
+
+    def run(self, residual: np.ndarray) -> Period:
+        """Hold ``residual`` (N m; on top of the reference's in residual mode) over one policy period."""
+        loop, data = self.loop, self.loop.data
+        effort = torque_squared = force = 0.0
+        unstable = ""
+        for done in range(1, self.periods + 1):
+            time_before = float(data.time)
+            pushed = self.push(time_before)  # set (or cleared) every period
+            force = force or pushed
+            tau = self.actions.clip(residual + self.reference() if self.reference is not None else residual)
+            loop.hold(tau)
+            effort, torque_squared = effort + self.actions.effort(tau), torque_squared + float(tau @ tau)
+            if float(data.time) < time_before + 0.5 * loop.period:  # MuJoCo reset the state mid-period
+                raised = [w.name[len("mjWARN_") :] for w in UNSTABLE if data.warning[w].number > 0]
+                unstable = ", ".join(raised) or "reset"
+                data.time = time_before + loop.period  # the episode's clock runs on
+            if self.clocked:  # as ReferenceController.__call__ with contact flags
+                loop.advance_clock(float(data.time) - self.clock_last)
+                self.clock_last = float(data.time)
+            if unstable:  # the policy period ends here, its clock at its end
+                data.time += (self.periods - done) * loop.period
+                break
+        return Period(effort / done, torque_squared / done, force, unstable)
