@@ -16,10 +16,9 @@ from armswing_mj.walk.control import PhaseClock, ReferenceController
 from armswing_mj.walk.env_actions import Actions
 from armswing_mj.walk.env_observation import Observation
 from armswing_mj.walk.env_options import RENDER_MODES, EnvOptions, reset_phase
-from armswing_mj.walk.env_period import PolicyPeriods
+from armswing_mj.walk.env_period import PolicyPeriods, policy_loop
 from armswing_mj.walk.env_pushes import draw_pushes, push_force
 from armswing_mj.walk.env_reward import RewardWeights, reward_terms
-from armswing_mj.walk.loop import ClosedLoop, control_frames
 from armswing_mj.walk.push import torso_wrench
 from armswing_mj.walk.reference import Reference
 
@@ -216,17 +215,9 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             self.reference = Reference(self.gait)
             self.controller = ReferenceController(self.gait, torque_limit=self.torque_bound)
         self.clock = PhaseClock(self.gait) if self.gait is not None else None
-        inner = control_frames(m)  # the reference's own period inside a policy period (its servo rings slower)
-        inner = inner if self.frame_skip % inner == 0 else 1
-        self.loop = ClosedLoop(m, self.data, self.physics, self.clock, frame_skip=inner)
-        self.periods = PolicyPeriods(
-            self.loop,
-            self.actions,
-            self.frame_skip // inner,
-            reference=self.reference_torque if self.residual else None,
-            push=self._push,
-            clocked=self.reference is not None,
-        )
+        self.loop = policy_loop(m, self.data, self.physics, self.clock, self.frame_skip)
+        reference, periods = self.reference_torque if self.residual else None, self.frame_skip // self.loop.frame_skip
+        self.periods = PolicyPeriods(self.loop, self.actions, periods, reference=reference, push=self._push)
         self._start_phase = 0.0
         self._root_x, self._root_z = self.physics.qpos_index("root_x"), self.physics.qpos_index("root_z")
         self._joints = self.physics.joints

@@ -10,8 +10,10 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from armswing_mj.robot.physics import Physics
+from armswing_mj.walk.control import PhaseClock
 from armswing_mj.walk.env_actions import Actions
-from armswing_mj.walk.loop import ClosedLoop
+from armswing_mj.walk.loop import ClosedLoop, control_frames
 
 #: MuJoCo's warnings after which it resets the simulation (state and time): such a step ends the episode.
 #: A reset is seen by the time (cheap, every period); these name it (the episode's counts: a reset clears them).
@@ -21,6 +23,15 @@ UNSTABLE = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
+
+
+def policy_loop(
+    model: mujoco.MjModel, data: mujoco.MjData, physics: Physics, clock: PhaseClock | None, frame_skip: int
+) -> ClosedLoop:
+    """The closed loop inside policy periods of ``frame_skip`` timesteps: at the reference's own period (1 ms,
+    or one timestep where ``frame_skip`` is odd), its stance servo ringing when held longer."""
+    inner = control_frames(model)
+    return ClosedLoop(model, data, physics, clock, frame_skip=inner if frame_skip % inner == 0 else 1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,7 +48,7 @@ class Period:
 class PolicyPeriods:
     """Policy periods of ``periods`` closed-loop periods each on ``loop``: ``reference`` (None: no residual)
     gives the reference controller's torque (N m) at the present state; ``push(t)`` sets the torso's push at
-    time t and returns its force; with ``clocked`` the loop's reference clock follows the contacts."""
+    time t and returns its force; the loop's reference clock (if it has one) follows the contacts."""
 
     def __init__(
         self,
@@ -47,10 +58,9 @@ class PolicyPeriods:
         *,
         reference: Callable[[], np.ndarray] | None,
         push: Callable[[float], float],
-        clocked: bool,
     ):
         self.loop, self.actions, self.periods = loop, actions, periods
-        self.reference, self.push, self.clocked = reference, push, clocked
+        self.reference, self.push = reference, push
         self.clock_last = 0.0  # the time the clock was last moved to (the reset's, then each period's end)
 
     def run(self, residual: np.ndarray) -> Period:
@@ -69,7 +79,7 @@ class PolicyPeriods:
                 raised = [w.name[len("mjWARN_") :] for w in UNSTABLE if data.warning[w].number > 0]
                 unstable = ", ".join(raised) or "reset"
                 data.time = time_before + loop.period  # the episode's clock runs on
-            if self.clocked:  # as ReferenceController.__call__ with contact flags
+            if loop.clock is not None:  # as ReferenceController.__call__ with contact flags
                 loop.advance_clock(float(data.time) - self.clock_last)
                 self.clock_last = float(data.time)
             if unstable:  # the policy period ends here, its clock at its end
