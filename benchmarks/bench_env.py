@@ -1,10 +1,11 @@
-"""env.step() throughput of ArmSwingWalker-v0 against gymnasium's Walker2d-v5, same run, same frame_skip.
+"""env.step() throughput of ArmSwingWalker-v0 against gymnasium's Walker2d-v5, same run.
 
-Both with random actions, resetting on termination. The ratio is steps per second
-of ours over Walker2d's (goal at least 0.8x). Walker2d's timestep is 2 ms and ours
-0.5 ms (stiff heel/toe contacts, see models/biped2d.xml), so the same frame_skip
-simulates 4x less time per step here: simulated seconds per wall second are printed
-too. Then the vectorised throughput with 2 envs, sync and async.
+Both with random actions, resetting on termination, compared at the same frame_skip and at the same
+control period (what an RL user compares: 8 ms is Walker2d's default). The ratio is steps per second of
+ours over Walker2d's (issue goal at the same period: at least 1.0x). Walker2d's timestep is 2 ms and
+ours 0.5 ms (stiff heel/toe contacts, see models/biped2d.xml), so the same period takes 4x the physics
+steps here: simulated seconds per wall second are printed too. Then the vectorised throughput with 2
+envs, sync and async.
 Run: ``python benchmarks/bench_env.py``.
 """
 
@@ -43,16 +44,22 @@ def vector_steps_per_second(mode: str, n: int = 1000) -> float:
     return rate
 
 
+def _compare(label: str, ours_frames: int, walker_frames: int) -> None:
+    ours = gymnasium.make("armswing_mj/ArmSwingWalker-v0", arm_mode="active", frame_skip=ours_frames)
+    walker = gymnasium.make("Walker2d-v5", frame_skip=walker_frames)
+    a, b = steps_per_second(ours), steps_per_second(walker)
+    dt_a, dt_b = ours.unwrapped.dt, walker.unwrapped.dt
+    print(
+        f"{label}: ArmSwingWalker {a:8.0f} steps/s ({a * dt_a:5.1f} sim s/s, {dt_a * 1e3:g} ms), "
+        f"Walker2d-v5 {b:8.0f} steps/s ({b * dt_b:5.1f} sim s/s, {dt_b * 1e3:g} ms); ratio {a / b:.2f}x"
+    )
+
+
 def main() -> None:
     for frame_skip in (4, 10):
-        ours = gymnasium.make("armswing_mj/ArmSwingWalker-v0", arm_mode="active", frame_skip=frame_skip)
-        walker = gymnasium.make("Walker2d-v5", frame_skip=frame_skip)
-        a, b = steps_per_second(ours), steps_per_second(walker)
-        dt_a, dt_b = ours.unwrapped.dt, walker.unwrapped.dt
-        print(
-            f"frame_skip {frame_skip:2d}: ArmSwingWalker {a:8.0f} steps/s ({a * dt_a:5.1f} sim s/s), "
-            f"Walker2d-v5 {b:8.0f} steps/s ({b * dt_b:5.1f} sim s/s); ratio {a / b:.2f}x"
-        )
+        _compare(f"frame_skip {frame_skip:2d}  ", frame_skip, frame_skip)
+    for period_ms in (8, 10):
+        _compare(f"period {period_ms:2d} ms  ", period_ms * 2, period_ms // 2)
     for mode in ("sync", "async"):
         print(f"vector env, 2 envs, {mode:5s}: {vector_steps_per_second(mode):8.0f} env steps/s (frame_skip 10)")
 

@@ -416,6 +416,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         self.push_schedule = draw_pushes(
             self.np_random, duration=self.episode_duration, interval=self.push_interval, impulse=self.push_impulse
         )
+        self.periods.pushes = len(self.push_schedule) > 0
         return self._get_obs(self.physics.on_floor(self.data))  # the feet the state stands on, none pressed in yet
 
     def _push(self, t: float) -> float:

@@ -61,28 +61,37 @@ class PolicyPeriods:
     ):
         self.loop, self.actions, self.periods = loop, actions, periods
         self.reference, self.push = reference, push
+        self.pushes = True  # whether the episode's push schedule holds any push (the env sets it at reset)
         self.clock_last = 0.0  # the time the clock was last moved to (the reset's, then each period's end)
 
     def run(self, residual: np.ndarray) -> Period:
-        """Hold ``residual`` (N m; on top of the reference's in residual mode) over one policy period."""
+        """Hold ``residual`` (N m; on top of the reference's in residual mode) over one policy period: period by
+        period where a reference or a push acts, else (the torque held whole) in one hold."""
+        if self.reference is None and not self.pushes:
+            return self._held(residual, holds=1, periods=self.periods)
+        return self._held(residual, holds=self.periods, periods=1)
+
+    def _held(self, residual: np.ndarray, *, holds: int, periods: int) -> Period:
+        """``holds`` holds of ``periods`` closed-loop periods each, the torque recomputed before each."""
         loop, data = self.loop, self.loop.data
+        span = periods * loop.period
         effort = torque_squared = force = 0.0
         unstable = ""
-        for done in range(1, self.periods + 1):
+        for done in range(1, holds + 1):
             time_before = float(data.time)
-            pushed = self.push(time_before)  # set (or cleared) every period
+            pushed = self.push(time_before) if self.pushes else 0.0  # set (or cleared) every hold
             force = force or pushed
             tau = self.actions.clip(residual + self.reference() if self.reference is not None else residual)
-            loop.hold(tau)
+            loop.hold(tau, periods=periods)
             effort, torque_squared = effort + self.actions.effort(tau), torque_squared + float(tau @ tau)
-            if float(data.time) < time_before + 0.5 * loop.period:  # MuJoCo reset the state mid-period
+            if float(data.time) < time_before + 0.5 * span:  # MuJoCo reset the state mid-hold
                 raised = [w.name[len("mjWARN_") :] for w in UNSTABLE if data.warning[w].number > 0]
                 unstable = ", ".join(raised) or "reset"
-                data.time = time_before + loop.period  # the episode's clock runs on
+                data.time = time_before + span  # the episode's clock runs on
             if loop.clock is not None:  # as ReferenceController.__call__ with contact flags
                 loop.advance_clock(float(data.time) - self.clock_last)
                 self.clock_last = float(data.time)
             if unstable:  # the policy period ends here, its clock at its end
-                data.time += (self.periods - done) * loop.period
+                data.time += (holds - done) * span
                 break
         return Period(effort / done, torque_squared / done, force, unstable)

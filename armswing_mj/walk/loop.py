@@ -67,8 +67,8 @@ class ClosedLoop:
         self._prepared = True
         return self.data
 
-    def hold(self, ctrl: np.ndarray, record: Callable[[int], None] | None = None) -> None:
-        """Hold ``ctrl`` over one control period; ``record(substep)`` after each MuJoCo timestep."""
+    def hold(self, ctrl: np.ndarray, record: Callable[[int], None] | None = None, *, periods: int = 1) -> None:
+        """Hold ``ctrl`` over ``periods`` control periods; ``record(substep)`` after each MuJoCo timestep."""
         if not self._prepared:
             mujoco.mj_step1(self.model, self.data)
         self._prepared = False
@@ -76,7 +76,10 @@ class ClosedLoop:
         mujoco.mj_step2(self.model, self.data)
         if record is not None:
             record(0)
-        for sub in range(1, self.frame_skip):
+        elif periods * self.frame_skip > 1:  # nothing to record: MuJoCo's own loop
+            mujoco.mj_step(self.model, self.data, periods * self.frame_skip - 1)
+            return
+        for sub in range(1, periods * self.frame_skip):
             mujoco.mj_step(self.model, self.data)
             if record is not None:
                 record(sub)
