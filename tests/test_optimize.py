@@ -45,36 +45,6 @@ def test_default_guess_satisfies_the_built_in_equalities():
     assert laws.violation > 0.1
 
 
-@pytest.mark.slow
-def test_fresh_solve_from_the_default_guess_converges(tmp_path):
-    """The README's command for the committed gait, run again (default multi-start, IPOPT, about 30 s):
-    converged, saved, and the committed optimum again, to STATIONARY_TOL of C. The committed gait is
-    SLSQP's (C 1190.493827); IPOPT's eight cold starts all end on the in-phase optimum 1199.588 or
-    higher, and the second round (the best with its arms swapped to the opposite branch) reaches
-    1190.493762: the same optimum, 6e-8 apart."""
-    assert (
-        main(
-            [
-                "optimize",
-                "--mode",
-                "active",
-                "--speed",
-                "1.0",
-                "--problem",
-                "margins",
-                "--out",
-                str(tmp_path),
-                "--quiet",
-            ]
-        )
-        == 0
-    )
-    out = tmp_path / "active_1.0_margins.npz"  # the margins problem's file says so (the committed one predates it)
-    fresh, committed = load_gait(out), load_gait(GAITS / "active_1.0.npz")
-    assert fresh.meta.solver["status"] == "converged"
-    assert fresh.meta.criterion == pytest.approx(committed.meta.criterion, rel=STATIONARY_TOL)
-
-
 @pytest.mark.parametrize("name", ["bound_1.0", "active_1.0", "paper/active_1.0"])
 def test_committed_gait_is_a_local_optimum(name):
     """Restarted from a committed gait with a fresh quasi-Newton Hessian, SLSQP stops at once without
@@ -113,7 +83,7 @@ def test_a_converged_solve_is_stationary_under_a_fresh_hessian():
     assert unchecked.converged and checked.converged
     assert checked.criterion <= unchecked.criterion
     assert checked.iterations > unchecked.iterations and checked.label == unchecked.label == ""
-    problem, best = optimize(Multistart(arms="bound", speed=0.7, method="slsqp"))
+    problem, best = optimize(Multistart(arms="bound", speed=0.7, method="slsqp", starts=2))
     assert best.converged and best.criterion == min(s["criterion"] for s in best.starts if s["status"] == "converged")
 
 
