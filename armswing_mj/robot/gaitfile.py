@@ -80,9 +80,9 @@ def gait_file_name(
     none for the paper's, ``_margins``, or ``_custom-HASH``; a study's chain names say their problem, so
     its files take no tag)."""
     spring = f"_k{arms.stiffness_text}" if arms.free or arms.stiffness else ""
-    finer = f"_s{samples[0]}-{samples[1]}" if tuple(samples) != DEFAULT_SAMPLES else ""
+    sampled = f"_s{samples[0]}-{samples[1]}" if tuple(samples) != DEFAULT_SAMPLES else ""
     tag = limits_tag(limits) if limits is not None else ""
-    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}{finer}{tag}.npz"
+    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}{sampled}{tag}.npz"
 
 
 class GaitFileError(ValueError):

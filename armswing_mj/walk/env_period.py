@@ -66,8 +66,9 @@ class PolicyPeriods:
 
     def run(self, residual: np.ndarray) -> Period:
         """Hold ``residual`` (N m; on top of the reference's in residual mode) over one policy period: period by
-        period where a reference or a push acts, else (the torque held whole) in one hold."""
-        if self.reference is None and not self.pushes:
+        period where a reference controller, a reference clock or a push acts, else (nothing to do inside it)
+        in one hold."""
+        if self.reference is None and self.loop.clock is None and not self.pushes:
             return self._held(residual, holds=1, periods=self.periods)
         return self._held(residual, holds=self.periods, periods=1)
 
