@@ -304,12 +304,13 @@ def render_video(
 
 
 def make_env(gait: Gait | str | os.PathLike | None = None, **options):
-    """The gymnasium env ``armswing_mj/ArmSwingWalker-v0`` (docs/env.md), walking
-    ``gait`` as its reference (its arm mode and stiffness taken from the gait) if given; ``options`` are the
-    env's keyword arguments."""
+    """The gymnasium env ``armswing_mj/ArmSwingWalkerControl-v1`` (docs/env.md: 1 ms control period, 20 s
+    episodes), walking ``gait`` as its reference (its arm mode and stiffness taken from the gait) if given;
+    ``options`` are the env's keyword arguments. For RL, ``gymnasium.make`` the RL ids
+    (``armswing_mj/ArmSwingWalker-v1``, ``armswing_mj/ArmSwingWalkerResidual-v1``: 10 ms, 1,000 steps)."""
     import gymnasium
 
-    from armswing_mj.walk.env import ENV_ID
+    from armswing_mj.walk.env import CONTROL_ENV_ID as ENV_ID
 
     if gait is not None:
         options["reference_gait"] = _gait(gait)

@@ -1,13 +1,16 @@
-"""The gymnasium env walking the committed 1 m/s active-arm gait under its reference controller (the zero
-residual action), then one random residual episode beside it.
+"""The residual id walking the packaged 1 m/s active-arm optimum under its reference controller (the zero
+residual action), then one random residual episode beside it, then the same two on 2 envs at once
+(gymnasium.vector and SB3's SubprocVecEnv), with their steps per second.
 
-Run from the repository's root (it reads gaits/): python examples/walk_the_env.py
+Run: python examples/walk_the_env.py
 """
+
+import time
 
 import gymnasium
 import numpy as np
 
-import armswing_mj.walk.env  # noqa: F401 (registers armswing_mj/ArmSwingWalker-v0)
+from armswing_mj.walk.env import RESIDUAL_ENV_ID  # importing it registers the ids
 
 
 def episode(env, policy, steps: int) -> tuple[float, int]:
@@ -23,16 +26,36 @@ def episode(env, policy, steps: int) -> tuple[float, int]:
 
 
 def main() -> None:
-    env = gymnasium.make("armswing_mj/ArmSwingWalker-v0", reference_gait="gaits/active_1.0.npz", residual=True)
+    env = gymnasium.make(RESIDUAL_ENV_ID)  # 10 ms policy period, 1,000-step episodes
     zero = np.zeros(env.action_space.shape)
     rng = np.random.default_rng(0)
     for name, policy in (
         ("zero residual", lambda obs: zero),
         ("random residual", lambda obs: rng.uniform(-1, 1, zero.shape)),
     ):
-        total, steps = episode(env, policy, 2000)  # 2 s at the 1 ms control period
+        total, steps = episode(env, policy, 1000)  # 10 s at the 10 ms policy period
         print(f"{name}: return {total:.1f} over {steps} steps")
     env.close()
+    vectors = {
+        "gymnasium.vector (async)": lambda: gymnasium.make_vec(RESIDUAL_ENV_ID, num_envs=2, vectorization_mode="async"),
+        "SB3 SubprocVecEnv": _sb3_envs,
+    }
+    for name, make in vectors.items():
+        envs = make()
+        envs.reset()
+        actions = np.zeros((2, *zero.shape), np.float32)
+        start = time.perf_counter()
+        for _ in range(500):
+            envs.step(actions)
+        print(f"{name}, 2 envs of the zero residual: {1000 / (time.perf_counter() - start):.0f} env steps/s")
+        envs.close()
+
+
+def _sb3_envs():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    return make_vec_env(RESIDUAL_ENV_ID, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
 
 
 if __name__ == "__main__":

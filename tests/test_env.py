@@ -1,4 +1,4 @@
-"""The gymnasium environment armswing_mj/ArmSwingWalker-v0."""
+"""The gymnasium environment: ArmSwingWalkerEnv and its registered ids (ArmSwingWalker-v1, -Residual-v1, -Control-v1)."""
 
 import pathlib
 import subprocess
@@ -17,7 +17,7 @@ from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.model import model_path
 from armswing_mj.robot.physics import CONTACTS
 from armswing_mj.walk.control import ReferenceController, step_labels
-from armswing_mj.walk.env import ENV_ID
+from armswing_mj.walk.env import CONTROL_ENV_ID, ENV_ID, REFERENCE_GAIT, RESIDUAL_ENV_ID
 from armswing_mj.walk.reference import Reference
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
@@ -38,7 +38,7 @@ def make(mode=None, gait=None, **kwargs):
         kwargs["arm_mode"] = mode
     if gait is not None:
         kwargs["reference_gait"] = gait_path(gait)
-    return gymnasium.make(ENV_ID, **kwargs)
+    return gymnasium.make(CONTROL_ENV_ID, **kwargs)
 
 
 @pytest.mark.parametrize("mode, obs, act, joints", [("active", 25, 8, 8), ("bound", 21, 6, 6), ("passive", 25, 6, 8)])
@@ -70,9 +70,16 @@ def test_spaces_follow_the_model(mode, obs, act, joints):
     assert sum(v for k, v in structure.items() if k != "skipped_qpos") == full.observation_space.shape[0]
 
 
-@pytest.mark.parametrize("kwargs", DEFAULTS, ids=[pathlib.Path(str(next(iter(k.values())))).stem for k in DEFAULTS])
-def test_gymnasium_and_sb3_checkers_pass_without_warnings_at_the_registered_defaults(kwargs):
-    env = gymnasium.make(ENV_ID, **kwargs)
+CHECKED = [(CONTROL_ENV_ID, k) for k in DEFAULTS] + [(ENV_ID, {}), (RESIDUAL_ENV_ID, {})]
+
+
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    CHECKED,
+    ids=[pathlib.Path(str(next(iter(k.values())))).stem if k else i.split("/")[1] for i, k in CHECKED],
+)
+def test_gymnasium_and_sb3_checkers_pass_without_warnings_at_the_registered_defaults(env_id, kwargs):
+    env = gymnasium.make(env_id, **kwargs)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         # the render check makes the env in every declared mode, "human" too, which needs a display:
@@ -111,7 +118,7 @@ def test_torque_actions_draw_only_the_normalisation_advice():
 
 def test_registration_by_module_prefix_without_import():
     code = (
-        "import gymnasium; env = gymnasium.make('armswing_mj.walk.env:armswing_mj/ArmSwingWalker-v0', "
+        "import gymnasium; env = gymnasium.make('armswing_mj.walk.env:armswing_mj/ArmSwingWalkerControl-v1', "
         "arm_mode='bound'); print(env.action_space.shape)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -177,7 +184,7 @@ def test_reference_controller_walks_twenty_steps_at_the_defaults(gait):
     the arms read from the gait) under the gait's feedforward torques plus the replay's PD, its reference
     clock synchronised with the contacts; its torques in N m enter through ``action_from_torque``."""
     g = load_gait(GAITS / f"{gait}.npz")
-    env = gymnasium.make(ENV_ID, reference_gait=g)
+    env = gymnasium.make(CONTROL_ENV_ID, reference_gait=g)
     env.reset(seed=1)
     u = env.unwrapped
     control = ReferenceController(g, torque_limit=u.torque_bound)
@@ -195,7 +202,7 @@ def test_residual_zero_action_applies_the_reference_controllers_torque(gait):
     """ctrl = clip(controller torque + action torque) at every step; the controller run outside the env,
     on the same states and contacts, gives the torque of the zero action exactly, and the biped walks."""
     g = load_gait(GAITS / f"{gait}.npz")
-    env = gymnasium.make(ENV_ID, reference_gait=g, residual=True)
+    env = gymnasium.make(CONTROL_ENV_ID, reference_gait=g, residual=True)
     env.reset(seed=2)
     u = env.unwrapped
     x0, bound = u.x_position, u.torque_bound
@@ -421,7 +428,7 @@ def test_human_render_mode_without_a_display_is_a_one_line_error(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(ValueError, match="render_mode 'human' opens a window: expected a display") as exc:
-        gymnasium.make(ENV_ID, arm_mode="bound", render_mode="human")
+        gymnasium.make(CONTROL_ENV_ID, arm_mode="bound", render_mode="human")
     assert "\n" not in str(exc.value) and "rgb_array" in str(exc.value)
 
 
@@ -438,7 +445,7 @@ def test_the_xml_file_holds_the_physics(tmp_path):
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
 def test_vector_envs(mode):
-    envs = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode=mode, arm_mode="bound")
+    envs = gymnasium.make_vec(CONTROL_ENV_ID, num_envs=2, vectorization_mode=mode, arm_mode="bound")
     obs, _ = envs.reset(seed=0)
     assert obs.shape == (2, 21)
     obs, reward, *_ = envs.step(np.zeros((2, 6), np.float32))
@@ -467,7 +474,7 @@ def test_vector_envs(mode):
 @pytest.mark.filterwarnings("ignore:.*not in the possible render_modes")  # gymnasium.make's, before our error
 def test_bad_options(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        gymnasium.make(ENV_ID, **kwargs)
+        gymnasium.make(CONTROL_ENV_ID, **kwargs)
 
 
 def test_the_options_table_lists_every_option_at_its_declared_default():
@@ -527,12 +534,16 @@ def test_a_blown_up_simulation_ends_the_episode_and_pays_no_survival():
     assert env.unwrapped.is_healthy  # a reset clears it
 
 
-@pytest.mark.parametrize("mode, residual", [("bound", False), ("active", False), ("passive", False), ("active", True)])
+@pytest.mark.parametrize(
+    "mode, residual", [("bound", False), ("active", False), ("passive", False), ("active", True), ("active", "the id")]
+)
 def test_no_action_in_the_box_costs_more_than_a_healthy_step_earns(mode, residual):
     """The control cost of every corner of the action box (the largest torques: each at its bound, or the
     reference's plus the residual's, clipped) stays below the healthy reward, so that staying up always
     pays more than falling (0 after the fall); at the default weight at most 0.1 nu = 0.8."""
     env = make(gait=f"{mode}_1.0", residual=True) if residual else make(mode)
+    if residual == "the id":
+        env = gymnasium.make(RESIDUAL_ENV_ID)  # the residual id at its 10 ms period on 1 ms steps
     u = env.unwrapped
     nu = u.model.nu
     corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * nu)).reshape(nu, -1).T
@@ -544,10 +555,12 @@ def test_no_action_in_the_box_costs_more_than_a_healthy_step_earns(mode, residua
     assert 0 < worst <= 0.1 * nu + 1e-12 and worst < u.reward_weights.healthy
 
 
-def test_a_random_policy_s_healthy_steps_earn_more_than_falling():
-    """A uniformly random policy (active arms, torques anywhere in the box) falls, yet every healthy step's
-    reward is positive, above the 0 that termination leaves it: falling early never pays."""
-    env = make("active")
+@pytest.mark.parametrize("env_id", [CONTROL_ENV_ID, ENV_ID, RESIDUAL_ENV_ID])
+def test_a_random_policy_s_healthy_steps_earn_more_than_falling(env_id):
+    """A uniformly random policy (active arms, torques anywhere in the box; at the residual id a random
+    residual) at each id's period: every healthy step's reward is positive, above the 0 that termination
+    leaves it, so falling early never pays; without a reference it falls."""
+    env = gymnasium.make(env_id, arm_mode="active") if env_id == CONTROL_ENV_ID else gymnasium.make(env_id)
     env.reset(seed=0)
     env.action_space.seed(0)
     healthy, falls = [], 0
@@ -558,17 +571,31 @@ def test_a_random_policy_s_healthy_steps_earn_more_than_falling():
         if terminated or truncated:
             falls += terminated
             env.reset()
-    assert falls >= 1 and len(healthy) > 100
+    assert (falls >= 1 or env_id == RESIDUAL_ENV_ID) and len(healthy) > 100
     assert min(healthy) > 0 and np.mean(healthy) > 0
 
 
+WALKED = [
+    (CONTROL_ENV_ID, {"frame_skip": 2}),
+    (CONTROL_ENV_ID, {"frame_skip": 10}),
+    (CONTROL_ENV_ID, {"frame_skip": 20}),
+    (RESIDUAL_ENV_ID, {}),
+    (RESIDUAL_ENV_ID, {"frame_skip": 8}),
+]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("frame_skip", [2, 10, 20])
-def test_the_zero_residual_walks_twenty_steps_at_any_policy_period(frame_skip):
-    """Residual mode with the zero action at a policy period of 1, 5 and 10 ms: the reference controller runs
-    at 1 ms inside each step (held over 5 ms it would ring and fall), so the biped walks 20 steps."""
+@pytest.mark.parametrize(
+    "env_id, kwargs", WALKED, ids=[f"{i.split('/')[1]}-{k.get('frame_skip', 'default')}" for i, k in WALKED]
+)
+def test_the_zero_residual_walks_twenty_steps_at_every_registered_period(env_id, kwargs):
+    """Residual mode with the zero action at policy periods of 1, 5 and 10 ms on the MJCF's 0.5 ms steps, and
+    at the residual id's 10 ms (and 8 ms) on 1 ms steps: the reference controller runs at 1 ms inside each
+    step (held over 5 ms it would ring and fall), so the biped walks 20 steps, each about a step length."""
     g = load_gait(GAITS / "active_1.0.npz")
-    env = gymnasium.make(ENV_ID, reference_gait=g, residual=True, frame_skip=frame_skip, episode_duration=30.0)
+    env = gymnasium.make(
+        env_id, reference_gait=g, residual=True, episode_duration=30.0, max_episode_steps=100_000, **kwargs
+    )
     env.reset(seed=1)
     u = env.unwrapped
     x0, zero = u.x_position, np.zeros(u.model.nu)
@@ -601,3 +628,50 @@ def test_the_first_observation_s_contact_flags_are_the_feet_the_state_stands_on(
         assert np.array_equal(flags * expected, expected) and flags.sum() <= 3, flags
     env.step(np.zeros(u.model.nu))
     assert np.array_equal(u.contact_flags() * expected, expected)  # pressed in: MuJoCo's contacts agree
+
+
+@pytest.mark.parametrize(
+    "env_id, dt, timestep, steps",
+    [(ENV_ID, 0.01, 0.001, 1000), (RESIDUAL_ENV_ID, 0.01, 0.001, 1000), (CONTROL_ENV_ID, 0.001, 0.0005, None)],
+)
+def test_registered_ids_hold_their_period_and_episode(env_id, dt, timestep, steps):
+    """The RL ids: a 10 ms policy period on 1 ms physics steps and 1,000-step episodes of 10 s (TimeLimit and
+    episode_duration agree); the control id: the class's 1 ms on the MJCF's 0.5 ms, ended by its 20 s."""
+    env = gymnasium.make(env_id)
+    u = env.unwrapped
+    assert u.dt == pytest.approx(dt, rel=1e-12) and u.model.opt.timestep == pytest.approx(timestep, rel=1e-12)
+    assert env.spec.max_episode_steps == steps
+    assert u.episode_duration == pytest.approx(dt * steps if steps else 20.0, rel=1e-12)
+    assert u.residual == (env_id == RESIDUAL_ENV_ID)
+
+
+def test_the_residual_id_s_reference_is_the_committed_1_m_s_active_optimum():
+    """The packaged reference (package data, for installs without the repository) is gaits/active_1.0.npz."""
+    assert REFERENCE_GAIT.read_bytes() == (GAITS / "active_1.0.npz").read_bytes()
+    env = gymnasium.make(RESIDUAL_ENV_ID)
+    assert env.unwrapped.gait.arms.mode == "active" and env.unwrapped.gait.speed == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("timestep", [0.002, 0.0007, 0, -0.001, "1ms", True])
+def test_a_timestep_that_does_not_divide_the_control_period_is_refused(timestep):
+    with pytest.raises(ValueError, match="timestep must be"):
+        gymnasium.make(CONTROL_ENV_ID, arm_mode="bound", timestep=timestep)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gait", sorted(p.stem for p in GAITS.glob("*.npz")))
+def test_every_committed_gait_walks_on_the_rl_ids_1_ms_physics_steps(gait):
+    """On 1 ms steps MuJoCo softens the MJCF's 1 ms contact time constant to 2 ms (two steps at least): the
+    zero residual still walks each committed gait 20 steps of about its step length, its feet sinking less
+    than 1 cm (they sink 0.6-2.8 mm on the MJCF's 0.5 ms steps, 1.3-6.2 mm on 1 ms: docs/rl/index.md)."""
+    g = load_gait(GAITS / f"{gait}.npz")
+    env = gymnasium.make(RESIDUAL_ENV_ID, reference_gait=g, episode_duration=30.0, max_episode_steps=3000)
+    env.reset(seed=1)
+    u = env.unwrapped
+    x0, zero, depth = u.x_position, np.zeros(u.model.nu), 0.0
+    while u.clock.step < 20:
+        *_, terminated, truncated, _ = env.step(zero)
+        assert not terminated and not truncated, f"fell at t = {u.data.time:.3f} s, step {u.clock.step}"
+        depth = max([depth] + [-u.data.contact[i].dist for i in range(u.data.ncon)])
+    assert u.x_position - x0 == pytest.approx(20 * g.step_length, rel=0.15)
+    assert depth < 0.01

@@ -22,7 +22,7 @@ from armswing_mj.robot.gaitfile import load_gait, write_gait
 from armswing_mj.study.defaults import QUICK_CONFIG
 from armswing_mj.study.execute import run_study
 from armswing_mj.study.storage import ROW_FILES, collect, write_row
-from armswing_mj.walk.env import ENV_ID
+from armswing_mj.walk.env import CONTROL_ENV_ID as ENV_ID
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GAIT = ROOT / "gaits" / "bound_1.0.npz"

@@ -13,7 +13,7 @@ from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.model import load_model
 from armswing_mj.robot.physics import Physics
 from armswing_mj.study.push import findings, read_push_table, write_push_table
-from armswing_mj.walk.env import ENV_ID
+from armswing_mj.walk.env import CONTROL_ENV_ID as ENV_ID
 from armswing_mj.walk.push import MAX_IMPULSE, PUSH_DURATION, Push, _wrench, robustness, walk_pushed
 from armswing_mj.walk.reference import Reference
 

@@ -47,7 +47,8 @@ def test_the_python_example_runs_as_a_script(tmp_path):
 @pytest.mark.slow
 def test_the_limit_and_env_examples_run_as_scripts(tmp_path):
     """examples/vary_a_limit.py (a limit varied, each optimum judged by MuJoCo against its own mu) and
-    examples/walk_the_env.py (the env under its reference controller), run as a user runs them."""
+    examples/walk_the_env.py (the residual id under its reference controller, from the packaged gait: the
+    folder's gaits/ is gone, then 2 envs vectorised), run as a user runs them."""
     limit = _run_script(ROOT / "examples" / "vary_a_limit.py", tmp_path)
     assert limit.returncode == 0, limit.stderr[-2000:]
     lines = [line for line in limit.stdout.splitlines() if line.startswith("mu = ")]
@@ -57,7 +58,9 @@ def test_the_limit_and_env_examples_run_as_scripts(tmp_path):
     (tmp_path / "gaits").unlink()
     walk = _run_script(ROOT / "examples" / "walk_the_env.py", tmp_path)
     assert walk.returncode == 0, walk.stderr[-2000:]
-    assert "zero residual: return" in walk.stdout and "over 2000 steps" in walk.stdout.splitlines()[0]
+    lines = walk.stdout.splitlines()
+    assert "zero residual: return" in lines[0] and "over 1000 steps" in lines[0]  # walks the whole episode
+    assert sum("2 envs of the zero residual" in line for line in lines) == 2
 
 
 def test_the_getting_started_page_shows_the_example_as_it_is():

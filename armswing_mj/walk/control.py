@@ -11,6 +11,7 @@ walkability controller, :mod:`armswing_mj.walk.wholebody`, runs on the same cloc
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -44,18 +45,27 @@ class GainSchedule:
         )
 
     def gains(self, actuator_names, phase: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(kp, kd), (M, nu) each, for reference phases and step indices (M,)."""
-        m = len(phase)
-        kp, kd = np.empty((m, len(actuator_names))), np.empty((m, len(actuator_names)))
-        for a, name in enumerate(actuator_names):
-            if name.startswith("ankle"):
-                # the joint's label in step k: odd steps swap legs, so ankle_2 is the stance ankle there
-                label_1 = (name.endswith("_1")) == (step % 2 == 0)
-                stance = (phase == Phase.SINGLE) & label_1
-                kp[:, a] = np.where(stance, self.stance_ankle[0], self.free_ankle[0])
-                kd[:, a] = np.where(stance, self.stance_ankle[1], self.free_ankle[1])
-            else:
-                kp[:, a], kd[:, a] = self.shoulder if name.startswith("shoulder") else self.leg
+        """(kp, kd), (M, nu) each, for reference phases and step indices (M,): rows of :meth:`table`."""
+        kp, kd = self.table(tuple(actuator_names))
+        rows = np.asarray(phase, int), np.asarray(step, int) % 2
+        return kp[rows], kd[rows]
+
+    @functools.lru_cache(maxsize=16)  # noqa: B019 (a frozen schedule: a few, for the process's life)
+    def table(self, actuator_names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """(kp, kd), (2, 2, nu) each: the gains by phase (:class:`Phase`) and step parity (odd steps swap the
+        legs, so ankle_2 is the stance ankle there), computed once per actuator list (a controller's every
+        period reads two rows)."""
+        kp, kd = np.empty((2, 2, len(actuator_names))), np.empty((2, 2, len(actuator_names)))
+        for phase in Phase:
+            for parity in (0, 1):
+                for a, name in enumerate(actuator_names):
+                    stance = phase == Phase.SINGLE and name.endswith("_1") == (parity == 0)
+                    if name.startswith("ankle"):
+                        gains = self.stance_ankle if stance else self.free_ankle
+                    else:
+                        gains = self.shoulder if name.startswith("shoulder") else self.leg
+                    kp[phase, parity, a], kd[phase, parity, a] = gains
+        kp.flags.writeable = kd.flags.writeable = False
         return kp, kd
 
 
@@ -159,7 +169,7 @@ class ReferenceController:
             self.last_time = t
         else:
             t_ref = t
-        ref = self.reference.sample(np.array([t_ref]))
+        ref = self.reference.sample(np.array([t_ref]), accelerations=False)
         kp, kd = self.schedule.gains(self.actuators, ref.phase, ref.step)
         tau = (
             ref.tau

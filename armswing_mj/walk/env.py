@@ -1,7 +1,11 @@
-"""Gymnasium environment ``armswing_mj/ArmSwingWalker-v0``: the planar biped, for control and RL on arm swing."""
+"""Gymnasium environment of the planar biped, for control and RL on arm swing: the ids
+``armswing_mj/ArmSwingWalker-v1`` (RL), ``armswing_mj/ArmSwingWalkerResidual-v1`` (RL on the reference
+controller) and ``armswing_mj/ArmSwingWalkerControl-v1`` (control at 1 ms), registered on import."""
 
 from __future__ import annotations
 
+import importlib.resources
+import pathlib
 from typing import Any, ClassVar
 
 import gymnasium
@@ -11,11 +15,12 @@ from gymnasium import utils
 from gymnasium.envs.mujoco import MujocoEnv
 
 from armswing_mj.robot.model import build_spec, load_model, model_path
+from armswing_mj.robot.params import check_number
 from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
 from armswing_mj.walk.env_actions import Actions
 from armswing_mj.walk.env_observation import Observation
-from armswing_mj.walk.env_options import RENDER_MODES, EnvOptions, reset_phase
+from armswing_mj.walk.env_options import MAX_PUSH_IMPULSE, RENDER_MODES, EnvOptions, reset_phase
 from armswing_mj.walk.env_period import PolicyPeriods, policy_loop
 from armswing_mj.walk.env_pushes import draw_pushes, push_force
 from armswing_mj.walk.env_reward import RewardWeights, reward_terms
@@ -30,7 +35,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     """The 9-link planar biped of Kaddar et al. (2015) walking on a floor, torque controlled.
 
     The physics is the MJCF's (``models/biped2d.xml``: 0.5 ms steps, stiff heel and toe
-    contacts); this class holds only the task. Options and ``info`` keys are named as in
+    contacts; ``timestep=0.001`` for the RL ids' 1 ms); this class holds only the task. Its defaults are the
+    control id's; the RL ids set a 10 ms policy period on 1 ms steps and 1,000-step episodes (docs/env.md). Options and ``info`` keys are named as in
     gymnasium's MuJoCo walkers (Walker2d-v5) where they mean the same; where the meaning differs
     the name says ours (``speed_reward_weight``, ``reward_speed``: see Rewards).
 
@@ -51,9 +57,10 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     ``p 2 T`` on ``reset(options={"phase": p})`` (0 by default); ``info["reference_time"]``.
 
     ## Control period
-    ``frame_skip`` 2 by default: a 1 ms control period; the policy acts once every ``frame_skip``
-    physics steps. Inside a step the reference controller (residual mode), the reference clock and
-    the pushes run at 1 ms (0.5 ms where ``frame_skip`` is odd), whatever the policy's period: the
+    ``frame_skip`` 2 by default: a 1 ms control period (the RL ids: 10 steps of 1 ms, 10 ms); the policy
+    acts once every ``frame_skip`` physics steps. Inside a step the reference controller (residual mode),
+    the reference clock and the pushes run at 1 ms (one physics step where 1 ms is not a whole number of
+    them), whatever the policy's period: the
     stance ankle holds the whole body as an inverted pendulum and needs a servo stiffer than m g l
     (800 N m/rad), which rings when held over 2.5 ms or more (a reference controller run at the
     policy's period falls within 4 steps), while at 1 ms it walks every committed gait for 20 steps
@@ -237,6 +244,8 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             model = load_model(self.arms)
         else:
             model = build_spec(self.arms, xml_path=self.xml_file).compile()
+        if self.timestep is not None:
+            model.opt.timestep = self.timestep
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         return model, mujoco.MjData(model)
@@ -345,7 +354,7 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     def step(self, action):
         """One policy period (``frame_skip`` physics steps) of ``action``: the action's torque held, and in
         residual mode added to the reference controller's, which runs at its own period inside (1 ms, or
-        0.5 ms where ``frame_skip`` is odd), as do the reference clock and the pushes."""
+        one physics step where ``frame_skip`` is not a whole number of 1 ms), as do the reference clock and the pushes."""
         x_before = self.x_position
         period = self.periods.run(self.torque(action))
         if period.unstable:
@@ -419,6 +428,17 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         self.periods.pushes = len(self.push_schedule) > 0
         return self._get_obs(self.physics.on_floor(self.data))  # the feet the state stands on, none pressed in yet
 
+    def schedule_push(self, impulse: float, *, start: float | None = None) -> None:
+        """Add a push of ``impulse`` N s (positive: forward) to the episode's schedule, starting at simulated
+        time ``start`` s (None: now), as the Pushes section's (50 ms on the torso); until the next reset."""
+        value = check_number(impulse, name="impulse", unit="N s", minimum=-MAX_PUSH_IMPULSE)
+        if value > MAX_PUSH_IMPULSE:
+            raise ValueError(f"impulse must be at most {MAX_PUSH_IMPULSE:g} N s; got {impulse!r}")
+        at = float(self.data.time) if start is None else check_number(start, name="start", unit="s")
+        row = np.array([[at, abs(value), 1.0 if value >= 0 else -1.0]])
+        self.push_schedule = np.vstack([self.push_schedule, row])
+        self.periods.pushes = True
+
     def _push(self, t: float) -> float:
         """Set the torso's xfrc_applied for the push acting at time ``t`` (zero if none); its force, N."""
         force = push_force(self.push_schedule, t)
@@ -433,9 +453,31 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
         }
 
 
-#: The env's id. Importing this module registers it (gymnasium >= 1.0 loads no plugin entry points), so
-#: ``gymnasium.make("armswing_mj.walk.env:armswing_mj/ArmSwingWalker-v0")`` works without an import; the
-#: package itself does not import gymnasium (the optimiser's workers never need it).
-ENV_ID = "armswing_mj/ArmSwingWalker-v0"
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point=ArmSwingWalkerEnv)
+#: The registered ids (importing this module registers them: gymnasium >= 1.0 loads no plugin entry points, so
+#: ``gymnasium.make("armswing_mj.walk.env:" + ID)`` works without an import; the package itself does not
+#: import gymnasium, which the optimiser's workers never need). v1: the control cost on normalised torques,
+#: the residual scaled, the RL period and episode (v0 charged torques in N m and had no RL id).
+#:
+#: ``ENV_ID``, for RL from scratch: active arms, no reference, a 10 ms policy period on 1 ms physics steps,
+#: 1,000-step (10 s) episodes, as Walker2d-v5's 8 ms and 1,000 steps.
+ENV_ID = "armswing_mj/ArmSwingWalker-v1"
+#: ``RESIDUAL_ENV_ID``, the reference-tracking id: the same period and episode, the action a residual on the
+#: reference controller of the packaged 1 m/s active-arm optimum (:data:`REFERENCE_GAIT`): the zero action walks.
+RESIDUAL_ENV_ID = "armswing_mj/ArmSwingWalkerResidual-v1"
+#: ``CONTROL_ENV_ID``, for control at the reference controller's own period: the class's defaults (the MJCF's
+#: 0.5 ms steps, 1 ms policy period, 20 s episodes ended by ``episode_duration``, no TimeLimit).
+CONTROL_ENV_ID = "armswing_mj/ArmSwingWalkerControl-v1"
+#: The RL ids' period and episode: physics step (s), physics steps per policy step, episode (s), policy steps.
+RL_TIMESTEP, RL_FRAME_SKIP, RL_EPISODE_DURATION, RL_EPISODE_STEPS = 0.001, 10, 10.0, 1000
+#: The residual id's reference: ``gaits/active_1.0.npz``, installed as package data.
+REFERENCE_GAIT = pathlib.Path(str(importlib.resources.files("armswing_mj.models") / "active_1.0.npz"))
+
+_RL = {"timestep": RL_TIMESTEP, "frame_skip": RL_FRAME_SKIP, "episode_duration": RL_EPISODE_DURATION}
+_REGISTRY = {
+    ENV_ID: ({**_RL, "arm_mode": "active"}, RL_EPISODE_STEPS),
+    RESIDUAL_ENV_ID: ({**_RL, "reference_gait": str(REFERENCE_GAIT), "residual": True}, RL_EPISODE_STEPS),
+    CONTROL_ENV_ID: ({}, None),
+}
+for _id, (_kwargs, _steps) in _REGISTRY.items():
+    if _id not in gymnasium.registry:
+        gymnasium.register(id=_id, entry_point=ArmSwingWalkerEnv, kwargs=_kwargs, max_episode_steps=_steps)

@@ -16,7 +16,7 @@ from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait, load_gait
 from armswing_mj.robot.model import load_model, model_path
 from armswing_mj.robot.params import check_number
-from armswing_mj.walk.loop import control_frames
+from armswing_mj.walk.loop import CONTROL_PERIOD, control_frames
 from armswing_mj.walk.push import MAX_IMPULSE, PUSH_DURATION
 
 #: Render modes of the env (gymnasium's MuJoCo envs').
@@ -25,6 +25,10 @@ RENDER_MODES = ["human", "rgb_array", "depth_array", "rgbd_tuple"]
 MAX_PUSH_IMPULSE = 10 * MAX_IMPULSE
 #: The default physics steps per ``step()``: the closed loop's control period in the MJCF's timesteps (2).
 DEFAULT_FRAME_SKIP = control_frames(load_model("bound"))
+#: The physics steps the env allows, s: whole divisors of the reference controller's 1 ms period, from the
+#: MJCF's 0.5 ms (its 1 ms contact time constant asks for at most half of it) to the period itself (where
+#: MuJoCo stiffens no contact beyond a 2 ms time constant: walked and measured in docs/rl/index.md).
+TIMESTEPS = (0.0005, 0.001)
 
 
 def _set(options: EnvOptions, name: str, value: object) -> None:
@@ -41,7 +45,8 @@ class EnvOptions:
     | argument                                       | default     | meaning                                    |
     |------------------------------------------------|-------------|--------------------------------------------|
     | ``xml_file``                                   | None        | MJCF path; None: ``models/biped2d.xml``    |
-    | ``frame_skip``                                 | 2           | physics steps (0.5 ms) per ``step()``      |
+    | ``frame_skip``                                 | 2           | physics steps per ``step()`` (RL ids: 10)  |
+    | ``timestep``                                   | None        | s, 0.0005 or 0.001 (RL ids); None: MJCF's  |
     | ``reference_gait``                             | None        | gait file path or Gait                     |
     | ``arm_mode``                                   | None        | the gait's, else ``"active"``              |
     | ``shoulder_stiffness``                         | None        | N m/rad; the gait's, else 0                |
@@ -59,7 +64,7 @@ class EnvOptions:
     | ``residual``                                   | False       | action added to the reference controller's |
     | ``residual_scale``                             | 0.1         | residual's share of the bound, (0, 1]      |
     | ``reference_in_observation``                   | False       | observe q_ref, qd_ref                      |
-    | ``episode_duration``                           | 20.0        | s of simulated time, then truncated        |
+    | ``episode_duration``                           | 20.0        | s simulated, then truncated (RL ids: 10)   |
     | ``render_mode``                                | None        | human, rgb_array, depth_array, rgbd_tuple  |
     | ``width``, ``height``                          | 480, 480    | pixels of off-screen frames                |
     | ``camera_name``                                | ``"side"``  | the model's camera to render from          |
@@ -69,6 +74,7 @@ class EnvOptions:
 
     xml_file: str | os.PathLike[str] | pathlib.Path | None = None
     frame_skip: int = DEFAULT_FRAME_SKIP
+    timestep: float | None = None
     reference_gait: str | os.PathLike[str] | Gait | None = None
     arm_mode: str | None = None
     shoulder_stiffness: float | None = None
@@ -100,6 +106,7 @@ class EnvOptions:
     #: The options the env keeps as attributes of its own name.
     ATTRIBUTES: ClassVar[tuple[str, ...]] = (
         "arms",
+        "timestep",
         "episode_duration",
         "push_impulse",
         "push_interval",
@@ -156,6 +163,15 @@ class EnvOptions:
         _set(self, "push_interval", interval)
         if not _positive_integer(self.frame_skip):
             raise ValueError(f"frame_skip must be a positive integer, got {self.frame_skip!r}")
+        if self.timestep is not None:
+            step = check_number(self.timestep, name="timestep", unit="s", strict=True)
+            allowed = [t for t in TIMESTEPS if abs(step - t) <= 1e-9 * t]
+            if not allowed:
+                raise ValueError(
+                    f"timestep must be None (the MJCF's) or one of {', '.join(f'{t:g}' for t in TIMESTEPS)} s "
+                    f"(a whole divisor of the reference controller's {CONTROL_PERIOD:g} s period); got {self.timestep!r}"
+                )
+            _set(self, "timestep", allowed[0])
         scale = check_number(self.residual_scale, name="residual_scale", unit="of the torque bound", strict=True)
         if scale > 1.0:
             raise ValueError(f"residual_scale must be in (0, 1] (a share of the torque bound), got {scale!r}")

@@ -29,7 +29,7 @@ def policy_loop(
     model: mujoco.MjModel, data: mujoco.MjData, physics: Physics, clock: PhaseClock | None, frame_skip: int
 ) -> ClosedLoop:
     """The closed loop inside policy periods of ``frame_skip`` timesteps: at the reference's own period (1 ms,
-    or one timestep where ``frame_skip`` is odd), its stance servo ringing when held longer."""
+    or one timestep where ``frame_skip`` is no whole number of 1 ms periods), its stance servo ringing when held longer."""
     inner = control_frames(model)
     return ClosedLoop(model, data, physics, clock, frame_skip=inner if frame_skip % inner == 0 else 1)
 
