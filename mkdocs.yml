@@ -17,6 +17,7 @@ nav:
   - The optimiser: optimiser.md
   - The validator: validator.md
   - The gymnasium environment: env.md
+  - RL on the env: rl/index.md
   - The command line: cli.md
   - Results: results.md
   - Push robustness: robustness.md

@@ -78,6 +78,10 @@ def task_episodes(policy) -> tuple[float, float, int]:
     return float(np.mean(returns)), float(np.mean(lengths)), falls
 
 
+def _falls(n: int) -> str:
+    return f"{n} fall" if n == 1 else f"{n} falls"
+
+
 def verdict(ratio: float, more: str, less: str) -> str:
     return more if ratio > 1 + SAME else less if ratio < 1 - SAME else f"no difference (under {SAME:.0%})"
 
@@ -216,9 +220,9 @@ def main() -> None:
         "",
         (
             f"- Training task ({len(TASK_SEEDS)} episodes of 10 s with pushes, seeds unseen in training): PPO residual "
-            f"mean return {task['PPO residual'][0]:.0f}, {task['PPO residual'][1]:.0f} steps, {task['PPO residual'][2]} falls; "
+            f"mean return {task['PPO residual'][0]:.0f}, {task['PPO residual'][1]:.0f} steps, {_falls(task['PPO residual'][2])}; "
             f"reference controller {task['reference controller'][0]:.0f}, {task['reference controller'][1]:.0f} steps, "
-            f"{task['reference controller'][2]} falls."
+            f"{_falls(task['reference controller'][2])}."
         ),
         (
             f"- 20 steps without pushes: PPO residual walks {walks['PPO residual'].steps}, the reference controller "

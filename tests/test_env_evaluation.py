@@ -5,9 +5,11 @@ import gymnasium
 import numpy as np
 import pytest
 
-from armswing_mj.walk.env import CONTROL_ENV_ID, RESIDUAL_ENV_ID
-from armswing_mj.walk.env_evaluation import arm_swing, evaluation_env, survives, walk
+from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.walk.env import CONTROL_ENV_ID, REFERENCE_GAIT, RESIDUAL_ENV_ID
+from armswing_mj.walk.env_evaluation import arm_swing, evaluation_env, robustness, survives, walk
 from armswing_mj.walk.push import PUSH_DURATION, Push
+from armswing_mj.walk.push import robustness as study_robustness
 
 
 def zero(obs):
@@ -63,3 +65,17 @@ def test_arm_swing_recovers_a_swing_sampled_at_a_waiting_clock():
     assert swing.peak_to_peak == pytest.approx(2 * A, rel=1e-3)
     with pytest.raises(ValueError, match="at least one whole stride"):
         arm_swing(q[t < 5 * T], t[t < 5 * T], T)
+
+
+@pytest.mark.slow
+def test_the_env_s_push_protocol_measures_what_the_push_study_does():
+    """The reference controller's largest survived impulse in double support, forward and backward (the two
+    hardest cases), by the env's protocol (1 ms physics, the push at the first 10 ms policy step after its
+    instant) and by the push study's walker (0.5 ms, at the instant): within 4 N s of each other (the two
+    differ by 0-3 N s over the eight cases of docs/rl/index.md; the bisection resolves 1 N s)."""
+    cases = [("double support", "forward"), ("double support", "backward")]
+    env_side = robustness(residual_env, zero, cases)
+    study_side = study_robustness(load_gait(REFERENCE_GAIT), cases)
+    for a, b in zip(env_side, study_side):
+        assert a.status == b.status == "bounded"
+        assert abs(a.max_impulse - b.max_impulse) <= 4.0, (a, b)

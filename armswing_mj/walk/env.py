@@ -4,11 +4,8 @@ controller) and ``armswing_mj/ArmSwingWalkerControl-v1`` (control at 1 ms), regi
 
 from __future__ import annotations
 
-import importlib.resources
-import pathlib
 from typing import Any, ClassVar
 
-import gymnasium
 import mujoco
 import numpy as np
 from gymnasium import utils
@@ -19,6 +16,7 @@ from armswing_mj.robot.params import check_number
 from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.control import PhaseClock, ReferenceController
 from armswing_mj.walk.env_actions import Actions
+from armswing_mj.walk.env_ids import CONTROL_ENV_ID, ENV_ID, REFERENCE_GAIT, RESIDUAL_ENV_ID  # registers them
 from armswing_mj.walk.env_observation import Observation
 from armswing_mj.walk.env_options import MAX_PUSH_IMPULSE, RENDER_MODES, EnvOptions, reset_phase
 from armswing_mj.walk.env_period import PolicyPeriods, policy_loop
@@ -29,6 +27,8 @@ from armswing_mj.walk.reference import Reference
 
 #: Frames per second of the env's renders at most.
 MAX_RENDER_FPS = 60
+
+__all__ = ["CONTROL_ENV_ID", "ENV_ID", "REFERENCE_GAIT", "RESIDUAL_ENV_ID", "ArmSwingWalkerEnv"]
 
 
 class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
@@ -50,21 +50,20 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
     ## Reference time
     The reference of a gait covers step k in [k T, (k + 1) T), legs relabelled in odd steps
     (:class:`~armswing_mj.walk.reference.Reference`); the stride is two steps, 2 T. The env's
-    reference time is a :class:`~armswing_mj.walk.control.PhaseClock` advanced after every
-    ``step()`` with the contacts (``contact_flags()``): it jumps to single support at the toe
-    impact, to the next step at the heel landing, and waits at a step's end for a late landing,
-    exactly as the clock of a ReferenceController driven by ``contact_flags()``. It starts at
-    ``p 2 T`` on ``reset(options={"phase": p})`` (0 by default); ``info["reference_time"]``.
+    reference time is a :class:`~armswing_mj.walk.control.PhaseClock` advanced every 1 ms with the
+    contacts (``contact_flags()``): it jumps to single support at the toe impact, to the next step at the
+    heel landing, and waits at a step's end for a late landing, as the clock of a ReferenceController
+    driven by ``contact_flags()``. It starts at ``p 2 T`` on ``reset(options={"phase": p})`` (0 by
+    default); ``info["reference_time"]``.
 
     ## Control period
     ``frame_skip`` 2 by default: a 1 ms control period (the RL ids: 10 steps of 1 ms, 10 ms); the policy
     acts once every ``frame_skip`` physics steps. Inside a step the reference controller (residual mode),
     the reference clock and the pushes run at 1 ms (one physics step where 1 ms is not a whole number of
-    them), whatever the policy's period: the
-    stance ankle holds the whole body as an inverted pendulum and needs a servo stiffer than m g l
-    (800 N m/rad), which rings when held over 2.5 ms or more (a reference controller run at the
-    policy's period falls within 4 steps), while at 1 ms it walks every committed gait for 20 steps
-    (tests/test_env.py), and the zero residual walks at any ``frame_skip``.
+    them), whatever the policy's period: the stance ankle holds the whole body as an inverted pendulum
+    and needs a servo stiffer than m g l (800 N m/rad), which rings when held over 2.5 ms or more (a
+    reference controller run at the policy's period falls within 4 steps), while at 1 ms it walks every
+    committed gait for 20 steps (tests/test_env.py), and the zero residual walks at any ``frame_skip``.
 
     ## Action space
     ``Box(-1, 1, (nu,), float32)`` by default: the action is the joint torque divided by the
@@ -161,14 +160,12 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
 
     ## Rendering
     ``render_mode`` ``"human"`` (a window: needs a display), ``"rgb_array"``, ``"depth_array"``,
-    ``"rgbd_tuple"`` (off-screen, EGL without a display), through gymnasium's MujocoEnv, from the
-    camera ``camera_name`` (``"side"`` follows the centre of mass). ``render_fps`` is the control
-    rate 1 / dt capped at 60 frames per second: above 60 Hz a video of every step plays slower
-    than real time by the ratio (16.7 x at the default 1 kHz).
+    ``"rgbd_tuple"`` (off-screen, EGL without a display), through gymnasium's MujocoEnv, from the camera
+    ``camera_name`` (``"side"`` follows the centre of mass). ``render_fps`` is 1 / dt capped at 60: above
+    60 Hz a video of every step plays slower than real time by the ratio (16.7 x at 1 kHz).
 
     ## Arguments
-    The keyword options of :class:`~armswing_mj.walk.env_options.EnvOptions`, which tables each with its
-    default, unit and meaning (``help(EnvOptions)``).
+    :class:`~armswing_mj.walk.env_options.EnvOptions` tables each with its default, unit and meaning.
 
     ## Pushes
     With ``push_impulse=(low, high)``, one push in each ``push_interval`` s of the episode, at a
@@ -451,33 +448,3 @@ class ArmSwingWalkerEnv(MujocoEnv, utils.EzPickle):
             "z_distance_from_origin": self.z_distance_from_origin,
             **self._state_info(),
         }
-
-
-#: The registered ids (importing this module registers them: gymnasium >= 1.0 loads no plugin entry points, so
-#: ``gymnasium.make("armswing_mj.walk.env:" + ID)`` works without an import; the package itself does not
-#: import gymnasium, which the optimiser's workers never need). v1: the control cost on normalised torques,
-#: the residual scaled, the RL period and episode (v0 charged torques in N m and had no RL id).
-#:
-#: ``ENV_ID``, for RL from scratch: active arms, no reference, a 10 ms policy period on 1 ms physics steps,
-#: 1,000-step (10 s) episodes, as Walker2d-v5's 8 ms and 1,000 steps.
-ENV_ID = "armswing_mj/ArmSwingWalker-v1"
-#: ``RESIDUAL_ENV_ID``, the reference-tracking id: the same period and episode, the action a residual on the
-#: reference controller of the packaged 1 m/s active-arm optimum (:data:`REFERENCE_GAIT`): the zero action walks.
-RESIDUAL_ENV_ID = "armswing_mj/ArmSwingWalkerResidual-v1"
-#: ``CONTROL_ENV_ID``, for control at the reference controller's own period: the class's defaults (the MJCF's
-#: 0.5 ms steps, 1 ms policy period, 20 s episodes ended by ``episode_duration``, no TimeLimit).
-CONTROL_ENV_ID = "armswing_mj/ArmSwingWalkerControl-v1"
-#: The RL ids' period and episode: physics step (s), physics steps per policy step, episode (s), policy steps.
-RL_TIMESTEP, RL_FRAME_SKIP, RL_EPISODE_DURATION, RL_EPISODE_STEPS = 0.001, 10, 10.0, 1000
-#: The residual id's reference: ``gaits/active_1.0.npz``, installed as package data.
-REFERENCE_GAIT = pathlib.Path(str(importlib.resources.files("armswing_mj.models") / "active_1.0.npz"))
-
-_RL = {"timestep": RL_TIMESTEP, "frame_skip": RL_FRAME_SKIP, "episode_duration": RL_EPISODE_DURATION}
-_REGISTRY = {
-    ENV_ID: ({**_RL, "arm_mode": "active"}, RL_EPISODE_STEPS),
-    RESIDUAL_ENV_ID: ({**_RL, "reference_gait": str(REFERENCE_GAIT), "residual": True}, RL_EPISODE_STEPS),
-    CONTROL_ENV_ID: ({}, None),
-}
-for _id, (_kwargs, _steps) in _REGISTRY.items():
-    if _id not in gymnasium.registry:
-        gymnasium.register(id=_id, entry_point=ArmSwingWalkerEnv, kwargs=_kwargs, max_episode_steps=_steps)
