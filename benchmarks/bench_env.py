@@ -92,7 +92,7 @@ def vector_steps_per_second(kind: str, n: int, env_id: str = ENV_ID, num_envs: i
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000, help="steps per run (default 5000)")
-    parser.add_argument("--repeats", type=int, default=3, help="interleaved runs, median taken (default 3)")
+    parser.add_argument("--repeats", type=int, default=5, help="interleaved runs, median taken (default 5)")
     args = parser.parse_args()
     for period_ms in (8, 10):
         compare(period_ms, args.steps, args.repeats)
