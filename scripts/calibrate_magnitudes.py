@@ -34,6 +34,7 @@ from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.model import load_model
 from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.audit import audit
+from armswing_mj.walk.consistency import consistency
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SPEED = 1.0
@@ -70,6 +71,8 @@ MODES = ("bound", "active", "passive")
 #: A limit binds where the optimum comes within this share of it (rates, torques, friction) or this many
 #: rad of a joint's range.
 BIND_SHARE, BIND_RAD = 1e-3, 1e-3
+#: The suite's per-phase consistency law: relative defect and force rms below this (tests/test_gaits.py).
+CONSISTENCY_LAW = 0.005
 COLUMNS = [
     "hypothesis", "mode", "status", "criterion", "step_length", "step_time", "ds_ratio",
     "tau_hip", "tau_knee", "tau_ankle", "tau_shoulder", "binding", "iterations", "seconds", "gait_file",
@@ -130,8 +133,13 @@ def solve(name: str, mode: str, out: pathlib.Path, starts: int) -> dict:
         return row
     row.update(_gait_row(gait), seconds=round(time.perf_counter() - began, 1))
     judged = audit(gait)  # the corpus audit (armswing check): an optimum that fails it is reported, not kept
-    if not judged.passed:
-        row.update(status=f"fails the audit: {', '.join(judged.failed())}", gait_file="")
+    phases = consistency(gait)["phases"].values()  # and the suite's consistency law (tests/test_gaits.py)
+    defect = max(max(p["relative_defect"], p["force_rms"]) for p in phases)
+    if not judged.passed or defect >= CONSISTENCY_LAW:
+        failed = judged.failed() + (
+            [f"consistency law {defect:.4f} >= {CONSISTENCY_LAW:g}"] if defect >= CONSISTENCY_LAW else []
+        )
+        row.update(status=f"fails the audit: {', '.join(failed)}", gait_file="")
         return row
     path = out / "gaits" / f"{mode}_{slug}.npz"
     am.write_gait(path, gait)

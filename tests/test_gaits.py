@@ -280,6 +280,10 @@ def test_problem_variant_is_recorded():
             or (name.startswith("docs/study/") and "_margins_" not in name)
         )
         recorded = load_gait(path).meta.problem
+        if name.startswith("docs/calibration/"):  # one change to paper each: paper itself, or custom
+            if recorded not in ("paper", "custom"):
+                wrong[name] = recorded
+            continue
         if recorded != ("paper" if paper else "margins"):
             wrong[name] = recorded
     assert len(wrong) == 0, wrong
