@@ -29,7 +29,7 @@ import numpy as np
 
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.walk.env import RESIDUAL_ENV_ID
-from armswing_mj.walk.env_evaluation import Swing, arm_swing, evaluation_env, robustness, walk
+from armswing_mj.walk.env_evaluation import Swing, arm_swing, episodes, evaluation_env, robustness, walk
 from armswing_mj.walk.push import DIRECTIONS, PHASES
 from armswing_mj.walk.push import robustness as study_robustness
 from armswing_mj.walk.reference import Reference
@@ -64,18 +64,8 @@ def load_policy(folder: pathlib.Path):
 
 def task_episodes(policy) -> tuple[float, float, int]:
     """(mean return, mean steps, falls) over the training task's episodes of TASK_SEEDS."""
-    returns, lengths, falls = [], [], 0
-    for seed in TASK_SEEDS:
-        env = gymnasium.make(RESIDUAL_ENV_ID, **ENV_OPTIONS)
-        obs, _ = env.reset(seed=seed)
-        total, n, done = 0.0, 0, False
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(policy(obs))
-            total, n, done = total + float(reward), n + 1, terminated or truncated
-        returns.append(total)
-        lengths.append(n)
-        falls += int(terminated)
-    return float(np.mean(returns)), float(np.mean(lengths)), falls
+    done = episodes(RESIDUAL_ENV_ID, policy, TASK_SEEDS, **ENV_OPTIONS)
+    return done.mean_return, done.mean_length, done.falls
 
 
 def _falls(n: int) -> str:

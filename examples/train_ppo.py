@@ -31,6 +31,7 @@ import gymnasium
 import numpy as np
 
 from armswing_mj.walk.env import RESIDUAL_ENV_ID
+from armswing_mj.walk.env_evaluation import episodes
 
 #: The training env's options on top of the id's: a push in each 2 s, up to 30 N s (the reference controller
 #: survives 15-50 N s at 1 m/s, docs/push/), forward or backward at a random time.
@@ -58,19 +59,10 @@ def make_env(seed: int = 0):
     return env
 
 
-def run_episodes(policy, seeds=EVAL_SEEDS) -> tuple[float, float]:
-    """(mean return, mean episode length) of ``policy(obs) -> action`` over the episodes of ``seeds``."""
-    returns, lengths = [], []
-    for seed in seeds:
-        env = gymnasium.make(RESIDUAL_ENV_ID, **ENV_OPTIONS)
-        obs, _ = env.reset(seed=seed)
-        total, n, done = 0.0, 0, False
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(policy(obs))
-            total, n, done = total + float(reward), n + 1, terminated or truncated
-        returns.append(total)
-        lengths.append(n)
-    return float(np.mean(returns)), float(np.mean(lengths))
+def run_episodes(policy) -> tuple[float, float]:
+    """(mean return, mean episode length) of ``policy(obs) -> action`` over the episodes of EVAL_SEEDS."""
+    done = episodes(RESIDUAL_ENV_ID, policy, EVAL_SEEDS, **ENV_OPTIONS)
+    return done.mean_return, done.mean_length
 
 
 def main() -> None:

@@ -2,7 +2,6 @@
 the navigation and their tables, as HTML and in a headless browser (scripts/site_screenshots.py)."""
 
 import html.parser
-import importlib.util
 import os
 import pathlib
 import subprocess
@@ -10,6 +9,7 @@ import sys
 
 import imageio.v3
 import pytest
+from conftest import load_script
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -104,10 +104,7 @@ def test_a_headless_browser_renders_home_and_env_with_navigation_and_tables(site
     """Chromium (playwright) shows each page with its title, its navigation and a table, in a picture that
     is not blank. Skipped where no browser is at hand (.ci/run provides one: ARMSWING_BROWSER)."""
     pytest.importorskip("playwright.sync_api")
-    spec = importlib.util.spec_from_file_location("site_screenshots", ROOT / "scripts" / "site_screenshots.py")
-    shots_module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = shots_module  # its dataclass looks its module up there
-    spec.loader.exec_module(shots_module)
+    shots_module = load_script("scripts/site_screenshots.py")
     browser = shots_module.browser_path()
     if browser is None:
         pytest.skip("no headless Chromium (set ARMSWING_BROWSER, or run 'playwright install chromium')")

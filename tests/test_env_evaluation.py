@@ -7,7 +7,7 @@ import pytest
 
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.walk.env import CONTROL_ENV_ID, REFERENCE_GAIT, RESIDUAL_ENV_ID
-from armswing_mj.walk.env_evaluation import arm_swing, evaluation_env, robustness, survives, walk
+from armswing_mj.walk.env_evaluation import arm_swing, episodes, evaluation_env, robustness, survives, walk
 from armswing_mj.walk.push import PUSH_DURATION, Push
 from armswing_mj.walk.push import robustness as study_robustness
 
@@ -79,3 +79,14 @@ def test_the_env_s_push_protocol_measures_what_the_push_study_does():
     for a, b in zip(env_side, study_side):
         assert a.status == b.status == "bounded"
         assert abs(a.max_impulse - b.max_impulse) <= 4.0, (a, b)
+
+
+def test_episodes_count_falls_apart_from_time_limits():
+    """The reference controller (the zero residual) walks a 0.5 s episode to its time limit: 50 policy steps
+    of 10 ms, no fall; pushes of 150 N s every second fell it before its 5 s are out, each episode a fall."""
+    zero = np.zeros(gymnasium.make(RESIDUAL_ENV_ID).action_space.shape, np.float32)
+    calm = episodes(RESIDUAL_ENV_ID, lambda obs: zero, (0, 1), episode_duration=0.5)
+    assert (calm.mean_length, calm.falls) == (50.0, 0) and calm.mean_return > 0
+    pushed = {"push_impulse": (150.0, 150.0), "push_interval": 1.0, "episode_duration": 5.0}
+    wild = episodes(RESIDUAL_ENV_ID, lambda obs: zero, (0, 1), **pushed)
+    assert wild.falls == 2 and wild.mean_length < 500

@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+from conftest import load_script
 
 import armswing_mj
 from armswing_mj.cli import EXAMPLES, build_parser, main
@@ -220,12 +221,7 @@ def test_every_committed_table_names_committed_gait_files():
 
 
 def _script(name):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(f"scripts/{name}.py")
 
 
 def _probe():

@@ -1,21 +1,18 @@
 """docs/rl/: the trained policy's page is its evaluation's numbers, rendered by the code that judged them."""
 
 import csv
-import importlib.util
 import json
 import pathlib
 
 import pytest
+from conftest import load_script
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 RL = ROOT / "docs" / "rl"
 
 
 def _evaluate_policy():
-    spec = importlib.util.spec_from_file_location("evaluate_policy", ROOT / "examples" / "evaluate_policy.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("examples/evaluate_policy.py")
 
 
 def test_the_rl_page_is_its_evaluation_rendered():

@@ -62,6 +62,33 @@ def evaluation_env(env_id: str, **options) -> gymnasium.Env:
 
 
 @dataclasses.dataclass(frozen=True)
+class Episodes:
+    """The env's own episodes of a policy (its task: reset noise, pushes, time limit as the env is made):
+    mean return, mean length in policy steps, and how many ended terminated (a fall) rather than truncated."""
+
+    mean_return: float
+    mean_length: float
+    falls: int
+
+
+def episodes(env_id: str, policy: Policy, seeds: Sequence[int], **options) -> Episodes:
+    """One episode of ``env_id`` (made with ``options``) per seed of ``seeds``, ``policy`` acting."""
+    returns, lengths, falls = [], [], 0
+    for seed in seeds:
+        env = gymnasium.make(env_id, **options)
+        obs, _ = env.reset(seed=seed)
+        total, n, terminated, truncated = 0.0, 0, False, False
+        while not (terminated or truncated):
+            obs, reward, terminated, truncated, _ = env.step(policy(obs))
+            total, n = total + float(reward), n + 1
+        env.close()
+        returns.append(total)
+        lengths.append(n)
+        falls += int(terminated)
+    return Episodes(float(np.mean(returns)), float(np.mean(lengths)), falls)
+
+
+@dataclasses.dataclass(frozen=True)
 class Walk:
     """One walk of a policy: the steps completed (heel landings), whether it stopped by a fall or the time
     allowance, its return, the mean tau^T tau of its torques (N^2 m^2, the paper's integrand), and the
