@@ -10,8 +10,9 @@ The row ``criterion per stride`` is no solve: C over a stride (two steps, 2 T) d
 2 C of the same optimum (the gait is symmetric), whatever the limits.
 
 Writes ``--out`` (default docs/calibration): ``rows.csv``, ``gaits/`` (every converged optimum) and
-``report.md`` (computed from rows.csv; ``--report-only`` rewrites it from the rows). On today's ``paper``:
-its passive shoulders are still held to the joint rate and +-60 deg (issue 32's deliverable 1 frees them).
+``report.md`` (computed from rows.csv; ``--report-only`` rewrites it from the rows). ``--problem`` names the
+base problem (default ``paper``; the committed rows were solved on ``limited_arms``, the ``paper`` of before
+issue 32), recorded in ``run.json``.
 
 Run: ``python scripts/calibrate_magnitudes.py [--modes bound,active,passive] [--rows NAME,...]`` (about 40
 minutes on 2 cores for all rows and modes).
@@ -32,7 +33,9 @@ import numpy as np
 import armswing_mj as am
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.model import load_model
+from armswing_mj.robot.params import PROBLEMS
 from armswing_mj.robot.physics import Physics
+from armswing_mj.study.binding import binding
 from armswing_mj.walk.audit import audit
 from armswing_mj.walk.consistency import consistency
 
@@ -67,10 +70,13 @@ HYPOTHESES: dict[str, tuple[dict, tuple[int, int]]] = {
     "pair: d held at 0.428 m + joint rate 5 rad/s": ({"step_length": [0.428, 0.428], "joint_speed_max": 5.0}, (11, 31)),
 }
 STRIDE = "criterion per stride (2 C of the base)"
+#: What the report says of a base problem other than the paper's.
+LIMITED_ARMS = {
+    "limited_arms": " The base is `limited_arms`, this project's `paper` before issue 32: every shoulder, passive "
+    "ones too, within +-60 deg of the torso and 10 rad/s. The faithful `paper` frees the passive shoulders and "
+    "bounds an active arm's angle from the vertical (docs/limits.md): these rows are to be solved again on it."
+}
 MODES = ("bound", "active", "passive")
-#: A limit binds where the optimum comes within this share of it (rates, torques, friction) or this many
-#: rad of a joint's range.
-BIND_SHARE, BIND_RAD = 1e-3, 1e-3
 #: The suite's per-phase consistency law: relative defect and force rms below this (tests/test_gaits.py).
 CONSISTENCY_LAW = 0.005
 COLUMNS = [
@@ -79,52 +85,20 @@ COLUMNS = [
 ]  # fmt: skip
 
 
-def binding(gait: Gait) -> list[str]:
-    """The limits the optimum ``gait`` touches (to :data:`BIND_SHARE` or :data:`BIND_RAD`): joint rate,
-    leg and shoulder torque, friction (mu), joint ranges and torso pitch, Tds/T and d bounds. Clearance
-    and the ZMP are not judged here."""
-    lim, physics = gait.limits, Physics(load_model(gait.arms.mode))
-    out = []
-    joints = [j for j in physics.joint_names if not j.startswith("root_") or j == "root_pitch"]
-    rates = [physics.qpos_index(j) for j in joints if j != "root_pitch"]
-    if np.max(np.abs(gait.qvel[:, rates])) >= (1 - BIND_SHARE) * lim.joint_speed_max:
-        out.append(f"joint rate {lim.joint_speed_max:g}")
-    names = physics.actuator_names
-    bound = physics.torque_limit.copy()
-    if lim.leg_torque_max is not None:
-        bound[[i for i, n in enumerate(names) if not n.startswith("shoulder")]] = lim.leg_torque_max
-    at = np.max(np.abs(gait.tau), axis=0) >= (1 - BIND_SHARE) * bound
-    out += sorted({f"{n.rsplit('_', 1)[0]} torque {b:g}" for n, b, hit in zip(names, bound, at) if hit})
-    fx, fz = gait.grf[:, [0, 3]], gait.grf[:, [1, 4]]
-    loaded = fz > 1.0
-    if loaded.any() and np.max(np.abs(fx[loaded]) / fz[loaded]) >= (1 - BIND_SHARE) * lim.mu:
-        out.append(f"friction mu {lim.mu:g}")
-    for j in joints:
-        r, q = lim.joint_range(j), gait.qpos[:, physics.qpos_index(j)]
-        if q.min() <= r.lower + BIND_RAD or q.max() >= r.upper - BIND_RAD:
-            out.append(f"{j.rsplit('_', 1)[0] if j != 'root_pitch' else 'pitch'} range")
-    ratio = gait.ds_time / gait.step_time
-    if min(ratio - lim.ds_ratio.lower, lim.ds_ratio.upper - ratio) <= BIND_SHARE * ratio:
-        out.append("Tds/T bound")
-    if min(gait.step_length - lim.step_length.lower, lim.step_length.upper - gait.step_length) <= 1e-6:
-        out.append("d bound")
-    return sorted(set(out), key=out.index)
-
-
 def _peak(gait: Gait, kind: str) -> float:
     names = Physics(load_model(gait.arms.mode)).actuator_names
     cols = [i for i, n in enumerate(names) if n.startswith(kind)]
     return float(np.max(np.abs(gait.tau[:, cols]))) if cols else math.nan
 
 
-def solve(name: str, mode: str, out: pathlib.Path, starts: int) -> dict:
+def solve(name: str, mode: str, out: pathlib.Path, starts: int, problem: str) -> dict:
     limits, samples = HYPOTHESES[name]
     began = time.perf_counter()
     slug = "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_")
     row = {"hypothesis": name, "mode": mode}
     try:
         gait = am.optimize(
-            mode=mode, speed=SPEED, problem="paper", limits=limits, samples=samples, workers=2, starts=starts
+            mode=mode, speed=SPEED, problem=problem, limits=limits, samples=samples, workers=2, starts=starts
         )
     except am.NotConverged as failed:
         s = failed.result.summary()
@@ -209,21 +183,22 @@ def _mode_finding(mode: str, mine: list[dict]) -> str:
     return "- " + "; ".join(parts) + "."
 
 
-def report(rows: list[dict], seconds: float | None) -> str:
-    """report.md from the rows: the table, then per arm mode which change brings C into the paper's range
-    and the torques to its, or that none does, with the closest."""
+def report(rows: list[dict], run: dict) -> str:
+    """report.md from the rows and the run's record (``run.json``: its seconds and problem variant): the
+    table, then per arm mode which change brings C into the paper's range and the torques to its, or that
+    none does, with the closest."""
+    seconds, problem = run.get("seconds"), run.get("problem", "paper")
     lines = [
         "# The paper's magnitudes at 1 m/s: a hypotheses table",
         "",
         "Produced by `python scripts/calibrate_magnitudes.py`"
         + (f" ({len(rows)} rows, {seconds / 60:.0f} min wall)" if seconds else "")
-        + ". Each row is one change to the `paper` problem at 1 m/s, solved as `armswing optimize` solves "
+        + f". Each row is one change to the `{problem}` problem at 1 m/s, solved as `armswing optimize` solves "
         "(IPOPT, the default multi-start); C in N^2 m s (eq. 14: per metre of one step), d in m, T in s, "
         "the largest |tau| per joint kind in N m, and the limits the optimum touches (clearance and ZMP not "
         "judged). The paper: C at 1 m/s in "
         f"{PAPER_C[0]:g}-{PAPER_C[1]:g} (Fig. 12), torques up to {PAPER_TORQUE[0]:g}-{PAPER_TORQUE[1]:g} N m "
-        "(Figs. 7, 16), T 0.43-0.5 s. Today's `paper` still holds the passive shoulders to the joint rate "
-        "and +-60 deg (issue 32, deliverable 1).",
+        "(Figs. 7, 16), T 0.43-0.5 s." + LIMITED_ARMS.get(problem, ""),
         "",
         "## Findings",
         "",
@@ -255,6 +230,7 @@ def main() -> None:
     parser.add_argument("--rows", default="", help="hypotheses to solve, comma separated (default all)")
     parser.add_argument("--starts", type=int, default=8, help="cold starts of each solve (default 8)")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "docs" / "calibration")
+    parser.add_argument("--problem", default="paper", choices=tuple(PROBLEMS), help="the base problem (default paper)")
     parser.add_argument("--report-only", action="store_true", help="rewrite report.md from rows.csv")
     args = parser.parse_args()
     modes = [m for m in args.modes.split(",") if m]
@@ -267,7 +243,7 @@ def main() -> None:
     table = args.out / "rows.csv"
     if args.report_only:
         rows = list(csv.DictReader(table.open()))
-        (args.out / "report.md").write_text(report(rows, json.loads((args.out / "run.json").read_text())["seconds"]))
+        (args.out / "report.md").write_text(report(rows, json.loads((args.out / "run.json").read_text())))
         return
     args.out.mkdir(parents=True, exist_ok=True)
     began, rows = time.perf_counter(), []
@@ -281,10 +257,13 @@ def main() -> None:
             if (r["mode"], r["hypothesis"]) not in redone
             and not (r["hypothesis"] == STRIDE and r["mode"] in stride_redone)
         ]
-        spent = json.loads((args.out / "run.json").read_text())["seconds"]
+        run = json.loads((args.out / "run.json").read_text())
+        if run.get("problem", "paper") != args.problem:
+            sys.exit(f"expected --problem {run.get('problem', 'paper')} (the rows of {table}), got {args.problem}")
+        spent = run["seconds"]
     for mode in modes:
         for name in names:
-            row = solve(name, mode, args.out, args.starts)
+            row = solve(name, mode, args.out, args.starts, args.problem)
             rows.append(row)
             print(f"{mode:8s} {name:34s} {row['status']:14s} C {row.get('criterion', float('nan')):8.1f} "
                   f"({row['seconds']:.0f} s)", flush=True)  # fmt: skip
@@ -298,8 +277,9 @@ def main() -> None:
         writer.writeheader()
         writer.writerows(rows)
     seconds = spent + round(time.perf_counter() - began)
-    (args.out / "run.json").write_text(json.dumps({"seconds": seconds, "starts": args.starts}) + "\n")
-    (args.out / "report.md").write_text(report(list(csv.DictReader(table.open())), seconds))
+    run = {"seconds": seconds, "starts": args.starts, "problem": args.problem}
+    (args.out / "run.json").write_text(json.dumps(run) + "\n")
+    (args.out / "report.md").write_text(report(list(csv.DictReader(table.open())), run))
     print(f"wrote {table} and {args.out / 'report.md'}")
 
 

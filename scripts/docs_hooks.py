@@ -3,6 +3,8 @@
 - ``<!-- armswing-cli -->`` in a page: every ``armswing`` command's ``--help``, from the argparse parser.
 - ``<!-- data-folders -->``: a table of the committed data folders under docs/ (gaits, tables, report).
 - ``<!-- limits-table -->``: every settable limit with its unit, its default and each problem variant's value.
+- ``<!-- binding-table -->``: the problem's bounds, what the paper says of each, ours and why, and how many
+  committed optima bind each, per problem variant (:func:`armswing_mj.study.binding.census`).
 """
 
 from __future__ import annotations
@@ -41,12 +43,32 @@ def _data_folders() -> str:
     return "\n".join(rows) + "\n"
 
 
+def _binding_table() -> str:
+    from armswing_mj.study.binding import BOUNDS, census
+
+    binds, total = census([DOCS.parent / "gaits", DOCS])
+    variants = [v for v in ("paper", "limited_arms", "margins", "custom") if total[v]]
+    rows = [
+        "| bound | the paper | ours, and why | "
+        + " | ".join(f"binds at `{v}` optima (of {total[v]})" for v in variants)
+        + " |",
+        "|---|---|---|" + "---|" * len(variants),
+    ]
+    for kind, paper, ours in BOUNDS:
+        rows.append(f"| {kind} | {paper} | {ours} | " + " | ".join(str(binds[kind][v]) for v in variants) + " |")
+    return "\n".join(rows) + "\n"
+
+
 def _limits_table() -> str:
     from armswing_mj.robot.params import DEFAULT_LIMITS, OPEN_LIMITS, PROBLEMS, problem_limits
 
     def shown(value) -> str:
         if value is None:
             return "the MJCF's"
+        if isinstance(value, bool):
+            return "yes" if value else "no"
+        if isinstance(value, str):
+            return value
         return f"[{value.lower:g}, {value.upper:g}]" if hasattr(value, "lower") else f"{value:g}"
 
     variants = list(PROBLEMS)
@@ -66,6 +88,8 @@ def on_page_markdown(markdown: str, page, config, files) -> str:
             markdown = markdown.replace("<!-- armswing-cli -->", _cli_reference())
     if "<!-- limits-table -->" in markdown:
         markdown = markdown.replace("<!-- limits-table -->", _limits_table())
+    if "<!-- binding-table -->" in markdown:
+        markdown = markdown.replace("<!-- binding-table -->", _binding_table())
     if "<!-- data-folders -->" in markdown:
         markdown = markdown.replace("<!-- data-folders -->", _data_folders())
     return markdown

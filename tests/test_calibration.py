@@ -3,13 +3,13 @@ row's optimum is re-read from its gait file and its changed limit re-checked on 
 solver's exit flag is not trusted); the report is its rows rendered by the code that judged them."""
 
 import csv
-import importlib.util
 import json
 import math
 import pathlib
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.model import load_model
@@ -24,15 +24,12 @@ SOLVED = [
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("calibrate", ROOT / "scripts" / "calibrate_magnitudes.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("scripts/calibrate_magnitudes.py")
 
 
 def test_the_report_is_its_rows_rendered():
-    seconds = json.loads((FOLDER / "run.json").read_text())["seconds"]
-    assert (FOLDER / "report.md").read_text() == _script().report(ROWS, seconds)
+    run = json.loads((FOLDER / "run.json").read_text())
+    assert (FOLDER / "report.md").read_text() == _script().report(ROWS, run)
 
 
 def test_every_hypothesis_was_solved_for_every_arm_mode():
@@ -44,7 +41,7 @@ def test_every_hypothesis_was_solved_for_every_arm_mode():
 @pytest.mark.parametrize("row", SOLVED, ids=[f"{r['mode']}-{r['gait_file']}" for r in SOLVED])
 def test_each_optimum_holds_its_changed_limit(row):
     """The file's C is the row's, and the row's change holds on the file's samples: a held d or Tds/T is
-    the optimum's, the joint rates (actuated and arm joints) and leg torques stay within the row's limits
+    the optimum's, the joint rates (the joints its problem limits) and leg torques stay within the row's limits
     (to 1e-6 relative: the solver's feasibility tolerance), the samples are the row's."""
     limits, samples = _script().HYPOTHESES[row["hypothesis"]]
     gait = load_gait(FOLDER / row["gait_file"])
@@ -56,7 +53,9 @@ def test_each_optimum_holds_its_changed_limit(row):
         assert gait.ds_time / gait.step_time == pytest.approx(limits["ds_ratio"][0], rel=1e-6)
     rate = limits.get("joint_speed_max", 10.0)
     if rate != "none":
-        rates = [physics.qpos_index(j) for j in physics.joint_names if not j.startswith("root_")]
+        names = list(gait.meta.joint_names)  # the rate-limited joints of the row's problem (eq. 17)
+        passive = {n for n in names if n.startswith("shoulder")} if gait.mode == "passive" else set()
+        rates = list(gait.limits.joint_limits(names, passive).rates)
         assert np.max(np.abs(gait.qvel[:, rates])) <= rate * (1 + 1e-6)
     legs = [i for i, n in enumerate(physics.actuator_names) if not n.startswith("shoulder")]
     assert np.max(np.abs(gait.tau[:, legs])) <= limits.get("leg_torque_max", 150.0) * (1 + 1e-6)

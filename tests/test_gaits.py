@@ -226,11 +226,18 @@ def test_swing_clearance_and_limits(checked):
     lim = gait.limits
     tmax = torque_limits_of(gait)
     assert np.all(np.abs(gait.tau) <= tmax + 1e-6)
+    # eq. 17-18: every joint but the root's position in its range, every joint but the root's within the
+    # rate limit; the paper's problem spares passive shoulders and bounds an arm's angle from the vertical
+    passive = {n for n in names if n.startswith("shoulder")} if gait.mode == "passive" else set()
+    spared = passive if not lim.passive_shoulder_limits else set()
     for j, name in enumerate(names):
-        if name in ("root_x", "root_z"):
+        if name in ("root_x", "root_z") or name in spared:
             continue
         rng = lim.joint_range(name)
-        assert np.all(gait.qpos[:, j] >= rng.lower - 1e-6) and np.all(gait.qpos[:, j] <= rng.upper + 1e-6), name
+        angle = gait.qpos[:, j]
+        if name.startswith("shoulder") and lim.arm_angle == "vertical":
+            angle = angle + gait.qpos[:, names.index("root_pitch")]
+        assert np.all(angle >= rng.lower - 1e-6) and np.all(angle <= rng.upper + 1e-6), name
         if name != "root_pitch":
             assert np.all(np.abs(gait.qvel[:, j]) <= lim.joint_speed_max + 1e-6), name
 
@@ -260,31 +267,36 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 
 
 def test_problem_variant_is_recorded():
-    """Every committed gait: gaits/paper/, docs/passive_paper/, docs/paper_speeds/, docs/sensitivity/, docs/sensitivity_resonance/,
-    docs/resonance_held_T/, docs/resonance_in_phase*/ and docs/study/'s chains
-    without a _margins suffix hold optima of the paper's problem; gaits/, docs/push/'s scans and
-    docs/study/'s _margins chains those with the replay margins."""
+    """Every committed gait records its folder's problem: gaits/paper/, docs/resonance_held_T/,
+    docs/resonance_in_phase/, docs/resonance_in_phase_short/ and docs/study/'s chains without a _margins suffix
+    hold optima of the paper's problem; docs/paper_speeds/, docs/passive_paper/, docs/sensitivity/,
+    docs/sensitivity_resonance/ and docs/resonance_in_phase_down/ those of ``limited_arms`` (the ``paper`` of before issue 32, its shoulders
+    limited like joints; docs/calibration/ one change to it each, or ``custom``); gaits/, docs/push/'s scans
+    and docs/study/'s _margins chains those with the replay margins."""
+    limited = (
+        "docs/paper_speeds/",
+        "docs/passive_paper/",
+        "docs/sensitivity/",
+        "docs/sensitivity_resonance/",
+        "docs/resonance_in_phase_down/",
+    )
     wrong = {}
     for path in gait_files([ROOT / c for c in CORPUS]):
         name = str(path.relative_to(ROOT))
-        paper = (
-            "paper" in name
-            or name.startswith(
-                (
-                    "docs/sensitivity/",
-                    "docs/sensitivity_resonance/",
-                    "docs/resonance_held_T/",
-                    "docs/resonance_in_phase",
-                )
-            )
-            or (name.startswith("docs/study/") and "_margins_" not in name)
-        )
         recorded = load_gait(path).meta.problem
-        if name.startswith("docs/calibration/"):  # one change to paper each: paper itself, or custom
-            if recorded not in ("paper", "custom"):
-                wrong[name] = recorded
-            continue
-        if recorded != ("paper" if paper else "margins"):
+        if name.startswith("docs/calibration/"):  # one change to limited_arms each: itself, or custom
+            expected: tuple[str, ...] = ("limited_arms", "custom")
+        elif name.startswith(limited):
+            expected = ("limited_arms",)
+        elif (
+            "paper" in name
+            or name.startswith(("docs/resonance_held_T/", "docs/resonance_in_phase"))
+            or (name.startswith("docs/study/") and "_margins_" not in name)
+        ):
+            expected = ("paper",)
+        else:
+            expected = ("margins",)
+        if recorded not in expected:
             wrong[name] = recorded
     assert len(wrong) == 0, wrong
 

@@ -104,12 +104,13 @@ def test_ipopt_from_a_committed_optimum_ends_no_higher_with_appendix_a_r2x(name)
 
 
 def test_an_ipopt_optimum_the_verdict_refuses_is_polished_by_slsqp():
-    """Active arms at 2 m/s from the committed 1.9 m/s optimum (docs/paper_speeds/): IPOPT's free split
+    """Active arms at 2 m/s from the committed 1.9 m/s optimum (docs/paper_speeds/, ``limited_arms``, the problem
+    it was measured on): IPOPT's free split
     keeps the torque limits with an r2x off Appendix A's, so the MuJoCo verdict (Appendix A's r2x) refuses
     its optimum; SLSQP on the problem itself, from there, converges, at SLSQP's own optimum from the same
     start (to 1e-6 of C), and the result says both."""
     gait = load_gait(GAITS.parent / "docs" / "paper_speeds" / "gaits" / "active_1.9_k0.npz")
-    problem = GaitProblem("active", 2.0, limits=problem_limits("paper"))
+    problem = GaitProblem("active", 2.0, limits=problem_limits("limited_arms"))
     x0 = warm_start(gait, problem)
     result = solve(problem, x0, warm=True)
     slsqp = solve(problem, x0, method="slsqp")

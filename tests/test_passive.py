@@ -121,8 +121,9 @@ def test_stiffness_findings_at_1_m_per_s():
 
 
 def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
-    """docs/passive_paper/ (paper problem, 1 m/s, one scan per arm branch): the finding is computed
-    from the table, and the table is its gait files."""
+    """docs/passive_paper/ (``limited_arms``: the paper's problem with the shoulders limited like joints, the
+    project's ``paper`` before issue 32; 1 m/s, one scan per arm branch): the finding is computed from the
+    table, and the table is its gait files."""
     from armswing_mj.study.findings import findings
     from armswing_mj.study.grouping import by_chain
 
@@ -131,7 +132,7 @@ def test_first_resonance_of_the_paper_problem_from_the_committed_scan():
     for r in rows:
         if r["status"] == "converged":
             gait = load_gait(folder.parents[1] / r["gait_file"])
-            assert gait.meta.criterion == r["criterion"] and gait.meta.problem == "paper"
+            assert gait.meta.criterion == r["criterion"] and gait.meta.problem == "limited_arms"
     verdicts = {title: (text, verdict) for title, text, verdict in findings(by_chain(rows))}
     text, verdict = next(v for t, v in verdicts.items() if t.startswith("The lowest C over stiffness"))
     assert verdict == "reproduced", text

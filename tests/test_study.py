@@ -374,6 +374,47 @@ def test_a_scan_jumps_over_a_resonance_only_where_its_step_changes_branch_and_me
     assert jumps([row(40, 1.9), row(41, 2.1)]) == []  # T within 10%: the step follows k
 
 
+def test_the_report_sets_a_scan_of_another_variant_beside_the_paper_s():
+    """Stiffness scans of the same arms, branch and speeds on two variants are paired and compared at their
+    common k (C, amplitude, phase, T of each) with each scan's lowest C; a speed chain is no scan pair."""
+    from armswing_mj.study.sensitivity import scan_variant_lines, scan_variant_pairs
+
+    config = {
+        "speeds": "1.0",
+        "chains": [
+            {
+                "name": "opp_limited",
+                "mode": "passive",
+                "problem": "limited_arms",
+                "stiffness": "0:4:2",
+                "branch": "opposite",
+            },
+            {"name": "opp", "mode": "passive", "stiffness": "0:4:2", "branch": "opposite"},
+            {"name": "in_phase", "mode": "passive", "stiffness": "0:4:2", "branch": "in phase"},
+            {"name": "bound", "mode": "bound", "problem": "limited_arms"},
+        ],
+    }
+
+    def row(chain, k, c, amp, problem):
+        return {
+            "chain": chain, "mode": "passive", "speed": 1.0, "stiffness": k, "status": "converged", "criterion": c,
+            "arm_amplitude": amp, "arm_phase": "opposite", "step_time": 0.4, "problem": problem,
+        }  # fmt: skip
+
+    chains = {
+        "opp_limited": [row("opp_limited", 0.0, 660.0, 12.0, "limited_arms"), row("opp_limited", 2.0, 650.0, 60.0, "limited_arms")],
+        "opp": [row("opp", 0.0, 660.0, 12.0, "paper"), row("opp", 2.0, 641.0, 66.0, "paper"), row("opp", 4.0, 700.0, 90.0, "paper")],
+        "in_phase": [row("in_phase", 0.0, 660.0, 12.0, "paper")],
+        "bound": [row("bound", 0.0, 649.0, 0.0, "limited_arms")],
+    }  # fmt: skip
+    assert scan_variant_pairs(chains, plan(config)) == [("opp", "opp_limited")]
+    text = "\n".join(scan_variant_lines(chains, plan(config)))
+    assert "| 2 | 641.0 | 66.0 | opposite | 0.400 | 650.0 | 60.0 | opposite | 0.400 |" in text
+    assert "| 4 |" not in text  # converged on one variant only
+    assert "- opp: lowest C 641.0 at k = 2 (66.0 deg" in text and "- opp_limited: lowest C 650.0 at k = 2" in text
+    assert "within +-60 deg of the torso" in text
+
+
 def test_the_report_sets_the_margins_beside_the_paper_problem(tmp_path):
     """Speed chains of the same arms on both variants are paired and compared at their common speeds: C, d, T
     and Tds/T of each and the ratio of C; a chain of other arms or limits has no pair."""
@@ -452,8 +493,8 @@ def test_seed_gaits_take_each_seed_chains_least_criterion_at_each_speed(tmp_path
     (tmp_path / "gaits").mkdir()
     rows = [
         ("scan", 0, 1.0, 659.1, "passive_k_opposite_1.0.npz", "converged"),
-        ("scan", 1, 1.0, 642.7, "passive_k_opposite_1.0_k7.375.npz", "converged"),
-        ("scan", 2, 1.0, 600.0, "passive_k_opposite_1.0_k7.npz", "infeasible"),
+        ("scan", 1, 1.0, 636.5, "passive_k_opposite_1.0_k6.npz", "converged"),
+        ("scan", 2, 1.0, 600.0, "passive_k_opposite_1.0_k5.npz", "infeasible"),
         ("fixed", 0, 1.0, 659.1, "passive_1.0.npz", "converged"),
         ("fixed", 1, 0.7, 341.9, "passive_0.7.npz", "converged"),
     ]
@@ -481,7 +522,7 @@ def test_seed_gaits_take_each_seed_chains_least_criterion_at_each_speed(tmp_path
     )[2]
     seeded = seed_gaits(chain, tmp_path)
     assert sorted(seeded) == [0.7, 1.0]
-    assert [g.stiffness for g in seeded[1.0]] == [0.0, 7.375] and [g.stiffness for g in seeded[0.7]] == [0.0]
+    assert [g.stiffness for g in seeded[1.0]] == [0.0, 6.0] and [g.stiffness for g in seeded[0.7]] == [0.0]
 
 
 def test_a_failing_chain_is_named_and_the_others_finish(tmp_path):
@@ -563,7 +604,7 @@ def test_the_readme_quotes_the_computed_study_findings():
     from armswing_mj.study.findings import findings, resonance_lines
     from armswing_mj.study.grouping import by_chain, by_problem
     from armswing_mj.study.report import timing_line
-    from armswing_mj.study.sensitivity import variant_lines
+    from armswing_mj.study.sensitivity import scan_variant_lines, variant_lines
 
     folder = ROOT / "docs" / "study"
     rows = read_table(folder / "results.csv")
@@ -575,6 +616,7 @@ def test_the_readme_quotes_the_computed_study_findings():
         + resonance_lines(paper)
         + [timing_line(folder, rows)]
         + variant_lines(chains, plan(json.loads((folder / "config.json").read_text())))
+        + scan_variant_lines(chains, plan(json.loads((folder / "config.json").read_text())))
     )
     _assert_readme_quotes(text, "The default study (`docs/study/`", at_least=8)
 

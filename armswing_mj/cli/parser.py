@@ -48,7 +48,8 @@ def _problem_option(p: argparse.ArgumentParser) -> None:
         "--problem",
         choices=tuple(api.PROBLEMS),
         default="paper",
-        help="problem variant: the paper's constraints, or with the replay margins (default paper)",
+        help="problem variant: the paper's constraints, with the replay margins, or the paper's with the "
+        "shoulders limited like joints (limited_arms) (default paper)",
     )
 
 

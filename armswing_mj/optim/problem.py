@@ -59,8 +59,8 @@ class GaitProblem:
     Attributes: biped, layout (:class:`GaitLayout`), speed, weight (N); free: the dofs of the layout's
     free joints; ds_interp: the dofs cubic in double support (root_pitch and the free joints), the
     others from the loop closure; ss_interp: the dofs cubic in single support (all but passive arms);
-    arms: the passive-arm dofs (integrated); range_joints, range_lower, range_upper: the joints with a
-    range and its bounds (rad); speed_joints: the joints with a rate limit.
+    arms: the passive-arm dofs (integrated); joint_limits: the joint range and rate rows of eq. 17-18
+    (:meth:`GaitLimits.joint_limits`: passive shoulders unlimited in the paper's problem).
     """
 
     def __init__(
@@ -87,11 +87,7 @@ class GaitProblem:
         self.ds_interp = np.array([b.kin.root_pitch] + list(self.free), dtype=int)
         self.arms = b.passive_arms
         self.ss_interp = np.array([i for i in b.joints if i not in set(self.arms)], dtype=int)
-        self.range_joints = np.array([i for i, n in enumerate(b.joint_names) if n not in ("root_x", "root_z")], int)
-        lim = b.limits
-        self.range_lower = np.array([lim.joint_range(b.joint_names[i]).lower for i in self.range_joints])
-        self.range_upper = np.array([lim.joint_range(b.joint_names[i]).upper for i in self.range_joints])
-        self.speed_joints = np.array([i for i, n in enumerate(b.joint_names) if not n.startswith("root")], int)
+        self.joint_limits = b.limits.joint_limits(b.joint_names, {b.joint_names[i] for i in self.arms})
 
     @property
     def size(self) -> int:

@@ -403,15 +403,15 @@ class ProblemTranscriber(SampleFunctions):
         tmax = ca.repmat(ca.DM(b.torque_max), 1, n)
         scale = float(b.torque_max.max())
         paired("torque", (tmax - s.tau) / scale, (tmax + s.tau) / scale, np.tile(2 * b.torque_max / scale, n))
-        vmax = b.limits.joint_speed_max
-        rates = s.qvel[list(problem.speed_joints), :]
-        paired("speed", (vmax - rates) / vmax, (vmax + rates) / vmax, np.full(n * len(problem.speed_joints), 2.0))
-        angles = s.qpos[list(problem.range_joints), :]
+        vmax, limited = b.limits.joint_speed_max, problem.joint_limits
+        rates = s.qvel[list(limited.rates), :]
+        paired("speed", (vmax - rates) / vmax, (vmax + rates) / vmax, np.full(n * len(limited.rates), 2.0))
+        angles = ca.DM(limited.angles) @ s.qpos
         paired(
             "range",
-            angles - ca.repmat(ca.DM(problem.range_lower), 1, n),
-            ca.repmat(ca.DM(problem.range_upper), 1, n) - angles,
-            np.tile(problem.range_upper - problem.range_lower, n),
+            angles - ca.repmat(ca.DM(limited.lower), 1, n),
+            ca.repmat(ca.DM(limited.upper), 1, n) - angles,
+            np.tile(limited.upper - limited.lower, n),
         )
         return pairs
 

@@ -28,14 +28,18 @@ shoulder stiffness adds ``stiffness`` (N m/rad).
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import cast
 
 import numpy as np
 
 from armswing_mj.robot.arms import ARM_JOINTS, ArmConfig, as_arms
-from armswing_mj.robot.params import DEFAULT_LIMITS, GaitLimits
+from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT, Bound, GaitLimits
 
 LEG_FREE = ("hip_1", "knee_1", "ankle_1", "hip_2")
+#: The bounds of a passive arm's starting angle where no range limits it (the paper's problem): a
+#: half-turn either way, which a hanging arm never reaches.
+FREE_ARM = Bound(-math.pi, math.pi, "rad")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,6 +111,8 @@ class GaitLayout:
             for j in joints:
                 if g in ("q_ds", "q_end"):
                     b = lim.joint_range(j)
+                    if j.startswith("shoulder") and lim.arm_angle == "vertical":  # the rows bound pitch + shoulder
+                        b = Bound(b.lower + lim.pitch.lower, b.upper + lim.pitch.upper, b.unit)
                     lo.append(b.lower)
                     hi.append(b.upper)
                 elif g in ("v_ds", "v_end"):
@@ -118,10 +124,15 @@ class GaitLayout:
                 elif g == "ds_ratio":
                     lo.append(lim.ds_ratio.lower)
                     hi.append(lim.ds_ratio.upper)
-                elif g == "arm_0":
-                    rng = lim.shoulder if not j.endswith("rate") else None
-                    lo.append(rng.lower if rng else -lim.joint_speed_max)
-                    hi.append(rng.upper if rng else lim.joint_speed_max)
+                elif g == "arm_0":  # passive arms: limited as the actuated joints only in some problems
+                    if j.endswith("rate"):
+                        top = lim.joint_speed_max if lim.passive_shoulder_limits else NO_RATE_LIMIT
+                        lo.append(-top)
+                        hi.append(top)
+                    else:
+                        rng = lim.shoulder if lim.passive_shoulder_limits else FREE_ARM
+                        lo.append(rng.lower)
+                        hi.append(rng.upper)
                 elif g == "stiffness":
                     lo.append(lim.stiffness.lower)
                     hi.append(lim.stiffness.upper)

@@ -37,7 +37,7 @@ import scipy.integrate
 from armswing_mj.robot.dynamics import friction_cone_rows, zmp_rows
 from armswing_mj.robot.params import HEIGHT_SCALE, GaitLimits
 from armswing_mj.robot.phases import Phase
-from armswing_mj.robot.physics import ROOT_JOINTS, swap_permutation
+from armswing_mj.robot.physics import swap_permutation
 
 #: Tolerances of the equality laws: (position or first, rate or second), in the units of the table above.
 TOLERANCES: dict[str, float | tuple[float, float]] = {
@@ -151,8 +151,9 @@ class Judge:
         heel, toe = (model.site_pos[self.sites[n]] for n in ("heel_1", "toe_1"))
         self.sole_length = float(np.linalg.norm(toe - heel))
         self.weight = float(-model.opt.gravity[2] * model.body_subtreemass[0])
-        self.range_joints = [j for j, n in enumerate(names) if n not in ("root_x", "root_z")]
-        self.speed_joints = [j for j, n in enumerate(names) if n not in ROOT_JOINTS]
+        actuated = {int(model.actuator_trnid[a, 0]) for a in range(model.nu)}
+        passive = {n for j, n in enumerate(names) if n.startswith("shoulder") and j not in actuated}
+        self.joint_limits = limits.joint_limits(names, passive)
 
     def _at(self, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> mujoco.MjData:
         d = self.data
@@ -255,9 +256,9 @@ class Judge:
         frac = (t_ss - s.ds_time) / (s.step_time - s.ds_time)
         clear = lim.clearance * 4 * frac * (1 - frac)
         tmax, vmax = self.torque_max, lim.joint_speed_max
-        q, qd = s.qpos[:, self.range_joints], s.qvel[:, self.speed_joints]
-        lower = np.array([lim.joint_range(self.names[j]).lower for j in self.range_joints])
-        upper = np.array([lim.joint_range(self.names[j]).upper for j in self.range_joints])
+        limited = self.joint_limits
+        q, qd = s.qpos @ limited.angles.T, s.qvel[:, list(limited.rates)]
+        lower, upper = limited.lower, limited.upper
         return {
             "friction_ds": np.concatenate([cone(g[ds, 0], g[ds, 1], fz_min), cone(g[ds, 3], g[ds, 4], fz_min)]),
             "friction_ss": cone(g[ss, 0], g[ss, 1]),

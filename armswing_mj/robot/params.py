@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Collection, Sequence
 from typing import Any, cast
+
+import numpy as np
 
 
 def check_number(
@@ -98,6 +101,10 @@ class Bound:
             raise ValueError(f"Bound needs lower <= upper, got [{self.lower}, {self.upper}]")
 
 
+#: What :attr:`GaitLimits.arm_angle` may be: the arm's angle from the vertical, or the shoulder joint's.
+ARM_ANGLES = ("vertical", "torso")
+
+
 @dataclasses.dataclass(frozen=True)
 class GaitLimits:
     """Limits of the optimal gait (docs/spec.md section 4; the paper gives no numbers).
@@ -125,6 +132,13 @@ class GaitLimits:
       The defaults are the paper's problem (``PROBLEMS["paper"]``).
       stiffness: range of a free shoulder stiffness, N m/rad ([0, 250]).
       step_length, ds_ratio: bounds of the optimisation variables d (m) and Tds/T.
+      passive_shoulder_limits: whether unactuated shoulders keep the shoulder range and the joint
+        rate limit too (paper False: eq. 17-18 run over the actuated joints, "n = 6 or 8 depending on if
+        the arms are actuated"; ``margins`` True, as before issue 32).
+      arm_angle: the angle the shoulder range bounds: ``"vertical"`` the arm's angle from the vertical,
+        root_pitch + shoulder (the paper's q6: "the oscillations of arms with respect to the vertical
+        axis", Sect. 4.3 on Fig. 16, with |q6| <= 60 deg in Fig. 4); ``"torso"`` the shoulder joint's,
+        relative to the torso (``margins``). The rate limit is the joint's (the motor's) either way.
     """
 
     mu: float = 0.7
@@ -141,8 +155,12 @@ class GaitLimits:
     stiffness: Bound = Bound(0.0, 250.0, "N m/rad")
     step_length: Bound = Bound(0.15, 1.2, "m")
     ds_ratio: Bound = Bound(0.02, 0.6, "1")
+    passive_shoulder_limits: bool = False
+    arm_angle: str = "vertical"
 
     def __post_init__(self) -> None:
+        if self.arm_angle not in ARM_ANGLES:
+            raise ValueError(f"GaitLimits.arm_angle must be one of {', '.join(ARM_ANGLES)}, got {self.arm_angle!r}")
         for name in ("mu", "joint_speed_max", "leg_torque_max"):
             value = getattr(self, name)
             if value is None and name == "leg_torque_max":
@@ -160,7 +178,14 @@ class GaitLimits:
             if key == "joint_speed_max" and value == "none":
                 value = NO_RATE_LIMIT
             current = getattr(self, key)
-            if isinstance(current, Bound):
+            if key == "passive_shoulder_limits":
+                value = {"yes": True, "no": False}.get(value, value) if isinstance(value, str) else value
+                if not isinstance(value, bool):
+                    raise ValueError(f"limit {key} must be yes or no, got {value!r}")
+            elif key == "arm_angle":
+                if value not in ARM_ANGLES:
+                    raise ValueError(f"limit {key} must be one of {', '.join(ARM_ANGLES)}, got {value!r}")
+            elif isinstance(current, Bound):
                 if not (
                     isinstance(value, list | tuple)
                     and len(value) == 2
@@ -184,6 +209,51 @@ class GaitLimits:
             raise ValueError(f"no range for joint {joint!r}: expected a hip, knee, ankle, shoulder or root_pitch joint")
         return cast(Bound, getattr(self, kind))
 
+    def joint_limits(self, names: Sequence[str], passive: Collection[str] = ()) -> JointLimits:
+        """The joint range and rate rows (eq. 17-18) of a model whose joints (one dof each, in qpos
+        order) are ``names``, ``passive`` the unactuated ones: every joint but the root's position has
+        a range (root_pitch the torso's, :attr:`pitch`), every joint but the root's a rate limit;
+        passive shoulders neither unless :attr:`passive_shoulder_limits`; a shoulder's range on the
+        arm's angle from the vertical if :attr:`arm_angle` says so."""
+        index = {n: i for i, n in enumerate(names)}
+        rows, lower, upper, labels, rates = [], [], [], [], []
+        for i, name in enumerate(names):
+            if name in ("root_x", "root_z"):
+                continue
+            if name in passive and not self.passive_shoulder_limits:
+                continue
+            row = np.zeros(len(names))
+            row[i] = 1.0
+            if name.startswith("shoulder") and self.arm_angle == "vertical":
+                row[index["root_pitch"]] = 1.0
+            bound = self.joint_range(name)
+            rows.append(row)
+            lower.append(bound.lower)
+            upper.append(bound.upper)
+            labels.append(name)
+            if name != "root_pitch":
+                rates.append(i)
+        return JointLimits(
+            np.array(rows).reshape(-1, len(names)), np.array(lower), np.array(upper), tuple(labels), tuple(rates)
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class JointLimits:
+    """The joint range and rate rows of a model (:meth:`GaitLimits.joint_limits`).
+
+    Attributes:
+      angles: (r, nq) the angle each range row bounds, a row of qpos (a joint's, or root_pitch +
+        shoulder for an arm's angle from the vertical). lower, upper: (r,) its bounds, rad.
+      names: (r,) the joint of each range row. rates: the qvel indices with a rate limit.
+    """
+
+    angles: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    names: tuple[str, ...]
+    rates: tuple[int, ...]
+
 
 DEFAULT_LIMITS = GaitLimits()
 #: A joint rate limit that no walking gait reaches, rad/s: what "no rate limit" means to the optimiser
@@ -206,6 +276,8 @@ OPEN_LIMITS = {
     "pitch": "[lower, upper] rad (root_pitch)",
     "step_length": "[lower, upper] m",
     "ds_ratio": "[lower, upper] of T",
+    "passive_shoulder_limits": "yes or no: unactuated shoulders in the shoulder range and the rate limit too",
+    "arm_angle": "vertical (the arm's from the vertical) or torso (the shoulder joint's): what the shoulder range bounds",
 }
 #: The limits the problem variants set (their margins).
 _MARGINS = ("clearance", "zmp_margin", "normal_force_min")
@@ -219,9 +291,11 @@ def parse_limit(text: str) -> tuple[str, Any]:
     if not sep or key not in OPEN_LIMITS:
         raise ValueError(f"expected KEY=VALUE with KEY one of {', '.join(OPEN_LIMITS)}; got {text!r}")
     try:
-        if isinstance(getattr(DEFAULT_LIMITS, key), Bound):
+        if key in ("passive_shoulder_limits", "arm_angle"):
+            value: Any = raw.strip()
+        elif isinstance(getattr(DEFAULT_LIMITS, key), Bound):
             lower, upper = raw.split(":")
-            value: Any = [float(lower), float(upper)]
+            value = [float(lower), float(upper)]
         else:
             value = "none" if raw.strip() == "none" and key == "joint_speed_max" else float(raw)
     except ValueError:
@@ -230,13 +304,36 @@ def parse_limit(text: str) -> tuple[str, Any]:
     return key, value
 
 
-#: Problem variants: the margins each one sets on top of the other limits. ``paper`` is the
-#: paper's problem (Sect. 3, eq. 12-18; swing clearance > 0 with a 1 mm epsilon); ``margins`` adds
-#: the project's robustness margins that a MuJoCo replay needs (swing clearance profile 2 cm,
-#: ZMP 2 cm inside the sole, 5% of the weight on each double-support contact).
-PROBLEMS = {
-    "paper": {"clearance": 0.001, "zmp_margin": 0.0, "normal_force_min": 0.0},
-    "margins": {"clearance": 0.02, "zmp_margin": 0.02, "normal_force_min": 0.05},
+#: Problem variants: the margins and arm limits each one sets on top of the other limits. ``paper``
+#: is the paper's problem (Sect. 3, eq. 12-18; swing clearance > 0 with a 1 mm epsilon; the range
+#: and rate limits on the actuated joints only, the arms' range on their angle from the vertical);
+#: ``margins`` adds the project's robustness margins that a MuJoCo replay needs (swing clearance
+#: profile 2 cm, ZMP 2 cm inside the sole, 5% of the weight on each double-support contact) and keeps
+#: every shoulder within +-60 deg of the torso and 10 rad/s. ``limited_arms`` is the paper's problem
+#: with the arms limited as ``margins`` limits them (this project's ``paper`` before issue 32: the
+#: folders solved so say so in their configurations), to measure what the arm limits do.
+PROBLEMS: dict[str, dict[str, Any]] = {
+    "paper": {
+        "clearance": 0.001,
+        "zmp_margin": 0.0,
+        "normal_force_min": 0.0,
+        "passive_shoulder_limits": False,
+        "arm_angle": "vertical",
+    },
+    "margins": {
+        "clearance": 0.02,
+        "zmp_margin": 0.02,
+        "normal_force_min": 0.05,
+        "passive_shoulder_limits": True,
+        "arm_angle": "torso",
+    },
+    "limited_arms": {
+        "clearance": 0.001,
+        "zmp_margin": 0.0,
+        "normal_force_min": 0.0,
+        "passive_shoulder_limits": True,
+        "arm_angle": "torso",
+    },
 }
 
 
@@ -249,7 +346,7 @@ def check_problem(name: object) -> str:
 
 def problem_limits(name: str, limits: GaitLimits = DEFAULT_LIMITS) -> GaitLimits:
     """``limits`` with the margins of problem variant ``name``."""
-    return dataclasses.replace(limits, **cast("dict[str, Any]", PROBLEMS[check_problem(name)]))
+    return dataclasses.replace(limits, **PROBLEMS[check_problem(name)])
 
 
 def solve_limits(problem: str, overrides: dict[str, Any] | None = None) -> GaitLimits:

@@ -11,7 +11,12 @@ from __future__ import annotations
 #: to 0.2 N m/rad around its amplitude peaks and the resonances k_j its branch can show (eq. 23); the
 #: margins variant of bound and active arms over 0.8-1.4 m/s and of passive arms at 1 m/s. A problem
 #: that contains another starts from that one's optima (``seeds``): passive arms at 1 m/s from the
-#: in-phase scan's (its k = 0 is the same problem), a free k from the fixed-k chains at the same speed.
+#: in-phase scan's (its k = 0 is the same problem), a free k from the fixed-k chains at the same speed,
+#: and the opposite-phase scan from the same scan with the arms limited (``limited_arms``: within +-60 deg
+#: of the torso and 10 rad/s; the paper leaves passive shoulders free, so it contains that problem).
+#: Without that seed the free arms' scan found only wide swings of 79-103 deg at C 666-779 (k = 2-10),
+#: above k = 0's 659.1, while from the limited optimum at k = 7.375 (642.7, 60 deg) it descends to
+#: 641.3 (66 deg): the first resonance is there, and the path must be given it.
 #: Bound and active arms also start cold at 0.7 m/s (``cold``): continued down from 1 m/s, active
 #: arms kept a wide swing that costs more than bound arms there (C 347 against 335), while the default
 #: guess finds C 317, and the second pass carries that optimum up the chain (1 m/s: 641.6 -> 618.8).
@@ -30,12 +35,22 @@ DEFAULT_CONFIG = {
             "refine": 0.2,
         },
         {
+            "name": "passive_k_opposite_limited_arms",
+            "mode": "passive",
+            "problem": "limited_arms",
+            "speeds": "1.0",
+            "stiffness": "0:10:2",
+            "branch": "opposite",
+            "refine": 0.2,
+        },
+        {
             "name": "passive_k_opposite",
             "mode": "passive",
             "speeds": "1.0",
             "stiffness": "0:10:2",
             "branch": "opposite",
             "refine": 0.2,
+            "seeds": ["passive_k_opposite_limited_arms"],
         },
         {
             "name": "passive",

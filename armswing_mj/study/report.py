@@ -23,7 +23,13 @@ from armswing_mj.study.grouping import (
     speed_chains,
 )
 from armswing_mj.study.machine import machine_text
-from armswing_mj.study.sensitivity import resonance_sensitivity, sensitivity, variant_lines, variant_pairs
+from armswing_mj.study.sensitivity import (
+    resonance_sensitivity,
+    scan_variant_lines,
+    sensitivity,
+    variant_lines,
+    variant_pairs,
+)
 from armswing_mj.study.storage import StudyRow, read_timing
 from armswing_mj.viz.figure import _pyplot, arm_style, joint_colour, save_figure
 from armswing_mj.viz.plots import plot_stiffness_scan
@@ -187,7 +193,7 @@ def write_report(out_dir: str | os.PathLike, rows: list[StudyRow]) -> pathlib.Pa
     resonances = resonance_lines(chains)
     if resonances:
         lines += [""] + resonances
-    lines += [""] + variant_lines(everything, plan_chains)
+    lines += [""] + variant_lines(everything, plan_chains) + scan_variant_lines(everything, plan_chains)
     if plan_chains:
         lines += sensitivity(chains, plan_chains) + resonance_sensitivity(chains, plan_chains)
     lines += ["", "## Figures", ""]

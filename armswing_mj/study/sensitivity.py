@@ -212,6 +212,67 @@ def _span(values: list[float], form: str) -> str:
     return low if low == high else f"{low} to {high}"
 
 
+#: What a problem variant adds to the paper's, for the report's comparisons.
+VARIANT_NOTES = {
+    "margins": "adds the project's robustness margins",
+    "limited_arms": "holds every shoulder, passive ones too, within +-60 deg of the torso and 10 rad/s",
+}
+
+
+def scan_variant_pairs(chains: dict[str, list[StudyRow]], plan_chains) -> list[tuple[str, str]]:
+    """(paper scan, other-variant scan) pairs: stiffness scans over the same speeds of the same arms (mode),
+    branch and open limits, in the plan's order."""
+    scans = [c for c in plan_chains if c.name in chains and len({k for _, k in c.points}) > 1]
+
+    def key(c) -> tuple:
+        return (c.mode, c.branch, c.limits, tuple(sorted({v for v, _ in c.points})))
+
+    paper = {key(c): c.name for c in scans if c.problem == "paper"}
+    return [(paper[key(c)], c.name) for c in scans if c.problem != "paper" and key(c) in paper]
+
+
+def scan_variant_lines(chains: dict[str, list[StudyRow]], plan_chains) -> list[str]:
+    """Markdown: each pair of :func:`scan_variant_pairs` at every k where both converge (C, arm amplitude and
+    phase of each variant), then each scan's lowest C. Empty without pairs."""
+    lines: list[str] = []
+    for paper, other in scan_variant_pairs(chains, plan_chains):
+        a = {r["stiffness"]: r for r in converged_rows(chains[paper])}
+        b = {r["stiffness"]: r for r in converged_rows(chains[other])}
+        common = sorted(set(a) & set(b))
+        if not common:
+            continue
+        problem = chains[other][0].get("problem", "")
+        lines += [
+            f"## The `paper` scan against `{problem}`: {paper} / {other}",
+            "",
+            (
+                f"The same stiffness scan on both problem variants; `{problem}` {VARIANT_NOTES.get(problem, 'differs')} "
+                "(docs/spec.md section 4). Converged on both at:"
+            ),
+            "",
+            (
+                f"| k N m/rad | C paper | arm deg paper | phase paper | T paper s | C {problem} | arm deg {problem} | "
+                f"phase {problem} | T {problem} s |"
+            ),
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for k in common:
+            x, y = a[k], b[k]
+            lines.append(
+                f"| {k:g} | {x['criterion']:.1f} | {x['arm_amplitude']:.1f} | {x['arm_phase']} | {x['step_time']:.3f} | "
+                f"{y['criterion']:.1f} | {y['arm_amplitude']:.1f} | {y['arm_phase']} | {y['step_time']:.3f} |"
+            )
+        lines.append("")
+        for name, by_k in ((paper, a), (other, b)):
+            best = min(by_k.values(), key=lambda r: r["criterion"])
+            lines.append(
+                f"- {name}: lowest C {best['criterion']:.1f} at k = {best['stiffness']:g} "
+                f"({best['arm_amplitude']:.1f} deg, {best['arm_phase']}, T = {best['step_time']:.3f} s)."
+            )
+        lines.append("")
+    return lines
+
+
 def variant_lines(chains: dict[str, list[StudyRow]], plan_chains) -> list[str]:
     """Markdown: what the margins cost, for each pair of :func:`variant_pairs` at every speed where both
     converge: C, step length d, step time T and Tds/T of each variant and C's ratio; then the range of
@@ -229,7 +290,7 @@ def variant_lines(chains: dict[str, list[StudyRow]], plan_chains) -> list[str]:
         f"## The `paper` problem against `{problem}`",
         "",
         (
-            f"The same arms, solved on both problem variants; `{problem}` adds the project's robustness margins "
+            f"The same arms, solved on both problem variants; `{problem}` {VARIANT_NOTES.get(problem, 'differs')} "
             "(docs/spec.md section 4). Converged on both at:"
         ),
         "",
