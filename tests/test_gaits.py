@@ -267,10 +267,11 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 
 
 def test_problem_variant_is_recorded():
-    """Every committed gait records its folder's problem: gaits/paper/, docs/resonance_held_T/,
-    docs/resonance_in_phase/, docs/resonance_in_phase_short/ and docs/study/'s chains without a _margins suffix
-    hold optima of the paper's problem; docs/paper_speeds/, docs/passive_paper/, docs/sensitivity/,
-    docs/sensitivity_resonance/ and docs/resonance_in_phase_down/ those of ``limited_arms`` (the ``paper`` of before issue 32, its shoulders
+    """Every committed gait records its folder's problem: gaits/paper/, docs/fig12_held/, docs/resonance_held_T/,
+    docs/resonance_in_phase/, docs/resonance_in_phase_short/ and docs/study/'s chains without a _margins or
+    _limited_arms suffix hold optima of the paper's problem; docs/paper_speeds/, docs/passive_paper/, docs/sensitivity/,
+    docs/sensitivity_resonance/, docs/resonance_in_phase_down/ and docs/study/'s _limited_arms chain those of
+    ``limited_arms`` (the ``paper`` of before issue 32, its shoulders
     limited like joints; docs/calibration/ one change to it each, or ``custom``); gaits/, docs/push/'s scans
     and docs/study/'s _margins chains those with the replay margins."""
     limited = (
@@ -286,11 +287,11 @@ def test_problem_variant_is_recorded():
         recorded = load_gait(path).meta.problem
         if name.startswith("docs/calibration/"):  # one change to limited_arms each: itself, or custom
             expected: tuple[str, ...] = ("limited_arms", "custom")
-        elif name.startswith(limited):
+        elif name.startswith(limited) or (name.startswith("docs/study/") and "_limited_arms_" in name):
             expected = ("limited_arms",)
         elif (
             "paper" in name
-            or name.startswith(("docs/resonance_held_T/", "docs/resonance_in_phase"))
+            or name.startswith(("docs/fig12_held/", "docs/resonance_held_T/", "docs/resonance_in_phase"))
             or (name.startswith("docs/study/") and "_margins_" not in name)
         ):
             expected = ("paper",)

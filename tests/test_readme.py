@@ -323,7 +323,7 @@ def test_the_reproducibility_probe_starts_from_the_committed_starts():
         mine = [p for p in todo if p.get("chain") == scan]
         assert 1 <= len(mine) <= probe.PER_SCAN and all(p["branch"] in ("opposite", "in phase") for p in mine)
         for p in mine:
-            assert p["start"].startswith(("guess", "warm")) and p["committed"] > 0
+            assert p["start"].startswith(probe.REBUILT_STARTS) and p["committed"] > 0
 
 
 def test_the_reproducibility_table_says_same_only_when_every_column_agrees():

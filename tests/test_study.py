@@ -1,6 +1,7 @@
 """The study runner: planning, chains, seeds, refinement, limits, the findings and the documentation's quotes of them
 (the whole runs: tests/test_study_runs.py)."""
 
+import dataclasses
 import itertools
 import json
 import pathlib
@@ -641,6 +642,41 @@ def _scan_folder(folder: pathlib.Path) -> tuple[list[dict], dict, str]:
     return rows, config, text
 
 
+def test_fig_12_on_the_paper_s_held_step_as_its_report_computes_it():
+    """docs/fig12_held/ (issue 32, deliverable 3): the README's paragraph quotes only numbers its report, table
+    or config computes; the step is held at the paper's T = 0.428 s on every chain; each peak it names is an
+    amplitude peak of the table at its order j (eq. 23), odd j in opposite phase and even j in phase, j = 3
+    and 5 within 1% of the law's k_j; the j = 1 peak is the scan's lowest C; every gait converged is
+    consistent (on 21 samples of double support)."""
+    from armswing_mj.robot.physics import Physics
+
+    folder = ROOT / "docs" / "fig12_held"
+    rows, config, text = _scan_folder(folder)
+    _assert_readme_quotes(text, "Fig. 12 with the step held at the paper's", at_least=20)
+    for chain in plan(config):
+        assert chain.limits.step_length == Bound(0.428, 0.428, "m") and chain.samples == (21, 31)
+    converged = [r for r in rows if r["status"] == "converged"]
+    arm = Physics.of("passive").arm
+    by_chain: dict[str, list[dict]] = {}
+    for r in converged:
+        by_chain.setdefault(r["chain"], []).append(r)
+    peaks = {
+        (r["chain"], r["stiffness"]): r
+        for rs in by_chain.values()
+        for r in amplitude_peaks(sorted(rs, key=lambda r: r["stiffness"]))
+    }
+    for chain, k, j in (("held_opposite_up", 7.47656, 1), ("held_in_phase_up", 29.8438, 2),
+                        ("held_opposite_up", 83.625, 3), ("held_opposite_up", 242.0, 5)):  # fmt: skip
+        peak = next(r for (c, pk), r in peaks.items() if c == chain and abs(pk - k) < 1e-4)
+        assert round(2 * peak["step_time"] / arm.period(peak["stiffness"])) == j
+        assert peak["arm_phase"] == ("opposite" if j % 2 else "in phase")
+        if j in (3, 5):
+            k_j = arm.resonance_stiffness(peak["step_time"], 300.0)[j - 1]
+            assert abs(peak["stiffness"] / k_j - 1) < 0.01
+    assert min(converged, key=lambda r: r["criterion"])["stiffness"] == pytest.approx(7.47656, abs=1e-4)
+    assert len(converged) == 139 and not [r for r in converged if "consistency" in r["replay_failed"]]
+
+
 def test_the_readme_quotes_the_held_step_scan_as_its_report_computes_it():
     """The README's paragraph on docs/resonance_held_T/ quotes only numbers of that study's report (its
     findings, resonances, timing and table) or its config; the chain holds the step length it names,
@@ -917,7 +953,8 @@ def test_the_readme_quotes_the_in_phase_continuation_as_its_report_computes_it()
     rows, config, text = _scan_folder(ROOT / "docs" / "resonance_in_phase_down")
     _assert_readme_quotes(text, "Continued down along one branch, as the paper scans k", at_least=15)
     scan, down = plan(config)
-    assert scan == plan(DEFAULT_CONFIG)[0]
+    # the default study's in-phase scan as it was solved then: on the paper problem of before issue 32
+    assert scan.problem == "limited_arms" and dataclasses.replace(scan, problem="paper") == plan(DEFAULT_CONFIG)[0]
     assert (down.continuation, down.seeds, down.branch, down.points[0]) == (
         "down",
         (scan.name,),
