@@ -53,9 +53,7 @@ def test_each_optimum_holds_its_changed_limit(row):
         assert gait.ds_time / gait.step_time == pytest.approx(limits["ds_ratio"][0], rel=1e-6)
     rate = limits.get("joint_speed_max", 10.0)
     if rate != "none":
-        names = list(gait.meta.joint_names)  # the rate-limited joints of the row's problem (eq. 17)
-        passive = {n for n in names if n.startswith("shoulder")} if gait.mode == "passive" else set()
-        rates = list(gait.limits.joint_limits(names, passive).rates)
+        rates = list(gait.joint_limits.rates)  # the rate-limited joints of the row's problem (eq. 17)
         assert np.max(np.abs(gait.qvel[:, rates])) <= rate * (1 + 1e-6)
     legs = [i for i, n in enumerate(physics.actuator_names) if not n.startswith("shoulder")]
     assert np.max(np.abs(gait.tau[:, legs])) <= limits.get("leg_torque_max", 150.0) * (1 + 1e-6)

@@ -25,7 +25,14 @@ import numpy as np
 
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.atomic import atomic_path
-from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, limits_tag, problem_limits
+from armswing_mj.robot.params import (
+    DEFAULT_LIMITS,
+    DEFAULT_SAMPLES,
+    GaitLimits,
+    JointLimits,
+    limits_tag,
+    problem_limits,
+)
 from armswing_mj.robot.phases import Phase
 
 SCHEMA = "armswing-gait/1"
@@ -227,6 +234,14 @@ class Gait(StepSamples):
             raise ValueError("the gait's meta records no problem variant (meta.problem): its limits are unknown")
         recorded = DEFAULT_LIMITS.replaced({k: v for k, v in (self.meta.limits or {}).items() if v is not None})
         return recorded if self.meta.problem == "custom" else problem_limits(self.meta.problem, recorded)
+
+    @property
+    def joint_limits(self) -> JointLimits:
+        """The joint range and rate rows of eq. 17-18 the gait was solved under (:meth:`GaitLimits.joint_limits`:
+        its shoulders unactuated with passive arms)."""
+        names = list(self.meta.joint_names)
+        passive = {n for n in names if n.startswith("shoulder")} if self.mode == "passive" else set()
+        return self.limits.joint_limits(names, passive)
 
     @property
     def speed(self) -> float:

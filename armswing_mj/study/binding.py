@@ -31,7 +31,7 @@ BIND_RAD = 1e-3
 
 #: The problem's bounds (the kind :func:`binding` names, what the paper says, why the project has it).
 BOUNDS = (
-    ("joint rate", "eq. 17, no number", "10 rad/s on each actuated joint's motor (SPEC section 4)"),
+    ("joint rate", "eq. 17, no number", "10 rad/s on each actuated joint's motor (a default of ours)"),
     ("leg torque", "eq. 17, no number", "150 N m hip, knee, ankle: the MJCF's ctrlrange"),
     ("shoulder torque", "eq. 17, no number", "60 N m: the MJCF's ctrlrange"),
     ("friction", "eq. 12-13, no number", "mu = 0.7 (MuJoCo's contacts 1.0: a margin for replay)"),
@@ -59,9 +59,7 @@ def binding(gait: Gait) -> list[str]:
     """The limits the optimum ``gait`` touches, in the order of :data:`BOUNDS`, each with its value
     (``joint rate 10``, ``hip torque 150``, ``friction mu 0.7``, ``shoulder range``, ``Tds/T bound``...)."""
     lim, physics = gait.limits, _physics(gait.arms.mode)
-    names = list(gait.meta.joint_names)
-    passive = {n for n in names if n.startswith("shoulder")} if gait.mode == "passive" else set()
-    rows = lim.joint_limits(names, passive)
+    rows = gait.joint_limits
     out = []
     if rows.rates and np.max(np.abs(gait.qvel[:, list(rows.rates)])) >= (1 - BIND_SHARE) * lim.joint_speed_max:
         out.append(f"joint rate {lim.joint_speed_max:g}")
