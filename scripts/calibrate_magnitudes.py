@@ -36,14 +36,12 @@ from armswing_mj.robot.model import load_model
 from armswing_mj.robot.params import PROBLEMS
 from armswing_mj.robot.physics import Physics
 from armswing_mj.study.binding import binding
+from armswing_mj.study.magnitudes import PAPER_C, PAPER_TORQUE
 from armswing_mj.walk.audit import audit
 from armswing_mj.walk.consistency import consistency
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SPEED = 1.0
-#: The paper's magnitudes at 1 m/s: C (Fig. 12's axis), N^2 m s; the peak torques (Figs. 7, 16), N m.
-PAPER_C = (1500.0, 2000.0)
-PAPER_TORQUE = (100.0, 150.0)
 #: The hypotheses: name -> (limits on top of paper's, samples). The first is the base.
 HYPOTHESES: dict[str, tuple[dict, tuple[int, int]]] = {
     "paper as is": ({}, (11, 31)),

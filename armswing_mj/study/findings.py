@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import NamedTuple
+import os
 
 import numpy as np
 
@@ -22,8 +22,10 @@ from armswing_mj.study.grouping import (
     scan_label,
     speed_chains,
 )
+from armswing_mj.study.magnitudes import magnitude_findings
 from armswing_mj.study.rows import STEP_TIME_JUMP, amplitude_peaks
 from armswing_mj.study.storage import StudyRow
+from armswing_mj.study.verdicts import NOT_REPRODUCED, Finding, verdict
 
 PAPER_SPEED_LIMITS = {"bound": 1.65, "active": 2.1}
 
@@ -35,22 +37,6 @@ RESONANCE_TOLERANCE = 0.10
 #: A free-stiffness optimum counts as at or below the fixed k = 0 one within this relative C (the
 #: solver's tolerance; a free k nests the k = 0 problem, so above it is a local optimum).
 NESTING_TOLERANCE = 1e-6
-
-#: The verdicts of a finding.
-REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
-
-
-class Finding(NamedTuple):
-    """One of the paper's findings (with its figure) beside our figures, and the verdict computed from them."""
-
-    claim: str
-    figures: str
-    verdict: str
-
-
-def verdict(every: bool, some: bool) -> str:
-    """:data:`REPRODUCED` if every check of a finding holds, :data:`PARTLY` if some do, else :data:`NOT_REPRODUCED`."""
-    return REPRODUCED if every else PARTLY if some else NOT_REPRODUCED
 
 
 def arm_period(stiffness: float) -> float:
@@ -265,8 +251,9 @@ def step_time_finding(chains) -> Finding | None:
     )
 
 
-def findings(chains) -> list[Finding]:
-    """The paper's findings beside ours (:class:`Finding`: claim, figures, verdict), in the report's order."""
+def findings(chains, *, folder: str | os.PathLike | None = None) -> list[Finding]:
+    """The paper's findings beside ours (:class:`Finding`: claim, figures, verdict), in the report's order;
+    ``folder``: where the rows' gait files lie (:func:`armswing_mj.study.magnitudes.peak_torques`)."""
     sc = speed_chains(chains)
     c = {n: {r["speed"]: r["criterion"] for r in converged_rows(rs)} for n, rs in sc.items()}
     groups = _judged_scan_groups(chains)
@@ -278,7 +265,7 @@ def findings(chains) -> list[Finding]:
     out += [f for mode in ("active", "passive") if (f := _free_spring_nesting(c, mode))]
     out += _optimal_springs(sc, groups)
     lowest = _lowest_of_all(sc, c)
-    return out + ([lowest] if lowest else [])
+    return out + ([lowest] if lowest else []) + magnitude_findings(chains, folder)
 
 
 def _active_below_bound(c: dict[str, dict[float, float]]) -> Finding | None:

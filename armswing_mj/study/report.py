@@ -189,7 +189,7 @@ def write_report(out_dir: str | os.PathLike, rows: list[StudyRow]) -> pathlib.Pa
         "| finding | ours | verdict |",
         "|---|---|---|",
     ]
-    lines += [f"| {a} | {b} | {v} |" for a, b, v in findings(chains)]
+    lines += [f"| {a} | {b} | {v} |" for a, b, v in findings(chains, folder=out)]
     resonances = resonance_lines(chains)
     if resonances:
         lines += [""] + resonances
