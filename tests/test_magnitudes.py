@@ -113,3 +113,21 @@ def test_peak_torques_are_the_gait_file_s_largest_torques_per_joint_kind():
     found = torque_magnitude({"active": rows}, path.parent.parent)
     assert found.figures == f"active: legs {peaks['legs']:.1f}, shoulders {peaks['shoulders']:.1f} N m"
     assert found.verdict == ("reproduced" if 100 <= peaks["legs"] <= 150 else "not reproduced")
+
+
+def test_the_results_page_s_glance_is_the_study_table_s():
+    """docs/results.md's "Results at a glance" is the default study report's glance, computed from
+    docs/study/results.csv (its C, steps and arm swings are the table's 1 m/s rows), line for line."""
+    from armswing_mj.study.glance import glance_lines
+    from armswing_mj.study.grouping import by_chain
+    from armswing_mj.study.storage import read_table
+
+    computed = glance_lines(by_chain(read_table(ROOT / "docs" / "study" / "results.csv")))
+    page = (ROOT / "docs" / "results.md").read_text().split("## Results at a glance", 1)[1].split("\n## ", 1)[0]
+    shown = [line for line in page.splitlines() if line.startswith("|")]
+    assert shown == computed and len(computed) >= 7
+    report = (ROOT / "docs" / "study" / "report.md").read_text().split("## At a glance", 1)[1]
+    assert [line for line in report.split("\n## ", 1)[0].splitlines() if line.startswith("|")] == computed
+    rows = read_table(ROOT / "docs" / "study" / "results.csv")
+    at_1 = {f"{r['criterion']:.1f}" for r in rows if r["speed"] == 1.0 and r["status"] == "converged"}
+    assert {line.split(" | ")[1] for line in computed[2:]} <= at_1

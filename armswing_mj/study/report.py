@@ -14,6 +14,7 @@ from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.study.config import plan
 from armswing_mj.study.findings import arm_period, findings, resonance_lines
+from armswing_mj.study.glance import glance_lines
 from armswing_mj.study.grouping import (
     best_over_branches,
     by_chain,
@@ -190,6 +191,9 @@ def write_report(out_dir: str | os.PathLike, rows: list[StudyRow]) -> pathlib.Pa
         "|---|---|---|",
     ]
     lines += [f"| {a} | {b} | {v} |" for a, b, v in findings(chains, folder=out)]
+    glance = glance_lines(everything)
+    if glance:
+        lines += ["", "## At a glance", ""] + glance
     resonances = resonance_lines(chains)
     if resonances:
         lines += [""] + resonances
