@@ -118,7 +118,7 @@ def _points(problem, gait_name, seed):
             infeasible.append(x)
     project = _projection(exact)
     attempts = 0
-    # a projection converges or not by the machine's rounding (README, Reproducibility): 10 of the first
+    # a projection converges or not by the machine's rounding (docs/reproducibility.md): 10 of the first
     # 10-13 did on one machine; the loop stops at 10, and a point counts only if MuJoCo's rows agree
     while len(feasible) < 10 and attempts < MAX_PROJECTIONS:
         attempts += 1

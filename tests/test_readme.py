@@ -307,7 +307,7 @@ def test_comparing_two_study_tables_names_each_point_s_verdict(tmp_path, capsys)
 
 
 def test_the_reproducibility_probe_starts_from_the_committed_starts():
-    """scripts/probe_reproducibility.py (README, Reproducibility): its points are the default study's cold
+    """scripts/probe_reproducibility.py (docs/reproducibility.md): its points are the default study's cold
     points (C of their committed first default-guess start) and up to 10 of each k scan (the row's C),
     each from a start it can rebuild (the guess, or the committed optimum its row's label names)."""
     from armswing_mj.robot.gaitfile import load_gait

@@ -162,7 +162,7 @@ def timing_line(out: pathlib.Path, rows: list[StudyRow]) -> str:
         f"{'/'.join(map(str, workers))} worker{'s' * (workers != [1])}; the workers spent {work:.0f} s on the points, a core "
         f"efficiency of {work / capacity:.0%}."
         + (
-            f" Computed on {'; and on '.join(machines)} (the optima depend on the machine: README, Reproducibility)."
+            f" Computed on {'; and on '.join(machines)} (the optima depend on the machine: docs/reproducibility.md)."
             if machines
             else ""
         )
