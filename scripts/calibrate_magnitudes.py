@@ -74,7 +74,26 @@ LIMITED_ARMS = {
     "ones too, within +-60 deg of the torso and 10 rad/s. The faithful `paper` frees the passive shoulders and "
     "bounds an active arm's angle from the vertical (docs/limits.md): these rows are to be solved again on it."
 }
-MODES = ("bound", "active", "passive")
+#: The arm modes of the rows: bound, active, passive arms without a spring, and passive arms at the first
+#: resonance (``passive_resonance``: the spring of the default study's lowest C over its k scans at 1 m/s,
+#: :func:`first_resonance`, its optimum there one more start of every row).
+MODES = ("bound", "active", "passive", "passive_resonance")
+RESONANCE = "passive_resonance"
+STUDY = ROOT / "docs" / "study"
+
+
+def first_resonance() -> tuple[float, Gait]:
+    """k (N m/rad) and gait of the default study's lowest C over its paper-problem k scans at 1 m/s (the
+    first resonance, Fig. 12: docs/study/report.md)."""
+    from armswing_mj.study.grouping import by_chain, by_problem, converged_rows, scan_groups
+    from armswing_mj.study.storage import read_table
+
+    chains = by_problem(by_chain(read_table(STUDY / "results.csv")))["paper"]
+    rows = [r for g in scan_groups(chains) for rs in g.values() for r in converged_rows(rs) if r["speed"] == SPEED]
+    best = min(rows, key=lambda r: r["criterion"])
+    return best["stiffness"], am.load_gait(ROOT / best["gait_file"])
+
+
 #: The suite's per-phase consistency law: relative defect and force rms below this (tests/test_gaits.py).
 CONSISTENCY_LAW = 0.005
 COLUMNS = [
@@ -95,8 +114,12 @@ def solve(name: str, mode: str, out: pathlib.Path, starts: int, problem: str) ->
     slug = "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_")
     row = {"hypothesis": name, "mode": mode}
     try:
+        arms: dict = {"mode": mode}
+        if mode == RESONANCE:
+            k, seed = first_resonance()
+            arms = {"mode": "passive", "stiffness": k, "warm": (seed,)}
         gait = am.optimize(
-            mode=mode, speed=SPEED, problem=problem, limits=limits, samples=samples, workers=2, starts=starts
+            **arms, speed=SPEED, problem=problem, limits=limits, samples=samples, workers=2, starts=starts
         )
     except am.NotConverged as failed:
         s = failed.result.summary()
@@ -196,7 +219,9 @@ def report(rows: list[dict], run: dict) -> str:
         "the largest |tau| per joint kind in N m, and the limits the optimum touches (clearance and ZMP not "
         "judged). The paper: C at 1 m/s in "
         f"{PAPER_C[0]:g}-{PAPER_C[1]:g} (Fig. 12), torques up to {PAPER_TORQUE[0]:g}-{PAPER_TORQUE[1]:g} N m "
-        "(Figs. 7, 16), T 0.43-0.5 s." + LIMITED_ARMS.get(problem, ""),
+        "(Figs. 7, 16), T 0.43-0.5 s. `passive_resonance`: passive arms with the spring of the default study's "
+        f"first resonance at 1 m/s (k = {first_resonance()[0]:g} N m/rad, the lowest C of its k scans; that optimum "
+        "one more start of each row)." + LIMITED_ARMS.get(problem, ""),
         "",
         "## Findings",
         "",
