@@ -76,7 +76,7 @@ LIMITED_ARMS = {
 }
 #: The arm modes of the rows: bound, active, passive arms without a spring, and passive arms at the first
 #: resonance (``passive_resonance``: the spring of the default study's lowest C over its k scans at 1 m/s,
-#: :func:`first_resonance`, its optimum there one more start of every row).
+#: :func:`first_resonance`, each row solved from its optimum there alone).
 MODES = ("bound", "active", "passive", "passive_resonance")
 RESONANCE = "passive_resonance"
 STUDY = ROOT / "docs" / "study"
@@ -118,6 +118,7 @@ def solve(name: str, mode: str, out: pathlib.Path, starts: int, problem: str) ->
         if mode == RESONANCE:
             k, seed = first_resonance()
             arms = {"mode": "passive", "stiffness": k, "warm": (seed,)}
+            starts = 0  # the resonance's optimum followed into the row's problem, not another branch's
         gait = am.optimize(
             **arms, speed=SPEED, problem=problem, limits=limits, samples=samples, workers=2, starts=starts
         )
@@ -220,8 +221,9 @@ def report(rows: list[dict], run: dict) -> str:
         "judged). The paper: C at 1 m/s in "
         f"{PAPER_C[0]:g}-{PAPER_C[1]:g} (Fig. 12), torques up to {PAPER_TORQUE[0]:g}-{PAPER_TORQUE[1]:g} N m "
         "(Figs. 7, 16), T 0.43-0.5 s. `passive_resonance`: passive arms with the spring of the default study's "
-        f"first resonance at 1 m/s (k = {first_resonance()[0]:g} N m/rad, the lowest C of its k scans; that optimum "
-        "one more start of each row)." + LIMITED_ARMS.get(problem, ""),
+        f"first resonance at 1 m/s (k = {first_resonance()[0]:g} N m/rad, the lowest C of its k scans), each row "
+        "solved from that optimum alone (as it is and with its arms re-seeded in phase): the resonance followed "
+        "into the row's problem." + LIMITED_ARMS.get(problem, ""),
         "",
         "## Findings",
         "",

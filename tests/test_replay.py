@@ -378,3 +378,14 @@ def test_a_gait_of_stronger_legs_is_walked_and_checked_with_its_own_motors():
     assert sorted(set(replayed.jnt_actfrcrange[replayed.jnt_actfrclimited.astype(bool), 1])) == [60.0, 300.0]
     assert walker_model(load_gait(GAITS / "active_1.0.npz")).actuator_ctrlrange[legs, 1].tolist() == [150.0] * 6
     assert consistency(gait)["passed"]
+
+
+def test_the_arm_checks_fail_with_no_step_start_to_compare():
+    """A passive-arm run of one step has no later step start: the arm periodicity and drift checks have
+    nothing to judge and fail (a check that cannot fail is no check); one deviation within the bound passes."""
+    from armswing_mj.walk.checks import arm_drift, arm_periodicity
+
+    th = Thresholds()
+    assert not arm_periodicity([], th).passed and not arm_drift([], th).passed
+    assert arm_periodicity([0.5 * th.arm_period], th).passed and arm_drift([0.5 * th.arm_period], th).passed
+    assert not arm_periodicity([2 * th.arm_period], th).passed

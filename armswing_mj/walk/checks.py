@@ -276,16 +276,17 @@ def arm_growth(deviations: list[float]) -> float:
 
 
 def arm_periodicity(deviations: list[float], th: Thresholds) -> Check:
-    """The arm state at the last step start is the gait's, within ``arm_period``."""
-    return compare(deviations[-1] if deviations else 0.0, "<=", th.arm_period, "of the arm's motion")
+    """The arm state at the last step start is the gait's, within ``arm_period``; a run with no step start
+    after the first (nothing to compare) fails."""
+    return compare(deviations[-1] if deviations else float("nan"), "<=", th.arm_period, "of the arm's motion")
 
 
 def arm_drift(deviations: list[float], th: Thresholds) -> Check:
     """The arm motion is periodic (deviation per step not growing beyond ``arm_growth``) unless it stays
-    within ``arm_period`` anyway."""
+    within ``arm_period`` anyway; a run with no step start after the first fails (no motion to judge)."""
     growth = arm_growth(deviations)
-    small = not deviations or max(deviations) <= th.arm_period
-    return Check(growth, th.arm_growth, "<=", "per step", bool(small or growth <= th.arm_growth))
+    small = bool(deviations) and max(deviations) <= th.arm_period
+    return Check(growth, th.arm_growth, "<=", "per step", bool(deviations) and bool(small or growth <= th.arm_growth))
 
 
 def validate(gait: Gait, run: Run, steps: int, thresholds: Thresholds = Thresholds()) -> dict:
