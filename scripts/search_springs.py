@@ -47,6 +47,8 @@ SPEEDS = (0.7, 1.0, 1.3, 1.6, 1.9)
 BRANCHES = ("opposite", "in phase")
 #: The largest spring searched, N m/rad (the free stiffness's bound, docs/limits.md).
 K_MAX = 250.0
+#: Two optima within this relative C are the same (the solver's tolerance).
+TIE = 1e-6
 #: The suite's per-phase consistency law (tests/test_gaits.py).
 CONSISTENCY_LAW = 0.005
 COLUMNS = [
@@ -139,13 +141,14 @@ def _float(value) -> float:
 
 
 def optima(rows: list[dict]) -> dict[tuple[str, float], dict]:
-    """(mode, V) -> the converged row of least C (the study's own optimum among them)."""
+    """(mode, V) -> the converged row of least C (the study's own optimum among them; of rows within
+    :data:`TIE` of each other the first, the study's before the seeds')."""
     best: dict[tuple[str, float], dict] = {}
     for r in rows:
         if r["status"] != "converged":
             continue
         key = (r["mode"], _float(r["speed"]))
-        if key not in best or _float(r["criterion"]) < _float(best[key]["criterion"]):
+        if key not in best or _float(r["criterion"]) < _float(best[key]["criterion"]) * (1 - TIE):
             best[key] = r
     return best
 
@@ -252,7 +255,16 @@ def figure(rows: list[dict], path: pathlib.Path) -> pathlib.Path:
         ax.set_title(f"{mode} arms: optimal k (filled), every free-k optimum (open)", fontsize=9)
         ax.set_xlabel("V [m/s]")
         ax.set_yscale("symlog", linthresh=10)
-    axes[0].set_ylabel("k [N m/rad] (blue: opposite, red: in phase; square: the study's)")
+    axes[0].set_ylabel("k [N m/rad]")
+    handles = [
+        plt.Line2D([], [], ls="", marker="o", mfc="none", mec="tab:blue", label="arms opposite"),
+        plt.Line2D([], [], ls="", marker="o", mfc="none", mec="tab:red", label="arms in phase"),
+        plt.Line2D([], [], ls="", marker="s", mfc="none", mec="0.3", label="the study's free-k optimum"),
+        plt.Line2D([], [], ls="", marker="o", mfc="0.3", mec="0.3", label="the least C at the speed"),
+    ]
+    axes[1].legend(handles=handles, fontsize=8, loc="lower right")
+    for ax in axes:
+        ax.set_xlim(min(SPEEDS) - 0.1, max(SPEEDS) + 0.1)
     return save_figure(fig, path)
 
 
