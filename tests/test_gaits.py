@@ -267,7 +267,7 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 
 
 def test_problem_variant_is_recorded():
-    """Every committed gait records its folder's problem: gaits/paper/, docs/fig12_held/, docs/resonance_held_T/,
+    """Every committed gait records its folder's problem: gaits/paper/, docs/fig12_held/, docs/springs/, docs/resonance_held_T/,
     docs/resonance_in_phase/, docs/resonance_in_phase_short/ and docs/study/'s chains without a _margins or
     _limited_arms suffix hold optima of the paper's problem; docs/paper_speeds/, docs/passive_paper/, docs/sensitivity/,
     docs/sensitivity_resonance/, docs/resonance_in_phase_down/ and docs/study/'s _limited_arms chain those of
@@ -291,7 +291,9 @@ def test_problem_variant_is_recorded():
             expected = ("limited_arms",)
         elif (
             "paper" in name
-            or name.startswith(("docs/fig12_held/", "docs/resonance_held_T/", "docs/resonance_in_phase"))
+            or name.startswith(
+                ("docs/fig12_held/", "docs/resonance_held_T/", "docs/resonance_in_phase", "docs/springs/")
+            )
             or (name.startswith("docs/study/") and "_margins_" not in name)
         ):
             expected = ("paper",)

@@ -54,12 +54,25 @@ def test_each_free_spring_optimum_is_its_file_s_and_nests_its_fixed_k_start(row)
 
 
 def test_the_optimal_spring_at_each_speed_is_the_least_c_of_its_rows():
-    """The report's optimum per mode and speed is the least C of the converged rows there, the study's own
-    optimum among them: so never above the study's free-k optimum."""
+    """The report's optimum per mode and speed is the least C of the converged rows there (to the solver's
+    tolerance, which keeps the study's own optimum on a tie), the study's own optimum among them: so never
+    above the study's free-k optimum."""
     script = _script()
     best = script.optima(ROWS)
     for (mode, speed), row in best.items():
         here = [r for r in ROWS if r["mode"] == mode and float(r["speed"]) == speed and r["status"] == "converged"]
-        assert float(row["criterion"]) == min(float(r["criterion"]) for r in here)
+        assert float(row["criterion"]) <= min(float(r["criterion"]) for r in here) * (1 + script.TIE)
         study = next(r for r in here if r["seed"] == "study")
         assert float(row["criterion"]) <= float(study["criterion"])
+
+
+def test_the_results_page_quotes_the_search_as_its_report_computes_it():
+    """Every decimal number of docs/results.md's Fig. 14 paragraph is in the search's report (its findings
+    and rows), and the paragraph quotes at least ten."""
+    import re
+
+    section = (ROOT / "docs" / "results.md").read_text().split("Fig. 14 searched whole", 1)[1].split("\n\n", 1)[0]
+    quoted = re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", section)
+    report = (FOLDER / "report.md").read_text()
+    assert len(quoted) >= 10
+    assert [q for q in quoted if q not in report] == []
