@@ -9,10 +9,10 @@ report says which change brings C or the torques there, or that none does, and t
 The row ``criterion per stride`` is no solve: C over a stride (two steps, 2 T) divided by the step length is
 2 C of the same optimum (the gait is symmetric), whatever the limits.
 
-Writes ``--out`` (default docs/calibration): ``rows.csv``, ``gaits/`` (every converged optimum) and
-``report.md`` (computed from rows.csv; ``--report-only`` rewrites it from the rows). ``--problem`` names the
-base problem (default ``paper``; the committed rows were solved on ``limited_arms``, the ``paper`` of before
-issue 32), recorded in ``run.json``.
+Writes ``--out`` (default docs/calibration): ``rows.csv`` and ``run.json`` after every row (a run stopped
+midway resumes with ``--rows``: the rows it holds are kept), ``gaits/`` (every converged optimum that passes the
+audit) and ``report.md`` (computed from rows.csv; ``--report-only`` rewrites it from the rows). ``--problem``
+names the base problem (default ``paper``), recorded in ``run.json``.
 
 Run: ``python scripts/calibrate_magnitudes.py [--modes bound,active,passive] [--rows NAME,...]`` (about 40
 minutes on 2 cores for all rows and modes).
@@ -67,6 +67,8 @@ HYPOTHESES: dict[str, tuple[dict, tuple[int, int]]] = {
     "pair: d held at 0.428 m + clearance 2 cm": ({"step_length": [0.428, 0.428], "clearance": 0.02}, (11, 31)),
     "pair: d held at 0.428 m + joint rate 5 rad/s": ({"step_length": [0.428, 0.428], "joint_speed_max": 5.0}, (11, 31)),
 }
+#: The status of a row its run did not reach (the run stopped before it).
+NOT_RUN = "not run"
 STRIDE = "criterion per stride (2 C of the base)"
 #: What the report says of a base problem other than the paper's.
 LIMITED_ARMS = {
@@ -232,7 +234,16 @@ def report(rows: list[dict], run: dict) -> str:
         mine = [r for r in rows if r["mode"] == mode and r["status"] == "converged"]
         if mine:
             lines.append(_mode_finding(mode, mine))
-    failed = [f"{r['mode']}: {r['hypothesis']} ({r['status']})" for r in rows if r["status"] != "converged"]
+    failed = [
+        f"{r['mode']}: {r['hypothesis']} ({r['status']})" for r in rows if r["status"] not in ("converged", NOT_RUN)
+    ]
+    waiting = [f"{r['mode']}: {r['hypothesis']}" for r in rows if r["status"] == NOT_RUN]
+    if waiting:
+        lines.append(
+            f"- Not run yet ({len(waiting)} rows; a run resumes them with `--modes` and `--rows`): "
+            + "; ".join(waiting)
+            + "."
+        )
     if failed:
         lines.append("- Not converged, or failing the corpus audit (no gait file kept): " + "; ".join(failed) + ".")
     lines += ["", "## Rows", "", "| hypothesis | arms | status | C | d | T | Tds/T | hip | knee | ankle | shoulder | binds |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
@@ -295,17 +306,28 @@ def main() -> None:
             if name == "paper as is" and row["status"] == "converged":
                 stride = {**row, "hypothesis": STRIDE, "criterion": 2 * row["criterion"], "seconds": 0.0}
                 rows.append(stride)
+            # the table so far, after every row: a run stopped midway keeps its rows (resume with --rows)
+            run = {
+                "seconds": spent + round(time.perf_counter() - began),
+                "starts": args.starts,
+                "problem": args.problem,
+            }
+            _save(args.out, kept + rows, run)
+    (args.out / "report.md").write_text(report(list(csv.DictReader(table.open())), run))
+    print(f"wrote {table} and {args.out / 'report.md'}")
+
+
+def _save(out: pathlib.Path, rows: list[dict], run: dict) -> None:
+    """rows.csv (in the order of MODES and HYPOTHESES) and run.json, each replaced whole."""
     order = {name: i for i, name in enumerate([*HYPOTHESES, STRIDE])}
-    rows = sorted(kept + rows, key=lambda r: (MODES.index(r["mode"]), order[r["hypothesis"]]))
-    with open(table, "w", newline="") as f:
+    rows = sorted(rows, key=lambda r: (MODES.index(r["mode"]), order[r["hypothesis"]]))
+    tmp = out / "rows.csv.tmp"
+    with open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
-    seconds = spent + round(time.perf_counter() - began)
-    run = {"seconds": seconds, "starts": args.starts, "problem": args.problem}
-    (args.out / "run.json").write_text(json.dumps(run) + "\n")
-    (args.out / "report.md").write_text(report(list(csv.DictReader(table.open())), run))
-    print(f"wrote {table} and {args.out / 'report.md'}")
+    tmp.replace(out / "rows.csv")
+    (out / "run.json").write_text(json.dumps(run) + "\n")
 
 
 if __name__ == "__main__":

@@ -32,10 +32,15 @@ def test_the_report_is_its_rows_rendered():
     assert (FOLDER / "report.md").read_text() == _script().report(ROWS, run)
 
 
-def test_every_hypothesis_was_solved_for_every_arm_mode():
+def test_every_hypothesis_has_a_row_for_every_arm_mode():
+    """Each mode holds every hypothesis, solved or said not run (the report lists those apart)."""
     script = _script()
     for mode in script.MODES:
         assert {r["hypothesis"] for r in ROWS if r["mode"] == mode} >= set(script.HYPOTHESES), mode
+    waiting = [r for r in ROWS if r["status"] == script.NOT_RUN]
+    assert all(not r["gait_file"] and not r.get("criterion") for r in waiting)
+    report = (FOLDER / "report.md").read_text()
+    assert all(f"{r['mode']}: {r['hypothesis']}" in report.split("Not run yet", 1)[1] for r in waiting)
 
 
 @pytest.mark.parametrize("row", SOLVED, ids=[f"{r['mode']}-{r['gait_file']}" for r in SOLVED])

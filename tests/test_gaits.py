@@ -272,7 +272,7 @@ def test_problem_variant_is_recorded():
     _limited_arms suffix hold optima of the paper's problem; docs/paper_speeds/, docs/passive_paper/, docs/sensitivity/,
     docs/sensitivity_resonance/, docs/resonance_in_phase_down/ and docs/study/'s _limited_arms chain those of
     ``limited_arms`` (the ``paper`` of before issue 32, its shoulders
-    limited like joints; docs/calibration/ one change to it each, or ``custom``); gaits/, docs/push/'s scans
+    limited like joints); docs/calibration/ one change to ``paper`` each (or ``custom``); gaits/, docs/push/'s scans
     and docs/study/'s _margins chains those with the replay margins."""
     limited = (
         "docs/paper_speeds/",
@@ -285,8 +285,8 @@ def test_problem_variant_is_recorded():
     for path in gait_files([ROOT / c for c in CORPUS]):
         name = str(path.relative_to(ROOT))
         recorded = load_gait(path).meta.problem
-        if name.startswith("docs/calibration/"):  # one change to limited_arms each: itself, or custom
-            expected: tuple[str, ...] = ("limited_arms", "custom")
+        if name.startswith("docs/calibration/"):  # one change to paper each: itself, or custom
+            expected: tuple[str, ...] = ("paper", "custom")
         elif name.startswith(limited) or (name.startswith("docs/study/") and "_limited_arms_" in name):
             expected = ("limited_arms",)
         elif (
