@@ -64,13 +64,8 @@ def study_optimum(mode: str, speed: float) -> Gait:
 
 def seeds(step_time: float) -> list[tuple[int, float]]:
     """(j, k_j) of eq. 23 at step time T for k_j in (0, K_MAX]."""
-    arm = Physics.of("passive").arm
-    out, j = [], 1
-    while (k := arm.inertia * (math.pi * j / step_time) ** 2 - arm.mass * arm.gravity * arm.com) <= K_MAX:
-        if k > 0:
-            out.append((j, k))
-        j += 1
-    return out
+    ks = Physics.of("passive").arm.resonance_stiffness(step_time, K_MAX)
+    return [(j, k) for j, k in enumerate(ks, 1) if k > 0]
 
 
 def _swing(gait: Gait) -> tuple[float, str]:

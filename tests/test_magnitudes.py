@@ -9,8 +9,8 @@ import numpy as np
 
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.model import load_model
+from armswing_mj.robot.physics import Physics
 from armswing_mj.study.magnitudes import (
-    _kth,
     criterion_magnitude,
     optimal_springs_at_speed,
     peak_torques,
@@ -20,6 +20,7 @@ from armswing_mj.study.magnitudes import (
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 HELD = 0.428  # s, the paper's step at 1 m/s
+_kth = Physics.of("passive").arm.resonance_k  # eq. 23
 
 
 def _row(chain, k, amplitude, phase, *, c=700.0, step_time=HELD, speed=1.0, **extra):

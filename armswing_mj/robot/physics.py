@@ -61,11 +61,15 @@ class ArmPendulum:
         """Small-oscillation period about a fixed shoulder, s (eq. 22): To = 2 pi sqrt(Is / (m g l + k))."""
         return 2.0 * math.pi * math.sqrt(self.inertia / (self.mass * self.gravity * self.com + stiffness))
 
+    def resonance_k(self, step_time: float, order: int) -> float:
+        """k_j = Is (pi j / T)^2 - m g l (eq. 23 with eq. 22), N m/rad: the stiffness at which the stride 2T
+        lasts j = ``order`` natural periods (negative where gravity alone is too stiff)."""
+        return self.inertia * (math.pi * order / step_time) ** 2 - self.mass * self.gravity * self.com
+
     def resonance_stiffness(self, step_time: float, k_max: float) -> list[float]:
-        """k_j = Is (pi j / T)^2 - m g l, j = 1, 2, ... up to ``k_max`` (eq. 23 with eq. 22): the
-        stiffnesses (N m/rad) at which the stride 2T lasts j natural periods."""
+        """:meth:`resonance_k` for j = 1, 2, ... up to ``k_max``."""
         out, j = [], 1
-        while (k := self.inertia * (math.pi * j / step_time) ** 2 - self.mass * self.gravity * self.com) <= k_max:
+        while (k := self.resonance_k(step_time, j)) <= k_max:
             out.append(k)
             j += 1
         return out

@@ -118,6 +118,7 @@ def resonance_series(chains) -> list[Finding]:
     scans = {n: sorted(rs, key=lambda r: r["stiffness"]) for n, rs in scans.items() if rs}
     if not scans:
         return []
+    k_j = Physics.of("passive").arm.resonance_k  # eq. 23
     peaks = _distinct(_scan_peaks(chains))
     starts: dict[tuple[float, float], list[str]] = {}  # (T, k) of the scans' first points -> the scans
     for n, rs in scans.items():
@@ -128,17 +129,17 @@ def resonance_series(chains) -> list[Finding]:
     for j in ORDERS:
         phase = resonance_phase(j)
         predicted = "; ".join(
-            f"the law's k_{j} = {_kth(t, j):.1f} at T = {t:.3f} s (k = {k:g}; scanned: {', '.join(names)})"
+            f"the law's k_{j} = {k_j(t, j):.1f} at T = {t:.3f} s (k = {k:g}; scanned: {', '.join(names)})"
             for (t, k), names in starts.items()
         )
         reached = [
-            n for n, rs in scans.items() if rs[-1]["stiffness"] >= _kth(rs[0]["step_time"], j) * (1 - K_TOLERANCE)
+            n for n, rs in scans.items() if rs[-1]["stiffness"] >= k_j(rs[0]["step_time"], j) * (1 - K_TOLERANCE)
         ]
         mine = [(names, r) for names, r, order in peaks if order == j]
-        off = {id(r): r["stiffness"] / _kth(r["step_time"], j) - 1 for _, r in mine}
+        off = {id(r): r["stiffness"] / k_j(r["step_time"], j) - 1 for _, r in mine}
         found = "; ".join(
             f"a peak on {' and '.join(names)} at k = {r['stiffness']:g}, T = {r['step_time']:.3f} s, whose k_{j} is "
-            f"{_kth(r['step_time'], j):.1f} ({off[id(r)]:+.1%}): {r['arm_amplitude']:.1f} deg, {r['arm_phase']}, "
+            f"{k_j(r['step_time'], j):.1f} ({off[id(r)]:+.1%}): {r['arm_amplitude']:.1f} deg, {r['arm_phase']}, "
             f"C = {r['criterion']:.1f}"
             for names, r in mine
         )
@@ -176,12 +177,6 @@ def _same_optimum(a: StudyRow, b: StudyRow) -> bool:
     return a["stiffness"] == b["stiffness"] and all(
         math.isclose(a[key], b[key], rel_tol=1e-6) for key in ("criterion", "step_time")
     )
-
-
-def _kth(step_time: float, j: int) -> float:
-    """k_j of eq. 23 at step time T, N m/rad (may be negative for j = 1 at long steps)."""
-    arm = Physics.of("passive").arm
-    return arm.inertia * (math.pi * j / step_time) ** 2 - arm.mass * arm.gravity * arm.com
 
 
 def optimal_springs_at_speed(chains) -> Finding | None:
