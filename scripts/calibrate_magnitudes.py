@@ -10,7 +10,7 @@ The row ``criterion per stride`` is no solve: C over a stride (two steps, 2 T) d
 2 C of the same optimum (the gait is symmetric), whatever the limits.
 
 Writes ``--out`` (default docs/calibration): ``rows.csv`` and ``run.json`` after every row (a run stopped
-midway resumes with ``--rows``: the rows it holds are kept), ``gaits/`` (every converged optimum that passes the
+midway resumes with ``--resume``: the rows it holds are kept), ``gaits/`` (every converged optimum that passes the
 audit) and ``report.md`` (computed from rows.csv; ``--report-only`` rewrites it from the rows). ``--problem``
 names the base problem (default ``paper``), recorded in ``run.json``.
 
@@ -25,6 +25,7 @@ import csv
 import json
 import math
 import pathlib
+import re
 import sys
 import time
 
@@ -240,7 +241,7 @@ def report(rows: list[dict], run: dict) -> str:
     waiting = [f"{r['mode']}: {r['hypothesis']}" for r in rows if r["status"] == NOT_RUN]
     if waiting:
         lines.append(
-            f"- Not run yet ({len(waiting)} rows; a run resumes them with `--modes` and `--rows`): "
+            f"- Not run yet ({len(waiting)} rows; `--resume` solves them): "
             + "; ".join(waiting)
             + "."
         )
@@ -268,15 +269,23 @@ def main() -> None:
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "docs" / "calibration")
     parser.add_argument("--problem", default="paper", choices=tuple(PROBLEMS), help="the base problem (default paper)")
     parser.add_argument("--report-only", action="store_true", help="rewrite report.md from rows.csv")
+    parser.add_argument("--resume", action="store_true", help="solve the rows of rows.csv that say 'not run'")
     args = parser.parse_args()
     modes = [m for m in args.modes.split(",") if m]
-    names = [n for n in args.rows.split(",") if n] or list(HYPOTHESES)
+    names = [n.strip() for n in re.split(r",(?![^()]*\))", args.rows) if n.strip()] or list(HYPOTHESES)
     bad = [m for m in modes if m not in MODES] + [n for n in names if n not in HYPOTHESES]
     if bad:
         sys.exit(
             f"expected modes among {', '.join(MODES)} and rows among {', '.join(HYPOTHESES)}; got {', '.join(bad)}"
         )
     table = args.out / "rows.csv"
+    pairs = [(mode, name) for mode in modes for name in names]
+    if args.resume:
+        if not table.is_file():
+            sys.exit(f"expected a table to resume at {table}, found none")
+        pairs = [(r["mode"], r["hypothesis"]) for r in csv.DictReader(table.open()) if r["status"] == NOT_RUN]
+        if not pairs:
+            sys.exit(f"every row of {table} has been run: nothing to resume")
     if args.report_only:
         rows = list(csv.DictReader(table.open()))
         (args.out / "report.md").write_text(report(rows, json.loads((args.out / "run.json").read_text())))
@@ -284,9 +293,9 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     began, rows = time.perf_counter(), []
     kept, spent = [], 0
-    if args.rows and table.is_file():  # a partial run: the other rows kept, the run's seconds added
-        redone = {(mode, name) for mode in modes for name in names}
-        stride_redone = {mode for mode in modes if "paper as is" in names}
+    if (args.rows or args.resume) and table.is_file():  # a partial run: the other rows kept, its seconds added
+        redone = set(pairs)
+        stride_redone = {mode for mode, name in pairs if name == "paper as is"}
         kept = [
             r
             for r in csv.DictReader(table.open())
@@ -297,22 +306,21 @@ def main() -> None:
         if run.get("problem", "paper") != args.problem:
             sys.exit(f"expected --problem {run.get('problem', 'paper')} (the rows of {table}), got {args.problem}")
         spent = run["seconds"]
-    for mode in modes:
-        for name in names:
-            row = solve(name, mode, args.out, args.starts, args.problem)
-            rows.append(row)
-            print(f"{mode:8s} {name:34s} {row['status']:14s} C {row.get('criterion', float('nan')):8.1f} "
-                  f"({row['seconds']:.0f} s)", flush=True)  # fmt: skip
-            if name == "paper as is" and row["status"] == "converged":
-                stride = {**row, "hypothesis": STRIDE, "criterion": 2 * row["criterion"], "seconds": 0.0}
-                rows.append(stride)
-            # the table so far, after every row: a run stopped midway keeps its rows (resume with --rows)
-            run = {
-                "seconds": spent + round(time.perf_counter() - began),
-                "starts": args.starts,
-                "problem": args.problem,
-            }
-            _save(args.out, kept + rows, run)
+    for i, (mode, name) in enumerate(pairs, 1):
+        row = solve(name, mode, args.out, args.starts, args.problem)
+        rows.append(row)
+        print(f"[{i}/{len(pairs)}] {mode:8s} {name:34s} {row['status']:14s} "
+              f"C {row.get('criterion', float('nan')):8.1f} ({row['seconds']:.0f} s)", flush=True)  # fmt: skip
+        if name == "paper as is" and row["status"] == "converged":
+            stride = {**row, "hypothesis": STRIDE, "criterion": 2 * row["criterion"], "seconds": 0.0}
+            rows.append(stride)
+        # the table so far, after every row: a run stopped midway keeps its rows (resume with --resume)
+        run = {
+            "seconds": spent + round(time.perf_counter() - began),
+            "starts": args.starts,
+            "problem": args.problem,
+        }
+        _save(args.out, kept + rows, run)
     (args.out / "report.md").write_text(report(list(csv.DictReader(table.open())), run))
     print(f"wrote {table} and {args.out / 'report.md'}")
 

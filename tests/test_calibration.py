@@ -73,3 +73,15 @@ def test_the_criterion_per_stride_is_twice_the_step_s():
         if base and base[0]["status"] == "converged":
             assert float(stride[0]["criterion"]) == 2 * float(base[0]["criterion"])
             assert not math.isnan(float(stride[0]["criterion"]))
+
+
+def test_results_md_quotes_the_report_s_numbers():
+    """Every decimal number of docs/results.md's paragraph on the hypotheses table is one the report computed
+    from its rows (its bases, conclusion and table), and the paragraph quotes at least eight."""
+    import re
+
+    section = (ROOT / "docs" / "results.md").read_text().split("Why these C sit", 1)[1].split("\n\n", 1)[0]
+    quoted = re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", section)
+    report = (FOLDER / "report.md").read_text()
+    assert len(quoted) >= 8
+    assert [v for v in quoted if v not in report] == []

@@ -77,6 +77,20 @@ def test_a_peak_is_judged_at_its_own_step_not_the_scan_s_first():
     assert "the law's k_1 = 8.3 at T = 0.367 s" in first.figures and "whose k_1 is 4.0 (+0.0%)" in first.figures
 
 
+def test_an_order_scanned_without_a_peak_says_what_the_amplitude_did_at_its_k_j():
+    """A scan through k_4 (153.1 at the held step) with no amplitude peak there: not reproduced, and the row
+    names the scan's points within 10% of k_4 and the largest amplitude among them; a scan whose points all
+    miss k_5 by more than 10% names its nearest point instead."""
+    k4, k5 = _kth(HELD, 4), _kth(HELD, 5)
+    ip = [_row("ip", k, a, "in phase") for k, a in ((0, 12), (60, 5), (0.95 * k4, 3.5), (k4, 3.2), (200, 2))]
+    series = resonance_series({"ip": ip, "op": [_row("op", k, 4, "opposite") for k in (0, 0.5 * k5, 1.2 * k5)]})
+    assert series[3].verdict == "not reproduced"
+    assert f"on ip 2 points within 10% of their k_4, the largest amplitude 3.5 deg at k = {0.95 * k4:g}" in (
+        series[3].figures
+    )
+    assert f"on op no point within 10% of its k_5 (the nearest k = {1.2 * k5:g}, +20.0% off" in series[4].figures
+
+
 def test_magnitudes_inside_outside_and_across_the_paper_s_ranges():
     """C at 1 m/s: inside 1500-2000 on every speed chain reproduces, on some partly, on none not; the Fig. 14
     row: in phase with k > 10 at every speed above 1.1 m/s reproduces, either alone partly."""

@@ -22,6 +22,10 @@ from armswing_mj.study.verdicts import NOT_SCANNED, Finding, verdict
 
 #: Fig. 12's C axis at 1 m/s, N^2 m s.
 PAPER_C = (1500.0, 2000.0)
+#: Fig. 12's arm amplitude axis, deg (from 0).
+PAPER_AMPLITUDE = 60.0
+#: The paper's step at 1 m/s, s: its first peak k = 4.8 N m/rad is j = 1 of eq. 23 at this T (docs/spec.md).
+PAPER_STEP_TIME = 0.428
 #: The torque axes of Figs. 7 and 16 (the largest |tau| of a joint over the stride), N m.
 PAPER_TORQUE = (100.0, 150.0)
 #: The orders of Fig. 12's amplitude peaks the findings table judges (eq. 23: 2T = j To(k)).
@@ -95,7 +99,7 @@ def torque_magnitude(chains, folder: str | os.PathLike | None = None) -> Finding
     )
 
 
-def _scan_peaks(chains) -> list[tuple[str, StudyRow, int]]:
+def scan_peaks(chains) -> list[tuple[str, StudyRow, int]]:
     """Every amplitude peak of every stiffness scan (each branch's chain on its own): (chain, row, j)."""
     arm = Physics.of("passive").arm
     out = []
@@ -119,7 +123,7 @@ def resonance_series(chains) -> list[Finding]:
     if not scans:
         return []
     k_j = Physics.of("passive").arm.resonance_k  # eq. 23
-    peaks = _distinct(_scan_peaks(chains))
+    peaks = _distinct(scan_peaks(chains))
     starts: dict[tuple[float, float], list[str]] = {}  # (T, k) of the scans' first points -> the scans
     for n, rs in scans.items():
         t, k = rs[0]["step_time"], rs[0]["stiffness"]
@@ -147,7 +151,10 @@ def resonance_series(chains) -> list[Finding]:
         if mine:
             judged = verdict(bool(good), True)
         elif reached:
-            judged, found = verdict(False, False), f"no peak of order {j} on " + ", ".join(reached)
+            judged = verdict(False, False)
+            found = f"no peak of order {j} on " + ", ".join(reached) + ": " + "; ".join(
+                _amplitude_near(n, scans[n], j) for n in reached
+            )
         else:
             judged, found = NOT_SCANNED, f"no scan reaches its k_{j}"
         out.append(
@@ -158,6 +165,27 @@ def resonance_series(chains) -> list[Finding]:
             )
         )
     return out
+
+
+def _amplitude_near(name: str, rows: list[StudyRow], order: int) -> str:
+    """What a scan's arms did about its k_j (eq. 23, at each point's own step): the largest amplitude of
+    its points within :data:`K_TOLERANCE` of their k_j, or the nearest point where none is."""
+    k_j = Physics.of("passive").arm.resonance_k
+    off = [(r["stiffness"] / k_j(r["step_time"], order) - 1, r) for r in rows if k_j(r["step_time"], order) > 0]
+    near = [r for o, r in off if abs(o) <= K_TOLERANCE]
+    if near:
+        top = max(near, key=lambda r: r["arm_amplitude"])
+        return (
+            f"on {name} {len(near)} points within {K_TOLERANCE:.0%} of their k_{order}, the largest amplitude "
+            f"{top['arm_amplitude']:.1f} deg at k = {top['stiffness']:g} ({top['arm_phase']}, T = "
+            f"{top['step_time']:.3f} s), no local maximum"
+        )
+    o, r = min(off, key=lambda x: abs(x[0]))
+    return (
+        f"on {name} no point within {K_TOLERANCE:.0%} of its k_{order} (the nearest k = {r['stiffness']:g}, "
+        f"{o:+.1%} off its k_{order} = {k_j(r['step_time'], order):.1f}: {r['arm_amplitude']:.1f} deg, "
+        f"{r['arm_phase']})"
+    )
 
 
 def _distinct(peaks: list[tuple[str, StudyRow, int]]) -> list[tuple[list[str], StudyRow, int]]:
