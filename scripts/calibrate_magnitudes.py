@@ -240,11 +240,7 @@ def report(rows: list[dict], run: dict) -> str:
     ]
     waiting = [f"{r['mode']}: {r['hypothesis']}" for r in rows if r["status"] == NOT_RUN]
     if waiting:
-        lines.append(
-            f"- Not run yet ({len(waiting)} rows; `--resume` solves them): "
-            + "; ".join(waiting)
-            + "."
-        )
+        lines.append(f"- Not run yet ({len(waiting)} rows; `--resume` solves them): " + "; ".join(waiting) + ".")
     if failed:
         lines.append("- Not converged, or failing the corpus audit (no gait file kept): " + "; ".join(failed) + ".")
     lines += ["", "## Rows", "", "| hypothesis | arms | status | C | d | T | Tds/T | hip | knee | ankle | shoulder | binds |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip

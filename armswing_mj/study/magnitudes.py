@@ -152,8 +152,11 @@ def resonance_series(chains) -> list[Finding]:
             judged = verdict(bool(good), True)
         elif reached:
             judged = verdict(False, False)
-            found = f"no peak of order {j} on " + ", ".join(reached) + ": " + "; ".join(
-                _amplitude_near(n, scans[n], j) for n in reached
+            found = (
+                f"no peak of order {j} on "
+                + ", ".join(reached)
+                + ": "
+                + "; ".join(_amplitude_near(n, scans[n], j) for n in reached)
             )
         else:
             judged, found = NOT_SCANNED, f"no scan reaches its k_{j}"
