@@ -174,6 +174,57 @@ def plot_stiffness_scan(path: str | os.PathLike, rows, *, period=None) -> pathli
     return save_figure(fig, path)
 
 
+def plot_fig12(
+    path: str | os.PathLike,
+    panels,
+    *,
+    paper_criterion: tuple[float, float],
+    paper_amplitude: float,
+    k_max: float,
+) -> pathlib.Path:
+    """Paper Fig. 12 beside its axes: C and the arm amplitude over k, one column per panel.
+
+    ``panels``: (title, step time T of the dotted k_j lines in s, {label: rows}, peaks), rows as for
+    :func:`plot_stiffness_scan` (converged ones drawn, in increasing k), peaks a list of (row, j). The
+    paper's C axis (``paper_criterion``, N^2 m s) is shaded and its amplitude axis (0 to ``paper_amplitude``
+    deg) drawn dashed, so the gap reads off the figure; k from 0 to ``k_max`` N m/rad as in the paper."""
+    plt = _pyplot()
+    arm = Physics.of("passive").arm
+    fig, axes = plt.subplots(2, len(panels), figsize=(6.2 * len(panels), 7.0), sharex=True, squeeze=False)
+    for col, (title, step_time, scans, peaks) in enumerate(panels):
+        ax_c, ax_a = axes[0, col], axes[1, col]
+        ax_c.axhspan(*paper_criterion, color="0.88", zorder=0, label="the paper's C axis")
+        top = ax_a.axhline(paper_amplitude, color="0.4", ls="--", lw=0.9, label="the paper's amplitude axis (top)")
+        for i, (label, rows) in enumerate(scans.items()):
+            ok = sorted((r for r in rows if r["status"] == "converged"), key=lambda r: r["stiffness"])
+            ks = [r["stiffness"] for r in ok]
+            ax_c.plot(ks, [r["criterion"] for r in ok], "o-", ms=2.5, lw=1.1, color=f"C{i}", label=label)
+            ax_a.plot(ks, [r["arm_amplitude"] for r in ok], "s-", ms=2.5, lw=1.1, color=f"C{i}")
+        for row, j in peaks:
+            ax_a.annotate(
+                f"j={j}\nk={row['stiffness']:.1f}",
+                (row["stiffness"], row["arm_amplitude"]),
+                xytext=(0, 6),
+                textcoords="offset points",
+                ha="center",
+                fontsize=7,
+            )
+        for j in range(1, 12):
+            k = arm.resonance_k(step_time, j)
+            if 0 <= k <= k_max:
+                for ax in (ax_c, ax_a):
+                    ax.axvline(k, color="0.6", lw=0.8, ls=":")
+                ax_c.text(k, 1.005, f"k{j}", transform=ax_c.get_xaxis_transform(), fontsize=7, ha="center")
+        ax_c.set_title(f"{title}\n(dotted: k_j of eq. 23 at T = {step_time:.3f} s)", fontsize=9, pad=12)
+        ax_c.set_ylabel("C [N$^2$ m s]")
+        ax_a.set_ylabel("max |arm angle| [deg]")
+        ax_a.set_xlabel("shoulder stiffness k [N m/rad]")
+        ax_a.set_xlim(0, k_max)
+        ax_c.legend(fontsize=7, loc="upper left", framealpha=0.9)
+        ax_a.legend(handles=[top], fontsize=7, loc="upper right", framealpha=0.9)
+    return save_figure(fig, path)
+
+
 # stick figures (paper Figs. 4, 5, 15)
 
 
