@@ -227,3 +227,31 @@ def test_a_figure_names_a_gait_s_problem_unless_it_is_the_paper_s():
     assert (margins.meta.problem, paper.meta.problem) == ("margins", "paper")
     assert gait_label(margins) == "active arms, V = 1 m/s, k = 0 N m/rad, margins problem"
     assert gait_label(paper) == "active arms, V = 1 m/s, k = 0 N m/rad"
+
+
+def test_fig_12_beside_the_paper_s_axes_draws_each_panel(tmp_path):
+    """Two panels (free and held step), two branches each, a labelled peak: one PNG, two columns wide."""
+    arm = Physics.of("passive").arm
+
+    def scan(phase, amplitude):
+        return [
+            {"stiffness": k, "criterion": 700.0 + k, "arm_amplitude": amplitude(k), "status": "converged",
+             "step_time": 0.428, "arm_phase": phase}
+            for k in (0.0, 4.8, 10.0, 50.0, 250.0)
+        ]  # fmt: skip
+
+    opposite = scan("opposite", lambda k: 60.0 if k == 4.8 else 5.0)
+    panels = [
+        (
+            title,
+            0.428,
+            {"opposite": opposite, "in phase": scan("in phase", lambda k: 10.0 - k / 50)},
+            [(opposite[1], 1)],
+        )
+        for title in ("free", "held")
+    ]
+    assert round(2 * 0.428 / arm.period(4.8)) == 1
+    path = plots.plot_fig12(tmp_path / "fig12.png", panels, paper_criterion=(1500.0, 2000.0), paper_amplitude=60.0,
+                            k_max=250.0)  # fmt: skip
+    height, width = _png(path, 250).shape[:2]
+    assert width > 1.5 * height

@@ -89,6 +89,8 @@ def test_an_order_scanned_without_a_peak_says_what_the_amplitude_did_at_its_k_j(
         series[3].figures
     )
     assert f"on op no point within 10% of its k_5 (the nearest k = {1.2 * k5:g}, +20.0% off" in series[4].figures
+    slow = [_row("ip", k, 14, "in phase", step_time=0.718) for k in (0, 10)]  # margins' T: k_1 < 0 there
+    assert "on ip the law's k_1 is negative at every point's step" in resonance_series({"ip": slow})[0].figures
 
 
 def test_magnitudes_inside_outside_and_across_the_paper_s_ranges():

@@ -183,6 +183,8 @@ def _amplitude_near(name: str, rows: list[StudyRow], order: int) -> str:
             f"{top['arm_amplitude']:.1f} deg at k = {top['stiffness']:g} ({top['arm_phase']}, T = "
             f"{top['step_time']:.3f} s), no local maximum"
         )
+    if not off:
+        return f"on {name} the law's k_{order} is negative at every point's step (gravity alone is stiffer)"
     o, r = min(off, key=lambda x: abs(x[0]))
     return (
         f"on {name} no point within {K_TOLERANCE:.0%} of its k_{order} (the nearest k = {r['stiffness']:g}, "
