@@ -316,7 +316,8 @@ def main() -> None:
             "starts": args.starts,
             "problem": args.problem,
         }
-        _save(args.out, kept + rows, run)
+        waiting = [{"hypothesis": n, "mode": m, "status": NOT_RUN} for m, n in pairs[i:]]  # kept as 'not run'
+        _save(args.out, kept + rows + waiting, run)
     (args.out / "report.md").write_text(report(list(csv.DictReader(table.open())), run))
     print(f"wrote {table} and {args.out / 'report.md'}")
 
