@@ -267,7 +267,8 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 
 
 def test_problem_variant_is_recorded():
-    """Every committed gait records its folder's problem: gaits/paper/, docs/fig12_held/, docs/springs/, docs/resonance_held_T/,
+    """Every committed gait records its folder's problem: gaits/paper/, docs/fig12_held/, docs/fig12_free/ and
+    docs/fig12_free_from_k5/ (but their _limited_arms seed chain), docs/springs/, docs/resonance_held_T/,
     docs/resonance_in_phase/, docs/resonance_in_phase_short/ and docs/study/'s chains without a _margins or
     _limited_arms suffix hold optima of the paper's problem; docs/paper_speeds/, docs/passive_paper/, docs/sensitivity/,
     docs/sensitivity_resonance/, docs/resonance_in_phase_down/ and docs/study/'s _limited_arms chain those of
@@ -287,13 +288,13 @@ def test_problem_variant_is_recorded():
         recorded = load_gait(path).meta.problem
         if name.startswith("docs/calibration/"):  # one change to paper each: itself, or custom
             expected: tuple[str, ...] = ("paper", "custom")
-        elif name.startswith(limited) or (name.startswith("docs/study/") and "_limited_arms_" in name):
+        elif name.startswith(limited) or (
+            name.startswith(("docs/study/", "docs/fig12_free")) and "_limited_arms_" in name
+        ):
             expected = ("limited_arms",)
         elif (
             "paper" in name
-            or name.startswith(
-                ("docs/fig12_held/", "docs/resonance_held_T/", "docs/resonance_in_phase", "docs/springs/")
-            )
+            or name.startswith(("docs/fig12_", "docs/resonance_held_T/", "docs/resonance_in_phase", "docs/springs/"))
             or (name.startswith("docs/study/") and "_margins_" not in name)
         ):
             expected = ("paper",)

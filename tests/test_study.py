@@ -677,6 +677,45 @@ def test_fig_12_on_the_paper_s_held_step_as_its_report_computes_it():
     assert len(converged) == 139 and not [r for r in converged if "consistency" in r["replay_failed"]]
 
 
+def _branch(rows: list[dict], chain: str) -> list[dict]:
+    return sorted((r for r in rows if r["chain"] == chain and r["status"] == "converged"), key=lambda r: r["stiffness"])
+
+
+def test_fig_12_with_the_step_free_as_its_report_computes_it():
+    """docs/fig12_free/ and docs/fig12_free_from_k5/ (issue 32, deliverable 3): the paragraph quotes only
+    numbers their reports, tables or configs compute; no chain holds the step; the j = 1 peak is an
+    amplitude peak of the opposite-phase branch at k = 4 with 2T/To(k) rounding to 1 (eq. 23), opposite,
+    refined to within 0.2 N m/rad on both sides and below k = 0's C; along the in-phase branch 2T/To(k) stays
+    below 2 at every point (so no even-j peak can be met) and the amplitude only falls; from k = 5 the
+    opposite-phase continuation meets a j = 3 peak within 1% of the k_3 of its own step, opposite; every
+    converged gait of both is consistent (on 21 samples of double support)."""
+    from armswing_mj.robot.physics import Physics
+
+    arm = Physics.of("passive").arm
+    free, free_config, free_text = _scan_folder(ROOT / "docs" / "fig12_free")
+    k5, k5_config, k5_text = _scan_folder(ROOT / "docs" / "fig12_free_from_k5")
+    _assert_readme_quotes(free_text + k5_text, "Fig. 12 with the step free", at_least=25)
+    for chain in plan(free_config) + plan(k5_config):
+        assert chain.limits.step_length == Bound(0.15, 1.2, "m") and chain.samples == (21, 31)  # the problem's own
+    down = _branch(free, "free_opposite_down")
+    (peak,) = amplitude_peaks(down)
+    assert peak["stiffness"] == 4.0 and peak["arm_phase"] == "opposite"
+    assert round(2 * peak["step_time"] / arm.period(peak["stiffness"])) == 1
+    ks = [r["stiffness"] for r in down]
+    i = ks.index(4.0)
+    assert ks[i] - ks[i - 1] <= 0.2 and ks[i + 1] - ks[i] <= 0.2
+    assert peak["criterion"] < _branch(free, "free_in_phase_up")[0]["criterion"]
+    for rows in (free, k5):
+        in_phase = _branch(rows, "free_in_phase_up")
+        assert all(2 * r["step_time"] / arm.period(r["stiffness"]) < 2 for r in in_phase)
+        assert all(b["arm_amplitude"] <= a["arm_amplitude"] + 0.05 for a, b in itertools.pairwise(in_phase))
+    (j3,) = amplitude_peaks(_branch(k5, "free_opposite_up"))
+    assert j3["arm_phase"] == "opposite" and round(2 * j3["step_time"] / arm.period(j3["stiffness"])) == 3
+    assert abs(j3["stiffness"] / arm.resonance_k(j3["step_time"], 3) - 1) < 0.01
+    for rows in (free, k5):
+        assert not [r for r in rows if r["status"] == "converged" and "consistency" in r["replay_failed"]]
+
+
 def test_the_readme_quotes_the_held_step_scan_as_its_report_computes_it():
     """The README's paragraph on docs/resonance_held_T/ quotes only numbers of that study's report (its
     findings, resonances, timing and table) or its config; the chain holds the step length it names,
