@@ -148,3 +148,20 @@ def test_the_results_page_s_glance_is_the_study_table_s():
     rows = read_table(ROOT / "docs" / "study" / "results.csv")
     at_1 = {f"{r['criterion']:.1f}" for r in rows if r["speed"] == 1.0 and r["status"] == "converged"}
     assert {line.split(" | ")[1] for line in computed[2:]} <= at_1
+
+
+def test_a_branch_continued_down_and_up_from_one_optimum_is_one_curve():
+    """A peak at the seam of a down and an up continuation from the same optimum (k_1, the same C there) is
+    a peak of the joined branch, found once; an up continuation of the other branch is not joined to it."""
+    from armswing_mj.study.magnitudes import scan_peaks
+
+    k1 = _kth(HELD, 1)
+    down = [_row("op", k, a, "opposite", continuation="down") for k, a in ((0, 20), (2, 50), (k1, 80))]
+    up = [_row("op", k, a, "opposite", continuation="up") for k, a in ((k1, 80), (8, 40), (20, 10))]
+    ip = [_row("ip", k, a, "in phase", continuation="up") for k, a in ((k1, 80), (8, 60), (20, 5))]
+    for rs, name in ((down, "down"), (up, "up")):
+        for r in rs:
+            r["chain"] = name
+    peaks = scan_peaks({"down": down, "up": up, "ip": ip})
+    assert [(name, r["stiffness"], j) for name, r, j in peaks] == [("down + up", k1, 1)]
+    assert resonance_series({"down": down, "up": up})[0].verdict == "reproduced"

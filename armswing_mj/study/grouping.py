@@ -79,6 +79,34 @@ def continuations(chains, group: dict[str, list[StudyRow]]) -> dict[str, list[St
     }
 
 
+def branch_curves(chains) -> dict[str, list[StudyRow]]:
+    """Every stiffness scan of ``chains`` as a curve in increasing k, with the two halves of one branch
+    joined: a continuation down and one up from the same optimum (the same speed, mode, problem and branch,
+    the down one's largest k the up one's smallest with the same C there to 1e-6) make one curve named
+    "DOWN + UP", so that a peak at their seam is a peak of the curve; every other scan stands as it is."""
+    scans = {n: sorted(rs, key=lambda r: r["stiffness"]) for n, rs in _stiffness_scans(chains).items()}
+    out, joined = {}, set()
+    for down, d in scans.items():
+        if continued(d) != "down":
+            continue
+        top = d[-1]
+        for up, u in scans.items():
+            low = u[0]
+            if (
+                up not in joined
+                and continued(u) == "up"
+                and _scan_key(u) == _scan_key(d)
+                and u[0].get("branch") == d[0].get("branch")
+                and low["stiffness"] == top["stiffness"]
+                and low["status"] == top["status"] == "converged"
+                and abs(low["criterion"] - top["criterion"]) <= 1e-6 * abs(top["criterion"])
+            ):
+                out[f"{down} + {up}"] = d + [r for r in u if r["stiffness"] != top["stiffness"]]
+                joined |= {down, up}
+                break
+    return {**out, **{n: rs for n, rs in scans.items() if n not in joined}}
+
+
 def scan_label(name: str, rows: list[StudyRow]) -> str:
     """A scan's name, with the direction and first k of a continuation."""
     direction = continued(rows)

@@ -15,7 +15,7 @@ import numpy as np
 from armswing_mj.optim.passive_arms import resonance_order
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.physics import Physics, resonance_phase
-from armswing_mj.study.grouping import converged_rows, scan_groups, speed_chains
+from armswing_mj.study.grouping import branch_curves, converged_rows, speed_chains
 from armswing_mj.study.rows import amplitude_peaks
 from armswing_mj.study.storage import StudyRow
 from armswing_mj.study.verdicts import NOT_SCANNED, Finding, verdict
@@ -100,13 +100,13 @@ def torque_magnitude(chains, folder: str | os.PathLike | None = None) -> Finding
 
 
 def scan_peaks(chains) -> list[tuple[str, StudyRow, int]]:
-    """Every amplitude peak of every stiffness scan (each branch's chain on its own): (chain, row, j)."""
+    """Every amplitude peak of every stiffness scan, each branch's curve on its own (a branch continued down
+    and up from one optimum is one curve, :func:`armswing_mj.study.grouping.branch_curves`): (curve, row, j)."""
     arm = Physics.of("passive").arm
     out = []
-    for group in scan_groups(chains):
-        for name, rs in group.items():
-            for r in amplitude_peaks(converged_rows(rs)):
-                out.append((name, r, resonance_order(2 * r["step_time"], arm.period(r["stiffness"]))))
+    for name, rs in branch_curves(chains).items():
+        for r in amplitude_peaks(converged_rows(rs)):
+            out.append((name, r, resonance_order(2 * r["step_time"], arm.period(r["stiffness"]))))
     return out
 
 
@@ -118,8 +118,8 @@ def resonance_series(chains) -> list[Finding]:
     :data:`K_TOLERANCE` of the k_j of its own step, arms in the parity's phase; partly: a peak of order j
     off it or in the other phase; :data:`NOT_SCANNED`: the k_j of every scan's first step beyond its
     largest k."""
-    scans = {name: converged_rows(rs) for group in scan_groups(chains) for name, rs in group.items()}
-    scans = {n: sorted(rs, key=lambda r: r["stiffness"]) for n, rs in scans.items() if rs}
+    scans = {n: converged_rows(rs) for n, rs in branch_curves(chains).items()}
+    scans = {n: rs for n, rs in scans.items() if rs}
     if not scans:
         return []
     k_j = Physics.of("passive").arm.resonance_k  # eq. 23
