@@ -28,7 +28,7 @@ K_MAX = 250.0  # N m/rad, Fig. 12's k axis
 
 def main() -> int:
     from armswing_mj.study.grouping import by_chain, by_problem, scan_groups, scan_label
-    from armswing_mj.study.magnitudes import PAPER_AMPLITUDE, PAPER_C, PAPER_STEP_TIME, scan_peaks
+    from armswing_mj.study.magnitudes import PAPER_AMPLITUDE, PAPER_C, PAPER_STEP_TIME, distinct_peaks, scan_peaks
     from armswing_mj.study.storage import read_table
     from armswing_mj.viz.plots import plot_fig12
 
@@ -39,8 +39,7 @@ def main() -> int:
             sys.exit(f"expected the study table {table}, found none (run its study first: docs/results.md)")
         chains = by_problem(by_chain(read_table(table)))["paper"]
         scans = {scan_label(n, rs): rs for g in scan_groups(chains) for n, rs in g.items()}
-        found = {(row["stiffness"], round(row["arm_amplitude"], 1)): (row, j) for _, row, j in scan_peaks(chains)}
-        peaks = list(found.values())  # a peak two branches share, labelled once
+        peaks = [(row, j) for _, row, j in distinct_peaks(scan_peaks(chains))]  # a shared peak labelled once
         panels.append((title, PAPER_STEP_TIME, scans, peaks))
     path = plot_fig12(OUT, panels, paper_criterion=PAPER_C, paper_amplitude=PAPER_AMPLITUDE, k_max=K_MAX)
     print(f"wrote {path}")

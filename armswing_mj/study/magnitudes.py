@@ -123,7 +123,7 @@ def resonance_series(chains) -> list[Finding]:
     if not scans:
         return []
     k_j = Physics.of("passive").arm.resonance_k  # eq. 23
-    peaks = _distinct(scan_peaks(chains))
+    peaks = distinct_peaks(scan_peaks(chains))
     starts: dict[tuple[float, float], list[str]] = {}  # (T, k) of the scans' first points -> the scans
     for n, rs in scans.items():
         t, k = rs[0]["step_time"], rs[0]["stiffness"]
@@ -173,9 +173,10 @@ def resonance_series(chains) -> list[Finding]:
 def _amplitude_near(name: str, rows: list[StudyRow], order: int) -> str:
     """What a scan's arms did about its k_j (eq. 23, at each point's own step): the largest amplitude of
     its points within :data:`K_TOLERANCE` of their k_j, or the nearest point where none is."""
-    k_j = Physics.of("passive").arm.resonance_k
-    off = [(r["stiffness"] / k_j(r["step_time"], order) - 1, r) for r in rows if k_j(r["step_time"], order) > 0]
-    near = [r for o, r in off if abs(o) <= K_TOLERANCE]
+    arm = Physics.of("passive").arm
+    laws = [(r, arm.resonance_k(r["step_time"], order)) for r in rows]
+    off = [(r["stiffness"] / k - 1, r, k) for r, k in laws if k > 0]
+    near = [r for o, r, _ in off if abs(o) <= K_TOLERANCE]
     if near:
         top = max(near, key=lambda r: r["arm_amplitude"])
         return (
@@ -185,15 +186,15 @@ def _amplitude_near(name: str, rows: list[StudyRow], order: int) -> str:
         )
     if not off:
         return f"on {name} the law's k_{order} is negative at every point's step (gravity alone is stiffer)"
-    o, r = min(off, key=lambda x: abs(x[0]))
+    o, r, k = min(off, key=lambda x: abs(x[0]))
     return (
         f"on {name} no point within {K_TOLERANCE:.0%} of its k_{order} (the nearest k = {r['stiffness']:g}, "
-        f"{o:+.1%} off its k_{order} = {k_j(r['step_time'], order):.1f}: {r['arm_amplitude']:.1f} deg, "
+        f"{o:+.1%} off its k_{order} = {k:.1f}: {r['arm_amplitude']:.1f} deg, "
         f"{r['arm_phase']})"
     )
 
 
-def _distinct(peaks: list[tuple[str, StudyRow, int]]) -> list[tuple[list[str], StudyRow, int]]:
+def distinct_peaks(peaks: list[tuple[str, StudyRow, int]]) -> list[tuple[list[str], StudyRow, int]]:
     """The peaks with the chains that found each: two branches that reach the same optimum show one peak."""
     out: list[tuple[list[str], StudyRow, int]] = []
     for name, r, j in peaks:

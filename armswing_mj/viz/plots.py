@@ -209,9 +209,8 @@ def plot_fig12(
                 ha="center",
                 fontsize=7,
             )
-        for j in range(1, 12):
-            k = arm.resonance_k(step_time, j)
-            if 0 <= k <= k_max:
+        for j, k in enumerate(arm.resonance_stiffness(step_time, k_max), 1):
+            if k >= 0:  # a k_j below zero: gravity alone is stiffer
                 for ax in (ax_c, ax_a):
                     ax.axvline(k, color="0.6", lw=0.8, ls=":")
                 ax_c.text(k, 1.005, f"k{j}", transform=ax_c.get_xaxis_transform(), fontsize=7, ha="center")
