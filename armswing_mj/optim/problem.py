@@ -37,12 +37,11 @@ from __future__ import annotations
 
 from typing import cast
 
-import numpy as np
-
 from armswing_mj.optim.variables import GaitLayout
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.biped import Biped
 from armswing_mj.robot.params import ARM_SUBSTEPS, DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, check_speed
+from armswing_mj.robot.phases import WALK
 
 
 class GaitProblem:
@@ -56,10 +55,9 @@ class GaitProblem:
       limits: the gait limits (used when no ``biped`` is given).
       arm_substeps: RK4 steps of passive arms (eq. 9) per sample interval.
 
-    Attributes: biped, layout (:class:`GaitLayout`), speed, weight (N); free: the dofs of the layout's
-    free joints; ds_interp: the dofs cubic in double support (root_pitch and the free joints), the
-    others from the loop closure; ss_interp: the dofs cubic in single support (all but passive arms);
-    arms: the passive-arm dofs (integrated); joint_limits: the joint range and rate rows of eq. 17-18
+    Attributes: biped, layout (:class:`GaitLayout`), speed, weight (N); structure: the gait's phases and
+    their contacts (:data:`armswing_mj.robot.phases.WALK`, the paper's step); free: the dofs of the layout's
+    free joints; arms: the passive-arm dofs (integrated); joint_limits: the joint range and rate rows of eq. 17-18
     (:meth:`GaitLimits.joint_limits`: passive shoulders unlimited in the paper's problem).
     """
 
@@ -83,10 +81,9 @@ class GaitProblem:
             raise ValueError(f"layout mode {self.layout.mode!r} does not match the model's {b.mode!r}")
         self.n_ds, self.n_ss, self.arm_substeps = n_ds, n_ss, arm_substeps
         self.weight = b.weight
+        self.structure = WALK
         self.free = b.dofs(self.layout.joints_free)
-        self.ds_interp = np.array([b.kin.root_pitch] + list(self.free), dtype=int)
         self.arms = b.passive_arms
-        self.ss_interp = np.array([i for i in b.joints if i not in set(self.arms)], dtype=int)
         self.joint_limits = b.limits.joint_limits(b.joint_names, {b.joint_names[i] for i in self.arms})
 
     @property

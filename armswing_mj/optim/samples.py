@@ -17,6 +17,7 @@ from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.cubic import cubic
 from armswing_mj.robot.dynamics import friction_cone_rows
 from armswing_mj.robot.kinematics import STRAIGHT, direction
+from armswing_mj.robot.phases import Hold, Phase, PhaseSpec, Transition, floor_spot
 
 if TYPE_CHECKING:
     from armswing_mj.robot.physics import ArmPendulum
@@ -25,6 +26,9 @@ from armswing_mj.optim.symbolic import _ATAN2, _COS, _SIN, SymbolicBiped, _vec
 #: Entries of the parameter vector p: what changes between problems of one mode and layout, so that
 #: one transcription serves a whole speed or stiffness chain and every continuation stage.
 PARAMETERS = ("speed", "stiffness", "clearance", "zmp_margin", "normal_force_min")
+#: The variable groups (:class:`armswing_mj.optim.variables.GaitLayout`) of the state at each phase's end:
+#: just before the toe impact, and at T.
+END_STATES = {Phase.DOUBLE: ("q_ds", "v_ds"), Phase.SINGLE: ("q_end", "v_end")}
 
 
 def _wrap(angle: ca.SX) -> ca.SX:
@@ -61,9 +65,8 @@ class SampleFunctions:
         b = problem.biped
         kin = b.kin
         self.kin = kin
+        self.structure = problem.structure
         self.free = list(problem.free)
-        self.ds_interp = list(problem.ds_interp)
-        self.ss_interp = list(problem.ss_interp)
         self.arms = list(problem.arms)
         self.pendulum = b.arm if self.arms else None
         self.base = list(b.base)
@@ -75,22 +78,39 @@ class SampleFunctions:
         self.fn: dict[str, ca.Function] = {}  # the per-sample functions, by name (:meth:`_functions`)
 
     # ---- configurations ---------------------------------------------------------------------------------
-    def _place_on_heel_1(self, q: list[Any]) -> list[Any]:
-        """root_x, root_z so that heel_1 is at (0, 0); q a list of SX scalars (root entries 0)."""
+    def _place_on(self, q: list[Any], point: str) -> list[Any]:
+        """root_x, root_z so that ``point`` of foot 1 is at its floor spot (heel_1 at (0, 0)); q a list of SX
+        scalars (root entries 0)."""
         q = list(q)
         q[self.kin.root_x] = 0.0
         q[self.kin.root_z] = 0.0
-        heel = self.sym.site_fn["heel_1"](_vec(q))
-        q[self.kin.root_x] = -heel[0]
-        q[self.kin.root_z] = -heel[1]
+        at = self.sym.site_fn[point](_vec(q))
+        spot = floor_spot(point, 0.0, self.sole_length)
+        q[self.kin.root_x] = -at[0] if spot == 0.0 else spot - at[0]
+        q[self.kin.root_z] = -at[1]
         return q
 
-    def _place_single_support(self, q: list[Any]) -> list[Any]:
+    def _flat_foot_1(self, q: list[Any]) -> list[Any]:
+        """root_pitch so that foot 1 is flat."""
         q = list(q)
         q[self.kin.root_pitch] = 0.0
         row = self.sym.pitch_row(self.kin.foot[1])
         q[self.kin.root_pitch] = -sum(float(row[i]) * q[i] for i in np.flatnonzero(row))
-        return self._place_on_heel_1(q)
+        return q
+
+    def _placed(self, q: list[Any], holds: tuple[Hold, Hold], spot_2: Any) -> tuple[list[Any], ca.SX | None]:
+        """The configuration of the free coordinates ``q`` with the contacts ``holds``: foot 1 flat if so
+        held, its pivot at its floor spot, leg 2 closed to its pivot at x = ``spot_2``; (q, the loop margin,
+        None with foot 2 off the floor)."""
+        pivot_1, pivot_2 = holds[0].pivot(1), holds[1].pivot(2)
+        if pivot_1 is None:
+            raise ValueError("a phase with foot 1 off the floor has no placement yet (flight is not written)")
+        if holds[0] is Hold.FLAT:
+            q = self._flat_foot_1(q)
+        q = self._place_on(q, pivot_1)
+        if pivot_2 is None:
+            return q, None
+        return self._close_leg_2(q, pivot_2, spot_2)
 
     def _close_leg_2(self, q: list[Any], site: str, target_x: Any) -> tuple[list[Any], ca.SX]:
         """knee_2, ankle_2 putting ``site`` at (target_x, 0): the two-link branch nearer flat."""
@@ -120,23 +140,32 @@ class SampleFunctions:
         q[kin.ankle_2] = foot_angle - shank_angle
         return q, margin
 
-    def _rows(self, q: ca.SX, *, flat: bool, site_2: str | None) -> ca.SX:
-        """Velocity constraint rows A (m, nv) of a contact situation: heel_1 fixed (2), foot 1 not rotating
-        (1, if ``flat``), ``site_2`` of foot 2 fixed (2, if given)."""
-        rows: list[ca.SX | ca.DM] = [self.sym.site_jac_fn["heel_1"](q)]
-        if flat:
-            rows.append(self.sym.foot_1_row)
-        if site_2 is not None:
-            rows.append(self.sym.site_jac_fn[site_2](q))
+    def _rows(self, q: ca.SX, holds: tuple[Hold, Hold]) -> ca.SX:
+        """Velocity constraint rows A (m, nv) of the contacts ``holds``: each foot's pivot fixed (2 each),
+        foot 1 not rotating (1) if flat."""
+        rows: list[ca.SX | ca.DM] = []
+        for foot, hold in enumerate(holds, start=1):
+            pivot = hold.pivot(foot)
+            if pivot is not None:
+                rows.append(self.sym.site_jac_fn[pivot](q))
+            if hold is Hold.FLAT:
+                rows.append(self._flat_row(foot))
         return ca.vertcat(*rows)
 
-    def _bias(self, q: ca.SX, qd: ca.SX, *, flat: bool, site_2: str | None) -> ca.SX:
+    def _flat_row(self, foot: int) -> ca.DM:
+        if foot != 1:
+            raise ValueError("only foot 1 can be held flat (no gait structure holds the rear foot flat)")
+        return self.sym.foot_1_row
+
+    def _bias(self, q: ca.SX, qd: ca.SX, holds: tuple[Hold, Hold]) -> ca.SX:
         """Adot qd of :meth:`_rows`."""
-        rows = [self.sym.site_bias_fn["heel_1"](q, qd)]
-        if flat:
-            rows.append(ca.SX.zeros(1))
-        if site_2 is not None:
-            rows.append(self.sym.site_bias_fn[site_2](q, qd))
+        rows = []
+        for foot, hold in enumerate(holds, start=1):
+            pivot = hold.pivot(foot)
+            if pivot is not None:
+                rows.append(self.sym.site_bias_fn[pivot](q, qd))
+            if hold is Hold.FLAT:
+                rows.append(ca.SX.zeros(1))
         return ca.vertcat(*rows)
 
     def _complete(self, rows: ca.SX, values: list[Any], dependent: list[int], rhs: ca.SX | None = None) -> list[Any]:
@@ -152,36 +181,43 @@ class SampleFunctions:
             out[i] = sol[k]
         return out
 
-    def _dependent(self, *, flat: bool, site_2: str | None) -> list[int]:
-        return [int(i) for i in self.kin.dependent_dofs(flat_foot_1=flat, site_2=site_2)]
+    def _dependent(self, holds: tuple[Hold, Hold]) -> list[int]:
+        """The dofs the contacts ``holds`` fix, given the others."""
+        flat = holds[0] is Hold.FLAT
+        return [int(i) for i in self.kin.dependent_dofs(flat_foot_1=flat, site_2=holds[1].pivot(2))]
 
-    def _velocities(self, q: list[Any], v: list[Any], *, flat: bool, site_2: str | None) -> list[Any]:
-        return self._complete(
-            self._rows(_vec(q), flat=flat, site_2=site_2), v, self._dependent(flat=flat, site_2=site_2)
-        )
+    def _interpolated(self, holds: tuple[Hold, Hold]) -> list[int]:
+        """The dofs cubic in a phase with the contacts ``holds``: those the contacts leave free, passive
+        arms apart (integrated)."""
+        fixed = set(self._dependent(holds)) | set(self.arms)
+        return [i for i in range(self.sym.nv) if i not in fixed]
 
-    def _accelerations(self, q: list[Any], v: list[Any], a: list[Any], *, flat: bool, site_2: str | None) -> list[Any]:
+    def _velocities(self, q: list[Any], v: list[Any], holds: tuple[Hold, Hold]) -> list[Any]:
+        return self._complete(self._rows(_vec(q), holds), v, self._dependent(holds))
+
+    def _accelerations(self, q: list[Any], v: list[Any], a: list[Any], holds: tuple[Hold, Hold]) -> list[Any]:
         qs, vs = _vec(q), _vec(v)
-        rows = self._rows(qs, flat=flat, site_2=site_2)
-        bias = self._bias(qs, vs, flat=flat, site_2=site_2)
-        return self._complete(rows, a, self._dependent(flat=flat, site_2=site_2), rhs=-bias)
+        return self._complete(self._rows(qs, holds), a, self._dependent(holds), rhs=-self._bias(qs, vs, holds))
 
     # ---- one step ---------------------------------------------------------------------------------------
-    def _boundary(
-        self, x: ca.SX, group_q: str, group_v: str, site_2: str, target_x: Any, flat: bool
-    ) -> tuple[list[Any], list[Any], ca.SX]:
+    def _boundary(self, x: ca.SX, spec: PhaseSpec, d: Any) -> tuple[list[Any], list[Any], ca.SX]:
+        """The state at the end of the phase ``spec`` from its variables (:data:`END_STATES`): the
+        configuration with the touching point on the floor too, the velocities with the phase's contacts
+        (and the touching point still, where it lands without impact); (q, qd, the loop margin)."""
         lay = self.layout
+        group_q, group_v = END_STATES[spec.phase]
         q: list[Any] = [0.0] * self.sym.nq
         for k, i in enumerate(self.free):
             q[i] = x[lay.slice(group_q)][k]
-        q = self._place_single_support(q)
-        q, margin = self._close_leg_2(q, site_2, target_x)
+        spot_2 = floor_spot(cast(str, spec.end_holds[1].pivot(2)), d, self.sole_length)
+        q, margin = self._placed(q, spec.end_holds, spot_2)
+        moving = spec.end_holds if spec.ends is Transition.IMPACTLESS else spec.holds
         v: list[Any] = [0.0] * self.sym.nv
         vv = x[lay.slice(group_v)]
-        for k, i in enumerate(self.free if flat else self.ds_interp):
+        for k, i in enumerate(self._interpolated(moving)):
             v[i] = vv[k]
-        v = self._velocities(q, v, flat=flat, site_2=site_2)
-        return q, v, margin
+        v = self._velocities(q, v, moving)
+        return q, v, cast(ca.SX, margin)
 
     def _phase_point(
         self,
@@ -189,12 +225,12 @@ class SampleFunctions:
         h: ca.SX,
         start: tuple[list[Any], list[Any]],
         end: tuple[list[Any], list[Any]],
-        idx: list[int],
-        *,
-        double: bool,
-        toe_2_x: ca.SX | None = None,
+        holds: tuple[Hold, Hold],
+        spot_2: ca.SX,
     ) -> tuple[list[Any], list[Any], list[Any], ca.SX | None]:
-        """qpos, qvel, qacc (lists) at phase fraction s; loop margin (DS) or None."""
+        """qpos, qvel, qacc (lists) at phase fraction s of a phase with the contacts ``holds``, foot 2's pivot
+        (if any) at x = ``spot_2``; the loop margin, or None with foot 2 off the floor."""
+        idx = self._interpolated(holds)
         nq = self.sym.nq
         p0 = _vec([start[0][i] for i in idx])
         v0 = _vec([start[1][i] for i in idx])
@@ -204,16 +240,9 @@ class SampleFunctions:
         q, qd, qdd = [0.0] * nq, [0.0] * nq, [0.0] * nq
         for k, i in enumerate(idx):
             q[i], qd[i], qdd[i] = p[k], v[k], a[k]
-        margin = None
-        if double:
-            q = self._place_on_heel_1(q)
-            q, margin = self._close_leg_2(q, "toe_2", toe_2_x)
-            flat, site_2 = False, "toe_2"
-        else:
-            q = self._place_single_support(q)
-            flat, site_2 = True, None
-        qd = self._velocities(q, qd, flat=flat, site_2=site_2)
-        qdd = self._accelerations(q, qd, qdd, flat=flat, site_2=site_2)
+        q, margin = self._placed(q, holds, spot_2)
+        qd = self._velocities(q, qd, holds)
+        qdd = self._accelerations(q, qd, qdd, holds)
         return q, qd, qdd, margin
 
     def _arm_inputs(self, q: list[Any], qd: list[Any], qdd: list[Any]) -> tuple[Any, Any, ca.SX]:
@@ -230,22 +259,24 @@ class SampleFunctions:
         ) / pend.inertia
         return phi_dd - pitch_acc
 
-    def _split_ss(self, q: list[Any], lhs: ca.SX) -> tuple[ca.SX, ca.SX]:
+    def _split_ss(self, q: list[Any], lhs: ca.SX, holds: tuple[Hold, Hold]) -> tuple[ca.SX, ca.SX]:
+        """(tau, foot 1's wrench (fx, fz, my at its pivot)) of a sample with foot 1 welded to the floor."""
         qs = _vec(q)
-        jac = ca.vertcat(self.sym.site_jac_fn["heel_1"](qs), self.sym.foot_1_row)
+        jac = self._rows(qs, holds)
         wrench = ca.solve(jac[:, self.base].T, lhs[self.base])
         rest = lhs - jac.T @ wrench
         tau = _vec([rest[dof] / self.sym.gear[a] for a, dof in enumerate(self.sym.actuated)])
         return tau, wrench
 
     def _split_ds(
-        self, q: list[Any], lhs: ca.SX, mu: float, r2x: ca.SX | None = None
+        self, q: list[Any], lhs: ca.SX, holds: tuple[Hold, Hold], mu: float, r2x: ca.SX | None = None
     ) -> tuple[ca.SX, list[Any], list[Any], ca.SX]:
-        """(tau, r1 (fx, fz) at heel_1, r2 at toe_2, Appendix A's r2x) of a double-support sample: the
-        torques and forces are affine in r2x, the free one if given, else Appendix A's."""
+        """(tau, r1 (fx, fz) at foot 1's pivot (heel_1), r2 at foot 2's (toe_2), Appendix A's r2x) of a
+        double-support sample, a point contact on each foot: the torques and forces are affine in r2x,
+        the free one if given, else Appendix A's."""
         qs = _vec(q)
-        jh = self.sym.site_jac_fn["heel_1"](qs)
-        jt = self.sym.site_jac_fn["toe_2"](qs)
+        jh = self.sym.site_jac_fn[cast(str, holds[0].pivot(1))](qs)
+        jt = self.sym.site_jac_fn[cast(str, holds[1].pivot(2))](qs)
         base = self.base
         g = ca.horzcat(jh[0, base].T, jh[1, base].T, jt[1, base].T)
         sol = ca.solve(g, ca.horzcat(lhs[base], -jt[0, base].T))  # (3, 2)
@@ -314,14 +345,16 @@ class SampleFunctions:
             self._arm_functions()
 
     def _kinematics_functions(self) -> None:
-        """``ds_kin`` and ``ss_kin``: a phase's point from its end states, duration, toe_2's x and fraction."""
+        """``ds_kin`` and ``ss_kin``: a phase's point from its end states, duration, the x of foot 2's pivot
+        (toe_2 in double support) and fraction."""
         sym, sx = self.sym, ca.SX.sym
         q0, v0, q1, v1 = sx("q0", sym.nq), sx("v0", sym.nv), sx("q1", sym.nq), sx("v1", sym.nv)
         h, toe, s = sx("h"), sx("toe_2_x"), sx("s")
         ends = ((_entries(q0), _entries(v0)), (_entries(q1), _entries(v1)))
-        for name, interp, double in (("ds", self.ds_interp, True), ("ss", self.ss_interp, False)):
-            q, qd, qdd, margin = self._phase_point(s, h, *ends, interp, double=double, toe_2_x=toe)
-            outs = [_vec(q), _vec(qd), _vec(qdd), cast(ca.SX, margin) if double else ca.SX(0, 1)]
+        for spec in self.structure.phases:
+            name = spec.phase.short
+            q, qd, qdd, margin = self._phase_point(s, h, *ends, spec.holds, toe)
+            outs = [_vec(q), _vec(qd), _vec(qdd), ca.SX(0, 1) if margin is None else margin]
             if self.arms:
                 pitch, pitch_acc, acc = self._arm_inputs(q, qd, qdd)
                 outs.append(ca.vertcat(pitch, pitch_acc, acc))
@@ -334,22 +367,25 @@ class SampleFunctions:
         qs, qds, qdds, k, r2x = sx("q", sym.nq), sx("qd", sym.nv), sx("qdd", sym.nv), sx("k"), sx("r2x")
         lhs = sym.lhs_fn(qs, qds, qdds, k)
         mu = self.problem.biped.limits.mu
-        tau, r1, r2, appendix_a = self._split_ds(_entries(qs), lhs, mu, r2x if self.free_split else None)
+        ds, ss = (self.structure.spec(phase) for phase in (Phase.DOUBLE, Phase.SINGLE))
+        tau, r1, r2, appendix_a = self._split_ds(_entries(qs), lhs, ds.holds, mu, r2x if self.free_split else None)
         self.fn["ds_dyn"] = ca.Function("ds_dyn", [qs, qds, qdds, k, r2x], [tau, _vec(r1), _vec(r2)])
         self.fn["ds_appendix"] = ca.Function("ds_appendix", [qs, qds, qdds, k], [appendix_a])
-        self.fn["ss_dyn"] = ca.Function("ss_dyn", [qs, qds, qdds, k], list(self._split_ss(_entries(qs), lhs)))
+        self.fn["ss_dyn"] = ca.Function("ss_dyn", [qs, qds, qdds, k], list(self._split_ss(_entries(qs), lhs, ss.holds)))
         self.fn["heights"] = ca.Function(
             "heights", [qs], [_vec([sym.site_fn[n](qs)[1] for n in ("heel_2", "toe_2", "toe_1")])]
         )
         big_d = sym.mass_fn(qs)
-        j1 = ca.vertcat(sym.site_jac_fn["heel_1"](qs), sym.foot_1_row)
+        j1 = self._rows(qs, ss.holds)  # the impact's constraints: the contacts after it (eq. 5)
+        m = j1.shape[0]
         self.fn["impact_kkt"] = ca.Function(
             "impact_kkt",
             [qs, qds],
-            [ca.blockcat([[big_d, -j1.T], [j1, ca.SX.zeros(3, 3)]]), ca.vertcat(big_d @ qds, ca.SX.zeros(3))],
+            [ca.blockcat([[big_d, -j1.T], [j1, ca.SX.zeros(m, m)]]), ca.vertcat(big_d @ qds, ca.SX.zeros(m))],
         )
+        rising = ss.off  # the points off the floor after the impact: none moves down
         self.fn["takeoff"] = ca.Function(
-            "takeoff", [qs, qds], [_vec([(sym.site_jac_fn[n](qs) @ qds)[1] for n in ("heel_2", "toe_2")])]
+            "takeoff", [qs, qds], [_vec([(sym.site_jac_fn[n](qs) @ qds)[1] for n in rising])]
         )
 
     def _boundary_function(self) -> None:
@@ -359,9 +395,9 @@ class SampleFunctions:
         params = {name: p[i] for i, name in enumerate(PARAMETERS)}
         d = x[lay.slice("step_length")][0]
         step_time = d / params["speed"]
-        toe_2_x = -(d - self.sole_length)
-        q_end, v_end, m_end = self._boundary(x, "q_end", "v_end", "heel_2", d, flat=True)
-        q_ds, v_minus, m_ds = self._boundary(x, "q_ds", "v_ds", "toe_2", toe_2_x, flat=False)
+        toe_2_x = floor_spot("toe_2", d, self.sole_length)
+        q_end, v_end, m_end = self._boundary(x, self.structure.spec(Phase.SINGLE), d)
+        q_ds, v_minus, m_ds = self._boundary(x, self.structure.spec(Phase.DOUBLE), d)
         q_start = [q_end[i] for i in self.perm]
         v_start = [v_end[i] for i in self.perm]
         q_start[kin.root_x] = q_start[kin.root_x] - d

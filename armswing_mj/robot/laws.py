@@ -36,8 +36,8 @@ import scipy.integrate
 
 from armswing_mj.robot.dynamics import friction_cone_rows, zmp_rows
 from armswing_mj.robot.params import HEIGHT_SCALE, GaitLimits
-from armswing_mj.robot.phases import Phase
-from armswing_mj.robot.physics import swap_permutation
+from armswing_mj.robot.phases import WALK, Hold, Phase, floor_spot
+from armswing_mj.robot.physics import CONTACTS, swap_permutation
 
 #: Tolerances of the equality laws: (position or first, rate or second), in the units of the table above.
 TOLERANCES: dict[str, float | tuple[float, float]] = {
@@ -143,7 +143,8 @@ class Judge:
         self.names = names
         self.swap = swap_permutation(names)
         self.root_x = names.index("root_x")
-        self.sites = {n: model.site(n).id for n in ("heel_1", "toe_1", "heel_2", "toe_2")}
+        self.sites = {n: model.site(n).id for n in CONTACTS}
+        self.structure = WALK
         self.foot_1 = model.body("foot_1").id
         self.B = np.zeros((model.nv, model.nu))
         for a in range(model.nu):
@@ -175,6 +176,12 @@ class Judge:
         mat = self.data.xmat[self.foot_1].reshape(3, 3)
         return float(np.arctan2(mat[0, 2], mat[0, 0])), jac[1]
 
+    def _flat_row(self, foot: int) -> np.ndarray:
+        """The rotation row (nv,) of a foot held flat: foot 1's (no gait structure holds the rear foot flat)."""
+        if foot != 1:
+            raise ValueError(f"only foot 1 can be held flat; got foot {foot}")
+        return self._foot_1()[1]
+
     def check(self, s: Step) -> LawReport:
         """Every law of the module at the samples of the step ``s``."""
         lp, d_len, n = self.sole_length, s.step_length, len(s.t)
@@ -185,16 +192,10 @@ class Judge:
             sites = {name: self._site(name) for name in self.sites}
             for name, heights in z.items():
                 heights[i] = sites[name][0][1]
-            rhs = self.B @ s.tau[i]
-            if s.phase[i] == Phase.DOUBLE:
-                targets = {"heel_1": (0.0, 0.0), "toe_2": (-(d_len - lp), 0.0)}
-                rhs = rhs + sites["heel_1"][1].T @ s.grf[i, 0:2] + sites["toe_2"][1].T @ s.grf[i, 3:5]
-                extra = 0.0
-            else:
-                targets = {"heel_1": (0.0, 0.0), "toe_1": (lp, 0.0)}
-                pitch, row = self._foot_1()
-                rhs = rhs + np.vstack([sites["heel_1"][1], row]).T @ s.grf[i, 0:3]
-                extra = abs(pitch)
+            spec = self.structure.spec(Phase(s.phase[i]))
+            targets = {name: (floor_spot(name, d_len, lp), 0.0) for name in spec.pinned}
+            rhs = self.B @ s.tau[i] + self._reactions(spec.holds, sites, s.grf[i])
+            extra = abs(self._foot_1()[0]) if spec.holds[0] is Hold.FLAT else 0.0
             worst = max(
                 max(np.abs(sites[k][0] - t).max(), np.abs(sites[k][1] @ s.qvel[i]).max()) for k, t in targets.items()
             )
@@ -203,8 +204,9 @@ class Judge:
             lhs = d.qfrc_inverse
             eq_1 = max(eq_1, float(np.linalg.norm(lhs - rhs) / max(float(np.linalg.norm(lhs)), 1e-12)))
         self._at(s.qpos[-1], s.qvel[-1], s.qacc[-1])
-        heel, jac = self._site("heel_2")
-        landing = max(np.abs(heel - (d_len, 0.0)).max(), np.abs(jac @ s.qvel[-1]).max())
+        touching = self.structure.phases[-1].touching  # lands without impact at T
+        at, jac = self._site(touching)
+        landing = max(np.abs(at - (floor_spot(touching, d_len, lp), 0.0)).max(), np.abs(jac @ s.qvel[-1]).max())
         q_end, v_end = s.qpos[-1][self.swap].copy(), s.qvel[-1][self.swap]
         q_end[self.root_x] -= d_len
         impact, takeoff = self._impact(s)
@@ -222,21 +224,50 @@ class Judge:
         violations = {k: float(max(0.0, -r.min())) if r.size else 0.0 for k, r in rows.items()}
         return LawReport(residuals=residuals, violations=violations, criterion=criterion / d_len)
 
+    def _reactions(
+        self, holds: tuple[Hold, Hold], sites: dict[str, tuple[np.ndarray, np.ndarray]], grf: np.ndarray
+    ) -> np.ndarray:
+        """J_c^T grf (nv,) of the contacts ``holds`` at the present data: each foot's force (fx, fz) at its
+        pivot and, held flat, its moment my (the gait file's columns, foot 1's then foot 2's)."""
+        out = np.zeros(self.model.nv)
+        for foot, hold in enumerate(holds, start=1):
+            pivot, cols = hold.pivot(foot), grf[3 * (foot - 1) : 3 * foot]
+            if pivot is not None:
+                out += sites[pivot][1].T @ cols[:2]
+            if hold is Hold.FLAT:
+                out += self._flat_row(foot) * cols[2]
+        return out
+
+    def _constraint_rows(self, holds: tuple[Hold, Hold]) -> np.ndarray:
+        """The velocity constraint rows (m, nv) of the contacts ``holds`` at the present data: each foot's
+        pivot still, foot 1 not rotating if flat."""
+        rows = []
+        for foot, hold in enumerate(holds, start=1):
+            pivot = hold.pivot(foot)
+            if pivot is not None:
+                rows.append(self._site(pivot)[1])
+            if hold is Hold.FLAT:
+                rows.append(self._flat_row(foot)[None, :])
+        return np.vstack(rows)
+
     def _impact(self, s: Step) -> tuple[float, np.ndarray]:
-        """(worst residual of eq. 5's solution, rear-foot vertical velocities just after the impact)."""
+        """(worst residual of eq. 5's solution, the vertical velocities just after the impact of the points
+        off the floor then: the rear foot's)."""
         m, n_ds, nv = self.model, s.n_ds, self.model.nv
+        after = self.structure.following(self.structure.spec(Phase.DOUBLE))
         self._at(s.qpos[n_ds - 1], s.qvel[n_ds - 1], s.qacc[n_ds - 1])
         big_d = np.zeros((nv, nv))
         mujoco.mj_fullM(m, self.data, big_d)
-        j1 = np.vstack([self._site("heel_1")[1], self._foot_1()[1]])
-        kkt = np.block([[big_d, -j1.T], [j1, np.zeros((3, 3))]])
-        sol = np.linalg.solve(kkt, np.concatenate([big_d @ s.qvel[n_ds - 1], np.zeros(3)]))
+        j1 = self._constraint_rows(after.holds)
+        k = j1.shape[0]
+        kkt = np.block([[big_d, -j1.T], [j1, np.zeros((k, k))]])
+        sol = np.linalg.solve(kkt, np.concatenate([big_d @ s.qvel[n_ds - 1], np.zeros(k)]))
         residual = max(
             np.abs(sol[:nv] - s.qvel[n_ds]).max(),
             np.abs(sol[nv:] - s.impulse).max(),
             np.abs(s.qpos[n_ds] - s.qpos[n_ds - 1]).max(),
         )
-        takeoff = np.array([self._site(name)[1][1] @ s.qvel[n_ds] for name in ("heel_2", "toe_2")])
+        takeoff = np.array([self._site(name)[1][1] @ s.qvel[n_ds] for name in after.off])
         return float(residual), takeoff
 
     def _rows(self, s: Step, z: dict[str, np.ndarray], takeoff: np.ndarray) -> dict[str, np.ndarray]:

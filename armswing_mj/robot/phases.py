@@ -1,8 +1,21 @@
-"""The two support phases of a step and their names, one spelling each (docs/spec.md section 3)."""
+"""A gait's structure as data: its phases, each with its contacts and the transition into the next
+(docs/spec.md section 3), and the names of the phases, one spelling each.
+
+A gait is a sequence of :class:`PhaseSpec`: in each, each foot is held one way (:class:`Hold`: flat,
+turning about its heel or its toe, or off the floor) and the phase ends as a point of a foot meets the
+floor (:class:`Transition`: with an impact or without one). After the last phase the legs swap and the
+cycle starts again. The optimiser's per-sample functions (:mod:`armswing_mj.optim.samples`), MuJoCo's
+laws (:mod:`armswing_mj.robot.laws`), the consistency check and the whole-body controller
+(:mod:`armswing_mj.walk`) read the contacts of a phase from here. :data:`WALK` is the paper's step.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import enum
+from typing import Any
+
+from armswing_mj.robot.physics import CONTACTS
 
 
 class Phase(enum.IntEnum):
@@ -28,3 +41,127 @@ class Phase(enum.IntEnum):
     def label(self) -> str:
         """The name in figures and text: ``double support``, ``single support``."""
         return f"{self.name.lower()} support"
+
+
+class Hold(enum.Enum):
+    """How a foot meets the floor during a phase (in the plane: a pinned point leaves the foot one
+    rotation; two pinned points weld it)."""
+
+    FLAT = "flat"  #: heel and toe on the floor, the foot still
+    HEEL = "heel"  #: the heel pinned, the foot turning about it
+    TOE = "toe"  #: the toe pinned, the foot turning about it
+    OFF = "off"  #: no point on the floor
+
+    def points(self, foot: int) -> tuple[str, ...]:
+        """The sole points of foot ``foot`` (1 or 2) this hold pins: ``heel_1``, ``toe_1``..."""
+        return {
+            Hold.FLAT: (f"heel_{foot}", f"toe_{foot}"),
+            Hold.HEEL: (f"heel_{foot}",),
+            Hold.TOE: (f"toe_{foot}",),
+            Hold.OFF: (),
+        }[self]
+
+    def pivot(self, foot: int) -> str | None:
+        """The point whose position and velocity the constraint rows fix (a flat foot: its heel, and
+        its rotation); None off the floor."""
+        points = self.points(foot)
+        return points[0] if points else None
+
+    def touched(self, point: str) -> Hold:
+        """The hold once ``point`` (a heel or a toe of this foot) also meets the floor."""
+        kind = point.split("_")[0]
+        if self is Hold.OFF:
+            return Hold.HEEL if kind == "heel" else Hold.TOE
+        if (self, kind) in ((Hold.HEEL, "toe"), (Hold.TOE, "heel")):
+            return Hold.FLAT
+        raise ValueError(f"a foot held {self.value} cannot touch the floor with its {kind}")
+
+
+class Transition(enum.Enum):
+    """How a phase ends as its touching point meets the floor."""
+
+    IMPACT = "impact"  #: with velocity: the velocities jump (eq. 5), the positions are continuous
+    IMPACTLESS = "impactless"  #: the point arrives still: the state is continuous
+
+
+@dataclasses.dataclass(frozen=True)
+class PhaseSpec:
+    """One phase of a gait.
+
+    Attributes:
+      phase: its name (the gait file's ``phase`` column).
+      holds: (foot 1, foot 2): how each foot meets the floor during the phase; foot 1 is the
+        step's stance (front) foot, at x in [0, Lp].
+      touching: the point that meets the floor at the phase's end (``toe_1``: the toe impact).
+      ends: the transition there.
+    """
+
+    phase: Phase
+    holds: tuple[Hold, Hold]
+    touching: str
+    ends: Transition
+
+    def __post_init__(self) -> None:
+        if self.touching not in CONTACTS:
+            raise ValueError(f"the touching point must be one of {CONTACTS}; got {self.touching!r}")
+        if self.touching in self.pinned:
+            raise ValueError(f"{self.touching} is on the floor throughout the phase; it cannot touch it at the end")
+
+    @property
+    def pinned(self) -> tuple[str, ...]:
+        """The points on the floor during the phase: ``heel_1``, ``toe_2``..."""
+        return tuple(p for foot, hold in enumerate(self.holds, start=1) for p in hold.points(foot))
+
+    @property
+    def off(self) -> tuple[str, ...]:
+        """The sole points held off the floor during the phase (the touching one among them)."""
+        return tuple(p for p in CONTACTS if p not in self.pinned)
+
+    @property
+    def end_holds(self) -> tuple[Hold, Hold]:
+        """The holds at the phase's last instant, its touching point on the floor too."""
+        foot = int(self.touching[-1])
+        holds = list(self.holds)
+        holds[foot - 1] = holds[foot - 1].touched(self.touching)
+        return holds[0], holds[1]
+
+
+@dataclasses.dataclass(frozen=True)
+class GaitStructure:
+    """A gait: its phases in order; after the last, the legs swap (foot 2 becomes foot 1) and the step
+    repeats, moved forward by the step length d."""
+
+    name: str
+    phases: tuple[PhaseSpec, ...]
+
+    def spec(self, phase: Phase) -> PhaseSpec:
+        """The :class:`PhaseSpec` of ``phase``."""
+        for s in self.phases:
+            if s.phase is phase:
+                return s
+        raise ValueError(
+            f"the {self.name} gait has no {phase.label} phase; it has {[s.phase.key for s in self.phases]}"
+        )
+
+    def following(self, spec: PhaseSpec) -> PhaseSpec:
+        """The phase after ``spec`` (the first one after the last: the next step)."""
+        i = self.phases.index(spec)
+        return self.phases[(i + 1) % len(self.phases)]
+
+
+def floor_spot(point: str, step_length: Any, sole_length: float) -> Any:
+    """Where a sole point rests on the floor in a step, x in m: foot 1 at [0, Lp] (heel_1 at the origin),
+    the rear foot's toe_2 at -(d - Lp) and the landing heel_2 at d (``step_length`` d a float, or the
+    optimiser's symbol)."""
+    return {"heel_1": 0.0, "toe_1": sole_length, "toe_2": -(step_length - sole_length), "heel_2": step_length}[point]
+
+
+#: The paper's step: double support (heel_1 and toe_2 on the floor, foot 1 turning down about its heel)
+#: until toe_1's impact, then single support on foot 1 flat until heel_2 lands without impact.
+WALK = GaitStructure(
+    "walk",
+    (
+        PhaseSpec(Phase.DOUBLE, (Hold.HEEL, Hold.TOE), "toe_1", Transition.IMPACT),
+        PhaseSpec(Phase.SINGLE, (Hold.FLAT, Hold.OFF), "heel_2", Transition.IMPACTLESS),
+    ),
+)

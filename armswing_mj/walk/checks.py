@@ -14,7 +14,7 @@ from scipy.ndimage import uniform_filter1d
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import Gait, grf_columns
 from armswing_mj.robot.kinematics import BipedKinematics
-from armswing_mj.robot.phases import Phase
+from armswing_mj.robot.phases import WALK, Phase
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import step_labels
 from armswing_mj.walk.simulate import Run
@@ -157,7 +157,7 @@ def _slip(run: Run, sel: np.ndarray, sites: dict) -> float:
 
 def _unexpected_contacts(run: Run, sel: np.ndarray, lab: dict, calm: np.ndarray, phase: np.ndarray) -> list[str]:
     """The contact points touching in a phase where the gait has them off, away from the boundaries."""
-    expected = {0: {lab["heel_1"], lab["toe_2"]}, 1: {lab["heel_1"], lab["toe_1"]}}
+    expected = {spec.phase: {lab[n] for n in spec.pinned} for spec in WALK.phases}
     return sorted(
         g
         for g in CONTACTS

@@ -35,7 +35,7 @@ from scipy.interpolate import CubicSpline
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait, grf_columns
 from armswing_mj.robot.model import build_spec
-from armswing_mj.robot.phases import Phase
+from armswing_mj.robot.phases import WALK, Phase
 from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.checks import Check, compare
 
@@ -45,11 +45,8 @@ TIMESTEP = 2e-4
 #: impedance (solimp) at its largest.
 CONSTRAINT_SOLREF = (0.001, 1.0)
 CONSTRAINT_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-#: The sole points each phase pins to the floor and the points it holds off.
-PHASES = {
-    Phase.DOUBLE.key: {"pinned": ("heel_1", "toe_2"), "off": ("toe_1", "heel_2")},
-    Phase.SINGLE.key: {"pinned": ("heel_1", "toe_1"), "off": ("heel_2", "toe_2")},
-}
+#: The sole points each phase pins to the floor and the points it holds off (the gait's structure).
+PHASES = {spec.phase.key: {"pinned": spec.pinned, "off": spec.off} for spec in WALK.phases}
 #: A point held off the floor touches it below this height, m.
 TOUCH_DEPTH = 1e-4
 

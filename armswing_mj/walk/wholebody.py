@@ -49,7 +49,8 @@ import numpy as np
 
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import Gait, grf_columns
-from armswing_mj.robot.physics import Physics
+from armswing_mj.robot.phases import WALK, Phase
+from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import PhaseClock, step_labels
 from armswing_mj.walk.reference import Reference, ReferenceSample
 
@@ -62,9 +63,10 @@ LIFT_RISE, LIFT_FADE = 0.1, 0.2
 ANCHOR_HEIGHT = 0.0005
 #: In single support the QP keeps the stance foot's centre of pressure this far inside its sole, m.
 COP_MARGIN = 0.005
-#: The contact points of the QP, by gait label, and each phase's support (double, single); the others carry no force.
-POINTS = ("heel_1", "toe_1", "heel_2", "toe_2")
-SUPPORT = ({"heel_1", "toe_2"}, {"heel_1", "toe_1"})
+#: The contact points of the QP, by gait label, and each phase's support (double, single: the points the gait's
+#: structure pins); the others carry no force.
+POINTS = CONTACTS
+SUPPORT = tuple(set(WALK.spec(phase).pinned) for phase in Phase)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,94 @@
+"""The gait's structure as data (armswing_mj.robot.phases): the paper's step as a sequence of phases whose
+contacts close the cycle, and MuJoCo's contact rows of each phase independent on the committed optima."""
+
+import pathlib
+
+import numpy as np
+import pytest
+
+from armswing_mj.robot.gaitfile import load_gait
+from armswing_mj.robot.phases import WALK, Hold, Phase, PhaseSpec, Transition, floor_spot
+from armswing_mj.robot.physics import CONTACTS
+from armswing_mj.walk.audit import judge_of
+
+GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"
+
+
+def _pinned(holds: tuple[Hold, Hold]) -> set[str]:
+    return {p for foot, hold in enumerate(holds, start=1) for p in hold.points(foot)}
+
+
+def _swapped(points: set[str]) -> set[str]:
+    return {p[:-1] + ("2" if p.endswith("1") else "1") for p in points}
+
+
+def test_each_phase_starts_on_points_the_last_one_left_on_the_floor():
+    """A phase pins only points that were on the floor when the one before ended (its touching point
+    included); after the last phase the legs swap, so the first phase starts on the last one's points,
+    foot 1 and foot 2 exchanged."""
+    for spec in WALK.phases:
+        after = WALK.following(spec)
+        on_floor = _pinned(spec.end_holds)
+        if after is WALK.phases[0]:
+            on_floor = _swapped(on_floor)
+        assert set(after.pinned) <= on_floor, (spec.phase.key, after.phase.key)
+        assert spec.touching in on_floor or _swapped({spec.touching}) <= on_floor
+
+
+def test_the_paper_step_is_double_support_then_flat_single_support():
+    ds, ss = WALK.phases
+    assert (ds.phase, ds.holds, ds.touching, ds.ends) == (
+        Phase.DOUBLE,
+        (Hold.HEEL, Hold.TOE),
+        "toe_1",
+        Transition.IMPACT,
+    )
+    assert (ss.phase, ss.holds, ss.touching, ss.ends) == (
+        Phase.SINGLE,
+        (Hold.FLAT, Hold.OFF),
+        "heel_2",
+        Transition.IMPACTLESS,
+    )
+    for spec in WALK.phases:  # every sole point is either on the floor or held off it
+        assert sorted(spec.pinned + spec.off) == sorted(CONTACTS)
+
+
+def test_floor_spots_close_the_step():
+    """Foot 1 spans [0, Lp]; the rear toe and the landing heel are one step length apart from foot 1's
+    toe and heel: after the swap and the shift by d, each point is where the next step needs it."""
+    d, lp = 0.43, 0.2
+    assert floor_spot("toe_1", d, lp) - floor_spot("heel_1", d, lp) == pytest.approx(lp)
+    assert floor_spot("toe_1", d, lp) - d == pytest.approx(floor_spot("toe_2", d, lp))
+    assert floor_spot("heel_2", d, lp) - d == pytest.approx(floor_spot("heel_1", d, lp))
+
+
+def test_a_phase_that_cannot_be_is_refused():
+    with pytest.raises(ValueError, match="on the floor throughout"):
+        PhaseSpec(Phase.SINGLE, (Hold.FLAT, Hold.OFF), "toe_1", Transition.IMPACT)
+    with pytest.raises(ValueError, match="cannot touch the floor with its toe"):
+        Hold.FLAT.touched("toe_1")
+    assert [Hold.OFF.touched("toe_1"), Hold.HEEL.touched("toe_1"), Hold.TOE.touched("heel_1")] == [
+        Hold.TOE,
+        Hold.FLAT,
+        Hold.FLAT,
+    ]
+    with pytest.raises(ValueError, match="must be one of"):
+        PhaseSpec(Phase.SINGLE, (Hold.FLAT, Hold.OFF), "knee_2", Transition.IMPACT)
+    with pytest.raises(ValueError, match="no .* phase"):
+        type(WALK)("one phase", WALK.phases[:1]).spec(Phase.SINGLE)
+
+
+@pytest.mark.parametrize("name", ["bound_1.0", "active_1.0", "passive_1.0"])
+def test_each_phase_contact_rows_are_independent_on_the_committed_optimum(name):
+    """The constraint rows of a phase's contacts (each pivot still, a flat foot not rotating) have full row
+    rank at every sample of a committed optimum, MuJoCo's Jacobians: the contacts fix the base and no more
+    (eq. 1's split is then unique, up to Appendix A's r2x in double support)."""
+    gait = load_gait(GAITS / "paper" / f"{name}.npz")
+    judge = judge_of(gait)
+    for i in range(len(gait.t)):
+        spec = WALK.spec(Phase(gait.phase[i]))
+        judge._at(gait.qpos[i], gait.qvel[i], gait.qacc[i])
+        rows = judge._constraint_rows(spec.holds)
+        singular = np.linalg.svd(rows, compute_uv=False)
+        assert rows.shape[0] == (4 if spec.phase is Phase.DOUBLE else 3)
+        assert singular.min() > 1e-3 * singular.max(), (i, singular)
