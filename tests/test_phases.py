@@ -92,3 +92,26 @@ def test_each_phase_contact_rows_are_independent_on_the_committed_optimum(name):
         singular = np.linalg.svd(rows, compute_uv=False)
         assert rows.shape[0] == (4 if spec.phase is Phase.DOUBLE else 3)
         assert singular.min() > 1e-3 * singular.max(), (i, singular)
+
+
+def test_a_gait_file_names_its_structure_and_each_sample_s_phase(tmp_path):
+    """A file written before structures holds none and is the paper's walk; a written file records its
+    structure and reads back the same; each sample's phase has its name."""
+    from armswing_mj.robot.gaitfile import write_gait
+
+    old = load_gait(GAITS / "paper" / "bound_1.0.npz")
+    assert old.meta.structure is None and old.structure is WALK
+    new = type(old)(**old.step_samples(), meta=old.meta.replace(structure="walk"))
+    back = load_gait(write_gait(tmp_path / "g.npz", new))
+    assert back.meta.structure == "walk" and back.structure is WALK
+    names = back.phase_names
+    assert names[: back.n_ds] == ("double_support",) * back.n_ds
+    assert set(names[back.n_ds :]) == {"single_support"}
+
+
+def test_a_phase_column_out_of_the_structure_s_order_is_refused():
+    with pytest.raises(ValueError, match=r"got the runs \[1, 0\]"):
+        WALK.check_samples(np.array([1, 1, 0, 0]), "f.npz")
+    with pytest.raises(ValueError, match=r"got the runs \[0, 1\] \(float64\)"):
+        WALK.check_samples(np.array([0.0, 1.0]), "f.npz")
+    WALK.check_samples(np.array([0, 0, 1, 1, 1]), "f.npz")

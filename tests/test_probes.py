@@ -32,8 +32,9 @@ def _gait_file(tmp_path, **changes) -> str:
     """The committed bound gait with meta keys or arrays changed, as a new file."""
     gait = load_gait(GAIT)
     raw = gait.meta.to_json()
-    meta = dict(raw, **{k: v for k, v in changes.items() if k in raw})
-    arrays = {k: v for k, v in changes.items() if k not in raw}
+    keys = {f.name for f in dataclasses.fields(gait.meta)}  # the meta's, those the file holds and the optional ones
+    meta = dict(raw, **{k: v for k, v in changes.items() if k in keys})
+    arrays = {k: v for k, v in changes.items() if k not in keys}
     path = tmp_path / "edited.npz"
     with np.load(GAIT) as npz:
         data = {k: npz[k] for k in npz.files}
@@ -143,7 +144,13 @@ PROBES = [
     (
         "gait without single support",
         lambda d: _replay(d, phase=np.zeros(42, dtype=int)),
-        "phase must hold both phases",
+        "phase must hold the walk gait's phases, integers 0 (DS) then 1 (SS)",
+        2,
+    ),
+    (
+        "gait of an unknown structure",
+        lambda d: _replay(d, structure="run"),
+        "meta.structure: gait structure must be one of walk; got 'run'",
         2,
     ),
     ("gait step_time 1e6", lambda d: _replay(d, step_time=1e6), "meta.step_time must be in (0, 10]", 2),

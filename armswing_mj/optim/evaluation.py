@@ -17,6 +17,7 @@ from armswing_mj.optim.transcription import parameter_values
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import StepSamples
 from armswing_mj.robot.laws import Judge, LawReport
+from armswing_mj.robot.phases import GaitStructure
 
 
 @dataclasses.dataclass(frozen=True)
@@ -28,7 +29,8 @@ class Motion(StepSamples):
     qvel[n_ds - 1], post qvel[n_ds]); reach: (2 + n_ds,) loop-closure margins in m (>= 0 when every
     loop closes: state at T, at Tds, DS samples); step_length d (m), step_time T (s), ds_time Tds (s);
     stiffness: shoulder spring (N m/rad); arm_periodicity: (4,) eq. 10 residual of passive arms,
-    swapped arm angles (rad) and rates (rad/s) at T minus those at 0 (empty for other modes).
+    swapped arm angles (rad) and rates (rad/s) at T minus those at 0 (empty for other modes); structure:
+    the problem's phases and their contacts.
     """
 
     n_ds: int
@@ -38,6 +40,7 @@ class Motion(StepSamples):
     ds_time: float
     stiffness: float
     arm_periodicity: np.ndarray
+    structure: GaitStructure  #: its phases and their contacts (the problem's)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +98,7 @@ def evaluate(problem: GaitProblem, x: np.ndarray) -> Evaluation:
         impulse=out["impulse"].ravel(),
         reach=out["reach"].ravel(),
         arm_periodicity=out["arm_periodicity"].ravel(),
+        structure=problem.structure,
         **scalar,
     )
     return Evaluation(

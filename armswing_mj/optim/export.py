@@ -31,6 +31,7 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         joint_names=tuple(b.joint_names),
         actuator_names=tuple(b.actuator_names),
         package_version=importlib.metadata.version("armswing-mj"),
+        structure=problem.structure.name,
         variables=tuple(evaluation.x.tolist()),
         variable_names=tuple(problem.layout.names),
         samples=(problem.n_ds, problem.n_ss),

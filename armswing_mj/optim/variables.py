@@ -35,6 +35,7 @@ import numpy as np
 
 from armswing_mj.robot.arms import ARM_JOINTS, ArmConfig, as_arms
 from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT, Bound, GaitLimits
+from armswing_mj.robot.phases import WALK
 
 LEG_FREE = ("hip_1", "knee_1", "ankle_1", "hip_2")
 #: The bounds of a passive arm's starting angle where no range limits it (the paper's problem): a
@@ -77,7 +78,7 @@ class GaitLayout:
             ("q_end", self.joints_free),
             ("v_end", self.joints_free),
             ("step_length", ("",)),
-            ("ds_ratio", ("",)),
+            *((duration, ("",)) for duration in WALK.durations),
         ]
         if cast(ArmConfig, self.arms).swinging_freely:
             groups.append(("arm_0", ("shoulder_1", "shoulder_2", "shoulder_1_rate", "shoulder_2_rate")))

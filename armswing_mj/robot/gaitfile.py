@@ -33,7 +33,7 @@ from armswing_mj.robot.params import (
     limits_tag,
     problem_limits,
 )
-from armswing_mj.robot.phases import Phase
+from armswing_mj.robot.phases import GaitStructure, Phase, structure_named
 
 SCHEMA = "armswing-gait/1"
 ARRAYS = ("t", "phase", "qpos", "qvel", "qacc", "tau", "grf", "zmp", "impulse")
@@ -124,6 +124,8 @@ class GaitMeta:
     free_stiffness: bool = False  #: k was a variable of the optimisation
     limits: dict[str, Any] | None = None  #: the open limits the step was solved under (None: the defaults)
     units: dict[str, str] | None = None  #: the arrays' units, for readers of the raw file
+    #: the gait's structure (robot.phases.STRUCTURES: its phases and their contacts); None: ``walk``
+    structure: str | None = None
 
     #: The keys every file holds.
     REQUIRED: ClassVar[tuple[str, ...]] = ()
@@ -264,6 +266,16 @@ class Gait(StepSamples):
         return self.meta.ds_time
 
     @property
+    def structure(self) -> GaitStructure:
+        """The gait's phases and their contacts (meta.structure; a file that records none: the paper's walk)."""
+        return structure_named(self.meta.structure)
+
+    @property
+    def phase_names(self) -> tuple[str, ...]:
+        """The phase of each sample by name (:attr:`Phase.key`: ``double_support``...), (N,)."""
+        return tuple(Phase(p).key for p in self.phase)
+
+    @property
     def n_ds(self) -> int:
         """Samples of double support (the impact is the last of them)."""
         return int(np.count_nonzero(self.phase == Phase.DOUBLE))
@@ -365,15 +377,12 @@ def _validate(gait: Gait, where: str) -> None:
     for name in ("t", "qpos", "qvel", "qacc", "tau", "grf", "impulse"):
         if not np.all(np.isfinite(getattr(gait, name))):
             raise GaitFileError(f"{where}: array {name} has non-finite entries")
-    if not set(np.unique(gait.phase)) <= {0, 1} or np.any(np.diff(gait.phase) < 0):
-        raise GaitFileError(f"{where}: phase must be 0 (DS) then 1 (SS); got values {np.unique(gait.phase).tolist()}")
+    try:
+        gait.structure.check_samples(gait.phase, where)
+    except ValueError as exc:
+        raise GaitFileError(str(exc)) from None
     if np.any(np.diff(gait.t) < 0):
         raise GaitFileError(f"{where}: t must be non-decreasing")
-    if not np.issubdtype(gait.phase.dtype, np.integer) or set(np.unique(gait.phase)) != {0, 1}:
-        raise GaitFileError(
-            f"{where}: phase must hold both phases, integers 0 (DS) then 1 (SS); got "
-            f"{np.unique(gait.phase).tolist()} ({gait.phase.dtype})"
-        )
     for name in ARRAYS:
         array = getattr(gait, name)
         if name != "phase" and not np.issubdtype(array.dtype, np.floating):
@@ -410,6 +419,7 @@ META_TYPES = {
     "variables": list,
     "samples": list,
     "units": dict,
+    "structure": str,
 }
 
 
@@ -447,6 +457,10 @@ def _check_meta_values(meta: dict[str, Any], where: str) -> None:
         raise GaitFileError(
             f"{where}: meta.variables must have one value per variable name ({len(names)} names), got {len(values)}"
         )
+    try:
+        structure_named(meta.get("structure"))
+    except ValueError as exc:
+        raise GaitFileError(f"{where}: meta.structure: {exc}") from None
     samples = meta.get("samples")
     if samples is not None and not (
         len(samples) == 2 and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in samples)

@@ -36,7 +36,7 @@ import scipy.integrate
 
 from armswing_mj.robot.dynamics import friction_cone_rows, zmp_rows
 from armswing_mj.robot.params import HEIGHT_SCALE, GaitLimits
-from armswing_mj.robot.phases import WALK, Hold, Phase, floor_spot
+from armswing_mj.robot.phases import GaitStructure, Hold, Phase, floor_spot
 from armswing_mj.robot.physics import CONTACTS, swap_permutation
 
 #: Tolerances of the equality laws: (position or first, rate or second), in the units of the table above.
@@ -54,7 +54,8 @@ class Step(Protocol):
     """What the laws read of a step: a gait file's :class:`armswing_mj.robot.gaitfile.Gait` or the
     optimiser's :class:`armswing_mj.optim.evaluation.Motion`. t (N,) s; phase (N,) 0 = DS, 1 = SS;
     qpos (N, nq); qvel, qacc (N, nv); tau (N, nu) N m; grf (N, 6) as the gait file; impulse (3,) N s;
-    step_length d (m); step_time T, ds_time Tds (s); n_ds the double-support samples."""
+    step_length d (m); step_time T, ds_time Tds (s); n_ds the double-support samples; structure its phases
+    and their contacts (:class:`armswing_mj.robot.phases.GaitStructure`), which the contact laws read."""
 
     @property
     def t(self) -> np.ndarray: ...
@@ -91,6 +92,9 @@ class Step(Protocol):
 
     @property
     def n_ds(self) -> int: ...
+
+    @property
+    def structure(self) -> GaitStructure: ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,7 +148,6 @@ class Judge:
         self.swap = swap_permutation(names)
         self.root_x = names.index("root_x")
         self.sites = {n: model.site(n).id for n in CONTACTS}
-        self.structure = WALK
         self.foot_1 = model.body("foot_1").id
         self.B = np.zeros((model.nv, model.nu))
         for a in range(model.nu):
@@ -192,7 +195,7 @@ class Judge:
             sites = {name: self._site(name) for name in self.sites}
             for name, heights in z.items():
                 heights[i] = sites[name][0][1]
-            spec = self.structure.spec(Phase(s.phase[i]))
+            spec = s.structure.spec(Phase(s.phase[i]))
             targets = {name: (floor_spot(name, d_len, lp), 0.0) for name in spec.pinned}
             rhs = self.B @ s.tau[i] + self._reactions(spec.holds, sites, s.grf[i])
             extra = abs(self._foot_1()[0]) if spec.holds[0] is Hold.FLAT else 0.0
@@ -204,7 +207,7 @@ class Judge:
             lhs = d.qfrc_inverse
             eq_1 = max(eq_1, float(np.linalg.norm(lhs - rhs) / max(float(np.linalg.norm(lhs)), 1e-12)))
         self._at(s.qpos[-1], s.qvel[-1], s.qacc[-1])
-        touching = self.structure.phases[-1].touching  # lands without impact at T
+        touching = s.structure.phases[-1].touching  # lands without impact at T
         at, jac = self._site(touching)
         landing = max(np.abs(at - (floor_spot(touching, d_len, lp), 0.0)).max(), np.abs(jac @ s.qvel[-1]).max())
         q_end, v_end = s.qpos[-1][self.swap].copy(), s.qvel[-1][self.swap]
@@ -254,7 +257,7 @@ class Judge:
         """(worst residual of eq. 5's solution, the vertical velocities just after the impact of the points
         off the floor then: the rear foot's)."""
         m, n_ds, nv = self.model, s.n_ds, self.model.nv
-        after = self.structure.following(self.structure.spec(Phase.DOUBLE))
+        after = s.structure.following(s.structure.spec(Phase.DOUBLE))
         self._at(s.qpos[n_ds - 1], s.qvel[n_ds - 1], s.qacc[n_ds - 1])
         big_d = np.zeros((nv, nv))
         mujoco.mj_fullM(m, self.data, big_d)

@@ -15,6 +15,8 @@ import dataclasses
 import enum
 from typing import Any
 
+import numpy as np
+
 from armswing_mj.robot.physics import CONTACTS
 
 
@@ -94,12 +96,15 @@ class PhaseSpec:
         step's stance (front) foot, at x in [0, Lp].
       touching: the point that meets the floor at the phase's end (``toe_1``: the toe impact).
       ends: the transition there.
+      duration: the optimisation variable of the phase's duration, its share of the step time T
+        (``ds_ratio``: Tds / T); None for the phase that takes the rest of T.
     """
 
     phase: Phase
     holds: tuple[Hold, Hold]
     touching: str
     ends: Transition
+    duration: str | None = None
 
     def __post_init__(self) -> None:
         if self.touching not in CONTACTS:
@@ -143,6 +148,23 @@ class GaitStructure:
             f"the {self.name} gait has no {phase.label} phase; it has {[s.phase.key for s in self.phases]}"
         )
 
+    @property
+    def durations(self) -> tuple[str, ...]:
+        """The variables of the phases' durations (shares of T), in phase order."""
+        return tuple(s.duration for s in self.phases if s.duration is not None)
+
+    def check_samples(self, phase: np.ndarray, where: str) -> None:
+        """A ``phase`` column (N,) of integers that holds every phase of the gait, in its order; else ValueError."""
+        order = [int(s.phase) for s in self.phases]
+        values = np.asarray(phase)
+        runs = [int(v) for i, v in enumerate(values) if i == 0 or v != values[i - 1]]
+        if not np.issubdtype(values.dtype, np.integer) or runs != order:
+            names = " then ".join(f"{int(s.phase)} ({s.phase.short.upper()})" for s in self.phases)
+            raise ValueError(
+                f"{where}: phase must hold the {self.name} gait's phases, integers {names}; got the runs "
+                f"{runs} ({values.dtype})"
+            )
+
     def following(self, spec: PhaseSpec) -> PhaseSpec:
         """The phase after ``spec`` (the first one after the last: the next step)."""
         i = self.phases.index(spec)
@@ -161,7 +183,19 @@ def floor_spot(point: str, step_length: Any, sole_length: float) -> Any:
 WALK = GaitStructure(
     "walk",
     (
-        PhaseSpec(Phase.DOUBLE, (Hold.HEEL, Hold.TOE), "toe_1", Transition.IMPACT),
+        PhaseSpec(Phase.DOUBLE, (Hold.HEEL, Hold.TOE), "toe_1", Transition.IMPACT, duration="ds_ratio"),
         PhaseSpec(Phase.SINGLE, (Hold.FLAT, Hold.OFF), "heel_2", Transition.IMPACTLESS),
     ),
 )
+
+#: The gait structures by name (a gait file's ``meta.structure``).
+STRUCTURES = {s.name: s for s in (WALK,)}
+
+
+def structure_named(name: str | None) -> GaitStructure:
+    """The structure of a name (None: :data:`WALK`, what a file written before structures holds); else ValueError."""
+    if name is None:
+        return WALK
+    if name not in STRUCTURES:
+        raise ValueError(f"gait structure must be one of {', '.join(STRUCTURES)}; got {name!r}")
+    return STRUCTURES[name]

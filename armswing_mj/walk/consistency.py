@@ -35,7 +35,7 @@ from scipy.interpolate import CubicSpline
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait, grf_columns
 from armswing_mj.robot.model import build_spec
-from armswing_mj.robot.phases import WALK, Phase
+from armswing_mj.robot.phases import PhaseSpec
 from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.checks import Check, compare
 
@@ -45,8 +45,6 @@ TIMESTEP = 2e-4
 #: impedance (solimp) at its largest.
 CONSTRAINT_SOLREF = (0.001, 1.0)
 CONSTRAINT_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-#: The sole points each phase pins to the floor and the points it holds off (the gait's structure).
-PHASES = {spec.phase.key: {"pinned": spec.pinned, "off": spec.off} for spec in WALK.phases}
 #: A point held off the floor touches it below this height, m.
 TOUCH_DEPTH = 1e-4
 
@@ -66,19 +64,27 @@ class ConsistencyThresholds:
     force_rms: float = 0.02
 
 
+def _spec(gait: Gait, phase: str) -> PhaseSpec:
+    """The phase of the gait's structure named ``phase`` (its key: ``double_support``...): its contacts."""
+    for spec in gait.structure.phases:
+        if spec.phase.key == phase:
+            return spec
+    raise ValueError(f"the gait has no phase {phase!r}; its phases are {[s.phase.key for s in gait.structure.phases]}")
+
+
 def _phase_samples(gait: Gait, phase: str) -> np.ndarray:
-    return np.flatnonzero(gait.phase == (Phase.DOUBLE if phase == Phase.DOUBLE.key else Phase.SINGLE))
+    return np.flatnonzero(gait.phase == _spec(gait, phase).phase)
 
 
 def phase_model(gait: Gait, phase: str) -> mujoco.MjModel:
     """The gait's model for one phase: contacts off, the phase's contacts as equality constraints
     at their places at the phase start, RK4 at :data:`TIMESTEP` (a fresh copy)."""
     start = _phase_samples(gait, phase)[0]
-    return copy.deepcopy(_phase_model(gait.arms, phase, tuple(np.round(gait.qpos[start], 12))))
+    return copy.deepcopy(_phase_model(gait.arms, _spec(gait, phase).pinned, tuple(np.round(gait.qpos[start], 12))))
 
 
 @functools.lru_cache(maxsize=32)
-def _phase_model(arms: ArmConfig, phase: str, qpos0: tuple) -> mujoco.MjModel:
+def _phase_model(arms: ArmConfig, pinned: tuple[str, ...], qpos0: tuple) -> mujoco.MjModel:
     physics = Physics.of(arms)
     data = mujoco.MjData(physics.model)
     data.qpos[:] = qpos0
@@ -89,7 +95,7 @@ def _phase_model(arms: ArmConfig, phase: str, qpos0: tuple) -> mujoco.MjModel:
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
     for act in spec.actuators:
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
-    for site in PHASES[phase]["pinned"]:
+    for site in pinned:
         spec.worldbody.add_site(name=f"anchor_{site}", pos=data.site_xpos[physics.model.site(site).id].copy())
         eq = spec.add_equality(
             name=f"hold_{site}",
@@ -120,13 +126,13 @@ def _integrate(model, data, torque: CubicSpline, t0: float, t1: float, scale: fl
     return touched
 
 
-def _foot_forces(model, data, phase: str) -> np.ndarray:
+def _foot_forces(model, data, pinned: tuple[str, ...]) -> np.ndarray:
     """MuJoCo's constraint forces on the feet as the gait's grf columns (fx_1, fz_1, my_1, fx_2, fz_2,
     my_2): a connect's force (world frame, on its first site) summed per foot, the moment about +y at
     the foot's first pinned point (r x f)_y = r_z f_x - r_x f_z."""
     out = np.zeros(6)
     origin = {}
-    for site in PHASES[phase]["pinned"]:
+    for site in pinned:
         eq = model.equality(f"hold_{site}").id
         rows = np.flatnonzero((data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (data.efc_id == eq))
         fx, fz = data.efc_force[rows][[0, 2]]
@@ -144,13 +150,14 @@ def phase_consistency(gait: Gait, phase: str, *, scale: float = 1.0) -> dict:
     data = mujoco.MjData(model)
     torque = _torques(gait, samples)
     physics = Physics.of(gait.arms)
-    watch = np.array([model.site(s).id for s in PHASES[phase]["off"]])
+    spec = _spec(gait, phase)
+    watch = np.array([model.site(s).id for s in spec.off])
     defects, forces, touched = [], [], None
     for a, b in itertools.pairwise(samples):
         data.qpos[:], data.qvel[:] = gait.qpos[a], gait.qvel[a]
         data.ctrl[:] = scale * gait.tau[a]
         mujoco.mj_forward(model, data)
-        forces.append(_foot_forces(model, data, phase) - gait.grf[a])
+        forces.append(_foot_forces(model, data, spec.pinned) - gait.grf[a])
         # the last interval ends on a contact (toe_2 at the impact, heel_2 at T): no touch counts there
         touch = _integrate(model, data, torque, gait.t[a], gait.t[b], scale, watch if b != samples[-1] else None)
         touched = touched if touched is not None else touch
@@ -177,10 +184,10 @@ def consistency(gait: Gait, thresholds: ConsistencyThresholds = ConsistencyThres
     """The consistency report: per phase its figures, and the checks (value, direction, threshold,
     unit, verdict): the acceleration defect, the constraint forces, no touch of a foot held off."""
     th = thresholds
-    phases = {name: phase_consistency(gait, name, scale=scale) for name in PHASES}
+    phases = {spec.phase.key: phase_consistency(gait, spec.phase.key, scale=scale) for spec in gait.structure.phases}
     checks: dict[str, Check] = {}
     for name, f in phases.items():
-        short = (Phase.DOUBLE if name == Phase.DOUBLE.key else Phase.SINGLE).short
+        short = _spec(gait, name).phase.short
         checks[f"defect_{short}"] = compare(f["relative_defect"], "<=", th.acceleration_defect, "of peak qdd")
         checks[f"force_{short}"] = compare(f["force_rms"], "<=", th.force_rms, "m g")
         touch = f["first_touch"]
