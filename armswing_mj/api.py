@@ -62,6 +62,7 @@ from armswing_mj.robot.params import (
     parse_limit,
     solve_limits,
 )
+from armswing_mj.robot.phases import STRUCTURES, Phase, structure_named
 from armswing_mj.robot.workers import Terminated, sigterm_as_interrupt
 from armswing_mj.study.execute import StudyFailed, StudyInterrupted
 from armswing_mj.viz.render import FPS_RANGE, SLOW_MOTION_RANGE, VIDEO_FPS, check_rendering
@@ -84,6 +85,7 @@ __all__ = [
     "PUSH_DIRECTIONS",
     "PUSH_PHASES",
     "SLOW_MOTION_RANGE",
+    "STRUCTURES",
     "VIDEO_FPS",
     "ArmConfig",
     "Gait",
@@ -115,6 +117,7 @@ __all__ = [
     "scan_config",
     "sigterm_as_interrupt",
     "solve_limits",
+    "structure_named",
     "study",
     "validate",
     "write_check_outputs",
@@ -145,6 +148,13 @@ def _solution_lines(solver: dict, criterion: float, step: Gait | Motion, arms: A
         f"  C = {criterion:.2f} N^2 m s   d = {step.step_length:.4f} m   T = {step.step_time:.4f} s   Tds/T = "
         + f"{step.ds_time / step.step_time:.4f}",
     ]
+    toe = step.phase == Phase.TOE
+    if toe.any():  # heel-off: when the heel rises, and how far foot 1 turns about its toe
+        heel_off, single = float(step.t[toe][0]), step.step_time - step.ds_time
+        lines.append(
+            f"  heel-off at t = {heel_off:.4f} s: toe support {(step.step_time - heel_off) / single:.3f} of single "
+            f"support, foot 1 turned {_foot_turn(step, arms):.2f} deg about its toe at T"
+        )
     physics = Physics.of(arms)
     if physics.arm_dofs.size:
         angles = physics.arm_coordinates(step.qpos)
@@ -162,6 +172,15 @@ def _solution_lines(solver: dict, criterion: float, step: Gait | Motion, arms: A
         f"evaluations {solver['evaluations']}   {solver['seconds']:.1f} s of solves"
     )
     return lines
+
+
+def _foot_turn(step: Gait | Motion, arms: ArmConfig) -> float:
+    """Foot 1's pitch at T, deg (> 0: its heel up)."""
+    import numpy as np
+
+    from armswing_mj.robot.physics import Physics
+
+    return float(np.degrees(Physics.of(arms).foot_pitch(step.qpos[-1], 1)))
 
 
 def _arm_range(angles) -> str:
@@ -222,6 +241,7 @@ def optimize(
     arms: ArmConfig | None = None,
     limits: dict[str, Any] | None = None,
     samples: tuple[int, int] = DEFAULT_SAMPLES,
+    structure: str = "walk",
 ) -> Gait:
     """The optimal gait of one arm mode at one speed: the multi-start of ``armswing optimize``.
 
@@ -236,6 +256,9 @@ def optimize(
       limits: limits set on top of the problem's (the keys of :data:`OPEN_LIMITS` with their units, e.g.
         ``{"mu": 0.5}``; a margin of its own makes the problem ``custom``); the gait file records every limit.
       samples: (n_ds, n_ss), the samples of double and single support (odd, 3-101; default (11, 31)).
+      structure: the gait's phases: ``walk`` (the paper's) or ``heel_off`` (single support ends on the stance
+        toe, foot 1 turning freely about it; bound and active arms; solved from the walk's optimum, which
+        it contains: toe support of no duration).
 
     Returns the :class:`Gait`; ``gait.meta.solver`` is the solver's record (status, iterations,
     violation, and every start's). Raises :class:`NotConverged` when no start converges (no gait is
@@ -247,6 +270,7 @@ def optimize(
         speed=speed,
         limits=solve_limits(problem, limits),
         samples=check_samples(samples),
+        structure=structure_named(structure).name,
         starts=starts,
         seed=seed,
         workers=workers,

@@ -79,7 +79,14 @@ def _edited(tmp_path, **changes):
         ({"qpos": np.zeros((3, 11))}, r"array qpos must have shape \(42, 11\)"),
         ({"tau": np.full((42, 8), np.nan)}, "array tau has non-finite entries"),
         ({"speed": "fast"}, "meta.speed must be a finite number"),
-        ({"samples": [0, 30]}, r"meta.samples must be \[n_ds, n_ss\], two positive integers, got \[0, 30\]"),
+        (
+            {"samples": [0, 30]},
+            r"meta.samples must be one positive integer per phase of the gait \(2: n_ds, n_ss\), got \[0, 30\]",
+        ),
+        (
+            {"samples": [11, 31, 21]},
+            r"meta.samples must be one positive integer per phase of the gait \(2: n_ds, n_ss\), got \[11, 31, 21\]",
+        ),
         ({"joint_names": ["a", "a"]}, "joint_names must be a non-empty list of distinct names"),
     ],
 )

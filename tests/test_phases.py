@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from armswing_mj.robot.gaitfile import load_gait
-from armswing_mj.robot.phases import WALK, Hold, Phase, PhaseSpec, Transition, floor_spot
+from armswing_mj.robot.phases import HEEL_OFF, STRUCTURES, WALK, Hold, Phase, PhaseSpec, Transition, floor_spot
 from armswing_mj.robot.physics import CONTACTS
 from armswing_mj.walk.audit import judge_of
 
@@ -22,28 +22,30 @@ def _swapped(points: set[str]) -> set[str]:
     return {p[:-1] + ("2" if p.endswith("1") else "1") for p in points}
 
 
-def test_each_phase_starts_on_points_the_last_one_left_on_the_floor():
-    """A phase pins only points that were on the floor when the one before ended (its touching point
-    included); after the last phase the legs swap, so the first phase starts on the last one's points,
-    foot 1 and foot 2 exchanged."""
-    for spec in WALK.phases:
-        after = WALK.following(spec)
+@pytest.mark.parametrize("structure", STRUCTURES.values(), ids=STRUCTURES)
+def test_each_phase_starts_on_points_the_last_one_left_on_the_floor(structure):
+    """A phase pins only points that were on the floor when the one before ended (its point included if it
+    touched, excluded if it left); after the last phase the legs swap, so the first phase starts on the
+    last one's points, foot 1 and foot 2 exchanged; the last phase ends on a landing."""
+    for spec in structure.phases:
+        after = structure.following(spec)
         on_floor = _pinned(spec.end_holds)
-        if after is WALK.phases[0]:
+        assert (spec.point in on_floor) == spec.ends.touches
+        if after is structure.phases[0]:
             on_floor = _swapped(on_floor)
         assert set(after.pinned) <= on_floor, (spec.phase.key, after.phase.key)
-        assert spec.touching in on_floor or _swapped({spec.touching}) <= on_floor
+    assert structure.phases[-1].ends.touches
 
 
 def test_the_paper_step_is_double_support_then_flat_single_support():
     ds, ss = WALK.phases
-    assert (ds.phase, ds.holds, ds.touching, ds.ends) == (
+    assert (ds.phase, ds.holds, ds.point, ds.ends) == (
         Phase.DOUBLE,
         (Hold.HEEL, Hold.TOE),
         "toe_1",
         Transition.IMPACT,
     )
-    assert (ss.phase, ss.holds, ss.touching, ss.ends) == (
+    assert (ss.phase, ss.holds, ss.point, ss.ends) == (
         Phase.SINGLE,
         (Hold.FLAT, Hold.OFF),
         "heel_2",

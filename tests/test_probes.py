@@ -148,9 +148,15 @@ PROBES = [
         2,
     ),
     (
+        "heel-off with passive arms",
+        lambda d: ["optimize", "--mode", "passive", "--speed", "1", "--structure", "heel_off", "--out", str(d / "o")],
+        "the heel_off gait takes bound or active arms",
+        2,
+    ),
+    (
         "gait of an unknown structure",
         lambda d: _replay(d, structure="run"),
-        "meta.structure: gait structure must be one of walk; got 'run'",
+        "meta.structure: gait structure must be one of walk, heel_off; got 'run'",
         2,
     ),
     ("gait step_time 1e6", lambda d: _replay(d, step_time=1e6), "meta.step_time must be in (0, 10]", 2),

@@ -89,10 +89,20 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         arms = api.parse_arms(args.mode, args.stiffness)
     except ValueError as exc:
         raise CliError(f"--mode {args.mode} --stiffness {args.stiffness}: {exc}") from None
+    try:
+        api.structure_named(args.structure).check_arms(arms.mode)
+    except ValueError as exc:
+        raise CliError(f"--structure {args.structure}: {exc}") from None
     warm = [api.load_gait(path) for path in args.warm_start or ()]
     out = _writable(args.out)
     limits = dict(args.limit or ())
-    name = api.gait_file_name(arms, args.speed, limits=api.solve_limits(args.problem, limits), samples=args.samples)
+    name = api.gait_file_name(
+        arms,
+        args.speed,
+        limits=api.solve_limits(args.problem, limits),
+        samples=args.samples,
+        structure=args.structure,
+    )
     target = _new_gait_file(out / name, args.force)
     log.info(
         "optimizing %s at V = %s m/s (%s problem): %d guess starts%s, %s, %d worker%s",
@@ -117,6 +127,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         max_iterations=args.max_iterations,
         limits=limits,
         samples=args.samples,
+        structure=args.structure,
     )
     print(f"wrote {api.write_gait(target, gait)}")
     return 0

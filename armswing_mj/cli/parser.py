@@ -233,6 +233,14 @@ def build_parser() -> argparse.ArgumentParser:
         f"{api.DEFAULT_SAMPLES[1]}; others are named in the file: _sN_DS-N_SS)",
     )
     p.add_argument(
+        "--structure",
+        choices=tuple(api.STRUCTURES),
+        default="walk",
+        help="the gait's phases: walk (the paper's: double support, then single support on the flat foot) or "
+        "heel_off (single support ends on the stance toe, the heel risen; bound and active arms; solved from "
+        "the walk's optimum, which it contains; file named _heel_off)",
+    )
+    p.add_argument(
         "--warm-start",
         action="append",
         default=None,

@@ -20,7 +20,8 @@ import numpy as np
 from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.transcription import Transcription, parameter_values, transcribe
 from armswing_mj.robot.arms import ArmConfig
-from armswing_mj.robot.params import GaitLimits
+from armswing_mj.robot.params import TOE_SAMPLES, GaitLimits
+from armswing_mj.robot.phases import STRUCTURES, WALK
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,12 +32,14 @@ class Family:
     n_ds: int
     n_ss: int
     limits: GaitLimits  # with the parametrised margins set to 0
+    structure: str = WALK.name  # the gait structure's name (robot.phases.STRUCTURES)
+    n_toe: int = 0  # samples of toe support (heel-off)
 
     @classmethod
     def of(cls, problem: GaitProblem) -> Family:
         lim = dataclasses.replace(problem.biped.limits, clearance=0.0, zmp_margin=0.0, normal_force_min=0.0)
         arms = dataclasses.replace(cast(ArmConfig, problem.layout.arms), stiffness=0.0)
-        return cls(arms, problem.n_ds, problem.n_ss, lim)
+        return cls(arms, problem.n_ds, problem.n_ss, lim, problem.structure.name, problem.n_toe)
 
 
 class Compiled:
@@ -56,7 +59,15 @@ class Compiled:
 
 def representative(family: Family) -> GaitProblem:
     """A problem of the family (1 m/s; its parameters are set per solve)."""
-    return GaitProblem(family.arms, 1.0, n_ds=family.n_ds, n_ss=family.n_ss, limits=family.limits)
+    return GaitProblem(
+        family.arms,
+        1.0,
+        n_ds=family.n_ds,
+        n_ss=family.n_ss,
+        limits=family.limits,
+        structure=STRUCTURES[family.structure],
+        n_toe=family.n_toe or TOE_SAMPLES,
+    )
 
 
 @functools.lru_cache(maxsize=16)

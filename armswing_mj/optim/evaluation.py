@@ -17,7 +17,7 @@ from armswing_mj.optim.transcription import parameter_values
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import StepSamples
 from armswing_mj.robot.laws import Judge, LawReport
-from armswing_mj.robot.phases import GaitStructure
+from armswing_mj.robot.phases import GaitStructure, Phase
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,8 +64,10 @@ class Evaluation:
 
     def violations_by_group(self) -> dict[str, float]:
         out = {name: float(max(0.0, -self.constraints[s].min())) for name, s in self.groups if s.stop > s.start}
-        if self.equalities.size:
-            out["arm_periodicity"] = float(np.abs(self.equalities).max())
+        if self.equalities.size:  # eq. 10 of passive arms, or the landing of a step with toe support
+            out["landing" if self.motion.structure.phases[-1].phase is Phase.TOE else "arm_periodicity"] = float(
+                np.abs(self.equalities).max()
+            )
         return out
 
 
@@ -78,13 +80,15 @@ def evaluate(problem: GaitProblem, x: np.ndarray) -> Evaluation:
     out = {k: np.array(v, float) for k, v in fns.sampled(x=x, p=p).items()}
     scalar = {k: float(out[k].ravel()[0]) for k in ("step_length", "step_time", "ds_time", "stiffness")}
     n_ds, n_ss = problem.n_ds, problem.n_ss
-    t = np.concatenate(
-        [np.linspace(0.0, scalar["ds_time"], n_ds), np.linspace(scalar["ds_time"], scalar["step_time"], n_ss)]
-    )
-    phase = np.concatenate([np.zeros(n_ds, int), np.ones(n_ss, int)])
+    heel_off = float(out["heel_off_time"].ravel()[0]) if problem.n_toe else scalar["step_time"]
+    ends = (0.0, scalar["ds_time"], heel_off, scalar["step_time"])
+    counts = (n_ds, n_ss, problem.n_toe)[: len(problem.structure.phases)]
+    t = np.concatenate([np.linspace(ends[i], ends[i + 1], n) for i, n in enumerate(counts)])
+    phase = np.concatenate([np.full(n, int(s.phase)) for s, n in zip(problem.structure.phases, counts)])
     grf = out["grf"]
     zmp = np.full(len(t), np.nan)
     zmp[n_ds:] = centre_of_pressure(grf[n_ds:, 1], grf[n_ds:, 2])  # heel_1 is at x = 0
+    zmp[phase == Phase.TOE] = problem.biped.sole_length  # the toe's force alone, at toe_1 (x = Lp)
     motion = Motion(
         t=t,
         phase=phase,

@@ -34,7 +34,7 @@ def gait_from_evaluation(problem: GaitProblem, evaluation: Evaluation, solver: d
         structure=problem.structure.name,
         variables=tuple(evaluation.x.tolist()),
         variable_names=tuple(problem.layout.names),
-        samples=(problem.n_ds, problem.n_ss),
+        samples=(problem.n_ds, problem.n_ss, problem.n_toe) if problem.n_toe else (problem.n_ds, problem.n_ss),
         free_stiffness=cast(ArmConfig, problem.layout.arms).free,
         limits=limits_record(b.limits),
         units=dict(UNITS),

@@ -24,7 +24,12 @@ record (status, C, violation, iterations, seconds) kept in the result's
    from it, so a converged result is never above that optimum (nesting, up to the solver's
    tolerance). A warm solve from free-stiffness neighbours alone (a chain's next point)
    nests nothing: its neighbours were nested;
-6. for arm modes from cold starts (``starts`` >= 1), a second round: the best optimum of the
+6. for a gait with toe support (heel-off, :data:`armswing_mj.robot.phases.HEEL_OFF`), the best optimum of the
+   flat-foot walk it contains (a warm gait of it, or solved from the same starts): as it is, toe support of no duration, a warm
+   start (so a converged result is never above it), and with a toe support of each share of
+   :data:`TOE_SHARES`, cold (the walk's optimum is a KKT point of heel-off's problem too where its toe
+   share's bound is active: a cold start leaves it). No guess of its own;
+7. for arm modes from cold starts (``starts`` >= 1), a second round: the best optimum of the
    starts above with its arms re-seeded on the other branch (:func:`~armswing_mj.optim.starts.warm_starts`), solved on.
    The opposite-phase optimum of the margins problem at 1 m/s (C 1190.494) is reached by none of
    24 Sobol starts, from either branch's seed, yet from the in-phase optimum (1199.588) with its arms
@@ -52,15 +57,19 @@ from armswing_mj.optim.problem import GaitProblem
 from armswing_mj.optim.result import DEFAULT_METHOD, Method, SolveResult, TraceRow
 from armswing_mj.optim.solver import STATIONARY_TOL, solve
 from armswing_mj.optim.starts import Start, guess_starts, warm_start, warm_starts
+from armswing_mj.optim.variables import LEG_2
 from armswing_mj.robot.arms import ArmConfig, as_arms
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.params import DEFAULT_LIMITS, DEFAULT_SAMPLES, DEFAULT_STARTS, GaitLimits, problem_limits
+from armswing_mj.robot.phases import WALK, structure_named
 from armswing_mj.robot.workers import pool_options, stop
 
 #: Limits that the continuation from a guess relaxes (scaled by each stage's fraction).
 CONTINUED_LIMITS = ("clearance", "zmp_margin", "normal_force_min")
 #: Fractions of CONTINUED_LIMITS of the continuation stages; the last must be 1.
 STAGES = (0.0, 0.5, 1.0)
+#: Toe support's shares of single support the cold heel-off starts begin with, from the flat-foot optimum.
+TOE_SHARES = (0.05, 0.2)
 
 
 def scaled_limits(limits: GaitLimits, fraction: float) -> GaitLimits:
@@ -76,6 +85,7 @@ class ProblemSpec:
     speed: float
     limits: GaitLimits = DEFAULT_LIMITS
     samples: tuple[int, int] = DEFAULT_SAMPLES  # (n_ds, n_ss)
+    structure: str = WALK.name  # robot.phases.STRUCTURES
 
     def build(self, limits: GaitLimits | None = None) -> GaitProblem:
         return GaitProblem(
@@ -84,6 +94,7 @@ class ProblemSpec:
             n_ds=self.samples[0],
             n_ss=self.samples[1],
             limits=self.limits if limits is None else limits,
+            structure=structure_named(self.structure),
         )
 
 
@@ -208,6 +219,8 @@ class Multistart:
       branch: ``opposite`` or ``in phase``: follow one arm branch (paper Sect. 4.3): only starts
         seeded on it, and the best result among those whose arms end on it.
       samples: (n_ds, n_ss), the samples of double and single support (odd, >= 3).
+      structure: the gait's phases (:data:`armswing_mj.robot.phases.STRUCTURES`): ``walk`` (the paper's) or
+        ``heel_off`` (bound and active arms), nested on the walk's optimum.
 
     """
 
@@ -224,6 +237,7 @@ class Multistart:
     method: Method | str = DEFAULT_METHOD
     branch: str | None = None
     samples: tuple[int, int] = DEFAULT_SAMPLES
+    structure: str = WALK.name
     solver_options: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
@@ -240,7 +254,7 @@ def optimize(
         raise ValueError(f"starts must be an integer >= 0; got {starts!r}")
     limits = problem_limits(spec.problem, spec.limits) if spec.problem is not None else spec.limits
     arms = as_arms(spec.arms)
-    built = ProblemSpec(arms, float(spec.speed), limits, cast("tuple[int, int]", tuple(spec.samples)))
+    built = ProblemSpec(arms, float(spec.speed), limits, cast("tuple[int, int]", tuple(spec.samples)), spec.structure)
     problem = built.build()
     options: dict[str, Any] = dict(spec.solver_options, method=spec.method)
     if branch not in (None, "opposite", "in phase") or (branch and not arms.has_shoulders):
@@ -273,6 +287,8 @@ def _starts(
     """The first round's starts: the guesses (seeded branch guesses and Sobol points), each warm gait's and
     seed's, ``x0``, and the nested optima (passive arms: the bound-arm one; a free k: the fixed-k one)."""
     branch, warm, seeds = spec.branch, list(spec.warm), list(spec.seeds)
+    if problem.layout.toe_support:
+        return _toe_support_starts(spec, problem, progress)
     todo = guess_starts(problem, spec.starts, seed=spec.seed, branch=branch) if spec.starts else []
     for g in warm:
         todo += warm_starts(problem, g, branch=branch)
@@ -305,6 +321,35 @@ def _starts(
             x_nest = np.array([values.get(n, arms.stiffness) for n in problem.layout.names])
             todo.append(Start(f"fixed-k optimum (k = {arms.stiffness:g})", x_nest, False))
     return todo
+
+
+def _toe_support_starts(
+    spec: Multistart, problem: GaitProblem, progress: Callable[[TraceRow], None] | None
+) -> list[Start]:
+    """The starts of a gait with toe support: the flat-foot walk's optimum, with toe support of no duration
+    (warm) and of each share of :data:`TOE_SHARES` (cold). A warm gait of that walk (same arms and speed, the
+    walk's structure) is its optimum, taken as it is; else the walk is solved by its own multi-start."""
+    own = [
+        g
+        for g in spec.warm
+        if g.structure is WALK and g.arms == as_arms(spec.arms) and float(g.meta.speed) == float(spec.speed)
+    ]
+    if own:
+        names, x_walk, end = own[0].meta.variable_names, np.array(own[0].meta.variables), own[0]
+    else:
+        walk_problem, walk = optimize(dataclasses.replace(spec, structure=WALK.name), progress=progress)
+        if not walk.converged:
+            return []
+        names, x_walk, end = walk_problem.layout.names, walk.x, walk.evaluation.motion
+    values = dict(zip(cast("tuple[str, ...]", names), x_walk))
+    for state, rows in (("q_end_leg_2", end.qpos), ("v_end_leg_2", end.qvel)):  # the swing leg at T: variables here
+        values |= {f"{state}.{joint}": rows[-1, problem.biped.joint_names.index(joint)] for joint in LEG_2}
+    starts = []
+    for share in (0.0, *TOE_SHARES):
+        x = np.array([values.get(n, share) for n in problem.layout.names])  # toe_share the one name left
+        label = f"flat-foot optimum, toe support {share:g}"
+        starts.append(Start(label, x, share > 0))
+    return starts
 
 
 def _stationary(

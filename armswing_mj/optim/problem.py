@@ -40,8 +40,8 @@ from typing import cast
 from armswing_mj.optim.variables import GaitLayout
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.biped import Biped
-from armswing_mj.robot.params import ARM_SUBSTEPS, DEFAULT_LIMITS, DEFAULT_SAMPLES, GaitLimits, check_speed
-from armswing_mj.robot.phases import WALK
+from armswing_mj.robot.params import ARM_SUBSTEPS, DEFAULT_LIMITS, DEFAULT_SAMPLES, TOE_SAMPLES, GaitLimits, check_speed
+from armswing_mj.robot.phases import WALK, GaitStructure
 
 
 class GaitProblem:
@@ -53,10 +53,14 @@ class GaitProblem:
       speed: V in m/s.
       n_ds, n_ss: samples of double and single support (odd, >= 3: Simpson's rule).
       limits: the gait limits (used when no ``biped`` is given).
-      arm_substeps: RK4 steps of passive arms (eq. 9) per sample interval.
+      arm_substeps: RK4 steps of passive arms (eq. 9) per sample interval, and of the foot's rotation in
+        toe support.
+      structure: the gait's phases and their contacts (:mod:`armswing_mj.robot.phases`): ``WALK``, the
+        paper's step, or ``HEEL_OFF`` (bound and active arms).
+      n_toe: samples of toe support (odd, >= 3), with ``HEEL_OFF``.
 
-    Attributes: biped, layout (:class:`GaitLayout`), speed, weight (N); structure: the gait's phases and
-    their contacts (:data:`armswing_mj.robot.phases.WALK`, the paper's step); free: the dofs of the layout's
+    Attributes: biped, layout (:class:`GaitLayout`), speed, weight (N); structure; n_toe (0 without a toe
+    support); free: the dofs of the layout's
     free joints; arms: the passive-arm dofs (integrated); joint_limits: the joint range and rate rows of eq. 17-18
     (:meth:`GaitLimits.joint_limits`: passive shoulders unlimited in the paper's problem).
     """
@@ -71,17 +75,25 @@ class GaitProblem:
         limits: GaitLimits = DEFAULT_LIMITS,
         biped: Biped | None = None,
         arm_substeps: int = ARM_SUBSTEPS,
+        structure: GaitStructure = WALK,
+        n_toe: int = TOE_SAMPLES,
     ):
         self.speed = check_speed(speed)
-        if n_ds < 3 or n_ss < 3 or n_ds % 2 == 0 or n_ss % 2 == 0:
-            raise ValueError(f"sample counts must be odd and >= 3 (Simpson's rule); got n_ds={n_ds}, n_ss={n_ss}")
+        toe = structure.toe_support
+        n_toe = n_toe if toe else 0
+        if min(n_ds, n_ss) < 3 or n_ds % 2 == 0 or n_ss % 2 == 0 or (toe and (n_toe < 3 or n_toe % 2 == 0)):
+            raise ValueError(
+                f"sample counts must be odd and >= 3 (Simpson's rule); got n_ds={n_ds}, n_ss={n_ss}"
+                + (f", n_toe={n_toe}" if toe else "")
+            )
         self.biped = b = biped if biped is not None else Biped(arms, limits=limits)
-        self.layout = GaitLayout(b.arm_config, limits=b.limits)
+        structure.check_arms(b.mode)
+        self.structure, self.n_toe = structure, n_toe
+        self.layout = GaitLayout(b.arm_config, limits=b.limits, structure=structure)
         if cast(ArmConfig, self.layout.arms).mode != b.mode:
             raise ValueError(f"layout mode {self.layout.mode!r} does not match the model's {b.mode!r}")
         self.n_ds, self.n_ss, self.arm_substeps = n_ds, n_ss, arm_substeps
         self.weight = b.weight
-        self.structure = WALK
         self.free = b.dofs(self.layout.joints_free)
         self.arms = b.passive_arms
         self.joint_limits = b.limits.joint_limits(b.joint_names, {b.joint_names[i] for i in self.arms})

@@ -202,8 +202,8 @@ class SampleFunctions:
     # ---- one step ---------------------------------------------------------------------------------------
     def _boundary(self, x: ca.SX, spec: PhaseSpec, d: Any) -> tuple[list[Any], list[Any], ca.SX]:
         """The state at the end of the phase ``spec`` from its variables (:data:`END_STATES`): the
-        configuration with the touching point on the floor too, the velocities with the phase's contacts
-        (and the touching point still, where it lands without impact); (q, qd, the loop margin)."""
+        configuration with the phase's point on the floor too (or lifted), the velocities with the phase's contacts
+        (and the point still, where it lands without impact); (q, qd, the loop margin)."""
         lay = self.layout
         group_q, group_v = END_STATES[spec.phase]
         q: list[Any] = [0.0] * self.sym.nq
@@ -340,7 +340,11 @@ class SampleFunctions:
         RK4 step of both arms (eq. 9; accumulated over a phase's steps), and ``arm_acceleration``."""
         self._kinematics_functions()
         self._dynamics_functions()
-        self._boundary_function()
+        if self.layout.toe_support:
+            self._toe_functions()
+            self._heel_off_boundary_function()
+        else:
+            self._boundary_function()
         if self.arms:
             self._arm_functions()
 
@@ -352,6 +356,8 @@ class SampleFunctions:
         h, toe, s = sx("h"), sx("toe_2_x"), sx("s")
         ends = ((_entries(q0), _entries(v0)), (_entries(q1), _entries(v1)))
         for spec in self.structure.phases:
+            if spec.phase is Phase.TOE:  # its own functions (:meth:`_toe_functions`): foot 1's rotation integrated
+                continue
             name = spec.phase.short
             q, qd, qdd, margin = self._phase_point(s, h, *ends, spec.holds, toe)
             outs = [_vec(q), _vec(qd), _vec(qdd), ca.SX(0, 1) if margin is None else margin]
@@ -418,6 +424,129 @@ class SampleFunctions:
                 x[lay.slice("ds_ratio")][0] * step_time,
                 stiffness,
                 toe_2_x,
+            ],
+        )
+
+    # ---- toe support (heel-off) ------------------------------------------------------------------------
+    def _toe_point(
+        self,
+        s: Any,
+        h: Any,
+        start: tuple[list[Any], list[Any]],
+        end: tuple[list[Any], list[Any]],
+        foot: tuple[Any, Any, Any],
+    ) -> tuple[list[Any], list[Any], list[Any]]:
+        """qpos, qvel, qacc (lists) in toe support at fraction s of single support [Tds, T] (h = T - Tds):
+        every joint on single support's cubic, foot 1 turned by ``foot`` = (phi, its rate, its acceleration)
+        about its toe (phi = 0 flat, > 0 heel up), the base from toe_1 at its floor spot."""
+        holds = self.structure.spec(Phase.TOE).holds
+        joints = self._interpolated(self.structure.spec(Phase.SINGLE).holds)
+        p0, v0 = _vec([start[0][i] for i in joints]), _vec([start[1][i] for i in joints])
+        p1, v1 = _vec([end[0][i] for i in joints]), _vec([end[1][i] for i in joints])
+        p, v, a = cubic(s, h, p0, v0, p1, v1)
+        nq, pitch = self.sym.nq, self.kin.root_pitch
+        q, qd, qdd = [0.0] * nq, [0.0] * nq, [0.0] * nq
+        for k, i in enumerate(joints):
+            q[i], qd[i], qdd[i] = p[k], v[k], a[k]
+        row = self.sym.pitch_row(self.kin.foot[1])
+        q = self._flat_foot_1(q)
+        q[pitch] = q[pitch] + foot[0]
+        for values, extra in ((qd, foot[1]), (qdd, foot[2])):
+            values[pitch] = -sum(float(row[i]) * values[i] for i in np.flatnonzero(row) if i != pitch) + extra
+        q = self._place_on(q, cast(str, holds[0].pivot(1)))
+        qd = self._velocities(q, qd, holds)
+        qdd = self._accelerations(q, qd, qdd, holds)
+        return q, qd, qdd
+
+    def _toe_unactuated(self, q: list[Any], lhs: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """(the force (fx, fz) at foot 1's toe, the moment about it that no actuator gives: root_pitch's row of
+        eq. 1 once the force is taken out) of a toe-support sample."""
+        qs = _vec(q)
+        jac = self.sym.site_jac_fn[cast(str, self.structure.spec(Phase.TOE).holds[0].pivot(1))](qs)
+        xz = [self.kin.root_x, self.kin.root_z]
+        force = ca.solve(jac[:, xz].T, lhs[xz])
+        pitch = self.kin.root_pitch
+        return force, lhs[pitch] - jac[:, pitch].T @ force
+
+    def _toe_functions(self) -> None:
+        """Toe support: ``toe_rate`` (the single-support cubic's ends, h, s, the foot's (phi, rate), k) -> (rate,
+        acceleration) of phi, its acceleration the one that zeroes the unactuated moment about the toe (foot 1
+        turns freely about it); ``toe_step``, one RK4 step of (phi, rate) over a fraction step ds; ``toe_kin``
+        -> q, qd, qdd; ``toe_dyn`` (q, qd, qdd, k) -> tau and the toe's force; ``heel_1`` q -> heel_1 z;
+        ``landing`` (q, qd) -> heel_2's (x, z) and velocity."""
+        sym, sx = self.sym, ca.SX.sym
+        q0, v0, q1, v1 = sx("q0", sym.nq), sx("v0", sym.nv), sx("q1", sym.nq), sx("v1", sym.nv)
+        h, s, y, k, acc = sx("h"), sx("s"), sx("y", 2), sx("k"), sx("acc")
+        ends = ((_entries(q0), _entries(v0)), (_entries(q1), _entries(v1)))
+        q, qd, qdd = self._toe_point(s, h, *ends, (y[0], y[1], acc))
+        _, moment = self._toe_unactuated(q, sym.lhs_fn(_vec(q), _vec(qd), _vec(qdd), k))
+        slope = ca.substitute(ca.jacobian(moment, acc), acc, 0.0)  # the moment is affine in the acceleration
+        phi_dd = -ca.substitute(moment, acc, 0.0) / slope
+        inputs = [q0, v0, q1, v1, h, s, y, k]
+        rate = ca.Function("toe_rate", inputs, [ca.vertcat(y[1], phi_dd)])
+        self.fn["toe_rate"] = rate
+        ds = sx("ds")
+        dt = ds * h
+
+        def f(at: Any, state: Any) -> Any:
+            return rate(q0, v0, q1, v1, h, at, state, k)
+
+        k1 = f(s, y)
+        k2 = f(s + ds / 2, y + dt / 2 * k1)
+        k3 = f(s + ds / 2, y + dt / 2 * k2)
+        k4 = f(s + ds, y + dt * k3)
+        self.fn["toe_step"] = ca.Function(
+            "toe_step", [y, s, ds, q0, v0, q1, v1, h, k], [y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)]
+        )
+        q, qd, qdd = (_vec(e) for e in self._toe_point(s, h, *ends, (y[0], y[1], phi_dd)))
+        self.fn["toe_kin"] = ca.Function("toe_kin", inputs, [q, qd, qdd])
+        qs, qds, qdds = sx("q", sym.nq), sx("qd", sym.nv), sx("qdd", sym.nv)
+        lhs = sym.lhs_fn(qs, qds, qdds, k)
+        force, _ = self._toe_unactuated(_entries(qs), lhs)
+        jac = sym.site_jac_fn[cast(str, self.structure.spec(Phase.TOE).holds[0].pivot(1))](qs)
+        rest = lhs - jac.T @ force
+        tau = _vec([rest[dof] / sym.gear[a] for a, dof in enumerate(sym.actuated)])
+        self.fn["toe_dyn"] = ca.Function("toe_dyn", [qs, qds, qdds, k], [tau, force])
+        self.fn["heel_1"] = ca.Function("heel_1", [qs], [sym.site_fn["heel_1"](qs)[1]])
+        landing = self.structure.phases[-1].point
+        self.fn["landing"] = ca.Function(
+            "landing", [qs, qds], [sym.site_fn[landing](qs), sym.site_jac_fn[landing](qs) @ qds]
+        )
+
+    def _heel_off_boundary_function(self) -> None:
+        """``boundary`` (x, p) of a step with toe support: the state just before the impact, single support's
+        cubic ends at T (every joint; the base follows the foot's rotation, integrated), its margin, d, T,
+        Tds, k, toe_2's x and the toe support's share of T - Tds."""
+        lay, sx = self.layout, ca.SX.sym
+        x, p = sx("x", lay.size), sx("p", len(PARAMETERS))
+        params = {name: p[i] for i, name in enumerate(PARAMETERS)}
+        d = x[lay.slice("step_length")][0]
+        step_time = d / params["speed"]
+        q_ds, v_minus, m_ds = self._boundary(x, self.structure.spec(Phase.DOUBLE), d)
+        q_end: list[Any] = [0.0] * self.sym.nq
+        v_end: list[Any] = [0.0] * self.sym.nv
+        for group_q, group_v, dofs in (
+            ("q_end", "v_end", self.free),
+            ("q_end_leg_2", "v_end_leg_2", [self.kin.knee_2, self.kin.ankle_2]),
+        ):
+            for k, i in enumerate(dofs):
+                q_end[i], v_end[i] = x[lay.slice(group_q)][k], x[lay.slice(group_v)][k]
+        stiffness = x[lay.slice("stiffness")][0] if cast(ArmConfig, lay.arms).free else params["stiffness"]
+        self.fn["boundary"] = ca.Function(
+            "boundary",
+            [x, p],
+            [
+                _vec(q_ds),
+                _vec(v_minus),
+                _vec(q_end),
+                _vec(v_end),
+                m_ds,
+                d,
+                step_time,
+                x[lay.slice("ds_ratio")][0] * step_time,
+                stiffness,
+                floor_spot("toe_2", d, self.sole_length),
+                x[lay.slice("toe_share")][0],
             ],
         )
 

@@ -179,6 +179,19 @@ class _Step:
     step_time: ca.MX  #: T, s
     ds_time: ca.MX  #: s
     k: ca.MX  #: shoulder stiffness, N m/rad
+    swing: Any = None  #: (n_ss [+ n_toe],) the single-support fraction of each sample after the impact (None: uniform)
+    toe: _Toe | None = None  #: toe support's, with heel-off
+
+
+@dataclasses.dataclass(frozen=True)
+class _Toe:
+    """Toe support's expressions (heel-off): its n_toe samples follow single support's in :class:`_Step`."""
+
+    force: ca.MX  #: (2, n_toe) the force (fx, fz) at toe_1, N
+    heel: ca.MX  #: (1, n_toe) heel_1's height, m
+    landing: ca.MX  #: (4,) heel_2's (x - d, z) at T (m) and its velocity there (m/s)
+    share: ca.MX  #: its share of T - Tds
+    start: ca.MX  #: heel-off, s
 
 
 class ProblemTranscriber(SampleFunctions):
@@ -245,7 +258,7 @@ class ProblemTranscriber(SampleFunctions):
         x = ca.MX.sym("x", self.layout.size)
         p = ca.MX.sym("p", len(PARAMETERS))
         split = ca.MX.sym("r2x", self.problem.n_ds) if self.free_split else ca.MX(0, 1)
-        s = self._step(x, p, split)
+        s = self._heel_off_step(x, p, split) if self.layout.toe_support else self._step(x, p, split)
         groups: list[tuple[str, ca.MX]] = []
         self._contact_rows(s, p, groups)
         pairs = self._limit_rows(s, groups)
@@ -257,6 +270,9 @@ class ProblemTranscriber(SampleFunctions):
         n_ds, n_ss = self.problem.n_ds, self.problem.n_ss
         zeros = ca.MX.zeros(1, n_ds)
         grf = ca.horzcat(ca.vertcat(s.r1, zeros, s.r2, zeros), ca.vertcat(s.wrench, ca.MX.zeros(3, n_ss)))
+        if s.toe is not None:  # the toe's force, no moment about it
+            n_toe = self.problem.n_toe
+            grf = ca.horzcat(grf, ca.vertcat(s.toe.force, ca.MX.zeros(4, n_toe)))
         sampled = {
             "qpos": s.qpos.T,
             "qvel": s.qvel.T,
@@ -271,12 +287,14 @@ class ProblemTranscriber(SampleFunctions):
             "stiffness": s.k,
             "arm_periodicity": periodicity,
         }
+        if s.toe is not None:
+            sampled["heel_off_time"] = s.toe.start
         return Transcription(
             x=x,
             p=p,
             criterion=self._criterion(s),
             inequalities=ca.vertcat(*(r for _, r in groups)),
-            equalities=ca.DM(PERIODICITY_SCALE[: periodicity.numel()]) * periodicity if self.arms else periodicity,
+            equalities=self._equalities(s, periodicity),
             split=split,
             appendix_a=s.appendix_a,
             pairs=tuple(pairs),
@@ -339,13 +357,91 @@ class ProblemTranscriber(SampleFunctions):
             k,
         )
 
+    def _heel_off_step(self, x: ca.MX, p: ca.MX, split: ca.MX) -> _Step:
+        """The step with toe support: the toe impact from the state just before it (eq. 5), single support's
+        cubic from there to the joints' state at T, flat on [Tds, Tho] and on the toe on [Tho, T] (foot 1's
+        rotation about its toe integrated by RK4 from rest at heel-off), the state at T swapped back as the
+        start of double support, and the inverse dynamics of every phase."""
+        n_ds, n_ss, n_toe, sub = self.problem.n_ds, self.problem.n_ss, self.problem.n_toe, self.problem.arm_substeps
+        q_ds, v_minus, q_end, v_end, m_ds, d, step_time, ds_time, k, toe, share = self.fn["boundary"](x, p)
+        kkt, rhs = self.fn["impact_kkt"](q_ds, v_minus)
+        sol = ca.solve(kkt, rhs, self.linear_solver)
+        v_plus, impulse = sol[: self.sym.nv], sol[self.sym.nv :]
+        single = step_time - ds_time
+        flat_end = 1 - share  # heel-off, as a fraction of single support
+        u_ss = ca.DM(np.linspace(0.0, 1.0, n_ss)).T
+        q_s, qd_s, qdd_s, _ = self.fn["ss_kin"].map(n_ss)(q_ds, v_plus, q_end, v_end, single, toe, flat_end * u_ss)
+        tau_ss, wrench = self.fn["ss_dyn"].map(n_ss)(q_s, qd_s, qdd_s, k)
+        steps = (n_toe - 1) * sub
+        u = np.linspace(0.0, 1.0, steps + 1)
+        at = flat_end + share * ca.DM(u[:-1]).T
+        run = self.fn["toe_step"].mapaccum(steps)(
+            ca.DM.zeros(2), at, ca.repmat(share / steps, 1, steps), q_ds, v_plus, q_end, v_end, single, k
+        )
+        states = ca.horzcat(ca.DM.zeros(2), run)[:, list(range(0, steps + 1, sub))]
+        u_toe = flat_end + share * ca.DM(np.linspace(0.0, 1.0, n_toe)).T
+        q_t, qd_t, qdd_t = self.fn["toe_kin"].map(n_toe)(q_ds, v_plus, q_end, v_end, single, u_toe, states, k)
+        tau_toe, force = self.fn["toe_dyn"].map(n_toe)(q_t, qd_t, qdd_t, k)
+        position, velocity = self.fn["landing"](q_t[:, -1], qd_t[:, -1])
+        landing = ca.vertcat(position[0] - d, position[1], velocity)
+        perm = [int(i) for i in self.perm]
+        back = np.zeros(self.sym.nq)
+        back[self.kin.root_x] = 1.0
+        q_0, v_0 = q_t[perm, -1] - d * ca.DM(back), qd_t[perm, -1]  # the state at T, legs swapped, moved back by d
+        q, qd, qdd, m_loop = self._phase("ds", n_ds, (q_0, v_0), (q_ds, v_minus), ds_time, toe, k)
+        tau_ds, r1, r2 = self.fn["ds_dyn"].map(n_ds)(
+            q, qd, qdd, k, split.T if self.free_split else ca.MX.zeros(1, n_ds)
+        )
+        appendix_a = self.fn["ds_appendix"].map(n_ds)(q, qd, qdd, k).T
+        qpos, qvel, qacc, tau = (
+            ca.horzcat(*parts)
+            for parts in ((q, q_s, q_t), (qd, qd_s, qd_t), (qdd, qdd_s, qdd_t), (tau_ds, tau_ss, tau_toe))
+        )
+        return _Step(
+            qpos,
+            qvel,
+            qacc,
+            tau,
+            r1,
+            r2,
+            wrench,
+            impulse,
+            q_ds,
+            v_plus,
+            ca.vertcat(m_ds, m_loop.T),
+            appendix_a,
+            d,
+            step_time,
+            ds_time,
+            k,
+            swing=ca.horzcat(flat_end * u_ss, u_toe).T,
+            toe=_Toe(force, self.fn["heel_1"].map(n_toe)(q_t), landing, share, ds_time + flat_end * single),
+        )
+
+    def _equalities(self, s: _Step, periodicity: ca.MX) -> ca.MX:
+        """Eq. 10's for passive arms, scaled; with toe support the landing at T, heel_2 on its spot (cm) and
+        still (m/s)."""
+        rows = ca.DM(PERIODICITY_SCALE[: periodicity.numel()]) * periodicity if self.arms else periodicity
+        if s.toe is None:
+            return rows
+        landing = ca.vertcat(s.toe.landing[:2] / HEIGHT_SCALE, s.toe.landing[2:])
+        return ca.vertcat(rows, landing)
+
     def _criterion(self, s: _Step) -> ca.MX:
         """C (eq. 7): Simpson's rule over each phase's squared torques, per unit of step length."""
         n_ds, n_ss = self.problem.n_ds, self.problem.n_ss
         power = ca.sum1(s.tau**2)
+        if s.toe is None:
+            return (
+                s.ds_time / (n_ds - 1) * ca.dot(ca.DM(_simpson_weights(n_ds)), power[:n_ds].T)
+                + (s.step_time - s.ds_time) / (n_ss - 1) * ca.dot(ca.DM(_simpson_weights(n_ss)), power[n_ds:].T)
+            ) / s.d
+        n_toe, single = self.problem.n_toe, s.step_time - s.ds_time
+        flat, toe = power[n_ds : n_ds + n_ss], power[n_ds + n_ss :]
         return (
             s.ds_time / (n_ds - 1) * ca.dot(ca.DM(_simpson_weights(n_ds)), power[:n_ds].T)
-            + (s.step_time - s.ds_time) / (n_ss - 1) * ca.dot(ca.DM(_simpson_weights(n_ss)), power[n_ds:].T)
+            + (1 - s.toe.share) * single / (n_ss - 1) * ca.dot(ca.DM(_simpson_weights(n_ss)), flat.T)
+            + s.toe.share * single / (n_toe - 1) * ca.dot(ca.DM(_simpson_weights(n_toe)), toe.T)
         ) / s.d
 
     def _contact_rows(self, s: _Step, p: ca.MX, groups: list[tuple[str, ca.MX]]) -> None:
@@ -376,9 +472,18 @@ class ProblemTranscriber(SampleFunctions):
             )
         )
         groups.append(("takeoff", self.fn["takeoff"](s.q_ds, s.v_plus)))
-        z = self.fn["heights"].map(n_ds + n_ss)(s.qpos)  # heel_2, toe_2, toe_1
-        frac = np.linspace(0.0, 1.0, n_ss)
-        clear = p[PARAMETERS.index("clearance")] * ca.DM(4 * frac * (1 - frac))
+        if s.toe is not None:
+            force = s.toe.force
+            # weighted by the toe support's share: a toe support of no duration bears nothing (the walk's optimum
+            # stays feasible: at the bound 2 m/s one the toe alone could not hold the step's end in the cone)
+            groups.append(("friction_toe", s.toe.share * cone(force[0, :].T, force[1, :].T)))
+            groups.append(("heel_rise", s.toe.heel[0, 1:].T / HEIGHT_SCALE))
+        z = self.fn["heights"].map(int(s.qpos.shape[1]))(s.qpos)  # heel_2, toe_2, toe_1
+        if s.swing is None:
+            frac = np.linspace(0.0, 1.0, n_ss)
+            clear = p[PARAMETERS.index("clearance")] * ca.DM(4 * frac * (1 - frac))
+        else:
+            clear = p[PARAMETERS.index("clearance")] * 4 * s.swing * (1 - s.swing)
         groups.append(
             (
                 "clearance",
@@ -393,7 +498,7 @@ class ProblemTranscriber(SampleFunctions):
         """Append the two-sided torque, joint-rate and joint-range rows to ``groups`` (lower, then upper);
         the (first row, widths) of each pair, the ranged rows of IPOPT."""
         problem, b = self.problem, self.problem.biped
-        n = problem.n_ds + problem.n_ss
+        n = int(s.qpos.shape[1])
         pairs = []
 
         def paired(name: str, lower_rows: ca.MX, upper_rows: ca.MX, widths: np.ndarray) -> None:

@@ -35,9 +35,12 @@ import numpy as np
 
 from armswing_mj.robot.arms import ARM_JOINTS, ArmConfig, as_arms
 from armswing_mj.robot.params import DEFAULT_LIMITS, NO_RATE_LIMIT, Bound, GaitLimits
-from armswing_mj.robot.phases import WALK
+from armswing_mj.robot.phases import WALK, GaitStructure
 
 LEG_FREE = ("hip_1", "knee_1", "ankle_1", "hip_2")
+LEG_2 = ("knee_2", "ankle_2")
+#: The toe support's share of single support (heel-off): from none (the flat-foot walk) to all of it.
+TOE_SHARE = Bound(0.0, 1.0, "1")
 #: The bounds of a passive arm's starting angle where no range limits it (the paper's problem): a
 #: half-turn either way, which a hanging arm never reaches.
 FREE_ARM = Bound(-math.pi, math.pi, "rad")
@@ -56,6 +59,7 @@ class GaitLayout:
 
     arms: ArmConfig | str = "active"
     limits: GaitLimits = DEFAULT_LIMITS
+    structure: GaitStructure = WALK
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "arms", as_arms(self.arms))
@@ -63,6 +67,12 @@ class GaitLayout:
     @property
     def mode(self) -> str:
         return cast(ArmConfig, self.arms).mode
+
+    @property
+    def toe_support(self) -> bool:
+        """The structure has a toe support (heel-off): foot 1's rotation about its toe integrated, the swing
+        leg's state at T variables with the landing as equalities."""
+        return self.structure.toe_support
 
     @property
     def joints_free(self) -> tuple[str, ...]:
@@ -78,8 +88,10 @@ class GaitLayout:
             ("q_end", self.joints_free),
             ("v_end", self.joints_free),
             ("step_length", ("",)),
-            *((duration, ("",)) for duration in WALK.durations),
+            *((duration, ("",)) for duration in self.structure.durations),
         ]
+        if self.toe_support:  # the swing leg at T: its closure to heel_2 needs the foot's rotation at T
+            groups += [("q_end_leg_2", LEG_2), ("v_end_leg_2", LEG_2)]
         if cast(ArmConfig, self.arms).swinging_freely:
             groups.append(("arm_0", ("shoulder_1", "shoulder_2", "shoulder_1_rate", "shoulder_2_rate")))
         if cast(ArmConfig, self.arms).free:
@@ -110,13 +122,13 @@ class GaitLayout:
         lo, hi = [], []
         for g, joints in self.groups:
             for j in joints:
-                if g in ("q_ds", "q_end"):
+                if g in ("q_ds", "q_end", "q_end_leg_2"):
                     b = lim.joint_range(j)
                     if j.startswith("shoulder") and lim.arm_angle == "vertical":  # the rows bound pitch + shoulder
                         b = Bound(b.lower + lim.pitch.lower, b.upper + lim.pitch.upper, b.unit)
                     lo.append(b.lower)
                     hi.append(b.upper)
-                elif g in ("v_ds", "v_end"):
+                elif g in ("v_ds", "v_end", "v_end_leg_2"):
                     lo.append(-lim.joint_speed_max)
                     hi.append(lim.joint_speed_max)
                 elif g == "step_length":
@@ -125,6 +137,9 @@ class GaitLayout:
                 elif g == "ds_ratio":
                     lo.append(lim.ds_ratio.lower)
                     hi.append(lim.ds_ratio.upper)
+                elif g == "toe_share":
+                    lo.append(TOE_SHARE.lower)
+                    hi.append(TOE_SHARE.upper)
                 elif g == "arm_0":  # passive arms: limited as the actuated joints only in some problems
                     if j.endswith("rate"):
                         top = lim.joint_speed_max if lim.passive_shoulder_limits else NO_RATE_LIMIT

@@ -4,7 +4,7 @@ Arrays: t (N,) s; phase (N,) 0 = DS, 1 = SS; qpos (N, nq); qvel, qacc (N, nv);
 tau (N, nu) N m; grf (N, 6) foot 1 (fx, fz, my), foot 2 (fx, fz, my); zmp (N,)
 world x in m, NaN in DS; impulse (3,) N s; meta: JSON string. Besides the
 fields docs/spec.md section 6 requires, meta holds ``variables`` and ``variable_names`` (the
-optimiser's vector, for warm starts) and ``samples`` (n_ds, n_ss).
+optimiser's vector, for warm starts) and ``samples`` (n_ds, n_ss[, n_toe]).
 
 Reading a file needs no model: it is checked for its own consistency here (the names against the
 arrays' widths, the arm configuration against its rules); where a gait meets a model,
@@ -80,16 +80,18 @@ def gait_file_name(
     prefix: str | None = None,
     limits: GaitLimits | None = None,
     samples: tuple[int, int] = DEFAULT_SAMPLES,
+    structure: str = "walk",
 ) -> str:
-    """The one naming scheme of gait files: ``PREFIX_V[_kK][_sNDS-NSS][TAG].npz`` (PREFIX the arm mode unless
-    given, V as :func:`speed_tag`, K in N m/rad, ``free`` for a free stiffness; the samples per phase when
-    they are not the default's; TAG the problem of ``limits``, :func:`~armswing_mj.robot.params.limits_tag`:
-    none for the paper's, ``_margins``, or ``_custom-HASH``; a study's chain names say their problem, so
-    its files take no tag)."""
+    """The one naming scheme of gait files: ``PREFIX_V[_kK][_sNDS-NSS][_STRUCTURE][TAG].npz`` (PREFIX the arm mode
+    unless given, V as :func:`speed_tag`, K in N m/rad, ``free`` for a free stiffness; the samples per phase
+    when they are not the default's; STRUCTURE the gait's phases unless the paper's walk (``_heel_off``); TAG
+    the problem of ``limits``, :func:`~armswing_mj.robot.params.limits_tag`: none for the paper's,
+    ``_margins``, or ``_custom-HASH``; a study's chain names say their problem, so its files take no tag)."""
     spring = f"_k{arms.stiffness_text}" if arms.free or arms.stiffness else ""
     sampled = f"_s{samples[0]}-{samples[1]}" if tuple(samples) != DEFAULT_SAMPLES else ""
+    phases = f"_{structure_named(structure).name}" if structure != "walk" else ""
     tag = limits_tag(limits) if limits is not None else ""
-    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}{sampled}{tag}.npz"
+    return f"{prefix or arms.mode}_{speed_tag(speed)}{spring}{sampled}{phases}{tag}.npz"
 
 
 class GaitFileError(ValueError):
@@ -120,7 +122,7 @@ class GaitMeta:
     #: (margins of its own, in ``limits``)
     variables: tuple[float, ...] | None = None  #: the optimiser's vector (for warm starts)
     variable_names: tuple[str, ...] | None = None  #: one name per variable
-    samples: tuple[int, int] | None = None  #: (n_ds, n_ss), samples per phase
+    samples: tuple[int, ...] | None = None  #: samples per phase of the structure: (n_ds, n_ss[, n_toe])
     free_stiffness: bool = False  #: k was a variable of the optimisation
     limits: dict[str, Any] | None = None  #: the open limits the step was solved under (None: the defaults)
     units: dict[str, str] | None = None  #: the arrays' units, for readers of the raw file
@@ -391,16 +393,19 @@ def _validate(gait: Gait, where: str) -> None:
 
 
 def _check_times(gait: Gait, where: str) -> None:
-    ds, ss = gait.t[gait.phase == Phase.DOUBLE], gait.t[gait.phase == Phase.SINGLE]
+    """Each phase's samples from the end of the one before (0 for the first) to its own end, rising strictly
+    (or standing, for a phase after double support of no duration: heel-off's toe support at none), double
+    support ending at ds_time and the last phase at step_time."""
     tol = 1e-9 * max(1.0, gait.step_time)
-    if not (
-        abs(ds[0]) <= tol
-        and abs(ds[-1] - gait.ds_time) <= tol
-        and abs(ss[0] - gait.ds_time) <= tol
-        and abs(ss[-1] - gait.step_time) <= tol
-        and np.all(np.diff(ds) > 0)
-        and np.all(np.diff(ss) > 0)
-    ):
+    start, good = 0.0, True
+    for spec in gait.structure.phases:
+        t = gait.t[gait.phase == spec.phase]
+        rises = np.all(np.diff(t) > 0) or (spec.phase is not Phase.DOUBLE and t[-1] - t[0] <= tol)
+        good = good and abs(t[0] - start) <= tol and bool(rises)
+        start = float(t[-1])
+        if spec.phase is Phase.DOUBLE:
+            good = good and abs(start - gait.ds_time) <= tol
+    if not (good and abs(start - gait.step_time) <= tol):
         raise GaitFileError(
             f"{where}: t must rise strictly from 0 to ds_time in DS and from ds_time to step_time "
             f"in SS (the impact sample in both); got {gait.t[0]:g} ... {gait.t[-1]:g} s"
@@ -461,11 +466,14 @@ def _check_meta_values(meta: dict[str, Any], where: str) -> None:
         structure_named(meta.get("structure"))
     except ValueError as exc:
         raise GaitFileError(f"{where}: meta.structure: {exc}") from None
-    samples = meta.get("samples")
+    samples, phases = meta.get("samples"), len(structure_named(meta.get("structure")).phases)
     if samples is not None and not (
-        len(samples) == 2 and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in samples)
+        len(samples) == phases and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in samples)
     ):
-        raise GaitFileError(f"{where}: meta.samples must be [n_ds, n_ss], two positive integers, got {samples!r:.80}")
+        raise GaitFileError(
+            f"{where}: meta.samples must be one positive integer per phase of the gait ({phases}: n_ds, n_ss"
+            f"{', n_toe' if phases == 3 else ''}), got {samples!r:.80}"
+        )
 
 
 def _names(where: str, meta: dict[str, Any], key: str) -> int:

@@ -12,6 +12,8 @@ law               what holds                                                    
 ================  ====================================================================  ==========
 contact_ds        heel_1 at (0, 0), toe_2 at (-(d - Lp), 0), both still, DS samples        1e-6 m, m/s
 contact_ss        heel_1 at (0, 0), toe_1 at (Lp, 0), both still, foot 1 flat, SS          1e-6 m, m/s
+contact_toe       toe_1 at (Lp, 0) and still, toe support (heel-off); with eq_1 and no      1e-6 m, m/s
+                  moment in grf, the ZMP at the toe
 landing           heel_2 at (d, 0) and still at T                                           1e-6 m, m/s
 periodicity       the state at T with legs and arms swapped, moved back by d, is the        1e-6 rad, 1e-5 rad/s
                   state at 0 (eq. 10 for passive arms, by construction otherwise)
@@ -22,7 +24,8 @@ eq_1              mj_inverse(q, qd, qdd) = B tau + J_c^T grf, relative to |mj_in
 Inequalities, scaled as the optimiser's rows (forces by m g, moments by m g Lp, impulses by
 m g T, torques by the largest limit, rates by their limit, heights in cm; :data:`HEIGHT_SCALE`),
 feasible where >= 0: ``friction_ds`` (with the least normal force), ``friction_ss``, ``zmp_ss`` (with
-the ZMP margin), ``impulse``, ``takeoff``, ``clearance``, ``torque``, ``speed``, ``range``.
+the ZMP margin), ``impulse``, ``takeoff``, ``clearance``, ``torque``, ``speed``, ``range``; with toe
+support ``friction_toe`` and ``heel_rise`` (heel_1 at or above the floor after heel-off).
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ from armswing_mj.robot.physics import CONTACTS, swap_permutation
 TOLERANCES: dict[str, float | tuple[float, float]] = {
     "contact_ds": 1e-6,
     "contact_ss": 1e-6,
+    "contact_toe": 1e-6,
     "landing": 1e-6,
     "periodicity": (1e-6, 1e-5),
     "impact": 1e-8,
@@ -188,8 +192,8 @@ class Judge:
     def check(self, s: Step) -> LawReport:
         """Every law of the module at the samples of the step ``s``."""
         lp, d_len, n = self.sole_length, s.step_length, len(s.t)
-        contact = {"contact_ds": 0.0, "contact_ss": 0.0}
-        eq_1, z = 0.0, {name: np.zeros(n) for name in ("heel_2", "toe_2", "toe_1")}
+        contact = {f"contact_{spec.phase.short}": 0.0 for spec in s.structure.phases}
+        eq_1, z = 0.0, {name: np.zeros(n) for name in ("heel_2", "toe_2", "toe_1", "heel_1")}
         for i in range(n):
             d = self._at(s.qpos[i], s.qvel[i], s.qacc[i])
             sites = {name: self._site(name) for name in self.sites}
@@ -207,7 +211,7 @@ class Judge:
             lhs = d.qfrc_inverse
             eq_1 = max(eq_1, float(np.linalg.norm(lhs - rhs) / max(float(np.linalg.norm(lhs)), 1e-12)))
         self._at(s.qpos[-1], s.qvel[-1], s.qacc[-1])
-        touching = s.structure.phases[-1].touching  # lands without impact at T
+        touching = s.structure.phases[-1].point  # lands without impact at T
         at, jac = self._site(touching)
         landing = max(np.abs(at - (floor_spot(touching, d_len, lp), 0.0)).max(), np.abs(jac @ s.qvel[-1]).max())
         q_end, v_end = s.qpos[-1][self.swap].copy(), s.qvel[-1][self.swap]
@@ -223,7 +227,8 @@ class Judge:
         }
         rows = self._rows(s, z, takeoff)
         power = np.sum(s.tau**2, axis=1)
-        criterion = sum(float(scipy.integrate.simpson(power[s.phase == p], x=s.t[s.phase == p])) for p in Phase)
+        phases = [spec.phase for spec in s.structure.phases]
+        criterion = sum(float(scipy.integrate.simpson(power[s.phase == p], x=s.t[s.phase == p])) for p in phases)
         violations = {k: float(max(0.0, -r.min())) if r.size else 0.0 for k, r in rows.items()}
         return LawReport(residuals=residuals, violations=violations, criterion=criterion / d_len)
 
@@ -277,6 +282,7 @@ class Judge:
         """The inequality rows, scaled as the optimiser's."""
         lim, lp, w = self.limits, self.sole_length, self.weight
         ds, ss, n_ds = s.phase == Phase.DOUBLE, s.phase == Phase.SINGLE, s.n_ds
+        toe, swing = s.phase == Phase.TOE, s.phase != Phase.DOUBLE
         mu, fz_min = lim.mu, lim.normal_force_min * w
 
         def cone(fx: np.ndarray, fz: np.ndarray, least: float = 0.0) -> np.ndarray:
@@ -286,14 +292,22 @@ class Judge:
             return np.concatenate(zmp_rows(fz, my, lp, lim.zmp_margin))
 
         g, imp, mom = s.grf, np.asarray(s.impulse, float), w * s.step_time
-        t_ss = s.t[ss]
-        frac = (t_ss - s.ds_time) / (s.step_time - s.ds_time)
+        frac = (s.t[swing] - s.ds_time) / (s.step_time - s.ds_time)
         clear = lim.clearance * 4 * frac * (1 - frac)
         tmax, vmax = self.torque_max, lim.joint_speed_max
         limited = self.joint_limits
         q, qd = s.qpos @ limited.angles.T, s.qvel[:, list(limited.rates)]
         lower, upper = limited.lower, limited.upper
-        return {
+        toe_rows = {}
+        if toe.any():  # heel-off: the toe's force in its cone (weighted by the toe support's share of single
+            # support, as the optimiser's rows: a toe support of no duration bears nothing), the heel at or
+            # above the floor after heel-off
+            share = (s.step_time - s.t[toe][0]) / (s.step_time - s.ds_time)
+            toe_rows = {
+                "friction_toe": share * cone(g[toe, 0], g[toe, 1]),
+                "heel_rise": z["heel_1"][toe][1:] / HEIGHT_SCALE,
+            }
+        return toe_rows | {
             "friction_ds": np.concatenate([cone(g[ds, 0], g[ds, 1], fz_min), cone(g[ds, 3], g[ds, 4], fz_min)]),
             "friction_ss": cone(g[ss, 0], g[ss, 1]),
             "zmp_ss": zmp_inside(g[ss, 1], g[ss, 2]) / (w * lp),

@@ -36,6 +36,9 @@ def check_number(
 #: solve asks for others: a long double support whose front foot loads fast needs more
 #: (docs/resonance_held_T/: 21 in double support).
 DEFAULT_SAMPLES = (11, 31)
+#: Samples of toe support (heel-off, :data:`armswing_mj.robot.phases.HEEL_OFF`; odd): 11 leave the bound 2 m/s optimum's
+#: toe support inconsistent in MuJoCo (relative defect 0.0103, the torques' spline between samples), 21 resolve it (0.00098).
+TOE_SAMPLES = 21
 #: The largest sample count of a phase a solve takes (its cost grows with the samples; 21 + 31 solve in minutes).
 MAX_SAMPLES = 101
 SAMPLES_RULE = (

@@ -24,20 +24,23 @@ class Phase(enum.IntEnum):
     """A support phase, as the ``phase`` column of a gait file holds it (an int: arrays compare with it).
 
     ``DOUBLE``: double support, heel_1 and toe_2 on the floor, foot 1 turning down about its heel until
-    the toe impact (its last sample). ``SINGLE``: single support on foot 1, flat, until heel_2 lands."""
+    the toe impact (its last sample). ``SINGLE``: single support on foot 1, flat, until heel_2 lands (or,
+    with heel-off, until heel_1 rises). ``TOE``: single support on the toe of foot 1, the foot turning
+    about it, its heel risen (heel-off)."""
 
     DOUBLE = 0
     SINGLE = 1
+    TOE = 2
 
     @property
     def key(self) -> str:
-        """The name in reports and JSON: ``double_support``, ``single_support``."""
+        """The name in reports and JSON: ``double_support``, ``single_support``, ``toe_support``."""
         return f"{self.name.lower()}_support"
 
     @property
     def short(self) -> str:
-        """The suffix of table columns and law names: ``ds``, ``ss``."""
-        return "ds" if self is Phase.DOUBLE else "ss"
+        """The suffix of table columns and law names: ``ds``, ``ss``, ``toe``."""
+        return {Phase.DOUBLE: "ds", Phase.SINGLE: "ss", Phase.TOE: "toe"}[self]
 
     @property
     def label(self) -> str:
@@ -78,12 +81,27 @@ class Hold(enum.Enum):
             return Hold.FLAT
         raise ValueError(f"a foot held {self.value} cannot touch the floor with its {kind}")
 
+    def lifted(self, point: str) -> Hold:
+        """The hold once ``point`` (a heel or a toe on the floor) leaves it."""
+        kind = point.split("_")[0]
+        if self is Hold.FLAT:
+            return Hold.TOE if kind == "heel" else Hold.HEEL
+        if (self, kind) in ((Hold.HEEL, "heel"), (Hold.TOE, "toe")):
+            return Hold.OFF
+        raise ValueError(f"a foot held {self.value} has no {kind} on the floor to lift")
+
 
 class Transition(enum.Enum):
-    """How a phase ends as its touching point meets the floor."""
+    """How a phase ends: its point meets the floor (with or without impact) or leaves it."""
 
-    IMPACT = "impact"  #: with velocity: the velocities jump (eq. 5), the positions are continuous
+    IMPACT = "impact"  #: the point arrives with velocity: the velocities jump (eq. 5), the positions are continuous
     IMPACTLESS = "impactless"  #: the point arrives still: the state is continuous
+    LIFT = "lift"  #: the point leaves the floor from rest (a heel rising): the state is continuous
+
+    @property
+    def touches(self) -> bool:
+        """The point meets the floor (not: leaves it)."""
+        return self is not Transition.LIFT
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,23 +112,26 @@ class PhaseSpec:
       phase: its name (the gait file's ``phase`` column).
       holds: (foot 1, foot 2): how each foot meets the floor during the phase; foot 1 is the
         step's stance (front) foot, at x in [0, Lp].
-      touching: the point that meets the floor at the phase's end (``toe_1``: the toe impact).
+      point: the point whose contact changes at the phase's end: it meets the floor (``toe_1``: the toe
+        impact) or leaves it (``heel_1``: heel-off).
       ends: the transition there.
-      duration: the optimisation variable of the phase's duration, its share of the step time T
-        (``ds_ratio``: Tds / T); None for the phase that takes the rest of T.
+      duration: the optimisation variable of the phase's duration (``ds_ratio``: Tds / T; ``toe_share``:
+        the toe support's share of T - Tds); None for the phase that takes the rest.
     """
 
     phase: Phase
     holds: tuple[Hold, Hold]
-    touching: str
+    point: str
     ends: Transition
     duration: str | None = None
 
     def __post_init__(self) -> None:
-        if self.touching not in CONTACTS:
-            raise ValueError(f"the touching point must be one of {CONTACTS}; got {self.touching!r}")
-        if self.touching in self.pinned:
-            raise ValueError(f"{self.touching} is on the floor throughout the phase; it cannot touch it at the end")
+        if self.point not in CONTACTS:
+            raise ValueError(f"the phase's point must be one of {CONTACTS}; got {self.point!r}")
+        if self.ends.touches and self.point in self.pinned:
+            raise ValueError(f"{self.point} is on the floor throughout the phase; it cannot touch it at the end")
+        if not self.ends.touches and self.point not in self.pinned:
+            raise ValueError(f"{self.point} is off the floor during the phase; it cannot leave it at the end")
 
     @property
     def pinned(self) -> tuple[str, ...]:
@@ -119,15 +140,16 @@ class PhaseSpec:
 
     @property
     def off(self) -> tuple[str, ...]:
-        """The sole points held off the floor during the phase (the touching one among them)."""
+        """The sole points held off the floor during the phase (a point that touches the floor at the end among them)."""
         return tuple(p for p in CONTACTS if p not in self.pinned)
 
     @property
     def end_holds(self) -> tuple[Hold, Hold]:
-        """The holds at the phase's last instant, its touching point on the floor too."""
-        foot = int(self.touching[-1])
+        """The holds at the phase's last instant: its point on the floor too, or no longer."""
+        foot = int(self.point[-1])
         holds = list(self.holds)
-        holds[foot - 1] = holds[foot - 1].touched(self.touching)
+        hold = holds[foot - 1]
+        holds[foot - 1] = hold.touched(self.point) if self.ends.touches else hold.lifted(self.point)
         return holds[0], holds[1]
 
 
@@ -147,6 +169,20 @@ class GaitStructure:
         raise ValueError(
             f"the {self.name} gait has no {phase.label} phase; it has {[s.phase.key for s in self.phases]}"
         )
+
+    @property
+    def toe_support(self) -> bool:
+        """A phase on the stance toe (heel-off)."""
+        return any(s.phase is Phase.TOE for s in self.phases)
+
+    def check_arms(self, mode: str) -> None:
+        """ValueError unless the structure is written for arm mode ``mode``: toe support takes bound or active
+        arms (passive arms' integration beside the foot's rotation is not written yet)."""
+        if self.toe_support and mode == "passive":
+            raise ValueError(
+                f"the {self.name} gait takes bound or active arms (passive arms in toe support are not written "
+                f"yet); got {mode}"
+            )
 
     @property
     def durations(self) -> tuple[str, ...]:
@@ -188,8 +224,21 @@ WALK = GaitStructure(
     ),
 )
 
+#: Walking with heel-off (the paper's perspective, Sect. 5): as :data:`WALK`, but single support on foot 1 flat
+#: ends as heel_1 rises from rest, and a toe support follows, foot 1 turning about its toe (its rotation
+#: unactuated), until heel_2 lands without impact; the toe support's share of T - Tds a variable, zero
+#: allowed (the flat-foot walk).
+HEEL_OFF = GaitStructure(
+    "heel_off",
+    (
+        WALK.phases[0],
+        PhaseSpec(Phase.SINGLE, (Hold.FLAT, Hold.OFF), "heel_1", Transition.LIFT),
+        PhaseSpec(Phase.TOE, (Hold.TOE, Hold.OFF), "heel_2", Transition.IMPACTLESS, duration="toe_share"),
+    ),
+)
+
 #: The gait structures by name (a gait file's ``meta.structure``).
-STRUCTURES = {s.name: s for s in (WALK,)}
+STRUCTURES = {s.name: s for s in (WALK, HEEL_OFF)}
 
 
 def structure_named(name: str | None) -> GaitStructure:

@@ -233,6 +233,13 @@ class Physics:
         """root_pitch, rad (positive: leaning forward), for qpos (..., nq)."""
         return self.joint(qpos, "root_pitch")
 
+    def foot_pitch(self, qpos: np.ndarray, foot: int) -> np.ndarray:
+        """Pitch of foot ``foot`` (1 or 2), rad (0 flat; positive: toe down, heel up), for qpos (..., nq): the
+        planar chain's angles from the torso to the foot summed."""
+        return cast(
+            np.ndarray, sum(self.joint(qpos, j) for j in ("root_pitch", f"hip_{foot}", f"knee_{foot}", f"ankle_{foot}"))
+        )
+
     def rollout_states(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(time (N,), qpos (N, nq), qvel (N, nv)) of ``mujoco.rollout`` states (N, size) of the
         full-physics layout, the offsets of each field from ``mj_stateSize``."""

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
-from armswing_mj.robot.phases import Phase
+from armswing_mj.robot.phases import WALK
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
 from armswing_mj.study.tally import GAIT_COLUMNS, failed_checks, findings_section, per_folder
@@ -29,9 +29,9 @@ COLUMNS = (
     "criterion",
     "consistent",
     "failed_checks",
-    *(f"{f}_{p.short}" for p in Phase for f in PHASE_FIGURES),
+    *(f"{f}_{s.phase.short}" for s in WALK.phases for f in PHASE_FIGURES),
 )
-_PHASES = {p.short: p.key for p in Phase}
+_PHASES = {s.phase.short: s.phase.key for s in WALK.phases}
 
 
 def _task(path: str) -> dict:

@@ -26,6 +26,7 @@ consistency_<name>        :func:`armswing_mj.walk.consistency.consistency`'s che
 from __future__ import annotations
 
 import dataclasses
+from typing import cast
 
 import numpy as np
 import scipy.integrate
@@ -33,7 +34,7 @@ import scipy.integrate
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.laws import TOLERANCES, Judge
 from armswing_mj.robot.model import build_spec
-from armswing_mj.robot.phases import Phase
+from armswing_mj.robot.phases import Phase, floor_spot
 from armswing_mj.walk.checks import Check, compare
 from armswing_mj.walk.consistency import consistency
 
@@ -75,7 +76,7 @@ def _law_tolerance(name: str) -> float:
 
 def _per_phase(gait: Gait, values: np.ndarray, rule) -> np.ndarray:
     """(phases, ...) the integral of ``values`` (N, ...) over each phase's samples by ``rule``."""
-    return np.array([rule(values[gait.phase == p], gait.t[gait.phase == p]) for p in Phase])
+    return np.array([rule(values[gait.phase == s.phase], gait.t[gait.phase == s.phase]) for s in gait.structure.phases])
 
 
 def audit(gait: Gait) -> Audit:
@@ -86,7 +87,8 @@ def audit(gait: Gait) -> Audit:
         "recorded_status": Check(str(solver.get("status")), "converged", "==", "", solver.get("status") == "converged"),
         "recorded_violation": compare(float(solver.get("max_violation", np.inf)), "<=", VIOLATION, "scaled"),
     }
-    laws = judge_of(gait).check(gait)
+    judge = judge_of(gait)
+    laws = judge.check(gait)
     for name, value in laws.residuals.items():
         checks[f"law_{name}"] = compare(value, "<=", _law_tolerance(name), "m, rad, s, N")
     for name, value in laws.violations.items():
@@ -95,8 +97,15 @@ def audit(gait: Gait) -> Audit:
     trapezoid = _per_phase(gait, power, np.trapezoid).sum() / gait.step_length
     checks["criterion_recorded"] = compare(abs(laws.criterion / c_file - 1), "<=", 1e-9, "relative")
     checks["criterion_resolved"] = compare(abs(trapezoid / c_file - 1), "<=", RESOLUTION, "relative")
-    ss = gait.phase == Phase.SINGLE
-    zmp = -gait.grf[ss, 2] / gait.grf[ss, 1]
+    ss = (
+        gait.phase != Phase.DOUBLE
+    )  # on foot 1 alone: the ZMP its pivot's x - my / fz (flat: heel_1; toe support: toe_1)
+    pivot = np.zeros(len(gait.t))
+    for spec in gait.structure.phases:
+        if spec.phase is not Phase.DOUBLE:
+            point = cast(str, spec.holds[0].pivot(1))
+            pivot[gait.phase == spec.phase] = floor_spot(point, gait.step_length, judge.sole_length)
+    zmp = pivot[ss] - gait.grf[ss, 2] / gait.grf[ss, 1]
     zmp_error = float(np.abs(gait.zmp[ss] - zmp).max()) if np.all(np.isnan(gait.zmp[~ss])) else np.inf
     checks["zmp_column"] = compare(zmp_error, "<=", 1e-12, "m")
 
@@ -104,7 +113,9 @@ def audit(gait: Gait) -> Audit:
         return scipy.integrate.simpson(y, x=x, axis=0)
 
     def change(values):
-        return np.array([values[gait.phase == p][-1] - values[gait.phase == p][0] for p in Phase])
+        return np.array(
+            [values[gait.phase == s.phase][-1] - values[gait.phase == s.phase][0] for s in gait.structure.phases]
+        )
 
     dv = np.abs(_per_phase(gait, gait.qacc, simpson) - change(gait.qvel)).max()
     dq = np.abs(_per_phase(gait, gait.qvel, simpson) - change(gait.qpos)).max()

@@ -161,7 +161,7 @@ def _unexpected_contacts(run: Run, sel: np.ndarray, lab: dict, calm: np.ndarray,
     return sorted(
         g
         for g in CONTACTS
-        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p] for p in Phase)
+        if any((run.touching[g][sel] & calm & (phase == p)).any() and g not in expected[p] for p in expected)
     )
 
 

@@ -144,8 +144,12 @@ def _foot_forces(model, data, pinned: tuple[str, ...]) -> np.ndarray:
 
 
 def phase_consistency(gait: Gait, phase: str, *, scale: float = 1.0) -> dict:
-    """The figures of one phase (module docstring); ``scale`` multiplies the torques (a test's broken gait)."""
+    """The figures of one phase (module docstring); ``scale`` multiplies the torques (a test's broken gait). A
+    phase of no duration (heel-off's toe support at none) has nothing to integrate: its figures are zero."""
     samples = _phase_samples(gait, phase)
+    if gait.t[samples[-1]] <= gait.t[samples[0]]:
+        none = ("duration", "acceleration_defect", "peak_acceleration", "relative_defect", "force_rms")
+        return dict.fromkeys(none, 0.0) | {"end_angle_error": 0.0, "end_rate_error": 0.0, "first_touch": None}
     model = phase_model(gait, phase)
     data = mujoco.MjData(model)
     torque = _torques(gait, samples)

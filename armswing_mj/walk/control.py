@@ -16,7 +16,7 @@ import functools
 import numpy as np
 
 from armswing_mj.robot.gaitfile import Gait
-from armswing_mj.robot.phases import Phase
+from armswing_mj.robot.phases import WALK, Phase
 from armswing_mj.robot.physics import CONTACTS
 from armswing_mj.walk.reference import Reference
 
@@ -56,7 +56,7 @@ class GainSchedule:
         legs, so ankle_2 is the stance ankle there), computed once per actuator list (a controller's every
         period reads two rows)."""
         kp, kd = np.empty((2, 2, len(actuator_names))), np.empty((2, 2, len(actuator_names)))
-        for phase in Phase:
+        for phase in (spec.phase for spec in WALK.phases):
             for parity in (0, 1):
                 for a, name in enumerate(actuator_names):
                     stance = phase == Phase.SINGLE and name.endswith("_1") == (parity == 0)

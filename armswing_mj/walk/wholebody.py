@@ -49,7 +49,7 @@ import numpy as np
 
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import Gait, grf_columns
-from armswing_mj.robot.phases import WALK, Phase
+from armswing_mj.robot.phases import WALK
 from armswing_mj.robot.physics import CONTACTS, Physics
 from armswing_mj.walk.control import PhaseClock, step_labels
 from armswing_mj.walk.reference import Reference, ReferenceSample
@@ -66,7 +66,7 @@ COP_MARGIN = 0.005
 #: The contact points of the QP, by gait label, and each phase's support (double, single: the points the gait's
 #: structure pins); the others carry no force.
 POINTS = CONTACTS
-SUPPORT = tuple(set(WALK.spec(phase).pinned) for phase in Phase)
+SUPPORT = tuple(set(spec.pinned) for spec in WALK.phases)
 
 
 @dataclasses.dataclass(frozen=True)
