@@ -147,10 +147,15 @@ def findings(rows: list[dict]) -> list[str]:
         ]
         if ratios:
             text = ", ".join(f"{r:.3f} at {v:g} m/s" for v, r in ratios)
-            trend = "falls" if ratios[-1][1] < ratios[0][1] else "does not fall"
-            lines.append(
-                f"- {structure}: C(active)/C(bound) {text}: the arms' benefit {'grows' if trend == 'falls' else 'does not grow'} with speed"
-            )
+            steps = np.diff([r for _, r in ratios])
+            if np.all(steps < 0):
+                trend = "the arms' benefit grows with speed"
+            elif np.all(steps > 0):
+                trend = "the arms' benefit shrinks with speed"
+            else:
+                v, r = min(ratios, key=lambda p: p[1])
+                trend = f"not monotone in speed (lowest {r:.3f} at {v:g} m/s)"
+            lines.append(f"- {structure}: C(active)/C(bound) {text}: {trend}")
     return lines
 
 
@@ -159,7 +164,7 @@ def _table_row(r: dict) -> str:
     if not r["criterion"]:
         return head + " | | | | |"
     values = (r["criterion"], r["step_length"], r["step_time"], r["toe_share"], r["foot_turn_deg"])
-    return head + "".join(f" {float(v):.{d}f} |" for v, d in zip(values, (2, 4, 4, 3, 2)))
+    return head + "".join(f" {round(float(v), d) + 0.0:.{d}f} |" for v, d in zip(values, (2, 4, 4, 3, 2)))
 
 
 def render(folder: pathlib.Path) -> str:
@@ -192,7 +197,7 @@ def render(folder: pathlib.Path) -> str:
         ]
     )
     with atomic_path(folder / "report.md") as tmp:
-        tmp.write_text(text)
+        pathlib.Path(tmp).write_text(text)
     return text
 
 

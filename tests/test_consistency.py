@@ -35,10 +35,11 @@ def test_the_committed_table_is_of_every_committed_gait_as_it_is():
 
 def test_every_committed_gait_is_consistent():
     """Consistency passes for every committed gait (all are converged optima), each phase's defect at most
-    1% of its peak acceleration."""
+    1% of its peak acceleration (toe support's too, in a gait with heel-off)."""
     rows = read_consistency_table(TABLE)
     assert not {r["gait_file"]: r["failed_checks"] for r in rows if not r["consistent"]}
     assert all(r["defect_ds"] <= 0.01 and r["defect_ss"] <= 0.01 for r in rows)
+    assert all(r["defect_toe"] <= 0.01 for r in rows if r["defect_toe"] is not None)
 
 
 def test_the_readme_quotes_the_computed_consistency_findings():

@@ -31,9 +31,13 @@ TOL_X, TOL_V = 1e-6, 1e-6
 
 
 def _stratified() -> list[str]:
+    """The slowest and fastest gait of each stratum, of the paper's walk: this file's checks are the walk's
+    (heel-off's toe support has its own, tests/test_heel_off.py)."""
     strata = collections.defaultdict(list)
     for path in gait_files([ROOT / c for c in CORPUS]):
         meta = load_gait(path).meta
+        if meta.structure not in (None, "walk"):
+            continue
         key = (path.parent, meta.mode, meta.problem, meta.free_stiffness)
         strata[key].append((meta.speed, meta.stiffness, str(path.relative_to(ROOT))))
     return sorted({name for group in strata.values() for _, _, name in (min(group), max(group))})
@@ -269,7 +273,7 @@ def test_torques_produce_the_motion_in_mujoco_without_a_controller(checked):
 def test_problem_variant_is_recorded():
     """Every committed gait records its folder's problem: gaits/paper/, docs/fig12_held/, docs/fig12_free/ and
     docs/fig12_free_from_k5/ (but their _limited_arms seed chain), docs/springs/, docs/resonance_held_T/,
-    docs/resonance_in_phase/, docs/resonance_in_phase_short/ and docs/study/'s chains without a _margins or
+    docs/resonance_in_phase/, docs/resonance_in_phase_short/, docs/perspectives/ and docs/study/'s chains without a _margins or
     _limited_arms suffix hold optima of the paper's problem; docs/paper_speeds/, docs/passive_paper/, docs/sensitivity/,
     docs/sensitivity_resonance/, docs/resonance_in_phase_down/ and docs/study/'s _limited_arms chain those of
     ``limited_arms`` (the ``paper`` of before issue 32, its shoulders
@@ -294,7 +298,15 @@ def test_problem_variant_is_recorded():
             expected = ("limited_arms",)
         elif (
             "paper" in name
-            or name.startswith(("docs/fig12_", "docs/resonance_held_T/", "docs/resonance_in_phase", "docs/springs/"))
+            or name.startswith(
+                (
+                    "docs/fig12_",
+                    "docs/resonance_held_T/",
+                    "docs/resonance_in_phase",
+                    "docs/springs/",
+                    "docs/perspectives/",
+                )
+            )
             or (name.startswith("docs/study/") and "_margins_" not in name)
         ):
             expected = ("paper",)

@@ -6,9 +6,11 @@ forward dynamics with the toe pinned reproducing the integrated rotation; the fl
 toe support reproduces the committed optimum), so heel-off's optimum is never above it."""
 
 import pathlib
+import re
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 from armswing_mj.optim.evaluation import evaluate, judge
 from armswing_mj.optim.export import gait_from_evaluation
@@ -94,3 +96,40 @@ def test_heel_off_optimum_is_never_above_the_walk_s():
     result = solve(problem, x, warm=True)
     assert result.converged, result.message
     assert result.criterion <= gait.meta.criterion * (1 + 1e-9)
+
+
+PERSPECTIVES = ROOT / "docs" / "perspectives" / "heel_off"
+
+
+def test_the_heel_off_study_s_findings_are_computed_from_its_rows():
+    """docs/perspectives/heel_off/: its report's findings are the script's from rows.csv; each converged row's gait
+    file records the row's structure and C; heel-off's C is never above the walk's at the same point (nesting)."""
+    script = load_script("scripts/perspectives_heel_off.py")
+    rows = script.read_rows(PERSPECTIVES)
+    report = (PERSPECTIVES / "report.md").read_text()
+    for line in script.findings(rows):
+        assert line in report
+    solved = {}
+    for r in rows:
+        if r["status"] == "converged":
+            gait = load_gait(PERSPECTIVES / r["gait_file"])
+            assert gait.structure.name == r["structure"]
+            assert gait.meta.criterion == pytest.approx(float(r["criterion"]), rel=1e-6)
+            solved[(r["mode"], r["speed"], r["structure"])] = gait.meta.criterion
+    pairs = [(k, c) for k, c in solved.items() if k[2] == "heel_off"]
+    assert pairs
+    for (mode, speed, _), c in pairs:
+        assert c <= solved[(mode, speed, "walk")] * (1 + 1e-6), (mode, speed)
+
+
+def test_results_md_quotes_the_heel_off_findings():
+    """The results page's heel-off paragraph quotes the study's report (its computed findings and its rows'
+    table), not typed figures: every decimal number of the paragraph is in the report."""
+    script = load_script("scripts/perspectives_heel_off.py")
+    report = (PERSPECTIVES / "report.md").read_text()
+    assert all(line in report for line in script.findings(script.read_rows(PERSPECTIVES)))
+    section = (ROOT / "docs" / "results.md").read_text().split("### Heel-off", 1)[1].split("\n#", 1)[0]
+    quoted = re.findall(r"\d+\.\d+", section)
+    assert len(quoted) >= 10
+    for value in quoted:
+        assert value in report, value

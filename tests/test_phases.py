@@ -117,3 +117,23 @@ def test_a_phase_column_out_of_the_structure_s_order_is_refused():
     with pytest.raises(ValueError, match=r"got the runs \[0, 1\] \(float64\)"):
         WALK.check_samples(np.array([0.0, 1.0]), "f.npz")
     WALK.check_samples(np.array([0, 0, 1, 1, 1]), "f.npz")
+
+
+def test_heel_off_is_the_walk_with_a_toe_support():
+    """HEEL_OFF: the walk's double support, single support on foot 1 flat until heel_1 lifts (from rest), then
+    on its toe until heel_2 lands; a lifted point leaves the hold it was part of."""
+    ds, flat, toe = HEEL_OFF.phases
+    assert ds == WALK.phases[0]
+    assert (flat.holds, flat.point, flat.ends) == ((Hold.FLAT, Hold.OFF), "heel_1", Transition.LIFT)
+    assert flat.end_holds == toe.holds == (Hold.TOE, Hold.OFF)
+    assert (toe.phase, toe.point, toe.ends) == (Phase.TOE, "heel_2", Transition.IMPACTLESS)
+    assert HEEL_OFF.durations == ("ds_ratio", "toe_share") and HEEL_OFF.toe_support and not WALK.toe_support
+    assert [Hold.FLAT.lifted("heel_1"), Hold.FLAT.lifted("toe_1"), Hold.TOE.lifted("toe_1")] == [
+        Hold.TOE,
+        Hold.HEEL,
+        Hold.OFF,
+    ]
+    with pytest.raises(ValueError, match="off the floor during the phase"):
+        PhaseSpec(Phase.TOE, (Hold.TOE, Hold.OFF), "heel_1", Transition.LIFT)
+    with pytest.raises(ValueError, match="takes bound or active arms"):
+        HEEL_OFF.check_arms("passive")

@@ -22,7 +22,10 @@ independent set of the size of Table 2 (the paper's own choice of angles is
 not legible in the text; ours is documented here). Bound arms drop the
 shoulders (19 variables). Passive arms drop them too and add the arm state at
 t = 0 (4 variables, closed by the periodicity equalities of eq. 10); a free
-shoulder stiffness adds ``stiffness`` (N m/rad).
+shoulder stiffness adds ``stiffness`` (N m/rad). Heel-off (a structure with toe
+support) adds ``toe_share`` (toe support's share of T - Tds) and the swing leg's
+knee_2 and ankle_2 at T, angle and rate (``q_end_leg_2``, ``v_end_leg_2``), closed
+by the landing equalities.
 """
 
 from __future__ import annotations

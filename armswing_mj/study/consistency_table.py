@@ -14,13 +14,15 @@ from collections.abc import Callable, Sequence
 
 from armswing_mj.robot.atomic import atomic_path
 from armswing_mj.robot.gaitfile import load_gait
-from armswing_mj.robot.phases import WALK
+from armswing_mj.robot.phases import STRUCTURES
 from armswing_mj.study.pool import map_tasks
 from armswing_mj.study.storage import read_csv, write_csv
 from armswing_mj.study.tally import GAIT_COLUMNS, failed_checks, findings_section, per_folder
 from armswing_mj.walk.consistency import ConsistencyThresholds, consistency
 
-#: Per phase (ds, ss): the relative acceleration defect (of the phase's peak qdd), the constraint
+#: The phases of every gait structure, in order (ds, ss, toe): a gait without one leaves its columns empty.
+_PHASES = {p.short: p.key for p in dict.fromkeys(s.phase for st in STRUCTURES.values() for s in st.phases)}
+#: Per phase (ds, ss, toe): the relative acceleration defect (of the phase's peak qdd), the constraint
 #: forces' rms difference from the gait's ground reactions (m g), the open-loop end-state errors
 #: (rad, rad/s) and the first touch of a foot held off the floor (s, empty if none).
 PHASE_FIGURES = ("defect", "force_rms", "end_angle_error", "end_rate_error", "first_touch")
@@ -29,9 +31,8 @@ COLUMNS = (
     "criterion",
     "consistent",
     "failed_checks",
-    *(f"{f}_{s.phase.short}" for s in WALK.phases for f in PHASE_FIGURES),
+    *(f"{f}_{short}" for short in _PHASES for f in PHASE_FIGURES),
 )
-_PHASES = {s.phase.short: s.phase.key for s in WALK.phases}
 
 
 def _task(path: str) -> dict:
@@ -48,7 +49,10 @@ def _task(path: str) -> dict:
         "failed_checks": " ".join(k for k, c in report["checks"].items() if not c["pass"]),
     }
     for short, name in _PHASES.items():
-        f = report["phases"][name]
+        f = report["phases"].get(name)
+        if f is None:  # not a phase of the gait's structure
+            row.update({f"{figure}_{short}": "" for figure in PHASE_FIGURES})
+            continue
         row.update(
             {
                 f"defect_{short}": f["relative_defect"],
@@ -82,8 +86,12 @@ def write_consistency_table(path: str | os.PathLike, rows: list[dict]) -> pathli
 def read_consistency_table(path: str | os.PathLike) -> list[dict]:
     """The rows of a consistency table, numbers and verdicts typed (a first touch None if there was none)."""
     touches = [f"first_touch_{p}" for p in _PHASES]
-    numbers = [c for c in COLUMNS if c in ("speed", "stiffness", "criterion") or c[-3:] in ("_ds", "_ss")]
-    return read_csv(path, floats=numbers, flags=["consistent"], optional=touches)
+    figures = [f"{f}_{p}" for p in _PHASES for f in PHASE_FIGURES if f != "first_touch"]
+    rows = read_csv(path, flags=["consistent"], optional=[*touches, *figures])
+    for r in rows:  # a phase the gait does not have: None
+        for c in ("speed", "stiffness", "criterion", *figures, *touches):
+            r[c] = None if r.get(c) in (None, "") else float(r[c])
+    return rows
 
 
 def consistency_findings(rows: list[dict]) -> list[str]:
@@ -96,7 +104,10 @@ def consistency_findings(rows: list[dict]) -> list[str]:
     out = [f"Consistency passes for {ok} of {n} gaits ({100 * ok / n:.1f}%)."]
     out += per_folder(rows, "consistent") + failed_checks(rows, "Failed checks (gaits failing each)")
     for short, name in _PHASES.items():
-        worst = {f: max(rows, key=lambda r, f=f: r[f"{f}_{short}"]) for f in PHASE_FIGURES[:4]}
+        having = [r for r in rows if r[f"defect_{short}"] not in (None, "")]  # the gaits with this phase
+        if not having:
+            continue
+        worst = {f: max(having, key=lambda r, f=f: r[f"{f}_{short}"]) for f in PHASE_FIGURES[:4]}
         d = worst["defect"]
         out.append(
             f"{name.replace('_', ' ').capitalize()}: largest defect {d[f'defect_{short}']:.4f} of the peak "
