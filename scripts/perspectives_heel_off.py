@@ -6,8 +6,9 @@ with heel-off (``--structure heel_off``) nested on that optimum; both gait files
 findings computed from the rows (:func:`render`): where heel-off lowers C, by how much, and C(active)/C(bound)
 for each structure.
 
-Run: ``python scripts/perspectives_heel_off.py --out docs/perspectives/heel_off`` (about 20 minutes on 2 cores);
-``--render`` writes the report again from the rows alone.
+Run: ``python scripts/perspectives_heel_off.py --out docs/perspectives/heel_off`` (28 minutes on 2 cores for the
+default speeds); ``--speeds 2.2`` adds points to the folder's rows; ``--render`` writes the report again from the rows
+alone. Past the walk's speed limit heel-off starts from the walk's guesses (no walk optimum to nest on).
 """
 
 from __future__ import annotations
@@ -70,10 +71,12 @@ def _row(mode: str, speed: float, structure: str, gait: api.Gait | None, path: s
 
 
 def _write_rows(folder: pathlib.Path, rows: list[dict]) -> None:
+    """rows.csv, by arm mode (bound first), speed and structure (the walk first)."""
+    order = sorted(rows, key=lambda r: (r["mode"] != "bound", float(r["speed"]), r["structure"] != "walk"))
     with atomic_path(folder / "rows.csv") as tmp, open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=FIELDS)
         writer.writeheader()
-        writer.writerows(rows)
+        writer.writerows(order)
 
 
 def _solve(mode: str, speed: float, structure: str, warm: list, workers: int) -> tuple[api.Gait | None, float]:
@@ -86,9 +89,12 @@ def _solve(mode: str, speed: float, structure: str, warm: list, workers: int) ->
 
 
 def run(folder: pathlib.Path, modes: list[str], speeds: list[float], workers: int) -> list[dict]:
-    """Solve every (mode, speed) with both structures; rows.csv after each solve."""
+    """Solve every (mode, speed) with both structures; rows.csv after each solve, keeping the rows of the
+    points not asked for (a run adds speeds to a folder)."""
     (folder / "gaits").mkdir(parents=True, exist_ok=True)
-    rows: list[dict] = []
+    asked = {(m, float(v)) for m in modes for v in speeds}
+    kept = read_rows(folder) if (folder / "rows.csv").exists() else []
+    rows: list[dict] = [r for r in kept if (r["mode"], float(r["speed"])) not in asked]
     for mode in modes:
         for speed in speeds:
             walk, seconds = _solve(mode, speed, "walk", [], workers)
@@ -127,6 +133,15 @@ def findings(rows: list[dict]) -> list[str]:
             for (m, v, s) in solved
             if m == mode and s == "walk" and (mode, v, "heel_off") in solved
         )
+        beyond = sorted(v for (m, v, s) in solved if m == mode and s == "heel_off" and (mode, v, "walk") not in solved)
+        tried = sorted(float(r["speed"]) for r in rows if r["mode"] == mode and r["structure"] == "walk")
+        failed = [v for v in tried if (mode, v, "walk") not in solved]
+        if failed:
+            where = ", ".join(f"{v:g}" for v in failed)
+            found = ", ".join(f"{v:g}" for v in beyond) or "none of them"
+            lines.append(
+                f"- {mode} arms: the walk has no converged optimum at {where} m/s; heel-off has one at {found}"
+            )
         lower = [(v, h / w) for v, w, h in pairs if h < w * (1 - LOWER)]
         if lower:
             where = ", ".join(f"{v:g} m/s ({(1 - r) * 100:.1f}% lower)" for v, r in lower)

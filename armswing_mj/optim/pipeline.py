@@ -28,7 +28,8 @@ record (status, C, violation, iterations, seconds) kept in the result's
    flat-foot walk it contains (a warm gait of it, or solved from the same starts): as it is, toe support of no duration, a warm
    start (so a converged result is never above it), and with a toe support of each share of
    :data:`TOE_SHARES`, cold (the walk's optimum is a KKT point of heel-off's problem too where its toe
-   share's bound is active: a cold start leaves it). No guess of its own;
+   share's bound is active: a cold start leaves it). Where the walk has no optimum (past its speed limit),
+   the walk's guess starts instead, each on the toe for the last of :data:`TOE_SHARES`;
 7. for arm modes from cold starts (``starts`` >= 1), a second round: the best optimum of the
    starts above with its arms re-seeded on the other branch (:func:`~armswing_mj.optim.starts.warm_starts`), solved on.
    The opposite-phase optimum of the margins problem at 1 m/s (C 1190.494) is reached by none of
@@ -51,6 +52,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from armswing_mj.optim.evaluation import evaluate
 from armswing_mj.optim.export import gait_from_result
 from armswing_mj.optim.passive_arms import arm_swing
 from armswing_mj.optim.problem import GaitProblem
@@ -338,18 +340,36 @@ def _toe_support_starts(
         names, x_walk, end = own[0].meta.variable_names, np.array(own[0].meta.variables), own[0]
     else:
         walk_problem, walk = optimize(dataclasses.replace(spec, structure=WALK.name), progress=progress)
-        if not walk.converged:
-            return []
+        if not walk.converged:  # no walk to nest on (past its speed limit): the walk's own guesses, on the toe
+            return [
+                Start(
+                    f"{s.label}, toe support {TOE_SHARES[-1]:g}",
+                    _embedded(
+                        problem, walk_problem.layout.names, s.x0, evaluate(walk_problem, s.x0).motion, TOE_SHARES[-1]
+                    ),
+                    True,
+                    s.arms,
+                )
+                for s in guess_starts(walk_problem, spec.starts, seed=spec.seed, branch=spec.branch)
+            ]
         names, x_walk, end = walk_problem.layout.names, walk.x, walk.evaluation.motion
-    values = dict(zip(cast("tuple[str, ...]", names), x_walk))
-    for state, rows in (("q_end_leg_2", end.qpos), ("v_end_leg_2", end.qvel)):  # the swing leg at T: variables here
+    return [
+        Start(
+            f"flat-foot optimum, toe support {share:g}",
+            _embedded(problem, cast("tuple[str, ...]", names), x_walk, end, share),
+            share > 0,
+        )
+        for share in (0.0, *TOE_SHARES)
+    ]
+
+
+def _embedded(problem: GaitProblem, names: Sequence[str], x_walk: np.ndarray, end: Any, share: float) -> np.ndarray:
+    """A walk's variables ``x_walk`` (its layout's ``names``) in heel-off's: the swing leg at T from the walk's
+    last sample (``end``: its motion or gait), the toe support ``share`` of single support."""
+    values = dict(zip(names, x_walk))
+    for state, rows in (("q_end_leg_2", end.qpos), ("v_end_leg_2", end.qvel)):
         values |= {f"{state}.{joint}": rows[-1, problem.biped.joint_names.index(joint)] for joint in LEG_2}
-    starts = []
-    for share in (0.0, *TOE_SHARES):
-        x = np.array([values.get(n, share) for n in problem.layout.names])  # toe_share the one name left
-        label = f"flat-foot optimum, toe support {share:g}"
-        starts.append(Start(label, x, share > 0))
-    return starts
+    return np.array([values.get(n, share) for n in problem.layout.names])  # toe_share the one name left
 
 
 def _stationary(
