@@ -103,13 +103,13 @@ def run(folder: pathlib.Path, modes: list[str], speeds: list[float], workers: in
                 api.write_gait(folder / name, walk)
             rows.append(_row(mode, speed, "walk", walk, name, seconds))
             _write_rows(folder, rows)
-            heel = None
-            if walk is not None:
-                heel, seconds = _solve(mode, speed, "heel_off", [walk], workers)
+            # nested on the walk's optimum; without one, heel-off's multi-start solves the walk again and starts
+            # from its guesses
+            heel, seconds = _solve(mode, speed, "heel_off", [walk] if walk is not None else [], workers)
             name = f"gaits/{api.gait_file_name(api.parse_arms(mode), speed, structure='heel_off')}"
             if heel is not None:
                 api.write_gait(folder / name, heel)
-            rows.append(_row(mode, speed, "heel_off", heel, name, seconds if walk is not None else 0.0))
+            rows.append(_row(mode, speed, "heel_off", heel, name, seconds))
             _write_rows(folder, rows)
             print(f"{mode} {speed:g} m/s: walk {rows[-2]['criterion']}, heel-off {rows[-1]['criterion']}", flush=True)
     return rows

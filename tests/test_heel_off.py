@@ -103,7 +103,8 @@ PERSPECTIVES = ROOT / "docs" / "perspectives" / "heel_off"
 
 def test_the_heel_off_study_s_findings_are_computed_from_its_rows():
     """docs/perspectives/heel_off/: its report's findings are the script's from rows.csv; each converged row's gait
-    file records the row's structure and C; heel-off's C is never above the walk's at the same point (nesting)."""
+    file records the row's structure and C; heel-off's C is never above the walk's at the same point (nesting),
+    where the walk has one."""
     script = load_script("scripts/perspectives_heel_off.py")
     rows = script.read_rows(PERSPECTIVES)
     report = (PERSPECTIVES / "report.md").read_text()
@@ -116,7 +117,7 @@ def test_the_heel_off_study_s_findings_are_computed_from_its_rows():
             assert gait.structure.name == r["structure"]
             assert gait.meta.criterion == pytest.approx(float(r["criterion"]), rel=1e-6)
             solved[(r["mode"], r["speed"], r["structure"])] = gait.meta.criterion
-    pairs = [(k, c) for k, c in solved.items() if k[2] == "heel_off"]
+    pairs = [(k, c) for k, c in solved.items() if k[2] == "heel_off" and (k[0], k[1], "walk") in solved]
     assert pairs
     for (mode, speed, _), c in pairs:
         assert c <= solved[(mode, speed, "walk")] * (1 + 1e-6), (mode, speed)
