@@ -15,7 +15,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from armswing_mj.robot.gaitfile import load_gait
 from armswing_mj.robot.model import model_path
-from armswing_mj.robot.physics import CONTACTS
+from armswing_mj.robot.phases import CONTACTS
 from armswing_mj.walk.control import ReferenceController, step_labels
 from armswing_mj.walk.env import CONTROL_ENV_ID, ENV_ID, REFERENCE_GAIT, RESIDUAL_ENV_ID
 from armswing_mj.walk.reference import Reference

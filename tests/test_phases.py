@@ -7,8 +7,17 @@ import numpy as np
 import pytest
 
 from armswing_mj.robot.gaitfile import load_gait
-from armswing_mj.robot.phases import HEEL_OFF, STRUCTURES, WALK, Hold, Phase, PhaseSpec, Transition, floor_spot
-from armswing_mj.robot.physics import CONTACTS
+from armswing_mj.robot.phases import (
+    CONTACTS,
+    HEEL_OFF,
+    STRUCTURES,
+    WALK,
+    Hold,
+    Phase,
+    PhaseSpec,
+    Transition,
+    floor_spot,
+)
 from armswing_mj.walk.audit import judge_of
 
 GAITS = pathlib.Path(__file__).resolve().parents[1] / "gaits"

@@ -318,13 +318,8 @@ class ProblemTranscriber(SampleFunctions):
             (cast(ca.MX, arm_0)[0:2], cast(ca.MX, arm_0)[2:4]) if self.arms else None,
         )
         q_ds, v_minus = q[:, -1], qd[:, -1]  # with the arms as integrated
-        tau_ds, r1, r2 = self.fn["ds_dyn"].map(n_ds)(
-            q, qd, qdd, k, split.T if self.free_split else ca.MX.zeros(1, n_ds)
-        )
-        appendix_a = self.fn["ds_appendix"].map(n_ds)(q, qd, qdd, k).T
-        kkt, rhs = self.fn["impact_kkt"](q_ds, v_minus)
-        sol = ca.solve(kkt, rhs, self.linear_solver)
-        v_plus, impulse = sol[: self.sym.nv], sol[self.sym.nv :]
+        tau_ds, r1, r2, appendix_a = self._double_support_dynamics(q, qd, qdd, k, split)
+        v_plus, impulse = self._impact(q_ds, v_minus)
         arms = list(self.arms)
         q_s, qd_s, qdd_s, _ = self._phase(
             "ss",
@@ -357,6 +352,20 @@ class ProblemTranscriber(SampleFunctions):
             k,
         )
 
+    def _impact(self, q_ds: ca.MX, v_minus: ca.MX) -> tuple[ca.MX, ca.MX]:
+        """(the velocities just after the toe impact, its impulse): eq. 5's KKT system solved."""
+        kkt, rhs = self.fn["impact_kkt"](q_ds, v_minus)
+        sol = ca.solve(kkt, rhs, self.linear_solver)
+        return sol[: self.sym.nv], sol[self.sym.nv :]
+
+    def _double_support_dynamics(
+        self, q: ca.MX, qd: ca.MX, qdd: ca.MX, k: ca.MX, split: ca.MX
+    ) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
+        """(tau, r1, r2, Appendix A's r2x (n_ds,)) of the double-support samples, r2x the free split's if free."""
+        n_ds = self.problem.n_ds
+        tau, r1, r2 = self.fn["ds_dyn"].map(n_ds)(q, qd, qdd, k, split.T if self.free_split else ca.MX.zeros(1, n_ds))
+        return tau, r1, r2, self.fn["ds_appendix"].map(n_ds)(q, qd, qdd, k).T
+
     def _heel_off_step(self, x: ca.MX, p: ca.MX, split: ca.MX) -> _Step:
         """The step with toe support: the toe impact from the state just before it (eq. 5), single support's
         cubic from there to the joints' state at T, flat on [Tds, Tho] and on the toe on [Tho, T] (foot 1's
@@ -364,9 +373,7 @@ class ProblemTranscriber(SampleFunctions):
         start of double support, and the inverse dynamics of every phase."""
         n_ds, n_ss, n_toe, sub = self.problem.n_ds, self.problem.n_ss, self.problem.n_toe, self.problem.arm_substeps
         q_ds, v_minus, q_end, v_end, m_ds, d, step_time, ds_time, k, toe, share = self.fn["boundary"](x, p)
-        kkt, rhs = self.fn["impact_kkt"](q_ds, v_minus)
-        sol = ca.solve(kkt, rhs, self.linear_solver)
-        v_plus, impulse = sol[: self.sym.nv], sol[self.sym.nv :]
+        v_plus, impulse = self._impact(q_ds, v_minus)
         single = step_time - ds_time
         flat_end = 1 - share  # heel-off, as a fraction of single support
         u_ss = ca.DM(np.linspace(0.0, 1.0, n_ss)).T
@@ -389,10 +396,7 @@ class ProblemTranscriber(SampleFunctions):
         back[self.kin.root_x] = 1.0
         q_0, v_0 = q_t[perm, -1] - d * ca.DM(back), qd_t[perm, -1]  # the state at T, legs swapped, moved back by d
         q, qd, qdd, m_loop = self._phase("ds", n_ds, (q_0, v_0), (q_ds, v_minus), ds_time, toe, k)
-        tau_ds, r1, r2 = self.fn["ds_dyn"].map(n_ds)(
-            q, qd, qdd, k, split.T if self.free_split else ca.MX.zeros(1, n_ds)
-        )
-        appendix_a = self.fn["ds_appendix"].map(n_ds)(q, qd, qdd, k).T
+        tau_ds, r1, r2, appendix_a = self._double_support_dynamics(q, qd, qdd, k, split)
         qpos, qvel, qacc, tau = (
             ca.horzcat(*parts)
             for parts in ((q, q_s, q_t), (qd, qd_s, qd_t), (qdd, qdd_s, qdd_t), (tau_ds, tau_ss, tau_toe))

@@ -39,8 +39,8 @@ import scipy.integrate
 
 from armswing_mj.robot.dynamics import friction_cone_rows, zmp_rows
 from armswing_mj.robot.params import HEIGHT_SCALE, GaitLimits
-from armswing_mj.robot.phases import GaitStructure, Hold, Phase, floor_spot
-from armswing_mj.robot.physics import CONTACTS, swap_permutation
+from armswing_mj.robot.phases import CONTACTS, GaitStructure, Hold, Phase, floor_spot
+from armswing_mj.robot.physics import swap_permutation
 
 #: Tolerances of the equality laws: (position or first, rate or second), in the units of the table above.
 TOLERANCES: dict[str, float | tuple[float, float]] = {

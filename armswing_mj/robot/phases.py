@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from armswing_mj.robot.physics import CONTACTS
+#: The sole's contact points (the MJCF's contact spheres and sites of the same names), foot 1 then foot 2.
+CONTACTS = ("heel_1", "toe_1", "heel_2", "toe_2")
 
 
 class Phase(enum.IntEnum):

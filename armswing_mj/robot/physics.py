@@ -19,13 +19,12 @@ import numpy as np
 
 from armswing_mj.robot.arms import ARM_JOINTS, ArmConfig, as_arms
 from armswing_mj.robot.model import load_model
+from armswing_mj.robot.phases import CONTACTS
 
 if TYPE_CHECKING:
     from armswing_mj.robot.gaitfile import Gait
 
 ROOT_JOINTS = ("root_x", "root_z", "root_pitch")
-#: The sole's contact spheres (and sites of the same names), foot 1 then foot 2.
-CONTACTS = ("heel_1", "toe_1", "heel_2", "toe_2")
 
 
 def swap_permutation(names: tuple[str, ...] | list[str]) -> np.ndarray:

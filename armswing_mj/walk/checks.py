@@ -14,8 +14,8 @@ from scipy.ndimage import uniform_filter1d
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import Gait, grf_columns
 from armswing_mj.robot.kinematics import BipedKinematics
-from armswing_mj.robot.phases import WALK, Phase
-from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.robot.phases import CONTACTS, WALK, Phase
+from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.control import step_labels
 from armswing_mj.walk.simulate import Run
 

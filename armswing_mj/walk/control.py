@@ -16,8 +16,7 @@ import functools
 import numpy as np
 
 from armswing_mj.robot.gaitfile import Gait
-from armswing_mj.robot.phases import WALK, Phase
-from armswing_mj.robot.physics import CONTACTS
+from armswing_mj.robot.phases import CONTACTS, WALK, Phase
 from armswing_mj.walk.reference import Reference
 
 

@@ -7,7 +7,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.robot.phases import CONTACTS
+from armswing_mj.robot.physics import Physics
 
 #: Observation bound of qpos entries, m or rad (root_x: :attr:`Observation.x_bound`), and of qvel entries,
 #: m/s or rad/s: a walking biped stays far inside; finite bounds keep the space checkable.

@@ -15,7 +15,8 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.robot.phases import CONTACTS
+from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.checks import Thresholds, fallen
 from armswing_mj.walk.control import PhaseClock
 

@@ -33,7 +33,8 @@ from mujoco import rollout
 from armswing_mj.robot.arms import ArmConfig
 from armswing_mj.robot.gaitfile import Gait
 from armswing_mj.robot.model import build_spec
-from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.robot.phases import CONTACTS
+from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.control import GainSchedule, pd_feedback
 from armswing_mj.walk.reference import Reference
 

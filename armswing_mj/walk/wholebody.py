@@ -49,8 +49,8 @@ import numpy as np
 
 from armswing_mj.robot.dynamics import centre_of_pressure
 from armswing_mj.robot.gaitfile import Gait, grf_columns
-from armswing_mj.robot.phases import WALK
-from armswing_mj.robot.physics import CONTACTS, Physics
+from armswing_mj.robot.phases import CONTACTS, WALK
+from armswing_mj.robot.physics import Physics
 from armswing_mj.walk.control import PhaseClock, step_labels
 from armswing_mj.walk.reference import Reference, ReferenceSample
 
